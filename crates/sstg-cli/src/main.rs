@@ -1,0 +1,67 @@
+//! # sstg
+//!
+//! The command-line tool: one subcommand per user task. This is the only crate that uses `anyhow`; every
+//! library error is reported once, here, with its context chain.
+
+mod commands;
+mod output;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// sstg: a robot's one-time survey as reusable navigation infrastructure.
+///
+/// It implements the SSTG-Nav method as staged batch jobs over Arrow/Parquet tables: a survey becomes
+/// topology nodes, detections, grounded candidates and fused object hypotheses; requests are answered with
+/// ranked reachable stopping poses; every table of the paper is a SQL query over the results.
+#[derive(Debug, Parser)]
+#[command(name = "sstg", version, propagate_version = true, arg_required_else_help = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Query a run's tables with SQL (DataFusion), with the paper's statistics as functions.
+    ///
+    /// With QUERY, runs it and prints the result. Without QUERY, reads statements from standard input
+    /// (an interactive prompt on a terminal). Statements end with ';'. At the prompt: \d lists tables,
+    /// \d NAME shows a table's columns, \f lists the sstg functions, \q quits.
+    ///
+    /// Functions: wilson_lo(s, n), wilson_hi(s, n), mcnemar_p(gains, losses), and the aggregates
+    /// bootstrap_lo/hi(x, seed, n_boot [, order_key]) and paired_bootstrap_lo/hi(a, b, seed, n_boot [, order_key]).
+    ///
+    /// Examples:
+    ///   sstg sql "SELECT round(wilson_lo(926, 1000), 3)"
+    ///   sstg sql --run data/runs/minival "SELECT variant, avg(spl) FROM outcomes GROUP BY variant"
+    Sql(commands::sql::SqlArgs),
+    /// Table schemas: export them to schemas/, show one, or write a sample run to try queries on.
+    #[command(subcommand)]
+    Schema(commands::schema::SchemaCommand),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Sql(args) => commands::sql::run(&args),
+        Command::Schema(cmd) => commands::schema::run(&cmd),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            // Print the context chain once: causes whose text the message above already contains are skipped.
+            let mut shown = e.to_string();
+            eprintln!("error: {shown}");
+            for cause in e.chain().skip(1) {
+                let text = cause.to_string();
+                if !shown.contains(&text) {
+                    eprintln!("  caused by: {text}");
+                    shown.push_str(&text);
+                }
+            }
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,155 @@
+//! The DataFusion session over a run directory.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use arrow::datatypes::{DataType, SchemaRef};
+use arrow::record_batch::RecordBatch;
+use datafusion::datasource::file_format::parquet::ParquetFormat;
+use datafusion::datasource::listing::{ListingOptions, ListingTable, ListingTableConfig, ListingTableUrl};
+use datafusion::error::DataFusionError;
+use datafusion::prelude::{SessionConfig, SessionContext};
+
+use crate::error::{Error, Result};
+
+/// A table registered in the session, for `\d`.
+#[derive(Debug, Clone)]
+pub struct TableSummary {
+    /// SQL name.
+    pub name: String,
+    /// Columns as registered (partition column last).
+    pub schema: SchemaRef,
+    /// What a row is, for `sstg` tables.
+    pub description: Option<&'static str>,
+}
+
+/// A SQL session with the `sstg` functions and, optionally, a run's tables.
+pub struct Session {
+    ctx: SessionContext,
+    run: Option<PathBuf>,
+    tables: Vec<TableSummary>,
+}
+
+impl Default for Session {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Session {
+    /// A session with the statistics functions and no tables.
+    pub fn new() -> Self {
+        // Identifiers stay case-sensitive as written; results are deterministic across runs.
+        let config = SessionConfig::new().with_information_schema(true);
+        let ctx = SessionContext::new_with_config(config);
+        crate::functions::register_all(&ctx);
+        Self { ctx, run: None, tables: Vec::new() }
+    }
+
+    /// A session over every `sstg` table found in `run` (a directory holding `<table>/` directories).
+    pub fn open_run(run: &Path) -> Result<Self> {
+        let mut session = Self::new();
+        session.register_run(run)?;
+        Ok(session)
+    }
+
+    /// Registers every `sstg` table directory under `run`. Returns the names registered.
+    pub fn register_run(&mut self, run: &Path) -> Result<Vec<String>> {
+        let root = run.canonicalize().map_err(|source| Error::RunDir { path: run.to_path_buf(), source })?;
+        let entries = std::fs::read_dir(&root).map_err(|source| Error::RunDir { path: root.clone(), source })?;
+        let mut names: Vec<String> = entries
+            .filter_map(std::result::Result::ok)
+            .filter(|e| e.path().is_dir())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| sstg_tables::lookup(n).is_some())
+            .collect();
+        names.sort();
+        for name in &names {
+            let Some(info) = sstg_tables::lookup(name) else { continue };
+            let url = ListingTableUrl::parse(format!("{}/", root.join(name).display()))?;
+            let mut options = ListingOptions::new(Arc::new(ParquetFormat::default())).with_file_extension(".parquet");
+            if info.partitioned {
+                options = options
+                    .with_table_partition_cols(vec![(sstg_tables::table::PARTITION_COLUMN.to_owned(), DataType::Utf8)]);
+            }
+            let config =
+                ListingTableConfig::new(url).with_listing_options(options).with_schema(info.file_schema.clone());
+            let table = Arc::new(ListingTable::try_new(config)?);
+            let schema = with_descriptions(&datafusion::datasource::TableProvider::schema(table.as_ref()), &info);
+            self.ctx.register_table(name.as_str(), table)?;
+            self.tables.push(TableSummary { name: name.clone(), schema, description: Some(info.description) });
+        }
+        self.run = Some(root);
+        Ok(names)
+    }
+
+    /// The tables registered so far, by name.
+    pub fn tables(&self) -> &[TableSummary] {
+        &self.tables
+    }
+
+    /// The run directory, when one was opened.
+    pub fn run(&self) -> Option<&Path> {
+        self.run.as_deref()
+    }
+
+    /// The underlying DataFusion context, to register more tables or functions.
+    pub fn context(&self) -> &SessionContext {
+        &self.ctx
+    }
+
+    /// Runs one SQL statement and collects its result.
+    ///
+    /// A query that names an `sstg` table this run lacks says which stage makes it.
+    pub async fn sql(&self, query: &str) -> Result<Vec<RecordBatch>> {
+        Ok(self.sql_with_schema(query).await?.1)
+    }
+
+    /// Runs one SQL statement and returns its result schema (empty for statements such as `SET`) and batches.
+    pub async fn sql_with_schema(&self, query: &str) -> Result<(SchemaRef, Vec<RecordBatch>)> {
+        let run = async {
+            let df = self.ctx.sql(query).await?;
+            let schema: SchemaRef = Arc::new(df.schema().as_arrow().clone());
+            Ok::<_, DataFusionError>((schema, df.collect().await?))
+        };
+        run.await.map_err(|e| self.explain_missing(e))
+    }
+
+    fn explain_missing(&self, e: DataFusionError) -> Error {
+        let message = e.to_string();
+        if message.contains("not found") {
+            for info in sstg_tables::catalog() {
+                let quoted = [format!("'{}'", info.name), format!("'datafusion.public.{}'", info.name)];
+                let registered = self.tables.iter().any(|t| t.name == info.name);
+                if !registered && quoted.iter().any(|q| message.contains(q.as_str())) {
+                    return Error::MissingTable {
+                        table: info.name.to_owned(),
+                        made_by: info.made_by,
+                        run: self.run.as_ref().map_or_else(
+                            || "no run is open (pass --run DIR)".to_owned(),
+                            |r| format!("run {} has no {} table", r.display(), info.name),
+                        ),
+                        query_error: message,
+                    };
+                }
+            }
+        }
+        Error::DataFusion(e)
+    }
+}
+
+/// The registered schema with each field's description from the catalogue (the partition column included).
+fn with_descriptions(schema: &SchemaRef, info: &sstg_tables::TableInfo) -> SchemaRef {
+    let fields: Vec<arrow::datatypes::Field> = schema
+        .fields()
+        .iter()
+        .map(|f| {
+            let doc =
+                info.columns.iter().find(|c| c.name == f.name()).map(|c| c.description.clone()).unwrap_or_default();
+            let mut metadata = f.metadata().clone();
+            metadata.insert(sstg_tables::table::META_DESCRIPTION.to_owned(), doc);
+            f.as_ref().clone().with_metadata(metadata)
+        })
+        .collect();
+    Arc::new(arrow::datatypes::Schema::new_with_metadata(fields, schema.metadata().clone()))
+}

@@ -1,0 +1,233 @@
+//! Deterministic, atomic, hive-partitioned Parquet.
+//!
+//! Layout under a table directory `DIR` (a run directory or a stage's cache entry):
+//!
+//! ```text
+//! DIR/<table>/scene_id=<scene>/part-0.parquet   partitioned tables: one file per scene, scene_id not stored in it
+//! DIR/<table>/part-0.parquet                    unpartitioned tables (variants)
+//! ```
+//!
+//! This is the hive layout DataFusion, polars (`hive_partitioning=True`) and DuckDB (`hive_partitioning=1`)
+//! read, with `scene_id` recovered from the directory name. Rows are sorted by the table's key (a stable
+//! order written down in each module), files use zstd, and nothing depends on the clock or the machine, so
+//! the same rows give byte-identical files. A table is written into a temporary directory beside its
+//! destination and renamed into place, so a crash never leaves a half-written table. A partitioned table
+//! with no rows is an empty directory.
+
+use std::fs::{self, File};
+use std::path::{Path, PathBuf};
+
+use arrow::record_batch::RecordBatch;
+use parquet::arrow::ArrowWriter;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+
+use crate::error::{Error, Result};
+use crate::table::{META_SCHEMA_VERSION, META_TABLE, PARTITION_COLUMN, Table};
+
+/// The name of the single data file in each partition.
+pub const PART_FILE: &str = "part-0.parquet";
+
+/// Whether `scene_id` can name a partition directory: letters, digits, `.`, `_`, `-`, not starting with `.`.
+pub fn is_valid_scene_id(scene_id: &str) -> bool {
+    !scene_id.is_empty()
+        && !scene_id.starts_with('.')
+        && scene_id.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-'))
+}
+
+/// The directory of table `T` under `dir`.
+pub fn table_path<T: Table>(dir: &Path) -> PathBuf {
+    dir.join(T::NAME)
+}
+
+/// Writes `rows` as table `T` under `dir`, replacing any previous copy atomically.
+///
+/// Rows are sorted by key; a repeated key is an error, as is a scene id that cannot name a directory.
+pub fn write_table<T: Table>(dir: &Path, rows: &[T]) -> Result<()> {
+    let mut sorted: Vec<&T> = rows.iter().collect();
+    sorted.sort_by(|a, b| a.partition().cmp(&b.partition()).then_with(|| a.cmp_key(b)));
+    if let Some(w) = sorted.windows(2).find(|w| w[0].partition() == w[1].partition() && w[0].cmp_key(w[1]).is_eq()) {
+        return Err(Error::DuplicateKey { table: T::NAME, key: w[0].key_display(), columns: T::KEY.join(", ") });
+    }
+
+    let dest = table_path::<T>(dir);
+    let tmp = dir.join(format!(".{}.tmp-{}", T::NAME, std::process::id()));
+    let io = |action: &'static str, path: &Path| {
+        let path = path.to_path_buf();
+        move |source| Error::Io { table: T::NAME, action, path, source }
+    };
+    if tmp.exists() {
+        fs::remove_dir_all(&tmp).map_err(io("removing stale temporary directory", &tmp))?;
+    }
+    fs::create_dir_all(&tmp).map_err(io("creating", &tmp))?;
+
+    let result = (|| {
+        if T::PARTITIONED {
+            let mut start = 0;
+            while start < sorted.len() {
+                let scene = sorted[start].partition().unwrap_or_default();
+                if !is_valid_scene_id(scene) {
+                    return Err(Error::BadSceneId { table: T::NAME, scene_id: scene.to_owned() });
+                }
+                let end = start + sorted[start..].iter().take_while(|r| r.partition() == Some(scene)).count();
+                let part_dir = tmp.join(format!("{PARTITION_COLUMN}={scene}"));
+                fs::create_dir_all(&part_dir).map_err(io("creating", &part_dir))?;
+                let part: Vec<T> = sorted[start..end].iter().map(|r| (*r).clone()).collect();
+                write_file::<T>(&part_dir.join(PART_FILE), &part)?;
+                start = end;
+            }
+        } else {
+            let all: Vec<T> = sorted.iter().map(|r| (*r).clone()).collect();
+            write_file::<T>(&tmp.join(PART_FILE), &all)?;
+        }
+        Ok(())
+    })();
+    if let Err(e) = result {
+        let _ = fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
+
+    // Swap into place: the old copy is moved aside first, so `dest` is always either old or new, never half.
+    if dest.exists() {
+        let old = dir.join(format!(".{}.old-{}", T::NAME, std::process::id()));
+        fs::rename(&dest, &old).map_err(io("moving aside", &dest))?;
+        fs::rename(&tmp, &dest).map_err(io("renaming into place", &tmp))?;
+        fs::remove_dir_all(&old).map_err(io("removing", &old))?;
+    } else {
+        fs::rename(&tmp, &dest).map_err(io("renaming into place", &tmp))?;
+    }
+    Ok(())
+}
+
+fn writer_properties<T: Table>() -> Result<WriterProperties> {
+    let level =
+        ZstdLevel::try_new(3).map_err(|source| Error::Parquet { table: T::NAME, path: PathBuf::new(), source })?;
+    Ok(WriterProperties::builder()
+        .set_compression(Compression::ZSTD(level))
+        // A fixed creator string: files do not change when the parquet crate is upgraded.
+        .set_created_by(format!("sstg-tables schema {}", T::VERSION))
+        .set_key_value_metadata(Some(vec![
+            KeyValue::new(META_TABLE.to_owned(), T::NAME.to_owned()),
+            KeyValue::new(META_SCHEMA_VERSION.to_owned(), T::VERSION.to_string()),
+        ]))
+        .build())
+}
+
+/// Encodes `rows` (already sorted, one partition) as one Parquet file at `path`.
+fn write_file<T: Table>(path: &Path, rows: &[T]) -> Result<()> {
+    let full = T::to_batch(rows)?;
+    let file_schema = T::file_schema();
+    let columns = file_schema
+        .fields()
+        .iter()
+        .map(|f| full.column_by_name(f.name()).cloned())
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(|| Error::Column {
+            table: T::NAME,
+            column: PARTITION_COLUMN,
+            problem: "file schema does not match the table schema".to_owned(),
+            path: Some(path.to_path_buf()),
+        })?;
+    let batch =
+        RecordBatch::try_new(file_schema.clone(), columns).map_err(|source| Error::Arrow { table: T::NAME, source })?;
+    let parquet_err = |source| Error::Parquet { table: T::NAME, path: path.to_path_buf(), source };
+    let file = File::create(path).map_err(|source| Error::Io {
+        table: T::NAME,
+        action: "creating",
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut writer = ArrowWriter::try_new(file, file_schema, Some(writer_properties::<T>()?)).map_err(parquet_err)?;
+    writer.write(&batch).map_err(parquet_err)?;
+    let file = writer.into_inner().map_err(parquet_err)?;
+    file.sync_all().map_err(|source| Error::Io { table: T::NAME, action: "syncing", path: path.to_path_buf(), source })
+}
+
+/// Reads table `T` from `dir`: every partition, or only `scene` when given. Rows come in key order.
+pub fn read_table<T: Table>(dir: &Path, scene: Option<&str>) -> Result<Vec<T>> {
+    let root = table_path::<T>(dir);
+    if !root.is_dir() {
+        return Err(Error::Missing { table: T::NAME, path: root, maker: T::MADE_BY });
+    }
+    let io = |action: &'static str, path: &Path| {
+        let path = path.to_path_buf();
+        move |source| Error::Io { table: T::NAME, action, path, source }
+    };
+    let mut rows = Vec::new();
+    if T::PARTITIONED {
+        let mut parts: Vec<(String, PathBuf)> = Vec::new();
+        for entry in fs::read_dir(&root).map_err(io("listing", &root))? {
+            let entry = entry.map_err(io("listing", &root))?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if let Some(value) = name.strip_prefix(&format!("{PARTITION_COLUMN}="))
+                && scene.is_none_or(|s| s == value)
+            {
+                parts.push((value.to_owned(), entry.path()));
+            }
+        }
+        parts.sort();
+        for (value, part_dir) in parts {
+            let mut part_files: Vec<PathBuf> = fs::read_dir(&part_dir)
+                .map_err(io("listing", &part_dir))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
+                .collect();
+            part_files.sort();
+            for file in part_files {
+                rows.extend(read_file::<T>(&file, Some(&value))?);
+            }
+        }
+    } else {
+        rows = read_file::<T>(&root.join(PART_FILE), None)?;
+    }
+    rows.sort_by(|a, b| a.partition().cmp(&b.partition()).then_with(|| a.cmp_key(b)));
+    Ok(rows)
+}
+
+/// Reads one Parquet file of table `T`, adding `scene_id` from the partition directory when given.
+pub fn read_file<T: Table>(path: &Path, scene: Option<&str>) -> Result<Vec<T>> {
+    let parquet_err = |source| Error::Parquet { table: T::NAME, path: path.to_path_buf(), source };
+    let file = File::open(path).map_err(|source| Error::Io {
+        table: T::NAME,
+        action: "opening",
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(parquet_err)?;
+    if let Some(found) = builder.schema().metadata().get(META_SCHEMA_VERSION)
+        && found != &T::VERSION.to_string()
+    {
+        return Err(Error::SchemaVersion {
+            table: T::NAME,
+            path: path.to_path_buf(),
+            found: found.clone(),
+            expected: T::VERSION,
+        });
+    }
+    let reader = builder.build().map_err(parquet_err)?;
+    let mut rows = Vec::new();
+    for batch in reader {
+        let batch = batch.map_err(|source| Error::Arrow { table: T::NAME, source })?;
+        let batch = match scene {
+            Some(value) if T::PARTITIONED && batch.column_by_name(PARTITION_COLUMN).is_none() => {
+                with_partition_column(&batch, value).map_err(|source| Error::Arrow { table: T::NAME, source })?
+            }
+            _ => batch,
+        };
+        rows.extend(T::from_batch(&batch, Some(path))?);
+    }
+    Ok(rows)
+}
+
+fn with_partition_column(batch: &RecordBatch, value: &str) -> Result<RecordBatch, arrow::error::ArrowError> {
+    use arrow::array::{ArrayRef, StringArray};
+    use arrow::datatypes::{DataType, Field, Schema};
+    use std::sync::Arc;
+    let mut fields: Vec<Arc<Field>> = batch.schema().fields().iter().cloned().collect();
+    fields.push(Arc::new(Field::new(PARTITION_COLUMN, DataType::Utf8, false)));
+    let mut columns: Vec<ArrayRef> = batch.columns().to_vec();
+    columns.push(Arc::new(StringArray::from(vec![value; batch.num_rows()])));
+    RecordBatch::try_new(Arc::new(Schema::new(fields)), columns)
+}

@@ -1,0 +1,35 @@
+//! `responses`: detector requests exactly as recorded. Sorted by `scene_id, node_id, backend`.
+//!
+//! The raw text is kept unchanged; detections are re-parsed from it on every run.
+
+crate::define_table! {
+    /// One detector request for one node (four views), as recorded.
+    pub struct ResponseRow => "responses", version 1, made_by "detect", partitioned true,
+    key [scene_id, node_id, backend],
+    {
+        /// Scene id.
+        scene_id: String,
+        /// Node id.
+        node_id: u32,
+        /// Detector backend: `sim`, `replay`, or a live endpoint's name.
+        backend: String,
+        /// Model that answered (e.g. `gpt-5.4`, or the simulated profile).
+        model: String,
+        /// Prompt version of the request.
+        prompt_version: String,
+        /// Parser that read the raw text (e.g. `bbox-norm-or-1000-v2`).
+        parser_version: String,
+        /// `ok`, or `error` when no usable response came back or it could not be parsed as a whole.
+        status: String,
+        /// The model's raw text, unchanged (null when the request itself failed).
+        raw: Option<String>,
+        /// Why the response failed, when status is `error`.
+        error: Option<String>,
+        /// Request latency, seconds, when recorded.
+        latency_s: Option<f64>,
+        /// Detections the parser kept.
+        detections_kept: u32,
+        /// Detection items the parser rejected (each is a `detections` row with its reason).
+        detections_rejected: u32,
+    }
+}

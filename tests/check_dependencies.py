@@ -1,0 +1,60 @@
+#!/usr/bin/env python3
+"""Checks the dependency rules of ARCHITECTURE.md against `cargo metadata` and `cargo tree`.
+
+* A crate may depend only on crates above it in the layer list (no cycles, no upward edges).
+* Heavy or application-only dependencies stay where ARCHITECTURE.md allows them, transitively.
+* Ground truth stays in the evaluator lane: no mapping or planning crate reaches sstg-eval.
+Exits non-zero with one line per violation.
+"""
+
+import json
+import subprocess
+import sys
+
+LAYERS = [
+    "sstg-core", "sstg-nav", "sstg-tables", "sstg-ros", "sstg-world", "sstg-stages",
+    "sstg-eval", "sstg-sql", "sstg-pipeline", "sstg-cli",
+]
+# external crate -> the only workspace crates allowed to reach it (transitively, normal dependencies)
+ALLOWED = {
+    "datafusion": {"sstg-sql", "sstg-pipeline", "sstg-cli"},
+    "arrow": {"sstg-tables", "sstg-ros", "sstg-world", "sstg-stages", "sstg-eval", "sstg-sql", "sstg-pipeline", "sstg-cli"},
+    "parquet": {"sstg-tables", "sstg-ros", "sstg-world", "sstg-stages", "sstg-eval", "sstg-sql", "sstg-pipeline", "sstg-cli"},
+    "mcap": {"sstg-ros", "sstg-world", "sstg-stages", "sstg-pipeline", "sstg-cli"},
+    "anyhow": {"sstg-cli"},
+    "clap": {"sstg-cli"},
+    "sstg-eval": {"sstg-eval", "sstg-sql", "sstg-pipeline", "sstg-cli"},
+}
+
+
+def main() -> int:
+    meta = json.loads(subprocess.run(
+        ["cargo", "metadata", "--format-version", "1", "--no-deps", "--locked"],
+        check=True, capture_output=True, text=True).stdout)
+    members = {p["name"]: p for p in meta["packages"]}
+    problems = []
+    for name, pkg in members.items():
+        if name not in LAYERS:
+            problems.append(f"{name}: not in the layer list of ARCHITECTURE.md (add it there and here)")
+            continue
+        for dep in pkg["dependencies"]:
+            if dep["name"] in LAYERS and dep.get("kind") in (None, "normal"):
+                if LAYERS.index(dep["name"]) >= LAYERS.index(name):
+                    problems.append(f"{name} depends on {dep['name']}, which is not above it in the layer list")
+    for name in members:
+        tree = subprocess.run(
+            ["cargo", "tree", "-p", name, "-e", "normal", "--prefix", "none", "--format", "{p}", "--locked"],
+            check=True, capture_output=True, text=True).stdout
+        reached = {line.split()[0] for line in tree.splitlines() if line.strip()}
+        for external, allowed in ALLOWED.items():
+            if external in reached and name not in allowed:
+                problems.append(f"{name} reaches {external} (allowed only in {', '.join(sorted(allowed))})")
+    for p in problems:
+        print(f"dependency rule violated: {p}")
+    if not problems:
+        print(f"dependency rules hold for {len(members)} crates")
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

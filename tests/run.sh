@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# The one test command: formatting, lints, the Rust tests (unit, property, SQL logic, CLI), doc tests, and
+# the interop tests that read sstg's outputs with real clients (polars, DuckDB, NumPy). It installs what it
+# needs itself: a Python virtual environment in tests/.venv from tests/interop/requirements.txt.
+#
+#   tests/run.sh            everything
+#   SSTG_SKIP_LINT=1 ...    skip fmt and clippy (quick local runs)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+step() { printf '\n==> %s\n' "$*"; }
+started=$(date +%s)
+
+if [[ -z "${SSTG_SKIP_LINT:-}" ]]; then
+    step "cargo fmt --check"
+    cargo fmt --all -- --check
+    step "cargo clippy (warnings are errors)"
+    cargo clippy --workspace --all-targets --locked -- -D warnings
+fi
+
+step "dependency rules (ARCHITECTURE.md)"
+python3 tests/check_dependencies.py
+
+step "Rust tests (unit, property, SQL logic tests in tests/sql, CLI)"
+if cargo nextest --version >/dev/null 2>&1; then
+    cargo nextest run --workspace --locked --no-fail-fast
+else
+    cargo test --workspace --locked --no-fail-fast
+fi
+step "doc tests"
+cargo test --workspace --locked --doc
+
+step "interop tests (Python: polars, DuckDB, NumPy)"
+cargo build --locked -p sstg-cli
+export SSTG_BIN="$PWD/target/debug/sstg"
+venv=tests/.venv
+if [[ ! -x "$venv/bin/python" ]]; then
+    python3 -m venv "$venv"
+fi
+stamp="$venv/.requirements"
+if ! cmp -s tests/interop/requirements.txt "$stamp" 2>/dev/null; then
+    "$venv/bin/pip" install --quiet --disable-pip-version-check -r tests/interop/requirements.txt
+    cp tests/interop/requirements.txt "$stamp"
+fi
+"$venv/bin/python" -m pytest -q tests/interop
+
+step "all tests passed in $(( $(date +%s) - started )) s"
