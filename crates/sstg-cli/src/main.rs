@@ -37,6 +37,12 @@ enum Command {
     ///   sstg sql "SELECT round(wilson_lo(926, 1000), 3)"
     ///   sstg sql --run data/runs/minival "SELECT variant, avg(spl) FROM outcomes GROUP BY variant"
     Sql(commands::sql::SqlArgs),
+    /// Navigable space: build a navmesh from a SLAM map or a Habitat .navmesh and query it.
+    ///
+    /// MAP is a ROS map_server YAML (with its PGM/PNG) or a Habitat .navmesh. Geodesics are exact shortest
+    /// paths on the navmesh (any-angle, 3-D lengths), never grid approximations.
+    #[command(subcommand)]
+    Map(commands::map::MapCommand),
     /// Table schemas: export them to schemas/, show one, or write a sample run to try queries on.
     #[command(subcommand)]
     Schema(commands::schema::SchemaCommand),
@@ -47,6 +53,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Sql(args) => commands::sql::run(&args),
         Command::Schema(cmd) => commands::schema::run(&cmd),
+        Command::Map(cmd) => commands::map::run(&cmd),
     };
     match result {
         Ok(code) => code,

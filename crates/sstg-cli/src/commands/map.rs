@@ -1,0 +1,337 @@
+//! `sstg map`: build and query navigable space.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
+use nalgebra::Point3;
+use sstg_nav::NavMesh;
+use sstg_nav::build::raster::RasterParams;
+use sstg_nav::build::{Source, load};
+use sstg_nav::topology::{TopologyParams, build_topology};
+
+#[derive(Debug, Args)]
+pub struct MeshArgs {
+    /// A ROS map_server YAML (with its PGM/PNG) or a Habitat .navmesh.
+    map: PathBuf,
+    /// Agent radius for occupancy maps: free space closer than this to an obstacle is removed, metres.
+    #[arg(long, default_value_t = RasterParams::default().agent_radius_m)]
+    agent_radius: f64,
+    /// Free regions smaller than this are dropped (laser specks), m².
+    #[arg(long, default_value_t = RasterParams::default().min_region_area_m2)]
+    min_region_area: f64,
+}
+
+impl MeshArgs {
+    fn load(&self) -> Result<(NavMesh, Source, f64)> {
+        let params = RasterParams { agent_radius_m: self.agent_radius, min_region_area_m2: self.min_region_area, ..Default::default() };
+        let started = Instant::now();
+        let (mesh, source) = load(&self.map, &params).with_context(|| format!("building a navmesh from {}", self.map.display()))?;
+        Ok((mesh, source, started.elapsed().as_secs_f64()))
+    }
+}
+
+#[derive(Debug, Subcommand)]
+pub enum MapCommand {
+    /// Floors, polygons, navigable area, islands and build time.
+    Info(MeshArgs),
+    /// Geodesic distances for pairs of points read from a CSV with columns ax,ay,az,bx,by,bz.
+    ///
+    /// Writes the same columns plus geodesic_m (empty when unreachable). A point off the navmesh is an error
+    /// naming its row, unless --snap is given.
+    Geodesic {
+        #[command(flatten)]
+        mesh: MeshArgs,
+        /// Input CSV.
+        #[arg(long)]
+        pairs: PathBuf,
+        /// Output CSV (default: standard output).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Snap points within this distance onto the navmesh first, metres.
+        #[arg(long)]
+        snap: Option<f64>,
+    },
+    /// Seeded, area-weighted random navigable points as CSV x,y,z.
+    Sample {
+        #[command(flatten)]
+        mesh: MeshArgs,
+        /// Number of points.
+        #[arg(short = 'n', long, default_value_t = 10)]
+        count: usize,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Only from the largest island.
+        #[arg(long)]
+        largest_island: bool,
+    },
+    /// The goal-independent topology (pool, farthest-point cover, edges) written as nodes and edges tables.
+    Topology {
+        #[command(flatten)]
+        mesh: MeshArgs,
+        /// Directory to write nodes/ and edges/ into.
+        #[arg(long)]
+        out: PathBuf,
+        /// Scene id for the tables (default: the map's file name).
+        #[arg(long)]
+        scene: Option<String>,
+        /// Pool seed (the paper: 20260719 + scene index).
+        #[arg(long, default_value_t = TopologyParams::default().seed)]
+        seed: u64,
+        /// Cover radius r, metres.
+        #[arg(long, default_value_t = TopologyParams::default().cover_radius_m)]
+        cover_radius: f64,
+        /// Use the authors' asymmetric neighbour test instead of the paper's symmetric one.
+        #[arg(long)]
+        asymmetric: bool,
+    },
+    /// A top-down PNG: navigable space coloured by island, optionally the topology.
+    Render {
+        #[command(flatten)]
+        mesh: MeshArgs,
+        /// Output PNG.
+        #[arg(short = 'o', long)]
+        out: PathBuf,
+        /// Draw the topology nodes and edges.
+        #[arg(long)]
+        topology: bool,
+        /// Pixels per metre.
+        #[arg(long, default_value_t = 20.0)]
+        px_per_m: f64,
+    },
+    /// Query speed and accuracy figures: short and long geodesics, and a 16-connected grid comparison.
+    Bench {
+        #[command(flatten)]
+        mesh: MeshArgs,
+        /// Random pairs per measurement.
+        #[arg(long, default_value_t = 1000)]
+        pairs: usize,
+    },
+}
+
+pub fn run(cmd: &MapCommand) -> Result<ExitCode> {
+    match cmd {
+        MapCommand::Info(args) => info(args),
+        MapCommand::Geodesic { mesh, pairs, out, snap } => geodesic(mesh, pairs, out.as_deref(), *snap),
+        MapCommand::Sample { mesh, count, seed, largest_island } => {
+            let (mesh, _, _) = mesh.load()?;
+            let stdout = std::io::stdout();
+            let mut w = stdout.lock();
+            writeln!(w, "x,y,z")?;
+            for loc in mesh.sample(*count, *seed, *largest_island) {
+                writeln!(w, "{},{},{}", loc.point.x, loc.point.y, loc.point.z)?;
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        MapCommand::Topology { mesh: args, out, scene, seed, cover_radius, asymmetric } => {
+            let (mesh, _, _) = args.load()?;
+            let params = TopologyParams { seed: *seed, cover_radius_m: *cover_radius, asymmetric_neighbors: *asymmetric, ..Default::default() };
+            let started = Instant::now();
+            let topo = build_topology(&mesh, &params);
+            let secs = started.elapsed().as_secs_f64();
+            let scene_id = scene.clone().unwrap_or_else(|| scene_from_path(&args.map));
+            write_topology(out, &scene_id, &topo, &params)?;
+            println!(
+                "{scene_id}: {} nodes, {} edges ({} geodesic queries), empirical cover radius {:.4} m, pool {}; {:.2} s",
+                topo.nodes.len(),
+                topo.edges.len(),
+                topo.geodesic_calls,
+                topo.cover_radius_m,
+                topo.pool.len(),
+                secs
+            );
+            println!("wrote {}/nodes and {}/edges", out.display(), out.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        MapCommand::Render { mesh: args, out, topology, px_per_m } => {
+            let (mesh, _, _) = args.load()?;
+            let mut overlay = sstg_nav::render::Overlay::default();
+            if *topology {
+                let topo = build_topology(&mesh, &TopologyParams::default());
+                overlay.nodes = topo.nodes.iter().map(|n| n.point).collect();
+                overlay.edges = topo.edges.iter().map(|e| (topo.nodes[e.source].point, topo.nodes[e.target].point)).collect();
+            }
+            let (w, h) = sstg_nav::render::render_png(&mesh, &overlay, *px_per_m, out)?;
+            println!("wrote {} ({w}x{h} px)", out.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        MapCommand::Bench { mesh, pairs } => bench(mesh, *pairs),
+    }
+}
+
+fn scene_from_path(path: &Path) -> String {
+    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("map");
+    stem.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' { c } else { '_' }).collect()
+}
+
+fn info(args: &MeshArgs) -> Result<ExitCode> {
+    let (mesh, source, secs) = args.load()?;
+    println!("map: {}", args.map.display());
+    match &source {
+        Source::MapServer(r) => println!(
+            "source: map_server occupancy map; free cells {} -> {} after specks ({} dropped) and a {} m agent radius; {} regions, {} boundary vertices",
+            r.free_cells_in, r.free_cells_out, r.speck_cells_dropped, args.agent_radius, r.regions, r.boundary_vertices
+        ),
+        Source::Habitat(r) => println!(
+            "source: Habitat navmesh, MSET v{}, {} tiles, {} polygons ({} off-mesh skipped), agent radius {:?}",
+            r.version, r.tiles, r.polygons, r.off_mesh_skipped, r.agent_radius_m
+        ),
+    }
+    let (lo, hi) = mesh.bounds();
+    println!("floors: {}", mesh.layers().len());
+    for (i, l) in mesh.layers().iter().enumerate() {
+        println!("  layer {i}: floor {} at z {:.2} m, {} triangles, {} search polygons, {:.2} m²", l.floor, l.z_m, l.triangles().len(), l.polygon_count(), l.area_m2());
+    }
+    println!("connectors: {}", mesh.connectors().len());
+    println!("bounds: ({:.2}, {:.2}, {:.2}) to ({:.2}, {:.2}, {:.2}) m", lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
+    println!("navigable area: {:.2} m²", mesh.area_m2());
+    let mut islands = mesh.islands();
+    islands.sort_by(|a, b| b.area_m2.total_cmp(&a.area_m2));
+    println!("islands: {} (largest {:.2} m²)", islands.len(), islands.first().map_or(0.0, |i| i.area_m2));
+    println!("build time: {secs:.3} s");
+    Ok(ExitCode::SUCCESS)
+}
+
+fn geodesic(args: &MeshArgs, pairs: &Path, out: Option<&Path>, snap: Option<f64>) -> Result<ExitCode> {
+    let (mesh, _, _) = args.load()?;
+    let text = std::fs::read_to_string(pairs).with_context(|| format!("reading {}", pairs.display()))?;
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let Some((_, header)) = lines.next() else { bail!("{} is empty; expected a header ax,ay,az,bx,by,bz", pairs.display()) };
+    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let col = |n: &str| names.iter().position(|c| *c == n);
+    let cols: Vec<usize> = ["ax", "ay", "az", "bx", "by", "bz"]
+        .iter()
+        .map(|n| col(n).with_context(|| format!("{}: header has no column {n:?} (expected ax,ay,az,bx,by,bz)", pairs.display())))
+        .collect::<Result<_>>()?;
+    let mut output = String::from("ax,ay,az,bx,by,bz,geodesic_m\n");
+    for (n, line) in lines {
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        let v: Vec<f64> = cols
+            .iter()
+            .map(|&c| {
+                let field = fields.get(c).copied().unwrap_or("");
+                field.parse::<f64>().with_context(|| format!("{} line {}: {field:?} is not a number", pairs.display(), n + 1))
+            })
+            .collect::<Result<_>>()?;
+        let (a, b) = (Point3::new(v[0], v[1], v[2]), Point3::new(v[3], v[4], v[5]));
+        let place = |p: &Point3<f64>, which: &str| -> Result<sstg_nav::Location> {
+            let loc = match snap {
+                Some(r) => mesh.snap(p, r),
+                None => mesh.locate(p),
+            };
+            loc.with_context(|| {
+                format!(
+                    "{} line {}: point {which} ({}, {}, {}) is not on the navmesh{}",
+                    pairs.display(),
+                    n + 1,
+                    p.x,
+                    p.y,
+                    p.z,
+                    if snap.is_some() { " within the snap distance" } else { "; pass --snap METRES to snap it" }
+                )
+            })
+        };
+        let (la, lb) = (place(&a, "a")?, place(&b, "b")?);
+        let d = mesh.geodesic_between(&la, &lb).map(|d| format!("{d:.6}")).unwrap_or_default();
+        output.push_str(&format!("{},{},{},{},{},{},{d}\n", v[0], v[1], v[2], v[3], v[4], v[5]));
+    }
+    match out {
+        Some(path) => {
+            let tmp = path.with_extension("csv.tmp");
+            std::fs::write(&tmp, output).with_context(|| format!("writing {}", tmp.display()))?;
+            std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+        }
+        None => print!("{output}"),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn write_topology(out: &Path, scene_id: &str, topo: &sstg_nav::topology::Topology, params: &TopologyParams) -> Result<()> {
+    use sstg_tables::edges::EdgeRow;
+    use sstg_tables::nodes::NodeRow;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let nodes: Vec<NodeRow> = topo
+        .nodes
+        .iter()
+        .enumerate()
+        .map(|(i, n)| NodeRow {
+            scene_id: scene_id.to_owned(),
+            node_id: i as u32,
+            x_m: n.point.x,
+            y_m: n.point.y,
+            z_m: n.point.z,
+            yaw_rad: 0.0,
+            floor: n.layer as u32,
+            source: "uniform_farthest_point".into(),
+            sampling_seed: Some(params.seed as i64),
+        })
+        .collect();
+    let edges: Vec<EdgeRow> = topo
+        .edges
+        .iter()
+        .map(|e| EdgeRow {
+            scene_id: scene_id.to_owned(),
+            source_node: e.source as u32,
+            target_node: e.target as u32,
+            euclidean_m: e.euclidean_m,
+            geodesic_m: e.geodesic_m,
+        })
+        .collect();
+    sstg_tables::io::write_table(out, &nodes)?;
+    sstg_tables::io::write_table(out, &edges)?;
+    Ok(())
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
+}
+
+fn bench(args: &MeshArgs, pairs: usize) -> Result<ExitCode> {
+    let (mesh, _, build_s) = args.load()?;
+    println!("build: {build_s:.3} s, {} triangles, {:.1} m², {} islands", mesh.layers().iter().map(|l| l.triangles().len()).sum::<usize>(), mesh.area_m2(), mesh.islands().len());
+    let pool = mesh.sample(20 * pairs.max(1), 1, true);
+    // Short queries: pairs within 3.84 m, as topology edges and fusion tests make.
+    let mut short = Vec::new();
+    for w in pool.chunks(2) {
+        if w.len() == 2 && (w[0].point - w[1].point).norm() <= 3.84 {
+            short.push((w[0], w[1]));
+        }
+    }
+    let mut near = Vec::new();
+    for i in 0..pool.len().min(4000) {
+        for j in (i + 1)..pool.len().min(4000) {
+            if near.len() < pairs && (pool[i].point - pool[j].point).norm() <= 3.84 {
+                near.push((pool[i], pool[j]));
+            }
+        }
+    }
+    let started = Instant::now();
+    let mut found = 0;
+    for (a, b) in &near {
+        found += usize::from(mesh.geodesic_between(a, b).is_some());
+    }
+    let short_s = started.elapsed().as_secs_f64();
+    println!("short queries (<= 3.84 m straight line): {} in {:.3} s = {:.0} queries/s on one core ({} reachable)", near.len(), short_s, near.len() as f64 / short_s, found);
+    // Long queries: random pairs across the largest island.
+    let mut times = Vec::new();
+    let mut lengths = Vec::new();
+    for w in pool.chunks(2).take(pairs) {
+        if w.len() < 2 {
+            break;
+        }
+        let t = Instant::now();
+        let d = mesh.geodesic_between(&w[0], &w[1]);
+        times.push(t.elapsed().as_secs_f64() * 1e6);
+        if let Some(d) = d {
+            lengths.push(d);
+        }
+    }
+    println!("long queries (random pairs): median {:.1} µs, mean length {:.2} m over {} pairs", median(times), lengths.iter().sum::<f64>() / lengths.len().max(1) as f64, lengths.len());
+    drop(short);
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,45 @@
+//! Builders: every source of navigable space ends as a [`crate::NavMesh`].
+//!
+//! * [`floorplan`]: floor-plan polygons with holes per floor, inflated by an agent radius, stairs between floors.
+//! * [`occupancy`]: ROS map_server maps (YAML + PGM/PNG) and `nav_msgs/OccupancyGrid` values.
+//! * [`habitat`]: Habitat-Sim `.navmesh` files (MSET versions 1 and 2).
+//!
+//! Floor plans and occupancy grids share one raster pipeline ([`raster`]): a free-cell mask, free specks
+//! below a minimum area dropped, inflation by the agent radius (exact Euclidean distance transform), contour
+//! tracing along cell edges, simplification with an error of at most half a cell, and constrained Delaunay
+//! triangulation of each free region with its holes.
+
+pub mod floorplan;
+pub mod habitat;
+pub mod occupancy;
+pub mod raster;
+
+use std::path::Path;
+
+use crate::error::{Result, bad_file};
+use crate::mesh::NavMesh;
+
+/// What was loaded, for reports.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Source {
+    /// A map_server map, with what the raster pipeline did.
+    MapServer(raster::RasterReport),
+    /// A Habitat `.navmesh`.
+    Habitat(habitat::HabitatReport),
+}
+
+/// Loads MAP by its extension: a map_server `.yaml`/`.yml` (raster pipeline with `params`) or a Habitat
+/// `.navmesh`.
+pub fn load(path: &Path, params: &raster::RasterParams) -> Result<(NavMesh, Source)> {
+    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("yaml" | "yml") => {
+            let (mesh, report) = occupancy::build_from_yaml(path, params)?;
+            Ok((mesh, Source::MapServer(report)))
+        }
+        Some("navmesh") => {
+            let (mesh, report) = habitat::read(path)?;
+            Ok((mesh, Source::Habitat(report)))
+        }
+        _ => Err(bad_file(path, "expected a ROS map_server map (.yaml) or a Habitat navmesh (.navmesh)")),
+    }
+}

@@ -1,0 +1,137 @@
+//! A top-down PNG of a navmesh: navigable triangles coloured by island, optional nodes and edges.
+//! No fonts are needed.
+
+use std::path::Path;
+
+use nalgebra::Point3;
+
+use crate::error::{Error, Result};
+use crate::mesh::NavMesh;
+
+/// Extra things to draw over the mesh.
+#[derive(Debug, Clone, Default)]
+pub struct Overlay {
+    /// Points drawn as dots (e.g. topology nodes).
+    pub nodes: Vec<Point3<f64>>,
+    /// Segments drawn as lines (e.g. topology edges).
+    pub edges: Vec<(Point3<f64>, Point3<f64>)>,
+    /// Polylines drawn thick (e.g. a path).
+    pub paths: Vec<Vec<Point3<f64>>>,
+}
+
+const PALETTE: [[u8; 3]; 8] =
+    [[144, 190, 228], [170, 214, 160], [240, 200, 140], [206, 170, 220], [240, 160, 160], [160, 220, 214], [220, 220, 150], [200, 200, 200]];
+
+struct Canvas {
+    width: usize,
+    height: usize,
+    px: Vec<u8>,
+    min: [f64; 2],
+    scale: f64,
+}
+
+impl Canvas {
+    fn to_px(&self, p: &Point3<f64>) -> (f64, f64) {
+        ((p.x - self.min[0]) * self.scale, self.height as f64 - 1.0 - (p.y - self.min[1]) * self.scale)
+    }
+    fn put(&mut self, x: i64, y: i64, c: [u8; 3]) {
+        if x >= 0 && y >= 0 && (x as usize) < self.width && (y as usize) < self.height {
+            let i = 3 * (y as usize * self.width + x as usize);
+            self.px[i..i + 3].copy_from_slice(&c);
+        }
+    }
+    fn triangle(&mut self, a: (f64, f64), b: (f64, f64), c: (f64, f64), colour: [u8; 3]) {
+        let (x0, x1) = (a.0.min(b.0).min(c.0).floor() as i64, a.0.max(b.0).max(c.0).ceil() as i64);
+        let (y0, y1) = (a.1.min(b.1).min(c.1).floor() as i64, a.1.max(b.1).max(c.1).ceil() as i64);
+        let edge = |p: (f64, f64), q: (f64, f64), r: (f64, f64)| (q.0 - p.0) * (r.1 - p.1) - (q.1 - p.1) * (r.0 - p.0);
+        let area = edge(a, b, c);
+        if area.abs() < 1e-12 {
+            return;
+        }
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                let p = (x as f64 + 0.5, y as f64 + 0.5);
+                let (w0, w1, w2) = (edge(b, c, p) / area, edge(c, a, p) / area, edge(a, b, p) / area);
+                if w0 >= 0.0 && w1 >= 0.0 && w2 >= 0.0 {
+                    self.put(x, y, colour);
+                }
+            }
+        }
+    }
+    fn line(&mut self, a: (f64, f64), b: (f64, f64), colour: [u8; 3], thick: i64) {
+        let steps = (b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil().max(1.0) as usize;
+        for s in 0..=steps {
+            let t = s as f64 / steps as f64;
+            let (x, y) = ((a.0 + t * (b.0 - a.0)).round() as i64, (a.1 + t * (b.1 - a.1)).round() as i64);
+            for dy in -thick..=thick {
+                for dx in -thick..=thick {
+                    self.put(x + dx, y + dy, colour);
+                }
+            }
+        }
+    }
+    fn dot(&mut self, c: (f64, f64), r: i64, colour: [u8; 3]) {
+        for dy in -r..=r {
+            for dx in -r..=r {
+                if dx * dx + dy * dy <= r * r {
+                    self.put(c.0.round() as i64 + dx, c.1.round() as i64 + dy, colour);
+                }
+            }
+        }
+    }
+}
+
+/// Renders the mesh at `px_per_m` pixels per metre (all floors overlaid, upper floors on top).
+pub fn render_png(mesh: &NavMesh, overlay: &Overlay, px_per_m: f64, path: &Path) -> Result<(usize, usize)> {
+    let (lo, hi) = mesh.bounds();
+    let margin = 0.5;
+    let min = [lo.x - margin, lo.y - margin];
+    let (w, h) = (((hi.x - lo.x + 2.0 * margin) * px_per_m).ceil() as usize, ((hi.y - lo.y + 2.0 * margin) * px_per_m).ceil() as usize);
+    if w == 0 || h == 0 || w * h > 64_000_000 {
+        return Err(Error::BadInput(format!("a {w}x{h} picture is too large or empty; choose another --px-per-m")));
+    }
+    let mut canvas = Canvas { width: w, height: h, px: vec![255; 3 * w * h], min, scale: px_per_m };
+    for (li, layer) in mesh.layers().iter().enumerate() {
+        for (t, tri) in layer.triangles().iter().enumerate() {
+            let loc = crate::mesh::Location { layer: li, triangle: t as u32, point: Point3::origin() };
+            let colour = PALETTE[mesh.island_of(&loc) as usize % PALETTE.len()];
+            let v = |i: u32| {
+                let p = layer.vertices()[i as usize];
+                canvas.to_px(&Point3::new(p[0], p[1], p[2]))
+            };
+            let (a, b, c) = (v(tri[0]), v(tri[1]), v(tri[2]));
+            canvas.triangle(a, b, c, colour);
+        }
+    }
+    for (_, a, b) in mesh.boundary_edges() {
+        let (pa, pb) = (canvas.to_px(&a), canvas.to_px(&b));
+        canvas.line(pa, pb, [60, 60, 60], 0);
+    }
+    for (a, b) in &overlay.edges {
+        let (pa, pb) = (canvas.to_px(a), canvas.to_px(b));
+        canvas.line(pa, pb, [120, 120, 200], 0);
+    }
+    for path_points in &overlay.paths {
+        for w in path_points.windows(2) {
+            let (pa, pb) = (canvas.to_px(&w[0]), canvas.to_px(&w[1]));
+            canvas.line(pa, pb, [220, 30, 30], 1);
+        }
+    }
+    let r = (0.08 * px_per_m).round().max(1.0) as i64;
+    for n in &overlay.nodes {
+        let c = canvas.to_px(n);
+        canvas.dot(c, r, [20, 20, 120]);
+    }
+    let io = |source| Error::Io { path: path.to_path_buf(), source };
+    let tmp = path.with_extension("png.tmp");
+    {
+        let file = std::fs::File::create(&tmp).map_err(io)?;
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut writer = enc.write_header().map_err(|e| Error::BadInput(format!("png: {e}")))?;
+        writer.write_image_data(&canvas.px).map_err(|e| Error::BadInput(format!("png: {e}")))?;
+    }
+    std::fs::rename(&tmp, path).map_err(io)?;
+    Ok((w, h))
+}

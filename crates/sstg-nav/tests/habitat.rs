@@ -1,0 +1,147 @@
+//! Habitat `.navmesh` files: written here byte by byte following NAVIGATION.md §2, then read back.
+#![allow(clippy::unwrap_used)]
+
+use nalgebra::Point3;
+use sstg_nav::build::habitat;
+
+fn put_i32(out: &mut Vec<u8>, v: i32) {
+    out.extend_from_slice(&v.to_le_bytes());
+}
+
+fn put_f32(out: &mut Vec<u8>, v: f32) {
+    out.extend_from_slice(&v.to_le_bytes());
+}
+
+/// One Detour tile with the given Habitat-frame vertices and quads/triangles.
+fn tile(verts: &[[f32; 3]], polys: &[Vec<u16>]) -> Vec<u8> {
+    let mut t = Vec::new();
+    for v in [0x444E_4156, 7, 0, 0, 0, 0, polys.len() as i32, verts.len() as i32, 0, 0, 0, 0, 0, 0, 0] {
+        put_i32(&mut t, v);
+    }
+    for v in [1.5, 0.1, 0.2, 0.0, 0.0, 0.0, 10.0, 4.0, 10.0, 1.0] {
+        put_f32(&mut t, v);
+    }
+    assert_eq!(t.len(), 100);
+    for v in verts {
+        for c in v {
+            put_f32(&mut t, *c);
+        }
+    }
+    for p in polys {
+        put_i32(&mut t, 0); // firstLink
+        for k in 0..6 {
+            t.extend_from_slice(&p.get(k).copied().unwrap_or(0).to_le_bytes());
+        }
+        t.extend_from_slice(&[0u8; 12]); // neis
+        t.extend_from_slice(&1u16.to_le_bytes()); // flags: walkable
+        t.push(p.len() as u8);
+        t.push(0); // area 0, ground type
+    }
+    t
+}
+
+fn navmesh(version: i32, tiles: &[Vec<u8>]) -> Vec<u8> {
+    let mut out = Vec::new();
+    for v in [0x4D53_4554, version, tiles.len() as i32] {
+        put_i32(&mut out, v);
+    }
+    for v in [0.0f32, 0.0, 0.0, 10.0, 10.0] {
+        put_f32(&mut out, v);
+    }
+    put_i32(&mut out, 1);
+    put_i32(&mut out, 1024);
+    if version >= 2 {
+        for v in [0.05f32, 0.2, 1.5, 0.1, 0.2, 45.0, 20.0, 20.0, 12.0, 1.3, 6.0, 6.0, 1.0] {
+            put_f32(&mut out, v);
+        }
+        out.extend_from_slice(&[1, 1, 1, 0]);
+    }
+    for (i, t) in tiles.iter().enumerate() {
+        put_i32(&mut out, i as i32 + 1);
+        put_i32(&mut out, t.len() as i32);
+        out.extend_from_slice(t);
+    }
+    out
+}
+
+/// A floor at y = 0 (x 0–4), a ramp up to y = 3 (x 4–7) and a landing (x 7–9), all z 0–2, Habitat frame.
+fn ramp_tile() -> Vec<u8> {
+    let verts = [
+        [0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [4.0, 0.0, 2.0], [0.0, 0.0, 2.0],
+        [7.0, 3.0, 0.0], [7.0, 3.0, 2.0], [9.0, 3.0, 0.0], [9.0, 3.0, 2.0],
+    ];
+    tile(&verts, &[vec![0, 3, 2, 1], vec![1, 2, 5, 4], vec![4, 5, 7, 6]])
+}
+
+/// From Habitat (1, 0, 1) on the floor to (8, 3, 1) on the landing: 3 + √(3² + 3²) + 1 = 8.2426 m in 3-D,
+/// converted to the map frame as (−z, −x, y).
+#[test]
+fn reads_versions_1_and_2_and_measures_the_climb() {
+    for version in [1, 2] {
+        let bytes = navmesh(version, &[ramp_tile()]);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("scene.navmesh");
+        std::fs::write(&path, &bytes).unwrap();
+        let (mesh, report) = habitat::read(&path).unwrap();
+        assert_eq!((report.version, report.tiles, report.polygons), (version, 1, 3));
+        assert_eq!(report.agent_radius_m, (version == 2).then_some(0.1));
+        let a = Point3::new(-1.0, -1.0, 0.0);
+        let b = Point3::new(-1.0, -8.0, 3.0);
+        let d = mesh.geodesic(&a, &b).unwrap().unwrap();
+        assert!((d - (4.0 + 18f64.sqrt())).abs() < 1e-3, "v{version}: {d}");
+        assert!((mesh.area_m2() - 18.0).abs() < 1e-4);
+        // The ramp's middle is at half height.
+        let mid = mesh.locate(&Point3::new(-1.0, -5.5, 1.5)).unwrap();
+        assert!((mid.point.z - 1.5).abs() < 1e-4);
+    }
+}
+
+#[test]
+fn bad_files_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.navmesh");
+    let mut bytes = navmesh(2, &[ramp_tile()]);
+    bytes[0] = b'X';
+    std::fs::write(&path, &bytes).unwrap();
+    let msg = habitat::read(&path).unwrap_err().to_string();
+    assert!(msg.contains("bad.navmesh") && msg.contains("bad magic"), "{msg}");
+
+    // A tile whose dataSize does not match its sections.
+    let mut t = ramp_tile();
+    t.extend_from_slice(&[0; 8]);
+    std::fs::write(&path, navmesh(2, &[t])).unwrap();
+    let msg = habitat::read(&path).unwrap_err().to_string();
+    assert!(msg.contains("sections add up to") && msg.contains("dataSize"), "{msg}");
+
+    // Truncated in the middle of a tile.
+    let bytes = navmesh(1, &[ramp_tile()]);
+    std::fs::write(&path, &bytes[..bytes.len() - 40]).unwrap();
+    let msg = habitat::read(&path).unwrap_err().to_string();
+    assert!(msg.contains("runs past the end"), "{msg}");
+
+    // A version this reader does not know.
+    let mut bytes = navmesh(2, &[ramp_tile()]);
+    bytes[4] = 9;
+    std::fs::write(&path, &bytes).unwrap();
+    assert!(habitat::read(&path).unwrap_err().to_string().contains("MSET version 9"));
+}
+
+/// A floor above another in plan view (Habitat y 0 and 3, joined by a ramp at x 4–7): points are told apart
+/// by height, and going upstairs walks the ramp: 3 + √18 + 6 = 13.2426 m.
+#[test]
+fn overlapping_floors_are_told_apart_by_height() {
+    let verts = [
+        [0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [4.0, 0.0, 2.0], [0.0, 0.0, 2.0],
+        [7.0, 3.0, 0.0], [7.0, 3.0, 2.0], [0.0, 3.0, 2.0], [0.0, 3.0, 0.0],
+    ];
+    let t = tile(&verts, &[vec![0, 3, 2, 1], vec![1, 2, 5, 4], vec![4, 5, 6, 7]]);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("two_floors.navmesh");
+    std::fs::write(&path, navmesh(2, &[t])).unwrap();
+    let (mesh, _) = habitat::read(&path).unwrap();
+    let down = mesh.locate(&Point3::new(-1.0, -1.0, 0.2)).unwrap();
+    let up = mesh.locate(&Point3::new(-1.0, -1.0, 2.9)).unwrap();
+    assert!((down.point.z - 0.0).abs() < 1e-6 && (up.point.z - 3.0).abs() < 1e-6);
+    let d = mesh.geodesic_between(&down, &up).unwrap();
+    assert!((d - (9.0 + 18f64.sqrt())).abs() < 1e-3, "{d}");
+}
