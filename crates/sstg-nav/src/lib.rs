@@ -9,6 +9,7 @@
 //! * [`build`]: from floor-plan polygons, ROS map_server maps and occupancy grids, Habitat `.navmesh` files.
 //! * [`topology`]: the navigable pool, greedy farthest-point cover and edges (REFERENCE.md §1).
 //! * [`render`]: a top-down PNG of a mesh, its islands and a topology.
+//! * [`grid`]: a 16-connected grid Dijkstra, only to measure what exactness buys.
 //!
 //! Must not depend on: arrow, mcap, any table or stage crate.
 //!
@@ -31,6 +32,7 @@
 
 pub mod build;
 mod error;
+pub mod grid;
 pub mod mesh;
 pub mod render;
 pub mod topology;

@@ -199,14 +199,15 @@ impl Layer {
             })
             .collect();
         let engine = if has_heights {
-            let mut engine = polyanya::Mesh { layers: vec![engine_layer(floor, &kept_vertices, &kept, true)?], ..Default::default() };
+            let mut engine = polyanya::Mesh {
+                layers: vec![engine_layer(floor, &kept_vertices, &kept, true)?],
+                ..Default::default()
+            };
             engine.bake();
             engine
         } else {
-            let mut engine = engine_layer(floor, &kept_vertices, &kept, false).map(|layer| polyanya::Mesh {
-                layers: vec![layer],
-                ..Default::default()
-            })?;
+            let mut engine = engine_layer(floor, &kept_vertices, &kept, false)
+                .map(|layer| polyanya::Mesh { layers: vec![layer], ..Default::default() })?;
             // Merging triangles into convex polygons shrinks the search; only safe on flat layers.
             engine.merge_polygons();
             engine.bake();
@@ -260,12 +261,19 @@ impl Layer {
         let wa = cross(b, c, p) / area;
         let wb = cross(c, a, p) / area;
         let wc = 1.0 - wa - wb;
-        wa * self.vertices[tri[0] as usize][2] + wb * self.vertices[tri[1] as usize][2] + wc * self.vertices[tri[2] as usize][2]
+        wa * self.vertices[tri[0] as usize][2]
+            + wb * self.vertices[tri[1] as usize][2]
+            + wc * self.vertices[tri[2] as usize][2]
     }
 
     /// Triangles containing `p` in plan view, with the surface height there.
     fn locate(&self, p: [f64; 2]) -> Vec<(u32, f64)> {
-        self.grid.near(p[0], p[1], 0.0).into_iter().filter(|&t| self.contains(t, p)).map(|t| (t, self.height_in(t, p))).collect()
+        self.grid
+            .near(p[0], p[1], 0.0)
+            .into_iter()
+            .filter(|&t| self.contains(t, p))
+            .map(|t| (t, self.height_in(t, p)))
+            .collect()
     }
 
     /// The closest point of the layer to `p` within `radius` (plan view): (triangle, point, distance).
@@ -404,9 +412,10 @@ fn split_overlapping(input: LayerInput, first_layer: usize) -> (Vec<LayerInput>,
                 continue;
             }
             let cells = cells_of(&triangles[t]);
-            let overlaps = cells
-                .iter()
-                .any(|c| grid.get(c).is_some_and(|ts| ts.iter().any(|&o| triangles_overlap(xy(&triangles[o]), xy(&triangles[t])))));
+            let overlaps = cells.iter().any(|c| {
+                grid.get(c)
+                    .is_some_and(|ts| ts.iter().any(|&o| triangles_overlap(xy(&triangles[o]), xy(&triangles[t]))))
+            });
             if overlaps {
                 continue;
             }
@@ -548,9 +557,14 @@ impl NavMesh {
                 let Some(range) = parts_of.get(*layer) else {
                     return Err(Error::BadInput(format!("connector {ci} names layer {layer}, which does not exist")));
                 };
-                let found = range.clone().find(|&part| layers[part].locate([p.x, p.y]).iter().any(|(_, h)| (h - p.z).abs() <= DEFAULT_VERTICAL_TOLERANCE_M));
+                let found = range.clone().find(|&part| {
+                    layers[part].locate([p.x, p.y]).iter().any(|(_, h)| (h - p.z).abs() <= DEFAULT_VERTICAL_TOLERANCE_M)
+                });
                 *layer = found.ok_or_else(|| {
-                    Error::BadInput(format!("connector {ci} ({}) end ({:.3}, {:.3}, {:.3}) is not on layer {layer}", c.kind, p.x, p.y, p.z))
+                    Error::BadInput(format!(
+                        "connector {ci} ({}) end ({:.3}, {:.3}, {:.3}) is not on layer {layer}",
+                        c.kind, p.x, p.y, p.z
+                    ))
                 })?;
             }
         }
@@ -633,7 +647,10 @@ impl NavMesh {
         for c in &mesh.connectors {
             for (layer, p) in [(c.layer_a, c.a), (c.layer_b, c.b)] {
                 let loc = mesh.locate_in(layer, &mesh.layers[layer], &p).ok_or_else(|| {
-                    Error::BadInput(format!("connector end ({:.3}, {:.3}, {:.3}) is not on layer {layer}", p.x, p.y, p.z))
+                    Error::BadInput(format!(
+                        "connector end ({:.3}, {:.3}, {:.3}) is not on layer {layer}",
+                        p.x, p.y, p.z
+                    ))
                 })?;
                 nodes.push(loc);
             }
@@ -643,12 +660,13 @@ impl NavMesh {
         for i in 0..n {
             node_dist[i][i] = 0.0;
             for j in (i + 1)..n {
-                if nodes[i].layer == nodes[j].layer && mesh.island_of(&nodes[i]) == mesh.island_of(&nodes[j]) {
-                    if let Some(p) = mesh.layers[nodes[i].layer].path(&nodes[i], &nodes[j]) {
-                        let d = polyline_length(&p);
-                        node_dist[i][j] = d;
-                        node_dist[j][i] = d;
-                    }
+                if nodes[i].layer == nodes[j].layer
+                    && mesh.island_of(&nodes[i]) == mesh.island_of(&nodes[j])
+                    && let Some(p) = mesh.layers[nodes[i].layer].path(&nodes[i], &nodes[j])
+                {
+                    let d = polyline_length(&p);
+                    node_dist[i][j] = d;
+                    node_dist[j][i] = d;
                 }
             }
         }
@@ -802,7 +820,8 @@ impl NavMesh {
     /// The nearest target by geodesic, with its index: targets are tried in order of straight-line distance
     /// and the search stops once that lower bound exceeds the best geodesic found.
     pub fn nearest_geodesic(&self, a: &Location, targets: &[Location]) -> Option<(usize, f64)> {
-        let mut order: Vec<(f64, usize)> = targets.iter().enumerate().map(|(i, t)| ((t.point - a.point).norm(), i)).collect();
+        let mut order: Vec<(f64, usize)> =
+            targets.iter().enumerate().map(|(i, t)| ((t.point - a.point).norm(), i)).collect();
         order.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
         let mut best: Option<(usize, f64)> = None;
         for (euclid, i) in order {
@@ -845,7 +864,9 @@ impl NavMesh {
         let mut done = vec![false; n];
         dist[ia] = 0.0;
         for _ in 0..n {
-            let Some(u) = (0..n).filter(|&i| !done[i] && dist[i].is_finite()).min_by(|&x, &y| dist[x].total_cmp(&dist[y])) else {
+            let Some(u) =
+                (0..n).filter(|&i| !done[i] && dist[i].is_finite()).min_by(|&x, &y| dist[x].total_cmp(&dist[y]))
+            else {
                 break;
             };
             done[u] = true;
@@ -885,7 +906,8 @@ impl NavMesh {
         for w in hops.windows(2) {
             let (x, y) = (all[w[0]], all[w[1]]);
             let connector_hop = w[0] < m && w[1] < m && w[0] / 2 == w[1] / 2;
-            let same = x.layer == y.layer && !(connector_hop && self.connectors[w[0] / 2].length_m < self.node_dist[w[0]][w[1]]);
+            let same = x.layer == y.layer
+                && !(connector_hop && self.connectors[w[0] / 2].length_m < self.node_dist[w[0]][w[1]]);
             if same {
                 out.extend(self.layers[x.layer].path(x, y)?.into_iter().skip(1));
             } else {

@@ -19,8 +19,16 @@ pub struct Overlay {
     pub paths: Vec<Vec<Point3<f64>>>,
 }
 
-const PALETTE: [[u8; 3]; 8] =
-    [[144, 190, 228], [170, 214, 160], [240, 200, 140], [206, 170, 220], [240, 160, 160], [160, 220, 214], [220, 220, 150], [200, 200, 200]];
+const PALETTE: [[u8; 3]; 8] = [
+    [144, 190, 228],
+    [170, 214, 160],
+    [240, 200, 140],
+    [206, 170, 220],
+    [240, 160, 160],
+    [160, 220, 214],
+    [220, 220, 150],
+    [200, 200, 200],
+];
 
 struct Canvas {
     width: usize,
@@ -86,7 +94,10 @@ pub fn render_png(mesh: &NavMesh, overlay: &Overlay, px_per_m: f64, path: &Path)
     let (lo, hi) = mesh.bounds();
     let margin = 0.5;
     let min = [lo.x - margin, lo.y - margin];
-    let (w, h) = (((hi.x - lo.x + 2.0 * margin) * px_per_m).ceil() as usize, ((hi.y - lo.y + 2.0 * margin) * px_per_m).ceil() as usize);
+    let (w, h) = (
+        ((hi.x - lo.x + 2.0 * margin) * px_per_m).ceil() as usize,
+        ((hi.y - lo.y + 2.0 * margin) * px_per_m).ceil() as usize,
+    );
     if w == 0 || h == 0 || w * h > 64_000_000 {
         return Err(Error::BadInput(format!("a {w}x{h} picture is too large or empty; choose another --px-per-m")));
     }

@@ -131,7 +131,8 @@ pub fn build_edges(mesh: &NavMesh, nodes: &[Location], params: &TopologyParams) 
     let n = nodes.len();
     let mut candidates: Vec<(usize, usize)> = Vec::new();
     for i in 0..n {
-        let mut order: Vec<(f64, usize)> = (0..n).filter(|&j| j != i).map(|j| ((nodes[j].point - nodes[i].point).norm(), j)).collect();
+        let mut order: Vec<(f64, usize)> =
+            (0..n).filter(|&j| j != i).map(|j| ((nodes[j].point - nodes[i].point).norm(), j)).collect();
         order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         for &(d, j) in order.iter().take(params.neighbors) {
             if d > params.max_edge_m {
@@ -148,7 +149,12 @@ pub fn build_edges(mesh: &NavMesh, nodes: &[Location], params: &TopologyParams) 
     let mut edges = Vec::new();
     for &(i, j) in &candidates {
         if let Some(g) = mesh.geodesic_within(&nodes[i], &nodes[j], params.max_edge_geodesic_m) {
-            edges.push(Edge { source: i, target: j, euclidean_m: (nodes[j].point - nodes[i].point).norm(), geodesic_m: g });
+            edges.push(Edge {
+                source: i,
+                target: j,
+                euclidean_m: (nodes[j].point - nodes[i].point).norm(),
+                geodesic_m: g,
+            });
         }
     }
     (edges, candidates.len())

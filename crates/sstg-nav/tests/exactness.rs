@@ -29,7 +29,11 @@ fn assert_close(got: f64, want: f64, what: &str) {
 
 fn doorway_plan() -> FloorPlan {
     // Two rooms split by a 0.2 m wall at x = 4, a 1 m door at y in [2, 3].
-    FloorPlan::single(Floor { z_m: 0.0, outer: rect(0.0, 0.0, 8.2, 5.0), holes: vec![rect(4.0, 0.0, 4.2, 2.0), rect(4.0, 3.0, 4.2, 5.0)] })
+    FloorPlan::single(Floor {
+        z_m: 0.0,
+        outer: rect(0.0, 0.0, 8.2, 5.0),
+        holes: vec![rect(4.0, 0.0, 4.2, 2.0), rect(4.0, 3.0, 4.2, 5.0)],
+    })
 }
 
 fn u_wall_plan() -> FloorPlan {
@@ -43,7 +47,9 @@ fn u_wall_plan() -> FloorPlan {
 /// Straight line: √(8² + 4²) = 8.9443 m.
 #[test]
 fn straight_line() {
-    let mesh = FloorPlan::single(Floor { z_m: 0.0, outer: rect(0.0, 0.0, 10.0, 6.0), holes: vec![] }).build(&exact_params()).unwrap();
+    let mesh = FloorPlan::single(Floor { z_m: 0.0, outer: rect(0.0, 0.0, 10.0, 6.0), holes: vec![] })
+        .build(&exact_params())
+        .unwrap();
     assert_close(mesh.geodesic(&p(1.0, 1.0), &p(9.0, 5.0)).unwrap().unwrap(), 80f64.sqrt(), "straight");
 }
 
@@ -106,7 +112,8 @@ fn brute_force(mesh: &NavMesh, a: Point3<f64>, b: Point3<f64>) -> Option<f64> {
             }
         }
     }
-    let orient = |o: &Point3<f64>, s: &Point3<f64>, t: &Point3<f64>| (s.x - o.x) * (t.y - o.y) - (s.y - o.y) * (t.x - o.x);
+    let orient =
+        |o: &Point3<f64>, s: &Point3<f64>, t: &Point3<f64>| (s.x - o.x) * (t.y - o.y) - (s.y - o.y) * (t.x - o.x);
     let visible = |s: &Point3<f64>, t: &Point3<f64>| {
         for (_, u, v) in &boundary {
             let (d1, d2, d3, d4) = (orient(u, v, s), orient(u, v, t), orient(s, t, u), orient(s, t, v));
@@ -126,7 +133,7 @@ fn brute_force(mesh: &NavMesh, a: Point3<f64>, b: Point3<f64>) -> Option<f64> {
             }
         }
         cuts.sort_by(f64::total_cmp);
-        cuts.windows(2).all(|w| mesh.is_navigable(&(s + (t - s) * ((w[0] + w[1]) / 2.0))))
+        cuts.windows(2).all(|w| mesh.is_navigable(&(s + (t - s) * f64::midpoint(w[0], w[1]))))
     };
     let n = points.len();
     let mut dist = vec![f64::INFINITY; n];
@@ -164,7 +171,10 @@ fn random_pairs_match_a_brute_force_visibility_graph() {
             let ours = mesh.geodesic(&a, &b).unwrap().unwrap();
             let theirs = brute_force(&mesh, a, b).unwrap();
             assert!(ours >= (a - b).norm() - 1e-6, "{name}: shorter than the straight line");
-            assert!((ours - theirs).abs() <= 1e-3 * theirs.max(0.01), "{name}: {a} -> {b}: ours {ours}, brute force {theirs}");
+            assert!(
+                (ours - theirs).abs() <= 1e-3 * theirs.max(0.01),
+                "{name}: {a} -> {b}: ours {ours}, brute force {theirs}"
+            );
         }
     }
 }
@@ -180,65 +190,30 @@ fn willow_geodesics_against_a_16_connected_grid() {
     let (yaml, grid) = sstg_nav::build::occupancy::read_map(&willow()).unwrap();
     let params = RasterParams::default();
     let (mesh, _) = grid.build(yaml.free_thresh, &params, "willow").unwrap();
-    assert!(mesh.area_m2() > 500.0 && mesh.islands().len() >= 1);
+    assert!(mesh.area_m2() > 500.0 && !mesh.islands().is_empty());
     // The same free cells the mesh was built from, after specks and inflation.
     let mut mask = grid.free_mask(yaml.free_thresh);
-    let min_cells = (params.min_region_area_m2 / (mask.resolution_m * mask.resolution_m)).ceil() as usize;
-    sstg_nav::build::raster::drop_small_regions(&mut mask, min_cells);
-    sstg_nav::build::raster::inflate(&mut mask, params.agent_radius_m);
-    sstg_nav::build::raster::drop_small_regions(&mut mask, min_cells);
+    sstg_nav::build::raster::prepare(&mut mask, &params);
     let (w, h, res) = (mask.width as i64, mask.height as i64, mask.resolution_m);
     let free = |x: i64, y: i64| x >= 0 && y >= 0 && x < w && y < h && mask.free[(y * w + x) as usize];
-    let moves: Vec<(i64, i64)> = [(1, 0), (1, 1), (2, 1), (1, 2)]
-        .iter()
-        .flat_map(|&(a, b)| [(a, b), (-a, b), (a, -b), (-a, -b), (b, a), (-b, a), (b, -a), (-b, -a)])
-        .collect::<std::collections::BTreeSet<_>>()
-        .into_iter()
-        .collect();
-    let grid_dijkstra = |s: (i64, i64), t: (i64, i64)| -> Option<f64> {
-        let mut dist = vec![f64::INFINITY; (w * h) as usize];
-        let mut heap = BinaryHeap::new();
-        dist[(s.1 * w + s.0) as usize] = 0.0;
-        heap.push((std::cmp::Reverse(0u64), s));
-        while let Some((std::cmp::Reverse(dk), (x, y))) = heap.pop() {
-            let d = f64::from_bits(dk);
-            if (x, y) == t {
-                return Some(d * res);
-            }
-            if d > dist[(y * w + x) as usize] {
-                continue;
-            }
-            for &(dx, dy) in &moves {
-                let (nx, ny) = (x + dx, y + dy);
-                // No corner cutting: the cells the move passes through must be free.
-                let through_ok = match (dx.abs(), dy.abs()) {
-                    (1, 1) => free(x + dx, y) && free(x, y + dy),
-                    (2, 1) => free(x + dx.signum(), y) && free(x + dx.signum(), y + dy),
-                    (1, 2) => free(x, y + dy.signum()) && free(x + dx, y + dy.signum()),
-                    _ => true,
-                };
-                if free(nx, ny) && through_ok {
-                    let nd = d + ((dx * dx + dy * dy) as f64).sqrt();
-                    if nd < dist[(ny * w + nx) as usize] {
-                        dist[(ny * w + nx) as usize] = nd;
-                        heap.push((std::cmp::Reverse(nd.to_bits()), (nx, ny)));
-                    }
-                }
-            }
-        }
-        None
-    };
     let pts = mesh.sample(120, 3, true);
     let mut ratios = Vec::new();
     for pair in pts.chunks(2) {
-        let cell = |q: &Point3<f64>| (((q.x - mask.origin[0]) / res).floor() as i64, ((q.y - mask.origin[1]) / res).floor() as i64);
+        let cell = |q: &Point3<f64>| {
+            (((q.x - mask.origin[0]) / res).floor() as i64, ((q.y - mask.origin[1]) / res).floor() as i64)
+        };
         let (ca, cb) = (cell(&pair[0].point), cell(&pair[1].point));
         if !free(ca.0, ca.1) || !free(cb.0, cb.1) {
             continue;
         }
-        let centre = |c: (i64, i64)| Point3::new(mask.origin[0] + (c.0 as f64 + 0.5) * res, mask.origin[1] + (c.1 as f64 + 0.5) * res, 0.0);
+        let centre = |c: (i64, i64)| {
+            Point3::new(mask.origin[0] + (c.0 as f64 + 0.5) * res, mask.origin[1] + (c.1 as f64 + 0.5) * res, 0.0)
+        };
         let (a, b) = (centre(ca), centre(cb));
-        let (Some(exact), Some(g)) = (mesh.geodesic(&a, &b).ok().flatten(), grid_dijkstra(ca, cb)) else { continue };
+        let (Some(exact), Some(g)) = (mesh.geodesic(&a, &b).ok().flatten(), sstg_nav::grid::dijkstra16(&mask, ca, cb))
+        else {
+            continue;
+        };
         if exact < 2.0 {
             continue;
         }
@@ -261,9 +236,46 @@ fn willow_topology_covers_the_pool() {
         assert!(topo.nodes.iter().any(|n| (n.point - q.point).norm() <= 0.8 + 1e-12));
     }
     for e in &topo.edges {
-        assert!(e.source < e.target && e.euclidean_m <= 2.4 && e.geodesic_m <= 3.84 && e.geodesic_m >= e.euclidean_m - 1e-6);
+        assert!(
+            e.source < e.target && e.euclidean_m <= 2.4 && e.geodesic_m <= 3.84 && e.geodesic_m >= e.euclidean_m - 1e-6
+        );
     }
     // The asymmetric test never finds more edges than the symmetric one.
-    let asym = sstg_nav::topology::build_edges(&mesh, &topo.nodes, &sstg_nav::topology::TopologyParams { asymmetric_neighbors: true, ..params });
+    let asym = sstg_nav::topology::build_edges(
+        &mesh,
+        &topo.nodes,
+        &sstg_nav::topology::TopologyParams { asymmetric_neighbors: true, ..params },
+    );
     assert!(asym.0.len() <= topo.edges.len());
+}
+
+/// One-to-many, nearest-of-many with pruning, the bounded query, and snapping that prefers the same floor.
+#[test]
+fn many_nearest_bounded_and_snap_queries() {
+    let plan = FloorPlan {
+        floors: vec![
+            Floor { z_m: 0.0, outer: rect(0.0, 0.0, 10.0, 4.0), holes: vec![] },
+            Floor { z_m: 3.0, outer: rect(0.0, 0.0, 10.0, 4.0), holes: vec![] },
+        ],
+        stairs: vec![Stair { lower: 0, bottom: [8.0, 2.0], upper: 1, top: [5.0, 2.0] }],
+    };
+    let mesh = plan.build(&exact_params()).unwrap();
+    let a = Point3::new(1.0, 2.0, 0.0);
+    let targets = [Point3::new(4.0, 2.0, 0.0), Point3::new(1.0, 2.0, 3.0), Point3::new(9.0, 2.0, 0.0)];
+    let d = mesh.geodesics_from(&a, &targets).unwrap();
+    assert!((d[0].unwrap() - 3.0).abs() < 1e-4 && (d[2].unwrap() - 8.0).abs() < 1e-4);
+    assert!((d[1].unwrap() - (7.0 + 18f64.sqrt() + 4.0)).abs() < 1e-3);
+    // The target straight above is nearest by Euclid but farthest by geodesic.
+    let la = mesh.locate(&a).unwrap();
+    let locs: Vec<_> = targets.iter().map(|t| mesh.locate(t).unwrap()).collect();
+    let (i, best) = mesh.nearest_geodesic(&la, &locs).unwrap();
+    assert_eq!(i, 0);
+    assert!((best - 3.0).abs() < 1e-4);
+    assert_eq!(mesh.geodesic_within(&la, &locs[0], 2.5), None);
+    assert!(mesh.geodesic_within(&la, &locs[0], 3.5).is_some());
+    assert_eq!(mesh.geodesic_within(&la, &locs[1], 3.84), None, "3 m above but 15 m away");
+    // Off the edge of the upper floor at z 2.9: snaps onto the upper floor, not the ground.
+    let s = mesh.snap(&Point3::new(5.0, 4.3, 2.9), 0.5).unwrap();
+    assert_eq!((s.layer, s.point.z), (1, 3.0));
+    assert!(matches!(mesh.geodesics_from(&a, &[Point3::new(20.0, 2.0, 0.0)]), Err(sstg_nav::Error::OffMesh { .. })));
 }

@@ -1,5 +1,6 @@
 //! `sstg map`: build and query navigable space.
 
+use std::fmt::Write as _;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -15,7 +16,7 @@ use sstg_nav::topology::{TopologyParams, build_topology};
 
 #[derive(Debug, Args)]
 pub struct MeshArgs {
-    /// A ROS map_server YAML (with its PGM/PNG) or a Habitat .navmesh.
+    /// A ROS map_server YAML (with its PGM/PNG), a Habitat .navmesh, or builtin:apartment / builtin:apartment2.
     map: PathBuf,
     /// Agent radius for occupancy maps: free space closer than this to an obstacle is removed, metres.
     #[arg(long, default_value_t = RasterParams::default().agent_radius_m)]
@@ -27,9 +28,14 @@ pub struct MeshArgs {
 
 impl MeshArgs {
     fn load(&self) -> Result<(NavMesh, Source, f64)> {
-        let params = RasterParams { agent_radius_m: self.agent_radius, min_region_area_m2: self.min_region_area, ..Default::default() };
+        let params = RasterParams {
+            agent_radius_m: self.agent_radius,
+            min_region_area_m2: self.min_region_area,
+            ..Default::default()
+        };
         let started = Instant::now();
-        let (mesh, source) = load(&self.map, &params).with_context(|| format!("building a navmesh from {}", self.map.display()))?;
+        let (mesh, source) =
+            load(&self.map, &params).with_context(|| format!("building a navmesh from {}", self.map.display()))?;
         Ok((mesh, source, started.elapsed().as_secs_f64()))
     }
 }
@@ -110,6 +116,9 @@ pub enum MapCommand {
         /// Random pairs per measurement.
         #[arg(long, default_value_t = 1000)]
         pairs: usize,
+        /// Also compare with a 16-connected grid Dijkstra on the same free cells (map_server maps only).
+        #[arg(long)]
+        grid: bool,
     },
 }
 
@@ -129,7 +138,12 @@ pub fn run(cmd: &MapCommand) -> Result<ExitCode> {
         }
         MapCommand::Topology { mesh: args, out, scene, seed, cover_radius, asymmetric } => {
             let (mesh, _, _) = args.load()?;
-            let params = TopologyParams { seed: *seed, cover_radius_m: *cover_radius, asymmetric_neighbors: *asymmetric, ..Default::default() };
+            let params = TopologyParams {
+                seed: *seed,
+                cover_radius_m: *cover_radius,
+                asymmetric_neighbors: *asymmetric,
+                ..Default::default()
+            };
             let started = Instant::now();
             let topo = build_topology(&mesh, &params);
             let secs = started.elapsed().as_secs_f64();
@@ -153,13 +167,14 @@ pub fn run(cmd: &MapCommand) -> Result<ExitCode> {
             if *topology {
                 let topo = build_topology(&mesh, &TopologyParams::default());
                 overlay.nodes = topo.nodes.iter().map(|n| n.point).collect();
-                overlay.edges = topo.edges.iter().map(|e| (topo.nodes[e.source].point, topo.nodes[e.target].point)).collect();
+                overlay.edges =
+                    topo.edges.iter().map(|e| (topo.nodes[e.source].point, topo.nodes[e.target].point)).collect();
             }
             let (w, h) = sstg_nav::render::render_png(&mesh, &overlay, *px_per_m, out)?;
             println!("wrote {} ({w}x{h} px)", out.display());
             Ok(ExitCode::SUCCESS)
         }
-        MapCommand::Bench { mesh, pairs } => bench(mesh, *pairs),
+        MapCommand::Bench { mesh, pairs, grid } => bench(mesh, *pairs, *grid),
     }
 }
 
@@ -180,11 +195,21 @@ fn info(args: &MeshArgs) -> Result<ExitCode> {
             "source: Habitat navmesh, MSET v{}, {} tiles, {} polygons ({} off-mesh skipped), agent radius {:?}",
             r.version, r.tiles, r.polygons, r.off_mesh_skipped, r.agent_radius_m
         ),
+        Source::FloorPlan { floors, stairs } => {
+            println!("source: floor plan, {floors} floors, {stairs} stairs, agent radius {} m", args.agent_radius);
+        }
     }
     let (lo, hi) = mesh.bounds();
     println!("floors: {}", mesh.layers().len());
     for (i, l) in mesh.layers().iter().enumerate() {
-        println!("  layer {i}: floor {} at z {:.2} m, {} triangles, {} search polygons, {:.2} m²", l.floor, l.z_m, l.triangles().len(), l.polygon_count(), l.area_m2());
+        println!(
+            "  layer {i}: floor {} at z {:.2} m, {} triangles, {} search polygons, {:.2} m²",
+            l.floor,
+            l.z_m,
+            l.triangles().len(),
+            l.polygon_count(),
+            l.area_m2()
+        );
     }
     println!("connectors: {}", mesh.connectors().len());
     println!("bounds: ({:.2}, {:.2}, {:.2}) to ({:.2}, {:.2}, {:.2}) m", lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
@@ -200,12 +225,18 @@ fn geodesic(args: &MeshArgs, pairs: &Path, out: Option<&Path>, snap: Option<f64>
     let (mesh, _, _) = args.load()?;
     let text = std::fs::read_to_string(pairs).with_context(|| format!("reading {}", pairs.display()))?;
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-    let Some((_, header)) = lines.next() else { bail!("{} is empty; expected a header ax,ay,az,bx,by,bz", pairs.display()) };
+    let Some((_, header)) = lines.next() else {
+        bail!("{} is empty; expected a header ax,ay,az,bx,by,bz", pairs.display())
+    };
     let names: Vec<&str> = header.split(',').map(str::trim).collect();
     let col = |n: &str| names.iter().position(|c| *c == n);
     let cols: Vec<usize> = ["ax", "ay", "az", "bx", "by", "bz"]
         .iter()
-        .map(|n| col(n).with_context(|| format!("{}: header has no column {n:?} (expected ax,ay,az,bx,by,bz)", pairs.display())))
+        .map(|n| {
+            col(n).with_context(|| {
+                format!("{}: header has no column {n:?} (expected ax,ay,az,bx,by,bz)", pairs.display())
+            })
+        })
         .collect::<Result<_>>()?;
     let mut output = String::from("ax,ay,az,bx,by,bz,geodesic_m\n");
     for (n, line) in lines {
@@ -214,7 +245,9 @@ fn geodesic(args: &MeshArgs, pairs: &Path, out: Option<&Path>, snap: Option<f64>
             .iter()
             .map(|&c| {
                 let field = fields.get(c).copied().unwrap_or("");
-                field.parse::<f64>().with_context(|| format!("{} line {}: {field:?} is not a number", pairs.display(), n + 1))
+                field
+                    .parse::<f64>()
+                    .with_context(|| format!("{} line {}: {field:?} is not a number", pairs.display(), n + 1))
             })
             .collect::<Result<_>>()?;
         let (a, b) = (Point3::new(v[0], v[1], v[2]), Point3::new(v[3], v[4], v[5]));
@@ -237,7 +270,7 @@ fn geodesic(args: &MeshArgs, pairs: &Path, out: Option<&Path>, snap: Option<f64>
         };
         let (la, lb) = (place(&a, "a")?, place(&b, "b")?);
         let d = mesh.geodesic_between(&la, &lb).map(|d| format!("{d:.6}")).unwrap_or_default();
-        output.push_str(&format!("{},{},{},{},{},{},{d}\n", v[0], v[1], v[2], v[3], v[4], v[5]));
+        let _ = writeln!(output, "{},{},{},{},{},{},{d}", v[0], v[1], v[2], v[3], v[4], v[5]);
     }
     match out {
         Some(path) => {
@@ -250,7 +283,12 @@ fn geodesic(args: &MeshArgs, pairs: &Path, out: Option<&Path>, snap: Option<f64>
     Ok(ExitCode::SUCCESS)
 }
 
-fn write_topology(out: &Path, scene_id: &str, topo: &sstg_nav::topology::Topology, params: &TopologyParams) -> Result<()> {
+fn write_topology(
+    out: &Path,
+    scene_id: &str,
+    topo: &sstg_nav::topology::Topology,
+    params: &TopologyParams,
+) -> Result<()> {
     use sstg_tables::edges::EdgeRow;
     use sstg_tables::nodes::NodeRow;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
@@ -291,9 +329,14 @@ fn median(mut v: Vec<f64>) -> f64 {
     if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
 }
 
-fn bench(args: &MeshArgs, pairs: usize) -> Result<ExitCode> {
+fn bench(args: &MeshArgs, pairs: usize, grid: bool) -> Result<ExitCode> {
     let (mesh, _, build_s) = args.load()?;
-    println!("build: {build_s:.3} s, {} triangles, {:.1} m², {} islands", mesh.layers().iter().map(|l| l.triangles().len()).sum::<usize>(), mesh.area_m2(), mesh.islands().len());
+    println!(
+        "build: {build_s:.3} s, {} triangles, {:.1} m², {} islands",
+        mesh.layers().iter().map(|l| l.triangles().len()).sum::<usize>(),
+        mesh.area_m2(),
+        mesh.islands().len()
+    );
     let pool = mesh.sample(20 * pairs.max(1), 1, true);
     // Short queries: pairs within 3.84 m, as topology edges and fusion tests make.
     let mut short = Vec::new();
@@ -316,7 +359,13 @@ fn bench(args: &MeshArgs, pairs: usize) -> Result<ExitCode> {
         found += usize::from(mesh.geodesic_between(a, b).is_some());
     }
     let short_s = started.elapsed().as_secs_f64();
-    println!("short queries (<= 3.84 m straight line): {} in {:.3} s = {:.0} queries/s on one core ({} reachable)", near.len(), short_s, near.len() as f64 / short_s, found);
+    println!(
+        "short queries (<= 3.84 m straight line): {} in {:.3} s = {:.0} queries/s on one core ({} reachable)",
+        near.len(),
+        short_s,
+        near.len() as f64 / short_s,
+        found
+    );
     // Long queries: random pairs across the largest island.
     let mut times = Vec::new();
     let mut lengths = Vec::new();
@@ -331,7 +380,64 @@ fn bench(args: &MeshArgs, pairs: usize) -> Result<ExitCode> {
             lengths.push(d);
         }
     }
-    println!("long queries (random pairs): median {:.1} µs, mean length {:.2} m over {} pairs", median(times), lengths.iter().sum::<f64>() / lengths.len().max(1) as f64, lengths.len());
+    println!(
+        "long queries (random pairs): median {:.1} µs, mean length {:.2} m over {} pairs",
+        median(times),
+        lengths.iter().sum::<f64>() / lengths.len().max(1) as f64,
+        lengths.len()
+    );
     drop(short);
+    if grid {
+        grid_comparison(args, &mesh, pairs)?;
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Exact geodesics against a 16-connected grid Dijkstra between the same free-cell centres.
+fn grid_comparison(args: &MeshArgs, mesh: &NavMesh, pairs: usize) -> Result<()> {
+    let (yaml, grid) =
+        sstg_nav::build::occupancy::read_map(&args.map).context("--grid needs a map_server .yaml map")?;
+    let params = RasterParams {
+        agent_radius_m: args.agent_radius,
+        min_region_area_m2: args.min_region_area,
+        ..Default::default()
+    };
+    let mut mask = grid.free_mask(yaml.free_thresh);
+    sstg_nav::build::raster::prepare(&mut mask, &params);
+    let res = mask.resolution_m;
+    let cell = |q: &Point3<f64>| {
+        (((q.x - mask.origin[0]) / res).floor() as i64, ((q.y - mask.origin[1]) / res).floor() as i64)
+    };
+    let centre = |c: (i64, i64)| {
+        Point3::new(mask.origin[0] + (c.0 as f64 + 0.5) * res, mask.origin[1] + (c.1 as f64 + 0.5) * res, 0.0)
+    };
+    let pts = mesh.sample(4 * pairs, 5, true);
+    let mut excess = Vec::new();
+    let started = Instant::now();
+    for w in pts.chunks(2) {
+        if excess.len() >= pairs {
+            break;
+        }
+        let (ca, cb) = (cell(&w[0].point), cell(&w[1].point));
+        let (a, b) = (centre(ca), centre(cb));
+        let (Some(la), Some(lb)) = (mesh.locate(&a), mesh.locate(&b)) else { continue };
+        let (Some(exact), Some(g)) = (mesh.geodesic_between(&la, &lb), sstg_nav::grid::dijkstra16(&mask, ca, cb))
+        else {
+            continue;
+        };
+        if exact >= 2.0 {
+            excess.push(100.0 * (g / exact - 1.0));
+        }
+    }
+    let n = excess.len().max(1) as f64;
+    let mean = excess.iter().sum::<f64>() / n;
+    let max = excess.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let min = excess.iter().copied().fold(f64::INFINITY, f64::min);
+    println!(
+        "16-connected grid vs exact over {} pairs (>= 2 m, same cell centres): mean {mean:+.2} %, median {:+.2} %, min {min:+.2} %, max {max:+.2} % ({:.1} s)",
+        excess.len(),
+        median(excess.clone()),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
 }

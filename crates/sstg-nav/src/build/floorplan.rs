@@ -154,3 +154,51 @@ impl FloorPlan {
         NavMesh::new(layers, connectors)
     }
 }
+
+/// A fixed 16 × 12 m apartment: six rooms on a hallway, 0.1 m walls, 0.9 m doors, furniture footprints, and
+/// (with `two_floors`) a 6 × 4 m loft at 3 m reached by a straight stair. A test and benchmark fixture
+/// (`sstg map info builtin:apartment`); the procedural houses of the embedded world are more varied.
+pub fn example_apartment(two_floors: bool) -> FloorPlan {
+    let r = |x0: f64, y0: f64, x1: f64, y1: f64| vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1]];
+    let mut holes = Vec::new();
+    // Hallway y in [5, 7] along x; rooms below (y < 5) and above (y > 7).
+    // Horizontal walls at y = 5 and y = 7 with a door (0.9 m) into each room.
+    for (y, doors) in [(4.95, [1.5, 6.5, 12.0]), (6.95, [2.0, 8.0, 13.0])] {
+        let mut x = 0.0;
+        for d in doors {
+            holes.push(r(x, y, d, y + 0.1));
+            x = d + 0.9;
+        }
+        holes.push(r(x, y, 16.0, y + 0.1));
+    }
+    // Vertical walls between rooms.
+    for x in [5.0, 11.0] {
+        holes.push(r(x - 0.05, 0.0, x + 0.05, 4.95));
+    }
+    for x in [6.0, 11.5] {
+        holes.push(r(x - 0.05, 7.05, x + 0.05, 12.0));
+    }
+    // Furniture: a bed, a sofa, a table, a desk, a wardrobe, a bathtub, a kitchen counter.
+    for f in [
+        r(1.0, 1.0, 3.0, 3.2),
+        r(6.0, 0.3, 8.4, 1.2),
+        r(7.5, 2.5, 9.0, 3.5),
+        r(12.0, 0.2, 13.4, 0.8),
+        r(14.5, 2.0, 15.8, 4.5),
+        r(0.2, 10.5, 2.0, 11.8),
+        r(7.0, 11.2, 11.0, 11.8),
+        r(13.0, 9.0, 14.2, 10.2),
+    ] {
+        holes.push(f);
+    }
+    let ground = Floor { z_m: 0.0, outer: r(0.0, 0.0, 16.0, 12.0), holes };
+    if !two_floors {
+        return FloorPlan::single(ground);
+    }
+    let loft = Floor { z_m: 3.0, outer: r(0.0, 7.05, 6.0, 12.0), holes: vec![r(2.5, 9.5, 4.0, 11.0)] };
+    // The stair runs up the hallway's west end: from (4.5, 6.0) on the ground to (1.0, 8.0) on the loft.
+    FloorPlan {
+        floors: vec![ground, loft],
+        stairs: vec![Stair { lower: 0, bottom: [4.5, 6.0], upper: 1, top: [1.0, 8.0] }],
+    }
+}

@@ -47,10 +47,9 @@ struct Reader<'a> {
 
 impl Reader<'_> {
     fn i32(&self, at: usize) -> Result<i32> {
-        self.bytes
-            .get(at..at + 4)
-            .map(|b| i32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-            .ok_or_else(|| bad_file(self.path, format!("truncated: needs 4 bytes at offset {at}, file has {}", self.bytes.len())))
+        self.bytes.get(at..at + 4).map(|b| i32::from_le_bytes([b[0], b[1], b[2], b[3]])).ok_or_else(|| {
+            bad_file(self.path, format!("truncated: needs 4 bytes at offset {at}, file has {}", self.bytes.len()))
+        })
     }
     fn f32(&self, at: usize) -> Result<f32> {
         Ok(f32::from_bits(self.i32(at)? as u32))
@@ -71,7 +70,10 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<(LayerInput, HabitatReport)> {
     let r = Reader { path, bytes };
     let magic = r.i32(0)?;
     if magic != MSET {
-        return Err(bad_file(path, format!("bad magic 0x{magic:08x}: expected 'MSET' (0x{MSET:08x}), a Habitat/Recast navmesh set")));
+        return Err(bad_file(
+            path,
+            format!("bad magic 0x{magic:08x}: expected 'MSET' (0x{MSET:08x}), a Habitat/Recast navmesh set"),
+        ));
     }
     let version = r.i32(4)?;
     if !(1..=2).contains(&version) {
@@ -97,7 +99,10 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<(LayerInput, HabitatReport)> {
             break;
         }
         if data_size < 0 || at + data_size as usize > bytes.len() {
-            return Err(bad_file(path, format!("tile {tile}: data size {data_size} runs past the end of the file ({} bytes)", bytes.len())));
+            return Err(bad_file(
+                path,
+                format!("tile {tile}: data size {data_size} runs past the end of the file ({} bytes)", bytes.len()),
+            ));
         }
         let t = at;
         let tile_magic = r.i32(t)?;
@@ -106,11 +111,15 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<(LayerInput, HabitatReport)> {
         }
         let tile_version = r.i32(t + 4)?;
         if tile_version != DETOUR_VERSION {
-            return Err(bad_file(path, format!("tile {tile}: Detour version {tile_version}, expected {DETOUR_VERSION}")));
+            return Err(bad_file(
+                path,
+                format!("tile {tile}: Detour version {tile_version}, expected {DETOUR_VERSION}"),
+            ));
         }
         let count = |k: usize| -> Result<usize> {
             let v = r.i32(t + 4 * k)?;
-            usize::try_from(v).map_err(|_| bad_file(path, format!("tile {tile}: negative count {v} in header field {k}")))
+            usize::try_from(v)
+                .map_err(|_| bad_file(path, format!("tile {tile}: negative count {v} in header field {k}")))
         };
         let (polys, verts, links, detail_meshes, detail_verts, detail_tris, bv_nodes, off_mesh) =
             (count(6)?, count(7)?, count(8)?, count(9)?, count(10)?, count(11)?, count(12)?, count(13)?);
@@ -151,7 +160,10 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<(LayerInput, HabitatReport)> {
                 continue;
             }
             if !(3..=6).contains(&vert_count) {
-                return Err(bad_file(path, format!("tile {tile}: polygon {i} has {vert_count} vertices, expected 3 to 6")));
+                return Err(bad_file(
+                    path,
+                    format!("tile {tile}: polygon {i} has {vert_count} vertices, expected 3 to 6"),
+                ));
             }
             let mut idx = Vec::with_capacity(vert_count);
             for k in 0..vert_count {

@@ -26,11 +26,34 @@ pub enum Source {
     MapServer(raster::RasterReport),
     /// A Habitat `.navmesh`.
     Habitat(habitat::HabitatReport),
+    /// A floor plan.
+    FloorPlan {
+        /// Floors.
+        floors: usize,
+        /// Stairs.
+        stairs: usize,
+    },
 }
 
 /// Loads MAP by its extension: a map_server `.yaml`/`.yml` (raster pipeline with `params`) or a Habitat
-/// `.navmesh`.
+/// `.navmesh`; `builtin:apartment` and `builtin:apartment2` name the example floor plans (one or two floors).
 pub fn load(path: &Path, params: &raster::RasterParams) -> Result<(NavMesh, Source)> {
+    let name = path.to_string_lossy();
+    if let Some(builtin) = name.strip_prefix("builtin:") {
+        let two_floors = match builtin {
+            "apartment" => false,
+            "apartment2" => true,
+            other => {
+                return Err(bad_file(
+                    path,
+                    format!("unknown builtin {other:?}; builtin:apartment and builtin:apartment2 exist"),
+                ));
+            }
+        };
+        let plan = floorplan::example_apartment(two_floors);
+        let fp = floorplan::FloorPlanParams { raster: *params, ..Default::default() };
+        return Ok((plan.build(&fp)?, Source::FloorPlan { floors: plan.floors.len(), stairs: plan.stairs.len() }));
+    }
     match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
         Some("yaml" | "yml") => {
             let (mesh, report) = occupancy::build_from_yaml(path, params)?;

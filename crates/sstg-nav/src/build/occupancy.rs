@@ -79,7 +79,12 @@ impl OccupancyGrid {
 }
 
 fn parse_scalar<T: std::str::FromStr>(path: &Path, key: &str, value: &str) -> Result<T> {
-    value.trim().trim_matches('"').trim_matches('\'').parse().map_err(|_| bad_file(path, format!("{key}: cannot read {value:?}")))
+    value
+        .trim()
+        .trim_matches('"')
+        .trim_matches('\'')
+        .parse()
+        .map_err(|_| bad_file(path, format!("{key}: cannot read {value:?}")))
 }
 
 /// Reads a map_server YAML file.
@@ -108,10 +113,14 @@ pub fn read_yaml(path: &Path) -> Result<MapYaml> {
                 }
                 origin = Some([parts[0], parts[1], parts[2]]);
             }
-            "negate" => negate = parse_scalar::<i64>(path, key, value).or_else(|_| parse_scalar::<bool>(path, key, value).map(i64::from))? != 0,
+            "negate" => {
+                negate = parse_scalar::<i64>(path, key, value)
+                    .or_else(|_| parse_scalar::<bool>(path, key, value).map(i64::from))?
+                    != 0;
+            }
             "occupied_thresh" => occupied = parse_scalar(path, key, value)?,
             "free_thresh" => free = parse_scalar(path, key, value)?,
-            "mode" => mode = value.trim_matches('"').to_owned(),
+            "mode" => value.trim_matches('"').clone_into(&mut mode),
             _ => {} // map_server ignores unknown keys too
         }
     }
@@ -125,10 +134,21 @@ pub fn read_yaml(path: &Path) -> Result<MapYaml> {
         return Err(bad_file(path, format!("mode {mode:?}: expected trinary, scale or raw")));
     }
     if !(0.0..=1.0).contains(&free) || !(0.0..=1.0).contains(&occupied) || free > occupied {
-        return Err(bad_file(path, format!("thresholds must satisfy 0 <= free_thresh ({free}) <= occupied_thresh ({occupied}) <= 1")));
+        return Err(bad_file(
+            path,
+            format!("thresholds must satisfy 0 <= free_thresh ({free}) <= occupied_thresh ({occupied}) <= 1"),
+        ));
     }
     let dir = path.parent().unwrap_or_else(|| Path::new("."));
-    Ok(MapYaml { image: dir.join(image), resolution_m, origin, negate, occupied_thresh: occupied, free_thresh: free, mode })
+    Ok(MapYaml {
+        image: dir.join(image),
+        resolution_m,
+        origin,
+        negate,
+        occupied_thresh: occupied,
+        free_thresh: free,
+        mode,
+    })
 }
 
 /// A greyscale image: width, height, shades 0–255 (row 0 at the top).
@@ -176,7 +196,9 @@ fn read_pgm(path: &Path, bytes: &[u8]) -> Result<GreyImage> {
             return Err(bad_file(path, "PGM header is truncated or malformed (expected width, height, maxval)"));
         }
         let text = std::str::from_utf8(&bytes[start..i]).unwrap_or("0");
-        fields.push(text.parse::<usize>().map_err(|_| bad_file(path, format!("PGM header value {text:?} is not a number")))?);
+        fields.push(
+            text.parse::<usize>().map_err(|_| bad_file(path, format!("PGM header value {text:?} is not a number")))?,
+        );
     }
     let (width, height, maxval) = (fields[0], fields[1], fields[2]);
     if width == 0 || height == 0 || maxval == 0 || maxval > 65535 {
@@ -189,7 +211,10 @@ fn read_pgm(path: &Path, bytes: &[u8]) -> Result<GreyImage> {
         let per = if maxval > 255 { 2 } else { 1 };
         let data = bytes.get(i..).unwrap_or_default();
         if data.len() < n * per {
-            return Err(bad_file(path, format!("PGM data is truncated: {width}x{height} needs {} bytes, found {}", n * per, data.len())));
+            return Err(bad_file(
+                path,
+                format!("PGM data is truncated: {width}x{height} needs {} bytes, found {}", n * per, data.len()),
+            ));
         }
         if per == 1 {
             data[..n].iter().map(|&v| scale(usize::from(v))).collect()
@@ -204,7 +229,10 @@ fn read_pgm(path: &Path, bytes: &[u8]) -> Result<GreyImage> {
             .map(|t| t.parse().map_err(|_| bad_file(path, format!("P2 PGM value {t:?} is not a number"))))
             .collect::<Result<_>>()?;
         if values.len() < n {
-            return Err(bad_file(path, format!("PGM data is truncated: {width}x{height} needs {n} values, found {}", values.len())));
+            return Err(bad_file(
+                path,
+                format!("PGM data is truncated: {width}x{height} needs {n} values, found {}", values.len()),
+            ));
         }
         values.into_iter().map(scale).collect()
     };
@@ -252,7 +280,13 @@ pub fn read_map(yaml_path: &Path) -> Result<(MapYaml, OccupancyGrid)> {
             data[(image.height - 1 - row) * image.width + x] = value;
         }
     }
-    let grid = OccupancyGrid { width: image.width, height: image.height, resolution_m: yaml.resolution_m, origin: yaml.origin, data };
+    let grid = OccupancyGrid {
+        width: image.width,
+        height: image.height,
+        resolution_m: yaml.resolution_m,
+        origin: yaml.origin,
+        data,
+    };
     Ok((yaml, grid))
 }
 
@@ -294,9 +328,15 @@ mod tests {
         // Image row 0 (top) is grid row 19: the wall is at grid rows 10..20.
         assert_eq!(grid.data[19 * 40 + 20], 100);
         assert_eq!(grid.data[40 + 20], 0);
-        let (mesh, _) = grid.build(meta.free_thresh, &RasterParams { agent_radius_m: 0.0, ..Default::default() }, "m").unwrap();
+        let (mesh, _) =
+            grid.build(meta.free_thresh, &RasterParams { agent_radius_m: 0.0, ..Default::default() }, "m").unwrap();
         let (lo, hi) = mesh.bounds();
-        assert!((lo.x - 1.0).abs() < 1e-9 && (lo.y - 2.0).abs() < 1e-9 && (hi.x - 3.0).abs() < 1e-9 && (hi.y - 3.0).abs() < 1e-9);
+        assert!(
+            (lo.x - 1.0).abs() < 1e-9
+                && (lo.y - 2.0).abs() < 1e-9
+                && (hi.x - 3.0).abs() < 1e-9
+                && (hi.y - 3.0).abs() < 1e-9
+        );
         // The wall is near the top: (2.02, 2.9) is in it, (2.02, 2.1) is free.
         assert!(!mesh.is_navigable(&nalgebra::Point3::new(2.02, 2.9, 0.0)));
         assert!(mesh.is_navigable(&nalgebra::Point3::new(2.02, 2.1, 0.0)));
@@ -305,10 +345,19 @@ mod tests {
     /// origin yaw rotates the grid about its origin: with yaw 90° the map's +x runs along the grid's columns.
     #[test]
     fn origin_yaw_rotates_the_grid() {
-        let grid = OccupancyGrid { width: 20, height: 10, resolution_m: 0.1, origin: [0.0, 0.0, std::f64::consts::FRAC_PI_2], data: vec![0; 200] };
+        let grid = OccupancyGrid {
+            width: 20,
+            height: 10,
+            resolution_m: 0.1,
+            origin: [0.0, 0.0, std::f64::consts::FRAC_PI_2],
+            data: vec![0; 200],
+        };
         let (mesh, _) = grid.build(0.196, &RasterParams { agent_radius_m: 0.0, ..Default::default() }, "g").unwrap();
         let (lo, hi) = mesh.bounds();
-        assert!((lo.x + 1.0).abs() < 1e-9 && (hi.x).abs() < 1e-9 && lo.y.abs() < 1e-9 && (hi.y - 2.0).abs() < 1e-9, "{lo} {hi}");
+        assert!(
+            (lo.x + 1.0).abs() < 1e-9 && (hi.x).abs() < 1e-9 && lo.y.abs() < 1e-9 && (hi.y - 2.0).abs() < 1e-9,
+            "{lo} {hi}"
+        );
     }
 
     #[test]
@@ -350,7 +399,10 @@ mod tests {
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         let mut w = enc.write_header().unwrap();
-        w.write_image_data(&[255, 255, 255, 0, 0, 0, 255, 255, 255, 200, 200, 200, 0, 0, 0, 255, 255, 255, 10, 20, 30, 255, 255, 255]).unwrap();
+        w.write_image_data(&[
+            255, 255, 255, 0, 0, 0, 255, 255, 255, 200, 200, 200, 0, 0, 0, 255, 255, 255, 10, 20, 30, 255, 255, 255,
+        ])
+        .unwrap();
         drop(w);
         let img = read_image(&path).unwrap();
         assert_eq!((img.width, img.height), (4, 2));

@@ -43,7 +43,11 @@ pub struct FreeMask {
 
 impl FreeMask {
     fn at(&self, x: i64, y: i64) -> bool {
-        x >= 0 && y >= 0 && (x as usize) < self.width && (y as usize) < self.height && self.free[y as usize * self.width + x as usize]
+        x >= 0
+            && y >= 0
+            && (x as usize) < self.width
+            && (y as usize) < self.height
+            && self.free[y as usize * self.width + x as usize]
     }
 
     /// Number of free cells.
@@ -328,6 +332,9 @@ fn signed_area(ring: &[[f64; 2]]) -> f64 {
     (0..n).map(|i| ring[i][0] * ring[(i + 1) % n][1] - ring[(i + 1) % n][0] * ring[i][1]).sum::<f64>() / 2.0
 }
 
+/// A ring as corner points, in cells.
+type Ring = Vec<[f64; 2]>;
+
 /// What the pipeline did, for `sstg map info`.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RasterReport {
@@ -343,17 +350,30 @@ pub struct RasterReport {
     pub boundary_vertices: usize,
 }
 
+/// The navigable cells the mesh is traced from: specks dropped, obstacles inflated by the agent radius, specks
+/// dropped again. Returns what was done.
+pub fn prepare(mask: &mut FreeMask, params: &RasterParams) -> RasterReport {
+    let mut report = RasterReport { free_cells_in: mask.free_cells(), ..Default::default() };
+    let min_cells = (params.min_region_area_m2 / (mask.resolution_m * mask.resolution_m)).ceil() as usize;
+    report.speck_cells_dropped = drop_small_regions(mask, min_cells);
+    inflate(mask, params.agent_radius_m);
+    drop_small_regions(mask, min_cells);
+    report.free_cells_out = mask.free_cells();
+    report
+}
+
 /// Runs the pipeline on `mask` and returns one layer at height `z_m`.
-pub fn mask_to_layer(mut mask: FreeMask, params: &RasterParams, floor: u32, z_m: f64, what: &str) -> Result<(LayerInput, RasterReport)> {
+pub fn mask_to_layer(
+    mut mask: FreeMask,
+    params: &RasterParams,
+    floor: u32,
+    z_m: f64,
+    what: &str,
+) -> Result<(LayerInput, RasterReport)> {
     if !(params.agent_radius_m >= 0.0 && params.min_region_area_m2 >= 0.0 && params.simplify_cells >= 0.0) {
         return Err(Error::BadInput(format!("raster parameters must be non-negative: {params:?}")));
     }
-    let mut report = RasterReport { free_cells_in: mask.free_cells(), ..Default::default() };
-    let min_cells = (params.min_region_area_m2 / (mask.resolution_m * mask.resolution_m)).ceil() as usize;
-    report.speck_cells_dropped = drop_small_regions(&mut mask, min_cells);
-    inflate(&mut mask, params.agent_radius_m);
-    drop_small_regions(&mut mask, min_cells);
-    report.free_cells_out = mask.free_cells();
+    let mut report = prepare(&mut mask, params);
     if report.free_cells_out == 0 {
         return Err(Error::NoFreeSpace {
             what: what.to_owned(),
@@ -365,7 +385,7 @@ pub fn mask_to_layer(mut mask: FreeMask, params: &RasterParams, floor: u32, z_m:
     }
     let (label, _) = components(&mask);
     let rings = trace_rings(&mask, &label);
-    let mut by_region: HashMap<u32, (Option<Vec<[f64; 2]>>, Vec<Vec<[f64; 2]>>)> = HashMap::new();
+    let mut by_region: HashMap<u32, (Option<Ring>, Vec<Ring>)> = HashMap::new();
     for (l, ring) in rings {
         let corners = corners_only(&ring);
         if corners.len() < 3 {
@@ -380,7 +400,7 @@ pub fn mask_to_layer(mut mask: FreeMask, params: &RasterParams, floor: u32, z_m:
             entry.1.push(simplified);
         }
     }
-    let mut regions: Vec<(u32, Vec<[f64; 2]>, Vec<Vec<[f64; 2]>>)> =
+    let mut regions: Vec<(u32, Ring, Vec<Ring>)> =
         by_region.into_iter().filter_map(|(l, (outer, holes))| outer.map(|o| (l, o, holes))).collect();
     regions.sort_by_key(|r| r.0);
     let mut vertices: Vec<[f64; 3]> = Vec::new();
@@ -447,7 +467,9 @@ mod tests {
     #[test]
     fn specks_are_dropped_and_a_hole_is_kept() {
         // 20×20 free with a 4×4 obstacle in the middle and a lone free cell in a blocked corner.
-        let mut m = mask(20, 20, |x, y| !((8..12).contains(&x) && (8..12).contains(&y)) && !(x >= 17 && y >= 17));
+        let hole = |x: usize, y: usize| (8..12).contains(&x) && (8..12).contains(&y);
+        let corner = |x: usize, y: usize| x >= 17 && y >= 17;
+        let mut m = mask(20, 20, |x, y| !(hole(x, y) || corner(x, y)));
         m.free[19 * 20 + 19] = true;
         let params = RasterParams { agent_radius_m: 0.0, min_region_area_m2: 0.05, simplify_cells: 0.0 };
         let (layer, report) = mask_to_layer(m, &params, 0, 0.0, "test").unwrap();
@@ -458,7 +480,8 @@ mod tests {
             .iter()
             .map(|t| {
                 let p = |i: u32| layer.vertices[i as usize];
-                ((p(t[1])[0] - p(t[0])[0]) * (p(t[2])[1] - p(t[0])[1]) - (p(t[1])[1] - p(t[0])[1]) * (p(t[2])[0] - p(t[0])[0]))
+                ((p(t[1])[0] - p(t[0])[0]) * (p(t[2])[1] - p(t[0])[1])
+                    - (p(t[1])[1] - p(t[0])[1]) * (p(t[2])[0] - p(t[0])[0]))
                     .abs()
                     / 2.0
             })
@@ -478,7 +501,8 @@ mod tests {
     #[test]
     fn nothing_free_is_an_error_that_says_why() {
         let m = mask(5, 5, |_, _| true);
-        let err = mask_to_layer(m, &RasterParams { agent_radius_m: 0.5, ..Default::default() }, 0, 0.0, "tiny.pgm").unwrap_err();
+        let err = mask_to_layer(m, &RasterParams { agent_radius_m: 0.5, ..Default::default() }, 0, 0.0, "tiny.pgm")
+            .unwrap_err();
         assert!(err.to_string().contains("tiny.pgm has no navigable space"), "{err}");
     }
 }

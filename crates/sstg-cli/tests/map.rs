@@ -1,0 +1,135 @@
+//! `sstg map` as a user runs it, on the real Willow Garage SLAM map and the built-in apartment.
+#![allow(clippy::unwrap_used)]
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn sstg(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sstg")).args(args).output().unwrap()
+}
+
+fn text(o: &Output) -> (String, String) {
+    (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+fn willow() -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/maps/willow/willow.yaml").display().to_string()
+}
+
+#[test]
+fn info_reports_floors_area_islands_and_build_time() {
+    let o = sstg(&["map", "info", &willow()]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    for needle in ["floors: 1", "navigable area:", "islands:", "build time:", "map_server"] {
+        assert!(out.contains(needle), "{needle:?} missing:\n{out}");
+    }
+    let o = sstg(&["map", "info", "builtin:apartment2"]);
+    let (out, _) = text(&o);
+    assert!(out.contains("floors: 2") && out.contains("connectors: 1") && out.contains("islands: 1"), "{out}");
+}
+
+#[test]
+fn geodesic_pairs_csv_in_and_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let pairs = dir.path().join("pairs.csv");
+    // Same point, a straight hallway segment, and a pair from the hallway into a room through its door.
+    std::fs::write(&pairs, "ax,ay,az,bx,by,bz\n2,6,0,2,6,0\n2,6,0,10,6,0\n8,6,0,8,2,0\n").unwrap();
+    let out = dir.path().join("out.csv");
+    let o = sstg(&[
+        "map",
+        "geodesic",
+        "builtin:apartment",
+        "--pairs",
+        pairs.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<Vec<&str>> = csv.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    assert_eq!(csv.lines().next().unwrap(), "ax,ay,az,bx,by,bz,geodesic_m");
+    let d: Vec<f64> = rows.iter().map(|r| r[6].parse().unwrap()).collect();
+    assert!(d[0].abs() < 1e-9);
+    assert!((d[1] - 8.0).abs() < 1e-3, "{}", d[1]);
+    // Through the door at x in [6.5, 7.4]: longer than the 4 m straight line.
+    assert!(d[2] > 4.0 + 0.01, "{}", d[2]);
+}
+
+#[test]
+fn a_point_off_the_map_names_its_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let pairs = dir.path().join("pairs.csv");
+    std::fs::write(&pairs, "ax,ay,az,bx,by,bz\n2,6,0,3,6,0\n2,6,0,40,40,0\n").unwrap();
+    let o = sstg(&["map", "geodesic", "builtin:apartment", "--pairs", pairs.to_str().unwrap()]);
+    let (_, err) = text(&o);
+    assert!(!o.status.success());
+    assert!(err.contains("line 3") && err.contains("not on the navmesh") && err.contains("--snap"), "{err}");
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "ax,ay,bx\n1,2,3\n").unwrap();
+    let (_, err) = text(&sstg(&["map", "geodesic", "builtin:apartment", "--pairs", bad.to_str().unwrap()]));
+    assert!(err.contains("no column \"az\""), "{err}");
+}
+
+#[test]
+fn sample_is_seeded() {
+    let a = sstg(&["map", "sample", "builtin:apartment", "-n", "5", "--seed", "3"]);
+    let b = sstg(&["map", "sample", "builtin:apartment", "-n", "5", "--seed", "3"]);
+    let c = sstg(&["map", "sample", "builtin:apartment", "-n", "5", "--seed", "4"]);
+    assert_eq!(a.stdout, b.stdout);
+    assert_ne!(a.stdout, c.stdout);
+    assert_eq!(text(&a).0.lines().count(), 6);
+}
+
+#[test]
+fn topology_writes_tables_that_sql_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("topo");
+    let o = sstg(&["map", "topology", "builtin:apartment", "--out", out.to_str().unwrap(), "--scene", "apartment"]);
+    let (stdout, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(stdout.contains("nodes") && stdout.contains("cover radius"), "{stdout}");
+    let o = sstg(&[
+        "sql",
+        "--run",
+        out.to_str().unwrap(),
+        "--format",
+        "csv",
+        "SELECT count(*) AS n, max(geodesic_m) <= 3.84 AS ok FROM edges",
+    ]);
+    let (csv, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(csv.ends_with(",true\n"), "{csv}");
+    let o = sstg(&[
+        "sql",
+        "--run",
+        out.to_str().unwrap(),
+        "--format",
+        "csv",
+        "SELECT min(node_id), count(*) BETWEEN 150 AND 260 FROM nodes",
+    ]);
+    assert!(text(&o).0.contains("0,true"), "{}", text(&o).0);
+}
+
+#[test]
+fn render_writes_a_png() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("apartment.png");
+    let o = sstg(&["map", "render", "builtin:apartment2", "-o", png.to_str().unwrap(), "--topology"]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+}
+
+#[test]
+fn bad_maps_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let yaml = dir.path().join("m.yaml");
+    std::fs::write(&yaml, "image: m.pgm\norigin: [0, 0, 0]\n").unwrap();
+    let (_, err) = text(&sstg(&["map", "info", yaml.to_str().unwrap()]));
+    assert!(err.contains("m.yaml") && err.contains("resolution"), "{err}");
+    let (_, err) = text(&sstg(&["map", "info", "map.txt"]));
+    assert!(err.contains("map.txt") && err.contains(".navmesh"), "{err}");
+    let (_, err) = text(&sstg(&["map", "info", "builtin:castle"]));
+    assert!(err.contains("builtin:apartment"), "{err}");
+}
