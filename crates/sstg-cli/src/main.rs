@@ -43,6 +43,12 @@ enum Command {
     /// paths on the navmesh (any-angle, 3-D lengths), never grid approximations.
     #[command(subcommand)]
     Map(commands::map::MapCommand),
+    /// The embedded world: generate procedural houses with episodes, survey them into ROS 2 bags, draw them.
+    ///
+    /// `sstg world generate --preset minival --out data/worlds/minival` then
+    /// `sstg world survey --world data/worlds/minival --out data/captures/minival`.
+    #[command(subcommand)]
+    World(commands::world::WorldCommand),
     /// Table schemas: export them to schemas/, show one, or write a sample run to try queries on.
     #[command(subcommand)]
     Schema(commands::schema::SchemaCommand),
@@ -54,6 +60,7 @@ fn main() -> ExitCode {
         Command::Sql(args) => commands::sql::run(&args),
         Command::Schema(cmd) => commands::schema::run(&cmd),
         Command::Map(cmd) => commands::map::run(&cmd),
+        Command::World(cmd) => commands::world::run(&cmd),
     };
     match result {
         Ok(code) => code,

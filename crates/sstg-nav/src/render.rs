@@ -30,7 +30,9 @@ const PALETTE: [[u8; 3]; 8] = [
     [200, 200, 200],
 ];
 
-struct Canvas {
+/// An RGB picture in map coordinates (x right, y up), for top-down drawings.
+#[derive(Debug, Clone)]
+pub struct Canvas {
     width: usize,
     height: usize,
     px: Vec<u8>,
@@ -39,6 +41,54 @@ struct Canvas {
 }
 
 impl Canvas {
+    /// A white canvas covering `[min, max]` (plan view) plus `margin`, at `px_per_m`.
+    pub fn new(min: [f64; 2], max: [f64; 2], margin: f64, px_per_m: f64) -> Result<Self> {
+        let lo = [min[0] - margin, min[1] - margin];
+        let (w, h) = (
+            ((max[0] - min[0] + 2.0 * margin) * px_per_m).ceil() as usize,
+            ((max[1] - min[1] + 2.0 * margin) * px_per_m).ceil() as usize,
+        );
+        if w == 0 || h == 0 || w * h > 64_000_000 {
+            return Err(Error::BadInput(format!("a {w}x{h} picture is too large or empty; choose another scale")));
+        }
+        Ok(Self { width: w, height: h, px: vec![255; 3 * w * h], min: lo, scale: px_per_m })
+    }
+
+    /// Fills the axis-aligned rectangle `[x0, y0]–[x1, y1]` (metres).
+    pub fn fill_rect(&mut self, x0: f64, y0: f64, x1: f64, y1: f64, colour: [u8; 3]) {
+        let a = self.to_px(&Point3::new(x0, y0, 0.0));
+        let b = self.to_px(&Point3::new(x1, y1, 0.0));
+        for y in a.1.min(b.1).round() as i64..=a.1.max(b.1).round() as i64 {
+            for x in a.0.min(b.0).round() as i64..=a.0.max(b.0).round() as i64 {
+                self.put(x, y, colour);
+            }
+        }
+    }
+
+    /// A line between two map points, `thick` pixels either side.
+    pub fn segment(&mut self, a: &Point3<f64>, b: &Point3<f64>, colour: [u8; 3], thick: i64) {
+        let (pa, pb) = (self.to_px(a), self.to_px(b));
+        self.line(pa, pb, colour, thick);
+    }
+
+    /// A dot of `radius_m` at a map point.
+    pub fn disc(&mut self, c: &Point3<f64>, radius_m: f64, colour: [u8; 3]) {
+        let r = (radius_m * self.scale).round().max(1.0) as i64;
+        let p = self.to_px(c);
+        self.dot(p, r, colour);
+    }
+
+    /// Fills a map-frame triangle.
+    pub fn fill_triangle(&mut self, a: &Point3<f64>, b: &Point3<f64>, c: &Point3<f64>, colour: [u8; 3]) {
+        let (pa, pb, pc) = (self.to_px(a), self.to_px(b), self.to_px(c));
+        self.triangle(pa, pb, pc, colour);
+    }
+
+    /// Writes the PNG atomically.
+    pub fn save_png(&self, path: &Path) -> Result<(usize, usize)> {
+        write_png(path, self.width, self.height, &self.px)
+    }
+
     fn to_px(&self, p: &Point3<f64>) -> (f64, f64) {
         ((p.x - self.min[0]) * self.scale, self.height as f64 - 1.0 - (p.y - self.min[1]) * self.scale)
     }
@@ -92,16 +142,14 @@ impl Canvas {
 /// Renders the mesh at `px_per_m` pixels per metre (all floors overlaid, upper floors on top).
 pub fn render_png(mesh: &NavMesh, overlay: &Overlay, px_per_m: f64, path: &Path) -> Result<(usize, usize)> {
     let (lo, hi) = mesh.bounds();
-    let margin = 0.5;
-    let min = [lo.x - margin, lo.y - margin];
-    let (w, h) = (
-        ((hi.x - lo.x + 2.0 * margin) * px_per_m).ceil() as usize,
-        ((hi.y - lo.y + 2.0 * margin) * px_per_m).ceil() as usize,
-    );
-    if w == 0 || h == 0 || w * h > 64_000_000 {
-        return Err(Error::BadInput(format!("a {w}x{h} picture is too large or empty; choose another --px-per-m")));
-    }
-    let mut canvas = Canvas { width: w, height: h, px: vec![255; 3 * w * h], min, scale: px_per_m };
+    let mut canvas = Canvas::new([lo.x, lo.y], [hi.x, hi.y], 0.5, px_per_m)?;
+    draw_mesh(&mut canvas, mesh);
+    draw_overlay(&mut canvas, overlay, px_per_m);
+    canvas.save_png(path)
+}
+
+/// Draws the mesh's triangles coloured by island and its boundary.
+pub fn draw_mesh(canvas: &mut Canvas, mesh: &NavMesh) {
     for (li, layer) in mesh.layers().iter().enumerate() {
         for (t, tri) in layer.triangles().iter().enumerate() {
             let loc = crate::mesh::Location { layer: li, triangle: t as u32, point: Point3::origin() };
@@ -118,6 +166,10 @@ pub fn render_png(mesh: &NavMesh, overlay: &Overlay, px_per_m: f64, path: &Path)
         let (pa, pb) = (canvas.to_px(&a), canvas.to_px(&b));
         canvas.line(pa, pb, [60, 60, 60], 0);
     }
+}
+
+/// Draws edges, paths and nodes.
+pub fn draw_overlay(canvas: &mut Canvas, overlay: &Overlay, px_per_m: f64) {
     for (a, b) in &overlay.edges {
         let (pa, pb) = (canvas.to_px(a), canvas.to_px(b));
         canvas.line(pa, pb, [120, 120, 200], 0);
@@ -133,16 +185,20 @@ pub fn render_png(mesh: &NavMesh, overlay: &Overlay, px_per_m: f64, path: &Path)
         let c = canvas.to_px(n);
         canvas.dot(c, r, [20, 20, 120]);
     }
+}
+
+/// Writes an RGB8 image as PNG, atomically (temporary file, then rename).
+pub fn write_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Result<(usize, usize)> {
     let io = |source| Error::Io { path: path.to_path_buf(), source };
     let tmp = path.with_extension("png.tmp");
     {
         let file = std::fs::File::create(&tmp).map_err(io)?;
-        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), width as u32, height as u32);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         let mut writer = enc.write_header().map_err(|e| Error::BadInput(format!("png: {e}")))?;
-        writer.write_image_data(&canvas.px).map_err(|e| Error::BadInput(format!("png: {e}")))?;
+        writer.write_image_data(rgb).map_err(|e| Error::BadInput(format!("png: {e}")))?;
     }
     std::fs::rename(&tmp, path).map_err(io)?;
-    Ok((w, h))
+    Ok((width, height))
 }

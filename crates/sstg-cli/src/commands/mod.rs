@@ -3,3 +3,4 @@
 pub mod map;
 pub mod schema;
 pub mod sql;
+pub mod world;

@@ -1,0 +1,43 @@
+//! The one error type of `sstg-world`.
+
+use std::path::PathBuf;
+
+/// What can go wrong generating, rendering or writing the embedded world.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A filesystem operation failed.
+    #[error("{action} {path}: {source}")]
+    Io {
+        /// What was being done.
+        action: &'static str,
+        /// The path.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A world file is malformed.
+    #[error("{path}: {problem}")]
+    BadFile {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
+    /// A request that cannot be served (unknown preset, scene, output directory in use).
+    #[error("{0}")]
+    BadInput(String),
+    /// Navigable space could not be built.
+    #[error(transparent)]
+    Nav(#[from] sstg_nav::Error),
+    /// A ROS bag could not be written.
+    #[error(transparent)]
+    Ros(#[from] sstg_ros::Error),
+}
+
+/// `Result` with [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+pub(crate) fn io(action: &'static str, path: &std::path::Path) -> impl FnOnce(std::io::Error) -> Error {
+    let path = path.to_path_buf();
+    move |source| Error::Io { action, path, source }
+}

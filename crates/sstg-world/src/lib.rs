@@ -1,0 +1,22 @@
+//! # sstg-world
+//!
+//! The embedded world: procedural houses ([`house`]), their ray-castable scenes ([`scene`], parry3d) and
+//! rendering ([`render`]), navigable space through `sstg-nav`, ObjectNav episodes and evaluator-only goals in
+//! Habitat's format ([`episodes`]), the survey capture as a ROS 2 bag ([`survey`]), and the simulated detector
+//! ([`detector`]) and arrival verifier ([`verifier`]).
+//!
+//! Must not depend on: stages, datafusion, arrow.
+
+pub mod detector;
+pub mod episodes;
+mod error;
+pub mod house;
+pub mod render;
+pub mod rng;
+pub mod scene;
+pub mod survey;
+pub mod topdown;
+pub mod verifier;
+pub mod world;
+
+pub use error::{Error, Result};

@@ -1,0 +1,143 @@
+//! Ray-cast RGB-D and semantic views, in parallel over rows.
+//!
+//! Depth is z-depth along the optical axis (what RGB-D cameras and Habitat report), quantised to millimetres
+//! for 16UC1 (0 = no return beyond the range) or kept in metres for 32FC1. RGB is flat per-material colour
+//! with Lambertian shading from a light above the camera, which Foxglove shows as a recognisable room. The
+//! semantic image holds the object id of each pixel (0 = walls, floors, ceilings): simulation only.
+
+use nalgebra::{Point3, Vector3};
+use rayon::prelude::*;
+use sstg_core::camera::CameraModel;
+use sstg_core::frames::Pose;
+
+use crate::scene::Scene;
+
+/// Farthest depth returned, metres (beyond it a pixel has no depth).
+pub const MAX_RANGE_M: f64 = 20.0;
+
+/// One rendered view.
+#[derive(Debug, Clone, PartialEq)]
+pub struct View {
+    /// Width, pixels.
+    pub width: u32,
+    /// Height, pixels.
+    pub height: u32,
+    /// z-depth, metres (NaN where nothing was hit), row-major.
+    pub depth_m: Vec<f32>,
+    /// RGB, row-major, 3 bytes a pixel.
+    pub rgb: Vec<u8>,
+    /// Object id per pixel.
+    pub semantic: Vec<i32>,
+}
+
+impl View {
+    /// Depth as 16UC1 millimetres, little-endian bytes (0 = no return).
+    pub fn depth_16uc1(&self) -> Vec<u8> {
+        self.depth_m
+            .iter()
+            .flat_map(|d| {
+                let mm = if d.is_finite() { (f64::from(*d) * 1000.0).round().clamp(0.0, 65535.0) as u16 } else { 0 };
+                mm.to_le_bytes()
+            })
+            .collect()
+    }
+
+    /// Depth as 32FC1 metres, little-endian bytes (NaN = no return).
+    pub fn depth_32fc1(&self) -> Vec<u8> {
+        self.depth_m.iter().flat_map(|d| d.to_le_bytes()).collect()
+    }
+
+    /// Semantic ids as 32SC1 little-endian bytes.
+    pub fn semantic_32sc1(&self) -> Vec<u8> {
+        self.semantic.iter().flat_map(|v| v.to_le_bytes()).collect()
+    }
+}
+
+/// Renders the view of `camera` at `map_from_camera` (ROS optical frame).
+pub fn render(scene: &Scene, camera: &CameraModel, map_from_camera: &Pose) -> View {
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    let origin = Point3::from(map_from_camera.translation.vector);
+    let forward = map_from_camera.rotation * Vector3::z();
+    let light = -(map_from_camera.rotation * Vector3::y()) * 0.6 - forward * 0.8;
+    let light = light.normalize();
+    let rows: Vec<(Vec<f32>, Vec<u8>, Vec<i32>)> = (0..h)
+        .into_par_iter()
+        .map(|y| {
+            let mut depth = Vec::with_capacity(w);
+            let mut rgb = Vec::with_capacity(3 * w);
+            let mut sem = Vec::with_capacity(w);
+            for x in 0..w {
+                let (u, v) = camera.pixel_to_normalized(x as f64, y as f64);
+                let ray_cam = camera.ray(u, v);
+                let dir = (map_from_camera.rotation * ray_cam).normalize();
+                if let Some(hit) = scene.cast(&origin, &dir, MAX_RANGE_M) {
+                    // z-depth = distance × cos(angle to the optical axis).
+                    depth.push((hit.distance_m * dir.dot(&forward)) as f32);
+                    let shade = 0.55 + 0.45 * hit.normal.dot(&light).abs();
+                    rgb.extend(hit.colour.map(|c| (f64::from(c) * shade).round().min(255.0) as u8));
+                    sem.push(hit.object_id as i32);
+                } else {
+                    depth.push(f32::NAN);
+                    rgb.extend([0, 0, 0]);
+                    sem.push(0);
+                }
+            }
+            (depth, rgb, sem)
+        })
+        .collect();
+    let mut view =
+        View { width: camera.width, height: camera.height, depth_m: Vec::new(), rgb: Vec::new(), semantic: Vec::new() };
+    for (d, c, s) in rows {
+        view.depth_m.extend(d);
+        view.rgb.extend(c);
+        view.semantic.extend(s);
+    }
+    view
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::house::{Aabb, House, Object, Structure, StructureKind};
+    use sstg_core::frames::{map_from_camera, pose_from_xyz_yaw};
+
+    fn wall_scene(distance: f64) -> House {
+        House {
+            scene_id: "t".into(),
+            seed: 0,
+            floors: vec![[0.0, -5.0, 10.0, 5.0]],
+            rooms: vec![],
+            structure: vec![Structure {
+                kind: StructureKind::Wall,
+                aabb: Aabb::new([distance, -50.0, -50.0], [distance + 0.1, 50.0, 50.0]),
+            }],
+            objects: vec![Object {
+                id: 7,
+                category: "chair".into(),
+                room: 0,
+                aabb: Aabb::new([2.0, -0.2, 1.05], [2.4, 0.2, 1.45]),
+                colour: [1, 2, 3],
+            }],
+            stairs: vec![],
+        }
+    }
+
+    /// A wall 3 m ahead gives z-depth 3.000 m at every pixel (within the millimetre quantisation), and a box on
+    /// the optical axis 2 m ahead shows up with its id at the image centre.
+    #[test]
+    fn depth_of_a_wall_and_the_id_of_a_box() {
+        let scene = Scene::new(&wall_scene(3.0));
+        let camera = CameraModel::from_hfov(64, 36, 90.0).unwrap();
+        let cam = map_from_camera(&pose_from_xyz_yaw(0.0, 0.0, 0.0, 0.0), 1.25);
+        let view = render(&scene, &camera, &cam);
+        let mm: Vec<u16> = view.depth_16uc1().chunks(2).map(|c| u16::from_le_bytes([c[0], c[1]])).collect();
+        let centre = (18 * 64 + 32) as usize;
+        assert_eq!(view.semantic[centre], 7);
+        assert!((view.depth_m[centre] - 2.0).abs() < 1e-4);
+        for (i, d) in mm.iter().enumerate() {
+            if view.semantic[i] == 0 {
+                assert!((i32::from(*d) - 3000).abs() <= 1, "pixel {i}: {d} mm");
+            }
+        }
+    }
+}

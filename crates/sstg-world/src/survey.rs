@@ -1,0 +1,228 @@
+//! The survey capture: a rosbag2 directory per scene following `schemas/capture.md`.
+//!
+//! The robot visits the goal-independent topology nodes (sstg-nav's farthest-point cover, seed 20260719 +
+//! scene index) in node order; at each it publishes `/survey/node`, then turns in place to yaw 0/90/180/270°
+//! and takes one view each: `/tf` (map → base_link), colour, aligned depth and `CameraInfo` sharing one stamp,
+//! and the simulation-only `/sim/semantic/image_raw`. `/tf_static` and `/map` are latched at the start.
+
+use std::path::Path;
+
+use nalgebra::{Point3, UnitQuaternion};
+use sstg_core::camera::CameraModel;
+use sstg_core::frames::{base_from_optical, map_from_camera, pose_from_xyz_yaw};
+use sstg_nav::topology::{TopologyParams, build_topology};
+use sstg_ros::bag::{BagWriter, Qos};
+use sstg_ros::msg::{
+    CameraInfo, Header, Image, MapMetaData, OccupancyGrid, Point, Pose, PoseStamped, Quaternion, RegionOfInterest,
+    TfMessage, Time, Transform, TransformStamped, Vector3,
+};
+
+use crate::error::Result;
+use crate::house::House;
+use crate::render::{View, render};
+use crate::scene::Scene;
+
+/// Topic names of the capture convention.
+pub mod topics {
+    /// The base pose on arriving at a node; opens node k.
+    pub const NODE: &str = "/survey/node";
+    /// Dynamic transforms.
+    pub const TF: &str = "/tf";
+    /// Static transforms (latched).
+    pub const TF_STATIC: &str = "/tf_static";
+    /// Colour images.
+    pub const RGB: &str = "/camera/color/image_raw";
+    /// Depth aligned to colour.
+    pub const DEPTH: &str = "/camera/aligned_depth_to_color/image_raw";
+    /// Camera intrinsics.
+    pub const CAMERA_INFO: &str = "/camera/color/camera_info";
+    /// The navigable map (latched).
+    pub const MAP: &str = "/map";
+    /// Simulation only: instance ids per pixel.
+    pub const SEMANTIC: &str = "/sim/semantic/image_raw";
+}
+
+/// Frame ids of the capture convention.
+pub mod frames {
+    /// The world.
+    pub const MAP: &str = "map";
+    /// The robot base.
+    pub const BASE: &str = "base_link";
+    /// The camera body.
+    pub const CAMERA: &str = "camera_link";
+    /// The colour camera's optical frame.
+    pub const OPTICAL: &str = "camera_color_optical_frame";
+}
+
+/// Capture settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurveyParams {
+    /// Horizontal FoV: 90 (640×360) or 120 (640×640), the paper's two cameras.
+    pub hfov_deg: f64,
+    /// Resolution scale of the 640-pixel-wide presets (0.25 gives 160 pixels).
+    pub scale: f64,
+    /// Depth as 16UC1 millimetres (default) or 32FC1 metres.
+    pub depth_32fc1: bool,
+    /// Scene index (seeds the topology: 20260719 + index).
+    pub scene_index: u64,
+}
+
+impl Default for SurveyParams {
+    fn default() -> Self {
+        Self { hfov_deg: 120.0, scale: 0.25, depth_32fc1: false, scene_index: 0 }
+    }
+}
+
+/// The camera of a preset: 640×360 at 90° or 640×640 at 120°, scaled.
+pub fn camera_for(hfov_deg: f64, scale: f64) -> Result<CameraModel> {
+    let (w, h) = if hfov_deg > 100.0 { (640.0, 640.0) } else { (640.0, 360.0) };
+    Ok(CameraModel::from_hfov(((w * scale).round() as u32).max(8), ((h * scale).round() as u32).max(8), hfov_deg)?)
+}
+
+impl From<sstg_core::Error> for crate::Error {
+    fn from(e: sstg_core::Error) -> Self {
+        crate::Error::BadInput(e.to_string())
+    }
+}
+
+/// What a survey wrote.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SurveyReport {
+    /// Nodes visited.
+    pub nodes: usize,
+    /// Views taken.
+    pub views: usize,
+    /// Messages written.
+    pub messages: u64,
+}
+
+const EPOCH_NS: i64 = 1_767_225_600_000_000_000; // 2026-01-01T00:00:00Z: a fixed clock, so captures are reproducible
+
+fn tf(stamp: i64, parent: &str, child: &str, t: [f64; 3], q: &UnitQuaternion<f64>) -> TransformStamped {
+    TransformStamped {
+        header: Header::new(Time::from_ns(stamp), parent),
+        child_frame_id: child.to_owned(),
+        transform: Transform {
+            translation: Vector3 { x: t[0], y: t[1], z: t[2] },
+            rotation: Quaternion { x: q.i, y: q.j, z: q.k, w: q.w },
+        },
+    }
+}
+
+fn image(stamp: i64, view: &View, encoding: &str, bytes_per_pixel: u32, data: Vec<u8>) -> Image {
+    Image {
+        header: Header::new(Time::from_ns(stamp), frames::OPTICAL),
+        height: view.height,
+        width: view.width,
+        encoding: encoding.to_owned(),
+        is_bigendian: 0,
+        step: view.width * bytes_per_pixel,
+        data,
+    }
+}
+
+/// Surveys `house` into the bag directory `out`.
+pub fn survey(house: &House, out: &Path, params: &SurveyParams) -> Result<SurveyReport> {
+    let plan = house.floor_plan();
+    let mesh = plan.build(&sstg_nav::build::floorplan::FloorPlanParams::default())?;
+    let topo = build_topology(&mesh, &TopologyParams { seed: 20_260_719 + params.scene_index, ..Default::default() });
+    let camera = camera_for(params.hfov_deg, params.scale)?;
+    let scene = Scene::new(house);
+    let mut bag = BagWriter::create(out)?;
+    let t_node = bag.add_topic::<PoseStamped>(topics::NODE, Qos::reliable_volatile())?;
+    let t_tf = bag.add_topic::<TfMessage>(topics::TF, Qos::reliable_volatile())?;
+    let t_static = bag.add_topic::<TfMessage>(topics::TF_STATIC, Qos::latched())?;
+    let t_rgb = bag.add_topic::<Image>(topics::RGB, Qos::reliable_volatile())?;
+    let t_depth = bag.add_topic::<Image>(topics::DEPTH, Qos::reliable_volatile())?;
+    let t_info = bag.add_topic::<CameraInfo>(topics::CAMERA_INFO, Qos::reliable_volatile())?;
+    let t_map = bag.add_topic::<OccupancyGrid>(topics::MAP, Qos::latched())?;
+    let t_sem = bag.add_topic::<Image>(topics::SEMANTIC, Qos::reliable_volatile())?;
+
+    let t0 = EPOCH_NS;
+    let identity = UnitQuaternion::identity();
+    bag.write(
+        t_static,
+        t0,
+        &TfMessage {
+            transforms: vec![
+                tf(t0, frames::BASE, frames::CAMERA, [0.0, 0.0, crate::episodes::CAMERA_HEIGHT_M], &identity),
+                tf(t0, frames::CAMERA, frames::OPTICAL, [0.0, 0.0, 0.0], &base_from_optical()),
+            ],
+        },
+    )?;
+    // /map: the ground floor's free cells at 5 cm (0 free, 100 occupied).
+    let mask = plan.floor_mask(0, 0.05)?;
+    bag.write(
+        t_map,
+        t0,
+        &OccupancyGrid {
+            header: Header::new(Time::from_ns(t0), frames::MAP),
+            info: MapMetaData {
+                map_load_time: Time::from_ns(t0),
+                resolution: 0.05,
+                width: mask.width as u32,
+                height: mask.height as u32,
+                origin: Pose {
+                    position: Point { x: mask.origin[0], y: mask.origin[1], z: 0.0 },
+                    orientation: Quaternion::default(),
+                },
+            },
+            data: mask.free.iter().map(|f| if *f { 0 } else { 100 }).collect(),
+        },
+    )?;
+    let k = camera.k();
+    let mut views = 0;
+    for (n, node) in topo.nodes.iter().enumerate() {
+        let base_t = t0 + 1_000_000_000 + n as i64 * 3_000_000_000;
+        let p = node.point;
+        bag.write(
+            t_node,
+            base_t,
+            &PoseStamped {
+                header: Header::new(Time::from_ns(base_t), frames::MAP),
+                pose: Pose { position: Point { x: p.x, y: p.y, z: p.z }, orientation: Quaternion::default() },
+            },
+        )?;
+        for v in 0..4u32 {
+            let stamp = base_t + 100_000_000 + i64::from(v) * 500_000_000;
+            let yaw = f64::from(v) * std::f64::consts::FRAC_PI_2;
+            let base = pose_from_xyz_yaw(p.x, p.y, p.z, yaw);
+            bag.write(
+                t_tf,
+                stamp,
+                &TfMessage { transforms: vec![tf(stamp, frames::MAP, frames::BASE, [p.x, p.y, p.z], &base.rotation)] },
+            )?;
+            let view = render(&scene, &camera, &map_from_camera(&base, crate::episodes::CAMERA_HEIGHT_M));
+            bag.write(t_rgb, stamp, &image(stamp, &view, "rgb8", 3, view.rgb.clone()))?;
+            let depth = if params.depth_32fc1 {
+                image(stamp, &view, "32FC1", 4, view.depth_32fc1())
+            } else {
+                image(stamp, &view, "16UC1", 2, view.depth_16uc1())
+            };
+            bag.write(t_depth, stamp, &depth)?;
+            bag.write(
+                t_info,
+                stamp,
+                &CameraInfo {
+                    header: Header::new(Time::from_ns(stamp), frames::OPTICAL),
+                    height: camera.height,
+                    width: camera.width,
+                    distortion_model: "plumb_bob".into(),
+                    d: vec![0.0; 5],
+                    k,
+                    r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+                    p: [k[0], 0.0, k[2], 0.0, 0.0, k[4], k[5], 0.0, 0.0, 0.0, 1.0, 0.0],
+                    binning_x: 0,
+                    binning_y: 0,
+                    roi: RegionOfInterest::default(),
+                },
+            )?;
+            bag.write(t_sem, stamp, &image(stamp, &view, "32SC1", 4, view.semantic_32sc1()))?;
+            views += 1;
+        }
+    }
+    let messages = bag.message_count();
+    bag.finish()?;
+    let _ = Point3::<f64>::origin();
+    Ok(SurveyReport { nodes: topo.nodes.len(), views, messages })
+}

@@ -1,0 +1,112 @@
+//! The simulated arrival verifier: four fresh views at a candidate STOP pose (view 0 facing the object
+//! estimate) and an answer in the verifier's JSON (`target_visible`, `stop_geometry`, `view_index`,
+//! `bbox_norm`, `confidence`, `target_category`), with noise (REFERENCE.md §8).
+
+use nalgebra::Point3;
+use sstg_core::frames::{map_from_camera, pose_from_xyz_yaw, yaw_toward};
+
+use crate::detector::Profile;
+use crate::house::House;
+use crate::render::render;
+use crate::rng::Rng;
+use crate::scene::Scene;
+
+/// The verifier's raw answer and the four arrival views' depth (for the depth rule).
+#[derive(Debug, Clone)]
+pub struct Arrival {
+    /// Raw JSON text.
+    pub raw: String,
+    /// Depth per view (metres, NaN = none), row-major.
+    pub depth_m: Vec<Vec<f32>>,
+    /// View size.
+    pub width: u32,
+    /// View size.
+    pub height: u32,
+}
+
+/// Renders four views at `stop` (view 0 facing `object_estimate`) and answers for `expected`.
+#[allow(
+    clippy::too_many_arguments,
+    reason = "mirrors the verifier request: profile, seed, scene, pose, target and camera scale"
+)]
+pub fn verify(
+    profile: Profile,
+    seed: u64,
+    house: &House,
+    scene: &Scene,
+    stop: &Point3<f64>,
+    object_estimate: &Point3<f64>,
+    expected: &str,
+    scale: f64,
+) -> crate::Result<Arrival> {
+    let camera = crate::survey::camera_for(120.0, scale)?;
+    let yaw0 = yaw_toward(stop, object_estimate);
+    let key = format!("verify/{}/{expected}/{:.3},{:.3}", house.scene_id, stop.x, stop.y);
+    let mut rng = Rng::new(seed, &key);
+    let total = f64::from(camera.width * camera.height);
+    let mut best: Option<(usize, usize, [f64; 4], f32)> = None;
+    let mut depths = Vec::new();
+    for v in 0..4usize {
+        let base = pose_from_xyz_yaw(stop.x, stop.y, stop.z, yaw0 + v as f64 * std::f64::consts::FRAC_PI_2);
+        let view = render(scene, &camera, &map_from_camera(&base, crate::episodes::CAMERA_HEIGHT_M));
+        let mut count = 0;
+        let (mut lo, mut hi) = ([u32::MAX; 2], [0u32; 2]);
+        let mut nearest = f32::INFINITY;
+        for (i, id) in view.semantic.iter().enumerate() {
+            let is_target =
+                house.objects.get((*id as usize).wrapping_sub(1)).is_some_and(|o| *id > 0 && o.category == expected);
+            if is_target {
+                count += 1;
+                let (x, y) = ((i as u32) % camera.width, (i as u32) / camera.width);
+                lo = [lo[0].min(x), lo[1].min(y)];
+                hi = [hi[0].max(x), hi[1].max(y)];
+                nearest = nearest.min(view.depth_m[i]);
+            }
+        }
+        if count > 0 && best.is_none_or(|b| count > b.1) {
+            let (w, h) = (f64::from(camera.width), f64::from(camera.height));
+            best = Some((
+                v,
+                count,
+                [f64::from(lo[0]) / w, f64::from(lo[1]) / h, f64::from(hi[0] + 1) / w, f64::from(hi[1] + 1) / h],
+                nearest,
+            ));
+        }
+        depths.push(view.depth_m);
+    }
+    let noise = match profile {
+        Profile::Strong => 0.03,
+        Profile::Mid => 0.08,
+        Profile::Weak => 0.15,
+    };
+    let visible = best.is_some_and(|b| b.1 as f64 / total > 0.002);
+    let flip = rng.chance(noise);
+    let says_visible = visible != flip;
+    let (view_index, bbox, near) = best.map_or((0, [0.0, 0.0, 0.0, 0.0], f32::INFINITY), |b| (b.0, b.2, b.3));
+    let geometry = if !says_visible {
+        "uncertain"
+    } else if (0.3..=2.5).contains(&near) && !rng.chance(noise) {
+        "valid"
+    } else if rng.chance(0.5) {
+        "invalid"
+    } else {
+        "uncertain"
+    };
+    let confidence = if says_visible {
+        (0.88 + 0.08 * rng.normal()).clamp(0.4, 0.99)
+    } else {
+        (0.3 + 0.15 * rng.normal()).clamp(0.0, 0.7)
+    };
+    let category = if says_visible && rng.chance(noise / 2.0) { "chair" } else { expected };
+    let raw = if says_visible {
+        format!(
+            "{{\"target_category\":\"{category}\",\"target_visible\":true,\"stop_geometry\":\"{geometry}\",\"view_index\":{view_index},\"bbox_norm\":[{:.3},{:.3},{:.3},{:.3}],\"confidence\":{confidence:.2},\"reason_code\":\"sim\"}}",
+            bbox[0], bbox[1], bbox[2], bbox[3]
+        )
+    } else {
+        format!(
+            "{{\"target_category\":\"{expected}\",\"target_visible\":false,\"stop_geometry\":\"uncertain\",\"view_index\":null,\"bbox_norm\":null,\"confidence\":{confidence:.2},\"reason_code\":\"not_seen\"}}"
+        )
+    };
+    Ok(Arrival { raw, depth_m: depths, width: camera.width, height: camera.height })
+}

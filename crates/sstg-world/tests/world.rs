@@ -1,0 +1,181 @@
+//! The embedded world: determinism, episode and viewpoint rules, the capture, the detector and verifier.
+#![allow(clippy::unwrap_used)]
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use nalgebra::Point3;
+use sstg_world::episodes::read_content;
+use sstg_world::world::{Preset, World, generate_world};
+
+fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.insert(p.strip_prefix(dir).unwrap().display().to_string(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn generation_is_byte_identical_for_a_seed() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    generate_world(Preset::Minival, None, 5, &a).unwrap();
+    generate_world(Preset::Minival, None, 5, &b).unwrap();
+    let (fa, fb) = (files(&a), files(&b));
+    assert_eq!(fa, fb);
+    assert!(fa.contains_key("world.json") && fa.keys().any(|k| k.ends_with(".json.gz")));
+    let c = dir.path().join("c");
+    generate_world(Preset::Minival, None, 6, &c).unwrap();
+    assert_ne!(files(&c), fa);
+}
+
+#[test]
+fn episodes_and_viewpoints_obey_their_rules() {
+    let dir = tempfile::tempdir().unwrap();
+    let w = generate_world(Preset::Minival, None, 1, &dir.path().join("w")).unwrap();
+    assert_eq!(w.manifest.episodes, 30);
+    for scene in &w.manifest.scenes {
+        let house = w.house(scene).unwrap();
+        let mesh = house.floor_plan().build(&sstg_nav::build::floorplan::FloorPlanParams::default()).unwrap();
+        let content = read_content(&w.dir.join("content").join(format!("{scene}.json.gz"))).unwrap();
+        assert!(!content.goals.is_empty());
+        for (cat, goals) in &content.goals {
+            for g in goals {
+                let o = house.objects.iter().find(|o| o.id == g.object_id).unwrap();
+                assert_eq!(&o.category, cat);
+                assert!(!g.view_points.is_empty());
+                for v in &g.view_points {
+                    assert!(mesh.is_navigable(&v.position), "viewpoint off the navmesh");
+                    let dx = (o.aabb.min[0] - v.position.x).max(v.position.x - o.aabb.max[0]).max(0.0);
+                    let dy = (o.aabb.min[1] - v.position.y).max(v.position.y - o.aabb.max[1]).max(0.0);
+                    assert!(dx.hypot(dy) <= 1.0 + 1e-9, "viewpoint more than 1 m from the object");
+                    assert!(v.iou > 0.0 && v.iou <= 1.0);
+                }
+            }
+        }
+        for e in &content.episodes {
+            assert!(mesh.is_navigable(&e.start));
+            assert!((1.0..=30.0).contains(&e.geodesic_m), "{}", e.geodesic_m);
+            assert!(e.geodesic_m / e.euclidean_m >= 1.1 - 1e-9);
+            // ℓ is the exact geodesic to the nearest viewpoint of the category.
+            let targets: Vec<_> = content.goals[&e.category]
+                .iter()
+                .flat_map(|g| g.view_points.iter().map(|v| mesh.locate(&v.position).unwrap()))
+                .collect();
+            let (_, d) = mesh.nearest_geodesic(&mesh.locate(&e.start).unwrap(), &targets).unwrap();
+            assert!((d - e.geodesic_m).abs() < 1e-6, "{d} vs {}", e.geodesic_m);
+        }
+    }
+}
+
+#[test]
+fn bad_requests_are_clear_errors_and_leave_nothing_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    assert!(Preset::parse("huge").unwrap_err().to_string().contains("minival"));
+    let busy = dir.path().join("busy");
+    std::fs::create_dir_all(&busy).unwrap();
+    std::fs::write(busy.join("notes.txt"), "mine").unwrap();
+    let err = generate_world(Preset::Minival, None, 0, &busy).unwrap_err().to_string();
+    assert!(err.contains("is not an sstg world"), "{err}");
+    assert_eq!(std::fs::read_to_string(busy.join("notes.txt")).unwrap(), "mine");
+    assert!(!dir.path().join("busy.partial").exists());
+    let w = generate_world(Preset::Minival, Some(1), 0, &dir.path().join("w")).unwrap();
+    let err = w.house("no-such-scene").unwrap_err().to_string();
+    assert!(err.contains("no scene \"no-such-scene\"") && err.contains(&w.manifest.scenes[0]), "{err}");
+    assert!(World::open(&busy).unwrap_err().to_string().contains("no world.json"));
+}
+
+#[test]
+fn the_capture_is_byte_identical_and_complete() {
+    let dir = tempfile::tempdir().unwrap();
+    let w = generate_world(Preset::Minival, Some(1), 2, &dir.path().join("w")).unwrap();
+    let house = w.house(&w.manifest.scenes[0]).unwrap();
+    let params = sstg_world::survey::SurveyParams { scale: 0.05, ..Default::default() };
+    // Same bag name in two places (the name is part of the metadata).
+    let (a, b) = (dir.path().join("one").join("bag"), dir.path().join("two").join("bag"));
+    std::fs::create_dir_all(a.parent().unwrap()).unwrap();
+    std::fs::create_dir_all(b.parent().unwrap()).unwrap();
+    let ra = sstg_world::survey::survey(&house, &a, &params).unwrap();
+    sstg_world::survey::survey(&house, &b, &params).unwrap();
+    assert_eq!(ra.views, 4 * ra.nodes);
+    // 8 topics: per view tf, rgb, depth, info, semantic; per node the node pose; tf_static and map once.
+    assert_eq!(ra.messages as usize, 5 * ra.views + ra.nodes + 2);
+    let (fa, fb) = (files(&a), files(&b));
+    assert_eq!(fa.len(), 2);
+    assert!(fa == fb, "two surveys of the same house differ");
+}
+
+#[test]
+fn the_detector_answers_in_the_papers_format_and_is_seeded() {
+    let dir = tempfile::tempdir().unwrap();
+    let w = generate_world(Preset::Minival, Some(1), 4, &dir.path().join("w")).unwrap();
+    let house = w.house(&w.manifest.scenes[0]).unwrap();
+    let scene = sstg_world::scene::Scene::new(&house);
+    let camera = sstg_world::survey::camera_for(120.0, 0.25).unwrap();
+    // Look at every goal object from one of its viewpoints, in four directions.
+    let content = read_content(&w.dir.join("content").join(format!("{}.json.gz", house.scene_id))).unwrap();
+    let mut detected = 0;
+    let mut parsed = 0;
+    let mut answers = 0;
+    for (node, g) in content.goals.values().flatten().enumerate() {
+        let v = g.view_points[0];
+        let renders: Vec<_> = (0..4)
+            .map(|k| {
+                let base = sstg_core::frames::pose_from_xyz_yaw(
+                    v.position.x,
+                    v.position.y,
+                    v.position.z,
+                    v.yaw_rad + f64::from(k) * std::f64::consts::FRAC_PI_2,
+                );
+                sstg_world::render::render(&scene, &camera, &sstg_core::frames::map_from_camera(&base, 1.25))
+            })
+            .collect();
+        let views: Vec<_> = renders
+            .iter()
+            .map(|r| sstg_world::detector::SemanticView { width: r.width, height: r.height, ids: &r.semantic })
+            .collect();
+        let raw = sstg_world::detector::respond(sstg_world::detector::Profile::Strong, 9, &house, node as u32, &views);
+        assert_eq!(
+            raw,
+            sstg_world::detector::respond(sstg_world::detector::Profile::Strong, 9, &house, node as u32, &views)
+        );
+        answers += 1;
+        let cleaned = raw.trim().replace("```json", "").replace("```", "");
+        if let Ok(json) = serde_json::from_str::<serde_json::Value>(cleaned.trim()) {
+            parsed += 1;
+            let dets = json["detections"].as_array().unwrap();
+            if dets.iter().any(|d| d["category"] == g.category.as_str() && d["view_index"] == 0) {
+                detected += 1;
+            }
+        }
+    }
+    assert!(answers > 3 && parsed >= answers - 1, "{parsed}/{answers} answers parse");
+    assert!(detected * 2 >= answers, "the strong profile sees most goals it faces: {detected}/{answers}");
+    // The verifier at a goal viewpoint facing the object sees it.
+    let g = content.goals.values().flatten().next().unwrap();
+    let stop = g.view_points[0].position;
+    let arrival = sstg_world::verifier::verify(
+        sstg_world::detector::Profile::Strong,
+        1,
+        &house,
+        &scene,
+        &stop,
+        &g.position,
+        &g.category,
+        0.25,
+    )
+    .unwrap();
+    let json: serde_json::Value = serde_json::from_str(&arrival.raw).unwrap();
+    assert!(json["target_category"].as_str().is_some());
+    assert_eq!(arrival.depth_m.len(), 4);
+    let _ = Point3::<f64>::origin();
+}
