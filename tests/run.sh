@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The one test command: formatting, lints, the Rust tests (unit, property, SQL logic, CLI), doc tests, and
-# the interop tests that read sstg's outputs with real clients (polars, DuckDB, NumPy). It installs what it
+# the interop tests that read sstg's outputs with real clients (polars, DuckDB, NumPy, rosbags, mcap). It installs what it
 # needs itself: a Python virtual environment in tests/.venv from tests/interop/requirements.txt.
 #
 #   tests/run.sh            everything
@@ -30,7 +30,7 @@ fi
 step "doc tests"
 cargo test --workspace --locked --doc
 
-step "interop tests (Python: polars, DuckDB, NumPy)"
+step "interop tests (Python: polars, DuckDB, NumPy, rosbags, mcap)"
 cargo build --locked -p sstg-cli
 export SSTG_BIN="$PWD/target/debug/sstg"
 venv=tests/.venv

@@ -89,3 +89,17 @@ def test_mcap_decodes_every_message_with_crc_validation(capture: Path):
         assert n == summary.statistics.message_count
         # Colour, depth and camera info of one view share a stamp.
         assert all(v == {"rgb", "depth", "info"} for v in stamps.values())
+
+
+@pytest.mark.parametrize("store", [Stores.ROS2_HUMBLE, Stores.ROS2_JAZZY])
+def test_our_cdr_is_byte_identical_to_rosbags(capture: Path, store):
+    """Every message rosbags decodes from our bag, rosbags re-encodes to exactly our bytes."""
+    typestore = get_typestore(store)
+    seen = set()
+    with AnyReader([capture], default_typestore=typestore) as reader:
+        for connection, _, raw in reader.messages():
+            msg = reader.deserialize(raw, connection.msgtype)
+            again = typestore.serialize_cdr(msg, connection.msgtype)
+            assert bytes(again) == bytes(raw), f"{connection.topic} ({connection.msgtype}) differs from rosbags' encoding"
+            seen.add(connection.msgtype)
+    assert seen == set(TOPICS.values())
