@@ -128,10 +128,9 @@ pub fn visible_fraction(scene: &Scene, o: &Object, eye: &Point3<f64>) -> f64 {
     seen as f64 / targets.len() as f64
 }
 
-fn viewpoints(scene: &Scene, mesh: &NavMesh, house: &House, o: &Object) -> Vec<Viewpoint> {
+fn viewpoints(scene: &Scene, mesh: &NavMesh, o: &Object) -> Vec<Viewpoint> {
     let floor_z =
         if o.aabb.min[2] >= crate::house::UPPER_FLOOR_Z_M - 0.5 { crate::house::UPPER_FLOOR_Z_M } else { 0.0 };
-    let _ = house;
     let step = 0.2;
     let mut out = Vec::new();
     let (x0, y0) = ((o.aabb.min[0] - 1.0) / step, (o.aabb.min[1] - 1.0) / step);
@@ -158,7 +157,7 @@ pub fn make_episodes(house: &House, mesh: &NavMesh, params: &EpisodeParams) -> R
     let scene = Scene::new(house);
     let mut goals: BTreeMap<String, Vec<Goal>> = BTreeMap::new();
     for o in house.goal_objects() {
-        let vps = viewpoints(&scene, mesh, house, o);
+        let vps = viewpoints(&scene, mesh, o);
         if vps.is_empty() {
             continue;
         }

@@ -32,6 +32,9 @@ pub enum Error {
     /// A ROS bag could not be written.
     #[error(transparent)]
     Ros(#[from] sstg_ros::Error),
+    /// A camera or geometry value was rejected.
+    #[error(transparent)]
+    Core(#[from] sstg_core::Error),
 }
 
 /// `Result` with [`Error`].

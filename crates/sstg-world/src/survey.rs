@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use nalgebra::{Point3, UnitQuaternion};
+use nalgebra::UnitQuaternion;
 use sstg_core::camera::CameraModel;
 use sstg_core::frames::{base_from_optical, map_from_camera, pose_from_xyz_yaw};
 use sstg_nav::topology::{TopologyParams, build_topology};
@@ -77,12 +77,6 @@ impl Default for SurveyParams {
 pub fn camera_for(hfov_deg: f64, scale: f64) -> Result<CameraModel> {
     let (w, h) = if hfov_deg > 100.0 { (640.0, 640.0) } else { (640.0, 360.0) };
     Ok(CameraModel::from_hfov(((w * scale).round() as u32).max(8), ((h * scale).round() as u32).max(8), hfov_deg)?)
-}
-
-impl From<sstg_core::Error> for crate::Error {
-    fn from(e: sstg_core::Error) -> Self {
-        crate::Error::BadInput(e.to_string())
-    }
 }
 
 /// What a survey wrote.
@@ -223,6 +217,5 @@ pub fn survey(house: &House, out: &Path, params: &SurveyParams) -> Result<Survey
     }
     let messages = bag.message_count();
     bag.finish()?;
-    let _ = Point3::<f64>::origin();
     Ok(SurveyReport { nodes: topo.nodes.len(), views, messages })
 }

@@ -4,7 +4,6 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use nalgebra::Point3;
 use sstg_world::episodes::read_content;
 use sstg_world::world::{Preset, World, generate_world};
 
@@ -177,5 +176,4 @@ fn the_detector_answers_in_the_papers_format_and_is_seeded() {
     let json: serde_json::Value = serde_json::from_str(&arrival.raw).unwrap();
     assert!(json["target_category"].as_str().is_some());
     assert_eq!(arrival.depth_m.len(), 4);
-    let _ = Point3::<f64>::origin();
 }
