@@ -208,8 +208,13 @@ impl Layer {
         } else {
             let mut engine = engine_layer(floor, &kept_vertices, &kept, false)
                 .map(|layer| polyanya::Mesh { layers: vec![layer], ..Default::default() })?;
-            // Merging triangles into convex polygons shrinks the search; only safe on flat layers.
-            engine.merge_polygons();
+            // Merging triangles into convex polygons shrinks the search; only safe on flat layers. Each pass
+            // merges pairs, so repeat until nothing merges (bounded, in case of a pathological mesh).
+            for _ in 0..16 {
+                if !engine.merge_polygons() {
+                    break;
+                }
+            }
             engine.bake();
             engine
         };
