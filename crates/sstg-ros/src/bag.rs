@@ -106,10 +106,29 @@ fn yaml_quote(s: &str) -> String {
 impl BagWriter {
     /// Starts a bag at `dir`, which must not exist yet.
     pub fn create(dir: &Path) -> Result<Self> {
-        let bag_err = |problem: String| Error::Bag { path: dir.to_path_buf(), problem };
         if dir.exists() {
-            return Err(bag_err("already exists; choose a new directory (rosbag2 refuses to overwrite too)".into()));
+            return Err(Error::Bag {
+                path: dir.to_path_buf(),
+                problem: "already exists; choose a new directory (rosbag2 refuses to overwrite too)".into(),
+            });
         }
+        Self::start(dir)
+    }
+
+    /// Starts a bag that will replace the bag at `dir` when finished (the old one stays until then). `dir`
+    /// must be absent or a rosbag2 directory (it holds `metadata.yaml`).
+    pub fn create_replacing(dir: &Path) -> Result<Self> {
+        if dir.exists() && !dir.join("metadata.yaml").exists() {
+            return Err(Error::Bag {
+                path: dir.to_path_buf(),
+                problem: "exists and is not a bag (no metadata.yaml); not replacing it".into(),
+            });
+        }
+        Self::start(dir)
+    }
+
+    fn start(dir: &Path) -> Result<Self> {
+        let bag_err = |problem: String| Error::Bag { path: dir.to_path_buf(), problem };
         let name = dir
             .file_name()
             .and_then(|n| n.to_str())
@@ -264,11 +283,26 @@ impl BagWriter {
         self.mcap.finish().map_err(|source| Error::Mcap { path: path.clone(), source })?;
         let meta = self.partial.join("metadata.yaml");
         std::fs::write(&meta, yaml).map_err(|source| Error::Io { action: "writing", path: meta, source })?;
-        std::fs::rename(&self.partial, &self.dir).map_err(|source| Error::Io {
-            action: "renaming into place",
-            path: self.dir.clone(),
-            source,
-        })?;
+        if self.dir.exists() {
+            let old = self.dir.with_file_name(format!(".{}.old", self.file_name.trim_end_matches("_0.mcap")));
+            std::fs::rename(&self.dir, &old).map_err(|source| Error::Io {
+                action: "moving aside",
+                path: self.dir.clone(),
+                source,
+            })?;
+            std::fs::rename(&self.partial, &self.dir).map_err(|source| Error::Io {
+                action: "renaming into place",
+                path: self.dir.clone(),
+                source,
+            })?;
+            std::fs::remove_dir_all(&old).map_err(|source| Error::Io { action: "removing", path: old, source })?;
+        } else {
+            std::fs::rename(&self.partial, &self.dir).map_err(|source| Error::Io {
+                action: "renaming into place",
+                path: self.dir.clone(),
+                source,
+            })?;
+        }
         Ok(self.dir.clone())
     }
 }

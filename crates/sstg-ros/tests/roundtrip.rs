@@ -127,6 +127,18 @@ fn a_bag_reads_back_message_by_message() {
         }
     }
     assert_eq!(xs, vec![0.0, 1.0, 2.0]);
-    // Re-creating over an existing bag is refused.
+    // Re-creating over an existing bag is refused; replacing keeps the old bag until the new one is finished.
     assert!(BagWriter::create(&out).is_err());
+    let mut again = BagWriter::create_replacing(&out).unwrap();
+    let t = again.add_topic::<PoseStamped>("/goal_pose", Qos::reliable_volatile()).unwrap();
+    again.write(t, 7, &PoseStamped::default()).unwrap();
+    assert!(std::fs::read_to_string(out.join("metadata.yaml")).unwrap().contains("message_count: 4"));
+    again.finish().unwrap();
+    assert!(std::fs::read_to_string(out.join("metadata.yaml")).unwrap().contains("message_count: 1"));
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(leftovers, vec![std::ffi::OsString::from("test_bag")]);
+    // Something that is not a bag is never replaced.
+    let plain = dir.path().join("plain");
+    std::fs::create_dir_all(&plain).unwrap();
+    assert!(BagWriter::create_replacing(&plain).unwrap_err().to_string().contains("not a bag"));
 }

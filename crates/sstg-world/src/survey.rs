@@ -115,14 +115,14 @@ fn image(stamp: i64, view: &View, encoding: &str, bytes_per_pixel: u32, data: Ve
     }
 }
 
-/// Surveys `house` into the bag directory `out`.
+/// Surveys `house` into the bag directory `out` (absent, or a bag it replaces once the new one is complete).
 pub fn survey(house: &House, out: &Path, params: &SurveyParams) -> Result<SurveyReport> {
     let plan = house.floor_plan();
     let mesh = plan.build(&sstg_nav::build::floorplan::FloorPlanParams::default())?;
     let topo = build_topology(&mesh, &TopologyParams { seed: 20_260_719 + params.scene_index, ..Default::default() });
     let camera = camera_for(params.hfov_deg, params.scale)?;
     let scene = Scene::new(house);
-    let mut bag = BagWriter::create(out)?;
+    let mut bag = BagWriter::create_replacing(out)?;
     let t_node = bag.add_topic::<PoseStamped>(topics::NODE, Qos::reliable_volatile())?;
     let t_tf = bag.add_topic::<TfMessage>(topics::TF, Qos::reliable_volatile())?;
     let t_static = bag.add_topic::<TfMessage>(topics::TF_STATIC, Qos::latched())?;

@@ -125,9 +125,6 @@ pub fn run(cmd: &WorldCommand) -> Result<ExitCode> {
                     scene_index: world.scene_index(id)? as u64,
                 };
                 let dir = out.join(id);
-                if dir.exists() {
-                    std::fs::remove_dir_all(&dir).with_context(|| format!("replacing {}", dir.display()))?;
-                }
                 let t = Instant::now();
                 let report = survey(&house, &dir, &params).with_context(|| format!("surveying {id}"))?;
                 let size: u64 = std::fs::read_dir(&dir)?.filter_map(|e| e.ok()?.metadata().ok()).map(|m| m.len()).sum();
