@@ -6,6 +6,7 @@
 //! * [`cdr`]: plain CDR (XCDR1) little-endian, alignment counted from after the 4-byte header.
 //! * [`msg`]: one file per message type, each with its complete `ros2msg` schema (dependencies included, so
 //!   Foxglove and `mcap_ros2` decode without a ROS install).
+//! * [`read`]: every message of a rosbag2 directory or `.mcap` file, raw, for ingest to decode.
 //! * [`bag`]: a rosbag2 writer (one MCAP file, zstd chunks, QoS identical in `metadata.yaml` and the MCAP
 //!   channel metadata), written into a temporary directory and renamed into place when finished.
 //!
@@ -30,5 +31,6 @@ pub mod bag;
 pub mod cdr;
 mod error;
 pub mod msg;
+pub mod read;
 
 pub use error::{Error, Result};
