@@ -78,17 +78,22 @@ fn around_a_u_shaped_wall() {
     assert_close(mesh.geodesic(&p(5.0, 4.0), &p(5.0, 1.0)).unwrap().unwrap(), want, "U");
 }
 
-/// Between floors over a stair from (8, 2) at z 0 to (5, 2) at z 3: 7 + √(3² + 3²) + 4 = 15.2426 m, and the
-/// path climbs.
-#[test]
-fn between_floors_over_a_stair() {
-    let plan = FloorPlan {
+/// Two 10 × 4 m floors, 3 m apart, joined by a stair from (8, 2) below to (5, 2) above.
+fn two_floors() -> FloorPlan {
+    FloorPlan {
         floors: vec![
             Floor { z_m: 0.0, outer: rect(0.0, 0.0, 10.0, 4.0), holes: vec![] },
             Floor { z_m: 3.0, outer: rect(0.0, 0.0, 10.0, 4.0), holes: vec![] },
         ],
         stairs: vec![Stair { lower: 0, bottom: [8.0, 2.0], upper: 1, top: [5.0, 2.0] }],
-    };
+    }
+}
+
+/// Between floors over a stair from (8, 2) at z 0 to (5, 2) at z 3: 7 + √(3² + 3²) + 4 = 15.2426 m, and the
+/// path climbs.
+#[test]
+fn between_floors_over_a_stair() {
+    let plan = two_floors();
     let mesh = plan.build(&exact_params()).unwrap();
     assert_eq!(mesh.islands().len(), 1, "the stair joins the floors");
     let (a, b) = (Point3::new(1.0, 2.0, 0.0), Point3::new(1.0, 2.0, 3.0));
@@ -252,13 +257,7 @@ fn willow_topology_covers_the_pool() {
 /// One-to-many, nearest-of-many with pruning, the bounded query, and snapping that prefers the same floor.
 #[test]
 fn many_nearest_bounded_and_snap_queries() {
-    let plan = FloorPlan {
-        floors: vec![
-            Floor { z_m: 0.0, outer: rect(0.0, 0.0, 10.0, 4.0), holes: vec![] },
-            Floor { z_m: 3.0, outer: rect(0.0, 0.0, 10.0, 4.0), holes: vec![] },
-        ],
-        stairs: vec![Stair { lower: 0, bottom: [8.0, 2.0], upper: 1, top: [5.0, 2.0] }],
-    };
+    let plan = two_floors();
     let mesh = plan.build(&exact_params()).unwrap();
     let a = Point3::new(1.0, 2.0, 0.0);
     let targets = [Point3::new(4.0, 2.0, 0.0), Point3::new(1.0, 2.0, 3.0), Point3::new(9.0, 2.0, 0.0)];
