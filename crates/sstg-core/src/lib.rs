@@ -10,6 +10,7 @@
 //! * [`fusion`]: noisy-OR over independent sources (Eq. 4).
 //! * [`ranking`]: the lexicographic ranking keys of the query stage.
 //! * [`stats`]: Wilson intervals, exact McNemar, bootstrap CIs with NumPy's generator, bit for bit.
+//! * [`tf`]: a transform buffer (frame tree, interpolation at a stamp), as ROS tf2 keeps one.
 //! * [`categories`] and [`ids`]: the benchmark categories and the episode key.
 //!
 //! Must not depend on: arrow, parquet, datafusion, mcap, or any other `sstg` crate.
@@ -42,5 +43,6 @@ pub mod geometry;
 pub mod ids;
 pub mod ranking;
 pub mod stats;
+pub mod tf;
 
 pub use error::{Error, Result};
