@@ -89,25 +89,12 @@ fn topology_writes_tables_that_sql_reads() {
     let (stdout, err) = text(&o);
     assert!(o.status.success(), "{err}");
     assert!(stdout.contains("nodes") && stdout.contains("cover radius"), "{stdout}");
-    let o = sstg(&[
-        "sql",
-        "--run",
-        out.to_str().unwrap(),
-        "--format",
-        "csv",
-        "SELECT count(*) AS n, max(geodesic_m) <= 3.84 AS ok FROM edges",
-    ]);
+    let sql = |query: &str| sstg(&["sql", "--run", out.to_str().unwrap(), "--format", "csv", query]);
+    let o = sql("SELECT count(*) AS n, max(geodesic_m) <= 3.84 AS ok FROM edges");
     let (csv, err) = text(&o);
     assert!(o.status.success(), "{err}");
     assert!(csv.ends_with(",true\n"), "{csv}");
-    let o = sstg(&[
-        "sql",
-        "--run",
-        out.to_str().unwrap(),
-        "--format",
-        "csv",
-        "SELECT min(node_id), count(*) BETWEEN 150 AND 260 FROM nodes",
-    ]);
+    let o = sql("SELECT min(node_id), count(*) BETWEEN 150 AND 260 FROM nodes");
     assert!(text(&o).0.contains("0,true"), "{}", text(&o).0);
 }
 

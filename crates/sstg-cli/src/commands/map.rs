@@ -339,17 +339,15 @@ fn bench(args: &MeshArgs, pairs: usize, grid: bool) -> Result<ExitCode> {
     );
     let pool = mesh.sample(20 * pairs.max(1), 1, true);
     // Short queries: pairs within 3.84 m, as topology edges and fusion tests make.
-    let mut short = Vec::new();
-    for w in pool.chunks(2) {
-        if w.len() == 2 && (w[0].point - w[1].point).norm() <= 3.84 {
-            short.push((w[0], w[1]));
-        }
-    }
     let mut near = Vec::new();
-    for i in 0..pool.len().min(4000) {
-        for j in (i + 1)..pool.len().min(4000) {
-            if near.len() < pairs && (pool[i].point - pool[j].point).norm() <= 3.84 {
-                near.push((pool[i], pool[j]));
+    let head = &pool[..pool.len().min(4000)];
+    'fill: for (i, a) in head.iter().enumerate() {
+        for b in &head[i + 1..] {
+            if near.len() == pairs {
+                break 'fill;
+            }
+            if (a.point - b.point).norm() <= 3.84 {
+                near.push((*a, *b));
             }
         }
     }
@@ -386,7 +384,6 @@ fn bench(args: &MeshArgs, pairs: usize, grid: bool) -> Result<ExitCode> {
         lengths.iter().sum::<f64>() / lengths.len().max(1) as f64,
         lengths.len()
     );
-    drop(short);
     if grid {
         grid_comparison(args, &mesh, pairs)?;
     }
