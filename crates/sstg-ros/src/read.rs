@@ -1,6 +1,7 @@
 //! Reading ROS 2 recordings: a rosbag2 directory (its `metadata.yaml` names the storage files) or a bare
 //! `.mcap` file. Messages come back raw (topic, type, receive time, CDR bytes) in file order, to be decoded
-//! with [`crate::msg::Message::decode`]; the MCAP reader checks chunk CRCs.
+//! with [`crate::msg::Message::decode`]. [`read_recording`] checks the file as `mcap doctor` does and keeps
+//! everything readable from a damaged one.
 //!
 //! This is the transport layer of ingest: what a message *means* (TF, views, nodes) is the ingest stage's job.
 
@@ -74,24 +75,205 @@ pub fn storage_files(path: &Path) -> Result<Vec<PathBuf>> {
     Ok(files)
 }
 
-/// Every message of a recording, in file order. A damaged file (bad CRC, truncated) is an error naming it.
-pub fn read_messages(path: &Path) -> Result<Vec<RawMessage>> {
-    let mut out = Vec::new();
+/// A channel of a recording, as its file declares it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChannelInfo {
+    /// The storage file.
+    pub file: PathBuf,
+    /// Topic name.
+    pub topic: String,
+    /// Schema name (`pkg/msg/Type`), empty when the channel has no schema.
+    pub type_name: String,
+    /// Schema encoding (`ros2msg` for ROS 2).
+    pub schema_encoding: String,
+    /// Message encoding (`cdr` for ROS 2).
+    pub message_encoding: String,
+    /// Messages read on it.
+    pub messages: u64,
+}
+
+/// Something wrong in a recording: where, and what.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Problem {
+    /// The storage file.
+    pub file: PathBuf,
+    /// Byte offset in the file where reading stopped or the record sits, when known.
+    pub offset: Option<u64>,
+    /// What is wrong and what was expected.
+    pub what: String,
+}
+
+impl std::fmt::Display for Problem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.offset {
+            Some(o) => write!(f, "{} (byte {o}): {}", self.file.display(), self.what),
+            None => write!(f, "{}: {}", self.file.display(), self.what),
+        }
+    }
+}
+
+/// Everything readable in a recording, and what was wrong with it.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Recording {
+    /// Messages in file order (only from channels that are valid ROS 2 channels).
+    pub messages: Vec<RawMessage>,
+    /// Channels declared, in declaration order.
+    pub channels: Vec<ChannelInfo>,
+    /// Problems found, in the order found. Empty for a healthy recording.
+    pub problems: Vec<Problem>,
+    /// Messages that could not be used (unknown channel, channel without a valid schema).
+    pub unusable_messages: u64,
+}
+
+/// Reads a recording leniently and checks it as `mcap doctor` does: chunk CRCs (before any message of a
+/// chunk is used), the data and summary section CRCs, every channel's schema present and `ros2msg`, every
+/// channel `cdr`, every message on a declared channel. Reading a file stops at its first damaged record
+/// (a truncated file, a bad CRC); everything before it is kept and the damage is listed in
+/// [`Recording::problems`]. Only an unreadable path is an `Err`.
+pub fn read_recording(path: &Path) -> Result<Recording> {
+    use mcap::records::Record;
+    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    use std::collections::BTreeMap;
+
+    let mut rec = Recording::default();
     for file in storage_files(path)? {
         let bytes =
             std::fs::read(&file).map_err(|source| Error::Io { action: "reading", path: file.clone(), source })?;
-        let stream = mcap::MessageStream::new(&bytes).map_err(|source| Error::Mcap { path: file.clone(), source })?;
-        for message in stream {
-            let m = message.map_err(|source| Error::Mcap { path: file.clone(), source })?;
-            out.push(RawMessage {
-                topic: m.channel.topic.clone(),
-                type_name: m.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
-                log_time_ns: m.log_time,
-                data: m.data.into_owned(),
-            });
+        let options = LinearReaderOptions::default()
+            .with_prevalidate_chunk_crcs(true)
+            .with_validate_data_section_crc(true)
+            .with_validate_summary_section_crc(true);
+        let mut reader = LinearReader::new_with_options(options);
+        let mut fed = 0usize;
+        // schema id -> (name, encoding); channel id -> index in rec.channels (None: unusable channel)
+        let mut schemas: BTreeMap<u16, (String, String)> = BTreeMap::new();
+        let mut channels: BTreeMap<u16, Option<usize>> = BTreeMap::new();
+        let problem = |what: String, offset: Option<u64>| Problem { file: file.clone(), offset, what };
+        while let Some(event) = reader.next_event() {
+            let event = match event {
+                Ok(e) => e,
+                Err(e) => {
+                    let what = match e {
+                        mcap::McapError::UnexpectedEof => {
+                            "the file ends inside a record: truncated (was the recording interrupted?)".to_owned()
+                        }
+                        other => other.to_string(),
+                    };
+                    rec.problems.push(problem(format!("{what}; reading stopped here"), Some(fed as u64)));
+                    break;
+                }
+            };
+            match event {
+                LinearReadEvent::ReadRequest(need) => {
+                    let n = need.min(bytes.len() - fed);
+                    reader.insert(n).copy_from_slice(&bytes[fed..fed + n]);
+                    reader.notify_read(n);
+                    fed += n;
+                }
+                LinearReadEvent::Record { opcode, data } => {
+                    let record = match mcap::parse_record(opcode, data) {
+                        Ok(r) => r,
+                        Err(e) => {
+                            rec.problems.push(problem(format!("unreadable record (opcode {opcode:#04x}): {e}"), None));
+                            continue;
+                        }
+                    };
+                    match record {
+                        Record::Schema { header, .. } => {
+                            if header.encoding != "ros2msg" {
+                                rec.problems.push(problem(
+                                    format!(
+                                        "schema {} has encoding {:?}; expected ros2msg",
+                                        header.name, header.encoding
+                                    ),
+                                    None,
+                                ));
+                            }
+                            schemas.insert(header.id, (header.name, header.encoding));
+                        }
+                        Record::Channel(ch) => {
+                            if channels.contains_key(&ch.id) {
+                                continue; // repeated in the summary section
+                            }
+                            let schema = schemas.get(&ch.schema_id).cloned();
+                            let valid = match &schema {
+                                None => {
+                                    rec.problems.push(problem(
+                                        format!(
+                                            "channel {} names schema {} which the file does not define; expected a \
+                                             ros2msg schema before the channel",
+                                            ch.topic, ch.schema_id
+                                        ),
+                                        None,
+                                    ));
+                                    false
+                                }
+                                Some((_, enc)) if enc != "ros2msg" => false,
+                                Some(_) if ch.message_encoding != "cdr" => {
+                                    rec.problems.push(problem(
+                                        format!(
+                                            "channel {} has message encoding {:?}; expected cdr",
+                                            ch.topic, ch.message_encoding
+                                        ),
+                                        None,
+                                    ));
+                                    false
+                                }
+                                Some(_) => true,
+                            };
+                            let (name, enc) = schema.unwrap_or_default();
+                            rec.channels.push(ChannelInfo {
+                                file: file.clone(),
+                                topic: ch.topic.clone(),
+                                type_name: name,
+                                schema_encoding: enc,
+                                message_encoding: ch.message_encoding.clone(),
+                                messages: 0,
+                            });
+                            channels.insert(ch.id, valid.then_some(rec.channels.len() - 1));
+                        }
+                        Record::Message { header, data } => match channels.get(&header.channel_id) {
+                            Some(Some(i)) => {
+                                let ch = &mut rec.channels[*i];
+                                ch.messages += 1;
+                                rec.messages.push(RawMessage {
+                                    topic: ch.topic.clone(),
+                                    type_name: ch.type_name.clone(),
+                                    log_time_ns: header.log_time,
+                                    data: data.into_owned(),
+                                });
+                            }
+                            Some(None) => rec.unusable_messages += 1,
+                            None => {
+                                rec.unusable_messages += 1;
+                                if rec.unusable_messages == 1 {
+                                    rec.problems.push(problem(
+                                        format!(
+                                            "message on channel {} which the file never declared",
+                                            header.channel_id
+                                        ),
+                                        None,
+                                    ));
+                                }
+                            }
+                        },
+                        _ => {}
+                    }
+                }
+            }
         }
     }
-    Ok(out)
+    Ok(rec)
+}
+
+/// Every message of a recording, in file order; any damage (bad CRC, truncation, a channel without a
+/// valid schema) is an error naming the file. See [`read_recording`] for the lenient reader.
+pub fn read_messages(path: &Path) -> Result<Vec<RawMessage>> {
+    let rec = read_recording(path)?;
+    if let Some(p) = rec.problems.first() {
+        return Err(Error::Bag { path: p.file.clone(), problem: p.to_string() });
+    }
+    Ok(rec.messages)
 }
 
 #[cfg(test)]
@@ -140,5 +322,32 @@ mod tests {
         let empty = dir.path().join("empty");
         std::fs::create_dir_all(&empty).unwrap();
         assert!(read_messages(&empty).unwrap_err().to_string().contains("no metadata.yaml"));
+    }
+
+    #[test]
+    fn a_truncated_or_corrupted_file_keeps_what_is_readable_and_says_what_is_wrong() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = bag(dir.path());
+        let file = out.join("b_0.mcap");
+        let good = std::fs::read(&file).unwrap();
+        let healthy = read_recording(&out).unwrap();
+        assert!(healthy.problems.is_empty(), "{:?}", healthy.problems);
+        assert_eq!(healthy.channels.len(), 1);
+        assert_eq!(healthy.channels[0].messages, 3);
+
+        std::fs::write(&file, &good[..good.len() - 40]).unwrap();
+        let cut = read_recording(&out).unwrap();
+        assert_eq!(cut.messages.len(), 3, "the chunk is complete; only the summary is cut");
+        assert!(cut.problems[0].what.contains("truncated"), "{:?}", cut.problems);
+
+        // Flip a byte inside the chunk's compressed data: its CRC no longer matches, and no message of it is used.
+        let mut bad = good.clone();
+        let at = good.len() / 3;
+        bad[at] ^= 0xff;
+        std::fs::write(&file, &bad).unwrap();
+        let damaged = read_recording(&out).unwrap();
+        assert!(!damaged.problems.is_empty());
+        assert!(damaged.messages.len() < 3 || damaged.messages == healthy.messages);
+        assert!(read_messages(&out).is_err());
     }
 }
