@@ -11,13 +11,14 @@ pub const MAX_SOURCE_CONFIDENCE: f64 = 0.99;
 ///
 /// Sources are the distinct topology nodes that observed the hypothesis, so several boxes from one node
 /// count once (their maximum) and never raise Q. The product runs in source order, so the result does not
-/// depend on the order of `observations`. Empty input gives 0. Confidences must be finite and in [0, 1].
+/// depend on the order of `observations`. Empty input gives 0. Confidences must be finite and non-negative; above 1 (which the authors' parser lets
+/// through) they are capped like any other at 0.99.
 pub fn noisy_or<S: Ord>(observations: impl IntoIterator<Item = (S, f64)>) -> Result<f64> {
     let mut best: BTreeMap<S, f64> = BTreeMap::new();
     for (source, confidence) in observations {
         let c = finite("confidence", confidence)?;
-        if !(0.0..=1.0).contains(&c) {
-            return Err(Error::OutOfRange { what: "confidence", value: c, expected: "[0, 1]" });
+        if c < 0.0 {
+            return Err(Error::OutOfRange { what: "confidence", value: c, expected: "[0, inf)" });
         }
         best.entry(source).and_modify(|b| *b = b.max(c)).or_insert(c);
     }
@@ -52,7 +53,8 @@ mod tests {
     #[test]
     fn bad_confidences_are_errors() {
         assert!(noisy_or([(0, f64::NAN)]).is_err());
-        assert!(noisy_or([(0, 1.5)]).is_err());
+        assert!(noisy_or([(0, -0.5)]).is_err());
+        assert_eq!(noisy_or([(0, 1.5)]).unwrap(), noisy_or([(0, 0.99)]).unwrap(), "capped like any other");
         assert!(noisy_or([(0, -0.1)]).is_err());
     }
 
