@@ -27,6 +27,24 @@ ALLOWED = {
 }
 
 
+# Ground truth reaches no mapping or planning source file (sstg-world holds both the capture side and the
+# goal files, so a crate edge alone cannot keep them apart).
+FORBIDDEN_IN_STAGES = ["read_content", "goals::", "GoalRow", "\"content\"", "content/"]
+
+
+def boundary_problems() -> list:
+    import pathlib
+    problems = []
+    root = pathlib.Path(__file__).resolve().parent.parent / "crates" / "sstg-stages" / "src"
+    for path in sorted(root.rglob("*.rs")):
+        for n, line in enumerate(path.read_text().splitlines(), 1):
+            code = line.split("//")[0]
+            for word in FORBIDDEN_IN_STAGES:
+                if word in code:
+                    problems.append(f"{path.relative_to(root.parent.parent.parent)}:{n} names {word} (ground truth is for sstg-eval only)")
+    return problems
+
+
 def main() -> int:
     meta = json.loads(subprocess.run(
         ["cargo", "metadata", "--format-version", "1", "--no-deps", "--locked"],
@@ -49,6 +67,7 @@ def main() -> int:
         for external, allowed in ALLOWED.items():
             if external in reached and name not in allowed:
                 problems.append(f"{name} reaches {external} (allowed only in {', '.join(sorted(allowed))})")
+    problems.extend(boundary_problems())
     for p in problems:
         print(f"dependency rule violated: {p}")
     if not problems:

@@ -1,0 +1,202 @@
+//! **detect** → `responses`, `detections`: one detector request per topology node over its four views,
+//! the raw answer recorded unchanged, and every item of it parsed by the parser version named in the row.
+//!
+//! Backends implement [`Detector`]:
+//! * [`sim::SimDetector`]: the embedded world's simulated detector (profiles `strong`, `mid`, `weak`), which
+//!   reads the capture's simulation-only semantic images and the world's objects. It is the only code in the
+//!   mapping lane that sees either.
+//! * [`replay::ReplayDetector`]: recorded answers in JSON Lines (`{"scene_id", "node_id", "model",
+//!   "prompt_version", "raw"}`, optional `latency_s`, `error`), how a user brings GPT-5.4 or Qwen answers.
+//! * A live endpoint is a third implementation: `respond` sends the node's four views (from `frames`) with
+//!   the prompt and returns the raw text, the model name and the latency; the stage, the parser and the
+//!   tables stay as they are. It is left out here because the tests and CI have no network.
+//!
+//! Parsing always re-runs from the raw text, so a parser change needs no new requests.
+
+pub mod json;
+pub mod local;
+pub mod parser;
+pub mod replay;
+pub mod sim;
+
+use std::collections::BTreeMap;
+
+use sstg_tables::detections::DetectionRow;
+use sstg_tables::responses::ResponseRow;
+use sstg_tables::views::ViewRow;
+
+use crate::error::{Error, Result};
+use parser::{Item, PARSER_VERSION};
+
+/// Stage name.
+pub const NAME: &str = "detect";
+/// Stage version.
+pub const VERSION: u32 = 1;
+
+/// The authors' prompt version for the 4-view grounding request.
+pub const PROMPT_VERSION: &str = "peterai-gpt-rgbd-grounding-v2-variable-resolution";
+
+/// Parameters.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Params {
+    /// `sim` or `replay`.
+    pub backend: String,
+    /// Simulated detector profile: `strong` (like GPT-5.4), `mid` (MiMo) or `weak` (Qwen-3B).
+    pub profile: String,
+    /// Seed of the simulated detector.
+    pub seed: u64,
+    /// Parser: `bbox-norm-or-1000-v2` (GPT-5.4, MiMo) or `qwen-panorama-v1` (local Qwen, 90° camera).
+    pub parser: String,
+    /// The `backend` column; empty: `sim-<profile>` or `replay`.
+    pub label: String,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Self {
+            backend: "sim".into(),
+            profile: "strong".into(),
+            seed: 0,
+            parser: PARSER_VERSION.into(),
+            label: String::new(),
+        }
+    }
+}
+
+impl Params {
+    /// The `backend` column value.
+    pub fn backend_label(&self) -> String {
+        if !self.label.is_empty() {
+            return self.label.clone();
+        }
+        match self.backend.as_str() {
+            "sim" => format!("sim-{}", self.profile),
+            other => other.to_owned(),
+        }
+    }
+}
+
+/// One answer of a detector.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Answer {
+    /// The raw text; `None` when the request failed or was never made.
+    pub raw: Option<String>,
+    /// Why there is no usable answer.
+    pub error: Option<String>,
+    /// `ok`, `request_error` or `missing`.
+    pub status: &'static str,
+    /// Model name.
+    pub model: String,
+    /// Prompt version.
+    pub prompt_version: String,
+    /// Seconds the request took.
+    pub latency_s: Option<f64>,
+}
+
+/// A detector backend.
+pub trait Detector: Sync {
+    /// Answers for one node, given its views (in view order).
+    fn respond(&self, scene: &str, node_id: u32, views: &[&ViewRow]) -> Result<Answer>;
+    /// Things the backend noticed that are not per-node (unused recorded lines, ...).
+    fn notes(&self) -> Vec<String> {
+        Vec::new()
+    }
+}
+
+/// Tables and counts.
+#[derive(Debug, Clone, Default)]
+pub struct Output {
+    /// `responses`.
+    pub responses: Vec<ResponseRow>,
+    /// `detections`.
+    pub detections: Vec<DetectionRow>,
+    /// Items by status.
+    pub statuses: BTreeMap<String, usize>,
+    /// Responses by status.
+    pub response_statuses: BTreeMap<String, usize>,
+    /// Backend notes.
+    pub notes: Vec<String>,
+}
+
+/// Parses `raw` with the parser `version`.
+pub fn parse_with(version: &str, raw: &str) -> Result<Result<Vec<Item>, String>> {
+    match version {
+        PARSER_VERSION => Ok(parser::parse(raw)),
+        local::PANORAMA_VERSION => Ok(local::parse_panorama(raw)),
+        other => Err(Error::BadInput(format!(
+            "detect.parser {other:?}: the parsers are {PARSER_VERSION} and {}",
+            local::PANORAMA_VERSION
+        ))),
+    }
+}
+
+/// Runs `detector` on every node that has views, parsing with `params.parser`.
+pub fn run(views: &[ViewRow], detector: &dyn Detector, params: &Params) -> Result<Output> {
+    use rayon::prelude::*;
+    let _ = parse_with(&params.parser, "{}")?; // an unknown parser fails before any request
+    let mut by_node: BTreeMap<(&str, u32), Vec<&ViewRow>> = BTreeMap::new();
+    for v in views {
+        by_node.entry((v.scene_id.as_str(), v.node_id)).or_default().push(v);
+    }
+    for list in by_node.values_mut() {
+        list.sort_by_key(|v| v.view_index);
+    }
+    let backend = params.backend_label();
+    let keys: Vec<(&str, u32)> = by_node.keys().copied().collect();
+    let answers: Vec<Result<Answer>> = keys.par_iter().map(|k| detector.respond(k.0, k.1, &by_node[k])).collect();
+    let mut out = Output { notes: detector.notes(), ..Default::default() };
+    for ((scene, node), answer) in keys.into_iter().zip(answers) {
+        let a = answer?;
+        let mut row = ResponseRow {
+            scene_id: scene.to_owned(),
+            node_id: node,
+            backend: backend.clone(),
+            model: a.model,
+            prompt_version: a.prompt_version,
+            parser_version: params.parser.clone(),
+            status: a.status.to_owned(),
+            raw: a.raw.clone(),
+            error: a.error,
+            latency_s: a.latency_s,
+            detections_kept: 0,
+            detections_rejected: 0,
+        };
+        if let Some(raw) = &a.raw {
+            match parse_with(&params.parser, raw)? {
+                Ok(items) => {
+                    for (i, it) in items.iter().enumerate() {
+                        *out.statuses.entry(it.status.to_owned()).or_default() += 1;
+                        if it.status == parser::statuses::OK {
+                            row.detections_kept += 1;
+                        } else {
+                            row.detections_rejected += 1;
+                        }
+                        out.detections.push(DetectionRow {
+                            scene_id: scene.to_owned(),
+                            node_id: node,
+                            backend: backend.clone(),
+                            det_index: i as u32,
+                            status: it.status.to_owned(),
+                            view_index: it.view_index,
+                            category: it.category.clone(),
+                            confidence: it.confidence,
+                            x1: it.bbox.map(|b| b[0]),
+                            y1: it.bbox.map(|b| b[1]),
+                            x2: it.bbox.map(|b| b[2]),
+                            y2: it.bbox.map(|b| b[3]),
+                            scaled_from_1000: it.scaled_from_1000,
+                        });
+                    }
+                }
+                Err(why) => {
+                    row.status = "parse_error".into();
+                    row.error = Some(why);
+                }
+            }
+        }
+        *out.response_statuses.entry(row.status.clone()).or_default() += 1;
+        out.responses.push(row);
+    }
+    Ok(out)
+}

@@ -1,0 +1,148 @@
+//! The replay backend: recorded detector answers in JSON Lines, one request per line:
+//! `{"scene_id": "...", "node_id": 12, "model": "gpt-5.4", "prompt_version": "...", "raw": "<text>"}`,
+//! optional `latency_s`, `usage` (ignored) and `error` (a failed request, with `raw` absent or null).
+//! Only `raw` is parsed; nothing else in the line is trusted. A later line for the same node replaces an
+//! earlier one (a re-request); nodes without a line are recorded as `missing`; lines for nodes that have
+//! no views are listed in the notes.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use serde_json::Value;
+use sstg_tables::views::ViewRow;
+
+use super::{Answer, Detector};
+use crate::error::{Error, Result, io};
+
+#[derive(Debug, Clone)]
+struct Line {
+    number: usize,
+    model: String,
+    prompt_version: String,
+    raw: Option<String>,
+    error: Option<String>,
+    latency_s: Option<f64>,
+}
+
+/// Recorded answers keyed by scene and node.
+#[derive(Debug)]
+pub struct ReplayDetector {
+    path: PathBuf,
+    lines: BTreeMap<(String, u32), Line>,
+    replaced: usize,
+    used: Mutex<BTreeSet<(String, u32)>>,
+}
+
+impl ReplayDetector {
+    /// Reads `path`. A line that is not a JSON object with `scene_id` (string), `node_id` (non-negative
+    /// integer) and `raw` (string) or `error` is an error naming the line.
+    pub fn open(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(io("reading", path))?;
+        let mut lines = BTreeMap::new();
+        let mut replaced = 0;
+        for (i, line) in text.lines().enumerate() {
+            let number = i + 1;
+            if line.trim().is_empty() {
+                continue;
+            }
+            let bad =
+                |what: String| Error::BadFile { path: path.to_path_buf(), problem: format!("line {number}: {what}") };
+            let v: Value = serde_json::from_str(line).map_err(|e| bad(format!("not JSON ({e})")))?;
+            let Value::Object(obj) = &v else { return Err(bad("expected a JSON object".into())) };
+            let text_field = |key: &str| obj.get(key).and_then(Value::as_str).map(str::to_owned);
+            let scene = text_field("scene_id").ok_or_else(|| bad("expected \"scene_id\" as a string".into()))?;
+            let node = obj
+                .get("node_id")
+                .and_then(Value::as_u64)
+                .and_then(|n| u32::try_from(n).ok())
+                .ok_or_else(|| bad("expected \"node_id\" as a non-negative integer".into()))?;
+            let raw = match obj.get("raw") {
+                None | Some(Value::Null) => None,
+                Some(Value::String(s)) => Some(s.clone()),
+                Some(other) => return Err(bad(format!("\"raw\" must be the model's text as a string, got {other}"))),
+            };
+            let error = text_field("error");
+            if raw.is_none() && error.is_none() {
+                return Err(bad("expected \"raw\" (the model's text) or \"error\" (why the request failed)".into()));
+            }
+            let entry = Line {
+                number,
+                model: text_field("model").unwrap_or_default(),
+                prompt_version: text_field("prompt_version").unwrap_or_default(),
+                raw,
+                error,
+                latency_s: obj.get("latency_s").and_then(Value::as_f64),
+            };
+            if lines.insert((scene, node), entry).is_some() {
+                replaced += 1;
+            }
+        }
+        Ok(Self { path: path.to_path_buf(), lines, replaced, used: Mutex::new(BTreeSet::new()) })
+    }
+
+    /// Lines read (after replacements).
+    pub fn len(&self) -> usize {
+        self.lines.len()
+    }
+
+    /// Whether no line was read.
+    pub fn is_empty(&self) -> bool {
+        self.lines.is_empty()
+    }
+}
+
+impl Detector for ReplayDetector {
+    fn respond(&self, scene: &str, node_id: u32, _views: &[&ViewRow]) -> Result<Answer> {
+        let key = (scene.to_owned(), node_id);
+        let Some(line) = self.lines.get(&key) else {
+            return Ok(Answer {
+                raw: None,
+                error: Some(format!("{} has no line for scene {scene} node {node_id}", self.path.display())),
+                status: "missing",
+                model: String::new(),
+                prompt_version: String::new(),
+                latency_s: None,
+            });
+        };
+        if let Ok(mut used) = self.used.lock() {
+            used.insert(key);
+        }
+        let status = if line.raw.is_some() { "ok" } else { "request_error" };
+        Ok(Answer {
+            raw: line.raw.clone(),
+            error: line.error.clone().map(|e| format!("line {}: {e}", line.number)),
+            status,
+            model: line.model.clone(),
+            prompt_version: line.prompt_version.clone(),
+            latency_s: line.latency_s,
+        })
+    }
+
+    fn notes(&self) -> Vec<String> {
+        let mut notes = Vec::new();
+        if self.replaced > 0 {
+            notes.push(format!(
+                "{}: {} lines replaced an earlier line for the same node",
+                self.path.display(),
+                self.replaced
+            ));
+        }
+        let used = self.used.lock().map(|u| u.clone()).unwrap_or_default();
+        let unused: Vec<String> = self
+            .lines
+            .iter()
+            .filter(|(k, _)| !used.contains(*k))
+            .map(|((s, n), l)| format!("{s}/{n} (line {})", l.number))
+            .collect();
+        if !unused.is_empty() {
+            notes.push(format!(
+                "{}: {} lines name nodes without views and were not used: {}",
+                self.path.display(),
+                unused.len(),
+                unused.join(", ")
+            ));
+        }
+        notes
+    }
+}

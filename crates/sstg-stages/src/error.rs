@@ -1,0 +1,61 @@
+//! The one error type of `sstg-stages`.
+
+use std::path::PathBuf;
+
+/// What can stop a stage. Problems with single rows (a malformed response, a detection without depth) are
+/// not errors: they are recorded in the stage's output with their reason.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A filesystem operation failed.
+    #[error("{action} {path}: {source}")]
+    Io {
+        /// What was being done.
+        action: &'static str,
+        /// The path.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// An input file is malformed (the file, where, and what was expected).
+    #[error("{path}: {problem}")]
+    BadFile {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
+    /// A parameter or request that cannot be served.
+    #[error("{0}")]
+    BadInput(String),
+    /// An input table lacks what the stage needs.
+    #[error("{table}: {problem}")]
+    BadTable {
+        /// The table.
+        table: &'static str,
+        /// What is wrong.
+        problem: String,
+    },
+    /// Reading or writing tables failed.
+    #[error(transparent)]
+    Tables(#[from] sstg_tables::Error),
+    /// Navigable space could not be built or queried.
+    #[error(transparent)]
+    Nav(#[from] sstg_nav::Error),
+    /// A ROS recording could not be read.
+    #[error(transparent)]
+    Ros(#[from] sstg_ros::Error),
+    /// The embedded world could not be read.
+    #[error(transparent)]
+    World(#[from] sstg_world::Error),
+    /// A geometry or statistics value was rejected.
+    #[error(transparent)]
+    Core(#[from] sstg_core::Error),
+}
+
+/// `Result` with [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+pub(crate) fn io(action: &'static str, path: &std::path::Path) -> impl FnOnce(std::io::Error) -> Error {
+    let path = path.to_path_buf();
+    move |source| Error::Io { action, path, source }
+}

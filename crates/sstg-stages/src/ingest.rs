@@ -1,0 +1,655 @@
+//! **ingest** → `scenes`, `nodes`, `views`, `frames`: a survey capture (`schemas/capture.md`) as tables.
+//!
+//! The capture is a rosbag2 directory or a bare `.mcap`, from the embedded world or a real robot. Ingest
+//! checks the file as `mcap doctor` does (CRCs, schemas, channels), fills a transform buffer from `/tf` and
+//! `/tf_static`, pairs each colour image with the depth image and `CameraInfo` of the same stamp, resolves the
+//! camera pose `map → optical frame` at that stamp (interpolated), and assigns views to the node opened by the
+//! latest `/survey/node` at or before them; a view's index is
+//! the position of its colour image within the node (a dropped view leaves a gap). Every view that cannot be used (no depth, no transform, an unknown
+//! encoding, a size mismatch) is counted with its reason and named (topic, stamp, what was expected) in the
+//! report; everything usable is still ingested, also from a truncated file.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
+use sstg_core::camera::CameraModel;
+use sstg_core::frames::yaw_of;
+use sstg_core::tf::TfBuffer;
+use sstg_ros::msg::{CameraInfo, CompressedImage, Image, Message, PoseStamped, TfMessage};
+use sstg_ros::read::{RawMessage, read_recording};
+use sstg_tables::frames::FrameRow;
+use sstg_tables::nodes::NodeRow;
+use sstg_tables::scenes::SceneRow;
+use sstg_tables::views::ViewRow;
+
+use crate::error::Result;
+use crate::navspace::NavSpace;
+
+/// Stage name.
+pub const NAME: &str = "ingest";
+/// Stage version.
+pub const VERSION: u32 = 1;
+
+/// The capture convention's default topic names.
+pub mod topics {
+    /// Opens a node.
+    pub const NODE: &str = "/survey/node";
+    /// Dynamic transforms.
+    pub const TF: &str = "/tf";
+    /// Static transforms.
+    pub const TF_STATIC: &str = "/tf_static";
+    /// Colour `sensor_msgs/Image`.
+    pub const RGB: &str = "/camera/color/image_raw";
+    /// Colour `sensor_msgs/CompressedImage`.
+    pub const RGB_COMPRESSED: &str = "/camera/color/image_raw/compressed";
+    /// Depth aligned to colour.
+    pub const DEPTH: &str = "/camera/aligned_depth_to_color/image_raw";
+    /// Intrinsics.
+    pub const CAMERA_INFO: &str = "/camera/color/camera_info";
+    /// The navigable map.
+    pub const MAP: &str = "/map";
+}
+
+/// Topic names (remappings for robots that name them otherwise).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Topics {
+    /// `geometry_msgs/PoseStamped` that opens each node.
+    pub node: String,
+    /// `tf2_msgs/TFMessage`.
+    pub tf: String,
+    /// `tf2_msgs/TFMessage`, latched.
+    pub tf_static: String,
+    /// `sensor_msgs/Image` rgb8 or bgr8.
+    pub rgb: String,
+    /// `sensor_msgs/CompressedImage` JPEG or PNG (used when present).
+    pub rgb_compressed: String,
+    /// `sensor_msgs/Image` 16UC1 millimetres or 32FC1 metres.
+    pub depth: String,
+    /// `sensor_msgs/CameraInfo`.
+    pub camera_info: String,
+}
+
+impl Default for Topics {
+    fn default() -> Self {
+        Self {
+            node: topics::NODE.into(),
+            tf: topics::TF.into(),
+            tf_static: topics::TF_STATIC.into(),
+            rgb: topics::RGB.into(),
+            rgb_compressed: topics::RGB_COMPRESSED.into(),
+            depth: topics::DEPTH.into(),
+            camera_info: topics::CAMERA_INFO.into(),
+        }
+    }
+}
+
+/// Parameters.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Params {
+    /// Topic remappings.
+    pub topics: Topics,
+    /// The world frame.
+    pub map_frame: String,
+    /// The robot base frame.
+    pub base_frame: String,
+    /// The camera's optical frame; empty: the colour image's `header.frame_id`.
+    pub optical_frame: String,
+    /// Largest stamp difference between a colour image and its depth image and `CameraInfo`, nanoseconds.
+    pub pair_tolerance_ns: i64,
+    /// How far beyond the recorded span of a dynamic transform a lookup may use its end value, nanoseconds.
+    pub tf_tolerance_ns: i64,
+    /// Keep the image bytes in `frames` (needed by ground and the replay of a real detector).
+    pub keep_frames: bool,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Self {
+            topics: Topics::default(),
+            map_frame: "map".into(),
+            base_frame: "base_link".into(),
+            optical_frame: String::new(),
+            pair_tolerance_ns: 1_000_000,
+            tf_tolerance_ns: 50_000_000,
+            keep_frames: true,
+        }
+    }
+}
+
+/// One capture to ingest.
+#[derive(Debug, Clone)]
+pub struct Capture<'a> {
+    /// Scene id given to its rows.
+    pub scene_id: &'a str,
+    /// Scene index (its position in sorted order).
+    pub scene_index: u32,
+    /// The rosbag2 directory or `.mcap` file.
+    pub path: &'a Path,
+}
+
+/// What ingest read and dropped in one capture.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Report {
+    /// Scene.
+    pub scene_id: String,
+    /// Messages read.
+    pub messages: usize,
+    /// Nodes opened.
+    pub nodes: usize,
+    /// Colour images seen.
+    pub images: usize,
+    /// Views ingested.
+    pub views: usize,
+    /// Views dropped, by reason.
+    pub dropped: BTreeMap<String, usize>,
+    /// Every problem, with topic, stamp and what was expected (file damage first).
+    pub problems: Vec<String>,
+}
+
+/// Tables and reports.
+#[derive(Debug, Clone, Default)]
+pub struct Output {
+    /// `scenes`.
+    pub scenes: Vec<SceneRow>,
+    /// `nodes` (as surveyed).
+    pub nodes: Vec<NodeRow>,
+    /// `views`.
+    pub views: Vec<ViewRow>,
+    /// `frames`.
+    pub frames: Vec<FrameRow>,
+    /// Per capture.
+    pub reports: Vec<Report>,
+}
+
+impl Output {
+    /// Problems over all captures.
+    pub fn problem_count(&self) -> usize {
+        self.reports.iter().map(|r| r.problems.len()).sum()
+    }
+}
+
+/// Ingests each capture (in parallel over captures).
+pub fn run(captures: &[Capture<'_>], space: &NavSpace, params: &Params) -> Result<Output> {
+    use rayon::prelude::*;
+    let per: Vec<Result<Output>> = captures.par_iter().map(|c| one(c, space, params)).collect();
+    let mut out = Output::default();
+    for o in per {
+        let o = o?;
+        out.scenes.extend(o.scenes);
+        out.nodes.extend(o.nodes);
+        out.views.extend(o.views);
+        out.frames.extend(o.frames);
+        out.reports.extend(o.reports);
+    }
+    Ok(out)
+}
+
+fn strip(frame: &str) -> &str {
+    frame.strip_prefix('/').unwrap_or(frame)
+}
+
+fn isometry(t: &sstg_ros::msg::Transform) -> Isometry3<f64> {
+    let q = UnitQuaternion::from_quaternion(Quaternion::new(t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z));
+    Isometry3::from_parts(Translation3::new(t.translation.x, t.translation.y, t.translation.z), q)
+}
+
+struct Colour {
+    stamp: i64,
+    frame_id: String,
+    width: u32,
+    height: u32,
+    encoding: String,
+    data: Vec<u8>,
+    topic: String,
+}
+
+struct Depth {
+    width: u32,
+    height: u32,
+    encoding: String,
+    data: Vec<u8>,
+}
+
+/// Keyed by stamp; the nearest within `tol`.
+fn nearest<T>(map: &BTreeMap<i64, T>, stamp: i64, tol: i64) -> Option<&T> {
+    let before = map.range(..=stamp).next_back();
+    let after = map.range(stamp..).next();
+    [before, after]
+        .into_iter()
+        .flatten()
+        .filter(|(s, _)| (**s - stamp).abs() <= tol)
+        .min_by_key(|(s, _)| (**s - stamp).abs())
+        .map(|(_, v)| v)
+}
+
+fn stamp_text(ns: i64) -> String {
+    format!("{}.{:09} s", ns.div_euclid(1_000_000_000), ns.rem_euclid(1_000_000_000))
+}
+
+#[allow(clippy::too_many_lines, reason = "one pass over the capture, step by step")]
+fn one(capture: &Capture<'_>, space: &NavSpace, params: &Params) -> Result<Output> {
+    let scene = capture.scene_id;
+    let rec = read_recording(capture.path)?;
+    let mut report = Report { scene_id: scene.to_owned(), messages: rec.messages.len(), ..Default::default() };
+    report.problems.extend(rec.problems.iter().map(ToString::to_string));
+    let drop = |report: &mut Report, reason: &str, problem: String| {
+        *report.dropped.entry(reason.to_owned()).or_default() += 1;
+        report.problems.push(problem);
+    };
+    let t = &params.topics;
+    let expect_type = |m: &RawMessage, ty: &str, report: &mut Report| -> bool {
+        if m.type_name == ty {
+            return true;
+        }
+        report.problems.push(format!(
+            "{} at {}: type {:?}; expected {ty} (remap the topic if this robot publishes it elsewhere)",
+            m.topic,
+            stamp_text(m.log_time_ns as i64),
+            m.type_name
+        ));
+        false
+    };
+
+    let mut tf = TfBuffer::new(params.tf_tolerance_ns);
+    let mut node_opens: Vec<(i64, PoseStamped)> = Vec::new();
+    let mut colours: Vec<Result<Colour, (i64, String)>> = Vec::new();
+    let mut depths: BTreeMap<i64, Depth> = BTreeMap::new();
+    let mut infos: BTreeMap<i64, CameraInfo> = BTreeMap::new();
+    let has_compressed = rec.messages.iter().any(|m| m.topic == t.rgb_compressed);
+    for m in &rec.messages {
+        let decode_problem =
+            |e: sstg_ros::Error| format!("{} at {}: cannot decode: {e}", m.topic, stamp_text(m.log_time_ns as i64));
+        if m.topic == t.tf || m.topic == t.tf_static {
+            if !expect_type(m, TfMessage::TYPE, &mut report) {
+                continue;
+            }
+            match TfMessage::decode(&m.data) {
+                Ok(msg) => {
+                    for ts in msg.transforms {
+                        tf.insert(
+                            strip(&ts.header.frame_id),
+                            strip(&ts.child_frame_id),
+                            ts.header.stamp.to_ns(),
+                            isometry(&ts.transform),
+                            m.topic == t.tf_static,
+                        );
+                    }
+                }
+                Err(e) => report.problems.push(decode_problem(e)),
+            }
+        } else if m.topic == t.node {
+            if !expect_type(m, PoseStamped::TYPE, &mut report) {
+                continue;
+            }
+            match PoseStamped::decode(&m.data) {
+                Ok(p) => node_opens.push((p.header.stamp.to_ns(), p)),
+                Err(e) => report.problems.push(decode_problem(e)),
+            }
+        } else if (m.topic == t.rgb && !has_compressed) || m.topic == t.rgb_compressed {
+            let compressed = m.topic == t.rgb_compressed;
+            let ty = if compressed { CompressedImage::TYPE } else { Image::TYPE };
+            if !expect_type(m, ty, &mut report) {
+                continue;
+            }
+            report.images += 1;
+            let colour = if compressed {
+                CompressedImage::decode(&m.data).map_err(decode_problem).and_then(|c| compressed_colour(&c, &m.topic))
+            } else {
+                Image::decode(&m.data).map_err(decode_problem).and_then(|i| raw_colour(i, &m.topic))
+            };
+            // A bad image still takes its place in the node's view order.
+            colours.push(colour.map_err(|problem| (header_stamp(m, compressed), problem)));
+        } else if m.topic == t.depth {
+            if !expect_type(m, Image::TYPE, &mut report) {
+                continue;
+            }
+            match Image::decode(&m.data) {
+                Ok(img) => {
+                    let stamp = img.header.stamp.to_ns();
+                    match depth_image(&img) {
+                        Ok(d) => {
+                            depths.insert(stamp, d);
+                        }
+                        Err(what) => report.problems.push(format!("{} at {}: {what}", m.topic, stamp_text(stamp))),
+                    }
+                }
+                Err(e) => report.problems.push(decode_problem(e)),
+            }
+        } else if m.topic == t.camera_info {
+            if !expect_type(m, CameraInfo::TYPE, &mut report) {
+                continue;
+            }
+            match CameraInfo::decode(&m.data) {
+                Ok(info) => {
+                    infos.insert(info.header.stamp.to_ns(), info);
+                }
+                Err(e) => report.problems.push(decode_problem(e)),
+            }
+        }
+    }
+    if node_opens.is_empty() {
+        report.problems.push(format!(
+            "no {} message: nothing opens a node (schemas/capture.md); expected geometry_msgs/msg/PoseStamped in frame {}",
+            t.node, params.map_frame
+        ));
+    }
+    node_opens.sort_by_key(|(s, _)| *s);
+    colours.sort_by_key(|c| match c {
+        Ok(c) => c.stamp,
+        Err((stamp, _)) => *stamp,
+    });
+
+    let mesh = space.mesh(scene)?;
+    let floor_of = |p: &Point3<f64>| mesh.snap(p, 0.5).map_or(0, |l| mesh.layers()[l.layer].floor);
+    let mut out = Output::default();
+    for (k, (_, pose)) in node_opens.iter().enumerate() {
+        let p = &pose.pose;
+        let q = UnitQuaternion::from_quaternion(Quaternion::new(
+            p.orientation.w,
+            p.orientation.x,
+            p.orientation.y,
+            p.orientation.z,
+        ));
+        let position = Point3::new(p.position.x, p.position.y, p.position.z);
+        out.nodes.push(NodeRow {
+            scene_id: scene.to_owned(),
+            node_id: k as u32,
+            x_m: position.x,
+            y_m: position.y,
+            z_m: position.z,
+            yaw_rad: yaw_of(&Isometry3::from_parts(Translation3::identity(), q)),
+            floor: floor_of(&position),
+            source: "survey_capture".into(),
+            sampling_seed: None,
+        });
+    }
+    report.nodes = out.nodes.len();
+
+    let mut per_node: BTreeMap<u32, u32> = BTreeMap::new();
+    for c in colours {
+        let stamp = match &c {
+            Ok(c) => c.stamp,
+            Err((stamp, _)) => *stamp,
+        };
+        let at = stamp_text(stamp);
+        let Some(k) = node_opens.iter().rposition(|(s, _)| *s <= stamp) else {
+            drop(
+                &mut report,
+                "before_first_node",
+                format!("colour image at {at}: before the first {} message", t.node),
+            );
+            continue;
+        };
+        // A view's index is its colour image's position within the node, dropped ones included, so indices
+        // keep matching the survey's view order (0/90/180/270°) when a view is lost.
+        let node_id = k as u32;
+        let view_index = {
+            let n = per_node.entry(node_id).or_default();
+            *n += 1;
+            *n - 1
+        };
+        let c = match c {
+            Ok(c) => c,
+            Err((_, problem)) => {
+                drop(&mut report, "bad_colour_image", problem);
+                continue;
+            }
+        };
+        let Some(depth) = nearest(&depths, c.stamp, params.pair_tolerance_ns) else {
+            drop(
+                &mut report,
+                "no_depth",
+                format!("{} at {at}: no depth image on {} within {} ns", c.topic, t.depth, params.pair_tolerance_ns),
+            );
+            continue;
+        };
+        let Some(info) = nearest(&infos, c.stamp, params.pair_tolerance_ns) else {
+            drop(
+                &mut report,
+                "no_camera_info",
+                format!(
+                    "{} at {at}: no CameraInfo on {} within {} ns",
+                    c.topic, t.camera_info, params.pair_tolerance_ns
+                ),
+            );
+            continue;
+        };
+        if (depth.width, depth.height) != (c.width, c.height) || (info.width, info.height) != (c.width, c.height) {
+            drop(
+                &mut report,
+                "size_mismatch",
+                format!(
+                    "{} at {at}: colour {}x{}, depth {}x{}, CameraInfo {}x{}; expected depth aligned to colour (the same size)",
+                    c.topic, c.width, c.height, depth.width, depth.height, info.width, info.height
+                ),
+            );
+            continue;
+        }
+        let camera = match CameraModel::from_k(c.width, c.height, info.k) {
+            Ok(cam) => cam,
+            Err(e) => {
+                drop(&mut report, "bad_camera_info", format!("{} at {at}: {e}", t.camera_info));
+                continue;
+            }
+        };
+        let optical = if params.optical_frame.is_empty() { strip(&c.frame_id) } else { params.optical_frame.as_str() };
+        let poses = tf
+            .lookup(&params.map_frame, optical, c.stamp)
+            .and_then(|cam| tf.lookup(&params.map_frame, &params.base_frame, c.stamp).map(|base| (cam, base)));
+        let (map_from_optical, map_from_base) = match poses {
+            Ok(p) => p,
+            Err(e) => {
+                drop(
+                    &mut report,
+                    "no_transform",
+                    format!(
+                        "{} at {at}: {e}; expected {} -> {} -> {optical} on {} and {}",
+                        c.topic, params.map_frame, params.base_frame, t.tf, t.tf_static
+                    ),
+                );
+                continue;
+            }
+        };
+        let node_yaw = out.nodes[k].yaw_rad;
+        let base_yaw = yaw_of(&map_from_base);
+        let offset = sstg_core::frames::wrap_angle(base_yaw - node_yaw).to_degrees().rem_euclid(360.0);
+        let (ct, cq) = (map_from_optical.translation.vector, map_from_optical.rotation);
+        let k_ = camera.k();
+        out.views.push(ViewRow {
+            scene_id: scene.to_owned(),
+            node_id,
+            view_index,
+            yaw_offset_deg: (offset * 1e6).round() / 1e6,
+            stamp_ns: c.stamp,
+            base_x_m: map_from_base.translation.x,
+            base_y_m: map_from_base.translation.y,
+            base_z_m: map_from_base.translation.z,
+            base_yaw_rad: base_yaw,
+            camera_x_m: ct.x,
+            camera_y_m: ct.y,
+            camera_z_m: ct.z,
+            camera_qx: cq.i,
+            camera_qy: cq.j,
+            camera_qz: cq.k,
+            camera_qw: cq.w,
+            width: c.width,
+            height: c.height,
+            fx: k_[0],
+            fy: k_[4],
+            cx: k_[2],
+            cy: k_[5],
+            hfov_deg: camera.hfov_deg(),
+            frame_id: optical.to_owned(),
+        });
+        if params.keep_frames {
+            out.frames.push(FrameRow {
+                scene_id: scene.to_owned(),
+                node_id,
+                view_index,
+                stamp_ns: c.stamp,
+                rgb_encoding: c.encoding,
+                rgb_width: c.width,
+                rgb_height: c.height,
+                rgb: c.data,
+                depth_encoding: depth.encoding.clone(),
+                depth_width: depth.width,
+                depth_height: depth.height,
+                depth: depth.data.clone(),
+            });
+        }
+    }
+    report.views = out.views.len();
+    let (lo, hi) = mesh.bounds();
+    out.scenes.push(SceneRow {
+        scene_id: scene.to_owned(),
+        scene_index: capture.scene_index,
+        source: space.source().label().to_owned(),
+        floor_count: {
+            let mut floors: Vec<u32> = mesh.layers().iter().map(|l| l.floor).collect();
+            floors.sort_unstable();
+            floors.dedup();
+            floors.len() as u32
+        },
+        min_x_m: lo.x,
+        min_y_m: lo.y,
+        min_z_m: lo.z,
+        max_x_m: hi.x,
+        max_y_m: hi.y,
+        max_z_m: hi.z,
+        navigable_area_m2: Some(mesh.area_m2()),
+    });
+    out.reports.push(report);
+    Ok(out)
+}
+
+/// The header stamp of a colour message, or its receive time when it does not decode.
+fn header_stamp(m: &RawMessage, compressed: bool) -> i64 {
+    let stamp = if compressed {
+        CompressedImage::decode(&m.data).map(|c| c.header.stamp.to_ns()).ok()
+    } else {
+        Image::decode(&m.data).map(|c| c.header.stamp.to_ns()).ok()
+    };
+    stamp.unwrap_or(m.log_time_ns as i64)
+}
+
+fn raw_colour(img: Image, topic: &str) -> Result<Colour, String> {
+    let at = stamp_text(img.header.stamp.to_ns());
+    let (w, h) = (img.width as usize, img.height as usize);
+    if !matches!(img.encoding.as_str(), "rgb8" | "bgr8") {
+        return Err(format!("{topic} at {at}: encoding {:?}; expected rgb8 or bgr8", img.encoding));
+    }
+    if w == 0 || h == 0 || (img.step as usize) < 3 * w || img.data.len() < img.step as usize * h {
+        return Err(format!(
+            "{topic} at {at}: {}x{} step {} with {} bytes; expected at least step x height bytes and step >= 3 x width",
+            img.width,
+            img.height,
+            img.step,
+            img.data.len()
+        ));
+    }
+    let mut data = Vec::with_capacity(3 * w * h);
+    for row in 0..h {
+        let line = &img.data[row * img.step as usize..row * img.step as usize + 3 * w];
+        if img.encoding == "bgr8" {
+            for px in line.chunks_exact(3) {
+                data.extend_from_slice(&[px[2], px[1], px[0]]);
+            }
+        } else {
+            data.extend_from_slice(line);
+        }
+    }
+    Ok(Colour {
+        stamp: img.header.stamp.to_ns(),
+        frame_id: img.header.frame_id,
+        width: img.width,
+        height: img.height,
+        encoding: "rgb8".into(),
+        data,
+        topic: topic.to_owned(),
+    })
+}
+
+fn compressed_colour(img: &CompressedImage, topic: &str) -> Result<Colour, String> {
+    let at = stamp_text(img.header.stamp.to_ns());
+    let format = img.format.to_ascii_lowercase();
+    let (encoding, size) = if format.contains("jpeg") || format.contains("jpg") {
+        let mut d = jpeg_decoder::Decoder::new(img.data.as_slice());
+        d.decode().map_err(|e| format!("{topic} at {at}: the JPEG does not decode: {e}"))?;
+        let info = d.info().ok_or_else(|| format!("{topic} at {at}: the JPEG has no header"))?;
+        ("jpeg", (u32::from(info.width), u32::from(info.height)))
+    } else if format.contains("png") {
+        let decoder = png::Decoder::new(std::io::Cursor::new(img.data.as_slice()));
+        let mut reader = decoder.read_info().map_err(|e| format!("{topic} at {at}: the PNG does not decode: {e}"))?;
+        let mut buf = vec![0; reader.output_buffer_size().unwrap_or(0)];
+        let frame =
+            reader.next_frame(&mut buf).map_err(|e| format!("{topic} at {at}: the PNG does not decode: {e}"))?;
+        ("png", (frame.width, frame.height))
+    } else {
+        return Err(format!("{topic} at {at}: format {:?}; expected jpeg or png", img.format));
+    };
+    Ok(Colour {
+        stamp: img.header.stamp.to_ns(),
+        frame_id: img.header.frame_id.clone(),
+        width: size.0,
+        height: size.1,
+        encoding: encoding.into(),
+        data: img.data.clone(),
+        topic: topic.to_owned(),
+    })
+}
+
+/// Depth as little-endian 16UC1 or 32FC1 rows without padding, or what is wrong with it.
+fn depth_image(img: &Image) -> Result<Depth, String> {
+    let bpp = match img.encoding.as_str() {
+        "16UC1" | "mono16" => 2,
+        "32FC1" => 4,
+        other => return Err(format!("encoding {other:?}; expected 16UC1 (millimetres) or 32FC1 (metres)")),
+    };
+    let (w, h, step) = (img.width as usize, img.height as usize, img.step as usize);
+    if w == 0 || h == 0 || step < bpp * w || img.data.len() < step * h {
+        return Err(format!(
+            "{}x{} step {} with {} bytes; expected at least step x height bytes and step >= {bpp} x width",
+            img.width,
+            img.height,
+            img.step,
+            img.data.len()
+        ));
+    }
+    let mut data = Vec::with_capacity(bpp * w * h);
+    for row in 0..h {
+        let line = &img.data[row * step..row * step + bpp * w];
+        if img.is_bigendian != 0 {
+            for px in line.chunks_exact(bpp) {
+                data.extend(px.iter().rev());
+            }
+        } else {
+            data.extend_from_slice(line);
+        }
+    }
+    let encoding = if bpp == 2 { "16UC1" } else { "32FC1" };
+    Ok(Depth { width: img.width, height: img.height, encoding: encoding.into(), data })
+}
+
+/// The depth of a frame in metres (16UC1 millimetres converted; 0 and NaN stay invalid).
+pub fn depth_metres(frame: &FrameRow) -> Result<Vec<f32>, String> {
+    let n = frame.depth_width as usize * frame.depth_height as usize;
+    match frame.depth_encoding.as_str() {
+        "16UC1" if frame.depth.len() == 2 * n => {
+            Ok(frame.depth.chunks_exact(2).map(|b| f32::from(u16::from_le_bytes([b[0], b[1]])) / 1000.0).collect())
+        }
+        "32FC1" if frame.depth.len() == 4 * n => {
+            Ok(frame.depth.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect())
+        }
+        other => Err(format!(
+            "frame node {} view {}: depth {other} with {} bytes for {}x{}",
+            frame.node_id,
+            frame.view_index,
+            frame.depth.len(),
+            frame.depth_width,
+            frame.depth_height
+        )),
+    }
+}

@@ -1,0 +1,73 @@
+//! # sstg-stages
+//!
+//! The mapping stages of the method (paper §Method, Algorithm 1), each a pure function over tables in its own
+//! module: [`topology`] → `nodes`, `edges`; [`ingest`] → `scenes`, `nodes`, `views`, `frames`; [`detect`] →
+//! `responses`, `detections`; [`ground`] → `candidates` (the residual layer H^R); [`fuse`] → `clusters`,
+//! `cluster_members` (H^F); and the [`camera_node`] baseline. REFERENCE.md §1–§5 and §10 say what the
+//! authors' code does; the stages reproduce it and make the paper's reading a parameter where they differ.
+//!
+//! Every stage has a `NAME`, a `VERSION` (bumped when its semantics change, so cached outputs are not
+//! reused), `Params` (serde, the paper's values as defaults, unknown keys rejected) and a `run` function.
+//! Rows that cannot be used are kept with their reason (`status` columns), never dropped silently.
+//!
+//! The information boundary: nothing here reads episodes' goals (the `goals` table or a world's `content/`
+//! files); `tests/boundary.rs` proves mapping outputs do not change when they are removed or shuffled.
+//!
+//! Must not depend on: sstg-eval, datafusion.
+
+pub mod camera_node;
+pub mod detect;
+mod error;
+pub mod fuse;
+pub mod ground;
+pub mod ingest;
+pub mod navspace;
+pub mod params;
+pub mod topology;
+
+pub use error::{Error, Result};
+
+use std::path::Path;
+
+/// Writes `bytes` to `path` atomically (a temporary file beside it, then a rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("file");
+    let tmp = path.with_file_name(format!(".{name}.partial"));
+    std::fs::write(&tmp, bytes).map_err(error::io("writing", &tmp))?;
+    std::fs::rename(&tmp, path).map_err(error::io("renaming into place", path))
+}
+
+/// The scenes of a world, in scene-index order (the order seeds use).
+pub fn world_scenes(world: &Path) -> Result<Vec<(String, u32)>> {
+    let w = sstg_world::world::World::open(world)?;
+    Ok(w.manifest.scenes.iter().enumerate().map(|(i, s)| (s.clone(), i as u32)).collect())
+}
+
+/// The scenes of a captures directory (`DIR/<scene>/` recordings) in sorted order, or the one recording
+/// `DIR` itself (named by its directory or file stem) — what `sstg world survey` writes and what a robot
+/// records.
+pub fn capture_scenes(dir: &Path) -> Result<Vec<(String, std::path::PathBuf)>> {
+    let is_recording =
+        |p: &Path| p.is_file() && p.extension().is_some_and(|e| e == "mcap") || p.join("metadata.yaml").exists();
+    if is_recording(dir) {
+        let stem = dir.file_stem().and_then(|s| s.to_str()).unwrap_or("scene").to_owned();
+        return Ok(vec![(stem, dir.to_path_buf())]);
+    }
+    let mut out = Vec::new();
+    let entries = std::fs::read_dir(dir).map_err(error::io("listing", dir))?;
+    for e in entries {
+        let p = e.map_err(error::io("listing", dir))?.path();
+        if is_recording(&p) {
+            let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("scene").to_owned();
+            out.push((stem, p));
+        }
+    }
+    out.sort();
+    if out.is_empty() {
+        return Err(Error::BadInput(format!(
+            "{}: no recording (a rosbag2 directory with metadata.yaml, or an .mcap file), and no directory of them",
+            dir.display()
+        )));
+    }
+    Ok(out)
+}

@@ -1,0 +1,177 @@
+//! Where a scene's navigable space comes from, and the navmeshes built from it.
+//!
+//! * `world:DIR`: the embedded world's floor plans (`DIR/scenes/<scene>.json`). The plan holds walls,
+//!   rooms and furniture footprints, as Habitat's `.navmesh` is built from a scene's geometry; it holds no
+//!   episodes or goals (those are in `DIR/content/`, which only the evaluator reads).
+//! * `map:FILE`: one map for every scene: a map_server YAML (SLAM map) or a Habitat `.navmesh`.
+//! * `capture:PATH`: the `/map` occupancy grid recorded in each scene's capture (`PATH/<scene>/`, or `PATH`
+//!   itself for a single recording).
+//!
+//! Stages that need geodesics (ingest, topology, ground, fuse) take a [`NavSpace`]. Ingest and topology record
+//! the source they used in `navspace.json` beside their tables, so later stages run on the same output
+//! directory find it without being told.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use sstg_nav::NavMesh;
+use sstg_nav::build::floorplan::FloorPlanParams;
+use sstg_nav::build::raster::RasterParams;
+use sstg_ros::msg::Message as _;
+
+use crate::error::{Error, Result, io};
+
+/// The file beside a stage's tables that records its navigable space.
+pub const SPEC_FILE: &str = "navspace.json";
+
+/// A source of navigable space.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", content = "path", rename_all = "snake_case")]
+pub enum NavSource {
+    /// The embedded world's floor plans.
+    World(PathBuf),
+    /// One map file for every scene (map_server YAML or Habitat `.navmesh`).
+    Map(PathBuf),
+    /// The `/map` topic of each scene's capture.
+    Capture(PathBuf),
+}
+
+impl NavSource {
+    /// Parses `world:DIR`, `map:FILE` or `capture:PATH`.
+    pub fn parse(s: &str) -> Result<Self> {
+        let (kind, path) = s.split_once(':').ok_or_else(|| bad_spec(s))?;
+        let path = PathBuf::from(path);
+        match kind {
+            "world" => Ok(Self::World(path)),
+            "map" => Ok(Self::Map(path)),
+            "capture" => Ok(Self::Capture(path)),
+            _ => Err(bad_spec(s)),
+        }
+    }
+
+    /// The same source with an absolute path, so a recorded spec works from any directory.
+    pub fn absolute(&self) -> Self {
+        let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+        match self {
+            Self::World(p) => Self::World(abs(p)),
+            Self::Map(p) => Self::Map(abs(p)),
+            Self::Capture(p) => Self::Capture(abs(p)),
+        }
+    }
+
+    /// The `source` column of `scenes`.
+    pub fn label(&self) -> &'static str {
+        match self {
+            Self::World(_) => "sstg_world",
+            Self::Map(_) => "map_file",
+            Self::Capture(_) => "robot_capture",
+        }
+    }
+
+    /// Records this source in `dir/navspace.json`.
+    pub fn record(&self, dir: &Path) -> Result<()> {
+        std::fs::create_dir_all(dir).map_err(io("creating", dir))?;
+        let path = dir.join(SPEC_FILE);
+        let text = serde_json::to_string_pretty(&self.absolute()).map_err(|e| Error::BadInput(e.to_string()))?;
+        crate::write_atomic(&path, format!("{text}\n").as_bytes())
+    }
+
+    /// The source recorded in `dir/navspace.json`, if any.
+    pub fn recorded(dir: &Path) -> Result<Option<Self>> {
+        let path = dir.join(SPEC_FILE);
+        if !path.exists() {
+            return Ok(None);
+        }
+        let text = std::fs::read_to_string(&path).map_err(io("reading", &path))?;
+        serde_json::from_str(&text).map(Some).map_err(|e| Error::BadFile { path, problem: e.to_string() })
+    }
+}
+
+fn bad_spec(s: &str) -> Error {
+    Error::BadInput(format!(
+        "navigable space {s:?}: expected world:DIR (the embedded world), map:FILE (a map_server YAML or a \
+         Habitat .navmesh) or capture:PATH (the /map topic of each scene's capture)"
+    ))
+}
+
+/// Navmeshes per scene, built once each.
+#[derive(Debug)]
+pub struct NavSpace {
+    source: NavSource,
+    meshes: Mutex<BTreeMap<String, Arc<NavMesh>>>,
+}
+
+impl NavSpace {
+    /// A lazily built navigable space.
+    pub fn new(source: NavSource) -> Self {
+        Self { source, meshes: Mutex::new(BTreeMap::new()) }
+    }
+
+    /// A space with one prebuilt mesh (tests, and callers that already hold a mesh).
+    pub fn from_mesh(scene: &str, mesh: NavMesh) -> Self {
+        let space = Self::new(NavSource::Map(PathBuf::from("<in memory>")));
+        if let Ok(mut m) = space.meshes.lock() {
+            m.insert(scene.to_owned(), Arc::new(mesh));
+        }
+        space
+    }
+
+    /// Its source.
+    pub fn source(&self) -> &NavSource {
+        &self.source
+    }
+
+    /// The navmesh of `scene`.
+    pub fn mesh(&self, scene: &str) -> Result<Arc<NavMesh>> {
+        if let Some(m) = self.meshes.lock().ok().and_then(|m| m.get(scene).cloned()) {
+            return Ok(m);
+        }
+        let mesh = Arc::new(self.build(scene)?);
+        if let Ok(mut m) = self.meshes.lock() {
+            m.insert(scene.to_owned(), mesh.clone());
+        }
+        Ok(mesh)
+    }
+
+    fn build(&self, scene: &str) -> Result<NavMesh> {
+        match &self.source {
+            NavSource::World(dir) => {
+                let world = sstg_world::world::World::open(dir)?;
+                Ok(world.house(scene)?.floor_plan().build(&FloorPlanParams::default())?)
+            }
+            NavSource::Map(path) => {
+                if path.as_os_str() == "<in memory>" {
+                    return Err(Error::BadInput(format!("no navmesh for scene {scene:?} was given")));
+                }
+                Ok(sstg_nav::build::load(path, &RasterParams::default())?.0)
+            }
+            NavSource::Capture(path) => {
+                let bag = if path.join(scene).exists() { path.join(scene) } else { path.clone() };
+                map_from_capture(&bag)
+            }
+        }
+    }
+}
+
+/// The navmesh of the last `/map` message of a capture.
+pub fn map_from_capture(bag: &Path) -> Result<NavMesh> {
+    let rec = sstg_ros::read::read_recording(bag)?;
+    let msg =
+        rec.messages.iter().rev().find(|m| m.topic == crate::ingest::topics::MAP).ok_or_else(|| Error::BadFile {
+            path: bag.to_path_buf(),
+            problem: "no /map message (nav_msgs/msg/OccupancyGrid); give the navigable space with --nav map:FILE"
+                .into(),
+        })?;
+    let grid = sstg_ros::msg::OccupancyGrid::decode(&msg.data)?;
+    let q = &grid.info.origin.orientation;
+    let yaw = (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));
+    let occupancy = sstg_nav::build::occupancy::OccupancyGrid {
+        width: grid.info.width as usize,
+        height: grid.info.height as usize,
+        resolution_m: f64::from(grid.info.resolution),
+        origin: [grid.info.origin.position.x, grid.info.origin.position.y, yaw],
+        data: grid.data.clone(),
+    };
+    Ok(occupancy.build(0.196, &RasterParams::default(), &format!("{} /map", bag.display()))?.0)
+}

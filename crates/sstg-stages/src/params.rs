@@ -1,0 +1,116 @@
+//! Stage parameters from `key=value` settings (`sstg stage NAME --set key=value`, and the pipeline files).
+//!
+//! Every stage's parameters are a `serde` struct with the paper's values as defaults and
+//! `deny_unknown_fields`. A setting names a field (nested fields with dots); its value is read as JSON when
+//! it parses as JSON (`0.8`, `true`, `"text"`) and as a plain string otherwise. An unknown key is an error
+//! that lists the valid keys with their current values.
+
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use serde_json::Value;
+
+use crate::error::{Error, Result};
+
+/// Splits `key=value`.
+pub fn parse_setting(setting: &str) -> Result<(String, String)> {
+    match setting.split_once('=') {
+        Some((k, v)) if !k.trim().is_empty() => Ok((k.trim().to_owned(), v.trim().to_owned())),
+        _ => Err(Error::BadInput(format!("setting {setting:?}: expected key=value, e.g. cluster_radius_m=1.5"))),
+    }
+}
+
+/// The flattened `key = value` list of `params` (dotted keys for nested fields), sorted by key.
+pub fn listing<P: Serialize>(params: &P) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    if let Ok(v) = serde_json::to_value(params) {
+        flatten("", &v, &mut out);
+    }
+    out.sort();
+    out
+}
+
+fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, String)>) {
+    match v {
+        Value::Object(map) => {
+            for (k, child) in map {
+                let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                flatten(&key, child, out);
+            }
+        }
+        other => out.push((prefix.to_owned(), other.to_string())),
+    }
+}
+
+/// `params` with each `(key, value)` applied in order.
+pub fn apply<P: Serialize + DeserializeOwned>(stage: &str, params: &P, settings: &[(String, String)]) -> Result<P> {
+    let mut root = serde_json::to_value(params).map_err(|e| Error::BadInput(format!("{stage} parameters: {e}")))?;
+    for (key, raw) in settings {
+        let valid = || listing(params).iter().map(|(k, v)| format!("{k} (now {v})")).collect::<Vec<_>>().join(", ");
+        let mut slot = &mut root;
+        for part in key.split('.') {
+            slot = match slot {
+                Value::Object(map) if map.contains_key(part) => {
+                    map.get_mut(part).ok_or_else(|| unreachable_key(key))?
+                }
+                _ => {
+                    return Err(Error::BadInput(format!(
+                        "{stage} has no parameter {key:?}; its parameters are: {}",
+                        valid()
+                    )));
+                }
+            };
+        }
+        let value = serde_json::from_str::<Value>(raw).unwrap_or_else(|_| Value::String(raw.clone()));
+        *slot = value;
+        serde_json::from_value::<P>(root.clone())
+            .map_err(|e| Error::BadInput(format!("{stage}.{key} = {raw}: {e}; its parameters are: {}", valid())))?;
+    }
+    serde_json::from_value(root).map_err(|e| Error::BadInput(format!("{stage} parameters: {e}")))
+}
+
+fn unreachable_key(key: &str) -> Error {
+    Error::BadInput(format!("parameter {key:?} vanished while being set"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+    #[serde(deny_unknown_fields, default)]
+    struct P {
+        radius_m: f64,
+        name: String,
+        inner: Inner,
+    }
+    #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+    #[serde(deny_unknown_fields, default)]
+    struct Inner {
+        on: bool,
+    }
+    impl Default for P {
+        fn default() -> Self {
+            Self { radius_m: 1.2, name: "x".into(), inner: Inner::default() }
+        }
+    }
+    impl Default for Inner {
+        fn default() -> Self {
+            Self { on: true }
+        }
+    }
+
+    #[test]
+    fn settings_apply_and_unknown_keys_list_the_valid_ones() {
+        let set = |k: &str, v: &str| vec![(k.to_owned(), v.to_owned())];
+        let p = apply("fuse", &P::default(), &set("radius_m", "1.5")).unwrap();
+        assert_eq!(p.radius_m, 1.5);
+        assert_eq!(apply("fuse", &P::default(), &set("name", "plain text")).unwrap().name, "plain text");
+        assert!(!apply("fuse", &P::default(), &set("inner.on", "false")).unwrap().inner.on);
+        let err = apply("fuse", &P::default(), &set("radius", "1")).unwrap_err().to_string();
+        assert!(err.contains("no parameter \"radius\"") && err.contains("radius_m (now 1.2)"), "{err}");
+        let err = apply("fuse", &P::default(), &set("radius_m", "big")).unwrap_err().to_string();
+        assert!(err.contains("fuse.radius_m = big"), "{err}");
+        assert!(parse_setting("novalue").is_err());
+        assert_eq!(parse_setting(" a = 1 ").unwrap(), ("a".into(), "1".into()));
+    }
+}

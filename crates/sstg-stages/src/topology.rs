@@ -1,0 +1,108 @@
+//! **topology** → `nodes`, `edges`: the goal-independent survey graph of each scene (REFERENCE.md §1): a
+//! navigable pool of 12,000 points (seed 20260719 + scene index), greedy farthest-point cover at r = 0.8 m,
+//! edges to the 8 nearest neighbours within 2.4 m straight and 3.84 m geodesic.
+
+use std::time::Instant;
+
+use sstg_nav::topology::{TopologyParams, build_topology};
+use sstg_tables::edges::EdgeRow;
+use sstg_tables::nodes::NodeRow;
+
+use crate::error::Result;
+use crate::navspace::NavSpace;
+
+/// Stage name.
+pub const NAME: &str = "topology";
+/// Stage version.
+pub const VERSION: u32 = 1;
+
+/// Parameters: sstg-nav's, where `seed` is the base the scene index is added to.
+pub type Params = TopologyParams;
+
+/// What one scene gave.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneReport {
+    /// Scene.
+    pub scene_id: String,
+    /// Pool points drawn.
+    pub pool: usize,
+    /// Nodes.
+    pub nodes: usize,
+    /// Edges.
+    pub edges: usize,
+    /// Empirical cover radius, metres.
+    pub cover_radius_m: f64,
+    /// Geodesic queries made for edges.
+    pub geodesic_calls: usize,
+    /// Seconds.
+    pub seconds: f64,
+}
+
+/// The stage's tables and report.
+#[derive(Debug, Clone, Default)]
+pub struct Output {
+    /// `nodes`.
+    pub nodes: Vec<NodeRow>,
+    /// `edges`.
+    pub edges: Vec<EdgeRow>,
+    /// Per scene.
+    pub report: Vec<SceneReport>,
+}
+
+/// Builds the topology of each `(scene, scene index)`.
+pub fn run(scenes: &[(String, u32)], space: &NavSpace, params: &Params) -> Result<Output> {
+    use rayon::prelude::*;
+    let per: Vec<Result<Output>> = scenes.par_iter().map(|(scene, index)| one(scene, *index, space, params)).collect();
+    let mut out = Output::default();
+    for o in per {
+        let o = o?;
+        out.nodes.extend(o.nodes);
+        out.edges.extend(o.edges);
+        out.report.extend(o.report);
+    }
+    Ok(out)
+}
+
+fn one(scene: &str, index: u32, space: &NavSpace, params: &Params) -> Result<Output> {
+    let started = Instant::now();
+    let mesh = space.mesh(scene)?;
+    let seed = params.seed + u64::from(index);
+    let topo = build_topology(&mesh, &TopologyParams { seed, ..*params });
+    let nodes = topo
+        .nodes
+        .iter()
+        .enumerate()
+        .map(|(i, l)| NodeRow {
+            scene_id: scene.to_owned(),
+            node_id: i as u32,
+            x_m: l.point.x,
+            y_m: l.point.y,
+            z_m: l.point.z,
+            yaw_rad: 0.0,
+            floor: mesh.layers()[l.layer].floor,
+            source: "uniform_farthest_point".into(),
+            sampling_seed: Some(seed as i64),
+        })
+        .collect();
+    let edges = topo
+        .edges
+        .iter()
+        .map(|e| EdgeRow {
+            scene_id: scene.to_owned(),
+            source_node: e.source as u32,
+            target_node: e.target as u32,
+            euclidean_m: e.euclidean_m,
+            geodesic_m: e.geodesic_m,
+        })
+        .collect();
+    let report = SceneReport {
+        scene_id: scene.to_owned(),
+        pool: topo.pool.len(),
+        nodes: topo.nodes.len(),
+        edges: topo.edges.len(),
+        cover_radius_m: topo.cover_radius_m,
+        geodesic_calls: topo.geodesic_calls,
+        seconds: started.elapsed().as_secs_f64(),
+    };
+    Ok(Output { nodes, edges, report: vec![report] })
+}
