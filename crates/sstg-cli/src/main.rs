@@ -36,6 +36,7 @@ enum Command {
     /// Examples:
     ///   sstg sql "SELECT round(wilson_lo(926, 1000), 3)"
     ///   sstg sql --run data/runs/minival "SELECT variant, avg(spl) FROM outcomes GROUP BY variant"
+    #[command(verbatim_doc_comment)]
     Sql(commands::sql::SqlArgs),
     /// Navigable space: build a navmesh from a SLAM map or a Habitat .navmesh and query it.
     ///
@@ -49,6 +50,26 @@ enum Command {
     /// `sstg world survey --world data/worlds/minival --out data/captures/minival`.
     #[command(subcommand)]
     World(commands::world::WorldCommand),
+    /// Run one mapping stage alone: topology, ingest, detect, ground or fuse.
+    ///
+    /// Each reads the tables of earlier stages from --in and writes its own to --out (the same directory
+    /// by default). Parameters have the paper's values; change them with --set key=value and list them with
+    /// --show-params. Ingest keeps everything readable from a damaged capture: it names each problem (topic,
+    /// stamp, what was expected), writes the tables, and exits with status 2.
+    ///
+    /// The embedded world, end to end:
+    ///   sstg stage ingest --world W --capture C --out R
+    ///   sstg stage detect --world W --capture C --out R          (sim backend, profile strong)
+    ///   sstg stage ground --out R
+    ///   sstg stage fuse --out R --set min_support=1
+    /// A robot's bag with recorded answers:
+    ///   sstg stage ingest --capture survey.mcap --nav map:office.yaml --out R
+    ///   sstg stage detect --responses gpt54.jsonl --out R
+    #[command(verbatim_doc_comment)]
+    Stage(commands::stage::StageArgs),
+    /// Benchmarks: the method's stages timed on the embedded world (medians over repetitions).
+    #[command(subcommand)]
+    Bench(commands::bench::BenchCommand),
     /// Table schemas: export them to schemas/, show one, or write a sample run to try queries on.
     #[command(subcommand)]
     Schema(commands::schema::SchemaCommand),
@@ -61,6 +82,8 @@ fn main() -> ExitCode {
         Command::Schema(cmd) => commands::schema::run(&cmd),
         Command::Map(cmd) => commands::map::run(&cmd),
         Command::World(cmd) => commands::world::run(&cmd),
+        Command::Stage(args) => commands::stage::run(&args),
+        Command::Bench(cmd) => commands::bench::run(&cmd),
     };
     match result {
         Ok(code) => code,

@@ -1,6 +1,8 @@
 //! One module per subcommand.
 
+pub mod bench;
 pub mod map;
 pub mod schema;
 pub mod sql;
+pub mod stage;
 pub mod world;

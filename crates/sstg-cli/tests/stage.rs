@@ -1,0 +1,127 @@
+//! `sstg stage` as a user runs it: each mapping stage alone over the embedded world, parameters, errors.
+#![allow(clippy::unwrap_used)]
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn sstg(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sstg")).args(args).output().unwrap()
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = sstg(args);
+    assert!(o.status.success(), "sstg {}: {}", args.join(" "), text(&o));
+    text(&o)
+}
+
+fn p(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+#[test]
+fn the_mapping_stages_one_by_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let (w, c, r) = (dir.path().join("w"), dir.path().join("c"), dir.path().join("r"));
+    ok(&["world", "generate", "--preset", "minival", "--scenes", "1", "--seed", "4", "--out", p(&w)]);
+    ok(&["world", "survey", "--world", p(&w), "--out", p(&c), "--scale", "0.1"]);
+    let out = ok(&["stage", "topology", "--world", p(&w), "--out", p(&r)]);
+    assert!(out.contains("topology:") && out.contains("cover radius"), "{out}");
+    let out = ok(&["stage", "ingest", "--world", p(&w), "--capture", p(&c), "--out", p(&r)]);
+    assert!(out.contains("ingest: 1 scenes"), "{out}");
+    let out = ok(&["stage", "detect", "--world", p(&w), "--capture", p(&c), "--out", p(&r)]);
+    assert!(out.contains("detect (sim-strong)"), "{out}");
+    // ground and fuse find the navigable space ingest recorded.
+    let out = ok(&["stage", "ground", "--out", p(&r)]);
+    assert!(out.contains("ground:") && out.contains("ok"), "{out}");
+    let out = ok(&["stage", "fuse", "--in", p(&r), "--out", p(&dir.path().join("f")), "--set", "min_support=1"]);
+    assert!(out.contains("retained") && out.contains("geodesic queries"), "{out}");
+    for table in ["scenes", "nodes", "edges", "views", "frames", "responses", "detections", "candidates"] {
+        assert!(r.join(table).is_dir(), "{table} missing");
+    }
+    assert!(dir.path().join("f").join("clusters").is_dir());
+    // The tables answer SQL.
+    let out =
+        ok(&["sql", "--run", p(&r), "SELECT status, count(*) AS n FROM candidates GROUP BY status ORDER BY status"]);
+    assert!(out.contains("ok"), "{out}");
+}
+
+#[test]
+fn parameters_are_listed_and_checked() {
+    let out = ok(&["stage", "fuse", "--show-params"]);
+    for line in ["fuse.cluster_radius_m = 1.2", "fuse.min_support = 2", "fuse.keep_single_confidence = 0.92"] {
+        assert!(out.contains(line), "{out}");
+    }
+    let out = ok(&["stage", "ingest", "--show-params", "--set", "topics.rgb=/cam/rgb"]);
+    assert!(out.contains("ingest.topics.rgb = \"/cam/rgb\""), "{out}");
+    let o = sstg(&["stage", "fuse", "--show-params", "--set", "radius=2"]);
+    assert!(!o.status.success());
+    assert!(
+        text(&o).contains("fuse has no parameter \"radius\"") && text(&o).contains("cluster_radius_m (now 1.2)"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn missing_inputs_say_what_to_give() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = dir.path().join("r");
+    let o = sstg(&["stage", "ingest", "--out", p(&r)]);
+    assert!(!o.status.success() && text(&o).contains("--capture"), "{}", text(&o));
+    let o = sstg(&["stage", "ground", "--out", p(&r)]);
+    assert!(!o.status.success() && text(&o).contains("navigable space"), "{}", text(&o));
+    let o = sstg(&["stage", "fuse", "--out", p(&r), "--nav", "map:/nonexistent.yaml"]);
+    assert!(!o.status.success() && text(&o).contains("candidates") && text(&o).contains("ground"), "{}", text(&o));
+    let o = sstg(&["stage", "detect", "--out", p(&r), "--responses", p(&dir.path().join("none.jsonl"))]);
+    assert!(!o.status.success() && text(&o).contains("views"), "{}", text(&o));
+}
+
+#[test]
+fn replayed_answers_with_bad_lines_are_recorded_not_fatal() {
+    let dir = tempfile::tempdir().unwrap();
+    let (w, c, r) = (dir.path().join("w"), dir.path().join("c"), dir.path().join("r"));
+    ok(&["world", "generate", "--preset", "minival", "--scenes", "1", "--seed", "5", "--out", p(&w)]);
+    ok(&["world", "survey", "--world", p(&w), "--out", p(&c), "--scale", "0.05"]);
+    ok(&["stage", "ingest", "--world", p(&w), "--capture", p(&c), "--out", p(&r)]);
+    let scene = std::fs::read_dir(&c).unwrap().next().unwrap().unwrap().file_name().into_string().unwrap();
+    let line = |node: u32, raw: &str| {
+        serde_json::json!({"scene_id": scene, "node_id": node, "model": "gpt-5.4", "prompt_version": "v2", "raw": raw})
+            .to_string()
+    };
+    let answers = [
+        line(
+            0,
+            r#"{"detections":[{"view_index":0,"category":"chair","bbox_norm":[0.1,0.2,0.4,0.9],"confidence":0.9}]}"#,
+        ),
+        line(1, "I cannot see anything."),
+        line(
+            2,
+            r#"{"detections":[{"view_index":"two","category":"bed","bbox_norm":[0.1,0.2,0.4,0.9],"confidence":0.9}]}"#,
+        ),
+        line(3, r#"{"detections":[{"view_index":7,"category":"bed","bbox_norm":[0.1,0.2,0.4,0.9],"confidence":NaN}]}"#),
+        line(
+            4,
+            r#"{"detections":[{"view_index":1,"category":"sofa","bbox_norm":[0.1,0.2,0.4,0.9],"confidence":NaN}]}"#,
+        ),
+        serde_json::json!({"scene_id": scene, "node_id": 5, "error": "timeout after 240 s"}).to_string(),
+        line(9999, "{}"),
+    ];
+    let file = dir.path().join("answers.jsonl");
+    std::fs::write(&file, answers.join("\n")).unwrap();
+    let out = ok(&["stage", "detect", "--responses", p(&file), "--out", p(&r)]);
+    assert!(out.contains("detect (replay)"), "{out}");
+    assert!(out.contains("missing") && out.contains("parse_error 1") && out.contains("request_error 1"), "{out}");
+    assert!(out.contains("9999"), "unused lines are named: {out}");
+    let out = ok(&["sql", "--run", p(&r), "SELECT node_id, status FROM detections ORDER BY node_id"]);
+    for status in ["ok", "skipped_bad_view_index", "rejected_view_index", "rejected_nonfinite_confidence"] {
+        assert!(out.contains(status), "{status}: {out}");
+    }
+    // A line that is not JSON stops the stage with its line number.
+    std::fs::write(&file, format!("{}\nnot json\n", answers[0])).unwrap();
+    let o = sstg(&["stage", "detect", "--responses", p(&file), "--out", p(&r)]);
+    assert!(!o.status.success() && text(&o).contains("line 2: not JSON"), "{}", text(&o));
+}

@@ -1,0 +1,152 @@
+"""A survey capture written by an independent writer (the Python `rosbags` package, MCAP storage, Humble and
+Jazzy type stores) is ingested by `sstg stage ingest`, and the tables it writes are read back with polars:
+nodes, views with the camera pose resolved through TF, frames with the bytes as sent."""
+
+import math
+import struct
+import subprocess
+import zlib
+from pathlib import Path
+
+import numpy as np
+import polars as pl
+import pytest
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+T0 = 1_767_225_600_000_000_000
+W, H = 16, 12
+
+
+def png_rgb(rgb: np.ndarray) -> bytes:
+    """A minimal PNG encoder (8-bit RGB, no filter), so the test needs no imaging library."""
+    raw = b"".join(b"\x00" + rgb[y].tobytes() for y in range(rgb.shape[0]))
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+    ihdr = struct.pack(">IIBBBBB", rgb.shape[1], rgb.shape[0], 8, 2, 0, 0, 0)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b"")
+
+
+def write_capture(path: Path, store, compressed: bool) -> dict:
+    ts = get_typestore(store)
+    T = ts.types
+    Time = T["builtin_interfaces/msg/Time"]
+    Header = T["std_msgs/msg/Header"]
+    Vector3, Quaternion = T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Quaternion"]
+    Transform, TransformStamped = T["geometry_msgs/msg/Transform"], T["geometry_msgs/msg/TransformStamped"]
+    TFMessage = T["tf2_msgs/msg/TFMessage"]
+    Point, Pose, PoseStamped = T["geometry_msgs/msg/Point"], T["geometry_msgs/msg/Pose"], T["geometry_msgs/msg/PoseStamped"]
+    Image, CompressedImage = T["sensor_msgs/msg/Image"], T["sensor_msgs/msg/CompressedImage"]
+    CameraInfo, RegionOfInterest = T["sensor_msgs/msg/CameraInfo"], T["sensor_msgs/msg/RegionOfInterest"]
+    OccupancyGrid, MapMetaData = T["nav_msgs/msg/OccupancyGrid"], T["nav_msgs/msg/MapMetaData"]
+
+    def stamp(ns):
+        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+    def header(ns, frame):
+        return Header(stamp=stamp(ns), frame_id=frame)
+
+    def tf(ns, parent, child, xyz, q):
+        return TransformStamped(
+            header=header(ns, parent), child_frame_id=child,
+            transform=Transform(translation=Vector3(x=xyz[0], y=xyz[1], z=xyz[2]), rotation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])))
+
+    # base_link -> optical: x right = -y_base, y down = -z_base, z forward = x_base.
+    optical_q = (-0.5, 0.5, -0.5, 0.5)
+    sent = {"nodes": [], "rgb": {}}
+    with Writer(path, version=8, storage_plugin=StoragePlugin.MCAP) as w:
+        rgb_topic = "/camera/color/image_raw/compressed" if compressed else "/camera/color/image_raw"
+        rgb_type = "sensor_msgs/msg/CompressedImage" if compressed else "sensor_msgs/msg/Image"
+        c = {
+            "node": w.add_connection("/survey/node", "geometry_msgs/msg/PoseStamped", typestore=ts),
+            "tf": w.add_connection("/tf", "tf2_msgs/msg/TFMessage", typestore=ts),
+            "tf_static": w.add_connection("/tf_static", "tf2_msgs/msg/TFMessage", typestore=ts),
+            "rgb": w.add_connection(rgb_topic, rgb_type, typestore=ts),
+            "depth": w.add_connection("/camera/aligned_depth_to_color/image_raw", "sensor_msgs/msg/Image", typestore=ts),
+            "info": w.add_connection("/camera/color/camera_info", "sensor_msgs/msg/CameraInfo", typestore=ts),
+            "map": w.add_connection("/map", "nav_msgs/msg/OccupancyGrid", typestore=ts),
+        }
+
+        def put(name, ns, msg, msgtype):
+            w.write(c[name], ns, ts.serialize_cdr(msg, msgtype))
+
+        put("tf_static", T0, TFMessage(transforms=[
+            tf(T0, "base_link", "camera_link", (0.0, 0.0, 1.25), (0.0, 0.0, 0.0, 1.0)),
+            tf(T0, "camera_link", "camera_color_optical_frame", (0.0, 0.0, 0.0), optical_q),
+        ]), "tf2_msgs/msg/TFMessage")
+        grid = OccupancyGrid(
+            header=header(T0, "map"),
+            info=MapMetaData(map_load_time=stamp(T0), resolution=0.1, width=100, height=80,
+                             origin=Pose(position=Point(x=-1.0, y=-1.0, z=0.0), orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))),
+            data=np.zeros(100 * 80, dtype=np.int8))
+        put("map", T0, grid, "nav_msgs/msg/OccupancyGrid")
+        rng = np.random.default_rng(0)
+        for k in range(3):
+            x, y = 1.0 + 2.0 * k, 3.0
+            t = T0 + 1_000_000_000 + k * 3_000_000_000
+            sent["nodes"].append((x, y))
+            put("node", t, PoseStamped(header=header(t, "map"), pose=Pose(position=Point(x=x, y=y, z=0.0),
+                orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))), "geometry_msgs/msg/PoseStamped")
+            for v in range(4):
+                s = t + 100_000_000 + v * 500_000_000
+                yaw = v * math.pi / 2
+                put("tf", s, TFMessage(transforms=[tf(s, "map", "base_link", (x, y, 0.0), (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)))]),
+                    "tf2_msgs/msg/TFMessage")
+                rgb = rng.integers(0, 255, size=(H, W, 3), dtype=np.uint8)
+                if compressed:
+                    data = png_rgb(rgb)
+                    put("rgb", s, CompressedImage(header=header(s, "camera_color_optical_frame"), format="png",
+                        data=np.frombuffer(data, dtype=np.uint8)), "sensor_msgs/msg/CompressedImage")
+                    sent["rgb"][(k, v)] = data
+                else:
+                    put("rgb", s, Image(header=header(s, "camera_color_optical_frame"), height=H, width=W, encoding="rgb8",
+                        is_bigendian=0, step=3 * W, data=rgb.reshape(-1)), "sensor_msgs/msg/Image")
+                    sent["rgb"][(k, v)] = rgb.tobytes()
+                depth = np.full((H, W), 2.0, dtype=np.float32)
+                put("depth", s, Image(header=header(s, "camera_color_optical_frame"), height=H, width=W, encoding="32FC1",
+                    is_bigendian=0, step=4 * W, data=depth.view(np.uint8).reshape(-1)), "sensor_msgs/msg/Image")
+                f = W / 2.0
+                info = CameraInfo(header=header(s, "camera_color_optical_frame"), height=H, width=W, distortion_model="plumb_bob",
+                    d=np.zeros(5), k=np.array([f, 0, W / 2 - 0.5, 0, f, H / 2 - 0.5, 0, 0, 1], dtype=np.float64),
+                    r=np.eye(3).reshape(-1), p=np.zeros(12), binning_x=0, binning_y=0,
+                    roi=RegionOfInterest(x_offset=0, y_offset=0, height=0, width=0, do_rectify=False))
+                put("info", s, info, "sensor_msgs/msg/CameraInfo")
+    return sent
+
+
+@pytest.mark.parametrize("store,compressed", [(Stores.ROS2_HUMBLE, False), (Stores.ROS2_JAZZY, True)])
+def test_sstg_ingests_a_rosbags_capture(sstg, tmp_path, store, compressed):
+    bag = tmp_path / "survey"
+    sent = write_capture(bag, store, compressed)
+    run = tmp_path / "run"
+    out = subprocess.run([str(sstg), "stage", "ingest", "--capture", str(bag), "--out", str(run)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    nodes = pl.read_parquet(run / "nodes" / "**" / "*.parquet", hive_partitioning=True).sort("node_id")
+    assert [(r["x_m"], r["y_m"]) for r in nodes.iter_rows(named=True)] == sent["nodes"]
+    assert nodes["scene_id"].unique().to_list() == ["survey"]
+    views = pl.read_parquet(run / "views" / "**" / "*.parquet", hive_partitioning=True).sort(["node_id", "view_index"])
+    assert views.height == 12
+    for r in views.iter_rows(named=True):
+        x, y = sent["nodes"][r["node_id"]]
+        assert (r["camera_x_m"], r["camera_y_m"], r["camera_z_m"]) == pytest.approx((x, y, 1.25))
+        assert r["yaw_offset_deg"] == pytest.approx(90.0 * r["view_index"])
+        assert r["hfov_deg"] == pytest.approx(90.0)
+        # The optical z axis (third column of R) points along the base heading.
+        qx, qy, qz, qw = r["camera_qx"], r["camera_qy"], r["camera_qz"], r["camera_qw"]
+        zx, zy = 2 * (qx * qz + qw * qy), 2 * (qy * qz - qw * qx)
+        yaw = math.radians(r["yaw_offset_deg"])
+        assert (zx, zy) == pytest.approx((math.cos(yaw), math.sin(yaw)), abs=1e-9)
+    frames = pl.read_parquet(run / "frames" / "**" / "*.parquet", hive_partitioning=True)
+    for r in frames.iter_rows(named=True):
+        assert r["rgb"] == sent["rgb"][(r["node_id"], r["view_index"])]
+        assert r["rgb_encoding"] == ("png" if compressed else "rgb8")
+        assert np.frombuffer(r["depth"], dtype="<f4").tolist() == [2.0] * (W * H)
+    scenes = pl.read_parquet(run / "scenes" / "**" / "*.parquet", hive_partitioning=True)
+    assert scenes["source"].to_list() == ["robot_capture"]
+    # The bare .mcap file works too.
+    mcap = next(bag.glob("*.mcap"))
+    out = subprocess.run([str(sstg), "stage", "ingest", "--capture", str(mcap), "--scene", "survey", "--out", str(tmp_path / "run2")],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    again = pl.read_parquet(tmp_path / "run2" / "views" / "**" / "*.parquet", hive_partitioning=True).sort(["node_id", "view_index"])
+    assert again.equals(views)
