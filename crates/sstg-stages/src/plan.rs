@@ -1,0 +1,594 @@
+//! **plan** → `visits`, `variants`: for every episode (a start pose and a category, no goals) and every
+//! policy variant, the ranked candidates the robot visits, with receding legs (REFERENCE.md §6).
+//!
+//! Representations: `camera_node` (the topology nodes scored by their detections, §10), `raw` (H^R, the
+//! grounded candidates), `fused` (H^F, the retained cluster representatives) and `fusion_aware` (visit 1 from
+//! H^F by (−Q, d), later visits from H^R by (−confidence, −support, d) at least `separation_m` from every
+//! earlier visit; H^R fills every visit when H^F has nothing reachable). Single-target rows are K = 1.
+//! Candidates unreachable from the start are never ranked. Legs recede: leg k starts at candidate k−1; an
+//! unreachable leg is skipped (`reachable = false`) but keeps its rank.
+//!
+//! Distances are navmesh geodesics (the authors' code). `distance = "graph"` is the paper text's reading: the
+//! shortest path on the topology graph between the nodes nearest each end, plus the straight hops to them.
+
+use std::collections::{BTreeMap, BinaryHeap, HashMap};
+
+use nalgebra::Point3;
+use sstg_core::ranking::{RankInputs, RankingKey, compare_keys};
+use sstg_nav::{Location, NavMesh};
+use sstg_tables::candidates::CandidateRow;
+use sstg_tables::clusters::ClusterRow;
+use sstg_tables::detections::DetectionRow;
+use sstg_tables::edges::EdgeRow;
+use sstg_tables::episodes::EpisodeRow;
+use sstg_tables::nodes::NodeRow;
+use sstg_tables::variants::VariantRow;
+use sstg_tables::visits::VisitRow;
+
+use crate::error::{Error, Result};
+use crate::navspace::NavSpace;
+
+/// Stage name.
+pub const NAME: &str = "plan";
+/// Stage version.
+pub const VERSION: u32 = 1;
+
+/// One policy variant.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Policy {
+    /// Variant name (the `variant` column).
+    pub name: String,
+    /// `camera_node`, `raw`, `fused` or `fusion_aware`.
+    pub representation: String,
+    /// Visits planned (K).
+    pub k_max: u32,
+    /// Smallest 3-D distance between the STOP poses of two visits, metres (0: no deduplication).
+    pub separation_m: f64,
+    /// `geodesic` (the authors' code) or `graph` (the paper text's topology-graph distance).
+    #[serde(default = "geodesic")]
+    pub distance: String,
+    /// Whether arrival verification runs on this variant's visits.
+    #[serde(default)]
+    pub verify: bool,
+}
+
+fn geodesic() -> String {
+    "geodesic".into()
+}
+
+fn policy(name: &str, representation: &str, k_max: u32, separation_m: f64, verify: bool) -> Policy {
+    Policy {
+        name: name.into(),
+        representation: representation.into(),
+        k_max,
+        separation_m,
+        distance: geodesic(),
+        verify,
+    }
+}
+
+/// The variants the paper's tables compare.
+pub fn paper_policies() -> Vec<Policy> {
+    let mut v = vec![
+        policy("camera_node", "camera_node", 1, 0.0, false),
+        policy("raw", "raw", 1, 0.0, false),
+        policy("fused", "fused", 1, 0.0, false),
+    ];
+    for sep in [0.0, 2.0, 3.0] {
+        v.push(policy(&format!("raw_top3_sep{sep}"), "raw", 3, sep, sep == 3.0));
+        v.push(policy(&format!("fused_top3_sep{sep}"), "fused", 3, sep, false));
+    }
+    v.push(policy("fusion_aware_top3_sep2", "fusion_aware", 3, 2.0, true));
+    v.push(Policy { distance: "graph".into(), ..policy("fused_graph", "fused", 1, 0.0, false) });
+    v
+}
+
+/// Parameters.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Params {
+    /// The variants to plan.
+    pub policies: Vec<Policy>,
+    /// What the fusion stage retained, for the `variants` table (its parameters are fuse's).
+    pub retention: String,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Self { policies: paper_policies(), retention: "min_support=2 or best>=0.92".into() }
+    }
+}
+
+/// Inputs.
+#[derive(Debug, Clone, Copy)]
+pub struct Inputs<'a> {
+    /// `episodes` (start poses and categories; no goals).
+    pub episodes: &'a [EpisodeRow],
+    /// `nodes` (camera-node destinations and the graph).
+    pub nodes: &'a [NodeRow],
+    /// `edges` (graph distances).
+    pub edges: &'a [EdgeRow],
+    /// `detections` (camera-node scores).
+    pub detections: &'a [DetectionRow],
+    /// `candidates` (H^R).
+    pub candidates: &'a [CandidateRow],
+    /// `clusters` (H^F).
+    pub clusters: &'a [ClusterRow],
+    /// Camera horizontal FoV, degrees, for `variants`.
+    pub fov_deg: Option<f64>,
+}
+
+/// Tables and counts.
+#[derive(Debug, Clone, Default)]
+pub struct Output {
+    /// `visits`.
+    pub visits: Vec<VisitRow>,
+    /// `variants`.
+    pub variants: Vec<VariantRow>,
+    /// Geodesic queries made.
+    pub geodesic_calls: usize,
+}
+
+/// Which layer a candidate comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layer {
+    /// A fused hypothesis (H^F).
+    Fused,
+    /// A grounded detection (H^R).
+    Residual,
+    /// A topology node (camera-node baseline).
+    Node,
+}
+
+impl Layer {
+    fn label(self) -> &'static str {
+        match self {
+            Self::Fused => "H^F",
+            Self::Residual => "H^R",
+            Self::Node => "node",
+        }
+    }
+}
+
+/// A rankable destination.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Candidate {
+    /// Layer.
+    pub layer: Layer,
+    /// Candidate id (H^R, or the representative of an H^F cluster).
+    pub candidate_id: Option<u32>,
+    /// Cluster id (H^F).
+    pub cluster_id: Option<u32>,
+    /// Node id (camera-node, or the source node).
+    pub node_id: Option<u32>,
+    /// Q, confidence or camera-node score.
+    pub score: f64,
+    /// Raw confidence.
+    pub confidence: f64,
+    /// Distinct source nodes.
+    pub support: u32,
+    /// STOP position.
+    pub stop: Point3<f64>,
+    /// STOP heading.
+    pub stop_yaw_rad: f64,
+}
+
+/// A candidate with its distance from the start.
+pub type Ranked = (Candidate, f64);
+
+/// Sorts by `key` (stable, so ties keep map order).
+pub fn rank(mut cands: Vec<Ranked>, key: RankingKey) -> Vec<Ranked> {
+    let k = |(c, d): &Ranked| {
+        key.key(&RankInputs { score: c.score, confidence: c.confidence, support: c.support, distance_m: *d })
+    };
+    cands.sort_by(|a, b| compare_keys(&k(a), &k(b)));
+    cands
+}
+
+fn too_close(c: &Candidate, selected: &[Candidate], sep: f64) -> bool {
+    selected.iter().any(|s| (s.stop - c.stop).norm() < sep)
+}
+
+/// The authors' `diverse_candidates`: greedy in rank order, skipping a candidate closer than `sep` (3-D,
+/// STOP to STOP) to one already chosen; `sep = 0` keeps everything.
+pub fn diverse_candidates(ranked: &[Ranked], max_k: usize, sep: f64) -> Vec<Candidate> {
+    let mut out: Vec<Candidate> = Vec::new();
+    for (c, _) in ranked {
+        if out.len() >= max_k {
+            break;
+        }
+        if sep > 0.0 && too_close(c, &out, sep) {
+            continue;
+        }
+        out.push(c.clone());
+    }
+    out
+}
+
+/// The authors' `append_distinct`: adds up to `count` candidates (and at most `max_k` in all) at least
+/// `max(1e-4, sep)` from every one already chosen, so exact duplicates are always dropped.
+pub fn append_distinct(selected: &mut Vec<Candidate>, ranked: &[Ranked], count: usize, max_k: usize, sep: f64) {
+    let mut added = 0;
+    for (c, _) in ranked {
+        if added >= count || selected.len() >= max_k {
+            break;
+        }
+        if too_close(c, selected, sep.max(1e-4)) {
+            continue;
+        }
+        selected.push(c.clone());
+        added += 1;
+    }
+}
+
+/// The authors' `hierarchical_candidates` without the optional secondary tier: up to `primary_k` diverse
+/// primaries, then distinct fallbacks to `max_k` (all of them when no primary is reachable).
+pub fn hierarchical_candidates(
+    primary: &[Ranked],
+    fallback: &[Ranked],
+    max_k: usize,
+    sep: f64,
+    primary_k: usize,
+) -> Vec<Candidate> {
+    let mut out = diverse_candidates(primary, primary_k.min(max_k), sep);
+    let count = max_k.saturating_sub(out.len());
+    append_distinct(&mut out, fallback, count, max_k, sep);
+    out
+}
+
+/// Distances on the topology graph (Dijkstra over `edges`, geodesic weights), with straight hops to the
+/// nearest node on the same floor at each end.
+struct Graph {
+    points: Vec<Point3<f64>>,
+    adj: Vec<Vec<(usize, f64)>>,
+}
+
+impl Graph {
+    fn new(nodes: &[&NodeRow], edges: &[&EdgeRow]) -> Self {
+        let index: HashMap<u32, usize> = nodes.iter().enumerate().map(|(i, n)| (n.node_id, i)).collect();
+        let points = nodes.iter().map(|n| Point3::new(n.x_m, n.y_m, n.z_m)).collect();
+        let mut adj = vec![Vec::new(); nodes.len()];
+        for e in edges {
+            if let (Some(&a), Some(&b)) = (index.get(&e.source_node), index.get(&e.target_node)) {
+                adj[a].push((b, e.geodesic_m));
+                adj[b].push((a, e.geodesic_m));
+            }
+        }
+        Self { points, adj }
+    }
+
+    fn nearest(&self, p: &Point3<f64>) -> Option<(usize, f64)> {
+        self.points.iter().enumerate().map(|(i, q)| (i, (q - p).norm())).min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    fn from(&self, p: &Point3<f64>) -> Option<(Vec<f64>, f64)> {
+        let (s, hop) = self.nearest(p)?;
+        let mut dist = vec![f64::INFINITY; self.points.len()];
+        let mut heap = BinaryHeap::new();
+        dist[s] = 0.0;
+        heap.push(std::cmp::Reverse((ordered(0.0), s)));
+        while let Some(std::cmp::Reverse((d, u))) = heap.pop() {
+            let d = f64::from_bits(d);
+            if d > dist[u] {
+                continue;
+            }
+            for &(v, w) in &self.adj[u] {
+                if d + w < dist[v] {
+                    dist[v] = d + w;
+                    heap.push(std::cmp::Reverse((ordered(d + w), v)));
+                }
+            }
+        }
+        Some((dist, hop))
+    }
+
+    fn distance(&self, from: &(Vec<f64>, f64), to: &Point3<f64>) -> Option<f64> {
+        let (t, hop) = self.nearest(to)?;
+        let d = from.0[t];
+        d.is_finite().then_some(from.1 + d + hop)
+    }
+}
+
+/// A non-negative f64 as bits, which order as the floats do.
+fn ordered(x: f64) -> u64 {
+    x.to_bits()
+}
+
+struct Scene<'a> {
+    mesh: std::sync::Arc<NavMesh>,
+    raw: BTreeMap<&'a str, Vec<Candidate>>,
+    fused: BTreeMap<&'a str, Vec<Candidate>>,
+    camera: BTreeMap<&'a str, Vec<Candidate>>,
+    graph: Graph,
+}
+
+fn scene_data<'a>(scene: &'a str, inputs: &Inputs<'a>, space: &NavSpace) -> Result<Scene<'a>> {
+    let mesh = space.mesh(scene)?;
+    let mut raw: BTreeMap<&str, Vec<Candidate>> = BTreeMap::new();
+    let mut by_id: HashMap<u32, &CandidateRow> = HashMap::new();
+    for c in inputs.candidates.iter().filter(|c| c.scene_id == scene) {
+        by_id.insert(c.candidate_id, c);
+        if c.status != "ok" {
+            continue;
+        }
+        let (Some(x), Some(y), Some(z)) = (c.stop_x_m, c.stop_y_m, c.stop_z_m) else { continue };
+        raw.entry(c.category.as_str()).or_default().push(Candidate {
+            layer: Layer::Residual,
+            candidate_id: Some(c.candidate_id),
+            cluster_id: None,
+            node_id: Some(c.node_id),
+            score: c.confidence,
+            confidence: c.confidence,
+            support: 1,
+            stop: Point3::new(x, y, z),
+            stop_yaw_rad: c.stop_yaw_rad.unwrap_or(0.0),
+        });
+    }
+    let mut fused: BTreeMap<&str, Vec<Candidate>> = BTreeMap::new();
+    for k in inputs.clusters.iter().filter(|k| k.scene_id == scene && k.retained) {
+        fused.entry(k.category.as_str()).or_default().push(Candidate {
+            layer: Layer::Fused,
+            candidate_id: Some(k.representative_candidate_id),
+            cluster_id: Some(k.cluster_id),
+            node_id: by_id.get(&k.representative_candidate_id).map(|c| c.node_id),
+            score: k.q,
+            confidence: k.best_confidence,
+            support: k.support,
+            stop: Point3::new(k.stop_x_m, k.stop_y_m, k.stop_z_m),
+            stop_yaw_rad: k.stop_yaw_rad,
+        });
+    }
+    let nodes: Vec<&NodeRow> = inputs.nodes.iter().filter(|n| n.scene_id == scene).collect();
+    let owned: Vec<NodeRow> = nodes.iter().map(|n| (*n).clone()).collect();
+    let mut camera: BTreeMap<&str, Vec<Candidate>> = BTreeMap::new();
+    for cn in crate::camera_node::baseline(&owned, inputs.detections, "") {
+        for (cat, score) in &cn.scores {
+            let Some(&key) = crate::CATEGORY_NAMES.iter().find(|c| **c == cat.as_str()) else { continue };
+            camera.entry(key).or_default().push(Candidate {
+                layer: Layer::Node,
+                candidate_id: None,
+                cluster_id: None,
+                node_id: Some(cn.node_id),
+                score: *score,
+                confidence: *score,
+                support: 1,
+                stop: Point3::new(cn.position[0], cn.position[1], cn.position[2]),
+                stop_yaw_rad: 0.0,
+            });
+        }
+    }
+    let edges: Vec<&EdgeRow> = inputs.edges.iter().filter(|e| e.scene_id == scene).collect();
+    Ok(Scene { mesh, raw, fused, camera, graph: Graph::new(&nodes, &edges) })
+}
+
+fn locate(mesh: &NavMesh, p: &Point3<f64>) -> Option<Location> {
+    mesh.locate(p).or_else(|| mesh.snap(p, 0.05))
+}
+
+/// Plans every policy for every episode.
+pub fn run(inputs: &Inputs<'_>, space: &NavSpace, params: &Params) -> Result<Output> {
+    use rayon::prelude::*;
+    for p in &params.policies {
+        if !matches!(p.representation.as_str(), "camera_node" | "raw" | "fused" | "fusion_aware") {
+            return Err(Error::BadInput(format!(
+                "plan variant {}: representation {:?}; expected camera_node, raw, fused or fusion_aware",
+                p.name, p.representation
+            )));
+        }
+        if !matches!(p.distance.as_str(), "geodesic" | "graph") {
+            return Err(Error::BadInput(format!(
+                "plan variant {}: distance {:?}; expected geodesic or graph",
+                p.name, p.distance
+            )));
+        }
+        if p.k_max == 0 {
+            return Err(Error::BadInput(format!("plan variant {}: k_max must be at least 1", p.name)));
+        }
+    }
+    let mut scenes: Vec<&str> = inputs.episodes.iter().map(|e| e.scene_id.as_str()).collect();
+    scenes.sort_unstable();
+    scenes.dedup();
+    let per: Vec<Result<(Vec<VisitRow>, usize)>> =
+        scenes.par_iter().map(|s| plan_scene(s, inputs, space, params)).collect();
+    let mut out = Output::default();
+    for r in per {
+        let (v, calls) = r?;
+        out.visits.extend(v);
+        out.geodesic_calls += calls;
+    }
+    let backend = inputs.candidates.first().map(|c| c.backend.clone());
+    for p in &params.policies {
+        out.variants.push(VariantRow {
+            variant: p.name.clone(),
+            study: if p.k_max > 1 { "topk".into() } else { "single".into() },
+            protocol: "paper".into(),
+            detector_backend: backend.clone(),
+            detector_profile: backend.as_deref().and_then(|b| b.strip_prefix("sim-")).map(str::to_owned),
+            fov_deg: inputs.fov_deg,
+            representation: p.representation.clone(),
+            policy: if p.k_max > 1 { format!("top{}", p.k_max) } else { "single".into() },
+            k_max: p.k_max,
+            separation_m: Some(p.separation_m),
+            retention: Some(params.retention.clone()),
+            decision_rule: None,
+            density_fraction: None,
+            keep_probability: None,
+            semantic_dropout: None,
+            false_positive: None,
+            corruption_seed: None,
+            description: format!(
+                "{} {}, K = {}, separation {} m, {} distances{}",
+                p.representation,
+                if p.k_max > 1 { "Top-K" } else { "single target" },
+                p.k_max,
+                p.separation_m,
+                p.distance,
+                if p.verify { ", verified on arrival" } else { "" }
+            ),
+        });
+    }
+    Ok(out)
+}
+
+fn plan_scene(scene: &str, inputs: &Inputs<'_>, space: &NavSpace, params: &Params) -> Result<(Vec<VisitRow>, usize)> {
+    let data = scene_data(scene, inputs, space)?;
+    let mesh = &data.mesh;
+    let mut calls = 0;
+    let mut rows = Vec::new();
+    let mut episodes: Vec<&EpisodeRow> = inputs.episodes.iter().filter(|e| e.scene_id == scene).collect();
+    episodes.sort_by(|a, b| a.episode_key.cmp(&b.episode_key));
+    for ep in episodes {
+        let start = Point3::new(ep.start_x_m, ep.start_y_m, ep.start_z_m);
+        let start_loc = mesh.snap(&start, 0.5);
+        let graph_from_start = data.graph.from(&start);
+        // Distances from the start, computed once per candidate position and mode.
+        let mut dist_cache: HashMap<(u64, u64, u64, bool), Option<f64>> = HashMap::new();
+        let mut dist = |p: &Point3<f64>, graph: bool, calls: &mut usize| -> Option<f64> {
+            *dist_cache.entry((p.x.to_bits(), p.y.to_bits(), p.z.to_bits(), graph)).or_insert_with(|| {
+                if graph {
+                    graph_from_start.as_ref().and_then(|g| data.graph.distance(g, p))
+                } else {
+                    *calls += 1;
+                    let (a, b) = (start_loc?, locate(mesh, p)?);
+                    mesh.geodesic_between(&a, &b)
+                }
+            })
+        };
+        let cat = ep.category.as_str();
+        for p in &params.policies {
+            let graph = p.distance == "graph";
+            let mut ranked_of = |list: Option<&Vec<Candidate>>, key: RankingKey, calls: &mut usize| -> Vec<Ranked> {
+                let cands: Vec<Ranked> = list
+                    .into_iter()
+                    .flatten()
+                    .filter_map(|c| dist(&c.stop, graph, calls).map(|d| (c.clone(), d)))
+                    .collect();
+                rank(cands, key)
+            };
+            let k = p.k_max as usize;
+            let chosen = match p.representation.as_str() {
+                "camera_node" => diverse_candidates(
+                    &ranked_of(data.camera.get(cat), RankingKey::CategoryScore, &mut calls),
+                    k,
+                    p.separation_m,
+                ),
+                "raw" => diverse_candidates(
+                    &ranked_of(data.raw.get(cat), RankingKey::CategoryScore, &mut calls),
+                    k,
+                    p.separation_m,
+                ),
+                "fused" => diverse_candidates(
+                    &ranked_of(data.fused.get(cat), RankingKey::CategoryScore, &mut calls),
+                    k,
+                    p.separation_m,
+                ),
+                _ => {
+                    let primary = ranked_of(data.fused.get(cat), RankingKey::CategoryScore, &mut calls);
+                    let fallback = ranked_of(data.raw.get(cat), RankingKey::ConfidenceSupport, &mut calls);
+                    hierarchical_candidates(&primary, &fallback, k, p.separation_m, 1)
+                }
+            };
+            // Receding legs.
+            let mut current = start;
+            let mut current_graph = graph_from_start.clone();
+            let mut cumulative = 0.0;
+            for (r, c) in chosen.iter().enumerate() {
+                let leg = if graph {
+                    current_graph.as_ref().and_then(|g| data.graph.distance(g, &c.stop))
+                } else {
+                    calls += 1;
+                    match (mesh.snap(&current, 0.5), locate(mesh, &c.stop)) {
+                        (Some(a), Some(b)) => mesh.geodesic_between(&a, &b),
+                        _ => None,
+                    }
+                };
+                if let Some(l) = leg {
+                    cumulative += l;
+                    current = c.stop;
+                    if graph {
+                        current_graph = data.graph.from(&c.stop);
+                    }
+                }
+                rows.push(VisitRow {
+                    scene_id: scene.to_owned(),
+                    variant: p.name.clone(),
+                    episode_key: ep.episode_key.clone(),
+                    rank: r as u32 + 1,
+                    layer: c.layer.label().into(),
+                    category: ep.category.clone(),
+                    candidate_id: c.candidate_id,
+                    cluster_id: c.cluster_id,
+                    node_id: c.node_id,
+                    score: c.score,
+                    support: c.support,
+                    stop_x_m: c.stop.x,
+                    stop_y_m: c.stop.y,
+                    stop_z_m: c.stop.z,
+                    stop_yaw_rad: c.stop_yaw_rad,
+                    reachable: leg.is_some(),
+                    leg_m: leg,
+                    cumulative_m: leg.map(|_| cumulative),
+                });
+            }
+        }
+    }
+    Ok((rows, calls))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn c(id: u32, x: f64) -> Candidate {
+        Candidate {
+            layer: Layer::Residual,
+            candidate_id: Some(id),
+            cluster_id: None,
+            node_id: None,
+            score: 0.0,
+            confidence: 0.0,
+            support: 1,
+            stop: Point3::new(x, 0.0, 0.0),
+            stop_yaw_rad: 0.0,
+        }
+    }
+
+    fn ids(list: &[Candidate]) -> Vec<u32> {
+        list.iter().filter_map(|c| c.candidate_id).collect()
+    }
+
+    /// The authors' `test_diverse_candidates_skip_redundant_local_hypotheses`: ranked ids 0 (x 0), 1 (x 1),
+    /// 2 (x 5), K 2, separation 2 m → [0, 2].
+    #[test]
+    fn diverse_candidates_skip_redundant_local_hypotheses() {
+        let ranked = vec![(c(0, 0.0), 1.0), (c(1, 1.0), 2.0), (c(2, 5.0), 3.0)];
+        assert_eq!(ids(&diverse_candidates(&ranked, 2, 2.0)), [0, 2]);
+        assert_eq!(ids(&diverse_candidates(&ranked, 2, 0.0)), [0, 1], "separation 0 keeps everything");
+    }
+
+    /// The authors' `test_hierarchical_candidates_keep_primary_then_distinct_fallbacks`: primary 10 at x 0;
+    /// fallbacks 20 (x 0, a duplicate), 21 (x 3.2), 22 (x 6.5); K 3, separation 3 m, one primary → [10, 21, 22].
+    #[test]
+    fn hierarchical_candidates_keep_primary_then_distinct_fallbacks() {
+        let primary = vec![(c(10, 0.0), 1.0)];
+        let fallback = vec![(c(20, 0.0), 1.0), (c(21, 3.2), 2.0), (c(22, 6.5), 3.0)];
+        assert_eq!(ids(&hierarchical_candidates(&primary, &fallback, 3, 3.0, 1)), [10, 21, 22]);
+        // No reachable primary: the fallback fills every visit.
+        assert_eq!(ids(&hierarchical_candidates(&[], &fallback, 3, 3.0, 1)), [20, 21, 22]);
+        // append_distinct always drops exact duplicates, even at separation 0.
+        assert_eq!(ids(&hierarchical_candidates(&primary, &fallback, 3, 0.0, 1)), [10, 21, 22]);
+    }
+
+    #[test]
+    fn ranking_is_stable_on_ties() {
+        let mut a = c(0, 0.0);
+        a.score = 0.9;
+        let mut b = c(1, 1.0);
+        b.score = 0.9;
+        let ranked = rank(vec![(a.clone(), 2.0), (b.clone(), 2.0)], RankingKey::CategoryScore);
+        assert_eq!(ranked[0].0.candidate_id, Some(0));
+        let ranked = rank(vec![(a, 3.0), (b, 2.0)], RankingKey::CategoryScore);
+        assert_eq!(ranked[0].0.candidate_id, Some(1), "equal scores fall to distance");
+    }
+}
