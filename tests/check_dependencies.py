@@ -20,7 +20,7 @@ ALLOWED = {
     "datafusion": {"sstg-sql", "sstg-pipeline", "sstg-cli"},
     "arrow": {"sstg-tables", "sstg-ros", "sstg-world", "sstg-stages", "sstg-eval", "sstg-sql", "sstg-pipeline", "sstg-cli"},
     "parquet": {"sstg-tables", "sstg-ros", "sstg-world", "sstg-stages", "sstg-eval", "sstg-sql", "sstg-pipeline", "sstg-cli"},
-    "mcap": {"sstg-ros", "sstg-world", "sstg-stages", "sstg-pipeline", "sstg-cli"},
+    "mcap": {"sstg-ros", "sstg-world", "sstg-stages", "sstg-eval", "sstg-pipeline", "sstg-cli"},
     "anyhow": {"sstg-cli"},
     "clap": {"sstg-cli"},
     "sstg-eval": {"sstg-eval", "sstg-sql", "sstg-pipeline", "sstg-cli"},

@@ -1,0 +1,365 @@
+//! **evaluate** → `outcomes`, `variants`: every planned variant scored per episode and per k, with oracle
+//! feedback (the evaluator says after each visit whether it succeeded) and, for verified variants, autonomous
+//! (the first accepted visit ends the episode), under the paper's protocol and habitat-lab's.
+
+use std::collections::BTreeMap;
+
+use nalgebra::Point3;
+use sstg_nav::NavMesh;
+use sstg_stages::navspace::NavSpace;
+use sstg_stages::verify::split_verified;
+use sstg_tables::episodes::EpisodeRow;
+use sstg_tables::outcomes::OutcomeRow;
+use sstg_tables::variants::VariantRow;
+use sstg_tables::verdicts::VerdictRow;
+use sstg_tables::visits::VisitRow;
+
+use crate::error::{Error, Result};
+use crate::metrics::{Goals, HABITAT, PAPER, Protocol, spl};
+
+/// Stage name.
+pub const NAME: &str = "evaluate";
+/// Stage version.
+pub const VERSION: u32 = 1;
+
+/// One visit as the evaluator sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Attempt {
+    /// Rank in the candidate list (1-based; skipped legs keep theirs).
+    pub rank: u32,
+    /// Whether the leg was driven.
+    pub reachable: bool,
+    /// Cumulative planned length after this leg.
+    pub cumulative_m: f64,
+    /// DTG at the STOP.
+    pub dtg_m: Option<f64>,
+    /// The verifier's decision, for verified variants.
+    pub accept: Option<bool>,
+}
+
+/// The outcome fields of one episode at one k.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Score {
+    /// Success.
+    pub success: bool,
+    /// SPL.
+    pub spl: f64,
+    /// DTG where the episode ended.
+    pub dtg_m: Option<f64>,
+    /// Planned length.
+    pub planned_m: f64,
+    /// Rank of the first success (oracle) or of the accepted success.
+    pub success_rank: Option<u32>,
+    /// Legs driven.
+    pub attempts: u32,
+    /// Rank of the accepted visit (autonomous).
+    pub accepted_rank: Option<u32>,
+    /// "", `wrong_semantic_candidate`, `no_semantic_candidate`, `false_accept`, `no_verifier_accept`.
+    pub failure: &'static str,
+    /// Verifier confusion counts over the attempts.
+    pub confusion: [u32; 4],
+}
+
+/// Scores one episode at `k` with oracle feedback (REFERENCE.md §6.4): visits recede until one succeeds.
+pub fn score_oracle(attempts: &[Attempt], k: u32, optimal_m: f64, protocol: &Protocol) -> Score {
+    if attempts.is_empty() {
+        return missing(optimal_m);
+    }
+    let mut last: Option<&Attempt> = None;
+    let mut count = 0;
+    for a in attempts.iter().filter(|a| a.rank <= k && a.reachable) {
+        count += 1;
+        last = Some(a);
+        if protocol.success(a.dtg_m) {
+            return Score {
+                success: true,
+                spl: spl(true, optimal_m, a.cumulative_m),
+                dtg_m: a.dtg_m,
+                planned_m: a.cumulative_m,
+                success_rank: Some(a.rank),
+                attempts: count,
+                accepted_rank: None,
+                failure: "",
+                confusion: [0; 4],
+            };
+        }
+    }
+    Score {
+        success: false,
+        spl: 0.0,
+        dtg_m: last.and_then(|a| a.dtg_m),
+        planned_m: last.map_or(0.0, |a| a.cumulative_m),
+        success_rank: None,
+        attempts: count,
+        accepted_rank: None,
+        failure: "wrong_semantic_candidate",
+        confusion: [0; 4],
+    }
+}
+
+/// Scores one episode at `k` autonomously (REFERENCE.md §8): the first accepted visit ends it.
+pub fn score_autonomous(attempts: &[Attempt], k: u32, optimal_m: f64, protocol: &Protocol) -> Score {
+    if attempts.is_empty() {
+        return missing(optimal_m);
+    }
+    let mut confusion = [0u32; 4]; // TA, FA, FR, TR
+    let mut last: Option<&Attempt> = None;
+    let mut count = 0;
+    for a in attempts.iter().filter(|a| a.rank <= k && a.reachable) {
+        count += 1;
+        last = Some(a);
+        let ok = protocol.success(a.dtg_m);
+        let accept = a.accept.unwrap_or(false);
+        confusion[match (accept, ok) {
+            (true, true) => 0,
+            (true, false) => 1,
+            (false, true) => 2,
+            (false, false) => 3,
+        }] += 1;
+        if accept {
+            return Score {
+                success: ok,
+                spl: spl(ok, optimal_m, a.cumulative_m),
+                dtg_m: a.dtg_m,
+                planned_m: a.cumulative_m,
+                success_rank: ok.then_some(a.rank),
+                attempts: count,
+                accepted_rank: Some(a.rank),
+                failure: if ok { "" } else { "false_accept" },
+                confusion,
+            };
+        }
+    }
+    Score {
+        success: false,
+        spl: 0.0,
+        dtg_m: last.and_then(|a| a.dtg_m),
+        planned_m: last.map_or(0.0, |a| a.cumulative_m),
+        success_rank: None,
+        attempts: count,
+        accepted_rank: None,
+        failure: "no_verifier_accept",
+        confusion,
+    }
+}
+
+/// The missing-candidate rule: no candidate of the category was reachable.
+pub fn missing(optimal_m: f64) -> Score {
+    Score {
+        success: false,
+        spl: 0.0,
+        dtg_m: Some(optimal_m),
+        planned_m: 0.0,
+        success_rank: None,
+        attempts: 0,
+        accepted_rank: None,
+        failure: "no_semantic_candidate",
+        confusion: [0; 4],
+    }
+}
+
+/// An outcome row from a score.
+pub fn row(scene: &str, variant: &str, ep: &EpisodeRow, k: u32, protocol: &Protocol, s: &Score) -> OutcomeRow {
+    OutcomeRow {
+        scene_id: scene.to_owned(),
+        variant: format!("{variant}{}", protocol.suffix),
+        episode_key: ep.episode_key.clone(),
+        k,
+        category: ep.category.clone(),
+        protocol: protocol.name.into(),
+        success: s.success,
+        spl: s.spl,
+        dtg_m: s.dtg_m,
+        planned_m: s.planned_m,
+        optimal_m: ep.optimal_m,
+        success_rank: s.success_rank,
+        attempts: s.attempts,
+        accepted_rank: s.accepted_rank,
+        failure: s.failure.into(),
+        true_accepts: s.confusion[0],
+        false_accepts: s.confusion[1],
+        false_rejects: s.confusion[2],
+        true_rejects: s.confusion[3],
+    }
+}
+
+/// A variant row for the habitat-lab protocol copy of `v`.
+pub fn habitat_copy(v: &VariantRow) -> VariantRow {
+    VariantRow {
+        variant: format!("{}{}", v.variant, HABITAT.suffix),
+        protocol: HABITAT.name.into(),
+        description: format!("{} (habitat-lab protocol: success below 0.1 m of a viewpoint)", v.description),
+        ..v.clone()
+    }
+}
+
+/// What evaluate produced.
+#[derive(Debug, Clone, Default)]
+pub struct Output {
+    /// `outcomes`.
+    pub outcomes: Vec<OutcomeRow>,
+    /// `variants`.
+    pub variants: Vec<VariantRow>,
+    /// DTG computations (goal-distance cache misses).
+    pub dtg_queries: usize,
+}
+
+/// Scores every planned and verified variant.
+pub fn run(
+    episodes: &[EpisodeRow],
+    goals: &Goals<'_>,
+    visits: &[VisitRow],
+    verdicts: &[VerdictRow],
+    plan_variants: &[VariantRow],
+    space: &NavSpace,
+) -> Result<Output> {
+    use rayon::prelude::*;
+    let mut by_variant: BTreeMap<&str, BTreeMap<&str, Vec<&VisitRow>>> = BTreeMap::new();
+    for v in visits {
+        by_variant.entry(v.variant.as_str()).or_default().entry(v.episode_key.as_str()).or_default().push(v);
+    }
+    let mut verdict_of: BTreeMap<(&str, &str, u32), bool> = BTreeMap::new();
+    let mut verified: BTreeMap<&str, &str> = BTreeMap::new();
+    for v in verdicts {
+        let Some((base, _)) = split_verified(&v.variant) else {
+            return Err(Error::BadInput(format!(
+                "verdicts: variant {:?} is not <plan variant>+verify:<rule>",
+                v.variant
+            )));
+        };
+        verdict_of.insert((v.variant.as_str(), v.episode_key.as_str(), v.rank), v.accept);
+        verified.insert(v.variant.as_str(), base);
+    }
+    let meshes: BTreeMap<&str, std::sync::Arc<NavMesh>> = {
+        let mut scenes: Vec<&str> = episodes.iter().map(|e| e.scene_id.as_str()).collect();
+        scenes.sort_unstable();
+        scenes.dedup();
+        scenes.into_iter().map(|s| Ok((s, space.mesh(s)?))).collect::<Result<_>>()?
+    };
+    // (variant name, plan variant, autonomous?, k_max)
+    let mut jobs: Vec<(String, &str, bool, u32)> = Vec::new();
+    let k_of = |name: &str| plan_variants.iter().find(|p| p.variant == name).map_or(1, |p| p.k_max);
+    for name in by_variant.keys() {
+        jobs.push(((*name).to_owned(), name, false, k_of(name)));
+    }
+    for (name, base) in &verified {
+        if !by_variant.contains_key(base) {
+            return Err(Error::BadInput(format!("verdicts for {name} but no visits of plan variant {base}")));
+        }
+        jobs.push(((*name).to_owned(), base, true, k_of(base)));
+    }
+    let empty = BTreeMap::new();
+    let rows: Vec<Vec<OutcomeRow>> = jobs
+        .par_iter()
+        .map(|(name, base, autonomous, k_max)| {
+            let per_ep = by_variant.get(base).unwrap_or(&empty);
+            let mut out = Vec::new();
+            for ep in episodes {
+                let mesh = &meshes[ep.scene_id.as_str()];
+                let attempts: Vec<Attempt> = per_ep
+                    .get(ep.episode_key.as_str())
+                    .into_iter()
+                    .flatten()
+                    .map(|v| Attempt {
+                        rank: v.rank,
+                        reachable: v.reachable,
+                        cumulative_m: v.cumulative_m.unwrap_or(0.0),
+                        dtg_m: if v.reachable {
+                            goals.dtg(
+                                mesh,
+                                &ep.scene_id,
+                                &ep.category,
+                                &Point3::new(v.stop_x_m, v.stop_y_m, v.stop_z_m),
+                            )
+                        } else {
+                            None
+                        },
+                        accept: verdict_of.get(&(name.as_str(), ep.episode_key.as_str(), v.rank)).copied(),
+                    })
+                    .collect();
+                for protocol in [PAPER, HABITAT] {
+                    for k in 1..=*k_max {
+                        let s = if *autonomous {
+                            score_autonomous(&attempts, k, ep.optimal_m, &protocol)
+                        } else {
+                            score_oracle(&attempts, k, ep.optimal_m, &protocol)
+                        };
+                        out.push(row(&ep.scene_id, name, ep, k, &protocol, &s));
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    let mut out = Output { outcomes: rows.into_iter().flatten().collect(), ..Default::default() };
+    for v in plan_variants {
+        out.variants.push(v.clone());
+        out.variants.push(habitat_copy(v));
+    }
+    for (name, base) in &verified {
+        if let Some(p) = plan_variants.iter().find(|p| p.variant == *base) {
+            let rule = split_verified(name).map_or("", |(_, r)| r);
+            let v = VariantRow {
+                variant: (*name).to_owned(),
+                study: "verification".into(),
+                decision_rule: Some(rule.to_owned()),
+                description: format!(
+                    "{}, autonomous: the first visit the verifier accepts ({rule}) ends the episode",
+                    p.description
+                ),
+                ..p.clone()
+            };
+            out.variants.push(habitat_copy(&v));
+            out.variants.push(v);
+        }
+    }
+    out.dtg_queries = goals.queries();
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(rank: u32, cum: f64, dtg: f64, accept: Option<bool>) -> Attempt {
+        Attempt { rank, reachable: true, cumulative_m: cum, dtg_m: Some(dtg), accept }
+    }
+
+    /// A hand-worked episode: ℓ = 4 m; visit 1 after 5 m misses (DTG 3 m), visit 2 after 8 m succeeds
+    /// (DTG 0.5 m). S@1 = 0, S@2 = S@3 = 1, SPL@2 = 4/8 = 0.5; DTG@1 = 3.
+    #[test]
+    fn oracle_feedback_recedes_until_success() {
+        let a = [at(1, 5.0, 3.0, None), at(2, 8.0, 0.5, None), at(3, 12.0, 0.2, None)];
+        let s1 = score_oracle(&a, 1, 4.0, &PAPER);
+        assert_eq!((s1.success, s1.spl, s1.dtg_m, s1.failure), (false, 0.0, Some(3.0), "wrong_semantic_candidate"));
+        let s2 = score_oracle(&a, 2, 4.0, &PAPER);
+        assert_eq!((s2.success, s2.spl, s2.success_rank, s2.attempts), (true, 0.5, Some(2), 2));
+        assert_eq!(score_oracle(&a, 3, 4.0, &PAPER), s2);
+        // habitat-lab's 0.1 m: nothing succeeds.
+        assert!(!score_oracle(&a, 3, 4.0, &HABITAT).success);
+        // A skipped leg keeps its rank: success is at rank 3 even though only two legs were driven.
+        let skipped =
+            [Attempt { reachable: false, ..at(1, 0.0, 3.0, None) }, at(2, 5.0, 3.0, None), at(3, 6.0, 0.9, None)];
+        let s = score_oracle(&skipped, 3, 4.0, &PAPER);
+        assert_eq!((s.success_rank, s.attempts), (Some(3), 2));
+        assert_eq!(score_oracle(&[], 1, 4.0, &PAPER), missing(4.0));
+        assert_eq!(missing(4.0).dtg_m, Some(4.0));
+    }
+
+    #[test]
+    fn autonomous_stops_at_the_first_accept() {
+        // Visit 1 is right but rejected (FR), visit 2 wrong and accepted (FA): a false accept at rank 2.
+        let a = [at(1, 5.0, 0.5, Some(false)), at(2, 8.0, 3.0, Some(true)), at(3, 9.0, 0.1, Some(true))];
+        let s = score_autonomous(&a, 3, 4.0, &PAPER);
+        assert_eq!(
+            (s.success, s.accepted_rank, s.failure, s.confusion),
+            (false, Some(2), "false_accept", [0, 1, 1, 0])
+        );
+        assert_eq!(s.dtg_m, Some(3.0));
+        let s1 = score_autonomous(&a, 1, 4.0, &PAPER);
+        assert_eq!((s1.failure, s1.planned_m, s1.confusion), ("no_verifier_accept", 5.0, [0, 0, 1, 0]));
+        let good = [at(1, 5.0, 3.0, Some(false)), at(2, 8.0, 0.5, Some(true))];
+        let s = score_autonomous(&good, 2, 4.0, &PAPER);
+        assert_eq!((s.success, s.spl, s.confusion), (true, 0.5, [1, 0, 0, 1]));
+    }
+}

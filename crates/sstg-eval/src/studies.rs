@@ -1,0 +1,372 @@
+//! The paper's evaluator-side studies (REFERENCE.md §1.4, §9): destinations made from the goals themselves
+//! or labelled by the evaluator, each scored in distance mode (the nearest reachable labelled node).
+//!
+//! * **target-view coverage**: one node per goal instance at its highest-IoU viewpoint (`target_view`);
+//! * **independent oracle**: the goal-independent topology nodes labelled with every category whose goal is
+//!   within 1.0 m (`independent_oracle`), and its **density** prefixes (`density_0.25` … `density_1`) in
+//!   farthest-point order, `nodes[:max(1, ceil(n·f))]`;
+//! * **corruption grid** on the target-view nodes: retained fraction × dropout × false positives × seeds, with
+//!   CPython's `random` in the authors' draw order (`stress_keep…_drop…_fp…_seed…`).
+
+use std::collections::BTreeMap;
+
+use nalgebra::Point3;
+use sstg_core::categories::CATEGORIES;
+use sstg_nav::NavMesh;
+use sstg_stages::navspace::NavSpace;
+use sstg_tables::episodes::EpisodeRow;
+use sstg_tables::goals::GoalRow;
+use sstg_tables::nodes::NodeRow;
+use sstg_tables::outcomes::OutcomeRow;
+use sstg_tables::variants::VariantRow;
+
+use crate::error::Result;
+use crate::evaluate::{Score, missing, row};
+use crate::metrics::{Goals, HABITAT, PAPER};
+use crate::pyrandom::PyRandom;
+
+/// Study parameters (the authors' grids).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Params {
+    /// Density fractions.
+    pub density_fractions: Vec<f64>,
+    /// Run the corruption grid.
+    pub corruption: bool,
+    /// Retained fractions.
+    pub keep: Vec<f64>,
+    /// Label dropout probabilities.
+    pub dropout: Vec<f64>,
+    /// False-positive probabilities.
+    pub false_positive: Vec<f64>,
+    /// Seeds 0..n.
+    pub seeds: u32,
+    /// Label radius of the independent oracle, metres.
+    pub label_radius_m: f64,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Self {
+            density_fractions: vec![0.25, 0.5, 0.75, 1.0],
+            corruption: true,
+            keep: vec![1.0, 0.75, 0.5, 0.25],
+            dropout: vec![0.0, 0.1, 0.25, 0.5],
+            false_positive: vec![0.0, 0.05, 0.15],
+            seeds: 20,
+            label_radius_m: 1.0,
+        }
+    }
+}
+
+/// A labelled destination.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LabelledNode {
+    /// Id (order of the node set).
+    pub id: u32,
+    /// Position.
+    pub position: Point3<f64>,
+    /// Labels.
+    pub categories: Vec<String>,
+    /// The category the evaluator made it for (target-view nodes): its goal distance is 0.
+    pub oracle_category: Option<String>,
+}
+
+/// The authors' `mutate_labels` (REFERENCE.md §9), leaving the input unchanged.
+pub fn mutate_labels(
+    nodes: &[LabelledNode],
+    dropout: f64,
+    false_positive: f64,
+    keep: f64,
+    seed: u64,
+) -> Vec<LabelledNode> {
+    let mut rng = PyRandom::new(seed);
+    let mut out = Vec::new();
+    for n in nodes {
+        if rng.random() > keep {
+            continue;
+        }
+        let mut labels: Vec<String> = n.categories.iter().filter(|_| rng.random() >= dropout).cloned().collect();
+        if rng.random() < false_positive {
+            let pool: Vec<&str> = CATEGORIES.iter().copied().filter(|c| !labels.iter().any(|l| l == c)).collect();
+            if let Some(c) = rng.choice(&pool) {
+                labels.push((*c).to_owned());
+            }
+        }
+        out.push(LabelledNode { categories: labels, ..n.clone() });
+    }
+    out
+}
+
+/// One node per goal instance with viewpoints, at its highest-IoU viewpoint (the first on ties).
+pub fn target_view_nodes(goals: &[GoalRow], scene: &str) -> Vec<LabelledNode> {
+    let mut best: BTreeMap<(&str, i64), &GoalRow> = BTreeMap::new();
+    for g in goals.iter().filter(|g| g.scene_id == scene && g.viewpoint_x_m.is_some()) {
+        let e = best.entry((g.category.as_str(), g.object_id)).or_insert(g);
+        if g.iou.unwrap_or(0.0) > e.iou.unwrap_or(0.0) {
+            *e = g;
+        }
+    }
+    best.values()
+        .enumerate()
+        .map(|(i, g)| LabelledNode {
+            id: i as u32,
+            position: Point3::new(
+                g.viewpoint_x_m.unwrap_or(0.0),
+                g.viewpoint_y_m.unwrap_or(0.0),
+                g.viewpoint_z_m.unwrap_or(0.0),
+            ),
+            categories: vec![g.category.clone()],
+            oracle_category: Some(g.category.clone()),
+        })
+        .collect()
+}
+
+/// The topology nodes of `scene`, labelled with every category whose goal viewpoints are within `radius_m`.
+pub fn oracle_labelled(
+    nodes: &[NodeRow],
+    scene: &str,
+    goals: &Goals<'_>,
+    mesh: &NavMesh,
+    radius_m: f64,
+) -> Vec<LabelledNode> {
+    let mut list: Vec<&NodeRow> = nodes.iter().filter(|n| n.scene_id == scene).collect();
+    list.sort_by_key(|n| n.node_id);
+    list.iter()
+        .map(|n| {
+            let p = Point3::new(n.x_m, n.y_m, n.z_m);
+            let categories = CATEGORIES
+                .iter()
+                .filter(|c| goals.within(mesh, scene, c, &p, radius_m))
+                .map(|c| (*c).to_owned())
+                .collect();
+            LabelledNode { id: n.node_id, position: p, categories, oracle_category: None }
+        })
+        .collect()
+}
+
+/// Distance mode: the nearest reachable node labelled with the episode's category (first on ties), given
+/// the start's distance to each node by id. Only a node the evaluator made for the category
+/// (`oracle_category`) has goal distance 0; a predicted label is measured like any other position.
+pub fn score_nearest(
+    nodes: &[LabelledNode],
+    dist: &BTreeMap<u32, Option<f64>>,
+    ep: &EpisodeRow,
+    goals: &Goals<'_>,
+    mesh: &NavMesh,
+    protocol: &crate::metrics::Protocol,
+) -> Score {
+    let mut best: Option<(&LabelledNode, f64)> = None;
+    for n in nodes.iter().filter(|n| n.categories.contains(&ep.category)) {
+        if let Some(Some(d)) = dist.get(&n.id)
+            && best.is_none_or(|(_, b)| *d < b)
+        {
+            best = Some((n, *d));
+        }
+    }
+    let Some((n, planned)) = best else { return missing(ep.optimal_m) };
+    let dtg = if n.oracle_category.as_deref() == Some(ep.category.as_str()) {
+        Some(0.0)
+    } else {
+        goals.dtg(mesh, &ep.scene_id, &ep.category, &n.position)
+    };
+    let success = protocol.success(dtg);
+    Score {
+        success,
+        spl: crate::metrics::spl(success, ep.optimal_m, planned),
+        dtg_m: dtg,
+        planned_m: planned,
+        success_rank: success.then_some(1),
+        attempts: 1,
+        accepted_rank: None,
+        failure: if success { "" } else { "wrong_semantic_candidate" },
+        confusion: [0; 4],
+    }
+}
+
+fn study_variant(name: &str, study: &str, representation: &str, description: String) -> VariantRow {
+    VariantRow {
+        variant: name.to_owned(),
+        study: study.into(),
+        protocol: PAPER.name.into(),
+        detector_backend: None,
+        detector_profile: None,
+        fov_deg: None,
+        representation: representation.into(),
+        policy: "nearest".into(),
+        k_max: 1,
+        separation_m: None,
+        retention: None,
+        decision_rule: None,
+        density_fraction: None,
+        keep_probability: None,
+        semantic_dropout: None,
+        false_positive: None,
+        corruption_seed: None,
+        description,
+    }
+}
+
+/// What the studies produced.
+#[derive(Debug, Clone, Default)]
+pub struct Output {
+    /// `outcomes`.
+    pub outcomes: Vec<OutcomeRow>,
+    /// `variants`.
+    pub variants: Vec<VariantRow>,
+}
+
+fn fmt(x: f64) -> String {
+    let s = format!("{x}");
+    s.trim_end_matches(".0").to_owned()
+}
+
+/// Every study over `episodes`.
+pub fn run(
+    episodes: &[EpisodeRow],
+    goal_rows: &[GoalRow],
+    goals: &Goals<'_>,
+    nodes: &[NodeRow],
+    space: &NavSpace,
+    params: &Params,
+) -> Result<Output> {
+    use rayon::prelude::*;
+    let mut scenes: Vec<&str> = episodes.iter().map(|e| e.scene_id.as_str()).collect();
+    scenes.sort_unstable();
+    scenes.dedup();
+    let mut grid: Vec<(f64, f64, f64, u32)> = Vec::new();
+    if params.corruption {
+        for &k in &params.keep {
+            for &d in &params.dropout {
+                for &f in &params.false_positive {
+                    for s in 0..params.seeds {
+                        grid.push((k, d, f, s));
+                    }
+                }
+            }
+        }
+    }
+    let stress_name =
+        |(k, d, f, s): (f64, f64, f64, u32)| format!("stress_keep{}_drop{}_fp{}_seed{s}", fmt(k), fmt(d), fmt(f));
+    let per_scene: Vec<Result<Vec<OutcomeRow>>> = scenes
+        .par_iter()
+        .map(|scene| {
+            let mesh = space.mesh(scene)?;
+            let target = target_view_nodes(goal_rows, scene);
+            let oracle = oracle_labelled(nodes, scene, goals, &mesh, params.label_radius_m);
+            let mut sets: Vec<(String, Vec<LabelledNode>)> = vec![("target_view".into(), target.clone())];
+            sets.push(("independent_oracle".into(), oracle.clone()));
+            for &f in &params.density_fractions {
+                let n = ((oracle.len() as f64 * f).ceil() as usize).max(1).min(oracle.len());
+                sets.push((format!("density_{}", fmt(f)), oracle[..n].to_vec()));
+            }
+            for &g in &grid {
+                sets.push((stress_name(g), mutate_labels(&target, g.1, g.2, g.0, u64::from(g.3))));
+            }
+            let mut out = Vec::new();
+            let eps: Vec<&EpisodeRow> = episodes.iter().filter(|e| e.scene_id == *scene).collect();
+            for ep in eps {
+                let start = Point3::new(ep.start_x_m, ep.start_y_m, ep.start_z_m);
+                let from = mesh.snap(&start, 0.5);
+                let dist_to = |nodes: &[LabelledNode], all: bool| -> BTreeMap<u32, Option<f64>> {
+                    nodes
+                        .iter()
+                        .filter(|n| all || n.categories.contains(&ep.category))
+                        .map(|n| {
+                            (
+                                n.id,
+                                from.and_then(|a| {
+                                    mesh.locate(&n.position)
+                                        .or_else(|| mesh.snap(&n.position, 0.5))
+                                        .and_then(|b| mesh.geodesic_between(&a, &b))
+                                }),
+                            )
+                        })
+                        .collect()
+                };
+                // Distances to every node that could be chosen: all target-view nodes (a corrupted label can
+                // make any of them a candidate for this category), and the topology nodes labelled with it.
+                let target_dist = dist_to(&target, true);
+                let oracle_dist = dist_to(&oracle, false);
+                for (name, set) in &sets {
+                    let dist =
+                        if name == "target_view" || name.starts_with("stress_") { &target_dist } else { &oracle_dist };
+                    for protocol in [PAPER, HABITAT] {
+                        let s = score_nearest(set, dist, ep, goals, &mesh, &protocol);
+                        out.push(row(scene, name, ep, 1, &protocol, &s));
+                    }
+                }
+            }
+            Ok(out)
+        })
+        .collect();
+    let mut out = Output::default();
+    for r in per_scene {
+        out.outcomes.extend(r?);
+    }
+    let mut variants = vec![
+        study_variant(
+            "target_view",
+            "coverage",
+            "target_view",
+            "one node per goal instance at its highest-IoU viewpoint; nearest reachable".into(),
+        ),
+        study_variant(
+            "independent_oracle",
+            "oracle",
+            "independent_oracle",
+            format!(
+                "topology nodes labelled by the evaluator (goal within {} m); nearest reachable",
+                params.label_radius_m
+            ),
+        ),
+    ];
+    for &f in &params.density_fractions {
+        variants.push(VariantRow {
+            density_fraction: Some(f),
+            ..study_variant(
+                &format!("density_{}", fmt(f)),
+                "density",
+                "independent_oracle",
+                format!("the first {} of the topology nodes in farthest-point order, evaluator-labelled", fmt(f)),
+            )
+        });
+    }
+    for &g in &grid {
+        variants.push(VariantRow {
+            keep_probability: Some(g.0),
+            semantic_dropout: Some(g.1),
+            false_positive: Some(g.2),
+            corruption_seed: Some(i64::from(g.3)),
+            ..study_variant(&stress_name(g), "corruption", "target_view", format!("target-view nodes kept with p = {}, labels dropped with p = {}, a false label added with p = {}, seed {}", g.0, g.1, g.2, g.3))
+        });
+    }
+    for v in variants {
+        out.variants.push(crate::evaluate::habitat_copy(&v));
+        out.variants.push(v);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The authors' `test_label_mutation_is_seeded_and_non_destructive`: under CPython's RNG the output
+    /// equals the input, and the input is unchanged.
+    #[test]
+    fn label_mutation_is_seeded_and_non_destructive() {
+        let n = |id: u32, c: &str| LabelledNode {
+            id,
+            position: Point3::origin(),
+            categories: vec![c.into()],
+            oracle_category: None,
+        };
+        let nodes = vec![n(0, "chair"), n(1, "bed")];
+        let before = nodes.clone();
+        let a = mutate_labels(&nodes, 0.2, 0.5, 0.8, 11);
+        assert_eq!(a, mutate_labels(&nodes, 0.2, 0.5, 0.8, 11));
+        assert_eq!(nodes, before);
+        assert_eq!(a, nodes);
+    }
+}
