@@ -18,12 +18,21 @@ fn ok(args: &[&str]) -> String {
     text(&o)
 }
 
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap().path();
+        let dest = to.join(e.file_name().unwrap());
+        if e.is_dir() { copy_dir(&e, &dest) } else { std::fs::copy(&e, &dest).map(|_| ()).unwrap() }
+    }
+}
+
 fn p(path: &Path) -> &str {
     path.to_str().unwrap()
 }
 
 #[test]
-fn the_mapping_stages_one_by_one() {
+fn every_stage_one_by_one() {
     let dir = tempfile::tempdir().unwrap();
     let (w, c, r) = (dir.path().join("w"), dir.path().join("c"), dir.path().join("r"));
     ok(&["world", "generate", "--preset", "minival", "--scenes", "1", "--seed", "4", "--out", p(&w)]);
@@ -43,6 +52,27 @@ fn the_mapping_stages_one_by_one() {
         assert!(r.join(table).is_dir(), "{table} missing");
     }
     assert!(dir.path().join("f").join("clusters").is_dir());
+    // The evaluator lane and planning, on the fused map.
+    let f = dir.path().join("f");
+    for t in ["nodes", "edges", "detections", "candidates", "views"] {
+        copy_dir(&r.join(t), &f.join(t));
+    }
+    ok(&["stage", "episodes", "--world", p(&w), "--out", p(&f)]);
+    let out = ok(&["stage", "plan", "--out", p(&f), "--nav", &format!("world:{}", p(&w))]);
+    assert!(out.contains("plan: 11 variants"), "{out}");
+    let out = ok(&["stage", "verify", "--world", p(&w), "--out", p(&f), "--set", "scale=0.1"]);
+    assert!(out.contains("verify (sim-strong)"), "{out}");
+    let out = ok(&["stage", "evaluate", "--out", p(&f), "--set", "study.seeds=1"]);
+    assert!(out.contains("evaluate:"), "{out}");
+    let out = ok(&[
+        "sql",
+        "--run",
+        p(&f),
+        "SELECT v.representation, count(*) AS n FROM outcomes o JOIN variants v USING (variant) WHERE o.k = 1 AND v.protocol = 'paper' GROUP BY 1 ORDER BY 1",
+    ]);
+    for rep in ["camera_node", "fused", "fusion_aware", "raw", "target_view", "independent_oracle"] {
+        assert!(out.contains(rep), "{rep}: {out}");
+    }
     // The tables answer SQL.
     let out =
         ok(&["sql", "--run", p(&r), "SELECT status, count(*) AS n FROM candidates GROUP BY status ORDER BY status"]);

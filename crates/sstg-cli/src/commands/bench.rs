@@ -29,12 +29,111 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 2)]
         min_support: u32,
     },
+    /// plan (every paper variant), verify (sim, the default variants and rules), evaluate and the studies, on a
+    /// run whose mapping tables and episodes exist; REPEAT times, medians.
+    Planning {
+        /// A run directory with nodes, edges, detections, candidates, clusters, episodes and goals.
+        #[arg(long)]
+        run: PathBuf,
+        /// The world (navigable space and the simulated verifier).
+        #[arg(long)]
+        world: PathBuf,
+        /// Repetitions.
+        #[arg(long, default_value_t = 3)]
+        repeat: usize,
+    },
 }
 
 pub fn run(cmd: &BenchCommand) -> Result<ExitCode> {
     match cmd {
         BenchCommand::Mapping { world, capture, repeat, min_support } => mapping(world, capture, *repeat, *min_support),
+        BenchCommand::Planning { run, world, repeat } => planning(run, world, *repeat),
     }
+}
+
+fn planning(run: &std::path::Path, world: &std::path::Path, repeat: usize) -> Result<ExitCode> {
+    use sstg_tables::io::read_table;
+    let repeat = repeat.max(1);
+    let episodes = read_table(run, None)?;
+    let nodes = read_table(run, None)?;
+    let edges = read_table(run, None)?;
+    let detections = read_table(run, None)?;
+    let candidates: Vec<sstg_tables::candidates::CandidateRow> = read_table(run, None)?;
+    let clusters = read_table(run, None)?;
+    let goal_rows: Vec<sstg_tables::goals::GoalRow> = read_table(run, None)?;
+    let names = ["plan", "verify", "evaluate", "studies"];
+    let mut times: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+    let mut summary = Vec::new();
+    for rep in 0..repeat {
+        let space = NavSpace::new(NavSource::World(world.to_path_buf()));
+        let scenes: Vec<&str> = {
+            let mut s: Vec<&str> = candidates.iter().map(|c| c.scene_id.as_str()).collect();
+            s.sort_unstable();
+            s.dedup();
+            s
+        };
+        for s in &scenes {
+            space.mesh(s)?;
+        }
+        let t = Instant::now();
+        let inputs = sstg_stages::plan::Inputs {
+            episodes: &episodes,
+            nodes: &nodes,
+            edges: &edges,
+            detections: &detections,
+            candidates: &candidates,
+            clusters: &clusters,
+            fov_deg: None,
+        };
+        let plan = sstg_stages::plan::run(&inputs, &space, &sstg_stages::plan::Params::default())?;
+        times[0].push(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        let vp = sstg_stages::verify::Params::default();
+        let verifier = sstg_stages::verify::SimVerifier::new(&vp.profile, vp.seed, vp.scale, world)?;
+        let verdicts = sstg_stages::verify::run(&plan.visits, &candidates, &verifier, &vp)?;
+        times[1].push(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        let goals = sstg_eval::metrics::Goals::new(&goal_rows, |s| space.mesh(s).ok());
+        let ev = sstg_eval::evaluate::run(&episodes, &goals, &plan.visits, &verdicts.verdicts, &plan.variants, &space)?;
+        times[2].push(t.elapsed().as_secs_f64());
+        let dtg_queries = goals.queries();
+        let t = Instant::now();
+        let st = sstg_eval::studies::run(
+            &episodes,
+            &goal_rows,
+            &goals,
+            &nodes,
+            &space,
+            &sstg_eval::studies::Params::default(),
+        )?;
+        times[3].push(t.elapsed().as_secs_f64());
+        eprintln!("repetition {}/{repeat} done", rep + 1);
+        if rep == 0 {
+            summary = vec![
+                format!(
+                    "episodes {}, variants planned {}, visits {}",
+                    episodes.len(),
+                    plan.variants.len(),
+                    plan.visits.len()
+                ),
+                format!("plan: {} geodesic queries", plan.geodesic_calls),
+                format!(
+                    "verify: {} candidates rendered and answered, {} visits reused an answer",
+                    verdicts.requests, verdicts.reused
+                ),
+                format!("evaluate: {} outcome rows, {dtg_queries} goal-distance queries", ev.outcomes.len()),
+                format!("studies: {} outcome rows, {} variants", st.outcomes.len(), st.variants.len()),
+            ];
+        }
+    }
+    for line in &summary {
+        println!("{line}");
+    }
+    println!("stage          median s   (of {repeat}, {} threads)", rayon::current_num_threads());
+    for (name, t) in names.iter().zip(times) {
+        println!("{name:<14} {:>8.3}", median(t));
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn median(mut v: Vec<f64>) -> f64 {

@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use sstg_stages::navspace::{NavSource, NavSpace};
-use sstg_stages::{detect, fuse, ground, ingest, params, topology};
+use sstg_stages::{detect, fuse, ground, ingest, params, plan, topology, verify};
 use sstg_tables::io::{read_table, write_table};
 
 /// The stages.
@@ -23,6 +23,14 @@ pub enum StageName {
     Ground,
     /// Candidates → clusters, cluster_members (H^F): r_o 1.2 m, r_h 1.0 m, r_g 3.0 m, support 2 or 0.92.
     Fuse,
+    /// Evaluator lane: a world's ObjectNav content → episodes (start, category, ℓ) and goals.
+    Episodes,
+    /// Episodes + maps → visits, variants: every policy of the paper (camera-node, raw, fused, Top-K, fusion-aware).
+    Plan,
+    /// Visits → verdicts: arrival verification (sim or replay) under strict_dual_geometry, rgbd_only, visible_depth.
+    Verify,
+    /// Evaluator lane: visits, verdicts, goals → outcomes (SR, SPL, DTG per k; both protocols) and the studies.
+    Evaluate,
 }
 
 #[derive(Debug, Args)]
@@ -121,6 +129,10 @@ pub fn run(args: &StageArgs) -> Result<ExitCode> {
         StageName::Detect => run_detect(args)?,
         StageName::Ground => run_ground(args)?,
         StageName::Fuse => run_fuse(args)?,
+        StageName::Episodes => run_episodes(args)?,
+        StageName::Plan => run_plan(args)?,
+        StageName::Verify => run_verify(args)?,
+        StageName::Evaluate => run_evaluate(args)?,
     };
     if !args.show_params {
         eprintln!("{:?} took {:.2} s", args.name, started.elapsed().as_secs_f64());
@@ -308,6 +320,150 @@ fn run_fuse(args: &StageArgs) -> Result<ExitCode> {
         o.members.len(),
         o.close_pairs,
         o.geodesic_calls,
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_episodes(args: &StageArgs) -> Result<ExitCode> {
+    if args.show_params {
+        println!("episodes has no parameters: it reads the world's content/ files");
+        return Ok(ExitCode::SUCCESS);
+    }
+    let world = args.world.as_ref().context("episodes reads a world's ObjectNav content: give --world DIR")?;
+    let (_, out) = dirs(args)?;
+    let o = sstg_eval::episodes::from_world(world)?;
+    write_table(&out, &o.episodes)?;
+    write_table(&out, &o.goals)?;
+    println!("episodes: {} episodes, {} goal viewpoint rows -> {}", o.episodes.len(), o.goals.len(), out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_plan(args: &StageArgs) -> Result<ExitCode> {
+    let Some(p) = resolve(args, plan::NAME, &plan::Params::default())? else { return Ok(ExitCode::SUCCESS) };
+    let (input, out) = dirs(args)?;
+    let source = need_nav(args, Some(&input))?;
+    let episodes = read_table(&input, None)?;
+    let nodes = read_table(&input, None)?;
+    let edges = read_table(&input, None)?;
+    let detections = read_table(&input, None)?;
+    let candidates = read_table(&input, None)?;
+    let clusters = read_table(&input, None)?;
+    let views: Vec<sstg_tables::views::ViewRow> = read_table(&input, None)?;
+    let fov_deg = views.first().map(|v| (v.hfov_deg * 10.0).round() / 10.0);
+    let inputs = plan::Inputs {
+        episodes: &episodes,
+        nodes: &nodes,
+        edges: &edges,
+        detections: &detections,
+        candidates: &candidates,
+        clusters: &clusters,
+        fov_deg,
+    };
+    let o = plan::run(&inputs, &NavSpace::new(source.clone()), &p)?;
+    write_table(&out, &o.visits)?;
+    write_table(&out, &o.variants)?;
+    source.record(&out)?;
+    println!(
+        "plan: {} variants, {} visits over {} episodes, {} geodesic queries -> {}",
+        o.variants.len(),
+        o.visits.len(),
+        episodes.len(),
+        o.geodesic_calls,
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_verify(args: &StageArgs) -> Result<ExitCode> {
+    let mut defaults = verify::Params::default();
+    if args.responses.is_some() {
+        defaults.backend = "replay".into();
+    }
+    let Some(p) = resolve(args, verify::NAME, &defaults)? else { return Ok(ExitCode::SUCCESS) };
+    let (input, out) = dirs(args)?;
+    let visits = read_table(&input, None)?;
+    let candidates = read_table(&input, None)?;
+    let verifier: Box<dyn verify::Verifier> = match p.backend.as_str() {
+        "sim" => {
+            let world = args.world.as_ref().context("the sim verifier renders the arrival views: give --world DIR")?;
+            Box::new(verify::SimVerifier::new(&p.profile, p.seed, p.scale, world)?)
+        }
+        "replay" => {
+            let file = args.responses.as_ref().context("the replay verifier reads --responses FILE.jsonl")?;
+            Box::new(verify::ReplayVerifier::open(file)?)
+        }
+        other => bail!("verify.backend {other:?}: the backends are sim and replay"),
+    };
+    let o = verify::run(&visits, &candidates, verifier.as_ref(), &p)?;
+    write_table(&out, &o.verdicts)?;
+    let accepted = o.verdicts.iter().filter(|v| v.accept).count();
+    println!(
+        "verify ({}): {} verdicts ({accepted} accepted) from {} candidates verified once each ({} visits reused an answer) -> {}",
+        verifier.name(),
+        o.verdicts.len(),
+        o.requests,
+        o.reused,
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Parameters of the evaluate stage.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct EvaluateParams {
+    /// Run the evaluator-side studies (target view, oracle, density, corruption).
+    studies: bool,
+    /// The studies' grids.
+    study: sstg_eval::studies::Params,
+}
+
+impl Default for EvaluateParams {
+    fn default() -> Self {
+        Self { studies: true, study: sstg_eval::studies::Params::default() }
+    }
+}
+
+fn run_evaluate(args: &StageArgs) -> Result<ExitCode> {
+    let Some(p) = resolve(args, sstg_eval::evaluate::NAME, &EvaluateParams::default())? else {
+        return Ok(ExitCode::SUCCESS);
+    };
+    let (input, out) = dirs(args)?;
+    let source = need_nav(args, Some(&input))?;
+    let space = NavSpace::new(source);
+    let episodes: Vec<sstg_tables::episodes::EpisodeRow> = read_table(&input, None)?;
+    let goal_rows: Vec<sstg_tables::goals::GoalRow> = read_table(&input, None)?;
+    let visits: Vec<sstg_tables::visits::VisitRow> = read_table(&input, None)?;
+    let verdicts: Vec<sstg_tables::verdicts::VerdictRow> = match read_table(&input, None) {
+        Ok(v) => v,
+        Err(sstg_tables::Error::Missing { .. }) => {
+            eprintln!("note: no verdicts table (the verify stage makes it): scoring with oracle feedback only");
+            Vec::new()
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let plan_variants: Vec<sstg_tables::variants::VariantRow> =
+        read_table::<sstg_tables::variants::VariantRow>(&input, None)?
+            .into_iter()
+            .filter(|v| v.protocol == "paper" && matches!(v.study.as_str(), "single" | "topk"))
+            .collect();
+    let goals = sstg_eval::metrics::Goals::new(&goal_rows, |s| space.mesh(s).ok());
+    let mut o = sstg_eval::evaluate::run(&episodes, &goals, &visits, &verdicts, &plan_variants, &space)?;
+    if p.studies {
+        let nodes: Vec<sstg_tables::nodes::NodeRow> = read_table(&input, None)?;
+        let s = sstg_eval::studies::run(&episodes, &goal_rows, &goals, &nodes, &space, &p.study)?;
+        o.outcomes.extend(s.outcomes);
+        o.variants.extend(s.variants);
+    }
+    write_table(&out, &o.outcomes)?;
+    write_table(&out, &o.variants)?;
+    println!(
+        "evaluate: {} outcome rows for {} variants over {} episodes ({} goal-distance queries) -> {}",
+        o.outcomes.len(),
+        o.variants.len(),
+        episodes.len(),
+        goals.queries(),
         out.display()
     );
     Ok(ExitCode::SUCCESS)
