@@ -268,6 +268,13 @@ impl BagWriter {
         s
     }
 
+    /// Gives up: removes the partial bag, leaving nothing behind (an existing bag at the target stays).
+    pub fn abandon(self) {
+        let partial = self.partial.clone();
+        drop(self);
+        let _ = std::fs::remove_dir_all(partial);
+    }
+
     /// Finishes the MCAP file, writes `metadata.yaml` and renames the bag into place.
     pub fn finish(mut self) -> Result<PathBuf> {
         let path = self.mcap_path();

@@ -72,6 +72,32 @@ fn every_message_round_trips() {
     assert_eq!(OccupancyGrid::decode(&grid.encode()).unwrap(), grid);
     let jpeg = CompressedImage { header, format: "jpeg".into(), data: vec![0xff, 0xd8, 0xff] };
     assert_eq!(CompressedImage::decode(&jpeg.encode()).unwrap(), jpeg);
+    let path = Path {
+        header: Header::new(Time::from_ns(9), "map"),
+        poses: vec![PoseStamped { header: Header::new(Time::from_ns(9), "map"), pose: Pose::identity() }; 3],
+    };
+    assert_eq!(Path::decode(&path.encode()).unwrap(), path);
+    let marker = Marker {
+        header: Header::new(Time::from_ns(9), "map"),
+        ns: "sstg".into(),
+        id: 7,
+        kind: Marker::LINE_STRIP,
+        pose: Pose::identity(),
+        scale: Vector3 { x: 0.1, y: 0.0, z: 0.0 },
+        color: ColorRgba::rgb8([255, 0, 128], 0.5),
+        lifetime: Duration { sec: 1, nanosec: 2 },
+        points: vec![Point { x: 1.0, y: 2.0, z: 0.0 }, Point { x: 3.0, y: 4.0, z: 0.0 }],
+        colors: vec![ColorRgba::default()],
+        uv_coordinates: vec![UvCoordinate { u: 0.5, v: 0.25 }],
+        text: "sofa 0.93".into(),
+        mesh_file: MeshFile { filename: "m".into(), data: vec![1, 2] },
+        ..Marker::default()
+    };
+    let array =
+        MarkerArray { markers: vec![marker.clone(), Marker { action: Marker::DELETEALL, ..Marker::default() }] };
+    assert_eq!(MarkerArray::decode(&array.encode()).unwrap(), array);
+    let s = StringMsg { data: "{\"event\": \"request\"}".into() };
+    assert_eq!(StringMsg::decode(&s.encode()).unwrap(), s);
     // Truncation is an error that names the type, never a panic.
     let bytes = img.encode();
     let err = Image::decode(&bytes[..bytes.len() - 3]).unwrap_err().to_string();

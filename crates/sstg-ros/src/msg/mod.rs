@@ -1,16 +1,21 @@
 //! ROS 2 message types, one file each, with their `ros2msg` definitions.
 
 mod camera_info;
+mod color_rgba;
 mod compressed_image;
+mod duration;
 mod header;
 mod image;
 mod map_meta_data;
+mod marker;
 mod occupancy_grid;
+mod path;
 mod point;
 mod pose;
 mod pose_stamped;
 mod quaternion;
 mod region_of_interest;
+mod string;
 mod tf_message;
 mod time;
 mod transform;
@@ -18,16 +23,21 @@ mod transform_stamped;
 mod vector3;
 
 pub use camera_info::CameraInfo;
+pub use color_rgba::ColorRgba;
 pub use compressed_image::CompressedImage;
+pub use duration::Duration;
 pub use header::Header;
 pub use image::Image;
 pub use map_meta_data::MapMetaData;
+pub use marker::{Marker, MarkerArray, MeshFile, UvCoordinate};
 pub use occupancy_grid::OccupancyGrid;
+pub use path::Path;
 pub use point::Point;
 pub use pose::Pose;
 pub use pose_stamped::PoseStamped;
 pub use quaternion::Quaternion;
 pub use region_of_interest::RegionOfInterest;
+pub use string::StringMsg;
 pub use tf_message::TfMessage;
 pub use time::Time;
 pub use transform::Transform;
