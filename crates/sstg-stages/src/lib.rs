@@ -18,12 +18,15 @@
 pub mod camera_node;
 pub mod detect;
 mod error;
+pub mod execute;
 pub mod fuse;
 pub mod ground;
 pub mod ingest;
 pub mod navspace;
 pub mod params;
 pub mod plan;
+pub mod request;
+pub mod route_graph;
 pub mod topology;
 pub mod verify;
 
