@@ -67,6 +67,19 @@ enum Command {
     ///   sstg stage detect --responses gpt54.jsonl --out R
     #[command(verbatim_doc_comment)]
     Stage(commands::stage::StageArgs),
+    /// Answer a request from a run: the ranked reachable STOP poses, printed, drawn or written as a Nav2 bag.
+    ///
+    /// Examples:
+    ///   sstg nav --run data/runs/minival --scene 00800-sstg0 --start 2.0,3.5 "find the sofa"
+    ///   sstg nav --run R --scene S --start 2,3.5,0,1.57 "where's the TV" --k 3 --bag tv_bag --render tv.png
+    #[command(verbatim_doc_comment)]
+    Nav(commands::nav::NavArgs),
+    /// Write the goals of every episode of a variant as one Nav2 bag (/goal_pose, /plan, /sstg/candidates,
+    /// /sstg/events, /tf_static), spaced as a robot would send them.
+    Execute(commands::nav::ExecuteArgs),
+    /// Export run data for other tools: the topology as a Nav2 Route Server graph.
+    #[command(subcommand)]
+    Export(commands::nav::ExportCommand),
     /// Benchmarks: the method's stages timed on the embedded world (medians over repetitions).
     #[command(subcommand)]
     Bench(commands::bench::BenchCommand),
@@ -84,6 +97,9 @@ fn main() -> ExitCode {
         Command::World(cmd) => commands::world::run(&cmd),
         Command::Stage(args) => commands::stage::run(&args),
         Command::Bench(cmd) => commands::bench::run(&cmd),
+        Command::Nav(args) => commands::nav::nav(&args),
+        Command::Execute(args) => commands::nav::execute(&args),
+        Command::Export(cmd) => commands::nav::export(&cmd),
     };
     match result {
         Ok(code) => code,

@@ -73,6 +73,15 @@ fn every_stage_one_by_one() {
     for rep in ["camera_node", "fused", "fusion_aware", "raw", "target_view", "independent_oracle"] {
         assert!(out.contains(rep), "{rep}: {out}");
     }
+    // A request answered from the run, and the topology exported for Nav2's Route Server.
+    let scene = std::fs::read_dir(&c).unwrap().next().unwrap().unwrap().file_name().into_string().unwrap();
+    let o = sstg(&["nav", "--run", p(&f), "--scene", &scene, "--start", "0,0", "find the unicorn"]);
+    assert!(!o.status.success() && text(&o).contains("no category matches"), "{}", text(&o));
+    let graph = dir.path().join("graph.geojson");
+    ok(&["export", "route-graph", "--run", p(&r), "--scene", &scene, "-o", p(&graph)]);
+    let g: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&graph).unwrap()).unwrap();
+    assert_eq!(g["type"], "FeatureCollection");
+    assert!(g["features"].as_array().unwrap().iter().any(|f| f["geometry"]["type"] == "MultiLineString"));
     // The tables answer SQL.
     let out =
         ok(&["sql", "--run", p(&r), "SELECT status, count(*) AS n FROM candidates GROUP BY status ORDER BY status"]);

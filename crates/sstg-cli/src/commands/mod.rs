@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod map;
+pub mod nav;
 pub mod schema;
 pub mod sql;
 pub mod stage;

@@ -1,0 +1,348 @@
+//! `sstg nav`, `sstg execute`, `sstg export route-graph`: requests answered from a run, as ranked visits and
+//! Nav2 bags.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand, ValueEnum};
+use nalgebra::Point3;
+use sstg_stages::execute::{self, Episode};
+use sstg_stages::navspace::{NavSource, NavSpace};
+use sstg_stages::plan::{self, Policy};
+use sstg_stages::request::{Synonyms, resolve};
+use sstg_tables::candidates::CandidateRow;
+use sstg_tables::clusters::ClusterRow;
+use sstg_tables::detections::DetectionRow;
+use sstg_tables::episodes::EpisodeRow;
+use sstg_tables::io::read_table;
+use sstg_tables::nodes::NodeRow;
+use sstg_tables::visits::VisitRow;
+
+/// Which map answers the request.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PolicyName {
+    /// Visit 1 from the fused hypotheses by (−Q, d), then residual standoffs ≥ 2 m from earlier visits.
+    FusionAware,
+    /// Fused hypotheses only, by (−Q, d).
+    Fused,
+    /// Residual (per-detection) standoffs only, by (−confidence, d).
+    Raw,
+    /// The topology nodes themselves, by their best detection (no depth).
+    CameraNode,
+}
+
+#[derive(Debug, Args)]
+pub struct NavArgs {
+    /// A run directory with candidates, clusters, nodes and detections (and navspace.json, or give --nav).
+    #[arg(long)]
+    pub run: PathBuf,
+    /// Scene id.
+    #[arg(long)]
+    pub scene: String,
+    /// Start pose X,Y[,Z[,YAW]] in the map frame (metres, radians).
+    #[arg(long, allow_hyphen_values = true)]
+    pub start: String,
+    /// The request, e.g. "find the sofa", "where's the TV", "toilets".
+    pub request: String,
+    /// Ranking policy.
+    #[arg(long, value_enum, default_value = "fusion-aware")]
+    pub policy: PolicyName,
+    /// Visits to plan.
+    #[arg(long, default_value_t = 3)]
+    pub k: u32,
+    /// Smallest distance between two visits' STOP poses, metres.
+    #[arg(long, default_value_t = 2.0)]
+    pub separation: f64,
+    /// Write the plan as a rosbag2 directory (must not exist).
+    #[arg(long)]
+    pub bag: Option<PathBuf>,
+    /// Draw the candidates and paths top-down over the navmesh into this PNG.
+    #[arg(long)]
+    pub render: Option<PathBuf>,
+    /// Navigable space (default: what the run recorded).
+    #[arg(long)]
+    pub nav: Option<String>,
+    /// A phrase table (phrase,category rows) instead of schemas/synonyms.csv.
+    #[arg(long)]
+    pub synonyms: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct ExecuteArgs {
+    /// A run directory with visits, episodes, candidates and clusters.
+    #[arg(long)]
+    pub run: PathBuf,
+    /// The variant whose visits to execute (a `<variant>+verify:<rule>` name uses its recorded verdicts).
+    #[arg(long)]
+    pub variant: String,
+    /// Output rosbag2 directory (must not exist).
+    #[arg(long)]
+    pub bag: PathBuf,
+    /// Only this scene.
+    #[arg(long)]
+    pub scene: Option<String>,
+    /// Navigable space (default: what the run recorded).
+    #[arg(long)]
+    pub nav: Option<String>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum ExportCommand {
+    /// The survey topology as a Nav2 Route Server GeoJSON graph.
+    RouteGraph {
+        /// A run directory with nodes and edges.
+        #[arg(long)]
+        run: PathBuf,
+        /// Scene id.
+        #[arg(long)]
+        scene: String,
+        /// Output .geojson.
+        #[arg(short = 'o', long)]
+        out: PathBuf,
+    },
+}
+
+fn space(run: &Path, nav: Option<&String>) -> Result<NavSpace> {
+    let source = match nav {
+        Some(s) => NavSource::parse(s)?,
+        None => NavSource::recorded(run)?.with_context(|| {
+            format!(
+                "{} records no navigable space (navspace.json); give --nav world:DIR|map:FILE|capture:PATH",
+                run.display()
+            )
+        })?,
+    };
+    Ok(NavSpace::new(source))
+}
+
+fn parse_start(text: &str) -> Result<(Point3<f64>, f64)> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|s| s.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("--start {text:?}: expected X,Y[,Z[,YAW]] in metres and radians"))?;
+    match v.as_slice() {
+        [x, y] => Ok((Point3::new(*x, *y, 0.0), 0.0)),
+        [x, y, z] => Ok((Point3::new(*x, *y, *z), 0.0)),
+        [x, y, z, yaw] => Ok((Point3::new(*x, *y, *z), *yaw)),
+        _ => bail!("--start {text:?}: expected X,Y[,Z[,YAW]] (2 to 4 numbers)"),
+    }
+}
+
+fn check_new(bag: Option<&PathBuf>) -> Result<()> {
+    if let Some(b) = bag
+        && b.exists()
+    {
+        bail!("{} already exists; choose a new directory for the bag (nothing was written)", b.display());
+    }
+    Ok(())
+}
+
+pub fn nav(args: &NavArgs) -> Result<ExitCode> {
+    check_new(args.bag.as_ref())?;
+    let run = &args.run;
+    let candidates: Vec<CandidateRow> = read_table(run, Some(&args.scene))?;
+    let clusters: Vec<ClusterRow> = read_table(run, Some(&args.scene))?;
+    let nodes: Vec<NodeRow> = read_table(run, Some(&args.scene))?;
+    let detections: Vec<DetectionRow> = read_table(run, Some(&args.scene))?;
+    if nodes.is_empty() {
+        let all: Vec<NodeRow> = read_table(run, None)?;
+        let mut scenes: Vec<&str> = all.iter().map(|n| n.scene_id.as_str()).collect();
+        scenes.sort_unstable();
+        scenes.dedup();
+        bail!("no scene {:?} in {}; its scenes are {}", args.scene, run.display(), scenes.join(", "));
+    }
+    // Edges serve only the graph-distance reading; a run from a robot bag may have none.
+    let edges = match read_table(run, Some(&args.scene)) {
+        Ok(e) => e,
+        Err(sstg_tables::Error::Missing { .. }) => Vec::new(),
+        Err(e) => return Err(e.into()),
+    };
+    let mut known: Vec<String> =
+        detections.iter().filter(|d| d.status == "ok").filter_map(|d| d.category.clone()).collect();
+    known.sort();
+    known.dedup();
+    let synonyms = match &args.synonyms {
+        Some(p) => Synonyms::parse(
+            &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
+            &p.display().to_string(),
+        )?,
+        None => Synonyms::builtin(),
+    };
+    let category = resolve(&args.request, &known, &synonyms)?;
+    let (start, yaw) = parse_start(&args.start)?;
+    let space = space(run, args.nav.as_ref())?;
+    let mesh = space.mesh(&args.scene)?;
+    let Some(on) = mesh.snap(&start, 0.5) else {
+        bail!(
+            "start ({:.2}, {:.2}, {:.2}) is off the navmesh of {} (nothing navigable within 0.5 m); pick a free spot (sstg map render shows them)",
+            start.x,
+            start.y,
+            start.z,
+            args.scene
+        );
+    };
+    if args.k == 0 {
+        bail!("--k must be at least 1");
+    }
+    let representation = match args.policy {
+        PolicyName::FusionAware => "fusion_aware",
+        PolicyName::Fused => "fused",
+        PolicyName::Raw => "raw",
+        PolicyName::CameraNode => "camera_node",
+    };
+    let episode = EpisodeRow {
+        scene_id: args.scene.clone(),
+        episode_key: "request".into(),
+        episode_id: "0".into(),
+        category: category.clone(),
+        start_x_m: on.point.x,
+        start_y_m: on.point.y,
+        start_z_m: on.point.z,
+        start_yaw_rad: yaw,
+        optimal_m: 0.0,
+    };
+    let policy = Policy {
+        name: "request".into(),
+        representation: representation.into(),
+        k_max: args.k,
+        separation_m: if representation == "fusion_aware" || representation == "raw" { args.separation } else { 0.0 },
+        distance: "geodesic".into(),
+        verify: false,
+    };
+    let inputs = plan::Inputs {
+        episodes: std::slice::from_ref(&episode),
+        nodes: &nodes,
+        edges: &edges,
+        detections: &detections,
+        candidates: &candidates,
+        clusters: &clusters,
+        fov_deg: None,
+    };
+    let planned = plan::run(&inputs, &space, &plan::Params { policies: vec![policy], ..plan::Params::default() })?;
+    if planned.visits.is_empty() {
+        bail!(
+            "no {category} in {} is reachable from ({:.2}, {:.2}) with the {representation} map (the map has {} grounded {category} candidates)",
+            args.scene,
+            on.point.x,
+            on.point.y,
+            candidates.iter().filter(|c| c.category == category && c.status == "ok").count()
+        );
+    }
+    println!(
+        "\"{}\" -> {category} in {} from ({:.2}, {:.2}), {representation}, K = {}",
+        args.request, args.scene, on.point.x, on.point.y, args.k
+    );
+    println!("rank  layer  category    score  support  leg m  total m  STOP x, y, z (yaw°)");
+    for v in &planned.visits {
+        println!(
+            "{:>4}  {:<5}  {:<10}  {:>5.3}  {:>7}  {:>5}  {:>7}  {:.2}, {:.2}, {:.2} ({:.0})",
+            v.rank,
+            v.layer,
+            v.category,
+            v.score,
+            v.support,
+            v.leg_m.map_or("-".into(), |l| format!("{l:.2}")),
+            v.cumulative_m.map_or("-".into(), |l| format!("{l:.2}")),
+            v.stop_x_m,
+            v.stop_y_m,
+            v.stop_z_m,
+            v.stop_yaw_rad.to_degrees()
+        );
+    }
+    let refs: Vec<&VisitRow> = planned.visits.iter().collect();
+    let legs = execute::legs(&refs, &candidates, &clusters, &[], &mesh, &on.point);
+    let ep = Episode { key: "request".into(), request: args.request.clone(), category, start: on.point, legs };
+    if let Some(png) = &args.render {
+        let paths: Vec<_> = ep.legs.iter().map(|l| l.path.clone()).collect();
+        let (w, h) = execute::render(&mesh, &on.point, &paths, &execute::markers(&ep, 0), png, 40.0)?;
+        println!("wrote {} ({w}x{h} px)", png.display());
+    }
+    if let Some(bag) = &args.bag {
+        let s = execute::write_bag(bag, std::slice::from_ref(&ep), &execute::Params::default())?;
+        println!(
+            "wrote {}: {} goals, {} messages over {:.1} s",
+            bag.display(),
+            s.goals,
+            s.messages,
+            s.duration_ns as f64 / 1e9
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn execute(args: &ExecuteArgs) -> Result<ExitCode> {
+    check_new(Some(&args.bag))?;
+    let run = &args.run;
+    let scene = args.scene.as_deref();
+    let (base, verified) = match sstg_stages::verify::split_verified(&args.variant) {
+        Some((b, _)) => (b.to_owned(), true),
+        None => (args.variant.clone(), false),
+    };
+    let visits: Vec<VisitRow> = read_table::<VisitRow>(run, scene)?.into_iter().filter(|v| v.variant == base).collect();
+    if visits.is_empty() {
+        let all: Vec<VisitRow> = read_table(run, scene)?;
+        let mut names: Vec<&str> = all.iter().map(|v| v.variant.as_str()).collect();
+        names.sort_unstable();
+        names.dedup();
+        bail!("no visits of variant {base:?} in {}; its variants are {}", run.display(), names.join(", "));
+    }
+    let verdicts: Vec<sstg_tables::verdicts::VerdictRow> = if verified {
+        read_table::<sstg_tables::verdicts::VerdictRow>(run, scene)?
+            .into_iter()
+            .filter(|v| v.variant == args.variant)
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let episodes: Vec<EpisodeRow> = read_table(run, scene)?;
+    let candidates: Vec<CandidateRow> = read_table(run, scene)?;
+    let clusters: Vec<ClusterRow> = read_table(run, scene)?;
+    let space = space(run, args.nav.as_ref())?;
+    let mut eps = Vec::new();
+    for e in &episodes {
+        let mine: Vec<&VisitRow> = visits.iter().filter(|v| v.episode_key == e.episode_key).collect();
+        if mine.is_empty() {
+            continue;
+        }
+        let mesh = space.mesh(&e.scene_id)?;
+        let start = Point3::new(e.start_x_m, e.start_y_m, e.start_z_m);
+        let decided: Vec<(u32, bool)> =
+            verdicts.iter().filter(|v| v.episode_key == e.episode_key).map(|v| (v.rank, v.accept)).collect();
+        let legs = execute::legs(&mine, &candidates, &clusters, &decided, &mesh, &start);
+        eps.push(Episode {
+            key: e.episode_key.clone(),
+            request: format!("find the {}", e.category.replace('_', " ")),
+            category: e.category.clone(),
+            start,
+            legs,
+        });
+    }
+    let s = execute::write_bag(&args.bag, &eps, &execute::Params::default())?;
+    println!(
+        "wrote {}: {} episodes of {}, {} goals, {} messages over {:.1} s",
+        args.bag.display(),
+        eps.len(),
+        args.variant,
+        s.goals,
+        s.messages,
+        s.duration_ns as f64 / 1e9
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn export(cmd: &ExportCommand) -> Result<ExitCode> {
+    match cmd {
+        ExportCommand::RouteGraph { run, scene, out } => {
+            let nodes = read_table(run, None)?;
+            let edges = read_table(run, None)?;
+            let text = sstg_stages::route_graph::geojson(scene, &nodes, &edges)?;
+            let tmp = out.with_extension("geojson.partial");
+            std::fs::write(&tmp, &text).with_context(|| format!("writing {}", tmp.display()))?;
+            std::fs::rename(&tmp, out).with_context(|| format!("writing {}", out.display()))?;
+            println!("wrote {} ({} bytes)", out.display(), text.len());
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
