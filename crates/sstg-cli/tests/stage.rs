@@ -73,6 +73,40 @@ fn every_stage_one_by_one() {
     for rep in ["camera_node", "fused", "fusion_aware", "raw", "target_view", "independent_oracle"] {
         assert!(out.contains(rep), "{rep}: {out}");
     }
+    // Recorded verifier answers: a replay with no answers lists the signatures to answer; answering one accepts it.
+    let empty = dir.path().join("none.jsonl");
+    std::fs::write(&empty, "").unwrap();
+    let g = dir.path().join("g");
+    for t in ["visits", "candidates"] {
+        copy_dir(&f.join(t), &g.join(t));
+    }
+    ok(&["stage", "verify", "--responses", p(&empty), "--out", p(&g), "--set", "rules=[\"rgbd_only\"]"]);
+    let sig = ok(&[
+        "sql",
+        "--run",
+        p(&g),
+        "--format",
+        "csv",
+        "SELECT DISTINCT signature FROM verdicts WHERE status = 'missing' ORDER BY 1 LIMIT 1",
+    ]);
+    let sig = sig.lines().nth(1).unwrap().trim_matches('"').to_owned();
+    let answer = serde_json::json!({
+        "signature": sig,
+        "raw": "{\"target_visible\": true, \"stop_geometry\": \"valid\", \"view_index\": 0, \"bbox_norm\": [0.4, 0.4, 0.6, 0.6], \"confidence\": 0.9}",
+        "depth_m": 1.2,
+    });
+    let answers = dir.path().join("answers.jsonl");
+    std::fs::write(&answers, answer.to_string()).unwrap();
+    ok(&["stage", "verify", "--responses", p(&answers), "--out", p(&g), "--set", "rules=[\"rgbd_only\"]"]);
+    let out = ok(&[
+        "sql",
+        "--run",
+        p(&g),
+        "--format",
+        "csv",
+        &format!("SELECT DISTINCT status, accept FROM verdicts WHERE signature = '{sig}'"),
+    ]);
+    assert!(out.contains("ok,true"), "{out}");
     // A request answered from the run, and the topology exported for Nav2's Route Server.
     let scene = std::fs::read_dir(&c).unwrap().next().unwrap().unwrap().file_name().into_string().unwrap();
     let o = sstg(&["nav", "--run", p(&f), "--scene", &scene, "--start", "0,0", "find the unicorn"]);

@@ -305,6 +305,10 @@ impl Verifier for SimVerifier {
 
 /// Recorded verifier answers, JSON Lines: `{"signature": "...", "raw": "...", "depth_m": 1.2}` (`depth_m`
 /// optional: the median depth over the box's central half, if it was measured).
+///
+/// To bring a real verifier's answers, run the stage once with an empty file: every verdict is `missing` and
+/// carries the signature to answer (`SELECT DISTINCT signature FROM verdicts WHERE status = 'missing'`);
+/// answer those and run it again.
 pub struct ReplayVerifier {
     answers: BTreeMap<String, (Option<String>, Option<f64>)>,
 }
