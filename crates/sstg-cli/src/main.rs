@@ -67,6 +67,11 @@ enum Command {
     ///   sstg stage detect --responses gpt54.jsonl --out R
     #[command(verbatim_doc_comment)]
     Stage(commands::stage::StageArgs),
+    /// The paper's tables from a run's outcomes, variants and counts, as Markdown, LaTeX (booktabs) or CSV.
+    ///
+    /// Each table is a SQL file in pipelines/tables/ (embedded); the same query runs on any run. A table whose
+    /// inputs are missing is skipped with the stage that makes them.
+    Tables(commands::tables::TablesArgs),
     /// Answer a request from a run: the ranked reachable STOP poses, printed, drawn or written as a Nav2 bag.
     ///
     /// Examples:
@@ -98,6 +103,7 @@ fn main() -> ExitCode {
         Command::Stage(args) => commands::stage::run(&args),
         Command::Bench(cmd) => commands::bench::run(&cmd),
         Command::Nav(args) => commands::nav::nav(&args),
+        Command::Tables(args) => commands::tables::run(&args),
         Command::Execute(args) => commands::nav::execute(&args),
         Command::Export(cmd) => commands::nav::export(&cmd),
     };

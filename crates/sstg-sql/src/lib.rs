@@ -23,6 +23,7 @@
 
 mod error;
 pub mod functions;
+pub mod paper_tables;
 mod session;
 
 pub use error::{Error, Result};

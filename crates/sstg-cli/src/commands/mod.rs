@@ -6,4 +6,5 @@ pub mod nav;
 pub mod schema;
 pub mod sql;
 pub mod stage;
+pub mod tables;
 pub mod world;

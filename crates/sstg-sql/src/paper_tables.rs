@@ -1,0 +1,184 @@
+//! The paper's tables as SQL files (`pipelines/tables/*.sql`, embedded at build time), and their rendering as
+//! Markdown, LaTeX (booktabs, like the paper) or CSV. Each file starts with `-- title:`, `-- protocol:` and
+//! `-- needs:` lines; the query runs unchanged on any run, so a parameter change or a new detector gives new
+//! tables with no new code.
+
+use std::fmt::Write as _;
+
+use arrow::array::{Array, RecordBatch};
+use arrow::util::display::{ArrayFormatter, FormatOptions};
+
+use crate::error::Result;
+use crate::session::Session;
+
+/// One paper table.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PaperTable {
+    /// Short name (the file stem), e.g. `table6_topk`.
+    pub name: &'static str,
+    /// The caption.
+    pub title: String,
+    /// Which protocol and measures it uses.
+    pub protocol: String,
+    /// The run tables it reads.
+    pub needs: Vec<String>,
+    /// The query.
+    pub sql: &'static str,
+}
+
+const FILES: &[(&str, &str)] = &[
+    ("table6_topk", include_str!("../../../pipelines/tables/table6_topk.sql")),
+    ("s3_topology", include_str!("../../../pipelines/tables/s3_topology.sql")),
+    ("s4_requests", include_str!("../../../pipelines/tables/s4_requests.sql")),
+    ("s10_arrival", include_str!("../../../pipelines/tables/s10_arrival.sql")),
+];
+
+fn header(sql: &str, key: &str) -> String {
+    sql.lines().find_map(|l| l.strip_prefix(&format!("-- {key}:"))).map(|s| s.trim().to_owned()).unwrap_or_default()
+}
+
+/// Every paper table, in the paper's order.
+pub fn all() -> Vec<PaperTable> {
+    FILES
+        .iter()
+        .map(|(name, sql)| PaperTable {
+            name,
+            title: header(sql, "title"),
+            protocol: header(sql, "protocol"),
+            needs: header(sql, "needs").split(',').map(|s| s.trim().to_owned()).filter(|s| !s.is_empty()).collect(),
+            sql,
+        })
+        .collect()
+}
+
+/// Output formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Style {
+    /// A Markdown table with the caption above.
+    Markdown,
+    /// A LaTeX `table` with booktabs rules.
+    Latex,
+    /// CSV with a header row.
+    Csv,
+}
+
+/// A table's header and cells as text (NULL as an en dash).
+pub type Grid = (Vec<String>, Vec<Vec<String>>);
+
+/// Runs `table` on `session`.
+pub async fn grid(session: &Session, table: &PaperTable) -> Result<Grid> {
+    let (schema, batches) = session.sql_with_schema(table.sql).await?;
+    let head = schema.fields().iter().map(|f| f.name().clone()).collect();
+    Ok((head, cells(&batches)))
+}
+
+fn cells(batches: &[RecordBatch]) -> Vec<Vec<String>> {
+    let opts = FormatOptions::default();
+    let mut rows = Vec::new();
+    for b in batches {
+        let fmts: Vec<_> = b.columns().iter().map(|c| (c, ArrayFormatter::try_new(c.as_ref(), &opts).ok())).collect();
+        for r in 0..b.num_rows() {
+            rows.push(
+                fmts.iter()
+                    .map(|(c, f)| {
+                        if c.is_null(r) {
+                            "–".to_owned()
+                        } else {
+                            f.as_ref().map_or_else(String::new, |f| f.value(r).to_string())
+                        }
+                    })
+                    .collect(),
+            );
+        }
+    }
+    rows
+}
+
+fn latex_escape(s: &str) -> String {
+    s.replace('\\', "\\textbackslash{}")
+        .replace('&', "\\&")
+        .replace('%', "\\%")
+        .replace('_', "\\_")
+        .replace('#', "\\#")
+        .replace('^', "\\^{}")
+        .replace('Δ', "$\\Delta$")
+        .replace('–', "--")
+}
+
+fn numeric(s: &str) -> bool {
+    s.parse::<f64>().is_ok() || s == "–"
+}
+
+/// Renders a grid.
+pub fn render(table: &PaperTable, grid: &Grid, style: Style) -> String {
+    let (head, rows) = grid;
+    match style {
+        Style::Markdown => {
+            let mut s = format!("**{}**  \n_{}_\n\n| {} |\n|", table.title, table.protocol, head.join(" | "));
+            for (i, _) in head.iter().enumerate() {
+                let right = !rows.is_empty() && rows.iter().all(|r| numeric(&r[i]));
+                s.push_str(if right { "---:|" } else { "---|" });
+            }
+            s.push('\n');
+            for r in rows {
+                let _ = writeln!(s, "| {} |", r.join(" | "));
+            }
+            s
+        }
+        Style::Latex => {
+            let align: String = (0..head.len())
+                .map(|i| if !rows.is_empty() && rows.iter().all(|r| numeric(&r[i])) { 'r' } else { 'l' })
+                .collect();
+            let mut s = format!(
+                "\\begin{{table}}[t]\n\\centering\n\\caption{{{} Protocol: {}.}}\n\\label{{tab:{}}}\n\\begin{{tabular}}{{{align}}}\n\\toprule\n{} \\\\\n\\midrule\n",
+                latex_escape(&table.title),
+                latex_escape(&table.protocol),
+                table.name,
+                head.iter().map(|h| latex_escape(h)).collect::<Vec<_>>().join(" & ")
+            );
+            for r in rows {
+                let _ = writeln!(s, "{} \\\\", r.iter().map(|c| latex_escape(c)).collect::<Vec<_>>().join(" & "));
+            }
+            s.push_str("\\bottomrule\n\\end{tabular}\n\\end{table}\n");
+            s
+        }
+        Style::Csv => {
+            let quote = |c: &str| {
+                if c.contains([',', '"', '\n']) { format!("\"{}\"", c.replace('"', "\"\"")) } else { c.to_owned() }
+            };
+            let mut s = head.iter().map(|h| quote(h)).collect::<Vec<_>>().join(",") + "\n";
+            for r in rows {
+                let line: Vec<String> = r.iter().map(|c| if c == "–" { String::new() } else { quote(c) }).collect();
+                s.push_str(&(line.join(",") + "\n"));
+            }
+            s
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_file_has_its_header() {
+        for t in all() {
+            assert!(!t.title.is_empty() && !t.protocol.is_empty() && !t.needs.is_empty(), "{}", t.name);
+        }
+    }
+
+    #[test]
+    fn renders_three_ways() {
+        let t = &all()[0];
+        let g: Grid =
+            (vec!["Policy".into(), "SR".into()], vec![vec!["a_b".into(), "0.9".into()], vec!["c".into(), "–".into()]]);
+        let md = render(t, &g, Style::Markdown);
+        assert!(md.contains("| Policy | SR |\n|---|---:|\n| a_b | 0.9 |"), "{md}");
+        let tex = render(t, &g, Style::Latex);
+        assert!(
+            tex.contains("\\toprule\nPolicy & SR \\\\\n\\midrule\na\\_b & 0.9 \\\\\nc & -- \\\\\n\\bottomrule"),
+            "{tex}"
+        );
+        assert_eq!(render(t, &g, Style::Csv), "Policy,SR\na_b,0.9\nc,\n");
+    }
+}
