@@ -27,10 +27,20 @@ pub struct PaperTable {
 }
 
 const FILES: &[(&str, &str)] = &[
+    ("table3_coverage", include_str!("../../../pipelines/tables/table3_coverage.sql")),
+    ("table4_ablation", include_str!("../../../pipelines/tables/table4_ablation.sql")),
+    ("table5_controls", include_str!("../../../pipelines/tables/table5_controls.sql")),
     ("table6_topk", include_str!("../../../pipelines/tables/table6_topk.sql")),
+    ("s2_target_view", include_str!("../../../pipelines/tables/s2_target_view.sql")),
     ("s3_topology", include_str!("../../../pipelines/tables/s3_topology.sql")),
     ("s4_requests", include_str!("../../../pipelines/tables/s4_requests.sql")),
+    ("s5_independent", include_str!("../../../pipelines/tables/s5_independent.sql")),
+    ("s6_category", include_str!("../../../pipelines/tables/s6_category.sql")),
+    ("s7_paired", include_str!("../../../pipelines/tables/s7_paired.sql")),
+    ("s8_density", include_str!("../../../pipelines/tables/s8_density.sql")),
+    ("s9_separation", include_str!("../../../pipelines/tables/s9_separation.sql")),
     ("s10_arrival", include_str!("../../../pipelines/tables/s10_arrival.sql")),
+    ("s11_corruption", include_str!("../../../pipelines/tables/s11_corruption.sql")),
 ];
 
 fn header(sql: &str, key: &str) -> String {

@@ -72,8 +72,12 @@ impl Session {
                 options = options
                     .with_table_partition_cols(vec![(sstg_tables::table::PARTITION_COLUMN.to_owned(), DataType::Utf8)]);
             }
-            let config =
-                ListingTableConfig::new(url).with_listing_options(options).with_schema(info.file_schema.clone());
+            // Without the table-level metadata (`sstg.table`, `sstg.schema_version`): DataFusion 55 rejects a join
+            // of two tables whose schema metadata differ ("physical input schema should be the same ..."), and
+            // the versions are checked when the files are written and read by sstg-tables anyway.
+            let file_schema =
+                Arc::new(info.file_schema.as_ref().clone().with_metadata(std::collections::HashMap::new()));
+            let config = ListingTableConfig::new(url).with_listing_options(options).with_schema(file_schema);
             let table = Arc::new(ListingTable::try_new(config)?);
             let schema = with_descriptions(&datafusion::datasource::TableProvider::schema(table.as_ref()), &info);
             self.ctx.register_table(name.as_str(), table)?;

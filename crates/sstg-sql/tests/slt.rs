@@ -19,6 +19,8 @@ use sstg_sql::Session;
 
 struct SltDb {
     session: Session,
+    /// `SELECT * FROM paper_<name>` runs the paper table's SQL file itself (row order included).
+    paper: bool,
 }
 
 /// One cell as text: NULL, `(empty)` for the empty string, floats in Rust's shortest round-trip form.
@@ -41,6 +43,11 @@ impl sqllogictest::AsyncDB for SltDb {
     type ColumnType = DefaultColumnType;
 
     async fn run(&mut self, sql: &str) -> Result<DBOutput<Self::ColumnType>, Self::Error> {
+        let table = sql.trim().strip_prefix("SELECT * FROM paper_").map(str::trim);
+        let file = table
+            .filter(|_| self.paper)
+            .and_then(|name| sstg_sql::paper_tables::all().into_iter().find(|t| t.name == name));
+        let sql = file.as_ref().map_or(sql, |t| t.sql);
         let (schema, batches) = self.session.sql_with_schema(sql).await?;
         if schema.fields().is_empty() {
             return Ok(DBOutput::StatementComplete(0));
@@ -74,11 +81,18 @@ fn run_file(path: &Path, complete: bool) -> Result<(), Failed> {
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
     rt.block_on(async {
         let dir = tempfile::tempdir()?;
-        sstg_tables::sample::write_sample_run(dir.path())?;
+        // paper_*.slt test the paper tables (pipelines/tables/*.sql, queried as `SELECT * FROM paper_<name>`) on the tables
+        // fixture; the other files use the sample run.
+        let paper = path.file_name().is_some_and(|n| n.to_string_lossy().starts_with("paper_"));
+        if paper {
+            sstg_tables::sample::write_tables_fixture(dir.path())?;
+        } else {
+            sstg_tables::sample::write_sample_run(dir.path())?;
+        }
         let run_dir = dir.path().to_path_buf();
         let mut runner = Runner::new(move || {
             let run_dir = run_dir.clone();
-            async move { Ok(SltDb { session: Session::open_run(&run_dir)? }) }
+            async move { Ok(SltDb { session: Session::open_run(&run_dir)?, paper }) }
         });
         if complete {
             runner

@@ -392,7 +392,10 @@ fn add_scene(run: &mut SampleRun, index: u32, scene: &str) {
 
 /// Writes every table of [`sample_run`] under `dir`.
 pub fn write_sample_run(dir: &Path) -> crate::Result<()> {
-    let r = sample_run();
+    write_run(dir, &sample_run())
+}
+
+fn write_run(dir: &Path, r: &SampleRun) -> crate::Result<()> {
     write_table(dir, &r.scenes)?;
     write_table(dir, &r.nodes)?;
     write_table(dir, &r.edges)?;
@@ -410,4 +413,148 @@ pub fn write_sample_run(dir: &Path) -> crate::Result<()> {
     write_table(dir, &r.outcomes)?;
     write_table(dir, &r.variants)?;
     Ok(())
+}
+
+/// One outcome of the tables fixture: (success, SPL, DTG) at one k, with the verifier confusion counts
+/// (TA, FA, FR, TR) and attempts.
+type Cell = (bool, f64, f64, [u32; 4], u32);
+
+fn plain(success: bool, spl: f64, dtg: f64) -> Cell {
+    (success, spl, dtg, [0; 4], 1)
+}
+
+/// The paper-tables fixture: the sample run's mapping tables (nodes, edges, responses, detections,
+/// candidates, clusters, episodes, goals) with `variants` and `outcomes` for every table of
+/// `pipelines/tables/`, four episodes each (apt-0_chair_0, apt-0_chair_1, apt-1_chair_0, apt-1_chair_1,
+/// ℓ = 4 m). The values are chosen so every aggregate can be worked out by hand; `tests/sql/paper_tables.slt`
+/// writes the arithmetic next to each expected row.
+pub fn tables_fixture() -> SampleRun {
+    let mut run = sample_run();
+    run.visits.clear();
+    run.verdicts.clear();
+    run.outcomes.clear();
+    run.variants.clear();
+    let keys: Vec<(String, String)> =
+        run.episodes.iter().map(|e| (e.scene_id.clone(), e.episode_key.clone())).collect();
+    let add = |run: &mut SampleRun, variant: VariantRow, per_k: Vec<[Cell; 4]>| {
+        for (k, cells) in per_k.iter().enumerate() {
+            for ((scene, key), c) in keys.iter().zip(cells) {
+                let failure = if c.0 {
+                    ""
+                } else if (c.2 - 4.0).abs() < 1e-12 {
+                    "no_semantic_candidate"
+                } else {
+                    "wrong_semantic_candidate"
+                };
+                run.outcomes.push(OutcomeRow {
+                    scene_id: scene.clone(),
+                    variant: variant.variant.clone(),
+                    episode_key: key.clone(),
+                    k: k as u32 + 1,
+                    category: s("chair"),
+                    protocol: s("paper"),
+                    success: c.0,
+                    spl: c.1,
+                    dtg_m: Some(c.2),
+                    planned_m: if c.1 > 0.0 { 4.0 / c.1 } else { 5.0 },
+                    optimal_m: 4.0,
+                    success_rank: c.0.then_some(k as u32 + 1),
+                    attempts: c.4,
+                    accepted_rank: None,
+                    failure: s(failure),
+                    true_accepts: c.3[0],
+                    false_accepts: c.3[1],
+                    false_rejects: c.3[2],
+                    true_rejects: c.3[3],
+                });
+            }
+        }
+        run.variants.push(variant);
+    };
+    let v = |name: &str, study: &str, representation: &str, k_max: u32, sep: Option<f64>| VariantRow {
+        variant: s(name),
+        study: s(study),
+        policy: s(if k_max > 1 { "top3" } else { "single" }),
+        k_max,
+        separation_m: sep,
+        ..variant(name, representation)
+    };
+    let p = plain;
+    let camera = [p(true, 0.5, 0.5), p(false, 0.0, 3.0), p(false, 0.0, 2.0), p(false, 0.0, 4.0)];
+    let raw = [p(true, 0.8, 0.2), p(true, 0.8, 0.4), p(false, 0.0, 2.0), p(false, 0.0, 4.0)];
+    let fused = [p(true, 1.0, 0.1), p(true, 0.8, 0.3), p(true, 0.5, 0.9), p(false, 0.0, 2.0)];
+    add(&mut run, v("camera_node", "single", "camera_node", 1, Some(0.0)), vec![camera]);
+    add(&mut run, v("raw", "single", "raw", 1, Some(0.0)), vec![raw]);
+    add(&mut run, v("fused", "single", "fused", 1, Some(0.0)), vec![fused]);
+    let mut fused3 = fused;
+    fused3[3] = p(true, 0.4, 0.6);
+    let mut fused2 = fused;
+    fused2[3] = p(false, 0.0, 1.5);
+    add(&mut run, v("fused_top3_sep2", "topk", "fused", 3, Some(2.0)), vec![fused, fused2, fused3]);
+    let mut aware2 = fused;
+    aware2[3] = p(true, 0.5, 0.7);
+    add(&mut run, v("fusion_aware_top3_sep2", "topk", "fusion_aware", 3, Some(2.0)), vec![fused, aware2, aware2]);
+    let mut raw2 = raw;
+    raw2[2] = p(true, 0.4, 0.8);
+    add(&mut run, v("raw_top3_sep2", "topk", "raw", 3, Some(2.0)), vec![raw, raw2, raw2]);
+    let mut raw3 = raw2;
+    raw3[3] = p(true, 0.2, 0.9);
+    add(&mut run, v("raw_top3_sep0", "topk", "raw", 3, Some(0.0)), vec![raw, raw2, raw3]);
+    // Verified fusion-aware: A accepted right (TA); B rejected right at rank 1 (FR), then accepted right at
+    // rank 2; C accepted right; D accepted wrong at rank 1 (FA).
+    let ver1 = [
+        (true, 1.0, 0.1, [1, 0, 0, 0], 1),
+        (false, 0.0, 0.3, [0, 0, 1, 0], 1),
+        (true, 0.5, 0.9, [1, 0, 0, 0], 1),
+        (false, 0.0, 2.0, [0, 1, 0, 0], 1),
+    ];
+    let mut ver2 = ver1;
+    ver2[1] = (true, 0.6, 0.4, [1, 0, 1, 0], 2);
+    add(
+        &mut run,
+        VariantRow {
+            decision_rule: Some(s("strict_dual_geometry")),
+            ..v("fusion_aware_top3_sep2+verify:strict_dual_geometry", "verification", "fusion_aware", 3, Some(2.0))
+        },
+        vec![ver1, ver2, ver2],
+    );
+    let study = |name: &str, study: &str, representation: &str| VariantRow {
+        detector_backend: None,
+        detector_profile: None,
+        fov_deg: None,
+        retention: None,
+        policy: s("nearest"),
+        ..v(name, study, representation, 1, None)
+    };
+    add(&mut run, study("target_view", "coverage", "target_view"), vec![[p(true, 0.9, 0.0); 4]]);
+    add(&mut run, study("independent_oracle", "oracle", "independent_oracle"), vec![[p(true, 1.0, 0.5); 4]]);
+    let half = [p(true, 1.0, 0.2), p(true, 1.0, 0.2), p(true, 1.0, 0.2), p(false, 0.0, 4.0)];
+    add(
+        &mut run,
+        VariantRow { density_fraction: Some(0.5), ..study("density_0.5", "density", "independent_oracle") },
+        vec![half],
+    );
+    add(
+        &mut run,
+        VariantRow { density_fraction: Some(1.0), ..study("density_1", "density", "independent_oracle") },
+        vec![[p(true, 1.0, 0.5); 4]],
+    );
+    let stress = |keep: f64, d: f64, fp: f64, seed: i64| VariantRow {
+        keep_probability: Some(keep),
+        semantic_dropout: Some(d),
+        false_positive: Some(fp),
+        corruption_seed: Some(seed),
+        ..study(&format!("stress_keep{keep}_drop{d}_fp{fp}_seed{seed}"), "corruption", "target_view")
+    };
+    add(&mut run, stress(1.0, 0.0, 0.0, 0), vec![[p(true, 0.9, 0.0); 4]]);
+    add(&mut run, stress(1.0, 0.0, 0.0, 1), vec![[p(true, 0.9, 0.0); 4]]);
+    let miss = p(false, 0.0, 4.0);
+    add(&mut run, stress(0.5, 0.25, 0.15, 0), vec![[p(true, 0.9, 0.0), miss, miss, miss]]);
+    add(&mut run, stress(0.5, 0.25, 0.15, 1), vec![[p(true, 0.9, 0.0), p(true, 0.9, 0.0), miss, miss]]);
+    run
+}
+
+/// Writes [`tables_fixture`] into `dir`.
+pub fn write_tables_fixture(dir: &Path) -> crate::Result<()> {
+    write_run(dir, &tables_fixture())
 }

@@ -26,6 +26,10 @@ pub enum SchemaCommand {
         /// Directory to write the tables into (created; must be empty or absent).
         #[arg(long)]
         out: PathBuf,
+        /// Write the paper-tables fixture instead (every variant the paper tables read, hand-countable values;
+        /// `sstg tables --run DIR` renders all of them).
+        #[arg(long)]
+        tables_fixture: bool,
     },
 }
 
@@ -70,15 +74,19 @@ pub fn run(cmd: &SchemaCommand) -> Result<ExitCode> {
                 );
             }
         }
-        SchemaCommand::Sample { out } => {
+        SchemaCommand::Sample { out, tables_fixture } => {
             if out.exists()
                 && std::fs::read_dir(out).with_context(|| format!("reading {}", out.display()))?.next().is_some()
             {
                 bail!("{} exists and is not empty; choose a new directory", out.display());
             }
             std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-            sstg_tables::sample::write_sample_run(out)
-                .with_context(|| format!("writing the sample run to {}", out.display()))?;
+            if *tables_fixture {
+                sstg_tables::sample::write_tables_fixture(out)
+            } else {
+                sstg_tables::sample::write_sample_run(out)
+            }
+            .with_context(|| format!("writing the sample run to {}", out.display()))?;
             println!("wrote the sample run ({} tables, 2 scenes) to {}", sstg_tables::catalog().len(), out.display());
             println!(
                 "try: sstg sql --run {} \"SELECT variant, avg(spl) FROM outcomes GROUP BY variant\"",
