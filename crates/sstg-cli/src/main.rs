@@ -4,6 +4,7 @@
 //! library error is reported once, here, with its context chain.
 
 mod commands;
+mod figures;
 mod output;
 
 use std::process::ExitCode;
@@ -72,6 +73,9 @@ enum Command {
     /// Each table is a SQL file in pipelines/tables/ (embedded); the same query runs on any run. A table whose
     /// inputs are missing is skipped with the stage that makes them.
     Tables(commands::tables::TablesArgs),
+    /// The paper's figures from a run, as PNG and SVG: semantic maps per scene, results with intervals,
+    /// per category, density and corruption.
+    Figures(figures::FiguresArgs),
     /// Answer a request from a run: the ranked reachable STOP poses, printed, drawn or written as a Nav2 bag.
     ///
     /// Examples:
@@ -104,6 +108,7 @@ fn main() -> ExitCode {
         Command::Bench(cmd) => commands::bench::run(&cmd),
         Command::Nav(args) => commands::nav::nav(&args),
         Command::Tables(args) => commands::tables::run(&args),
+        Command::Figures(args) => figures::run(&args),
         Command::Execute(args) => commands::nav::execute(&args),
         Command::Export(cmd) => commands::nav::export(&cmd),
     };

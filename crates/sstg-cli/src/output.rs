@@ -1,4 +1,4 @@
-//! Printing query results: a pretty table, CSV or JSON.
+//! Printing query results: a pretty table, CSV, JSON or Parquet.
 
 use std::io::Write;
 
@@ -15,6 +15,8 @@ pub enum Format {
     Csv,
     /// A JSON array of objects, one per row.
     Json,
+    /// Parquet (zstd), to standard output: `sstg sql ... --format parquet > result.parquet`.
+    Parquet,
 }
 
 /// Writes `batches` to `out` in `format`. An empty result still prints its header (table, CSV).
@@ -36,6 +38,18 @@ pub fn write_batches(out: &mut dyn Write, schema: &SchemaRef, batches: &[RecordB
             for b in batches {
                 w.write(b)?;
             }
+        }
+        Format::Parquet => {
+            let props = parquet::file::properties::WriterProperties::builder()
+                .set_compression(parquet::basic::Compression::ZSTD(parquet::basic::ZstdLevel::default()))
+                .build();
+            let mut buf = Vec::new();
+            let mut w = parquet::arrow::ArrowWriter::try_new(&mut buf, schema.clone(), Some(props))?;
+            for b in batches {
+                w.write(b)?;
+            }
+            w.close()?;
+            out.write_all(&buf)?;
         }
         Format::Json => {
             let mut w = arrow::json::ArrayWriter::new(Vec::new());
