@@ -63,11 +63,13 @@ pub fn run(scenes: &[(String, u32)], space: &NavSpace, params: &Params) -> Resul
     Ok(out)
 }
 
-fn one(scene: &str, index: u32, space: &NavSpace, params: &Params) -> Result<Output> {
-    let started = Instant::now();
-    let mesh = space.mesh(scene)?;
-    let seed = params.seed + u64::from(index);
-    let topo = build_topology(&mesh, &TopologyParams { seed, ..*params });
+/// The `nodes` and `edges` rows of one scene's topology (`seed` is the pool seed it was drawn with).
+pub fn rows(
+    scene: &str,
+    seed: u64,
+    mesh: &sstg_nav::NavMesh,
+    topo: &sstg_nav::topology::Topology,
+) -> (Vec<NodeRow>, Vec<EdgeRow>) {
     let nodes = topo
         .nodes
         .iter()
@@ -95,6 +97,15 @@ fn one(scene: &str, index: u32, space: &NavSpace, params: &Params) -> Result<Out
             geodesic_m: e.geodesic_m,
         })
         .collect();
+    (nodes, edges)
+}
+
+fn one(scene: &str, index: u32, space: &NavSpace, params: &Params) -> Result<Output> {
+    let started = Instant::now();
+    let mesh = space.mesh(scene)?;
+    let seed = params.seed + u64::from(index);
+    let topo = build_topology(&mesh, &TopologyParams { seed, ..*params });
+    let (nodes, edges) = rows(scene, seed, &mesh, &topo);
     let report = SceneReport {
         scene_id: scene.to_owned(),
         pool: topo.pool.len(),

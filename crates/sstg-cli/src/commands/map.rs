@@ -148,7 +148,7 @@ pub fn run(cmd: &MapCommand) -> Result<ExitCode> {
             let topo = build_topology(&mesh, &params);
             let secs = started.elapsed().as_secs_f64();
             let scene_id = scene.clone().unwrap_or_else(|| scene_from_path(&args.map));
-            write_topology(out, &scene_id, &topo, &params)?;
+            write_topology(out, &scene_id, &mesh, &topo, &params)?;
             println!(
                 "{scene_id}: {} nodes, {} edges ({} geodesic queries), empirical cover radius {:.4} m, pool {}; {:.2} s",
                 topo.nodes.len(),
@@ -286,39 +286,12 @@ fn geodesic(args: &MeshArgs, pairs: &Path, out: Option<&Path>, snap: Option<f64>
 fn write_topology(
     out: &Path,
     scene_id: &str,
+    mesh: &sstg_nav::NavMesh,
     topo: &sstg_nav::topology::Topology,
     params: &TopologyParams,
 ) -> Result<()> {
-    use sstg_tables::edges::EdgeRow;
-    use sstg_tables::nodes::NodeRow;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let nodes: Vec<NodeRow> = topo
-        .nodes
-        .iter()
-        .enumerate()
-        .map(|(i, n)| NodeRow {
-            scene_id: scene_id.to_owned(),
-            node_id: i as u32,
-            x_m: n.point.x,
-            y_m: n.point.y,
-            z_m: n.point.z,
-            yaw_rad: 0.0,
-            floor: n.layer as u32,
-            source: "uniform_farthest_point".into(),
-            sampling_seed: Some(params.seed as i64),
-        })
-        .collect();
-    let edges: Vec<EdgeRow> = topo
-        .edges
-        .iter()
-        .map(|e| EdgeRow {
-            scene_id: scene_id.to_owned(),
-            source_node: e.source as u32,
-            target_node: e.target as u32,
-            euclidean_m: e.euclidean_m,
-            geodesic_m: e.geodesic_m,
-        })
-        .collect();
+    let (nodes, edges) = sstg_stages::topology::rows(scene_id, params.seed, mesh, topo);
     sstg_tables::io::write_table(out, &nodes)?;
     sstg_tables::io::write_table(out, &edges)?;
     Ok(())
