@@ -34,9 +34,6 @@ pub use error::{Error, Result};
 
 use std::path::Path;
 
-/// The six benchmark categories as static strings (for keys that borrow).
-pub(crate) const CATEGORY_NAMES: [&str; 6] = sstg_core::categories::CATEGORIES;
-
 /// Writes `bytes` to `path` atomically (a temporary file beside it, then a rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("file");

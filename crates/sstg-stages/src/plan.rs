@@ -344,7 +344,7 @@ fn scene_data<'a>(scene: &'a str, inputs: &Inputs<'a>, space: &NavSpace) -> Resu
     let mut camera: BTreeMap<&str, Vec<Candidate>> = BTreeMap::new();
     for cn in crate::camera_node::baseline(&owned, inputs.detections, "") {
         for (cat, score) in &cn.scores {
-            let Some(&key) = crate::CATEGORY_NAMES.iter().find(|c| **c == cat.as_str()) else { continue };
+            let Some(&key) = sstg_core::categories::CATEGORIES.iter().find(|c| **c == cat.as_str()) else { continue };
             camera.entry(key).or_default().push(Candidate {
                 layer: Layer::Node,
                 candidate_id: None,
