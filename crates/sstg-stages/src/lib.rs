@@ -1,17 +1,20 @@
 //! # sstg-stages
 //!
-//! The mapping stages of the method (paper §Method, Algorithm 1), each a pure function over tables in its own
-//! module: [`topology`] → `nodes`, `edges`; [`ingest`] → `scenes`, `nodes`, `views`, `frames`; [`detect`] →
+//! The mapping and planning stages of the method (paper §Method, Algorithm 1), each a pure function over
+//! tables in its own module: [`topology`] → `nodes`, `edges`; [`ingest`] → `scenes`, `nodes`, `views`, `frames`; [`detect`] →
 //! `responses`, `detections`; [`ground`] → `candidates` (the residual layer H^R); [`fuse`] → `clusters`,
-//! `cluster_members` (H^F); and the [`camera_node`] baseline. REFERENCE.md §1–§5 and §10 say what the
-//! authors' code does; the stages reproduce it and make the paper's reading a parameter where they differ.
+//! `cluster_members` (H^F); and the [`camera_node`] baseline. The planning lane: [`plan`] → `visits`,
+//! `variants` and [`verify`] → `verdicts`; [`execute`] turns visits into Nav2 bags, [`request`] turns words
+//! into categories, [`route_graph`] exports the topology for Nav2's Route Server. REFERENCE.md §1–§10 say what
+//! the authors' code does; the stages reproduce it and make the paper's reading a parameter where they differ.
 //!
 //! Every stage has a `NAME`, a `VERSION` (bumped when its semantics change, so cached outputs are not
 //! reused), `Params` (serde, the paper's values as defaults, unknown keys rejected) and a `run` function.
 //! Rows that cannot be used are kept with their reason (`status` columns), never dropped silently.
 //!
 //! The information boundary: nothing here reads episodes' goals (the `goals` table or a world's `content/`
-//! files); `tests/boundary.rs` proves mapping outputs do not change when they are removed or shuffled.
+//! files); `tests/mapping.rs` proves mapping outputs do not change when they are removed or replaced, and
+//! `sstg-eval/tests/lane.rs` proves the same of plan and verify.
 //!
 //! Must not depend on: sstg-eval, datafusion.
 
