@@ -71,30 +71,10 @@ pub fn score_oracle(attempts: &[Attempt], k: u32, optimal_m: f64, protocol: &Pro
         count += 1;
         last = Some(a);
         if protocol.success(a.dtg_m) {
-            return Score {
-                success: true,
-                spl: spl(true, optimal_m, a.cumulative_m),
-                dtg_m: a.dtg_m,
-                planned_m: a.cumulative_m,
-                success_rank: Some(a.rank),
-                attempts: count,
-                accepted_rank: None,
-                failure: "",
-                confusion: [0; 4],
-            };
+            return ended_at(a, count, true, None, optimal_m, "", [0; 4]);
         }
     }
-    Score {
-        success: false,
-        spl: 0.0,
-        dtg_m: last.and_then(|a| a.dtg_m),
-        planned_m: last.map_or(0.0, |a| a.cumulative_m),
-        success_rank: None,
-        attempts: count,
-        accepted_rank: None,
-        failure: "wrong_semantic_candidate",
-        confusion: [0; 4],
-    }
+    unfinished(last, count, "wrong_semantic_candidate", [0; 4])
 }
 
 /// Scores one episode at `k` autonomously (REFERENCE.md §8): the first accepted visit ends it.
@@ -117,28 +97,46 @@ pub fn score_autonomous(attempts: &[Attempt], k: u32, optimal_m: f64, protocol: 
             (false, false) => 3,
         }] += 1;
         if accept {
-            return Score {
-                success: ok,
-                spl: spl(ok, optimal_m, a.cumulative_m),
-                dtg_m: a.dtg_m,
-                planned_m: a.cumulative_m,
-                success_rank: ok.then_some(a.rank),
-                attempts: count,
-                accepted_rank: Some(a.rank),
-                failure: if ok { "" } else { "false_accept" },
-                confusion,
-            };
+            return ended_at(a, count, ok, Some(a.rank), optimal_m, if ok { "" } else { "false_accept" }, confusion);
         }
     }
+    unfinished(last, count, "no_verifier_accept", confusion)
+}
+
+/// The episode ends at attempt `a` (the evaluator's success, or the verifier's accept).
+fn ended_at(
+    a: &Attempt,
+    attempts: u32,
+    success: bool,
+    accepted_rank: Option<u32>,
+    optimal_m: f64,
+    failure: &'static str,
+    confusion: [u32; 4],
+) -> Score {
+    Score {
+        success,
+        spl: spl(success, optimal_m, a.cumulative_m),
+        dtg_m: a.dtg_m,
+        planned_m: a.cumulative_m,
+        success_rank: success.then_some(a.rank),
+        attempts,
+        accepted_rank,
+        failure,
+        confusion,
+    }
+}
+
+/// No visit within k ended the episode: it stands where its last driven leg left it.
+fn unfinished(last: Option<&Attempt>, attempts: u32, failure: &'static str, confusion: [u32; 4]) -> Score {
     Score {
         success: false,
         spl: 0.0,
         dtg_m: last.and_then(|a| a.dtg_m),
         planned_m: last.map_or(0.0, |a| a.cumulative_m),
         success_rank: None,
-        attempts: count,
+        attempts,
         accepted_rank: None,
-        failure: "no_verifier_accept",
+        failure,
         confusion,
     }
 }
