@@ -77,6 +77,14 @@ impl NavSource {
         crate::write_atomic(&path, format!("{text}\n").as_bytes())
     }
 
+    /// `spec` when given (`world:DIR`, `map:FILE`, `capture:PATH`), else the source recorded in `dir`.
+    pub fn given_or_recorded(spec: Option<&str>, dir: &Path) -> Result<Option<Self>> {
+        match spec {
+            Some(s) => Self::parse(s).map(Some),
+            None => Self::recorded(dir),
+        }
+    }
+
     /// The source recorded in `dir/navspace.json`, if any.
     pub fn recorded(dir: &Path) -> Result<Option<Self>> {
         let path = dir.join(SPEC_FILE);

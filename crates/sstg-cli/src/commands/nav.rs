@@ -104,15 +104,12 @@ pub enum ExportCommand {
 }
 
 fn space(run: &Path, nav: Option<&String>) -> Result<NavSpace> {
-    let source = match nav {
-        Some(s) => NavSource::parse(s)?,
-        None => NavSource::recorded(run)?.with_context(|| {
-            format!(
-                "{} records no navigable space (navspace.json); give --nav world:DIR|map:FILE|capture:PATH",
-                run.display()
-            )
-        })?,
-    };
+    let source = NavSource::given_or_recorded(nav.map(String::as_str), run)?.with_context(|| {
+        format!(
+            "{} records no navigable space (navspace.json); give --nav world:DIR|map:FILE|capture:PATH",
+            run.display()
+        )
+    })?;
     Ok(NavSpace::new(source))
 }
 

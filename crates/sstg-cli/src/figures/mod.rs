@@ -275,10 +275,7 @@ pub fn run(args: &FiguresArgs) -> Result<ExitCode> {
     })?;
     let have_maps = args.run.join("candidates").is_dir();
     if have_maps {
-        let source = match &args.nav {
-            Some(s) => Some(NavSource::parse(s)?),
-            None => NavSource::recorded(&args.run)?,
-        };
+        let source = NavSource::given_or_recorded(args.nav.as_deref(), &args.run)?;
         if let Some(source) = source {
             let space = NavSpace::new(source);
             let cands: Vec<sstg_tables::candidates::CandidateRow> = read_table(&args.run, None)?;
