@@ -9,7 +9,8 @@ WITH rows AS (
          CASE v.representation WHEN 'independent_oracle' THEN 0 WHEN 'camera_node' THEN 1 WHEN 'raw' THEN 2 ELSE 3 END AS o
   FROM variants v
   WHERE v.protocol = 'paper' AND v.k_max = 1
-    AND (v.variant = 'independent_oracle' OR (v.study = 'single' AND v.representation IN ('camera_node', 'raw', 'fused') AND v.variant NOT LIKE '%graph%'))
+    AND (v.variant = 'independent_oracle' OR (v.study = 'single' AND v.representation IN ('camera_node', 'raw', 'fused') AND v.variant NOT LIKE '%graph%'
+         AND strpos(v.variant, '/') = 0))  -- the main lane; Table 5 shows the controls
 )
 SELECT r.backend AS "Backend", r.representation AS "Representation", r.sensor AS "Sensor",
        round(avg(CAST(o.success AS DOUBLE)), 3) AS "SR",

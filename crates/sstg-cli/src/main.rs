@@ -25,6 +25,28 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The whole method on the embedded world, end to end: generate it, survey it into ROS 2 bags, run
+    /// pipelines/paper.toml (every paper table), draw the figures, write a Nav2 bag for an example request,
+    /// and print the headline numbers and where every output is. Cached: a second demo takes seconds.
+    ///
+    /// Examples:
+    ///   sstg demo                          (minival main lane; a few minutes from nothing)
+    ///   sstg demo --preset full --out data/runs/paper
+    #[command(verbatim_doc_comment)]
+    Demo(commands::run::DemoArgs),
+    /// Run a pipeline file through the stage cache: only stages whose parameters or inputs changed run.
+    ///
+    /// A stage's cache key is its name, version, canonical parameters and the digests of its inputs; outputs
+    /// live in data/cache/<stage>/<key>/, and the run directory (default data/runs/<name>) links them and
+    /// records every key in run.lock. Then the paper tables (RUN/tables), figures (RUN/figures) and
+    /// RUN/report.md.
+    ///
+    /// Examples:
+    ///   sstg run pipelines/minival.toml
+    ///   sstg run pipelines/minival.toml --set fuse.cluster_radius_m=1.5 --explain
+    ///   sstg run pipelines/full.toml --out data/runs/r15 --set fuse.cluster_radius_m=1.5
+    #[command(verbatim_doc_comment)]
+    Run(commands::run::RunArgs),
     /// Query a run's tables with SQL (DataFusion), with the paper's statistics as functions.
     ///
     /// With QUERY, runs it and prints the result. Without QUERY, reads statements from standard input
@@ -100,6 +122,8 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Demo(args) => commands::run::demo(&args),
+        Command::Run(args) => commands::run::run(&args),
         Command::Sql(args) => commands::sql::run(&args),
         Command::Schema(cmd) => commands::schema::run(&cmd),
         Command::Map(cmd) => commands::map::run(&cmd),

@@ -25,6 +25,14 @@ pub enum Error {
         /// DataFusion's own message.
         query_error: String,
     },
+    /// A rendered table could not be written.
+    #[error("writing {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
     /// DataFusion rejected or failed the query (its message points at the SQL).
     #[error(transparent)]
     DataFusion(#[from] datafusion::error::DataFusionError),

@@ -61,6 +61,46 @@ pub fn all() -> Vec<PaperTable> {
         .collect()
 }
 
+/// Why `table` cannot be made from the tables `have`: e.g. "s10_arrival: the run has no verdicts (made by
+/// verify)"; `None` when it can.
+pub fn missing_inputs(table: &PaperTable, have: &[String]) -> Option<String> {
+    let missing: Vec<String> = table
+        .needs
+        .iter()
+        .filter(|n| !have.contains(n))
+        .map(|m| format!("{m} (made by {})", sstg_tables::lookup(m).map_or("?", |i| i.made_by)))
+        .collect();
+    (!missing.is_empty()).then(|| format!("{}: the run has no {}", table.name, missing.join(", ")))
+}
+
+/// Renders every paper table the session's run can make into `dir/<name>.<ext>` for each `(style, ext)` (each
+/// query runs once; each file is written through a temporary file and a rename). Returns how many files were
+/// written and why the other tables were skipped.
+pub async fn write_all(
+    session: &Session,
+    dir: &std::path::Path,
+    styles: &[(Style, &str)],
+) -> Result<(usize, Vec<String>)> {
+    let have: Vec<String> = session.tables().iter().map(|t| t.name.clone()).collect();
+    let (mut written, mut skipped) = (0, Vec::new());
+    for t in all() {
+        if let Some(why) = missing_inputs(&t, &have) {
+            skipped.push(why);
+            continue;
+        }
+        let grid = grid(session, &t).await?;
+        for (style, ext) in styles {
+            let text = render(&t, &grid, *style);
+            let path = dir.join(format!("{}.{ext}", t.name));
+            let tmp = dir.join(format!(".{}.{ext}.partial", t.name));
+            std::fs::write(&tmp, &text).map_err(|source| crate::error::Error::Io { path: tmp.clone(), source })?;
+            std::fs::rename(&tmp, &path).map_err(|source| crate::error::Error::Io { path: path.clone(), source })?;
+            written += 1;
+        }
+    }
+    Ok((written, skipped))
+}
+
 /// Output formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Style {

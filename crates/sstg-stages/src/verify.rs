@@ -385,6 +385,35 @@ pub struct Output {
     pub reused: usize,
 }
 
+/// The arrival depth the rules check: the central-box median of the answer's view, or the depth already
+/// measured.
+fn arrival_depth(depth: &Depth, answer: &Answer) -> Option<f64> {
+    match depth {
+        Depth::Measured(d) => *d,
+        Depth::Views(w, h, views) => {
+            let (view, b) = answer.view_box?;
+            let img = views.get(view as usize)?;
+            let dv = DepthView::new(*w as usize, *h as usize, img).ok()?;
+            central_box_median(&dv, &NormBox::new(b[0], b[1], b[2], b[3]).ok()?).map(f64::from)
+        }
+    }
+}
+
+/// `response` with its depth images reduced to the one depth [`run`] would measure for `category`: what a
+/// per-candidate answer cache stores (a few bytes instead of four depth images). [`run`] gives the same
+/// verdicts for either.
+pub fn measured(response: &Response, category: &str) -> Response {
+    let depth = match &response.depth {
+        Depth::Measured(d) => *d,
+        views @ Depth::Views(..) => response
+            .raw
+            .as_deref()
+            .and_then(|raw| parse_answer(raw, category).ok())
+            .and_then(|a| arrival_depth(views, &a)),
+    };
+    Response { status: response.status.clone(), raw: response.raw.clone(), depth: Depth::Measured(depth) }
+}
+
 /// Verifies the reachable visits of `params.variants` under each rule.
 pub fn run(
     visits: &[VisitRow],
@@ -428,15 +457,7 @@ pub fn run(
             ("ok", Some(Err(_))) => ("parse_error".to_owned(), None),
             (s, _) => (s.to_owned(), None),
         };
-        let depth = answer.as_ref().and_then(|a| match &resp.depth {
-            Depth::Measured(d) => *d,
-            Depth::Views(w, h, views) => {
-                let (view, b) = a.view_box?;
-                let img = views.get(view as usize)?;
-                let dv = DepthView::new(*w as usize, *h as usize, img).ok()?;
-                central_box_median(&dv, &NormBox::new(b[0], b[1], b[2], b[3]).ok()?).map(f64::from)
-            }
-        });
+        let depth = answer.as_ref().and_then(|a| arrival_depth(&resp.depth, a));
         let checks = Checks {
             visible: answer.as_ref().is_some_and(|a| a.visible),
             confidence: answer.as_ref().is_some_and(|a| a.confidence >= MIN_CONFIDENCE),

@@ -155,6 +155,15 @@ pub fn read_table<T: Table>(dir: &Path, scene: Option<&str>) -> Result<Vec<T>> {
         let path = path.to_path_buf();
         move |source| Error::Io { table: T::NAME, action, path, source }
     };
+    let parquet_files = |dir: &Path| -> Result<Vec<PathBuf>> {
+        let mut files: Vec<PathBuf> = fs::read_dir(dir)
+            .map_err(io("listing", dir))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
+            .collect();
+        files.sort();
+        Ok(files)
+    };
     let mut rows = Vec::new();
     if T::PARTITIONED {
         let mut parts: Vec<(String, PathBuf)> = Vec::new();
@@ -169,18 +178,15 @@ pub fn read_table<T: Table>(dir: &Path, scene: Option<&str>) -> Result<Vec<T>> {
         }
         parts.sort();
         for (value, part_dir) in parts {
-            let mut part_files: Vec<PathBuf> = fs::read_dir(&part_dir)
-                .map_err(io("listing", &part_dir))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
-                .collect();
-            part_files.sort();
-            for file in part_files {
+            for file in parquet_files(&part_dir)? {
                 rows.extend(read_file::<T>(&file, Some(&value))?);
             }
         }
     } else {
-        rows = read_file::<T>(&root.join(PART_FILE), None)?;
+        // A run directory may hold one part per stage that wrote the table (sstg-pipeline).
+        for file in parquet_files(&root)? {
+            rows.extend(read_file::<T>(&file, None)?);
+        }
     }
     rows.sort_by(|a, b| a.partition().cmp(&b.partition()).then_with(|| a.cmp_key(b)));
     Ok(rows)

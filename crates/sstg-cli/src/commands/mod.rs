@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod map;
 pub mod nav;
+pub mod run;
 pub mod schema;
 pub mod sql;
 pub mod stage;

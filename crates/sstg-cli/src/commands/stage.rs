@@ -409,21 +409,7 @@ fn run_verify(args: &StageArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Parameters of the evaluate stage.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct EvaluateParams {
-    /// Run the evaluator-side studies (target view, oracle, density, corruption).
-    studies: bool,
-    /// The studies' grids.
-    study: sstg_eval::studies::Params,
-}
-
-impl Default for EvaluateParams {
-    fn default() -> Self {
-        Self { studies: true, study: sstg_eval::studies::Params::default() }
-    }
-}
+use sstg_pipeline::spec::EvaluateParams;
 
 fn run_evaluate(args: &StageArgs) -> Result<ExitCode> {
     let Some(p) = resolve(args, sstg_eval::evaluate::NAME, &EvaluateParams::default())? else {

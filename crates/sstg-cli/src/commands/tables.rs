@@ -73,13 +73,7 @@ pub fn run(args: &TablesArgs) -> Result<ExitCode> {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
         for t in &chosen {
-            let missing: Vec<String> = t.needs.iter().filter(|n| !have.contains(n)).cloned().collect();
-            if !missing.is_empty() {
-                let makers: Vec<String> = missing
-                    .iter()
-                    .map(|m| format!("{m} (made by {})", sstg_tables::lookup(m).map_or("?", |i| i.made_by)))
-                    .collect();
-                let why = format!("{}: the run has no {}", t.name, makers.join(", "));
+            if let Some(why) = paper_tables::missing_inputs(t, &have) {
                 if args.only.is_some() {
                     bail!("{why}; run those stages first");
                 }

@@ -216,17 +216,24 @@ fn semantic_map(out: &Path, scene: &str, run: &Path, space: &NavSpace) -> Result
 }
 
 pub fn run(args: &FiguresArgs) -> Result<ExitCode> {
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let written = render(&args.run, &args.out, args.nav.as_deref())?;
+    println!("wrote {} figures ({}) as PNG and SVG to {}", written.len(), written.join(", "), args.out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Draws every figure the run's tables allow into `out`; returns their names.
+pub fn render(run: &Path, out: &Path, nav: Option<&str>) -> Result<Vec<&'static str>> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     let mut written = Vec::new();
     rt.block_on(async {
-        let session = Session::open_run(&args.run).with_context(|| format!("opening run {}", args.run.display()))?;
+        let session = Session::open_run(run).with_context(|| format!("opening run {}", run.display()))?;
         if let Some((_, rows)) = table(&session, "s5_independent").await? {
             let items: Vec<Bar> = rows
                 .iter()
                 .filter_map(|r| Some((format!("{}\n{}", r[1], r[0]), num(&r[3])?, interval(&r[4]))))
                 .collect();
-            bars_with_ci(&args.out.join("results"), "SR with Wilson 95% intervals (paper protocol, k = 1)", &items)?;
+            bars_with_ci(&out.join("results"), "SR with Wilson 95% intervals (paper protocol, k = 1)", &items)?;
             written.push("results");
         }
         if let Some((head, rows)) = table(&session, "s6_category").await? {
@@ -234,14 +241,14 @@ pub fn run(args: &FiguresArgs) -> Result<ExitCode> {
             let series: Vec<&str> = head[1..].iter().map(String::as_str).collect();
             let values: Vec<Vec<Option<f64>>> =
                 (1..head.len()).map(|c| rows.iter().map(|r| r[c].split('/').next().and_then(num)).collect()).collect();
-            grouped(&args.out.join("per_category"), "SR per category", &groups, &series, &values)?;
+            grouped(&out.join("per_category"), "SR per category", &groups, &series, &values)?;
             written.push("per_category");
         }
         if let Some((_, rows)) = table(&session, "s8_density").await? {
             let sr: Vec<(f64, f64)> = rows.iter().filter_map(|r| Some((num(&r[0])?, num(&r[2])?))).collect();
             let spl: Vec<(f64, f64)> = rows.iter().filter_map(|r| Some((num(&r[0])?, num(&r[3])?))).collect();
             lines(
-                &args.out.join("density"),
+                &out.join("density"),
                 "Oracle semantics on nested topologies",
                 "node fraction",
                 "SR, SPL",
@@ -263,7 +270,7 @@ pub fn run(args: &FiguresArgs) -> Result<ExitCode> {
                 series.push((label.to_owned(), pts));
             }
             lines(
-                &args.out.join("corruption"),
+                &out.join("corruption"),
                 "Mean SR over corrupted oracle labels, all nodes kept",
                 "label dropout",
                 "SR",
@@ -273,23 +280,22 @@ pub fn run(args: &FiguresArgs) -> Result<ExitCode> {
         }
         Ok::<_, anyhow::Error>(())
     })?;
-    let have_maps = args.run.join("candidates").is_dir();
+    let have_maps = run.join("candidates").is_dir();
     if have_maps {
-        let source = NavSource::given_or_recorded(args.nav.as_deref(), &args.run)?;
+        let source = NavSource::given_or_recorded(nav, run)?;
         if let Some(source) = source {
             let space = NavSpace::new(source);
-            let cands: Vec<sstg_tables::candidates::CandidateRow> = read_table(&args.run, None)?;
+            let cands: Vec<sstg_tables::candidates::CandidateRow> = read_table(run, None)?;
             let mut scenes: Vec<&str> = cands.iter().map(|c| c.scene_id.as_str()).collect();
             scenes.sort_unstable();
             scenes.dedup();
             for scene in scenes {
-                semantic_map(&args.out.join(format!("map_{scene}")), scene, &args.run, &space)?;
+                semantic_map(&out.join(format!("map_{scene}")), scene, run, &space)?;
             }
             written.push("map_<scene>");
         } else {
             eprintln!("note: no navigable space recorded in the run (give --nav): semantic maps skipped");
         }
     }
-    println!("wrote {} figures ({}) as PNG and SVG to {}", written.len(), written.join(", "), args.out.display());
-    Ok(ExitCode::SUCCESS)
+    Ok(written)
 }

@@ -1,0 +1,111 @@
+//! `sstg run` as a user runs it: a run killed mid-stage and started again gives the results of an uninterrupted
+//! run; `--explain` runs nothing; bad pipeline files and settings are refused with the valid keys.
+#![allow(clippy::unwrap_used)]
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+const SMALL: &str = r#"
+name = "small"
+[world]
+preset = "minival"
+scenes = 1
+seed = 5
+[survey]
+scale = 0.125
+[fuse]
+min_support = 1
+[evaluate]
+studies = false
+[outputs]
+tables = ["md"]
+figures = true
+"#;
+
+fn sstg(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_sstg"));
+    c.args(args);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.output().unwrap()
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+fn tables(run: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![run.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            let rel = p.strip_prefix(run).unwrap().to_string_lossy().into_owned();
+            if p.is_dir() {
+                stack.push(p);
+            } else if rel.ends_with(".parquet") || rel.starts_with("tables/") || rel == "run.lock" {
+                out.push((rel, std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn a_run_killed_mid_stage_completes_on_the_next_start_with_the_same_results() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("small.toml");
+    std::fs::write(&file, SMALL).unwrap();
+    let f = file.to_str().unwrap();
+    let cache = tmp.path().join("cache");
+    let run = tmp.path().join("run");
+    let (c, r) = (cache.to_str().unwrap(), run.to_str().unwrap());
+
+    let killed = sstg(&["run", f, "--out", r, "--cache", c], &[("SSTG_ABORT_IN_STAGE", "ground")]);
+    assert!(!killed.status.success(), "the run should have died in ground: {}", text(&killed));
+    assert!(!run.exists(), "a killed run leaves no run directory");
+    let ground: Vec<String> = std::fs::read_dir(cache.join("ground"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(ground.iter().all(|n| n.starts_with(".tmp-")), "only a temporary entry: {ground:?}");
+
+    let explain = sstg(&["run", f, "--out", r, "--cache", c, "--explain"], &[]);
+    assert!(explain.status.success(), "{}", text(&explain));
+    let said = text(&explain);
+    assert!(said.contains("ingest") && said.contains("cached"), "{said}");
+    assert!(!run.exists(), "--explain runs nothing");
+
+    let resumed = sstg(&["run", f, "--out", r, "--cache", c], &[]);
+    assert!(resumed.status.success(), "{}", text(&resumed));
+    let said = text(&resumed);
+    assert!(said.contains("from the cache"), "{said}");
+    assert!(run.join("report.md").is_file() && run.join("figures").is_dir(), "{said}");
+
+    let clean_run = tmp.path().join("clean");
+    let clean_cache = tmp.path().join("clean-cache");
+    let clean = sstg(&["run", f, "--out", clean_run.to_str().unwrap(), "--cache", clean_cache.to_str().unwrap()], &[]);
+    assert!(clean.status.success(), "{}", text(&clean));
+    assert_eq!(tables(&run), tables(&clean_run), "the resumed run differs from an uninterrupted one");
+}
+
+#[test]
+fn bad_pipelines_and_settings_name_what_is_valid() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("bad.toml");
+    std::fs::write(&file, "name = \"bad\"\n[world]\n[fuse]\nradius_m = 2\n").unwrap();
+    let o = sstg(&["run", file.to_str().unwrap(), "--explain"], &[]);
+    assert!(!o.status.success());
+    let said = text(&o);
+    assert!(said.contains("bad.toml") && said.contains("radius_m") && said.contains("cluster_radius_m"), "{said}");
+
+    let good = tmp.path().join("good.toml");
+    std::fs::write(&good, SMALL).unwrap();
+    let o = sstg(&["run", good.to_str().unwrap(), "--explain", "--set", "fuse.radius=1"], &[]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("cluster_radius_m (now 1.2)"), "{}", text(&o));
+    let o = sstg(&["run", tmp.path().join("missing.toml").to_str().unwrap()], &[]);
+    assert!(!o.status.success() && text(&o).contains("missing.toml"), "{}", text(&o));
+}

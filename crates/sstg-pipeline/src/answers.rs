@@ -1,0 +1,101 @@
+//! The per-candidate verification cache: one answer per candidate signature, kept across runs.
+//!
+//! The verify stage re-runs whenever its visits change (a re-fusion moves some STOP poses), but most of the
+//! candidates it looks at are the same ones as before. [`CachedVerifier`] answers those from
+//! `CACHE/verify-answers/<verifier key>/<hh>/<signature hash>.json`, where the verifier key hashes the backend,
+//! its parameters and the digest of what it looks at (the world, or the recorded answers). Only candidates
+//! whose signature (scene, category, STOP and object to 10 µm, source view and box) is new are verified. An
+//! answer is stored reduced to the one depth the decision rules read ([`verify::measured`]), so a cached answer
+//! gives the same verdict bytes as a fresh one (tested by the pipeline's cache test).
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use sstg_stages::verify::{self, Depth, Request, Response, Verifier};
+
+use crate::cache::{hex, write_atomic};
+
+/// A stored answer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct Stored {
+    signature: String,
+    status: String,
+    raw: Option<String>,
+    depth_m: Option<f64>,
+}
+
+/// A verifier that asks `inner` only about candidates it has not seen.
+pub struct CachedVerifier<'a> {
+    inner: &'a dyn Verifier,
+    dir: PathBuf,
+    hits: AtomicUsize,
+    misses: AtomicUsize,
+}
+
+impl<'a> CachedVerifier<'a> {
+    /// Answers kept in `dir` (one directory per verifier key).
+    pub fn new(inner: &'a dyn Verifier, dir: &Path) -> Self {
+        Self { inner, dir: dir.to_path_buf(), hits: AtomicUsize::new(0), misses: AtomicUsize::new(0) }
+    }
+
+    /// Candidates answered from the cache.
+    pub fn hits(&self) -> usize {
+        self.hits.load(Ordering::Relaxed)
+    }
+
+    /// Candidates the inner verifier was asked about.
+    pub fn misses(&self) -> usize {
+        self.misses.load(Ordering::Relaxed)
+    }
+
+    fn path(&self, signature: &str) -> PathBuf {
+        let h = hex(&Sha256::digest(signature.as_bytes()));
+        self.dir.join(&h[..2]).join(format!("{}.json", &h[2..34]))
+    }
+
+    fn load(&self, request: &Request) -> Option<Response> {
+        let text = std::fs::read_to_string(self.path(&request.signature)).ok()?;
+        // A damaged or foreign file is not an answer: ask again (and overwrite it).
+        let s: Stored = serde_json::from_str(&text).ok()?;
+        (s.signature == request.signature).then_some(Response {
+            status: s.status,
+            raw: s.raw,
+            depth: Depth::Measured(s.depth_m),
+        })
+    }
+}
+
+impl Verifier for CachedVerifier<'_> {
+    fn name(&self) -> String {
+        self.inner.name()
+    }
+
+    fn verify(&self, request: &Request) -> sstg_stages::Result<Response> {
+        if let Some(r) = self.load(request) {
+            self.hits.fetch_add(1, Ordering::Relaxed);
+            return Ok(r);
+        }
+        self.misses.fetch_add(1, Ordering::Relaxed);
+        let fresh = verify::measured(&self.inner.verify(request)?, &request.category);
+        let Depth::Measured(depth_m) = fresh.depth else {
+            return Ok(fresh);
+        };
+        let stored = Stored {
+            signature: request.signature.clone(),
+            status: fresh.status.clone(),
+            raw: fresh.raw.clone(),
+            depth_m,
+        };
+        let path = self.path(&request.signature);
+        // The cache is an optimisation: an answer that cannot be stored is still returned.
+        if let Some(parent) = path.parent()
+            && std::fs::create_dir_all(parent).is_ok()
+            && let Ok(text) = serde_json::to_string(&stored)
+        {
+            let _ = write_atomic(&path, text.as_bytes());
+        }
+        Ok(fresh)
+    }
+}

@@ -1,0 +1,329 @@
+//! The content-addressed stage cache.
+//!
+//! A stage's **key** is the SHA-256 of canonical JSON of its name, version, parameters and the digests of its
+//! inputs; never a path or a clock (as in DVC and Bazel). Its outputs live in `CACHE/<stage>/<key>/` with a
+//! `manifest.json` that lists every output with its digest and row count.
+//!
+//! **Atomicity.** An entry is built in `CACHE/<stage>/.tmp-<key>-<pid>/` and renamed into place once its
+//! manifest is written, so an entry either exists whole or not at all: a run killed mid-stage leaves only a
+//! temporary directory, which no run trusts and the next builder of that key removes.
+//!
+//! **Concurrency.** Building a key takes an exclusive lock on `CACHE/.locks/<stage>-<key>.lock` (an OS file
+//! lock, released when the process dies), so two runs that need the same entry build it once: the second waits,
+//! then finds it.
+
+use std::collections::BTreeMap;
+use std::fs::{self, File};
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use sha2::{Digest, Sha256};
+
+use crate::error::{Error, Result, io};
+
+/// The manifest file of an entry.
+pub const MANIFEST: &str = "manifest.json";
+
+/// One output of an entry.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Artifact {
+    /// SHA-256 of the output's files (relative paths and bytes, in path order).
+    pub digest: String,
+    /// Rows, for a table.
+    pub rows: Option<u64>,
+}
+
+/// What an entry holds and how it was made.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// Stage name.
+    pub stage: String,
+    /// Stage version.
+    pub version: u32,
+    /// The key.
+    pub key: String,
+    /// Canonical parameters.
+    pub params: Value,
+    /// Input name → digest.
+    pub inputs: BTreeMap<String, String>,
+    /// Output name (a table, or a directory such as `world`) → artifact.
+    pub outputs: BTreeMap<String, Artifact>,
+    /// What the stage reported: counts by status, dropped rows, notes.
+    pub report: BTreeMap<String, Value>,
+    /// Seconds the stage took when it was built.
+    pub seconds: f64,
+}
+
+/// What identifies a stage's work: hashed into its key.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct KeyInputs<'a> {
+    /// Stage name.
+    pub stage: &'a str,
+    /// Stage version.
+    pub version: u32,
+    /// Canonical parameters.
+    pub params: &'a Value,
+    /// Input name → digest.
+    pub inputs: &'a BTreeMap<String, String>,
+}
+
+impl KeyInputs<'_> {
+    /// The key: 32 hex digits of SHA-256 over the canonical JSON (object keys sorted).
+    pub fn key(&self) -> String {
+        let canonical = canonical(&serde_json::json!({
+            "stage": self.stage, "version": self.version, "params": self.params, "inputs": self.inputs,
+        }));
+        hex(&Sha256::digest(canonical.as_bytes()))[..32].to_owned()
+    }
+}
+
+/// JSON text with object keys sorted at every level, whatever the map type serde_json was built with.
+pub fn canonical(v: &Value) -> String {
+    fn sort(v: &Value) -> Value {
+        match v {
+            Value::Object(m) => {
+                let sorted: BTreeMap<&String, Value> = m.iter().map(|(k, v)| (k, sort(v))).collect();
+                Value::Object(sorted.into_iter().map(|(k, v)| (k.clone(), v)).collect())
+            }
+            Value::Array(a) => Value::Array(a.iter().map(sort).collect()),
+            other => other.clone(),
+        }
+    }
+    sort(v).to_string()
+}
+
+/// Lower-case hex.
+pub fn hex(bytes: &[u8]) -> String {
+    use std::fmt::Write as _;
+    bytes.iter().fold(String::with_capacity(bytes.len() * 2), |mut s, b| {
+        let _ = write!(s, "{b:02x}");
+        s
+    })
+}
+
+/// SHA-256 of a file or of every file under a directory (relative path, length and bytes, in path order;
+/// hidden temporary files are skipped).
+pub fn digest_path(path: &Path) -> Result<String> {
+    let mut files = Vec::new();
+    if path.is_dir() {
+        collect(path, path, &mut files)?;
+    } else if path.is_file() {
+        files.push((PathBuf::new(), path.to_path_buf()));
+    } else {
+        return Err(Error::Corrupt { path: path.to_path_buf(), problem: "expected a file or a directory".into() });
+    }
+    files.sort();
+    let mut h = Sha256::new();
+    let mut buf = vec![0u8; 1 << 20];
+    for (rel, abs) in files {
+        let meta = fs::metadata(&abs).map_err(io("reading", &abs))?;
+        h.update(rel.to_string_lossy().as_bytes());
+        h.update([0]);
+        h.update(meta.len().to_le_bytes());
+        let mut f = File::open(&abs).map_err(io("reading", &abs))?;
+        loop {
+            let n = f.read(&mut buf).map_err(io("reading", &abs))?;
+            if n == 0 {
+                break;
+            }
+            h.update(&buf[..n]);
+        }
+    }
+    Ok(hex(&h.finalize()))
+}
+
+fn collect(root: &Path, dir: &Path, out: &mut Vec<(PathBuf, PathBuf)>) -> Result<()> {
+    for e in fs::read_dir(dir).map_err(io("listing", dir))? {
+        let e = e.map_err(io("listing", dir))?;
+        let p = e.path();
+        if e.file_name().to_string_lossy().starts_with('.') {
+            continue;
+        }
+        if p.is_dir() {
+            collect(root, &p, out)?;
+        } else {
+            let rel = p.strip_prefix(root).unwrap_or(&p).to_path_buf();
+            out.push((rel, p));
+        }
+    }
+    Ok(())
+}
+
+/// The cache directory.
+#[derive(Debug, Clone)]
+pub struct Cache {
+    root: PathBuf,
+}
+
+/// An entry being built: write outputs into [`Building::dir`], then [`Building::commit`].
+#[derive(Debug)]
+pub struct Building {
+    /// The temporary directory.
+    pub dir: PathBuf,
+    final_dir: PathBuf,
+    _lock: File,
+}
+
+impl Cache {
+    /// The cache at `root` (created when first written).
+    pub fn new(root: impl Into<PathBuf>) -> Self {
+        Self { root: root.into() }
+    }
+
+    /// Its directory.
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// The directory of entry `key` of `stage`.
+    pub fn entry_dir(&self, stage: &str, key: &str) -> PathBuf {
+        self.root.join(stage).join(key)
+    }
+
+    /// The manifest of a complete entry, if there is one.
+    pub fn lookup(&self, stage: &str, key: &str) -> Result<Option<Manifest>> {
+        let path = self.entry_dir(stage, key).join(MANIFEST);
+        if !path.is_file() {
+            return Ok(None);
+        }
+        let text = fs::read_to_string(&path).map_err(io("reading", &path))?;
+        let m: Manifest = serde_json::from_str(&text)
+            .map_err(|e| Error::Corrupt { path: path.clone(), problem: format!("not a cache manifest: {e}") })?;
+        if m.key != key || m.stage != stage {
+            return Err(Error::Corrupt {
+                path,
+                problem: format!("manifest is for {} {}, not {stage} {key}", m.stage, m.key),
+            });
+        }
+        Ok(Some(m))
+    }
+
+    /// Takes the build lock of `key` (waiting for another process that holds it). Returns `Ok(None)` when the
+    /// entry appeared meanwhile.
+    pub fn begin(&self, stage: &str, key: &str) -> Result<Option<Building>> {
+        let locks = self.root.join(".locks");
+        fs::create_dir_all(&locks).map_err(io("creating", &locks))?;
+        let lock_path = locks.join(format!("{stage}-{key}.lock"));
+        let lock = File::options()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&lock_path)
+            .map_err(io("opening lock", &lock_path))?;
+        lock.lock().map_err(io("locking", &lock_path))?;
+        if self.lookup(stage, key)?.is_some() {
+            return Ok(None);
+        }
+        let stage_dir = self.root.join(stage);
+        fs::create_dir_all(&stage_dir).map_err(io("creating", &stage_dir))?;
+        // Left by a run that was killed while building this key: we hold the lock, so nobody is writing them.
+        let stale = format!(".tmp-{key}-");
+        for e in fs::read_dir(&stage_dir).map_err(io("listing", &stage_dir))?.flatten() {
+            if e.file_name().to_string_lossy().starts_with(&stale) {
+                fs::remove_dir_all(e.path()).map_err(io("removing stale temporary entry", &e.path()))?;
+            }
+        }
+        let dir = stage_dir.join(format!("{stale}{}", std::process::id()));
+        fs::create_dir_all(&dir).map_err(io("creating", &dir))?;
+        Ok(Some(Building { dir, final_dir: self.entry_dir(stage, key), _lock: lock }))
+    }
+}
+
+impl Building {
+    /// Writes the manifest and renames the entry into place.
+    pub fn commit(self, manifest: &Manifest) -> Result<()> {
+        let text = serde_json::to_string_pretty(manifest).map_err(|e| Error::Spec(e.to_string()))?;
+        let path = self.dir.join(MANIFEST);
+        fs::write(&path, format!("{text}\n")).map_err(io("writing", &path))?;
+        fs::rename(&self.dir, &self.final_dir).map_err(io("renaming into place", &self.dir))?;
+        Ok(())
+    }
+
+    /// Removes the temporary directory (a failed stage).
+    pub fn abandon(self) {
+        let _ = fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let name = path.file_name().map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = path.with_file_name(format!(".{name}.partial-{}", std::process::id()));
+    fs::write(&tmp, bytes).map_err(io("writing", &tmp))?;
+    fs::rename(&tmp, path).map_err(io("renaming into place", path))
+}
+
+/// Links (or, across file systems, copies) every file under `from` to the same place under `to`.
+pub fn link_tree(from: &Path, to: &Path) -> Result<()> {
+    fs::create_dir_all(to).map_err(io("creating", to))?;
+    for e in fs::read_dir(from).map_err(io("listing", from))? {
+        let e = e.map_err(io("listing", from))?;
+        let src = e.path();
+        let dst = to.join(e.file_name());
+        if src.is_dir() {
+            link_tree(&src, &dst)?;
+        } else if fs::hard_link(&src, &dst).is_err() {
+            fs::copy(&src, &dst).map_err(io("copying", &src))?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_ignore_map_order_and_change_with_any_part() {
+        let p1 = serde_json::json!({"a": 1, "b": [1, 2]});
+        let p2: Value = serde_json::from_str(r#"{"b": [1, 2], "a": 1}"#).unwrap();
+        let inputs = BTreeMap::from([("candidates".to_owned(), "abc".to_owned())]);
+        let k = |stage, version, params| KeyInputs { stage, version, params, inputs: &inputs }.key();
+        assert_eq!(k("fuse", 1, &p1), k("fuse", 1, &p2));
+        assert_ne!(k("fuse", 1, &p1), k("fuse", 2, &p1));
+        assert_ne!(k("fuse", 1, &p1), k("ground", 1, &p1));
+        let other = BTreeMap::from([("candidates".to_owned(), "abd".to_owned())]);
+        assert_ne!(k("fuse", 1, &p1), KeyInputs { stage: "fuse", version: 1, params: &p1, inputs: &other }.key());
+    }
+
+    #[test]
+    fn an_entry_exists_whole_or_not_at_all() {
+        let dir = tempfile::tempdir().unwrap();
+        let cache = Cache::new(dir.path());
+        let b = cache.begin("fuse", "k1").unwrap().unwrap();
+        fs::write(b.dir.join("x"), "half").unwrap();
+        assert!(cache.lookup("fuse", "k1").unwrap().is_none(), "a building entry is not trusted");
+        drop(b); // killed: the temporary directory stays behind, the lock is released
+        let b = cache.begin("fuse", "k1").unwrap().unwrap();
+        let leftovers = fs::read_dir(dir.path().join("fuse")).unwrap().count();
+        assert_eq!(leftovers, 1, "the stale temporary directory was removed");
+        let m = Manifest {
+            stage: "fuse".into(),
+            version: 1,
+            key: "k1".into(),
+            params: Value::Null,
+            inputs: BTreeMap::new(),
+            outputs: BTreeMap::new(),
+            report: BTreeMap::new(),
+            seconds: 0.0,
+        };
+        b.commit(&m).unwrap();
+        assert_eq!(cache.lookup("fuse", "k1").unwrap(), Some(m));
+        assert!(cache.begin("fuse", "k1").unwrap().is_none(), "a complete entry is not rebuilt");
+    }
+
+    #[test]
+    fn digests_cover_names_and_bytes() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = dir.path().join("a");
+        fs::create_dir_all(a.join("s")).unwrap();
+        fs::write(a.join("s/x"), "1").unwrap();
+        let d1 = digest_path(&a).unwrap();
+        fs::write(a.join(".hidden"), "ignored").unwrap();
+        assert_eq!(digest_path(&a).unwrap(), d1);
+        fs::write(a.join("s/x"), "2").unwrap();
+        assert_ne!(digest_path(&a).unwrap(), d1);
+    }
+}

@@ -1,0 +1,61 @@
+//! The one error type of `sstg-pipeline`.
+
+use std::path::{Path, PathBuf};
+
+/// What can stop a pipeline.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A pipeline file, a `--set` or a combination of sections that cannot be run.
+    #[error("{0}")]
+    Spec(String),
+    /// A file or directory could not be read or written.
+    #[error("{action} {path}: {source}")]
+    Io {
+        /// What was being done.
+        action: &'static str,
+        /// The path.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A stage failed; `stage` is its id in the pipeline (e.g. `fuse` or `control.weak_fov90.detect`).
+    #[error("stage {stage}: {source}")]
+    Stage {
+        /// The stage id.
+        stage: String,
+        /// The cause.
+        source: Box<Error>,
+    },
+    /// A cache entry or run record that is not what it should be.
+    #[error("{path}: {problem}")]
+    Corrupt {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
+    /// A mapping or planning stage.
+    #[error(transparent)]
+    Stages(#[from] sstg_stages::Error),
+    /// The evaluator lane.
+    #[error(transparent)]
+    Eval(#[from] sstg_eval::Error),
+    /// Tables.
+    #[error(transparent)]
+    Tables(#[from] sstg_tables::Error),
+    /// The embedded world.
+    #[error(transparent)]
+    World(#[from] sstg_world::Error),
+    /// SQL (the paper tables).
+    #[error(transparent)]
+    Sql(#[from] sstg_sql::Error),
+}
+
+/// `Result` with [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// A closure for `map_err` that names the action and the path.
+pub(crate) fn io(action: &'static str, path: &Path) -> impl FnOnce(std::io::Error) -> Error {
+    let path = path.to_path_buf();
+    move |source| Error::Io { action, path, source }
+}

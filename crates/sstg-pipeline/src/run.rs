@@ -1,0 +1,634 @@
+//! Running a pipeline: each stage from the cache or built, then the run directory assembled and swapped into
+//! place whole.
+//!
+//! The run directory (`data/runs/<name>/` by default) holds hard links to the cache entries' Parquet files, so
+//! `sstg sql`, `sstg tables`, polars and DuckDB read it like any run; a table that several stages write (e.g.
+//! `outcomes` from both evaluation lanes, the studies and the controls) gets one `part-<i>.parquet` per stage
+//! in each partition. `RUN/run.lock` records the key every stage used, its parameters and its inputs' digests;
+//! it has no clock and no cache path, so the same inputs give the same bytes. The run is assembled in a hidden
+//! sibling directory and renamed into place under a lock (`.<name>.lock` beside it), so a reader never sees
+//! half a run and two runs into one directory take turns.
+
+use std::collections::BTreeMap;
+use std::fs::{self, File};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use sstg_stages::navspace::NavSource;
+
+use crate::cache::{Artifact, Building, Cache, KeyInputs, Manifest, digest_path, link_tree, write_atomic};
+use crate::dag::{Dag, NavKind, Node, Src};
+use crate::error::{Error, Result, io};
+use crate::spec::{self, Pipeline};
+use crate::work::{self, Ctx, Work};
+
+/// The record of a run, `RUN/run.lock`.
+pub const RUN_LOCK: &str = "run.lock";
+
+/// Directories the CLI renders into a run after it is assembled, carried over from the run being replaced.
+pub const CARRIED_OVER: &[&str] = &["figures", "example"];
+
+/// The file in a carried-over directory that names the `tables` key it was drawn from.
+pub const TABLES_KEY: &str = ".tables-key";
+
+/// An environment variable for tests: the id of a stage during which the process aborts, after the stage has
+/// written its outputs into its temporary entry and before that entry is committed (as a kill would).
+pub const ABORT_IN_STAGE: &str = "SSTG_ABORT_IN_STAGE";
+
+/// How to run.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// The cache directory.
+    pub cache: PathBuf,
+    /// The run directory.
+    pub out: PathBuf,
+    /// The `--set` settings applied (recorded in `run.lock`).
+    pub settings: Vec<String>,
+    /// Draw progress bars on stderr (only when it is a terminal) and print a line per stage.
+    pub progress: bool,
+}
+
+/// Whether a stage ran.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Built now.
+    Ran,
+    /// Found in the cache.
+    Cached,
+}
+
+/// One stage of a finished run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageRecord {
+    /// Id in the DAG.
+    pub id: String,
+    /// Stage name.
+    pub stage: String,
+    /// Stage version.
+    pub version: u32,
+    /// The cache key.
+    pub key: String,
+    /// Canonical parameters.
+    pub params: Value,
+    /// Input name → digest.
+    pub inputs: BTreeMap<String, String>,
+    /// Output name → artifact.
+    pub outputs: BTreeMap<String, Artifact>,
+}
+
+/// `run.lock`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunLock {
+    /// The pipeline's name.
+    pub pipeline: String,
+    /// The `--set` settings.
+    pub settings: Vec<String>,
+    /// Every parameter of the pipeline, after the settings.
+    pub parameters: Value,
+    /// Every stage, in run order.
+    pub stages: Vec<StageRecord>,
+    /// Table → the stages whose rows it shows, in part order.
+    pub tables: BTreeMap<String, Vec<String>>,
+}
+
+impl RunLock {
+    /// Reads `dir/run.lock`, if there is one.
+    pub fn read(dir: &Path) -> Result<Option<Self>> {
+        let path = dir.join(RUN_LOCK);
+        if !path.is_file() {
+            return Ok(None);
+        }
+        let text = fs::read_to_string(&path).map_err(io("reading", &path))?;
+        serde_json::from_str(&text)
+            .map(Some)
+            .map_err(|e| Error::Corrupt { path, problem: format!("not a run record: {e}") })
+    }
+}
+
+/// What one stage did in this run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageResult {
+    /// Id.
+    pub id: String,
+    /// Stage name.
+    pub stage: String,
+    /// Ran or cached.
+    pub status: Status,
+    /// Seconds in this run (a cached stage: the time to find it).
+    pub seconds: f64,
+    /// Seconds it took when it was built.
+    pub built_seconds: f64,
+    /// The stage's report (rows per table, counts by status).
+    pub report: BTreeMap<String, Value>,
+}
+
+/// A finished run.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    /// The run directory.
+    pub run: PathBuf,
+    /// The key of its `tables` stage: the digest of every table the run shows.
+    pub tables_key: String,
+    /// Every stage.
+    pub stages: Vec<StageResult>,
+    /// Wall time, seconds.
+    pub seconds: f64,
+}
+
+impl Summary {
+    /// The ids of the stages that ran.
+    pub fn ran(&self) -> Vec<&str> {
+        self.stages.iter().filter(|s| s.status == Status::Ran).map(|s| s.id.as_str()).collect()
+    }
+}
+
+/// A stage's state while the DAG is walked.
+struct Done {
+    stage: String,
+    key: String,
+    manifest: Manifest,
+}
+
+struct Runner<'a> {
+    cache: Cache,
+    dag: &'a Dag,
+    done: BTreeMap<String, Done>,
+    external: BTreeMap<PathBuf, String>,
+    staging: PathBuf,
+    progress: bool,
+    /// One navigable space per source, so a navmesh is built once per process, not once per stage.
+    spaces: Vec<sstg_stages::navspace::NavSpace>,
+}
+
+impl Runner<'_> {
+    fn space(&mut self, source: Option<NavSource>) -> Option<usize> {
+        let source = source?;
+        if let Some(i) = self.spaces.iter().position(|s| s.source() == &source) {
+            return Some(i);
+        }
+        self.spaces.push(sstg_stages::navspace::NavSpace::new(source));
+        Some(self.spaces.len() - 1)
+    }
+
+    fn external_digest(&mut self, path: &Path) -> Result<String> {
+        if let Some(d) = self.external.get(path) {
+            return Ok(d.clone());
+        }
+        let d = digest_path(path).map_err(|e| match e {
+            Error::Corrupt { path, .. } => {
+                Error::Spec(format!("{}: no such file or directory (named by the pipeline file)", path.display()))
+            }
+            other => other,
+        })?;
+        self.external.insert(path.to_path_buf(), d.clone());
+        Ok(d)
+    }
+
+    /// Input name → (path, digest), or the first upstream stage that has not run.
+    fn resolve(&mut self, node: &Node) -> Result<BTreeMap<String, (PathBuf, String)>> {
+        let mut out = BTreeMap::new();
+        for (name, src) in &node.inputs {
+            let resolved = match src {
+                Src::Out(id, output) => {
+                    let d = self.done.get(id).ok_or_else(|| {
+                        Error::Spec(format!("internal: stage {} reads {id}, which has not run", node.id))
+                    })?;
+                    let art = d.manifest.outputs.get(*output).ok_or_else(|| Error::Corrupt {
+                        path: self.cache.entry_dir(&d.stage, &d.key),
+                        problem: format!("the entry has no output {output}"),
+                    })?;
+                    let entry = self.cache.entry_dir(&d.stage, &d.key);
+                    let is_table = sstg_tables::lookup(output).is_some();
+                    (if is_table { entry } else { entry.join(output) }, art.digest.clone())
+                }
+                Src::Path(p) => (p.clone(), self.external_digest(p)?),
+                Src::Run => (self.staging.clone(), "-".to_owned()),
+            };
+            out.insert(name.clone(), resolved);
+        }
+        Ok(out)
+    }
+
+    fn key(node: &Node, inputs: &BTreeMap<String, (PathBuf, String)>) -> (Value, BTreeMap<String, String>, String) {
+        let params = node.work.params();
+        let digests: BTreeMap<String, String> = inputs.iter().map(|(k, (_, d))| (k.clone(), d.clone())).collect();
+        let key =
+            KeyInputs { stage: node.work.name(), version: node.work.version(), params: &params, inputs: &digests }
+                .key();
+        (params, digests, key)
+    }
+
+    fn nav(node: &Node, inputs: &BTreeMap<String, (PathBuf, String)>) -> Option<NavSource> {
+        let path = |name: &str| inputs.get(name).map(|(p, _)| p.clone());
+        match node.nav? {
+            NavKind::World => path("world").map(NavSource::World),
+            NavKind::Map => path("nav").map(NavSource::Map),
+            NavKind::Capture => path("nav").map(NavSource::Capture),
+        }
+    }
+
+    fn verifier_key(node: &Node, digests: &BTreeMap<String, String>) -> Option<String> {
+        let Work::Verify(p) = &node.work else { return None };
+        let looks_at = digests.get("world").or_else(|| digests.get("responses"))?;
+        let v = serde_json::json!({
+            "backend": p.backend, "profile": p.profile, "seed": p.seed, "scale": p.scale, "input": looks_at,
+            "version": sstg_stages::verify::VERSION,
+        });
+        Some(KeyInputs { stage: "verify-answers", version: 1, params: &v, inputs: &BTreeMap::new() }.key())
+    }
+
+    fn step(&mut self, index: usize, node: &Node) -> Result<StageResult> {
+        let started = Instant::now();
+        let inputs = self.resolve(node)?;
+        let (params, digests, key) = Self::key(node, &inputs);
+        let stage = node.work.name();
+        let n = self.dag.nodes.len();
+        let bar = bar(self.progress, &format!("[{}/{n}] {}", index + 1, node.id));
+        let found = match self.cache.lookup(stage, &key)? {
+            Some(m) => Some(m),
+            None => match self.cache.begin(stage, &key)? {
+                None => self.cache.lookup(stage, &key)?,
+                Some(building) => {
+                    let m = self.build(node, &inputs, (params, digests, &key), building, &bar)?;
+                    let r = self.finish(node, m, Status::Ran, started, &bar);
+                    return Ok(r);
+                }
+            },
+        };
+        let m = found.ok_or_else(|| Error::Corrupt {
+            path: self.cache.entry_dir(stage, &key),
+            problem: "the entry vanished while it was being read".into(),
+        })?;
+        Ok(self.finish(node, m, Status::Cached, started, &bar))
+    }
+
+    fn build(
+        &mut self,
+        node: &Node,
+        inputs: &BTreeMap<String, (PathBuf, String)>,
+        (params, digests, key): (Value, BTreeMap<String, String>, &str),
+        building: Building,
+        bar: &indicatif::ProgressBar,
+    ) -> Result<Manifest> {
+        let started = Instant::now();
+        let space = self.space(Self::nav(node, inputs));
+        let ctx = Ctx {
+            out: &building.dir,
+            inputs: inputs.iter().map(|(k, (p, _))| (k.clone(), p.clone())).collect(),
+            nav: space.map(|i| &self.spaces[i]),
+            verifier_key: Self::verifier_key(node, &digests),
+            answers: self.cache.root().join("verify-answers"),
+            progress: bar,
+        };
+        let report = match work::run(&node.work, &ctx) {
+            Ok(r) => r,
+            Err(e) => {
+                building.abandon();
+                return Err(Error::Stage { stage: node.id.clone(), source: Box::new(e) });
+            }
+        };
+        if std::env::var(ABORT_IN_STAGE).is_ok_and(|v| v == node.id) {
+            eprintln!("{ABORT_IN_STAGE}={}: aborting mid-stage", node.id);
+            std::process::abort();
+        }
+        let mut outputs = BTreeMap::new();
+        for o in node.work.outputs() {
+            let path = building.dir.join(o);
+            let digest = digest_path(&path)?;
+            let rows = report.get(&format!("rows.{o}")).and_then(Value::as_u64);
+            outputs.insert((*o).to_owned(), Artifact { digest, rows });
+        }
+        let m = Manifest {
+            stage: node.work.name().to_owned(),
+            version: node.work.version(),
+            key: key.to_owned(),
+            params,
+            inputs: digests,
+            outputs,
+            report,
+            seconds: started.elapsed().as_secs_f64(),
+        };
+        building.commit(&m)?;
+        Ok(m)
+    }
+
+    fn finish(
+        &mut self,
+        node: &Node,
+        m: Manifest,
+        status: Status,
+        started: Instant,
+        bar: &indicatif::ProgressBar,
+    ) -> StageResult {
+        bar.finish_and_clear();
+        let r = StageResult {
+            id: node.id.clone(),
+            stage: m.stage.clone(),
+            status,
+            seconds: started.elapsed().as_secs_f64(),
+            built_seconds: m.seconds,
+            report: m.report.clone(),
+        };
+        if self.progress {
+            let what = match status {
+                Status::Ran => format!("ran in {:.2} s", r.seconds),
+                Status::Cached => format!("cached ({})", &m.key[..12]),
+            };
+            eprintln!("{:<28} {what}{}", node.id, rows_line(&r.report));
+        }
+        self.done.insert(node.id.clone(), Done { stage: m.stage.clone(), key: m.key.clone(), manifest: m });
+        r
+    }
+}
+
+fn bar(progress: bool, prefix: &str) -> indicatif::ProgressBar {
+    if !progress {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new_spinner().with_prefix(prefix.to_owned());
+    b.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} {prefix} {wide_msg} {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+    );
+    b.enable_steady_tick(std::time::Duration::from_millis(200));
+    b
+}
+
+/// `rows: candidates 23706, …` for a stage's report.
+pub fn rows_line(report: &BTreeMap<String, Value>) -> String {
+    let rows: Vec<String> =
+        report.iter().filter_map(|(k, v)| Some(format!("{} {}", k.strip_prefix("rows.")?, v))).collect();
+    if rows.is_empty() { String::new() } else { format!("; rows: {}", rows.join(", ")) }
+}
+
+/// The run directory's lock, held while a run writes it.
+struct RunGuard {
+    _file: File,
+}
+
+fn lock_run(out: &Path) -> Result<RunGuard> {
+    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    fs::create_dir_all(parent).map_err(io("creating", parent))?;
+    let name = out.file_name().map_or_else(|| "run".into(), |n| n.to_string_lossy().into_owned());
+    let path = parent.join(format!(".{name}.lock"));
+    let file =
+        File::options().create(true).truncate(false).write(true).open(&path).map_err(io("opening lock", &path))?;
+    if file.try_lock().is_err() {
+        eprintln!("waiting for another run writing {}", out.display());
+        file.lock().map_err(io("locking", &path))?;
+    }
+    Ok(RunGuard { _file: file })
+}
+
+/// Runs `pipeline`: every stage from the cache or built, then the run directory.
+pub fn run(pipeline: &Pipeline, opts: &Options) -> Result<Summary> {
+    let started = Instant::now();
+    let dag = crate::dag::build(pipeline)?;
+    let _guard = lock_run(&opts.out)?;
+    refuse_foreign(&opts.out)?;
+    let parent = opts.out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = opts.out.file_name().map_or_else(|| "run".into(), |n| n.to_string_lossy().into_owned());
+    let staging = parent.join(format!(".{name}.staging"));
+    if staging.exists() {
+        fs::remove_dir_all(&staging).map_err(io("removing an unfinished run", &staging))?;
+    }
+    let mut runner = Runner {
+        cache: Cache::new(&opts.cache),
+        dag: &dag,
+        done: BTreeMap::new(),
+        external: BTreeMap::new(),
+        staging: staging.clone(),
+        progress: opts.progress,
+        spaces: Vec::new(),
+    };
+    let mut stages = Vec::new();
+    for (i, node) in dag.nodes.iter().enumerate() {
+        if matches!(node.work, Work::Tables(_)) {
+            assemble(&runner, &dag, &staging, &opts.out)?;
+        }
+        stages.push(runner.step(i, node)?);
+    }
+    // The rendered tables, then the record, then the swap.
+    let tables = runner.done.get("tables").map(|d| runner.cache.entry_dir(&d.stage, &d.key).join("tables"));
+    if let Some(t) = tables {
+        link_tree(&t, &staging.join("tables"))?;
+    }
+    let lock = RunLock {
+        pipeline: pipeline.name.clone(),
+        settings: opts.settings.clone(),
+        parameters: serde_json::to_value(pipeline).map_err(|e| Error::Spec(e.to_string()))?,
+        stages: dag
+            .nodes
+            .iter()
+            .filter_map(|n| {
+                let d = runner.done.get(&n.id)?;
+                Some(StageRecord {
+                    id: n.id.clone(),
+                    stage: d.stage.clone(),
+                    version: d.manifest.version,
+                    key: d.key.clone(),
+                    params: d.manifest.params.clone(),
+                    inputs: d.manifest.inputs.clone(),
+                    outputs: d.manifest.outputs.clone(),
+                })
+            })
+            .collect(),
+        tables: dag.exposed.iter().map(|(t, n)| ((*t).to_owned(), n.clone())).collect(),
+    };
+    let text = serde_json::to_string_pretty(&lock).map_err(|e| Error::Spec(e.to_string()))?;
+    write_atomic(&staging.join(RUN_LOCK), format!("{text}\n").as_bytes())?;
+    swap(&staging, &opts.out)?;
+    let tables_key = runner.done.get("tables").map(|d| d.key.clone()).unwrap_or_default();
+    Ok(Summary { run: opts.out.clone(), tables_key, stages, seconds: started.elapsed().as_secs_f64() })
+}
+
+/// Links the exposed tables (and the world) into the staging directory.
+fn assemble(runner: &Runner<'_>, dag: &Dag, staging: &Path, out: &Path) -> Result<()> {
+    fs::create_dir_all(staging).map_err(io("creating", staging))?;
+    for (table, nodes) in &dag.exposed {
+        for (part, id) in nodes.iter().enumerate() {
+            let Some(d) = runner.done.get(id) else { continue };
+            let from = runner.cache.entry_dir(&d.stage, &d.key).join(table);
+            link_parts(&from, &staging.join(table), part)?;
+        }
+    }
+    let world = match &dag.world {
+        Some(Src::Out(id, output)) => {
+            runner.done.get(id).map(|d| runner.cache.entry_dir(&d.stage, &d.key).join(output))
+        }
+        Some(Src::Path(p)) => Some(p.clone()),
+        _ => None,
+    };
+    let final_abs = if out.is_absolute() {
+        out.to_path_buf()
+    } else {
+        std::env::current_dir().map_err(io("reading the current directory", Path::new(".")))?.join(out)
+    };
+    match world {
+        Some(w) if matches!(dag.world, Some(Src::Out(..))) => {
+            // The run keeps its own links to the world, so `sstg nav` and `sstg figures` work after the cache
+            // is cleared.
+            link_tree(&w, &staging.join("world"))?;
+            NavSource::World(final_abs.join("world")).record(staging)?;
+        }
+        Some(w) => NavSource::World(w).record(staging)?,
+        None => {
+            if let Some(n) = dag.node("ingest")
+                && let Some((_, src)) = n.inputs.iter().find(|(k, _)| k == "nav")
+            {
+                let p = match src {
+                    Src::Path(p) => Some(p.clone()),
+                    Src::Out(id, o) => runner.done.get(id).map(|d| runner.cache.entry_dir(&d.stage, &d.key).join(o)),
+                    Src::Run => None,
+                };
+                if let Some(p) = p {
+                    let source = match n.nav {
+                        Some(NavKind::Map) => NavSource::Map(p),
+                        _ => NavSource::Capture(p),
+                    };
+                    source.record(staging)?;
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Links `from/<partition>/part-0.parquet` as `to/<partition>/part-<part>.parquet`.
+fn link_parts(from: &Path, to: &Path, part: usize) -> Result<()> {
+    fs::create_dir_all(to).map_err(io("creating", to))?;
+    for e in fs::read_dir(from).map_err(io("listing", from))? {
+        let e = e.map_err(io("listing", from))?;
+        let src = e.path();
+        if src.is_dir() {
+            link_parts(&src, &to.join(e.file_name()), part)?;
+        } else if src.extension().is_some_and(|x| x == "parquet") {
+            let dst = to.join(format!("part-{part}.parquet"));
+            if fs::hard_link(&src, &dst).is_err() {
+                fs::copy(&src, &dst).map_err(io("copying", &src))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A non-empty directory without `run.lock` is somebody else's: a run never replaces it.
+fn refuse_foreign(out: &Path) -> Result<()> {
+    if out.exists() && !out.join(RUN_LOCK).is_file() && fs::read_dir(out).map_err(io("listing", out))?.next().is_some()
+    {
+        return Err(Error::Spec(format!(
+            "{} exists and is not a run directory (it has no {RUN_LOCK}); choose another --out",
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Moves the finished run into place: the old one aside first, so `out` is always one whole run.
+fn swap(staging: &Path, out: &Path) -> Result<()> {
+    if out.exists() {
+        refuse_foreign(out)?;
+        let old = out.with_file_name(format!(
+            ".{}.old",
+            out.file_name().map_or_else(|| "run".into(), |n| n.to_string_lossy().into_owned())
+        ));
+        if old.exists() {
+            fs::remove_dir_all(&old).map_err(io("removing", &old))?;
+        }
+        fs::rename(out, &old).map_err(io("moving aside", out))?;
+        // What the CLI draws after a run (figures, the demo's example) is kept for it to reuse when the
+        // tables it was drawn from are unchanged (it checks `TABLES_KEY` inside).
+        for keep in CARRIED_OVER {
+            if old.join(keep).is_dir() && !staging.join(keep).exists() {
+                fs::rename(old.join(keep), staging.join(keep)).map_err(io("keeping", &old.join(keep)))?;
+            }
+        }
+        fs::rename(staging, out).map_err(io("renaming into place", staging))?;
+        fs::remove_dir_all(&old).map_err(io("removing", &old))?;
+    } else {
+        fs::rename(staging, out).map_err(io("renaming into place", staging))?;
+    }
+    Ok(())
+}
+
+/// What `--explain` says about one stage.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Id.
+    pub id: String,
+    /// Whether it will run.
+    pub runs: bool,
+    /// Why (or why not).
+    pub why: Vec<String>,
+}
+
+/// Which stages `run` would run and why, without running any.
+pub fn explain(pipeline: &Pipeline, opts: &Options) -> Result<Vec<Plan>> {
+    let dag = crate::dag::build(pipeline)?;
+    let previous = RunLock::read(&opts.out)?;
+    let prev = |id: &str| previous.as_ref().and_then(|l| l.stages.iter().find(|s| s.id == id));
+    let mut runner = Runner {
+        cache: Cache::new(&opts.cache),
+        dag: &dag,
+        done: BTreeMap::new(),
+        external: BTreeMap::new(),
+        staging: PathBuf::new(),
+        progress: false,
+        spaces: Vec::new(),
+    };
+    let mut plans = Vec::new();
+    let mut will_run: Vec<String> = Vec::new();
+    for node in &dag.nodes {
+        let upstream: Vec<String> = node
+            .inputs
+            .iter()
+            .filter_map(|(name, s)| match s {
+                Src::Out(id, _) if will_run.contains(id) => Some(format!("input {name} comes from {id}, which runs")),
+                _ => None,
+            })
+            .collect();
+        if !upstream.is_empty() {
+            let mut why = upstream;
+            why.dedup();
+            if let Some(p) = prev(&node.id) {
+                why.extend(spec::diff(&p.params, &node.work.params()));
+            }
+            plans.push(Plan { id: node.id.clone(), runs: true, why });
+            will_run.push(node.id.clone());
+            continue;
+        }
+        let inputs = runner.resolve(node)?;
+        let (params, digests, key) = Runner::key(node, &inputs);
+        if let Some(m) = runner.cache.lookup(node.work.name(), &key)? {
+            plans.push(Plan { id: node.id.clone(), runs: false, why: vec![format!("cached ({})", &key[..12])] });
+            runner.done.insert(node.id.clone(), Done { stage: m.stage.clone(), key, manifest: m });
+            continue;
+        }
+        let mut why = Vec::new();
+        match prev(&node.id) {
+            Some(p) => {
+                if p.version != node.work.version() {
+                    why.push(format!("stage version {} → {}", p.version, node.work.version()));
+                }
+                why.extend(spec::diff(&p.params, &params).into_iter().map(|d| format!("parameter {d}")));
+                for (k, d) in &digests {
+                    match p.inputs.get(k) {
+                        Some(old) if old == d => {}
+                        Some(_) => why.push(format!("input {k} changed")),
+                        None => why.push(format!("new input {k}")),
+                    }
+                }
+                if why.is_empty() {
+                    why.push("same key as the last run, but its cache entry is gone".into());
+                }
+            }
+            None => why.push("not in the cache".into()),
+        }
+        plans.push(Plan { id: node.id.clone(), runs: true, why });
+        will_run.push(node.id.clone());
+    }
+    Ok(plans)
+}

@@ -1,0 +1,162 @@
+//! The stage cache as a user meets it: a parameter change re-runs exactly the stages below it, with the
+//! results of a clean run; reruns are byte-identical; runs sharing a cache do not disturb each other.
+//!
+//! The pipeline is the minival one on a single scene with a coarser camera and fewer corruption seeds, so a
+//! debug build runs each pipeline in tens of seconds.
+#![allow(clippy::unwrap_used)]
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use sstg_pipeline::run::{self, Options};
+use sstg_pipeline::spec::Pipeline;
+
+const SMALL: &str = r#"
+name = "small"
+[world]
+preset = "minival"
+scenes = 1
+seed = 3
+[survey]
+scale = 0.125
+[fuse]
+min_support = 1
+[evaluate.study]
+seeds = 2
+keep = [1.0, 0.5]
+dropout = [0.0, 0.25]
+false_positive = [0.0, 0.15]
+[outputs]
+tables = ["md", "csv"]
+figures = false
+"#;
+
+fn pipeline(settings: &[&str]) -> Pipeline {
+    let mut p = Pipeline::parse(SMALL).unwrap();
+    for s in settings {
+        p.set(s).unwrap();
+    }
+    p
+}
+
+fn go(p: &Pipeline, cache: &Path, out: &Path, settings: &[&str]) -> run::Summary {
+    let opts = Options {
+        cache: cache.to_path_buf(),
+        out: out.to_path_buf(),
+        settings: settings.iter().map(|s| (*s).to_owned()).collect(),
+        progress: false,
+    };
+    run::run(p, &opts).unwrap()
+}
+
+/// Every file of a run except `navspace.json` (it names the run's own absolute path) and `report.md` (timings).
+fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                let rel = p.strip_prefix(root).unwrap().to_string_lossy().into_owned();
+                if rel != "navspace.json" && rel != "report.md" {
+                    out.insert(rel, std::fs::read(&p).unwrap());
+                }
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+fn same(a: &Path, b: &Path) {
+    let (fa, fb) = (files(a), files(b));
+    let names = |f: &BTreeMap<String, Vec<u8>>| f.keys().cloned().collect::<Vec<_>>();
+    assert_eq!(names(&fa), names(&fb), "the runs hold different files");
+    let differ: Vec<&String> = fa.iter().filter(|(k, v)| fb.get(*k) != Some(v)).map(|(k, _)| k).collect();
+    assert!(differ.is_empty(), "files differ: {differ:?}");
+}
+
+fn ran(s: &run::Summary) -> Vec<String> {
+    let mut v: Vec<String> = s.ran().into_iter().map(str::to_owned).collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_fuse_change_reruns_exactly_fuse_and_below_and_equals_a_clean_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cache: PathBuf = tmp.path().join("cache");
+    let base = pipeline(&[]);
+    let first = go(&base, &cache, &tmp.path().join("r1"), &[]);
+    assert_eq!(first.ran().len(), first.stages.len(), "a cold cache runs every stage");
+    assert!(tmp.path().join("r1/outcomes").is_dir() && tmp.path().join("r1/tables/table4_ablation.md").is_file());
+
+    // Unchanged: nothing runs, and the run is the same bytes.
+    let again = go(&base, &cache, &tmp.path().join("r1"), &[]);
+    assert!(again.ran().is_empty(), "ran {:?}", again.ran());
+
+    // What --explain says before the change is made.
+    let setting = ["fuse.cluster_radius_m=1.5"];
+    let changed = pipeline(&setting);
+    let opts = Options { cache: cache.clone(), out: tmp.path().join("r1"), settings: vec![], progress: false };
+    let plans = run::explain(&changed, &opts).unwrap();
+    let fuse = plans.iter().find(|p| p.id == "fuse").unwrap();
+    assert!(fuse.runs && fuse.why.iter().any(|w| w.contains("cluster_radius_m: 1.2 → 1.5")), "{fuse:?}");
+    let plan = plans.iter().find(|p| p.id == "plan.fused").unwrap();
+    assert!(plan.runs && plan.why.iter().any(|w| w.contains("clusters comes from fuse")), "{plan:?}");
+    assert!(!plans.iter().find(|p| p.id == "ingest").unwrap().runs);
+
+    // The change re-runs fuse and only what reads it; the verifier is asked only about moved candidates.
+    let refused = go(&changed, &cache, &tmp.path().join("r2"), &setting);
+    assert_eq!(ran(&refused), ["evaluate.fused", "fuse", "plan.fused", "tables", "verify.fused"]);
+    let verify = refused.stages.iter().find(|s| s.id == "verify.fused").unwrap();
+    let hits = verify.report["candidates_from_answer_cache"].as_u64().unwrap();
+    let asked = verify.report["candidates_verified"].as_u64().unwrap();
+    assert!(hits > 0, "no candidate was answered from the per-candidate cache (asked {asked})");
+
+    // A clean run with that value, in a cache of its own, gives the same bytes.
+    let clean = go(&changed, &tmp.path().join("clean-cache"), &tmp.path().join("r3"), &setting);
+    assert_eq!(clean.ran().len(), clean.stages.len());
+    same(&tmp.path().join("r2"), &tmp.path().join("r3"));
+}
+
+#[test]
+fn reruns_with_the_same_inputs_are_byte_identical_and_runs_can_share_a_cache() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = pipeline(&["evaluate.studies=false"]);
+    let one = go(&p, &tmp.path().join("c1"), &tmp.path().join("one"), &[]);
+    assert_eq!(one.ran().len(), one.stages.len());
+    // Two runs at once on one cold cache: each entry is built once, both runs complete.
+    let shared = tmp.path().join("shared");
+    std::thread::scope(|s| {
+        let a = s.spawn(|| go(&p, &shared, &tmp.path().join("a"), &[]));
+        let b = s.spawn(|| go(&p, &shared, &tmp.path().join("b"), &[]));
+        let (a, b) = (a.join().unwrap(), b.join().unwrap());
+        for st in &a.stages {
+            let other = b.stages.iter().find(|x| x.id == st.id).unwrap();
+            assert!(
+                st.status == run::Status::Cached || other.status == run::Status::Cached,
+                "{} was built by both runs",
+                st.id
+            );
+        }
+    });
+    same(&tmp.path().join("one"), &tmp.path().join("a"));
+    same(&tmp.path().join("one"), &tmp.path().join("b"));
+    let entries = std::fs::read_dir(shared.join("fuse")).unwrap().flatten().count();
+    assert_eq!(entries, 1, "one fuse entry, no temporary directory left behind");
+}
+
+#[test]
+fn a_run_directory_that_is_not_a_run_is_left_alone() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("mine");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("thesis.tex"), "precious").unwrap();
+    let p = pipeline(&["evaluate.studies=false", "verify.variants=[]", "plan.variants=[\"camera_node\"]"]);
+    let opts = Options { cache: tmp.path().join("c"), out: out.clone(), settings: vec![], progress: false };
+    let err = run::run(&p, &opts).unwrap_err().to_string();
+    assert!(err.contains("is not a run directory"), "{err}");
+    assert_eq!(std::fs::read_to_string(out.join("thesis.tex")).unwrap(), "precious");
+}
