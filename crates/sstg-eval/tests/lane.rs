@@ -63,16 +63,16 @@ fn planning_is_blind_to_goals_and_evaluation_is_deterministic() {
     let lane = sstg_eval::episodes::from_world(&world_dir).unwrap();
     assert_eq!(lane.episodes.len(), 30);
 
+    let inputs = plan::Inputs {
+        episodes: &lane.episodes,
+        nodes: &ing.nodes,
+        edges: &[],
+        detections: &det.detections,
+        candidates: &cands,
+        clusters: &fused.clusters,
+        fov_deg: Some(120.0),
+    };
     let plan_and_verify = |out: &Path| {
-        let inputs = plan::Inputs {
-            episodes: &lane.episodes,
-            nodes: &ing.nodes,
-            edges: &[],
-            detections: &det.detections,
-            candidates: &cands,
-            clusters: &fused.clusters,
-            fov_deg: Some(120.0),
-        };
         let p = plan::run(&inputs, &space, &plan::Params::default()).unwrap();
         let verifier = verify::SimVerifier::new("strong", 0, 0.1, &world_dir).unwrap();
         let v =
@@ -84,6 +84,23 @@ fn planning_is_blind_to_goals_and_evaluation_is_deterministic() {
     };
     let (p, v) = plan_and_verify(&tmp.path().join("plan-a"));
     assert!(!p.visits.is_empty() && !v.verdicts.is_empty());
+
+    // Geodesics measured by a raw-only plan, handed to a plan of the other variants (as the pipeline's lanes
+    // do), change no row and save queries.
+    {
+        let (raw, rest): (Vec<_>, Vec<_>) = plan::paper_policies()
+            .into_iter()
+            .partition(|x| matches!(x.representation.as_str(), "raw" | "camera_node"));
+        let with = |policies: Vec<plan::Policy>| plan::Params { policies, ..Default::default() };
+        let raw_plan = plan::run(&inputs, &space, &with(raw)).unwrap();
+        assert!(!raw_plan.geodesics.is_empty());
+        let known = plan::Geodesics::from_bytes(&raw_plan.geodesics.to_bytes()).unwrap();
+        assert_eq!(known, raw_plan.geodesics, "the encoding round-trips");
+        let given = plan::run_with(&inputs, &space, &with(rest.clone()), Some(&known)).unwrap();
+        let alone = plan::run(&inputs, &space, &with(rest)).unwrap();
+        assert_eq!(given.visits, alone.visits);
+        assert!(given.geodesic_calls < alone.geodesic_calls, "{} vs {}", given.geodesic_calls, alone.geodesic_calls);
+    }
     let reference = bytes(&tmp.path().join("plan-a"));
 
     // Without the goal files, and with another world's, plan and verify write the same bytes.

@@ -281,10 +281,15 @@ pub fn build(p: &Pipeline) -> Result<Dag> {
         let names: Vec<String> = policies.iter().map(|x| x.name.clone()).collect();
         // The raw lane never reads clusters, so its rows must not name fusion's parameters either.
         let retention = if fused { retention(&p.fuse) } else { "not fused".into() };
+        let mut inputs = plan_inputs(&m, &episodes, fused);
+        // The fused lane ranks the same residual candidates the raw lane measured (fusion-aware backups).
+        if fused && dag.has("plan.raw") {
+            inputs.push(("geodesics", out("plan.raw", "geodesics")));
+        }
         let plan_id = dag.add(
             &format!("plan.{lane}"),
             Work::Plan(plan::Params { policies, retention }),
-            space.with(plan_inputs(&m, &episodes, fused)),
+            space.with(inputs),
             Some(space.kind),
         );
         dag.expose("visits", &plan_id);

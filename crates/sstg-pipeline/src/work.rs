@@ -48,6 +48,9 @@ pub enum Work {
     Tables(Vec<String>),
 }
 
+/// The file of a plan's `geodesics` output (see `sstg_stages::plan::Geodesics`).
+const GEODESICS_FILE: &str = "geodesics.bin";
+
 /// Version of the world generator and of the survey (bump when their output changes).
 const WORLD_VERSION: u32 = 1;
 const SURVEY_VERSION: u32 = 1;
@@ -132,7 +135,7 @@ impl Work {
             Self::Ground(_) => &["candidates"],
             Self::Fuse(_) => &["clusters", "cluster_members"],
             Self::Episodes => &["episodes", "goals"],
-            Self::Plan(_) => &["visits", "variants"],
+            Self::Plan(_) => &["visits", "variants", "geodesics"],
             Self::Verify(_) => &["verdicts"],
             Self::Evaluate | Self::Studies(_) => &["outcomes", "variants"],
             Self::Tables(_) => &["tables"],
@@ -297,10 +300,23 @@ pub fn run(work: &Work, ctx: &Ctx<'_>) -> Result<Report> {
                 clusters: &clusters,
                 fov_deg: views.first().map(|v| (v.hfov_deg * 10.0).round() / 10.0),
             };
-            let o = plan::run(&inputs, ctx.space()?, p)?;
+            let known = match ctx.inputs.get("geodesics") {
+                Some(dir) => {
+                    let path = dir.join(GEODESICS_FILE);
+                    let bytes = std::fs::read(&path).map_err(io("reading", &path))?;
+                    Some(plan::Geodesics::from_bytes(&bytes)?)
+                }
+                None => None,
+            };
+            let o = plan::run_with(&inputs, ctx.space()?, p, known.as_ref())?;
             put(ctx, &mut r, &o.visits)?;
             put(ctx, &mut r, &o.variants)?;
+            let dir = ctx.out.join("geodesics");
+            std::fs::create_dir_all(&dir).map_err(io("creating", &dir))?;
+            let path = dir.join(GEODESICS_FILE);
+            std::fs::write(&path, o.geodesics.to_bytes()).map_err(io("writing", &path))?;
             r.insert("geodesic_calls".into(), Value::from(o.geodesic_calls));
+            r.insert("geodesics_known".into(), Value::from(o.geodesics.len()));
         }
         Work::Verify(p) => {
             let (visits, candidates) = (ctx.read()?, ctx.read()?);

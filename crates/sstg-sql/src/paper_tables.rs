@@ -83,14 +83,29 @@ pub async fn write_all(
 ) -> Result<(usize, Vec<String>)> {
     let have: Vec<String> = session.tables().iter().map(|t| t.name.clone()).collect();
     let (mut written, mut skipped) = (0, Vec::new());
+    let mut runnable = Vec::new();
     for t in all() {
-        if let Some(why) = missing_inputs(&t, &have) {
-            skipped.push(why);
-            continue;
+        match missing_inputs(&t, &have) {
+            Some(why) => skipped.push(why),
+            None => runnable.push(t),
         }
-        let grid = grid(session, &t).await?;
+    }
+    // The queries run at once (DataFusion interleaves them on the runtime's threads); the files are written in
+    // the paper's order.
+    let mut set = tokio::task::JoinSet::new();
+    for (i, t) in runnable.iter().enumerate() {
+        let (session, t) = (session.clone(), t.clone());
+        set.spawn(async move { (i, grid(&session, &t).await) });
+    }
+    let mut grids: Vec<Option<Grid>> = vec![None; runnable.len()];
+    while let Some(done) = set.join_next().await {
+        let (i, g) = done.map_err(|e| datafusion::error::DataFusionError::External(Box::new(e)))?;
+        grids[i] = Some(g?);
+    }
+    for (t, grid) in runnable.iter().zip(grids) {
+        let Some(grid) = grid else { continue };
         for (style, ext) in styles {
-            let text = render(&t, &grid, *style);
+            let text = render(t, &grid, *style);
             let path = dir.join(format!("{}.{ext}", t.name));
             let tmp = dir.join(format!(".{}.{ext}.partial", t.name));
             std::fs::write(&tmp, &text).map_err(|source| crate::error::Error::Io { path: tmp.clone(), source })?;

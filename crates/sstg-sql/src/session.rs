@@ -23,7 +23,9 @@ pub struct TableSummary {
     pub description: Option<&'static str>,
 }
 
-/// A SQL session with the `sstg` functions and, optionally, a run's tables.
+/// A SQL session with the `sstg` functions and, optionally, a run's tables. A clone shares the registered
+/// tables (DataFusion's context is reference-counted), so queries can run concurrently.
+#[derive(Clone)]
 pub struct Session {
     ctx: SessionContext,
     run: Option<PathBuf>,

@@ -128,6 +128,88 @@ pub struct Output {
     pub variants: Vec<VariantRow>,
     /// Geodesic queries made.
     pub geodesic_calls: usize,
+    /// Every geodesic this run asked for (or was given), for a later plan over the same maps.
+    pub geodesics: Geodesics,
+}
+
+/// A point's exact coordinates, as a map key.
+type Bits = [u64; 3];
+
+fn bits(p: &Point3<f64>) -> Bits {
+    [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]
+}
+
+/// Geodesic lengths between points, per scene: `from` snapped within 0.5 m, `to` located (as every distance
+/// plan measures). Geodesics are pure functions of the navmesh, so a plan given the lengths another plan
+/// measured on the same navigable space gives the same rows, with fewer queries: the pipeline hands the raw
+/// lane's lengths to the fused lane, which ranks the same residual candidates.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Geodesics {
+    by_scene: BTreeMap<String, BTreeMap<(Bits, Bits), Option<f64>>>,
+}
+
+const GEODESICS_MAGIC: &[u8; 8] = b"SSTGGEO1";
+
+impl Geodesics {
+    /// Lengths known.
+    pub fn len(&self) -> usize {
+        self.by_scene.values().map(BTreeMap::len).sum()
+    }
+
+    /// Whether none are known.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// A deterministic binary encoding (sorted by scene, then points).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = GEODESICS_MAGIC.to_vec();
+        out.extend((self.by_scene.len() as u64).to_le_bytes());
+        for (scene, map) in &self.by_scene {
+            out.extend((scene.len() as u64).to_le_bytes());
+            out.extend(scene.as_bytes());
+            out.extend((map.len() as u64).to_le_bytes());
+            for ((a, b), d) in map {
+                for v in a.iter().chain(b) {
+                    out.extend(v.to_le_bytes());
+                }
+                out.extend(d.unwrap_or(f64::NAN).to_le_bytes());
+            }
+        }
+        out
+    }
+
+    /// Decodes [`Geodesics::to_bytes`].
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
+        let bad = || Error::BadInput("geodesics file: truncated or not written by sstg".into());
+        let mut at = 0usize;
+        let mut take = |n: usize| -> Result<&[u8]> {
+            let s = bytes.get(at..at + n).ok_or_else(bad)?;
+            at += n;
+            Ok(s)
+        };
+        if take(8)? != GEODESICS_MAGIC {
+            return Err(bad());
+        }
+        let mut out = Self::default();
+        let read_u64 = |s: &[u8]| u64::from_le_bytes(s.try_into().unwrap_or([0; 8]));
+        let scenes = read_u64(take(8)?);
+        for _ in 0..scenes {
+            let n = usize::try_from(read_u64(take(8)?)).map_err(|_| bad())?;
+            let scene = std::str::from_utf8(take(n)?).map_err(|_| bad())?.to_owned();
+            let count = read_u64(take(8)?);
+            let map = out.by_scene.entry(scene).or_default();
+            for _ in 0..count {
+                let mut v = [0u64; 6];
+                for x in &mut v {
+                    *x = read_u64(take(8)?);
+                }
+                let d = f64::from_bits(read_u64(take(8)?));
+                map.insert(([v[0], v[1], v[2]], [v[3], v[4], v[5]]), (!d.is_nan()).then_some(d));
+            }
+        }
+        Ok(out)
+    }
 }
 
 /// Which layer a candidate comes from.
@@ -368,6 +450,11 @@ fn locate(mesh: &NavMesh, p: &Point3<f64>) -> Option<Location> {
 
 /// Plans every policy for every episode.
 pub fn run(inputs: &Inputs<'_>, space: &NavSpace, params: &Params) -> Result<Output> {
+    run_with(inputs, space, params, None)
+}
+
+/// [`run`], with geodesic lengths already measured on the same navigable space (see [`Geodesics`]).
+pub fn run_with(inputs: &Inputs<'_>, space: &NavSpace, params: &Params, known: Option<&Geodesics>) -> Result<Output> {
     use rayon::prelude::*;
     for p in &params.policies {
         if !matches!(p.representation.as_str(), "camera_node" | "raw" | "fused" | "fusion_aware") {
@@ -389,11 +476,18 @@ pub fn run(inputs: &Inputs<'_>, space: &NavSpace, params: &Params) -> Result<Out
     let mut scenes: Vec<&str> = inputs.episodes.iter().map(|e| e.scene_id.as_str()).collect();
     scenes.sort_unstable();
     scenes.dedup();
-    let per: Vec<Result<(Vec<VisitRow>, usize)>> =
-        scenes.par_iter().map(|s| plan_scene(s, inputs, space, params)).collect();
+    let per: Vec<Result<(Vec<VisitRow>, usize, Learned)>> = scenes
+        .par_iter()
+        .map(|s| plan_scene(s, inputs, space, params, known.and_then(|k| k.by_scene.get(*s))))
+        .collect();
     let mut out = Output::default();
     for r in per {
-        let (v, calls) = r?;
+        let (v, calls, learned) = r?;
+        if let Some(first) = v.first() {
+            let mut all = known.and_then(|k| k.by_scene.get(&first.scene_id)).cloned().unwrap_or_default();
+            all.extend(learned);
+            out.geodesics.by_scene.insert(first.scene_id.clone(), all);
+        }
         out.visits.extend(v);
         out.geodesic_calls += calls;
     }
@@ -431,16 +525,38 @@ pub fn run(inputs: &Inputs<'_>, space: &NavSpace, params: &Params) -> Result<Out
     Ok(out)
 }
 
-fn plan_scene(scene: &str, inputs: &Inputs<'_>, space: &NavSpace, params: &Params) -> Result<(Vec<VisitRow>, usize)> {
+type Learned = BTreeMap<(Bits, Bits), Option<f64>>;
+
+fn plan_scene(
+    scene: &str,
+    inputs: &Inputs<'_>,
+    space: &NavSpace,
+    params: &Params,
+    known: Option<&Learned>,
+) -> Result<(Vec<VisitRow>, usize, Learned)> {
     let data = scene_data(scene, inputs, space)?;
     let mesh = &data.mesh;
     let mut calls = 0;
+    let learned = std::cell::RefCell::new(Learned::new());
+    // The geodesic from `from` (snapped within 0.5 m) to `to` (located), remembered.
+    let geodesic = |from: &Point3<f64>, to: &Point3<f64>, calls: &mut usize| {
+        let key = (bits(from), bits(to));
+        if let Some(d) = known.and_then(|k| k.get(&key)).copied().or_else(|| learned.borrow().get(&key).copied()) {
+            return d;
+        }
+        *calls += 1;
+        let d = match (mesh.snap(from, 0.5), locate(mesh, to)) {
+            (Some(a), Some(b)) => mesh.geodesic_between(&a, &b),
+            _ => None,
+        };
+        learned.borrow_mut().insert(key, d);
+        d
+    };
     let mut rows = Vec::new();
     let mut episodes: Vec<&EpisodeRow> = inputs.episodes.iter().filter(|e| e.scene_id == scene).collect();
     episodes.sort_by(|a, b| a.episode_key.cmp(&b.episode_key));
     for ep in episodes {
         let start = Point3::new(ep.start_x_m, ep.start_y_m, ep.start_z_m);
-        let start_loc = mesh.snap(&start, 0.5);
         let graph_from_start = data.graph.from(&start);
         // Distances from the start, computed once per candidate position and mode.
         let mut dist_cache: HashMap<(u64, u64, u64, bool), Option<f64>> = HashMap::new();
@@ -449,9 +565,7 @@ fn plan_scene(scene: &str, inputs: &Inputs<'_>, space: &NavSpace, params: &Param
                 if graph {
                     graph_from_start.as_ref().and_then(|g| data.graph.distance(g, p))
                 } else {
-                    *calls += 1;
-                    let (a, b) = (start_loc?, locate(mesh, p)?);
-                    mesh.geodesic_between(&a, &b)
+                    geodesic(&start, p, calls)
                 }
             })
         };
@@ -497,11 +611,7 @@ fn plan_scene(scene: &str, inputs: &Inputs<'_>, space: &NavSpace, params: &Param
                 let leg = if graph {
                     current_graph.as_ref().and_then(|g| data.graph.distance(g, &c.stop))
                 } else {
-                    calls += 1;
-                    match (mesh.snap(&current, 0.5), locate(mesh, &c.stop)) {
-                        (Some(a), Some(b)) => mesh.geodesic_between(&a, &b),
-                        _ => None,
-                    }
+                    geodesic(&current, &c.stop, &mut calls)
                 };
                 if let Some(l) = leg {
                     cumulative += l;
@@ -533,7 +643,7 @@ fn plan_scene(scene: &str, inputs: &Inputs<'_>, space: &NavSpace, params: &Param
             }
         }
     }
-    Ok((rows, calls))
+    Ok((rows, calls, learned.into_inner()))
 }
 
 #[cfg(test)]
