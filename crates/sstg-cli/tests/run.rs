@@ -109,3 +109,43 @@ fn bad_pipelines_and_settings_name_what_is_valid() {
     let o = sstg(&["run", tmp.path().join("missing.toml").to_str().unwrap()], &[]);
     assert!(!o.status.success() && text(&o).contains("missing.toml"), "{}", text(&o));
 }
+
+#[test]
+fn a_pipeline_over_recorded_bags_with_replayed_answers_maps_and_renders_what_it_can() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (w, c) = (tmp.path().join("w"), tmp.path().join("bags"));
+    let p = |x: &Path| x.to_str().unwrap().to_owned();
+    assert!(
+        sstg(&["world", "generate", "--preset", "minival", "--scenes", "1", "--seed", "5", "--out", &p(&w)], &[])
+            .status
+            .success()
+    );
+    assert!(sstg(&["world", "survey", "--world", &p(&w), "--out", &p(&c), "--scale", "0.05"], &[]).status.success());
+    let scene = std::fs::read_dir(&c).unwrap().next().unwrap().unwrap().file_name().into_string().unwrap();
+    let raw = r#"{"detections":[{"view_index":0,"category":"chair","bbox_norm":[0.4,0.4,0.6,0.6],"confidence":0.9}]}"#;
+    let line = |node: u32| serde_json::json!({"scene_id": scene, "node_id": node, "raw": raw}).to_string();
+    std::fs::write(tmp.path().join("answers.jsonl"), [line(0), line(1)].join("\n")).unwrap();
+    // Paths in a pipeline file are relative to it; the navigable space is the bags' own /map.
+    std::fs::write(
+        tmp.path().join("bags.toml"),
+        "name = \"bags\"\n[capture]\npath = \"bags\"\n[detect]\nbackend = \"replay\"\n[replay]\ndetect = \
+         \"answers.jsonl\"\n",
+    )
+    .unwrap();
+    let run = tmp.path().join("run");
+    let cache = tmp.path().join("cache");
+    let toml = tmp.path().join("bags.toml");
+    let o = sstg(&["run", &p(&toml), "--out", &p(&run), "--cache", &p(&cache)], &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    for t in ["nodes", "edges", "views", "detections", "candidates", "clusters", "tables/s3_topology.md"] {
+        assert!(run.join(t).exists(), "{t} missing: {}", text(&o));
+    }
+    assert!(!run.join("outcomes").exists(), "no episodes, so no evaluation");
+    let nav = std::fs::read_to_string(run.join("navspace.json")).unwrap();
+    assert!(nav.contains("capture"), "{nav}");
+    // The answers file is an input by content: editing it re-runs detection.
+    std::fs::write(tmp.path().join("answers.jsonl"), line(0)).unwrap();
+    let o = sstg(&["run", &p(&toml), "--out", &p(&run), "--cache", &p(&cache), "--explain"], &[]);
+    let said = text(&o);
+    assert!(said.contains("detect") && said.contains("input responses changed"), "{said}");
+}

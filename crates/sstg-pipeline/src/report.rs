@@ -60,12 +60,13 @@ pub fn write(summary: &Summary, outputs: &[(String, PathBuf)]) -> Result<PathBuf
             }
         }
         let rows = rows_line(&s.report);
-        if parts.is_empty() && rows.is_empty() {
+        if let Some(r) = rows.strip_prefix("; ") {
+            parts.insert(0, r.to_owned());
+        }
+        if parts.is_empty() {
             continue;
         }
-        let _ = writeln!(md, "- **{}**{}{}", s.id, rows.replacen("; rows:", ": rows", 1), {
-            if parts.is_empty() { String::new() } else { format!("; {}", parts.join("; ")) }
-        });
+        let _ = writeln!(md, "- **{}**: {}", s.id, parts.join("; "));
         if let Some(Value::Array(examples)) = s.report.get("problem_examples") {
             for e in examples.iter().filter_map(Value::as_str).take(5) {
                 let _ = writeln!(md, "  - problem: {e}");
@@ -86,14 +87,25 @@ pub fn write(summary: &Summary, outputs: &[(String, PathBuf)]) -> Result<PathBuf
         let _ = writeln!(md, "| {} | {status} | {:.2} | {:.2} |", s.id, s.seconds, s.built_seconds);
     }
     let _ = writeln!(md, "\n## Outputs\n");
-    let mut tables: Vec<String> = std::fs::read_dir(run.join("tables"))
+    let mut files: Vec<String> = std::fs::read_dir(run.join("tables"))
         .map(|d| d.filter_map(|e| Some(e.ok()?.file_name().to_string_lossy().into_owned())).collect())
         .unwrap_or_default();
-    tables.sort();
-    tables.retain(|t| !t.starts_with('.'));
-    if !tables.is_empty() {
-        let links: Vec<String> = tables.iter().map(|t| format!("[{t}](tables/{t})")).collect();
-        let _ = writeln!(md, "- paper tables: {}", links.join(", "));
+    files.retain(|t| !t.starts_with('.'));
+    files.sort();
+    let mut by_table: Vec<(String, Vec<String>)> = Vec::new();
+    for f in &files {
+        let (stem, ext) = f.rsplit_once('.').unwrap_or((f.as_str(), ""));
+        let link = format!("[{ext}](tables/{f})");
+        match by_table.iter_mut().find(|(t, _)| t == stem) {
+            Some((_, links)) => links.push(link),
+            None => by_table.push((stem.to_owned(), vec![link])),
+        }
+    }
+    if !by_table.is_empty() {
+        let _ = writeln!(md, "- paper tables:");
+        for (t, links) in &by_table {
+            let _ = writeln!(md, "  - {t}: {}", links.join(", "));
+        }
     }
     for (label, path) in outputs {
         let _ = writeln!(md, "- {label}: [{}]({})", path.display(), path.display());
