@@ -327,19 +327,11 @@ impl Pipeline {
         }
         Ok(())
     }
-
-    /// The flattened `section.key = value` list (for `--explain` and the report).
-    pub fn listing(&self) -> Vec<(String, String)> {
-        params::listing(self)
-    }
 }
 
 /// The differences between two JSON values, as `key: old → new` lines (keys dotted).
 pub fn diff(old: &Value, new: &Value) -> Vec<String> {
-    let mut a = Vec::new();
-    let mut b = Vec::new();
-    flatten("", old, &mut a);
-    flatten("", new, &mut b);
+    let (a, b) = (params::listing(old), params::listing(new));
     let mut out = Vec::new();
     for (k, v) in &b {
         match a.iter().find(|(ka, _)| ka == k) {
@@ -354,18 +346,6 @@ pub fn diff(old: &Value, new: &Value) -> Vec<String> {
         }
     }
     out
-}
-
-fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, String)>) {
-    match v {
-        Value::Object(map) if !map.is_empty() => {
-            for (k, child) in map {
-                let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
-                flatten(&key, child, out);
-            }
-        }
-        other => out.push((prefix.to_owned(), other.to_string())),
-    }
 }
 
 #[cfg(test)]

@@ -112,12 +112,7 @@ impl Work {
             Self::Verify(p) => serde_json::to_value(p),
             Self::Studies(p) => serde_json::to_value(p),
             Self::Tables(formats) => {
-                let sql: BTreeMap<&str, &str> = sstg_sql::paper_tables::all()
-                    .iter()
-                    .map(|t| (t.name, t.sql))
-                    .collect::<Vec<_>>()
-                    .into_iter()
-                    .collect();
+                let sql: BTreeMap<&str, &str> = sstg_sql::paper_tables::all().iter().map(|t| (t.name, t.sql)).collect();
                 Ok(serde_json::json!({ "formats": formats, "sql": sql }))
             }
         };
