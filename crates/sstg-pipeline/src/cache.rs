@@ -247,12 +247,9 @@ impl Building {
     }
 }
 
-/// Writes `bytes` to `path` through a temporary file and a rename.
+/// Writes `bytes` to `path` through a temporary file and a rename (`sstg_stages::write_atomic`).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path.file_name().map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
-    let tmp = path.with_file_name(format!(".{name}.partial-{}", std::process::id()));
-    fs::write(&tmp, bytes).map_err(io("writing", &tmp))?;
-    fs::rename(&tmp, path).map_err(io("renaming into place", path))
+    Ok(sstg_stages::write_atomic(path, bytes)?)
 }
 
 /// Links (or, across file systems, copies) every file under `from` to the same place under `to`.

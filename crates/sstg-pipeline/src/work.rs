@@ -293,7 +293,7 @@ pub fn run(work: &Work, ctx: &Ctx<'_>) -> Result<Report> {
                 detections: &detections,
                 candidates: &candidates,
                 clusters: &clusters,
-                fov_deg: views.first().map(|v| (v.hfov_deg * 10.0).round() / 10.0),
+                fov_deg: plan::fov_of(&views),
             };
             let known = match ctx.inputs.get("geodesics") {
                 Some(dir) => {

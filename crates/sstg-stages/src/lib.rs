@@ -37,10 +37,11 @@ pub use error::{Error, Result};
 
 use std::path::Path;
 
-/// Writes `bytes` to `path` atomically (a temporary file beside it, then a rename).
+/// Writes `bytes` to `path` atomically (a temporary file beside it, named for this process so two processes
+/// writing one path do not share it, then a rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("file");
-    let tmp = path.with_file_name(format!(".{name}.partial"));
+    let tmp = path.with_file_name(format!(".{name}.partial-{}", std::process::id()));
     std::fs::write(&tmp, bytes).map_err(error::io("writing", &tmp))?;
     std::fs::rename(&tmp, path).map_err(error::io("renaming into place", path))
 }

@@ -212,6 +212,11 @@ impl Geodesics {
     }
 }
 
+/// The camera FoV the `variants` table records for a survey: the first view's, to 0.1°.
+pub fn fov_of(views: &[sstg_tables::views::ViewRow]) -> Option<f64> {
+    views.first().map(|v| (v.hfov_deg * 10.0).round() / 10.0)
+}
+
 /// Which layer a candidate comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Layer {

@@ -350,7 +350,7 @@ fn run_plan(args: &StageArgs) -> Result<ExitCode> {
     let candidates = read_table(&input, None)?;
     let clusters = read_table(&input, None)?;
     let views: Vec<sstg_tables::views::ViewRow> = read_table(&input, None)?;
-    let fov_deg = views.first().map(|v| (v.hfov_deg * 10.0).round() / 10.0);
+    let fov_deg = plan::fov_of(&views);
     let inputs = plan::Inputs {
         episodes: &episodes,
         nodes: &nodes,
