@@ -82,7 +82,7 @@ enum Command {
     ///
     /// The embedded world, end to end:
     ///   sstg stage ingest --world W --capture C --out R
-    ///   sstg stage detect --world W --capture C --out R          (sim backend, profile strong)
+    ///   sstg stage detect --world W --capture C --out R          (sim backend, profile gpt54)
     ///   sstg stage ground --out R
     ///   sstg stage fuse --out R --set min_support=1
     /// A robot's bag with recorded answers:

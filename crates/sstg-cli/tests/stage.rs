@@ -42,7 +42,7 @@ fn every_stage_one_by_one() {
     let out = ok(&["stage", "ingest", "--world", p(&w), "--capture", p(&c), "--out", p(&r)]);
     assert!(out.contains("ingest: 1 scenes"), "{out}");
     let out = ok(&["stage", "detect", "--world", p(&w), "--capture", p(&c), "--out", p(&r)]);
-    assert!(out.contains("detect (sim-strong)"), "{out}");
+    assert!(out.contains("detect (sim-gpt54)"), "{out}");
     // ground and fuse find the navigable space ingest recorded.
     let out = ok(&["stage", "ground", "--out", p(&r)]);
     assert!(out.contains("ground:") && out.contains("ok"), "{out}");
@@ -61,7 +61,7 @@ fn every_stage_one_by_one() {
     let out = ok(&["stage", "plan", "--out", p(&f), "--nav", &format!("world:{}", p(&w))]);
     assert!(out.contains("plan: 11 variants"), "{out}");
     let out = ok(&["stage", "verify", "--world", p(&w), "--out", p(&f), "--set", "scale=0.1"]);
-    assert!(out.contains("verify (sim-strong)"), "{out}");
+    assert!(out.contains("verify (sim-gpt54)"), "{out}");
     let out = ok(&["stage", "evaluate", "--out", p(&f), "--set", "study.seeds=1"]);
     assert!(out.contains("evaluate:"), "{out}");
     let out = ok(&[

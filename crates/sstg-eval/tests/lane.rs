@@ -55,7 +55,7 @@ fn planning_is_blind_to_goals_and_evaluation_is_deterministic() {
     let bag = caps.join(&scene);
     let cap = [ingest::Capture { scene_id: &scene, scene_index: 0, path: &bag }];
     let ing = ingest::run(&cap, &space, &ingest::Params::default()).unwrap();
-    let sim = SimDetector::new("strong", 0, &world_dir, &caps).unwrap();
+    let sim = SimDetector::new("gpt54", 0, &world_dir, &caps).unwrap();
     let det = detect::run(&ing.views, &sim, &detect::Params::default()).unwrap();
     let gin = ground::Inputs { nodes: &ing.nodes, views: &ing.views, frames: &ing.frames, detections: &det.detections };
     let cands = ground::run(&gin, &space, &ground::Params::default()).unwrap().candidates;
@@ -74,7 +74,7 @@ fn planning_is_blind_to_goals_and_evaluation_is_deterministic() {
     };
     let plan_and_verify = |out: &Path| {
         let p = plan::run(&inputs, &space, &plan::Params::default()).unwrap();
-        let verifier = verify::SimVerifier::new("strong", 0, 0.1, &world_dir).unwrap();
+        let verifier = verify::SimVerifier::new("gpt54", 0, 0.1, &world_dir).unwrap();
         let v =
             verify::run(&p.visits, &cands, &verifier, &verify::Params { scale: 0.1, ..Default::default() }).unwrap();
         write_table(out, &p.visits).unwrap();

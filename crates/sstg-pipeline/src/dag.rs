@@ -40,7 +40,7 @@ pub enum NavKind {
 /// One stage in the DAG.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Node {
-    /// Id, unique in the DAG (`fuse`, `plan.fused`, `control.weak_fov90.detect`).
+    /// Id, unique in the DAG (`fuse`, `plan.fused`, `control.qwen3b_fov90.detect`).
     pub id: String,
     /// What it does.
     pub work: Work,

@@ -18,7 +18,7 @@ pub enum Error {
         /// The cause.
         source: std::io::Error,
     },
-    /// A stage failed; `stage` is its id in the pipeline (e.g. `fuse` or `control.weak_fov90.detect`).
+    /// A stage failed; `stage` is its id in the pipeline (e.g. `fuse` or `control.qwen3b_fov90.detect`).
     #[error("stage {stage}: {source}")]
     Stage {
         /// The stage id.

@@ -33,6 +33,7 @@ pub mod answers;
 pub mod cache;
 pub mod dag;
 pub mod error;
+pub mod perception;
 pub mod report;
 pub mod run;
 pub mod spec;

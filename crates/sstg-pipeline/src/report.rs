@@ -46,6 +46,15 @@ pub fn write(summary: &Summary, outputs: &[(String, PathBuf)]) -> Result<PathBuf
             let _ = writeln!(md, "{}\n", text.trim_end());
         }
     }
+    if let Ok(perception) = crate::perception::Perception::measure(run) {
+        let _ = writeln!(
+            md,
+            "## Perception against the paper\n\nThe embedded world's detector and depth camera are calibrated on these \
+             detection-level figures (the paper's Table S4 and S6, labelled); outcomes are measured, never tuned. \
+             `sstg bench perception` measures them on any preset and profile.\n\n{}",
+            perception.markdown(crate::perception::Perception::paper_row_of_run(run))
+        );
+    }
     let _ = writeln!(md, "## What each stage kept and dropped\n");
     for s in &summary.stages {
         let mut parts = Vec::new();

@@ -100,11 +100,14 @@ pub struct SurveySection {
     pub scale: f64,
     /// Depth encoding: `16UC1` (millimetres) or `32FC1` (metres).
     pub depth: String,
+    /// Depth camera: `d435` (a RealSense D435-like sensor: noise σ ∝ z², dropouts on dark screens, at grazing
+    /// angles, below 0.28 m and beyond 8 m, occlusion bands and flying pixels at edges) or `ideal`.
+    pub depth_model: sstg_world::depth::DepthModel,
 }
 
 impl Default for SurveySection {
     fn default() -> Self {
-        Self { fov_deg: 120.0, scale: 0.25, depth: "16UC1".into() }
+        Self { fov_deg: 120.0, scale: 0.25, depth: "16UC1".into(), depth_model: sstg_world::depth::DepthModel::D435 }
     }
 }
 

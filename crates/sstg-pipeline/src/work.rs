@@ -52,8 +52,9 @@ pub enum Work {
 const GEODESICS_FILE: &str = "geodesics.bin";
 
 /// Version of the world generator and of the survey (bump when their output changes).
-const WORLD_VERSION: u32 = 1;
-const SURVEY_VERSION: u32 = 1;
+/// 2: furniture of parts; the D435 depth camera.
+const WORLD_VERSION: u32 = 2;
+const SURVEY_VERSION: u32 = 2;
 const STUDIES_VERSION: u32 = 1;
 const TABLES_VERSION: u32 = 1;
 
@@ -370,6 +371,7 @@ fn survey(p: &SurveySection, ctx: &Ctx<'_>, r: &mut Report) -> Result<()> {
             scale: p.scale,
             depth_32fc1: p.depth == "32FC1",
             scene_index: world.scene_index(id)? as u64,
+            depth_model: p.depth_model,
         };
         let report = sstg_world::survey::survey(&world.house(id)?, &out.join(id), &params)?;
         nodes += report.nodes;

@@ -73,7 +73,7 @@ mod tests {
         DetectionRow {
             scene_id: "s".into(),
             node_id: node,
-            backend: "sim-strong".into(),
+            backend: "sim-gpt54".into(),
             det_index: i,
             status: "ok".into(),
             view_index: Some(0),

@@ -26,8 +26,8 @@ use crate::error::{Error, Result, io};
 
 /// Stage name.
 pub const NAME: &str = "verify";
-/// Stage version.
-pub const VERSION: u32 = 1;
+/// Stage version (2: the simulated verifier shares the detector's traits.)
+pub const VERSION: u32 = 2;
 /// The verifier's prompt version (the authors' `strict_v1`).
 pub const PROMPT_VERSION: &str = "gpt54-arrival-verifier-reference-rgbd-v1";
 /// Confidence needed to accept.
@@ -41,7 +41,7 @@ pub const DEPTH_RANGE_M: (f64, f64) = (0.25, 2.5);
 pub struct Params {
     /// `sim` or `replay`.
     pub backend: String,
-    /// Simulated verifier profile: strong, mid or weak.
+    /// Simulated verifier profile: `gpt54`, `mimo` or `qwen3b` (the detector's model: it shares its traits).
     pub profile: String,
     /// Seed of the simulated verifier.
     pub seed: u64,
@@ -57,7 +57,7 @@ impl Default for Params {
     fn default() -> Self {
         Self {
             backend: "sim".into(),
-            profile: "strong".into(),
+            profile: "gpt54".into(),
             seed: 0,
             scale: 0.25,
             variants: vec!["raw_top3_sep3".into(), "fusion_aware_top3_sep2".into()],
@@ -256,9 +256,8 @@ pub struct SimVerifier {
 impl SimVerifier {
     /// Over the world in `dir`.
     pub fn new(profile: &str, seed: u64, scale: f64, dir: &Path) -> Result<Self> {
-        let profile = sstg_world::detector::Profile::parse(profile).ok_or_else(|| {
-            Error::BadInput(format!("verify.profile {profile:?}: the profiles are strong, mid and weak"))
-        })?;
+        let profile =
+            sstg_world::detector::Profile::parse_or_explain(profile, "verify.profile").map_err(Error::BadInput)?;
         Ok(Self {
             profile,
             seed,

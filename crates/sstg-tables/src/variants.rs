@@ -15,7 +15,7 @@ crate::define_table! {
         protocol: String,
         /// Detector backend (`sim`, `replay`, …), when the variant uses detections.
         detector_backend: Option<String>,
-        /// Detector profile or model (`strong`, `gpt-5.4`, …).
+        /// Detector profile or model (`gpt54`, `gpt-5.4`, …).
         detector_profile: Option<String>,
         /// Camera horizontal field of view, degrees.
         fov_deg: Option<f64>,

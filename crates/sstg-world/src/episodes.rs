@@ -106,17 +106,25 @@ fn box_distance_xy(o: &Object, p: &Point3<f64>) -> f64 {
     dx.hypot(dy)
 }
 
-/// The fraction of five points of `o` (centre and four around it at mid height) visible from `eye`.
+/// The fraction of five points of `o` visible from `eye`: the centre and four around it at mid height for a
+/// solid object, the centres of its five largest parts for one made of parts (a chair's centre is empty space).
 pub fn visible_fraction(scene: &Scene, o: &Object, eye: &Point3<f64>) -> f64 {
     let c = o.aabb.centre();
     let h = o.aabb.half();
-    let targets = [
-        [c[0], c[1], c[2]],
-        [c[0] - 0.6 * h[0], c[1], c[2] + 0.5 * h[2]],
-        [c[0] + 0.6 * h[0], c[1], c[2] + 0.5 * h[2]],
-        [c[0], c[1] - 0.6 * h[1], c[2] + 0.5 * h[2]],
-        [c[0], c[1] + 0.6 * h[1], c[2] + 0.5 * h[2]],
-    ];
+    let targets: Vec<[f64; 3]> = if o.parts.is_empty() {
+        vec![
+            [c[0], c[1], c[2]],
+            [c[0] - 0.6 * h[0], c[1], c[2] + 0.5 * h[2]],
+            [c[0] + 0.6 * h[0], c[1], c[2] + 0.5 * h[2]],
+            [c[0], c[1] - 0.6 * h[1], c[2] + 0.5 * h[2]],
+            [c[0], c[1] + 0.6 * h[1], c[2] + 0.5 * h[2]],
+        ]
+    } else {
+        let mut parts = o.parts.clone();
+        let volume = |a: &crate::house::Aabb| (0..3).map(|i| a.max[i] - a.min[i]).product::<f64>();
+        parts.sort_by(|a, b| volume(&b.aabb).total_cmp(&volume(&a.aabb)));
+        parts.iter().take(5).map(|p| p.aabb.centre()).collect()
+    };
     let seen = targets
         .iter()
         .filter(|t| {

@@ -1,6 +1,13 @@
 //! Procedural houses: a footprint split into typed rooms, walls with doors on a spanning tree plus loops,
 //! open-plan merges, furniture by room type with realistic sizes (NAVIGATION.md §4), distractors that occlude,
 //! and an optional second floor joined by a stair. Everything is an axis-aligned box.
+//!
+//! Furniture is made of parts ([`Part`]): a chair is a seat, a back and four legs; a table a top and legs; a bed
+//! a frame, a mattress and a headboard; a sofa a base, a back and two arms; a plant a pot, a stem and sparse
+//! foliage; a TV or monitor a thin dark screen on a stand; a toilet a bowl and a tank. Every part carries its
+//! object's instance id, so the semantic image still names the object, but a box centre can now fall between a
+//! chair's legs or through a plant onto the wall behind, as it does in real scenes. The object's `aabb` (the
+//! union of its parts) stays its footprint on the navmesh.
 
 use serde::{Deserialize, Serialize};
 use sstg_nav::build::floorplan::{Floor, FloorPlan, Stair};
@@ -100,6 +107,165 @@ pub struct Object {
     pub aabb: Aabb,
     /// Base colour, RGB.
     pub colour: [u8; 3],
+    /// Its parts (empty: one solid part, the whole `aabb`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub parts: Vec<Part>,
+}
+
+/// What a surface is made of, as far as an active-stereo depth camera cares.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Material {
+    /// Diffuse furniture, walls and floors: depth returns.
+    #[default]
+    Matte,
+    /// Dark, absorbing or specular surfaces (a black TV screen): depth mostly drops out.
+    Dark,
+}
+
+/// One piece of an object.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Part {
+    /// Its box.
+    pub aabb: Aabb,
+    /// Its colour, RGB.
+    pub colour: [u8; 3],
+    /// Its material.
+    #[serde(default, skip_serializing_if = "is_matte")]
+    pub material: Material,
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref, reason = "serde's skip_serializing_if passes a reference")]
+fn is_matte(m: &Material) -> bool {
+    *m == Material::Matte
+}
+
+impl Object {
+    /// The parts to draw and cast rays at: the listed ones, or the whole box.
+    pub fn solid_parts(&self) -> Vec<Part> {
+        if self.parts.is_empty() {
+            vec![Part { aabb: self.aabb, colour: self.colour, material: Material::Matte }]
+        } else {
+            self.parts.clone()
+        }
+    }
+}
+
+/// The side of a box its back (headboard, backrest, tank) is on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// Toward −x.
+    MinX,
+    /// Toward +x.
+    MaxX,
+    /// Toward −y.
+    MinY,
+    /// Toward +y.
+    MaxY,
+}
+
+/// A sub-box of `a` in a frame where `u` runs along the back, `v` from the front (0) to the back (1), both as
+/// fractions, and `z` is metres above the box's bottom.
+fn sub(a: &Aabb, back: Side, u: [f64; 2], v: [f64; 2], z: [f64; 2]) -> Aabb {
+    let (w, d) = (a.max[0] - a.min[0], a.max[1] - a.min[1]);
+    let (z0, z1) = (a.min[2] + z[0], (a.min[2] + z[1]).min(a.max[2]));
+    let (x, y) = match back {
+        Side::MaxY => ([u[0], u[1]], [v[0], v[1]]),
+        Side::MinY => ([u[0], u[1]], [1.0 - v[1], 1.0 - v[0]]),
+        Side::MaxX => ([v[0], v[1]], [u[0], u[1]]),
+        Side::MinX => ([1.0 - v[1], 1.0 - v[0]], [u[0], u[1]]),
+    };
+    Aabb::new([a.min[0] + x[0] * w, a.min[1] + y[0] * d, z0], [a.min[0] + x[1] * w, a.min[1] + y[1] * d, z1])
+}
+
+/// Legs of side `size_m` at the four corners of `a`, up to `height_m` above its bottom.
+fn legs(a: &Aabb, size_m: f64, height_m: f64) -> Vec<Aabb> {
+    let (w, d) = (a.max[0] - a.min[0], a.max[1] - a.min[1]);
+    let (fu, fv) = ((size_m / w).min(0.45), (size_m / d).min(0.45));
+    let mut out = Vec::new();
+    for u in [[0.0, fu], [1.0 - fu, 1.0]] {
+        for v in [[0.0, fv], [1.0 - fv, 1.0]] {
+            out.push(sub(a, Side::MaxY, u, v, [0.0, height_m]));
+        }
+    }
+    out
+}
+
+/// The parts of an object of `category` filling `a`, with its back toward `back`. Chairs, tables, beds, sofas,
+/// plants, screens and toilets are built of parts; cabinets, shelves, counters and stands stay solid.
+pub fn parts_of(category: &str, a: &Aabb, back: Side, colour: [u8; 3], rng: &mut Rng) -> Vec<Part> {
+    let h = a.max[2] - a.min[2];
+    let shade = |k: f64| colour.map(|c| (f64::from(c) * k).round().clamp(0.0, 255.0) as u8);
+    let part = |aabb: Aabb, colour: [u8; 3]| Part { aabb, colour, material: Material::Matte };
+    let small = (a.max[0] - a.min[0]).max(a.max[1] - a.min[1]) < 0.6;
+    match category {
+        "chair" if small => {
+            // Dining or desk chair: four thin legs, a seat at 0.45 m, a backrest on one side.
+            let mut out: Vec<Part> = legs(a, 0.04, 0.42).into_iter().map(|l| part(l, shade(0.7))).collect();
+            out.push(part(sub(a, back, [0.0, 1.0], [0.0, 1.0], [0.42, 0.47]), colour));
+            out.push(part(sub(a, back, [0.05, 0.95], [0.88, 1.0], [0.47, h]), colour));
+            out
+        }
+        "chair" | "sofa" => {
+            // Armchair or sofa: a seat base, a back and two arms.
+            let arm = if category == "sofa" { 0.1 } else { 0.16 };
+            let seat = if category == "sofa" { 0.42 } else { 0.4 };
+            vec![
+                part(sub(a, back, [arm, 1.0 - arm], [0.0, 0.78], [0.0, seat]), colour),
+                part(sub(a, back, [0.0, 1.0], [0.78, 1.0], [0.0, h]), shade(0.85)),
+                part(sub(a, back, [0.0, arm], [0.0, 0.78], [0.0, 0.62 * h.min(1.0)]), shade(0.9)),
+                part(sub(a, back, [1.0 - arm, 1.0], [0.0, 0.78], [0.0, 0.62 * h.min(1.0)]), shade(0.9)),
+            ]
+        }
+        "table" => {
+            let mut out: Vec<Part> = legs(a, 0.05, h - 0.04).into_iter().map(|l| part(l, shade(0.8))).collect();
+            out.push(part(Aabb::new([a.min[0], a.min[1], a.max[2] - 0.04], a.max), colour));
+            out
+        }
+        "bed" => vec![
+            part(sub(a, back, [0.0, 1.0], [0.0, 0.94], [0.0, 0.28]), shade(0.6)),
+            part(sub(a, back, [0.03, 0.97], [0.01, 0.93], [0.28, 0.55]), colour),
+            part(sub(a, back, [0.0, 1.0], [0.94, 1.0], [0.0, h]), shade(0.55)),
+        ],
+        "plant" => {
+            let mut out = vec![
+                part(sub(a, back, [0.2, 0.8], [0.2, 0.8], [0.0, 0.3 * h]), [150, 85, 55]),
+                part(sub(a, back, [0.46, 0.54], [0.46, 0.54], [0.3 * h, 0.6 * h]), [70, 90, 40]),
+            ];
+            // Sparse foliage: a few leaf clumps with gaps between them.
+            for _ in 0..7 {
+                let s = rng.range(0.22, 0.38);
+                let (u0, v0) = (rng.range(0.0, 1.0 - s), rng.range(0.0, 1.0 - s));
+                let z0 = rng.range(0.45, 0.85) * h;
+                let clump = sub(a, back, [u0, u0 + s], [v0, v0 + s], [z0, (z0 + rng.range(0.1, 0.2)).min(h)]);
+                out.push(part(clump, shade(rng.range(0.8, 1.15))));
+            }
+            out
+        }
+        "tv_monitor" => {
+            // A thin dark screen above a neck and foot (the thin axis of the box is its depth).
+            let foot = 0.06_f64.min(0.2 * h);
+            let thin_x = a.max[0] - a.min[0] < a.max[1] - a.min[1];
+            let c = a.centre();
+            let (nx, ny) = if thin_x { (a.half()[0], 0.04) } else { (0.04, a.half()[1]) };
+            vec![
+                Part {
+                    aabb: Aabb::new([a.min[0], a.min[1], a.min[2] + foot], a.max),
+                    colour: [18, 18, 22],
+                    material: Material::Dark,
+                },
+                part(
+                    Aabb::new([c[0] - nx, c[1] - ny, a.min[2]], [c[0] + nx, c[1] + ny, a.min[2] + foot]),
+                    [60, 60, 65],
+                ),
+            ]
+        }
+        "toilet" => vec![
+            part(sub(a, back, [0.12, 0.88], [0.0, 0.7], [0.0, 0.42]), colour),
+            part(sub(a, back, [0.0, 1.0], [0.7, 1.0], [0.0, h]), shade(0.95)),
+        ],
+        _ => Vec::new(),
+    }
 }
 
 /// What a structural box is.
@@ -178,6 +344,7 @@ impl Default for HouseParams {
 }
 
 struct Builder {
+    seed: u64,
     rng: Rng,
     rooms: Vec<Room>,
     structure: Vec<Structure>,
@@ -188,6 +355,7 @@ struct Builder {
 /// Generates one house.
 pub fn generate(scene_id: &str, seed: u64, params: &HouseParams) -> House {
     let mut b = Builder {
+        seed,
         rng: Rng::new(seed, "house"),
         rooms: Vec::new(),
         structure: Vec::new(),
@@ -222,6 +390,9 @@ pub fn generate(scene_id: &str, seed: u64, params: &HouseParams) -> House {
         }
         // The stair's footprint must stay clear of furniture on the ground floor.
         b.door_zones.push(Aabb::new([sx - 0.6, y0 - 1.2, 0.0], [sx + 1.6, y1 + 0.2, 3.0]));
+        // And the upper landing must stay clear of furniture on the upper floor.
+        b.door_zones
+            .push(Aabb::new([sx - 0.6, y0 - 0.2, UPPER_FLOOR_Z_M], [sx + 1.6, y1 + 1.4, UPPER_FLOOR_Z_M + 3.0]));
         b.floor(1, upper, UPPER_FLOOR_Z_M, params, false);
         stairs.push(Stair { lower: 0, bottom: [sx + 0.5, y0 - 0.6], upper: 1, top: [sx + 0.5, y1 + 0.6] });
     }
@@ -435,6 +606,11 @@ impl Builder {
     }
 
     fn add(&mut self, room: usize, category: &str, aabb: Aabb) -> u32 {
+        self.add_facing(room, category, aabb, None)
+    }
+
+    /// Adds an object with its back toward `back` (default: the nearest wall).
+    fn add_facing(&mut self, room: usize, category: &str, aabb: Aabb, back: Option<Side>) -> u32 {
         let id = self.objects.len() as u32 + 1;
         let colour: [u8; 3] = match category {
             "chair" => [150, 90, 40],
@@ -453,7 +629,12 @@ impl Builder {
         // A little variation per instance so instances differ in colour like real furniture.
         let j = (self.rng.range(-18.0, 18.0)) as i32;
         let colour = colour.map(|c| (i32::from(c) + j).clamp(0, 255) as u8);
-        self.objects.push(Object { id, category: category.to_owned(), room, aabb, colour });
+        let back = back.unwrap_or_else(|| nearest_wall(&aabb, &self.rooms[room].rect));
+        // Parts draw from their own stream, so the layout is the same with or without them.
+        let mut rng = Rng::new(self.seed, &format!("parts/{id}"));
+        let mut parts = parts_of(category, &aabb, back, colour, &mut rng);
+        parts.retain(|p| p.aabb.min.iter().zip(&p.aabb.max).all(|(a, b)| b > a));
+        self.objects.push(Object { id, category: category.to_owned(), room, aabb, colour, parts });
         id
     }
 
@@ -466,6 +647,19 @@ impl Builder {
     }
 
     fn furnish(&mut self, room: usize, z: f64) {
+        self.furnish_kind(room, z);
+        // Clutter, as in real homes (HM3D scenes hold far more goal-category objects than a minimal furnishing):
+        // a plant in most rooms, and chairs where people sit.
+        let kind = self.rooms[room].kind;
+        if kind != RoomKind::Hallway && self.rng.chance(0.6) {
+            self.put(room, "plant", [0.3, 0.3, 0.6], z, true, 0.3);
+        }
+        if matches!(kind, RoomKind::Bedroom | RoomKind::Office | RoomKind::Kitchen) && self.rng.chance(0.5) {
+            self.put(room, "chair", [0.46, 0.46, 0.95], z, true, 0.3);
+        }
+    }
+
+    fn furnish_kind(&mut self, room: usize, z: f64) {
         let kind = self.rooms[room].kind;
         let m = 0.5;
         match kind {
@@ -490,6 +684,16 @@ impl Builder {
                 if self.rng.chance(0.5) {
                     self.put(room, "shelf", [0.9, 0.35, 1.8], z, true, m);
                 }
+                // A lived-in room (HM3D's are cluttered): another armchair, another plant, a cabinet.
+                if self.rng.chance(0.4) {
+                    self.put(room, "chair", [0.8, 0.8, 0.9], z, false, m);
+                }
+                if self.rng.chance(0.5) {
+                    self.put(room, "plant", [0.35, 0.35, 0.7], z, true, 0.3);
+                }
+                if self.rng.chance(0.5) {
+                    self.put(room, "cabinet", [0.9, 0.45, 0.9], z, true, m);
+                }
             }
             RoomKind::Kitchen => {
                 self.put(room, "counter", [2.4, 0.6, 0.9], z, true, m);
@@ -508,12 +712,15 @@ impl Builder {
                                 && ch.min[1] > r[1] + 0.2
                                 && ch.max[1] < r[3] - 0.2
                             {
-                                self.add(room, "chair", ch);
+                                self.add_facing(room, "chair", ch, Some(away_from(dx, dy)));
                             }
                         }
                     }
                 }
                 self.put(room, "cabinet", [0.7, 0.7, 1.8], z, true, m);
+                if self.rng.chance(0.4) {
+                    self.put(room, "plant", [0.3, 0.3, 0.5], z, true, 0.3);
+                }
             }
             RoomKind::Bedroom => {
                 self.put(room, "bed", [1.6, 2.1, 0.55], z, true, m);
@@ -524,10 +731,19 @@ impl Builder {
                 if self.rng.chance(0.35) {
                     self.desk(room, z);
                 }
+                if self.rng.chance(0.4) {
+                    self.put(room, "chair", [0.46, 0.46, 0.95], z, true, 0.3);
+                }
+                if self.rng.chance(0.3) {
+                    self.put(room, "plant", [0.35, 0.35, 0.7], z, true, 0.3);
+                }
             }
             RoomKind::Bathroom => {
                 self.put(room, "toilet", [0.45, 0.7, 0.8], z, true, 0.3);
                 self.put(room, "cabinet", [0.6, 0.45, 0.85], z, true, 0.3);
+                if self.rng.chance(0.25) {
+                    self.put(room, "plant", [0.3, 0.3, 0.5], z, true, 0.2);
+                }
             }
             RoomKind::Office => {
                 self.desk(room, z);
@@ -535,7 +751,7 @@ impl Builder {
                 self.put(room, "plant", [0.4, 0.4, 0.9], z, true, 0.3);
             }
             RoomKind::Hallway => {
-                if self.rng.chance(0.3) {
+                if self.rng.chance(0.5) {
                     self.put(room, "plant", [0.4, 0.4, 0.9], z, true, 0.3);
                 }
             }
@@ -558,8 +774,36 @@ impl Builder {
             } else {
                 (if (d.min[0] - r[0]) < (r[2] - d.max[0]) { d.max[0] + 0.35 } else { d.min[0] - 0.35 }, c[1])
             };
-            self.add(room, "chair", Aabb::new([cx - 0.23, cy - 0.23, z], [cx + 0.23, cy + 0.23, z + 0.95]));
+            let back = Some(away_from(cx - c[0], cy - c[1]));
+            self.add_facing(
+                room,
+                "chair",
+                Aabb::new([cx - 0.23, cy - 0.23, z], [cx + 0.23, cy + 0.23, z + 0.95]),
+                back,
+            );
         }
+    }
+}
+
+/// The side of `a` nearest to a wall of the room `rect`.
+fn nearest_wall(a: &Aabb, rect: &[f64; 4]) -> Side {
+    let gaps = [
+        (a.min[0] - rect[0], Side::MinX),
+        (rect[2] - a.max[0], Side::MaxX),
+        (a.min[1] - rect[1], Side::MinY),
+        (rect[3] - a.max[1], Side::MaxY),
+    ];
+    gaps.iter().fold(gaps[0], |best, g| if g.0 < best.0 { *g } else { best }).1
+}
+
+/// The side of a chair at offset (`dx`, `dy`) from its table that faces away from the table.
+fn away_from(dx: f64, dy: f64) -> Side {
+    if dx.abs() > dy.abs() {
+        if dx > 0.0 { Side::MaxX } else { Side::MinX }
+    } else if dy > 0.0 {
+        Side::MaxY
+    } else {
+        Side::MinY
     }
 }
 

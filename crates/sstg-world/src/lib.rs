@@ -1,12 +1,13 @@
 //! # sstg-world
 //!
 //! The embedded world: procedural houses ([`house`]), their ray-castable scenes ([`scene`], parry3d) and
-//! rendering ([`render`]), navigable space through `sstg-nav`, ObjectNav episodes and evaluator-only goals in
+//! rendering ([`render`]) through a depth-camera model ([`depth`]), navigable space through `sstg-nav`, ObjectNav episodes and evaluator-only goals in
 //! Habitat's format ([`episodes`]), the survey capture as a ROS 2 bag ([`survey`]), and the simulated detector
 //! ([`detector`]) and arrival verifier ([`verifier`]).
 //!
 //! Must not depend on: stages, datafusion, arrow.
 
+pub mod depth;
 pub mod detector;
 pub mod episodes;
 mod error;

@@ -10,6 +10,7 @@ use rayon::prelude::*;
 use sstg_core::camera::CameraModel;
 use sstg_core::frames::Pose;
 
+use crate::house::Material;
 use crate::scene::Scene;
 
 /// Farthest depth returned, metres (beyond it a pixel has no depth).
@@ -28,6 +29,10 @@ pub struct View {
     pub rgb: Vec<u8>,
     /// Object id per pixel.
     pub semantic: Vec<i32>,
+    /// Material per pixel (for the depth camera, [`crate::depth`]).
+    pub material: Vec<Material>,
+    /// |cos| of the angle between the ray and the surface normal per pixel (1 where nothing was hit).
+    pub cos_incidence: Vec<f32>,
 }
 
 impl View {
@@ -60,39 +65,72 @@ pub fn render(scene: &Scene, camera: &CameraModel, map_from_camera: &Pose) -> Vi
     let forward = map_from_camera.rotation * Vector3::z();
     let light = -(map_from_camera.rotation * Vector3::y()) * 0.6 - forward * 0.8;
     let light = light.normalize();
-    let rows: Vec<(Vec<f32>, Vec<u8>, Vec<i32>)> = (0..h)
+    let rows: Vec<Row> = (0..h)
         .into_par_iter()
         .map(|y| {
-            let mut depth = Vec::with_capacity(w);
-            let mut rgb = Vec::with_capacity(3 * w);
-            let mut sem = Vec::with_capacity(w);
+            let mut row = Row::with_capacity(w);
             for x in 0..w {
                 let (u, v) = camera.pixel_to_normalized(x as f64, y as f64);
                 let ray_cam = camera.ray(u, v);
                 let dir = (map_from_camera.rotation * ray_cam).normalize();
                 if let Some(hit) = scene.cast(&origin, &dir, MAX_RANGE_M) {
                     // z-depth = distance × cos(angle to the optical axis).
-                    depth.push((hit.distance_m * dir.dot(&forward)) as f32);
+                    row.depth.push((hit.distance_m * dir.dot(&forward)) as f32);
                     let shade = 0.55 + 0.45 * hit.normal.dot(&light).abs();
-                    rgb.extend(hit.colour.map(|c| (f64::from(c) * shade).round().min(255.0) as u8));
-                    sem.push(hit.object_id as i32);
+                    row.rgb.extend(hit.colour.map(|c| (f64::from(c) * shade).round().min(255.0) as u8));
+                    row.semantic.push(hit.object_id as i32);
+                    row.material.push(hit.material);
+                    row.cos.push(hit.normal.dot(&dir).abs() as f32);
                 } else {
-                    depth.push(f32::NAN);
-                    rgb.extend([0, 0, 0]);
-                    sem.push(0);
+                    row.depth.push(f32::NAN);
+                    row.rgb.extend([0, 0, 0]);
+                    row.semantic.push(0);
+                    row.material.push(Material::Matte);
+                    row.cos.push(1.0);
                 }
             }
-            (depth, rgb, sem)
+            row
         })
         .collect();
-    let mut view =
-        View { width: camera.width, height: camera.height, depth_m: Vec::new(), rgb: Vec::new(), semantic: Vec::new() };
-    for (d, c, s) in rows {
-        view.depth_m.extend(d);
-        view.rgb.extend(c);
-        view.semantic.extend(s);
+    let n = w * h;
+    let mut view = View {
+        width: camera.width,
+        height: camera.height,
+        depth_m: Vec::with_capacity(n),
+        rgb: Vec::with_capacity(3 * n),
+        semantic: Vec::with_capacity(n),
+        material: Vec::with_capacity(n),
+        cos_incidence: Vec::with_capacity(n),
+    };
+    for r in rows {
+        view.depth_m.extend(r.depth);
+        view.rgb.extend(r.rgb);
+        view.semantic.extend(r.semantic);
+        view.material.extend(r.material);
+        view.cos_incidence.extend(r.cos);
     }
     view
+}
+
+/// One rendered row.
+struct Row {
+    depth: Vec<f32>,
+    rgb: Vec<u8>,
+    semantic: Vec<i32>,
+    material: Vec<Material>,
+    cos: Vec<f32>,
+}
+
+impl Row {
+    fn with_capacity(w: usize) -> Self {
+        Self {
+            depth: Vec::with_capacity(w),
+            rgb: Vec::with_capacity(3 * w),
+            semantic: Vec::with_capacity(w),
+            material: Vec::with_capacity(w),
+            cos: Vec::with_capacity(w),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -117,6 +155,7 @@ mod tests {
                 room: 0,
                 aabb: Aabb::new([2.0, -0.2, 1.05], [2.4, 0.2, 1.45]),
                 colour: [1, 2, 3],
+                parts: vec![],
             }],
             stairs: vec![],
         }

@@ -1,5 +1,5 @@
-//! The house as parry3d shapes: one compound of cuboids (every wall, slab, step and piece of furniture a
-//! part), so one BVH ray cast returns the part hit, hence its object id and material.
+//! The house as parry3d shapes: one compound of cuboids (every wall, slab, step and furniture part a
+//! shape), so one BVH ray cast returns the part hit, hence its object id and material.
 //!
 //! parry3d 0.31 speaks glam (f32); the world is in nalgebra f64, converted here, the one place that calls it.
 
@@ -8,7 +8,7 @@ use parry3d::math::{Pose3, Vec3};
 use parry3d::query::Ray;
 use parry3d::shape::{CompositeShapeRef, Compound, SharedShape};
 
-use crate::house::{Aabb, House, StructureKind};
+use crate::house::{Aabb, House, Material, StructureKind};
 
 /// What a ray hit.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -21,12 +21,15 @@ pub struct Hit {
     pub colour: [u8; 3],
     /// Surface normal (unit).
     pub normal: Vector3<f64>,
+    /// The surface's material.
+    pub material: Material,
 }
 
 #[derive(Debug, Clone, Copy)]
 struct PartInfo {
     object_id: u32,
     colour: [u8; 3],
+    material: Material,
 }
 
 /// The ray-castable scene of a house.
@@ -63,11 +66,13 @@ impl Scene {
                 StructureKind::Wall => [214, 208, 196],
                 StructureKind::Step => [150, 120, 90],
             };
-            parts.push(PartInfo { object_id: 0, colour });
+            parts.push(PartInfo { object_id: 0, colour, material: Material::Matte });
         }
         for o in &house.objects {
-            shapes.push(cuboid(&o.aabb));
-            parts.push(PartInfo { object_id: o.id, colour: o.colour });
+            for p in o.solid_parts() {
+                shapes.push(cuboid(&p.aabb));
+                parts.push(PartInfo { object_id: o.id, colour: p.colour, material: p.material });
+            }
         }
         Self { compound: Compound::new(shapes), parts }
     }
@@ -91,6 +96,7 @@ impl Scene {
             object_id: info.object_id,
             colour: info.colour,
             normal: Vector3::new(f64::from(n.x), f64::from(n.y), f64::from(n.z)),
+            material: info.material,
         })
     }
 }

@@ -4,6 +4,7 @@
 //! scene index) in node order; at each it publishes `/survey/node`, then turns in place to yaw 0/90/180/270°
 //! and takes one view each: `/tf` (map → base_link), colour, aligned depth and `CameraInfo` sharing one stamp,
 //! and the simulation-only `/sim/semantic/image_raw`. `/tf_static` and `/map` are latched at the start.
+//! Depth goes through the survey's depth camera ([`crate::depth`]; D435-like by default).
 
 use std::path::Path;
 
@@ -17,9 +18,11 @@ use sstg_ros::msg::{
     TfMessage, Time, Transform, TransformStamped, Vector3,
 };
 
+use crate::depth::DepthModel;
 use crate::error::Result;
 use crate::house::House;
 use crate::render::{View, render};
+use crate::rng::Rng;
 use crate::scene::Scene;
 
 /// Topic names of the capture convention.
@@ -65,11 +68,13 @@ pub struct SurveyParams {
     pub depth_32fc1: bool,
     /// Scene index (seeds the topology: 20260719 + index).
     pub scene_index: u64,
+    /// The depth camera ([`DepthModel`]): a D435-like sensor by default, `ideal` for exact geometry.
+    pub depth_model: DepthModel,
 }
 
 impl Default for SurveyParams {
     fn default() -> Self {
-        Self { hfov_deg: 120.0, scale: 0.25, depth_32fc1: false, scene_index: 0 }
+        Self { hfov_deg: 120.0, scale: 0.25, depth_32fc1: false, scene_index: 0, depth_model: DepthModel::D435 }
     }
 }
 
@@ -186,7 +191,9 @@ pub fn survey(house: &House, out: &Path, params: &SurveyParams) -> Result<Survey
                 stamp,
                 &TfMessage { transforms: vec![tf(stamp, frames::MAP, frames::BASE, [p.x, p.y, p.z], &base.rotation)] },
             )?;
-            let view = render(&scene, &camera, &map_from_camera(&base, crate::episodes::CAMERA_HEIGHT_M));
+            let mut view = render(&scene, &camera, &map_from_camera(&base, crate::episodes::CAMERA_HEIGHT_M));
+            let mut noise = Rng::new(house.seed, &format!("depth/{}/{stamp}", house.scene_id));
+            params.depth_model.apply(&mut view, k[0], &mut noise);
             bag.write(t_rgb, stamp, &image(stamp, &view, "rgb8", 3, view.rgb.clone()))?;
             let depth = if params.depth_32fc1 {
                 image(stamp, &view, "32FC1", 4, view.depth_32fc1())

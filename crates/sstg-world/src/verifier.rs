@@ -1,11 +1,15 @@
 //! The simulated arrival verifier: four fresh views at a candidate STOP pose (view 0 facing the object
 //! estimate) and an answer in the verifier's JSON (`target_visible`, `stop_geometry`, `view_index`,
 //! `bbox_norm`, `confidence`, `target_category`), with noise (REFERENCE.md §8).
+//!
+//! The verifier is the same model as the detector: it sees an object as the category its traits give it
+//! ([`crate::detector::perceived_label`]), so an armchair the model calls a sofa is confirmed as a sofa on
+//! arrival (a false accept), and an instance the model misses is not seen there either.
 
 use nalgebra::Point3;
 use sstg_core::frames::{map_from_camera, pose_from_xyz_yaw, yaw_toward};
 
-use crate::detector::Profile;
+use crate::detector::{Profile, perceived_label};
 use crate::house::House;
 use crate::render::render;
 use crate::rng::Rng;
@@ -46,6 +50,8 @@ pub fn verify(
     let total = f64::from(camera.width * camera.height);
     let mut best: Option<(usize, usize, [f64; 4], f32)> = None;
     let mut depths = Vec::new();
+    let looks_like_target: Vec<bool> =
+        house.objects.iter().map(|o| perceived_label(profile, house, o).as_deref() == Some(expected)).collect();
     for v in 0..4usize {
         let base = pose_from_xyz_yaw(stop.x, stop.y, stop.z, yaw0 + v as f64 * std::f64::consts::FRAC_PI_2);
         let view = render(scene, &camera, &map_from_camera(&base, crate::episodes::CAMERA_HEIGHT_M));
@@ -53,8 +59,7 @@ pub fn verify(
         let (mut lo, mut hi) = ([u32::MAX; 2], [0u32; 2]);
         let mut nearest = f32::INFINITY;
         for (i, id) in view.semantic.iter().enumerate() {
-            let is_target =
-                house.objects.get((*id as usize).wrapping_sub(1)).is_some_and(|o| *id > 0 && o.category == expected);
+            let is_target = *id > 0 && looks_like_target.get((*id as usize).wrapping_sub(1)).copied().unwrap_or(false);
             if is_target {
                 count += 1;
                 let (x, y) = ((i as u32) % camera.width, (i as u32) / camera.width);
@@ -74,11 +79,7 @@ pub fn verify(
         }
         depths.push(view.depth_m);
     }
-    let noise = match profile {
-        Profile::Strong => 0.03,
-        Profile::Mid => 0.08,
-        Profile::Weak => 0.15,
-    };
+    let noise = profile.verifier_noise();
     let visible = best.is_some_and(|b| b.1 as f64 / total > 0.002);
     let flip = rng.chance(noise);
     let says_visible = visible != flip;

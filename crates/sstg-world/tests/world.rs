@@ -142,10 +142,10 @@ fn the_detector_answers_in_the_papers_format_and_is_seeded() {
             .iter()
             .map(|r| sstg_world::detector::SemanticView { width: r.width, height: r.height, ids: &r.semantic })
             .collect();
-        let raw = sstg_world::detector::respond(sstg_world::detector::Profile::Strong, 9, &house, node as u32, &views);
+        let raw = sstg_world::detector::respond(sstg_world::detector::Profile::Gpt54, 9, &house, node as u32, &views);
         assert_eq!(
             raw,
-            sstg_world::detector::respond(sstg_world::detector::Profile::Strong, 9, &house, node as u32, &views)
+            sstg_world::detector::respond(sstg_world::detector::Profile::Gpt54, 9, &house, node as u32, &views)
         );
         answers += 1;
         let cleaned = raw.trim().replace("```json", "").replace("```", "");
@@ -158,12 +158,12 @@ fn the_detector_answers_in_the_papers_format_and_is_seeded() {
         }
     }
     assert!(answers > 3 && parsed >= answers - 1, "{parsed}/{answers} answers parse");
-    assert!(detected * 2 >= answers, "the strong profile sees most goals it faces: {detected}/{answers}");
+    assert!(detected * 2 >= answers, "the gpt54 profile sees most goals it faces: {detected}/{answers}");
     // The verifier at a goal viewpoint facing the object sees it.
     let g = content.goals.values().flatten().next().unwrap();
     let stop = g.view_points[0].position;
     let arrival = sstg_world::verifier::verify(
-        sstg_world::detector::Profile::Strong,
+        sstg_world::detector::Profile::Gpt54,
         1,
         &house,
         &scene,
@@ -176,4 +176,105 @@ fn the_detector_answers_in_the_papers_format_and_is_seeded() {
     let json: serde_json::Value = serde_json::from_str(&arrival.raw).unwrap();
     assert!(json["target_category"].as_str().is_some());
     assert_eq!(arrival.depth_m.len(), 4);
+}
+
+/// A dining chair is legs, a seat and a back: a ray under the seat, between the legs, passes through to the
+/// wall behind; a ray at seat height hits the chair.
+#[test]
+fn a_ray_through_the_gap_of_a_chair_hits_what_is_behind_it() {
+    use nalgebra::{Point3, Vector3};
+    use sstg_world::house::{Aabb, House, Object, Side, Structure, StructureKind, parts_of};
+    let chair_box = Aabb::new([2.0, -0.22, 0.0], [2.44, 0.22, 0.95]);
+    let colour = [150, 90, 40];
+    let parts = parts_of("chair", &chair_box, Side::MaxX, colour, &mut sstg_world::rng::Rng::new(0, "chair"));
+    assert!(parts.len() >= 6, "a chair has legs, a seat and a back: {} parts", parts.len());
+    let house = House {
+        scene_id: "t".into(),
+        seed: 0,
+        floors: vec![[0.0, -5.0, 10.0, 5.0]],
+        rooms: vec![],
+        structure: vec![Structure { kind: StructureKind::Wall, aabb: Aabb::new([4.0, -5.0, 0.0], [4.1, 5.0, 2.6]) }],
+        objects: vec![Object { id: 1, category: "chair".into(), room: 0, aabb: chair_box, colour, parts }],
+        stairs: vec![],
+    };
+    let scene = sstg_world::scene::Scene::new(&house);
+    let east = Vector3::x();
+    let under_seat = scene.cast(&Point3::new(0.0, 0.0, 0.2), &east, 20.0).unwrap();
+    assert_eq!(under_seat.object_id, 0, "between the legs the ray reaches the wall");
+    assert!((under_seat.distance_m - 4.0).abs() < 1e-4);
+    let seat = scene.cast(&Point3::new(0.0, 0.0, 0.445), &east, 20.0).unwrap();
+    assert_eq!(seat.object_id, 1);
+    let back = scene.cast(&Point3::new(0.0, 0.0, 0.8), &east, 20.0).unwrap();
+    assert_eq!(back.object_id, 1, "above the seat the back (on the +x side) is hit");
+    assert!(back.distance_m > 2.3, "the back stands at the far side: {}", back.distance_m);
+}
+
+/// Every object of a generated house that should be of parts is, and the parts stay inside its box (its
+/// footprint on the navmesh).
+#[test]
+fn furniture_is_made_of_parts_inside_its_footprint() {
+    let house = sstg_world::house::generate("s", 3, &sstg_world::house::HouseParams::default());
+    let mut built = BTreeMap::new();
+    for o in &house.objects {
+        if !o.parts.is_empty() {
+            *built.entry(o.category.as_str()).or_insert(0) += 1;
+        }
+        for p in &o.parts {
+            for i in 0..3 {
+                assert!(p.aabb.min[i] >= o.aabb.min[i] - 1e-9 && p.aabb.max[i] <= o.aabb.max[i] + 1e-9, "{o:?}");
+                assert!(p.aabb.max[i] > p.aabb.min[i]);
+            }
+        }
+    }
+    for c in ["chair", "sofa", "bed", "tv_monitor", "table"] {
+        assert!(built.contains_key(c), "no {c} of parts in {built:?}");
+    }
+    assert!(
+        house
+            .objects
+            .iter()
+            .filter(|o| o.category == "tv_monitor")
+            .all(|o| o.parts.iter().any(|p| p.material == sstg_world::house::Material::Dark))
+    );
+}
+
+/// A model's consistent errors are traits of the instance: the same label for an instance in every view of
+/// every node that reports it, and the verifier sees the same label.
+#[test]
+fn an_instances_mislabel_is_the_same_in_every_view_and_node() {
+    use sstg_world::detector::{Profile, perceived_label, respond, traits};
+    // Find a mislabelled instance over a few houses.
+    let mut found = None;
+    'search: for seed in 0..40 {
+        let house = sstg_world::house::generate("s", seed, &sstg_world::house::HouseParams::default());
+        for o in &house.objects {
+            let t = traits(Profile::Qwen3b, &house, o);
+            if !t.missed && t.label.as_ref().is_some_and(|l| l != &o.category) {
+                found = Some((house.clone(), o.clone(), t.label.unwrap()));
+                break 'search;
+            }
+        }
+    }
+    let (house, object, label) = found.expect("some instance is mislabelled by qwen3b");
+    assert_eq!(perceived_label(Profile::Qwen3b, &house, &object).as_deref(), Some(label.as_str()));
+    // A view full of the object, seen from several nodes: every answer that reports it uses the same label,
+    // apart from one-off confusions, which are rare.
+    let ids = vec![object.id as i32; 64 * 64];
+    let views = [sstg_world::detector::SemanticView { width: 64, height: 64, ids: &ids }; 4];
+    let (mut same, mut other) = (0, 0);
+    for node in 0..50 {
+        let raw = respond(Profile::Qwen3b, 7, &house, node, &views);
+        let cleaned = raw.trim().trim_start_matches("```json").trim_end_matches("```").trim().to_owned();
+        let Ok(json) = serde_json::from_str::<serde_json::Value>(&cleaned) else { continue };
+        for d in json["detections"].as_array().unwrap() {
+            if d["category"] == label.as_str() {
+                same += 1;
+            } else {
+                other += 1;
+            }
+        }
+    }
+    assert!(same >= 100, "{same} reports with the instance's label");
+    assert!(other * 5 < same, "{other} reports with another label vs {same}");
+    assert_eq!(traits(Profile::Qwen3b, &house, &object), traits(Profile::Qwen3b, &house, &object));
 }

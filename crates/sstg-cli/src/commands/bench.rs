@@ -42,12 +42,88 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 3)]
         repeat: usize,
     },
+    /// Perception against the paper: runs the main lane of PRESET (pipelines/minival.toml or full.toml, through
+    /// the stage cache, studies off) with the simulated detector and verifier PROFILE and camera FOV, then prints
+    /// the detection-level statistics the world is calibrated on (Table S4: items per request, valid-depth
+    /// fraction, fused/valid ratio) beside the paper's row, SR per category (Table S6), SR per variant and the
+    /// grounding, fusion and recovery gains with exact McNemar p. `--run DIR` measures an existing run instead.
+    Perception {
+        /// The world: full (36 scenes, 1,000 episodes) or minival (2 scenes, 30 episodes).
+        #[arg(long, default_value = "full", value_parser = ["minival", "full"])]
+        preset: String,
+        /// Detector and verifier profile: gpt54, mimo or qwen3b.
+        #[arg(long, default_value = "gpt54")]
+        profile: String,
+        /// Camera: 90 (640×360) or 120 (640×640) degrees.
+        #[arg(long, default_value_t = 120.0)]
+        fov: f64,
+        /// More settings for the pipeline (section.key=value), e.g. --set survey.depth_model=ideal.
+        #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+        settings: Vec<String>,
+        /// The run directory (default: data/runs/perception-PRESET-PROFILE-FOV).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Measure this run instead of running one.
+        #[arg(long, conflicts_with_all = ["out", "settings"])]
+        run: Option<PathBuf>,
+        /// The stage cache.
+        #[arg(long, env = "SSTG_CACHE", default_value = "data/cache")]
+        cache: PathBuf,
+    },
+}
+
+/// The pipelines `sstg bench perception` runs, embedded so the binary works from any directory.
+const MINIVAL_TOML: &str = include_str!("../../../../pipelines/minival.toml");
+const FULL_TOML: &str = include_str!("../../../../pipelines/full.toml");
+
+fn perception(
+    preset: &str,
+    profile: &str,
+    fov: f64,
+    settings: &[String],
+    out: Option<&std::path::Path>,
+    existing: Option<&std::path::Path>,
+    cache: &std::path::Path,
+) -> Result<ExitCode> {
+    use sstg_pipeline::perception::Perception;
+    let run_dir = if let Some(dir) = existing {
+        dir.to_path_buf()
+    } else {
+        sstg_world::detector::Profile::parse_or_explain(profile, "--profile").map_err(anyhow::Error::msg)?;
+        let mut p = sstg_pipeline::spec::Pipeline::parse(if preset == "full" { FULL_TOML } else { MINIVAL_TOML })?;
+        p.name = format!("perception-{preset}-{profile}-{fov}");
+        let mut all = vec![
+            format!("detect.profile={profile}"),
+            format!("verify.profile={profile}"),
+            format!("survey.fov_deg={fov}"),
+            "evaluate.studies=false".to_owned(),
+        ];
+        all.extend(settings.iter().cloned());
+        for s in &all {
+            p.set(s)?;
+        }
+        let out = out.map_or_else(|| std::path::Path::new("data/runs").join(&p.name), std::path::Path::to_path_buf);
+        let opts = sstg_pipeline::run::Options { cache: cache.to_path_buf(), out, settings: all, progress: true };
+        let summary = sstg_pipeline::run::run(&p, &opts)?;
+        eprintln!("{} ({:.1} s)", summary.run.display(), summary.seconds);
+        summary.run
+    };
+    let measured = Perception::measure(&run_dir).with_context(|| format!("reading {}", run_dir.display()))?;
+    let paper = Perception::paper_row_of_run(&run_dir);
+    if paper.is_none() {
+        println!("(the paper has no Table S4 row for this profile, camera and split; ours alone)\n");
+    }
+    print!("{}", measured.markdown(paper));
+    Ok(ExitCode::SUCCESS)
 }
 
 pub fn run(cmd: &BenchCommand) -> Result<ExitCode> {
     match cmd {
         BenchCommand::Mapping { world, capture, repeat, min_support } => mapping(world, capture, *repeat, *min_support),
         BenchCommand::Planning { run, world, repeat } => planning(run, world, *repeat),
+        BenchCommand::Perception { preset, profile, fov, settings, out, run, cache } => {
+            perception(preset, profile, *fov, settings, out.as_deref(), run.as_deref(), cache)
+        }
     }
 }
 

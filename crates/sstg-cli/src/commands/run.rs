@@ -213,6 +213,26 @@ pub fn demo(args: &DemoArgs) -> Result<ExitCode> {
             println!("\n{}", text.trim_end());
         }
     }
+    if let Ok(m) = sstg_pipeline::perception::Perception::measure(&summary.run) {
+        println!("\nEach component's effect on the main lane (paired by episode, exact McNemar):");
+        let mut unresolved = false;
+        for (name, a, b) in [
+            ("metric grounding (raw over camera node)", ("raw", 1), ("camera_node", 1)),
+            ("source-aware fusion (fused over raw)", ("fused", 1), ("raw", 1)),
+            ("residual recovery (fusion-aware Top-3 S@3 over fused S@1)", ("fusion_aware_top3_sep2", 3), ("fused", 1)),
+        ] {
+            if let Some((g, l, pv)) = m.paired(a, b) {
+                println!("  {name}: {g} gains, {l} losses, p = {pv:.3}");
+                unresolved |= pv >= 0.05;
+            }
+        }
+        if unresolved && args.preset == "minival" {
+            println!(
+                "  minival's 30 episodes are too few to resolve an effect this size (p ≥ 0.05 above); \
+                 `sstg demo --preset full` runs the 1,000-episode split and resolves them."
+            );
+        }
+    }
     println!(
         "\ndemo done in {secs:.1} s. Next: sstg tables --run {run}, sstg sql --run {run}, or open {run}/report.md",
         secs = started.elapsed().as_secs_f64(),

@@ -44,6 +44,10 @@ pub enum WorldCommand {
         /// Depth encoding: 16UC1 (millimetres) or 32FC1 (metres).
         #[arg(long, default_value = "16UC1")]
         depth: String,
+        /// Depth camera: d435 (RealSense D435-like noise, dropouts, occlusion bands, flying pixels) or ideal
+        /// (exact z-depth).
+        #[arg(long, default_value = "d435")]
+        depth_model: String,
         /// Only this scene.
         #[arg(long)]
         scene: Option<String>,
@@ -93,12 +97,15 @@ pub fn run(cmd: &WorldCommand) -> Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
-        WorldCommand::Survey { world, out, fov, scale, depth, scene } => {
+        WorldCommand::Survey { world, out, fov, scale, depth, depth_model, scene } => {
             let world = World::open(world)?;
             let depth_32fc1 = match depth.to_ascii_uppercase().as_str() {
                 "16UC1" => false,
                 "32FC1" => true,
                 other => bail!("--depth {other}: expected 16UC1 or 32FC1"),
+            };
+            let Some(depth_model) = sstg_world::depth::DepthModel::parse(depth_model) else {
+                bail!("--depth-model {depth_model}: expected d435 or ideal");
             };
             if !(*fov == 90.0 || *fov == 120.0) {
                 bail!("--fov {fov}: the paper's cameras are 90 (640×360) and 120 (640×640)");
@@ -123,6 +130,7 @@ pub fn run(cmd: &WorldCommand) -> Result<ExitCode> {
                     scale: *scale,
                     depth_32fc1,
                     scene_index: world.scene_index(id)? as u64,
+                    depth_model,
                 };
                 let dir = out.join(id);
                 let t = Instant::now();

@@ -2,7 +2,7 @@
 //! the raw answer recorded unchanged, and every item of it parsed by the parser version named in the row.
 //!
 //! Backends implement [`Detector`]:
-//! * [`sim::SimDetector`]: the embedded world's simulated detector (profiles `strong`, `mid`, `weak`), which
+//! * [`sim::SimDetector`]: the embedded world's simulated detector (profiles `gpt54`, `mimo`, `qwen3b`), which
 //!   reads the capture's simulation-only semantic images and the world's objects. It is the only code in the
 //!   mapping lane that sees either.
 //! * [`replay::ReplayDetector`]: recorded answers in JSON Lines (`{"scene_id", "node_id", "model",
@@ -30,8 +30,8 @@ use parser::{Item, PARSER_VERSION};
 
 /// Stage name.
 pub const NAME: &str = "detect";
-/// Stage version.
-pub const VERSION: u32 = 1;
+/// Stage version (2: the simulated detector's correlated errors and the gpt54/mimo/qwen3b profiles.)
+pub const VERSION: u32 = 2;
 
 /// The authors' prompt version for the 4-view grounding request.
 pub const PROMPT_VERSION: &str = "peterai-gpt-rgbd-grounding-v2-variable-resolution";
@@ -42,7 +42,7 @@ pub const PROMPT_VERSION: &str = "peterai-gpt-rgbd-grounding-v2-variable-resolut
 pub struct Params {
     /// `sim` or `replay`.
     pub backend: String,
-    /// Simulated detector profile: `strong` (like GPT-5.4), `mid` (MiMo) or `weak` (Qwen-3B).
+    /// Simulated detector profile: `gpt54` (like GPT-5.4), `mimo` (MiMo-v2.5) or `qwen3b` (Qwen2.5-VL-3B).
     pub profile: String,
     /// Seed of the simulated detector.
     pub seed: u64,
@@ -56,7 +56,7 @@ impl Default for Params {
     fn default() -> Self {
         Self {
             backend: "sim".into(),
-            profile: "strong".into(),
+            profile: "gpt54".into(),
             seed: 0,
             parser: PARSER_VERSION.into(),
             label: String::new(),

@@ -34,9 +34,7 @@ pub struct SimDetector {
 impl SimDetector {
     /// A detector over `world` and its captures (`captures/<scene>/`).
     pub fn new(profile: &str, seed: u64, world: &Path, captures: &Path) -> Result<Self> {
-        let profile = Profile::parse(profile).ok_or_else(|| {
-            Error::BadInput(format!("detect.profile {profile:?}: the profiles are strong, mid and weak"))
-        })?;
+        let profile = Profile::parse_or_explain(profile, "detect.profile").map_err(Error::BadInput)?;
         Ok(Self {
             profile,
             seed,

@@ -1,0 +1,245 @@
+//! The depth camera: what an active-stereo RGB-D sensor (RealSense D435-class) does to the ideal z-depth the
+//! ray caster returns (PERCEPTION.md §3).
+//!
+//! [`DepthModel::D435`] applies, in this order, to every pixel of a view:
+//!
+//! 1. **Dark surfaces** (material [`Material::Dark`], e.g. a black TV screen) return nothing with probability
+//!    `dark_dropout`.
+//! 2. **Grazing surfaces** return nothing with probability `grazing_dropout · (1 − |cos θ|)^4`, θ the angle
+//!    between the ray and the surface normal.
+//! 3. **Occlusion band**: left of every depth step where a foreground surface begins (the reference imager sees
+//!    background the other imager cannot), `f · b · (1/z_fg − 1/z_bg)` native pixels, scaled to the image's
+//!    focal length and rounded stochastically, are invalid.
+//! 4. **Flying pixels**: a pixel beside a depth step (> `edge_jump_m` to a 4-neighbour) takes, with probability
+//!    `flying_pixels`, a value between the two sides.
+//! 5. **Range noise**: `z + σ(z)·N(0, 1)` with `σ(z) = z² · σ_d / (f · b)` (disparity error σ_d in native pixels,
+//!    focal length f in native pixels, baseline b).
+//! 6. **Range limits**: below `min_range_m` or beyond `max_range_m` there is no depth.
+//!
+//! Quantisation to 1 mm happens where 16UC1 is written ([`crate::render::View::depth_16uc1`]). Invalid pixels
+//! are NaN here and 0 in 16UC1. The draws come from one generator per view, seeded by the scene's seed and the
+//! view's stamp, so a capture is byte-identical for the same world. [`DepthModel::Ideal`] leaves depth exact,
+//! for tests that check geometry.
+
+use serde::{Deserialize, Serialize};
+
+use crate::house::Material;
+use crate::render::View;
+use crate::rng::Rng;
+
+/// The depth camera of a survey (`survey.depth_model`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DepthModel {
+    /// A RealSense D435-like active-stereo camera ([`D435`]'s parameters).
+    #[default]
+    D435,
+    /// Exact z-depth (every surface within 20 m returns).
+    Ideal,
+}
+
+/// Parameters of an active-stereo depth camera.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StereoParams {
+    /// Stereo baseline b, metres.
+    pub baseline_m: f64,
+    /// Focal length of the depth imager f, native pixels (640 px across ~80° ≈ 383 px).
+    pub focal_px: f64,
+    /// Subpixel disparity error σ_d, native pixels.
+    pub subpixel_px: f64,
+    /// Nearest valid depth, metres.
+    pub min_range_m: f64,
+    /// Farthest valid depth, metres.
+    pub max_range_m: f64,
+    /// Probability a dark or specular pixel returns nothing.
+    pub dark_dropout: f64,
+    /// Dropout at grazing incidence (scaled by (1 − |cos θ|)^4).
+    pub grazing_dropout: f64,
+    /// A depth step larger than this between 4-neighbours is an edge, metres.
+    pub edge_jump_m: f64,
+    /// Probability an edge pixel becomes a flying pixel.
+    pub flying_pixels: f64,
+}
+
+/// The D435-like camera: b = 50 mm, f = 383 px, σ_d = 0.05 px (≈ 2.6 mm at 1 m, 1.0 cm at 2 m, 4.2 cm at 4 m),
+/// 0.28–8 m, 90 % dropout on dark screens.
+pub const D435: StereoParams = StereoParams {
+    baseline_m: 0.05,
+    focal_px: 383.0,
+    subpixel_px: 0.05,
+    min_range_m: 0.28,
+    max_range_m: 8.0,
+    dark_dropout: 0.9,
+    grazing_dropout: 0.6,
+    edge_jump_m: 0.1,
+    flying_pixels: 0.3,
+};
+
+impl StereoParams {
+    /// The range noise σ(z) at depth `z_m`, metres.
+    pub fn sigma_m(&self, z_m: f64) -> f64 {
+        z_m * z_m * self.subpixel_px / (self.focal_px * self.baseline_m)
+    }
+}
+
+impl DepthModel {
+    /// Parses `d435` or `ideal`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "d435" => Some(Self::D435),
+            "ideal" => Some(Self::Ideal),
+            _ => None,
+        }
+    }
+
+    /// Applies the camera to `view` (rendered with focal length `image_focal_px`), drawing from `rng`.
+    pub fn apply(self, view: &mut View, image_focal_px: f64, rng: &mut Rng) {
+        match self {
+            Self::Ideal => {}
+            Self::D435 => apply_stereo(&D435, view, image_focal_px, rng),
+        }
+    }
+}
+
+/// Applies `p` to `view`; see the module docs for the steps.
+pub fn apply_stereo(p: &StereoParams, view: &mut View, image_focal_px: f64, rng: &mut Rng) {
+    let (w, h) = (view.width as usize, view.height as usize);
+    let ideal = view.depth_m.clone();
+    let fb = p.focal_px * p.baseline_m;
+    let scale = image_focal_px / p.focal_px;
+    let mut out = ideal.clone();
+    for i in 0..w * h {
+        let z = f64::from(ideal[i]);
+        if !z.is_finite() {
+            continue;
+        }
+        let dark = view.material.get(i) == Some(&Material::Dark);
+        let cos = f64::from(view.cos_incidence.get(i).copied().unwrap_or(1.0)).abs();
+        if (dark && rng.chance(p.dark_dropout)) || rng.chance(p.grazing_dropout * (1.0 - cos).powi(4)) {
+            out[i] = f32::NAN;
+        }
+    }
+    // Occlusion band, row by row: background pixels left of a foreground edge.
+    for y in 0..h {
+        for x in 1..w {
+            let (zb, zf) = (f64::from(ideal[y * w + x - 1]), f64::from(ideal[y * w + x]));
+            if !(zb.is_finite() && zf.is_finite()) || zb - zf <= p.edge_jump_m {
+                continue;
+            }
+            let band = fb * (1.0 / zf - 1.0 / zb) * scale;
+            let whole = band.floor();
+            let width = whole as usize + usize::from(rng.chance(band - whole));
+            for k in 0..width.min(x) {
+                out[y * w + x - 1 - k] = f32::NAN;
+            }
+        }
+    }
+    // Flying pixels beside depth steps.
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            let z = f64::from(ideal[i]);
+            if !z.is_finite() || !out[i].is_finite() {
+                continue;
+            }
+            let neighbours = [
+                (x > 0).then(|| i - 1),
+                (x + 1 < w).then(|| i + 1),
+                (y > 0).then(|| i - w),
+                (y + 1 < h).then(|| i + w),
+            ];
+            let far = neighbours
+                .iter()
+                .flatten()
+                .map(|&j| f64::from(ideal[j]))
+                .filter(|zn| zn.is_finite() && (zn - z).abs() > p.edge_jump_m)
+                .fold(None, |acc: Option<f64>, zn| {
+                    Some(acc.map_or(zn, |a| if (zn - z).abs() > (a - z).abs() { zn } else { a }))
+                });
+            if let Some(zn) = far
+                && rng.chance(p.flying_pixels)
+            {
+                let t = rng.f64();
+                out[i] = (z + t * (zn - z)) as f32;
+            }
+        }
+    }
+    for d in &mut out {
+        let z = f64::from(*d);
+        if !z.is_finite() {
+            continue;
+        }
+        let noisy = z + p.sigma_m(z) * rng.normal();
+        *d = if (p.min_range_m..=p.max_range_m).contains(&noisy) { noisy as f32 } else { f32::NAN };
+    }
+    view.depth_m = out;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn flat(w: u32, h: u32, z: f32) -> View {
+        let n = (w * h) as usize;
+        View {
+            width: w,
+            height: h,
+            depth_m: vec![z; n],
+            rgb: vec![0; 3 * n],
+            semantic: vec![0; n],
+            material: vec![Material::Matte; n],
+            cos_incidence: vec![1.0; n],
+        }
+    }
+
+    /// On a flat wall facing the camera the noise's standard deviation at 1, 2 and 4 m is within 10 % of
+    /// σ(z) = z² σ_d / (f b), and nothing drops out inside the range.
+    #[test]
+    fn range_noise_follows_its_formula() {
+        for z in [1.0_f32, 2.0, 4.0] {
+            let mut v = flat(200, 200, z);
+            DepthModel::D435.apply(&mut v, 100.0, &mut Rng::new(3, "wall"));
+            let vals: Vec<f64> = v.depth_m.iter().map(|d| f64::from(*d)).collect();
+            assert!(vals.iter().all(|d| d.is_finite()), "a wall at {z} m has holes");
+            let mean = vals.iter().sum::<f64>() / vals.len() as f64;
+            let sd = (vals.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (vals.len() - 1) as f64).sqrt();
+            let want = D435.sigma_m(f64::from(z));
+            assert!((sd / want - 1.0).abs() < 0.1, "z {z}: sd {sd:.5} vs formula {want:.5}");
+            assert!((mean - f64::from(z)).abs() < 3.0 * want / 200.0 + 1e-6, "z {z}: biased mean {mean}");
+        }
+    }
+
+    /// Left of a box standing 1.5 m in front of a wall at 4 m, a band of pixels has no depth; on a dark screen
+    /// most pixels have none; beyond the range and too near, none at all.
+    #[test]
+    fn invalid_at_edges_on_screens_and_out_of_range() {
+        let (w, h) = (200u32, 20u32);
+        let mut v = flat(w, h, 4.0);
+        for y in 0..h as usize {
+            for x in 100..150 {
+                v.depth_m[y * w as usize + x] = 1.5;
+            }
+        }
+        // Image focal length 200 px: band ≈ 383 · 0.05 · (1/1.5 − 1/4) · (200/383) ≈ 4.2 px.
+        DepthModel::D435.apply(&mut v, 200.0, &mut Rng::new(1, "edge"));
+        for y in 0..h as usize {
+            let row = &v.depth_m[y * w as usize..(y + 1) * w as usize];
+            assert!(row[96..99].iter().all(|d| d.is_nan()), "row {y}: {:?}", &row[92..101]);
+            assert!(row[60..90].iter().all(|d| d.is_finite()));
+            assert!(row[151..190].iter().all(|d| d.is_finite()), "no band on the right side of the box");
+        }
+        let mut screen = flat(50, 50, 2.0);
+        screen.material = vec![Material::Dark; 2500];
+        DepthModel::D435.apply(&mut screen, 100.0, &mut Rng::new(1, "tv"));
+        let valid = screen.depth_m.iter().filter(|d| d.is_finite()).count();
+        assert!(valid < 2500 / 5, "{valid} of 2500 screen pixels have depth");
+        for z in [0.1_f32, 12.0] {
+            let mut v = flat(10, 10, z);
+            DepthModel::D435.apply(&mut v, 10.0, &mut Rng::new(1, "range"));
+            assert!(v.depth_m.iter().all(|d| d.is_nan()), "{z} m should be out of range");
+        }
+        let mut exact = flat(10, 10, 2.5);
+        DepthModel::Ideal.apply(&mut exact, 10.0, &mut Rng::new(1, "ideal"));
+        assert!(exact.depth_m.iter().all(|d| *d == 2.5));
+    }
+}
