@@ -30,7 +30,7 @@ enum Command {
     /// and print the headline numbers and where every output is. Cached: a second demo takes seconds.
     ///
     /// Examples:
-    ///   sstg demo                          (minival main lane: ~15 s from a cold cache, once built)
+    ///   sstg demo                          (minival main lane: ~18 s from a cold cache, once built)
     ///   sstg demo --preset full --out data/runs/paper
     #[command(verbatim_doc_comment)]
     Demo(commands::run::DemoArgs),

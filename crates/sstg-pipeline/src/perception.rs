@@ -114,10 +114,12 @@ pub const PAPER_S6: [(&str, [f64; 3]); 6] = [
 ];
 
 /// The paper's SR for the variants we report (GPT-5.4 full, Tables 4, 6 and S5), where it gives one.
-const PAPER_SR: [(&str, u32, f64); 5] = [
+const PAPER_SR: [(&str, u32, f64); 7] = [
     ("camera_node", 1, 0.835),
     ("raw", 1, 0.920),
     ("fused", 1, 0.926),
+    ("raw_top3_sep2", 3, 0.975),
+    ("raw_top3_sep3", 3, 0.975),
     ("fused_top3_sep2", 3, 0.964),
     ("fusion_aware_top3_sep2", 3, 0.975),
 ];

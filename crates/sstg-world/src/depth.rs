@@ -62,14 +62,14 @@ pub struct StereoParams {
 }
 
 /// The D435-like camera: b = 50 mm, f = 383 px, σ_d = 0.05 px (≈ 2.6 mm at 1 m, 1.0 cm at 2 m, 4.2 cm at 4 m),
-/// 0.28–8 m, 90 % dropout on dark screens.
+/// 0.28–8 m, 99 % dropout on black screens.
 pub const D435: StereoParams = StereoParams {
     baseline_m: 0.05,
     focal_px: 383.0,
     subpixel_px: 0.05,
     min_range_m: 0.28,
     max_range_m: 8.0,
-    dark_dropout: 0.9,
+    dark_dropout: 0.99,
     grazing_dropout: 0.6,
     edge_jump_m: 0.1,
     flying_pixels: 0.3,

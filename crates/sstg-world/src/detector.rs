@@ -24,7 +24,7 @@
 //! | `qwen3b` | Qwen2.5-VL-3B | 1.2 % | 0.85 | 15 % | 0.74 ± 0.10 | 3.5 | 10 % | 80 % | 3 % |
 //!
 //! Trait rates at scale 1.0 (multiplied by the profile's trait scale, capped at 0.9): missed from everywhere —
-//! tv_monitor 20 %, plant 12 %, toilet 6 %, sofa 6 %, chair 4 %, bed 3 %; consistent mislabels — armchair → sofa
+//! tv_monitor 15 %, plant 12 %, toilet 6 %, sofa 6 %, chair 4 %, bed 3 %; consistent mislabels — armchair → sofa
 //! 12 %, bed → sofa 4 %, sofa → bed 8 %, dining chair → sofa 1 %, toilet → chair 2 %; consistent hallucinations —
 //! cabinet → tv_monitor 12 %, shelf → tv_monitor 10 %, stand → tv_monitor 6 %, table → chair 6 %, counter → bed
 //! 1 %; box bias — centre shift σ 10 % of the box, size factor e^{N(0, 0.12)}, merged with the nearest neighbour
@@ -187,7 +187,7 @@ pub fn traits(profile: Profile, house: &House, object: &Object) -> Traits {
     let p = |base: f64| (base * s).min(0.9);
     let mut rng = Rng::new(0, &format!("traits/{}/{}/{}", profile.name(), house.scene_id, object.id));
     let miss = match object.category.as_str() {
-        "tv_monitor" => 0.20,
+        "tv_monitor" => 0.15,
         "plant" => 0.12,
         "toilet" | "sofa" => 0.06,
         "chair" => 0.04,

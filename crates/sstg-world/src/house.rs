@@ -243,17 +243,15 @@ pub fn parts_of(category: &str, a: &Aabb, back: Side, colour: [u8; 3], rng: &mut
             out
         }
         "tv_monitor" => {
-            // A thin dark screen above a neck and foot (the thin axis of the box is its depth).
+            // A thin screen above a neck and foot (the thin axis of the box is its depth). Half the screens are
+            // black and glossy, which an active-stereo camera cannot see; the rest return depth.
             let foot = 0.06_f64.min(0.2 * h);
             let thin_x = a.max[0] - a.min[0] < a.max[1] - a.min[1];
             let c = a.centre();
             let (nx, ny) = if thin_x { (a.half()[0], 0.04) } else { (0.04, a.half()[1]) };
+            let material = if rng.chance(0.5) { Material::Dark } else { Material::Matte };
             vec![
-                Part {
-                    aabb: Aabb::new([a.min[0], a.min[1], a.min[2] + foot], a.max),
-                    colour: [18, 18, 22],
-                    material: Material::Dark,
-                },
+                Part { aabb: Aabb::new([a.min[0], a.min[1], a.min[2] + foot], a.max), colour: [18, 18, 22], material },
                 part(
                     Aabb::new([c[0] - nx, c[1] - ny, a.min[2]], [c[0] + nx, c[1] + ny, a.min[2] + foot]),
                     [60, 60, 65],

@@ -229,13 +229,13 @@ fn furniture_is_made_of_parts_inside_its_footprint() {
     for c in ["chair", "sofa", "bed", "tv_monitor", "table"] {
         assert!(built.contains_key(c), "no {c} of parts in {built:?}");
     }
-    assert!(
-        house
-            .objects
-            .iter()
-            .filter(|o| o.category == "tv_monitor")
-            .all(|o| o.parts.iter().any(|p| p.material == sstg_world::house::Material::Dark))
-    );
+    // Some screens are black and glossy (no depth), others return depth.
+    let houses: Vec<_> =
+        (0..6).map(|s| sstg_world::house::generate("s", s, &sstg_world::house::HouseParams::default())).collect();
+    let screens: Vec<_> = houses.iter().flat_map(|h| h.objects.iter().filter(|o| o.category == "tv_monitor")).collect();
+    let black =
+        screens.iter().filter(|o| o.parts.iter().any(|p| p.material == sstg_world::house::Material::Dark)).count();
+    assert!(black > 0 && black < screens.len(), "{black} of {} screens are black", screens.len());
 }
 
 /// A model's consistent errors are traits of the instance: the same label for an instance in every view of

@@ -41,7 +41,7 @@ pub struct DemoArgs {
     /// The run directory.
     #[arg(long, default_value = "data/runs/demo")]
     pub out: PathBuf,
-    /// The main lane's world: minival (2 scenes, 30 episodes; ~15 s) or full (36 scenes, 1,000 episodes; ~4 min).
+    /// The main lane's world: minival (2 scenes, 30 episodes; ~18 s) or full (36 scenes, 1,000 episodes; ~5 min).
     #[arg(long, default_value = "minival", value_parser = ["minival", "full"])]
     pub preset: String,
     /// The stage cache.
