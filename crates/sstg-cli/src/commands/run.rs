@@ -222,7 +222,8 @@ pub fn demo(args: &DemoArgs) -> Result<ExitCode> {
             ("residual recovery (fusion-aware Top-3 S@3 over fused S@1)", ("fusion_aware_top3_sep2", 3), ("fused", 1)),
         ] {
             if let Some((g, l, pv)) = m.paired(a, b) {
-                println!("  {name}: {g} gains, {l} losses, p = {pv:.3}");
+                let p = if pv < 1e-3 { format!("{pv:.1e}") } else { format!("{pv:.3}") };
+                println!("  {name}: {g} gains, {l} losses, p = {p}");
                 unresolved |= pv >= 0.05;
             }
         }
