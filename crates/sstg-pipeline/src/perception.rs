@@ -231,22 +231,20 @@ impl Perception {
             self.requests, self.detections, self.valid, self.no_depth, self.fused
         );
         if let Some(r) = paper {
-            {
-                let theirs = [
-                    f64::from(r.detections) / f64::from(r.requests),
-                    f64::from(r.valid) / f64::from(r.detections),
-                    f64::from(r.fused) / f64::from(r.valid),
-                ];
-                let _ = writeln!(
-                    md,
-                    "| statistic | sstg | paper ({}, {}°) | ratio | within ±15 % |\n|---|---:|---:|---:|---|",
-                    r.label, r.fov_deg
-                );
-                for ((name, v, d), t) in ours.iter().zip(theirs) {
-                    let q = v / t;
-                    let ok = if (0.85..=1.15).contains(&q) { "yes" } else { "no" };
-                    let _ = writeln!(md, "| {name} | {v:.d$} | {t:.d$} | {q:.2} | {ok} |", d = *d);
-                }
+            let theirs = [
+                f64::from(r.detections) / f64::from(r.requests),
+                f64::from(r.valid) / f64::from(r.detections),
+                f64::from(r.fused) / f64::from(r.valid),
+            ];
+            let _ = writeln!(
+                md,
+                "| statistic | sstg | paper ({}, {}°) | ratio | within ±15 % |\n|---|---:|---:|---:|---|",
+                r.label, r.fov_deg
+            );
+            for ((name, v, d), t) in ours.iter().zip(theirs) {
+                let q = v / t;
+                let ok = if (0.85..=1.15).contains(&q) { "yes" } else { "no" };
+                let _ = writeln!(md, "| {name} | {v:.d$} | {t:.d$} | {q:.2} | {ok} |", d = *d);
             }
         } else {
             let _ = writeln!(md, "| statistic | sstg |\n|---|---:|");
@@ -303,5 +301,29 @@ impl Perception {
             }
         }
         md
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// On the hand-countable tables fixture (tests/sql/paper_tables.slt): 6 requests, 4 kept detections, 4
+    /// grounded, 2 retained clusters; camera node 1 0 0 0, raw 1 1 0 0, fused 1 1 1 0 on four chair episodes.
+    #[test]
+    fn statistics_and_paired_gains_on_the_fixture() {
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        sstg_tables::sample::write_tables_fixture(dir.path()).unwrap_or_else(|e| panic!("{e}"));
+        let p = Perception::measure(dir.path()).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!((p.requests, p.detections, p.valid, p.fused), (6, 4, 4, 2));
+        assert_eq!(p.success_rate("raw", 1), Some(0.5));
+        assert_eq!(p.paired(("raw", 1), ("camera_node", 1)).map(|x| (x.0, x.1)), Some((1, 0)));
+        assert_eq!(p.paired(("fused", 1), ("raw", 1)).map(|x| (x.0, x.1)), Some((1, 0)));
+        assert_eq!(p.per_category["chair"], [(1, 4), (2, 4), (3, 4)]);
+        let row = Perception::paper_row("gpt54", 120.0, true).unwrap_or_else(|| panic!("no row"));
+        let md = p.markdown(Some(row));
+        assert!(md.contains("| items per request | 0.67 | 3.25 | 0.21 | no |"), "{md}");
+        assert!(md.contains("| chair | 4 | 0.250 | 0.500 | 0.750 |"), "{md}");
+        assert!(Perception::paper_row("qwen3b", 120.0, true).is_none());
     }
 }
