@@ -23,6 +23,10 @@
 //! | `mimo` | MiMo-v2.5 | 0.9 % | 0.90 | 6 % | 0.82 ± 0.08 | 1.5 | 5 % | 5 % | 1 % |
 //! | `qwen3b` | Qwen2.5-VL-3B | 1.2 % | 0.85 | 15 % | 0.74 ± 0.10 | 3.5 | 10 % | 80 % | 3 % |
 //!
+//! A one-off confusion is a label outside the vocabulary ("couch", "tv", "armchair"; the strict parser rejects
+//! it) with probability out-of-vocabulary / confusion (2 %/2 % for `gpt54`, 4 %/5 % for `mimo`, 8 %/10 % for
+//! `qwen3b`), and otherwise another benchmark label.
+//!
 //! Trait rates at scale 1.0 (multiplied by the profile's trait scale, capped at 0.9): missed from everywhere —
 //! tv_monitor 15 %, plant 12 %, toilet 6 %, sofa 6 %, chair 4 %, bed 3 %; consistent mislabels — armchair → sofa
 //! 12 %, bed → sofa 4 %, sofa → bed 8 %, dining chair → sofa 1 %, toilet → chair 2 %; consistent hallucinations —
