@@ -124,6 +124,16 @@ const PAPER_SR: [(&str, u32, f64); 7] = [
     ("fusion_aware_top3_sep2", 3, 0.975),
 ];
 
+/// A variant at a visit budget k.
+pub type VariantAtK = (&'static str, u32);
+
+/// The paired effects reported for a run: a name, the better (variant, k) and the baseline (variant, k).
+pub const EFFECTS: [(&str, VariantAtK, VariantAtK); 3] = [
+    ("metric grounding: raw over camera node (k = 1)", ("raw", 1), ("camera_node", 1)),
+    ("source-aware fusion: fused over raw (k = 1)", ("fused", 1), ("raw", 1)),
+    ("residual recovery: fusion-aware Top-3 S@3 over fused S@1", ("fusion_aware_top3_sep2", 3), ("fused", 1)),
+];
+
 /// What a run's perception measured.
 #[derive(Debug, Clone, Default)]
 pub struct Perception {
@@ -286,15 +296,7 @@ impl Perception {
                 }
             }
             let _ = writeln!(md, "\n| effect | gains | losses | exact McNemar p |\n|---|---:|---:|---:|");
-            for (name, a, b) in [
-                ("grounding: raw over camera node (k = 1)", ("raw", 1), ("camera_node", 1)),
-                ("fusion: fused over raw (k = 1)", ("fused", 1), ("raw", 1)),
-                (
-                    "recovery: fusion-aware Top-3 (k = 3) over fused (k = 1)",
-                    ("fusion_aware_top3_sep2", 3),
-                    ("fused", 1),
-                ),
-            ] {
+            for (name, a, b) in EFFECTS {
                 if let Some((g, l, p)) = self.paired(a, b) {
                     let _ = writeln!(md, "| {name} | {g} | {l} | {p:.2e} |");
                 }

@@ -104,7 +104,7 @@ impl DepthModel {
 /// Applies `p` to `view`; see the module docs for the steps.
 pub fn apply_stereo(p: &StereoParams, view: &mut View, image_focal_px: f64, rng: &mut Rng) {
     let (w, h) = (view.width as usize, view.height as usize);
-    let ideal = view.depth_m.clone();
+    let ideal = std::mem::take(&mut view.depth_m);
     let fb = p.focal_px * p.baseline_m;
     let scale = image_focal_px / p.focal_px;
     let mut out = ideal.clone();
@@ -153,9 +153,7 @@ pub fn apply_stereo(p: &StereoParams, view: &mut View, image_focal_px: f64, rng:
                 .flatten()
                 .map(|&j| f64::from(ideal[j]))
                 .filter(|zn| zn.is_finite() && (zn - z).abs() > p.edge_jump_m)
-                .fold(None, |acc: Option<f64>, zn| {
-                    Some(acc.map_or(zn, |a| if (zn - z).abs() > (a - z).abs() { zn } else { a }))
-                });
+                .reduce(|a, zn| if (zn - z).abs() > (a - z).abs() { zn } else { a });
             if let Some(zn) = far
                 && rng.chance(p.flying_pixels)
             {

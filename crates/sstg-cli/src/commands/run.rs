@@ -216,11 +216,7 @@ pub fn demo(args: &DemoArgs) -> Result<ExitCode> {
     if let Ok(m) = sstg_pipeline::perception::Perception::measure(&summary.run) {
         println!("\nEach component's effect on the main lane (paired by episode, exact McNemar):");
         let mut unresolved = false;
-        for (name, a, b) in [
-            ("metric grounding (raw over camera node)", ("raw", 1), ("camera_node", 1)),
-            ("source-aware fusion (fused over raw)", ("fused", 1), ("raw", 1)),
-            ("residual recovery (fusion-aware Top-3 S@3 over fused S@1)", ("fusion_aware_top3_sep2", 3), ("fused", 1)),
-        ] {
+        for (name, a, b) in sstg_pipeline::perception::EFFECTS {
             if let Some((g, l, pv)) = m.paired(a, b) {
                 let p = if pv < 1e-3 { format!("{pv:.1e}") } else { format!("{pv:.3}") };
                 println!("  {name}: {g} gains, {l} losses, p = {p}");
