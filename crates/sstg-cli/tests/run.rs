@@ -147,5 +147,5 @@ fn a_pipeline_over_recorded_bags_with_replayed_answers_maps_and_renders_what_it_
     std::fs::write(tmp.path().join("answers.jsonl"), line(0)).unwrap();
     let o = sstg(&["run", &p(&toml), "--out", &p(&run), "--cache", &p(&cache), "--explain"], &[]);
     let said = text(&o);
-    assert!(said.contains("detect") && said.contains("input responses changed"), "{said}");
+    assert!(said.contains("detect") && said.contains("input replay changed"), "{said}");
 }

@@ -10,12 +10,43 @@ use sstg_tables::goals::GoalRow;
 use sstg_world::episodes::read_content;
 use sstg_world::world::World;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
+use sstg_stages::stage::{Ctx, Input, Port, Report, Stage, paths};
 
 /// Stage name.
-pub const NAME: &str = "episodes";
-/// Stage version.
-pub const VERSION: u32 = 1;
+pub const NAME: &str = <Episodes as Stage>::NAME;
+
+/// The stage.
+pub struct Episodes;
+
+/// A stage without parameters.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoParams {}
+
+impl Stage for Episodes {
+    type Params = NoParams;
+    type Error = Error;
+    const NAME: &'static str = "episodes";
+    const VERSION: u32 = 1;
+    const ABOUT: &'static str = "Evaluator lane: a world's ObjectNav content → episodes (start, category, ℓ) and goals";
+    const OUTPUTS: &'static [Port] = &[Port::table::<EpisodeRow>(), Port::table::<GoalRow>()];
+    const NAV: bool = false;
+    const EVALUATOR: bool = true;
+
+    fn inputs(_: &NoParams) -> sstg_stages::Result<Vec<Input>> {
+        Ok(vec![Input::path(paths::WORLD)])
+    }
+
+    fn run(_: &NoParams, ctx: &Ctx<'_>) -> Result<Report> {
+        let o = from_world(ctx.path(paths::WORLD)?)?;
+        let mut r = Report::default();
+        ctx.put(&mut r, &o.episodes)?;
+        ctx.put(&mut r, &o.goals)?;
+        r.summary = format!("episodes: {} episodes, {} goal viewpoint rows", o.episodes.len(), o.goals.len());
+        Ok(r)
+    }
+}
 
 /// Both tables.
 #[derive(Debug, Clone, Default)]

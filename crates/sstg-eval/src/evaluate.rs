@@ -16,11 +16,93 @@ use sstg_tables::visits::VisitRow;
 
 use crate::error::{Error, Result};
 use crate::metrics::{Goals, HABITAT, PAPER, Protocol, spl};
+use sstg_stages::stage::{Ctx, Input, Port, Report, Stage};
+use sstg_tables::goals::GoalRow;
+use sstg_tables::nodes::NodeRow;
 
 /// Stage name.
-pub const NAME: &str = "evaluate";
-/// Stage version.
-pub const VERSION: u32 = 1;
+pub const NAME: &str = <Evaluate as Stage>::NAME;
+
+/// `[evaluate]`: the evaluator, and whether to run its studies as well.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Params {
+    /// Run the evaluator-side studies (target view, independent oracle, density, corruption) too. A pipeline
+    /// runs them as their own stage (`studies`), so its evaluate stages have this off.
+    pub studies: bool,
+    /// The studies' grids.
+    pub study: crate::studies::Params,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Self { studies: true, study: crate::studies::Params::default() }
+    }
+}
+
+/// The stage.
+pub struct Evaluate;
+
+impl Stage for Evaluate {
+    type Params = Params;
+    type Error = Error;
+    const NAME: &'static str = "evaluate";
+    const VERSION: u32 = 1;
+    const ABOUT: &'static str = "Evaluator lane: visits, verdicts, goals → outcomes (SR, SPL, DTG per k; both \
+                                 protocols) and, with studies = true, the studies";
+    const OUTPUTS: &'static [Port] = &[Port::table::<OutcomeRow>(), Port::table::<VariantRow>()];
+    const NAV: bool = true;
+    const EVALUATOR: bool = true;
+
+    fn inputs(params: &Params) -> sstg_stages::Result<Vec<Input>> {
+        let mut v = vec![
+            Input::table::<EpisodeRow>(),
+            Input::table::<GoalRow>(),
+            Input::table::<VisitRow>(),
+            Input::table::<VariantRow>(),
+            Input::table::<VerdictRow>().optional(),
+        ];
+        if params.studies {
+            v.push(Input::table::<NodeRow>());
+        }
+        Ok(v)
+    }
+
+    fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
+        let space = ctx.space()?;
+        let (episodes, goal_rows, visits): (Vec<EpisodeRow>, Vec<GoalRow>, Vec<VisitRow>) =
+            (ctx.read()?, ctx.read()?, ctx.read()?);
+        let mut r = Report::default();
+        let verdicts: Vec<VerdictRow> = ctx.read_optional()?;
+        if !ctx.has(<VerdictRow as sstg_tables::Table>::NAME) {
+            r.notes.push("no verdicts table (the verify stage makes it): scoring with oracle feedback only".into());
+        }
+        let plan_variants: Vec<VariantRow> = ctx
+            .read::<VariantRow>()?
+            .into_iter()
+            .filter(|v| v.protocol == "paper" && matches!(v.study.as_str(), "single" | "topk"))
+            .collect();
+        let goals = Goals::new(&goal_rows, |s| space.mesh(s).ok());
+        let mut o = run(&episodes, &goals, &visits, &verdicts, &plan_variants, space)?;
+        if params.studies {
+            let nodes: Vec<NodeRow> = ctx.read()?;
+            let s = crate::studies::run(&episodes, &goal_rows, &goals, &nodes, space, &params.study)?;
+            o.outcomes.extend(s.outcomes);
+            o.variants.extend(s.variants);
+        }
+        ctx.put(&mut r, &o.outcomes)?;
+        ctx.put(&mut r, &o.variants)?;
+        r.figure("goal_distance_queries", goals.queries());
+        r.summary = format!(
+            "evaluate: {} outcome rows for {} variants over {} episodes ({} goal-distance queries)",
+            o.outcomes.len(),
+            o.variants.len(),
+            episodes.len(),
+            goals.queries(),
+        );
+        Ok(r)
+    }
+}
 
 /// One visit as the evaluator sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -20,10 +20,42 @@ use sstg_tables::nodes::NodeRow;
 use sstg_tables::outcomes::OutcomeRow;
 use sstg_tables::variants::VariantRow;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::evaluate::{Score, missing, row};
 use crate::metrics::{Goals, HABITAT, PAPER};
 use crate::pyrandom::PyRandom;
+use sstg_stages::stage::{Ctx, Input, Port, Report, Stage};
+
+/// The stage: the studies alone (a pipeline's `studies`; `sstg stage evaluate` runs them with the evaluation).
+pub struct Studies;
+
+impl Stage for Studies {
+    type Params = Params;
+    type Error = Error;
+    const NAME: &'static str = "studies";
+    const VERSION: u32 = 1;
+    const ABOUT: &'static str = "Evaluator lane: episodes, goals, nodes → outcomes, variants of target view, independent oracle, density, corruption";
+    const OUTPUTS: &'static [Port] = &[Port::table::<OutcomeRow>(), Port::table::<VariantRow>()];
+    const NAV: bool = true;
+    const EVALUATOR: bool = true;
+
+    fn inputs(_: &Params) -> sstg_stages::Result<Vec<Input>> {
+        Ok(vec![Input::table::<EpisodeRow>(), Input::table::<GoalRow>(), Input::table::<NodeRow>()])
+    }
+
+    fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
+        let space = ctx.space()?;
+        let (episodes, goal_rows, nodes): (Vec<EpisodeRow>, Vec<GoalRow>, Vec<NodeRow>) =
+            (ctx.read()?, ctx.read()?, ctx.read()?);
+        let goals = Goals::new(&goal_rows, |s| space.mesh(s).ok());
+        let o = run(&episodes, &goal_rows, &goals, &nodes, space, params)?;
+        let mut r = Report::default();
+        ctx.put(&mut r, &o.outcomes)?;
+        ctx.put(&mut r, &o.variants)?;
+        r.summary = format!("studies: {} outcome rows for {} variants", o.outcomes.len(), o.variants.len());
+        Ok(r)
+    }
+}
 
 /// Study parameters (the authors' grids).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

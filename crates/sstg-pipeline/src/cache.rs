@@ -67,13 +67,28 @@ pub struct KeyInputs<'a> {
     pub params: &'a Value,
     /// Input name → digest.
     pub inputs: &'a BTreeMap<String, String>,
+    /// The declared outputs, each table with its schema version: a stage that gains an output, or whose table
+    /// changes schema, gets new keys without anyone bumping a version.
+    #[serde(skip)]
+    pub outputs: &'a [sstg_stages::stage::Port],
 }
 
 impl KeyInputs<'_> {
     /// The key: 32 hex digits of SHA-256 over the canonical JSON (object keys sorted).
     pub fn key(&self) -> String {
+        let outputs: Vec<Value> = self
+            .outputs
+            .iter()
+            .map(|o| match o {
+                sstg_stages::stage::Port::Table { name, schema_version } => {
+                    serde_json::json!({ "table": name, "schema_version": schema_version })
+                }
+                sstg_stages::stage::Port::Path(name) => serde_json::json!({ "path": name }),
+            })
+            .collect();
         let canonical = canonical(&serde_json::json!({
             "stage": self.stage, "version": self.version, "params": self.params, "inputs": self.inputs,
+            "outputs": outputs,
         }));
         hex(&Sha256::digest(canonical.as_bytes()))[..32].to_owned()
     }
@@ -271,18 +286,25 @@ pub fn link_tree(from: &Path, to: &Path) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use sstg_stages::stage::Port;
 
     #[test]
     fn keys_ignore_map_order_and_change_with_any_part() {
         let p1 = serde_json::json!({"a": 1, "b": [1, 2]});
         let p2: Value = serde_json::from_str(r#"{"b": [1, 2], "a": 1}"#).unwrap();
         let inputs = BTreeMap::from([("candidates".to_owned(), "abc".to_owned())]);
-        let k = |stage, version, params| KeyInputs { stage, version, params, inputs: &inputs }.key();
+        let outputs = [Port::Table { name: "clusters", schema_version: 1 }];
+        let k = |stage, version, params| KeyInputs { stage, version, params, inputs: &inputs, outputs: &outputs }.key();
         assert_eq!(k("fuse", 1, &p1), k("fuse", 1, &p2));
         assert_ne!(k("fuse", 1, &p1), k("fuse", 2, &p1));
         assert_ne!(k("fuse", 1, &p1), k("ground", 1, &p1));
         let other = BTreeMap::from([("candidates".to_owned(), "abd".to_owned())]);
-        assert_ne!(k("fuse", 1, &p1), KeyInputs { stage: "fuse", version: 1, params: &p1, inputs: &other }.key());
+        let key = |inputs, outputs| KeyInputs { stage: "fuse", version: 1, params: &p1, inputs, outputs }.key();
+        assert_ne!(k("fuse", 1, &p1), key(&other, &outputs));
+        let newer = [Port::Table { name: "clusters", schema_version: 2 }];
+        assert_ne!(k("fuse", 1, &p1), key(&inputs, &newer), "a table's schema version is in the key");
+        let more = [outputs[0], Port::Path("geodesics")];
+        assert_ne!(k("fuse", 1, &p1), key(&inputs, &more), "so is every declared output");
     }
 
     #[test]

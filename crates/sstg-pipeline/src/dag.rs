@@ -7,13 +7,17 @@
 //! nodes. Each `[[control]]` adds its own survey (when its FoV differs), detection, grounding, fusion, plan and
 //! evaluation on the controls world. Stage ids are the names `--explain`, the summary and `run.lock` use.
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use sstg_stages::{plan, verify};
+use serde_json::Value;
+use sstg_eval::{episodes::Episodes, evaluate::Evaluate, studies::Studies};
+use sstg_stages::stage::{Stage, paths};
+use sstg_stages::{detect::Detect, fuse::Fuse, ground::Ground, ingest::Ingest, plan, topology::Topology, verify};
 
 use crate::error::{Error, Result};
 use crate::spec::{Pipeline, WorldSection};
-use crate::work::Work;
+use crate::stages::{Survey, Tables, TablesParams, World, to_json};
 
 /// Where an input comes from.
 #[derive(Debug, Clone, PartialEq)]
@@ -42,8 +46,10 @@ pub enum NavKind {
 pub struct Node {
     /// Id, unique in the DAG (`fuse`, `plan.fused`, `control.qwen3b_fov90.detect`).
     pub id: String,
-    /// What it does.
-    pub work: Work,
+    /// The stage (a name in [`crate::stages::STAGES`]).
+    pub stage: &'static str,
+    /// Its parameters (part of the cache key).
+    pub params: Value,
     /// Input name → source; a table input is named after the table.
     pub inputs: Vec<(String, Src)>,
     /// The navigable space, when the stage needs it.
@@ -61,23 +67,89 @@ pub struct Dag {
     pub world: Option<Src>,
 }
 
+/// The navigable space of a lane: its kind and the inputs that hold it.
+#[derive(Debug, Clone)]
+struct Space {
+    kind: NavKind,
+    inputs: Vec<(&'static str, Src)>,
+}
+
+/// What the stages added so far provide to the next: port name → source, and the navigable space. A stage's
+/// declared inputs are looked up here, and its outputs replace what was there (ingest's `nodes` replace
+/// topology's, as the survey's nodes are the ones the views belong to).
+#[derive(Debug, Clone)]
+struct Lane {
+    provides: BTreeMap<&'static str, Src>,
+    space: Space,
+}
+
+impl Lane {
+    fn new(space: Space) -> Self {
+        Self { provides: BTreeMap::new(), space }
+    }
+
+    fn with(mut self, port: &'static str, src: Src) -> Self {
+        self.provides.insert(port, src);
+        self
+    }
+}
+
+/// What to write in the pipeline file when a stage's input is not provided.
+fn hint(stage: &str, port: &str) -> String {
+    match port {
+        paths::WORLD => format!(
+            "{stage}.backend = \"sim\" is the embedded world's; with [capture] use \"replay\" and [replay] {stage} = \
+             FILE.jsonl"
+        ),
+        paths::REPLAY => format!("{stage}.backend = \"replay\" reads [replay] {stage} = FILE.jsonl"),
+        other => format!("no stage before it writes {other}"),
+    }
+}
+
 impl Dag {
     fn has(&self, id: &str) -> bool {
         self.nodes.iter().any(|n| n.id == id)
     }
 
-    fn add(&mut self, id: &str, work: Work, inputs: Vec<(&str, Src)>, nav: Option<NavKind>) -> String {
+    /// Adds stage `S` as `id` (once: a second add of the same id only reads its outputs), its inputs looked up
+    /// in `lane`, its outputs put there.
+    fn add<S: Stage>(&mut self, id: &str, params: &S::Params, lane: &mut Lane) -> Result<String> {
         if !self.has(id) {
-            let inputs = inputs.into_iter().map(|(k, v)| (k.to_owned(), v)).collect();
-            self.nodes.push(Node { id: id.to_owned(), work, inputs, nav });
+            let mut inputs: Vec<(String, Src)> = Vec::new();
+            for input in S::inputs(params)? {
+                let name = input.port.name();
+                match lane.provides.get(name) {
+                    Some(src) => inputs.push((name.to_owned(), src.clone())),
+                    None if input.optional => {}
+                    None => return Err(Error::Spec(format!("stage {id} reads {name}: {}", hint(S::NAME, name)))),
+                }
+            }
+            if S::NAV {
+                for (k, v) in &lane.space.inputs {
+                    if !inputs.iter().any(|(m, _)| m == k) {
+                        inputs.push(((*k).to_owned(), v.clone()));
+                    }
+                }
+            }
+            let nav = S::NAV.then_some(lane.space.kind);
+            self.nodes.push(Node { id: id.to_owned(), stage: S::NAME, params: to_json(S::NAME, params)?, inputs, nav });
         }
-        id.to_owned()
+        for o in S::OUTPUTS {
+            lane.provides.insert(o.name(), out(id, o.name()));
+        }
+        Ok(id.to_owned())
     }
 
     fn expose(&mut self, table: &'static str, node: &str) {
         match self.exposed.iter_mut().find(|(t, _)| *t == table) {
             Some((_, v)) => v.push(node.to_owned()),
             None => self.exposed.push((table, vec![node.to_owned()])),
+        }
+    }
+
+    fn expose_all<S: Stage>(&mut self, node: &str) {
+        for o in S::OUTPUTS.iter().filter(|o| o.is_table()) {
+            self.expose(o.name(), node);
         }
     }
 
@@ -92,102 +164,31 @@ fn out(id: &str, output: &'static str) -> Src {
 }
 
 /// A world: generated (a `world` stage) or a directory.
-fn world_src(dag: &mut Dag, id: &str, w: &WorldSection) -> Src {
+fn world_src(dag: &mut Dag, id: &str, w: &WorldSection) -> Result<Src> {
     if let Some(d) = &w.dir {
-        return Src::Path(d.clone());
+        return Ok(Src::Path(d.clone()));
     }
-    let id = dag.add(id, Work::World(WorldSection { dir: None, ..w.clone() }), vec![], None);
-    out(&id, "world")
+    let mut lane = Lane::new(Space { kind: NavKind::World, inputs: Vec::new() });
+    let id = dag.add::<World>(id, &WorldSection { dir: None, ..w.clone() }, &mut lane)?;
+    Ok(out(&id, paths::WORLD))
 }
 
-/// The mapping lane's node ids.
-struct Mapping {
-    topology: String,
-    ingest: String,
-    detect: String,
-    ground: String,
-    fuse: String,
-}
-
-/// Inputs every mapping stage shares: the navigable space and where it is.
-struct Space {
-    kind: NavKind,
-    inputs: Vec<(&'static str, Src)>,
-}
-
-impl Space {
-    fn with(&self, mut more: Vec<(&'static str, Src)>) -> Vec<(&'static str, Src)> {
-        for (k, v) in &self.inputs {
-            if !more.iter().any(|(m, _)| m == k) {
-                more.push((k, v.clone()));
-            }
-        }
-        more
-    }
-}
-
-/// The `ingest` stage of one survey.
-fn ingest(dag: &mut Dag, id: &str, p: &Pipeline, world: Option<&Src>, captures: &Src, space: &Space) -> String {
-    let mut inputs = vec![("captures", captures.clone())];
-    if let Some(w) = world {
-        inputs.push(("world", w.clone()));
-    }
-    dag.add(id, Work::Ingest(p.ingest.clone()), space.with(inputs), Some(space.kind))
-}
-
-/// Detection, grounding and fusion over one ingested survey.
-#[allow(clippy::too_many_arguments)]
+/// Detection, grounding and fusion over one ingested survey, into `lane`.
 fn mapping(
     dag: &mut Dag,
     prefix: &str,
     p: &Pipeline,
-    world: Option<&Src>,
-    captures: &Src,
-    space: &Space,
+    lane: &mut Lane,
     (detect, fuse): (&sstg_stages::detect::Params, &sstg_stages::fuse::Params),
-    (topology, ingest): (String, String),
-) -> Result<Mapping> {
-    let mut detect_inputs = vec![("views", out(&ingest, "views"))];
-    match detect.backend.as_str() {
-        "sim" => {
-            let w = world.ok_or_else(|| {
-                Error::Spec(
-                    "detect.backend = \"sim\" is the embedded world's detector; with [capture] use \"replay\" and \
-                     [replay] detect = FILE.jsonl"
-                        .into(),
-                )
-            })?;
-            detect_inputs.push(("world", w.clone()));
-            detect_inputs.push(("captures", captures.clone()));
-        }
-        "replay" => {
-            let f =
-                p.replay.detect.clone().ok_or_else(|| {
-                    Error::Spec("detect.backend = \"replay\" reads [replay] detect = FILE.jsonl".into())
-                })?;
-            detect_inputs.push(("responses", Src::Path(f)));
-        }
-        other => return Err(Error::Spec(format!("detect.backend {other:?}: the backends are sim and replay"))),
+) -> Result<()> {
+    if let Some(f) = &p.replay.detect {
+        lane.provides.insert(paths::REPLAY, Src::Path(f.clone()));
     }
-    let detect = dag.add(&format!("{prefix}detect"), Work::Detect(detect.clone()), detect_inputs, None);
-    let ground = dag.add(
-        &format!("{prefix}ground"),
-        Work::Ground(p.ground.clone()),
-        space.with(vec![
-            ("nodes", out(&ingest, "nodes")),
-            ("views", out(&ingest, "views")),
-            ("frames", out(&ingest, "frames")),
-            ("detections", out(&detect, "detections")),
-        ]),
-        Some(space.kind),
-    );
-    let fuse = dag.add(
-        &format!("{prefix}fuse"),
-        Work::Fuse(fuse.clone()),
-        space.with(vec![("candidates", out(&ground, "candidates"))]),
-        Some(space.kind),
-    );
-    Ok(Mapping { topology, ingest, detect, ground, fuse })
+    dag.add::<Detect>(&format!("{prefix}detect"), detect, lane)?;
+    lane.provides.remove(paths::REPLAY);
+    dag.add::<Ground>(&format!("{prefix}ground"), &p.ground, lane)?;
+    dag.add::<Fuse>(&format!("{prefix}fuse"), fuse, lane)?;
+    Ok(())
 }
 
 /// What plan's `retention` column says for these fusion parameters.
@@ -195,81 +196,60 @@ fn retention(f: &sstg_stages::fuse::Params) -> String {
     format!("min_support={} or best>={}", f.min_support, f.keep_single_confidence)
 }
 
-fn plan_inputs(m: &Mapping, episodes: &str, fused: bool) -> Vec<(&'static str, Src)> {
-    let mut v = vec![
-        ("episodes", out(episodes, "episodes")),
-        ("nodes", out(&m.ingest, "nodes")),
-        ("edges", out(&m.topology, "edges")),
-        ("detections", out(&m.detect, "detections")),
-        ("candidates", out(&m.ground, "candidates")),
-        ("views", out(&m.ingest, "views")),
-    ];
-    if fused {
-        v.push(("clusters", out(&m.fuse, "clusters")));
-    }
-    v
+/// The evaluation of a plan lane (its studies run as their own stage).
+fn evaluate_params() -> sstg_eval::evaluate::Params {
+    sstg_eval::evaluate::Params { studies: false, ..Default::default() }
 }
 
-fn evaluate_inputs(episodes: &str, plan: &str, verify: Option<&str>) -> Vec<(&'static str, Src)> {
-    let mut v = vec![
-        ("episodes", out(episodes, "episodes")),
-        ("goals", out(episodes, "goals")),
-        ("visits", out(plan, "visits")),
-        ("variants", out(plan, "variants")),
-    ];
-    if let Some(vf) = verify {
-        v.push(("verdicts", out(vf, "verdicts")));
-    }
-    v
+/// The navigable space of `p`'s main lane.
+fn main_space(p: &Pipeline, world: Option<&Src>, captures: &Src) -> Result<Space> {
+    use sstg_stages::navspace::NavSource;
+    Ok(match (world, p.capture.as_ref().and_then(|c| c.nav.as_deref())) {
+        (Some(w), _) => Space { kind: NavKind::World, inputs: vec![(paths::WORLD, w.clone())] },
+        (None, Some(spec)) => match NavSource::parse(spec)? {
+            NavSource::Map(f) => Space { kind: NavKind::Map, inputs: vec![("nav", Src::Path(f))] },
+            NavSource::Capture(c) => Space { kind: NavKind::Capture, inputs: vec![("nav", Src::Path(c))] },
+            NavSource::World(d) => Space { kind: NavKind::World, inputs: vec![(paths::WORLD, Src::Path(d))] },
+        },
+        (None, None) => Space { kind: NavKind::Capture, inputs: vec![("nav", captures.clone())] },
+    })
 }
 
 /// The DAG of `p`.
 pub fn build(p: &Pipeline) -> Result<Dag> {
     let mut dag = Dag::default();
-    let world = p.world.as_ref().map(|w| world_src(&mut dag, "world", w));
+    let world = p.world.as_ref().map(|w| world_src(&mut dag, "world", w)).transpose()?;
     let captures = if let Some(c) = &p.capture {
         Src::Path(c.path.clone())
     } else {
         let w = world.clone().ok_or_else(|| Error::Spec("the survey needs [world]".into()))?;
-        let id = dag.add("survey", Work::Survey(p.survey.clone()), vec![("world", w)], None);
-        out(&id, "captures")
+        let mut lane = Lane::new(Space { kind: NavKind::World, inputs: Vec::new() }).with(paths::WORLD, w);
+        let id = dag.add::<Survey>("survey", &p.survey, &mut lane)?;
+        out(&id, paths::CAPTURES)
     };
-    let space = match (&world, p.capture.as_ref().and_then(|c| c.nav.as_deref())) {
-        (Some(w), _) => Space { kind: NavKind::World, inputs: vec![("world", w.clone())] },
-        (None, Some(spec)) => match sstg_stages::navspace::NavSource::parse(spec)? {
-            sstg_stages::navspace::NavSource::Map(f) => {
-                Space { kind: NavKind::Map, inputs: vec![("nav", Src::Path(f))] }
-            }
-            sstg_stages::navspace::NavSource::Capture(c) => {
-                Space { kind: NavKind::Capture, inputs: vec![("nav", Src::Path(c))] }
-            }
-            sstg_stages::navspace::NavSource::World(d) => {
-                Space { kind: NavKind::World, inputs: vec![("world", Src::Path(d))] }
-            }
-        },
-        (None, None) => Space { kind: NavKind::Capture, inputs: vec![("nav", captures.clone())] },
-    };
-    let topology = dag.add("topology", Work::Topology(p.topology), space.with(vec![]), Some(space.kind));
-    let ingest_id = ingest(&mut dag, "ingest", p, world.as_ref(), &captures, &space);
-    let m = mapping(&mut dag, "", p, world.as_ref(), &captures, &space, (&p.detect, &p.fuse), (topology, ingest_id))?;
-    for t in ["scenes", "nodes", "views", "frames"] {
-        dag.expose(t, &m.ingest);
+    let mut lane = Lane::new(main_space(p, world.as_ref(), &captures)?).with(paths::CAPTURES, captures);
+    if let Some(w) = &world {
+        lane.provides.insert(paths::WORLD, w.clone());
     }
-    dag.expose("edges", &m.topology);
-    dag.expose("responses", &m.detect);
-    dag.expose("detections", &m.detect);
-    dag.expose("candidates", &m.ground);
-    dag.expose("clusters", &m.fuse);
-    dag.expose("cluster_members", &m.fuse);
+    let topology = dag.add::<Topology>("topology", &p.topology, &mut lane)?;
+    let ingest = dag.add::<Ingest>("ingest", &p.ingest, &mut lane)?;
+    mapping(&mut dag, "", p, &mut lane, (&p.detect, &p.fuse))?;
+    dag.expose_all::<Ingest>(&ingest);
+    dag.expose("edges", &topology);
+    dag.expose_all::<Detect>("detect");
+    dag.expose_all::<Ground>("ground");
+    dag.expose_all::<Fuse>("fuse");
     dag.world.clone_from(&world);
 
     // Planning and evaluation need episodes, which only the embedded world has.
-    let Some(world) = world else { return Ok(finish(dag, p)) };
-    let episodes = dag.add("episodes", Work::Episodes, vec![("world", world.clone())], None);
-    dag.expose("episodes", &episodes);
-    dag.expose("goals", &episodes);
+    if world.is_none() {
+        return finish(dag, p);
+    }
+    let episodes = dag.add::<Episodes>("episodes", &sstg_eval::episodes::NoParams {}, &mut lane)?;
+    dag.expose_all::<Episodes>(&episodes);
     let planned = crate::spec::policies(&p.plan.variants)?;
-    for (lane, fused) in [("raw", false), ("fused", true)] {
+    let mut raw_geodesics = None;
+    for (name, fused) in [("raw", false), ("fused", true)] {
         let policies: Vec<plan::Policy> = planned
             .iter()
             .filter(|x| matches!(x.representation.as_str(), "fused" | "fusion_aware") == fused)
@@ -281,63 +261,35 @@ pub fn build(p: &Pipeline) -> Result<Dag> {
         let names: Vec<String> = policies.iter().map(|x| x.name.clone()).collect();
         // The raw lane never reads clusters, so its rows must not name fusion's parameters either.
         let retention = if fused { retention(&p.fuse) } else { "not fused".into() };
-        let mut inputs = plan_inputs(&m, &episodes, fused);
+        let mut branch = lane.clone();
         // The fused lane ranks the same residual candidates the raw lane measured (fusion-aware backups).
-        if fused && dag.has("plan.raw") {
-            inputs.push(("geodesics", out("plan.raw", "geodesics")));
+        if let Some(g) = &raw_geodesics {
+            branch.provides.insert(paths::GEODESICS, Src::clone(g));
         }
-        let plan_id = dag.add(
-            &format!("plan.{lane}"),
-            Work::Plan(plan::Params { policies, retention }),
-            space.with(inputs),
-            Some(space.kind),
-        );
+        let plan_id =
+            dag.add::<plan::Plan>(&format!("plan.{name}"), &plan::Params { policies, retention }, &mut branch)?;
+        if !fused {
+            raw_geodesics = Some(out(&plan_id, paths::GEODESICS));
+        }
         dag.expose("visits", &plan_id);
         let verify_variants: Vec<String> = p.verify.variants.iter().filter(|v| names.contains(v)).cloned().collect();
-        let verify_id = if verify_variants.is_empty() {
-            None
-        } else {
-            let mut inputs = vec![("visits", out(&plan_id, "visits")), ("candidates", out(&m.ground, "candidates"))];
-            match p.verify.backend.as_str() {
-                "sim" => inputs.push(("world", world.clone())),
-                "replay" => inputs.push((
-                    "responses",
-                    Src::Path(p.replay.verify.clone().ok_or_else(|| {
-                        Error::Spec("verify.backend = \"replay\" reads [replay] verify = FILE.jsonl".into())
-                    })?),
-                )),
-                other => return Err(Error::Spec(format!("verify.backend {other:?}: the backends are sim and replay"))),
+        if !verify_variants.is_empty() {
+            if let Some(f) = &p.replay.verify {
+                branch.provides.insert(paths::REPLAY, Src::Path(f.clone()));
             }
             let params = verify::Params { variants: verify_variants, ..p.verify.clone() };
-            let id = dag.add(&format!("verify.{lane}"), Work::Verify(params), inputs, None);
-            dag.expose("verdicts", &id);
-            Some(id)
-        };
-        let eval = dag.add(
-            &format!("evaluate.{lane}"),
-            Work::Evaluate,
-            space.with(evaluate_inputs(&episodes, &plan_id, verify_id.as_deref())),
-            Some(space.kind),
-        );
-        dag.expose("outcomes", &eval);
-        dag.expose("variants", &eval);
+            let id = dag.add::<verify::Verify>(&format!("verify.{name}"), &params, &mut branch)?;
+            dag.expose_all::<verify::Verify>(&id);
+        }
+        let eval = dag.add::<Evaluate>(&format!("evaluate.{name}"), &evaluate_params(), &mut branch)?;
+        dag.expose_all::<Evaluate>(&eval);
     }
     if p.evaluate.studies {
-        let studies = dag.add(
-            "studies",
-            Work::Studies(p.evaluate.study.clone()),
-            space.with(vec![
-                ("episodes", out(&episodes, "episodes")),
-                ("goals", out(&episodes, "goals")),
-                ("nodes", out(&m.ingest, "nodes")),
-            ]),
-            Some(space.kind),
-        );
-        dag.expose("outcomes", &studies);
-        dag.expose("variants", &studies);
+        let studies = dag.add::<Studies>("studies", &p.evaluate.study, &mut lane.clone())?;
+        dag.expose_all::<Studies>(&studies);
     }
     controls(&mut dag, p)?;
-    Ok(finish(dag, p))
+    finish(dag, p)
 }
 
 /// Table 5's controls: each a lane from survey to single-shot scores on the controls world.
@@ -346,52 +298,47 @@ fn controls(dag: &mut Dag, p: &Pipeline) -> Result<()> {
         return Ok(());
     }
     let cw = p.controls_world.clone().unwrap_or_default();
-    let world = world_src(dag, "controls.world", &cw);
-    let space = Space { kind: NavKind::World, inputs: vec![("world", world.clone())] };
-    let episodes = dag.add("controls.episodes", Work::Episodes, vec![("world", world.clone())], None);
+    let world = world_src(dag, "controls.world", &cw)?;
+    let space = Space { kind: NavKind::World, inputs: vec![(paths::WORLD, world.clone())] };
+    let mut base = Lane::new(space).with(paths::WORLD, world);
+    dag.add::<Episodes>("controls.episodes", &sstg_eval::episodes::NoParams {}, &mut base)?;
     for c in &p.controls {
         let fov = c.fov_deg.unwrap_or(p.survey.fov_deg);
         let survey = crate::spec::SurveySection { fov_deg: fov, ..p.survey.clone() };
         let tag = format!("fov{fov}");
-        let survey_id =
-            dag.add(&format!("controls.survey.{tag}"), Work::Survey(survey), vec![("world", world.clone())], None);
-        let captures = out(&survey_id, "captures");
+        let mut lane = base.clone();
+        dag.add::<Survey>(&format!("controls.survey.{tag}"), &survey, &mut lane)?;
         let detect = c.detect.clone().unwrap_or_else(|| p.detect.clone());
         let fuse = c.fuse.clone().unwrap_or_else(|| p.fuse.clone());
         // The survey, topology and ingest of one camera are shared by every control that uses it.
-        let topology = dag.add("controls.topology", Work::Topology(p.topology), space.with(vec![]), Some(space.kind));
-        let ingest_id = ingest(dag, &format!("controls.ingest.{tag}"), p, Some(&world), &captures, &space);
+        dag.add::<Topology>("controls.topology", &p.topology, &mut lane)?;
+        dag.add::<Ingest>(&format!("controls.ingest.{tag}"), &p.ingest, &mut lane)?;
         let prefix = format!("control.{}.", c.name);
-        let m = mapping(dag, &prefix, p, Some(&world), &captures, &space, (&detect, &fuse), (topology, ingest_id))?;
+        mapping(dag, &prefix, p, &mut lane, (&detect, &fuse))?;
         let policies: Vec<plan::Policy> = crate::spec::policies(&["camera_node".into(), "raw".into(), "fused".into()])?
             .into_iter()
             .map(|x| plan::Policy { name: format!("{}/{}", c.name, x.name), ..x })
             .collect();
-        let plan_id = dag.add(
-            &format!("{prefix}plan"),
-            Work::Plan(plan::Params { policies, retention: retention(&fuse) }),
-            space.with(plan_inputs(&m, &episodes, true)),
-            Some(space.kind),
-        );
-        let eval = dag.add(
-            &format!("{prefix}evaluate"),
-            Work::Evaluate,
-            space.with(evaluate_inputs(&episodes, &plan_id, None)),
-            Some(space.kind),
-        );
-        dag.expose("outcomes", &eval);
-        dag.expose("variants", &eval);
+        let params = plan::Params { policies, retention: retention(&fuse) };
+        dag.add::<plan::Plan>(&format!("{prefix}plan"), &params, &mut lane)?;
+        let eval = dag.add::<Evaluate>(&format!("{prefix}evaluate"), &evaluate_params(), &mut lane)?;
+        dag.expose_all::<Evaluate>(&eval);
     }
     Ok(())
 }
 
-fn finish(mut dag: Dag, p: &Pipeline) -> Dag {
-    let mut inputs = vec![("run".to_owned(), Src::Run)];
+fn finish(mut dag: Dag, p: &Pipeline) -> Result<Dag> {
+    let mut lane = Lane::new(Space { kind: NavKind::World, inputs: Vec::new() }).with(paths::RUN, Src::Run);
+    dag.add::<Tables>("tables", &TablesParams::new(&p.outputs.tables), &mut lane)?;
+    // The tables read the run directory; the exposed outputs are inputs too, so the key changes with them.
+    let mut more = Vec::new();
     for (table, nodes) in &dag.exposed {
         for (i, n) in nodes.iter().enumerate() {
-            inputs.push((format!("{table}#{i}"), Src::Out(n.clone(), table)));
+            more.push((format!("{table}#{i}"), Src::Out(n.clone(), table)));
         }
     }
-    dag.nodes.push(Node { id: "tables".into(), work: Work::Tables(p.outputs.tables.clone()), inputs, nav: None });
-    dag
+    if let Some(t) = dag.nodes.last_mut() {
+        t.inputs.extend(more);
+    }
+    Ok(dag)
 }

@@ -8,6 +8,9 @@ pub enum Error {
     /// A pipeline file, a `--set` or a combination of sections that cannot be run.
     #[error("{0}")]
     Spec(String),
+    /// A broken invariant: a bug in sstg, not a mistake in the pipeline file.
+    #[error("internal error (a bug in sstg, please report it): {0}")]
+    Internal(String),
     /// A file or directory could not be read or written.
     #[error("{action} {path}: {source}")]
     Io {

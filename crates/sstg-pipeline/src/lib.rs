@@ -4,7 +4,7 @@
 //! or a recorded capture), every stage's parameters and the variants. [`run::run`] walks the stage DAG
 //! ([`dag`]): a stage whose key (name, version, canonical parameters, digests of its inputs) is in the cache
 //! ([`cache`]) is not run again, so changing `fuse.cluster_radius_m` re-runs only fusion and what reads it.
-//! Verification answers are also kept per candidate ([`answers`]), so a re-fusion verifies only candidates
+//! Verification answers are also kept per candidate (`sstg_stages::verify::answers`), so a re-fusion verifies only candidates
 //! that moved. The run directory links the cache's tables and records every key in `run.lock`.
 //!
 //! It owns no method: the stages are `sstg-stages` (mapping, planning) and `sstg-eval` (the evaluator lane,
@@ -29,7 +29,6 @@
 //! # Ok::<(), sstg_pipeline::Error>(())
 //! ```
 
-pub mod answers;
 pub mod cache;
 pub mod dag;
 pub mod error;
@@ -37,6 +36,6 @@ pub mod perception;
 pub mod report;
 pub mod run;
 pub mod spec;
-pub mod work;
+pub mod stages;
 
 pub use error::{Error, Result};

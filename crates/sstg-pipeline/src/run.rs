@@ -22,7 +22,8 @@ use crate::cache::{Artifact, Building, Cache, KeyInputs, Manifest, digest_path, 
 use crate::dag::{Dag, NavKind, Node, Src};
 use crate::error::{Error, Result, io};
 use crate::spec::{self, Pipeline};
-use crate::work::{self, Ctx, Work};
+use crate::stages;
+use sstg_stages::stage::{Ctx, Port};
 
 /// The record of a run, `RUN/run.lock`.
 pub const RUN_LOCK: &str = "run.lock";
@@ -212,13 +213,21 @@ impl Runner<'_> {
         Ok(out)
     }
 
-    fn key(node: &Node, inputs: &BTreeMap<String, (PathBuf, String)>) -> (Value, BTreeMap<String, String>, String) {
-        let params = node.work.params();
+    fn key(
+        node: &Node,
+        inputs: &BTreeMap<String, (PathBuf, String)>,
+    ) -> Result<(Value, BTreeMap<String, String>, String)> {
+        let stage = stages::get(node.stage)?;
         let digests: BTreeMap<String, String> = inputs.iter().map(|(k, (_, d))| (k.clone(), d.clone())).collect();
-        let key =
-            KeyInputs { stage: node.work.name(), version: node.work.version(), params: &params, inputs: &digests }
-                .key();
-        (params, digests, key)
+        let key = KeyInputs {
+            stage: stage.name(),
+            version: stage.version(),
+            params: &node.params,
+            inputs: &digests,
+            outputs: stage.outputs(),
+        }
+        .key();
+        Ok((node.params.clone(), digests, key))
     }
 
     fn nav(node: &Node, inputs: &BTreeMap<String, (PathBuf, String)>) -> Option<NavSource> {
@@ -230,21 +239,11 @@ impl Runner<'_> {
         }
     }
 
-    fn verifier_key(node: &Node, digests: &BTreeMap<String, String>) -> Option<String> {
-        let Work::Verify(p) = &node.work else { return None };
-        let looks_at = digests.get("world").or_else(|| digests.get("responses"))?;
-        let v = serde_json::json!({
-            "backend": p.backend, "profile": p.profile, "seed": p.seed, "scale": p.scale, "input": looks_at,
-            "version": sstg_stages::verify::VERSION,
-        });
-        Some(KeyInputs { stage: "verify-answers", version: 1, params: &v, inputs: &BTreeMap::new() }.key())
-    }
-
     fn step(&mut self, index: usize, node: &Node) -> Result<StageResult> {
         let started = Instant::now();
         let inputs = self.resolve(node)?;
-        let (params, digests, key) = Self::key(node, &inputs);
-        let stage = node.work.name();
+        let (params, digests, key) = Self::key(node, &inputs)?;
+        let stage = node.stage;
         let n = self.dag.nodes.len();
         let bar = bar(self.progress, &format!("[{}/{n}] {}", index + 1, node.id));
         let found = match self.cache.lookup(stage, &key)? {
@@ -275,16 +274,19 @@ impl Runner<'_> {
     ) -> Result<Manifest> {
         let started = Instant::now();
         let space = self.space(Self::nav(node, inputs));
+        let stage = stages::get(node.stage)?;
+        let progress = Bar(bar.clone());
         let ctx = Ctx {
             out: &building.dir,
             inputs: inputs.iter().map(|(k, (p, _))| (k.clone(), p.clone())).collect(),
+            digests: digests.clone(),
             nav: space.map(|i| &self.spaces[i]),
-            verifier_key: Self::verifier_key(node, &digests),
-            answers: self.cache.root().join("verify-answers"),
-            progress: bar,
+            answers: Some(self.cache.root().join("verify-answers")),
+            scene: None,
+            progress: &progress,
         };
-        let report = match work::run(&node.work, &ctx) {
-            Ok(r) => r,
+        let report = match stage.run(&node.params, &ctx) {
+            Ok(r) => r.to_json(),
             Err(e) => {
                 building.abandon();
                 return Err(Error::Stage { stage: node.id.clone(), source: Box::new(e) });
@@ -295,15 +297,15 @@ impl Runner<'_> {
             std::process::abort();
         }
         let mut outputs = BTreeMap::new();
-        for o in node.work.outputs() {
+        for o in stage.outputs().iter().map(Port::name) {
             let path = building.dir.join(o);
             let digest = digest_path(&path)?;
             let rows = report.get(&format!("rows.{o}")).and_then(Value::as_u64);
-            outputs.insert((*o).to_owned(), Artifact { digest, rows });
+            outputs.insert(o.to_owned(), Artifact { digest, rows });
         }
         let m = Manifest {
-            stage: node.work.name().to_owned(),
-            version: node.work.version(),
+            stage: stage.name().to_owned(),
+            version: stage.version(),
             key: key.to_owned(),
             params,
             inputs: digests,
@@ -341,6 +343,22 @@ impl Runner<'_> {
         }
         self.done.insert(node.id.clone(), Done { stage: m.stage.clone(), key: m.key.clone(), manifest: m });
         r
+    }
+}
+
+/// A stage's progress on a bar.
+struct Bar(indicatif::ProgressBar);
+
+impl sstg_stages::stage::Progress for Bar {
+    fn message(&self, text: &str) {
+        self.0.set_message(text.to_owned());
+    }
+    fn length(&self, steps: u64) {
+        self.0.set_length(steps);
+        self.0.set_position(0);
+    }
+    fn step(&self) {
+        self.0.inc(1);
     }
 }
 
@@ -406,7 +424,7 @@ pub fn run(pipeline: &Pipeline, opts: &Options) -> Result<Summary> {
     };
     let mut stages = Vec::new();
     for (i, node) in dag.nodes.iter().enumerate() {
-        if matches!(node.work, Work::Tables(_)) {
+        if node.stage == <stages::Tables as sstg_stages::stage::Stage>::NAME {
             assemble(&runner, &dag, &staging, &opts.out)?;
         }
         stages.push(runner.step(i, node)?);
@@ -594,15 +612,16 @@ pub fn explain(pipeline: &Pipeline, opts: &Options) -> Result<Vec<Plan>> {
             let mut why = upstream;
             why.dedup();
             if let Some(p) = prev(&node.id) {
-                why.extend(spec::diff(&p.params, &node.work.params()));
+                why.extend(spec::diff(&p.params, &node.params));
             }
             plans.push(Plan { id: node.id.clone(), runs: true, why });
             will_run.push(node.id.clone());
             continue;
         }
         let inputs = runner.resolve(node)?;
-        let (params, digests, key) = Runner::key(node, &inputs);
-        if let Some(m) = runner.cache.lookup(node.work.name(), &key)? {
+        let (params, digests, key) = Runner::key(node, &inputs)?;
+        let stage = stages::get(node.stage)?;
+        if let Some(m) = runner.cache.lookup(stage.name(), &key)? {
             plans.push(Plan { id: node.id.clone(), runs: false, why: vec![format!("cached ({})", &key[..12])] });
             runner.done.insert(node.id.clone(), Done { stage: m.stage.clone(), key, manifest: m });
             continue;
@@ -610,8 +629,8 @@ pub fn explain(pipeline: &Pipeline, opts: &Options) -> Result<Vec<Plan>> {
         let mut why = Vec::new();
         match prev(&node.id) {
             Some(p) => {
-                if p.version != node.work.version() {
-                    why.push(format!("stage version {} → {}", p.version, node.work.version()));
+                if p.version != stage.version() {
+                    why.push(format!("stage version {} → {}", p.version, stage.version()));
                 }
                 why.extend(spec::diff(&p.params, &params).into_iter().map(|d| format!("parameter {d}")));
                 for (k, d) in &digests {

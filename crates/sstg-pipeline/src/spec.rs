@@ -8,7 +8,6 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
-use sstg_eval::studies;
 use sstg_stages::{detect, fuse, ground, ingest, params, plan, topology, verify};
 
 use crate::error::{Error, Result, io};
@@ -148,20 +147,7 @@ impl Default for PlanSection {
 }
 
 /// `[evaluate]`: the evaluator, and whether to run its studies (`sstg stage evaluate` takes the same keys).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct EvaluateParams {
-    /// Run the evaluator-side studies (target view, independent oracle, density, corruption).
-    pub studies: bool,
-    /// The studies' grids.
-    pub study: studies::Params,
-}
-
-impl Default for EvaluateParams {
-    fn default() -> Self {
-        Self { studies: true, study: studies::Params::default() }
-    }
-}
+pub use sstg_eval::evaluate::Params as EvaluateParams;
 
 /// `[[control]]`: one Table 5 control, its own lane from survey to single-shot scores.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -27,6 +27,9 @@ pub enum Error {
     /// A parameter or request that cannot be served.
     #[error("{0}")]
     BadInput(String),
+    /// A broken invariant: a bug in sstg, not a mistake in the input.
+    #[error("internal error (a bug in sstg, please report it): {0}")]
+    Internal(String),
     /// An input table lacks what the stage needs.
     #[error("{table}: {problem}")]
     BadTable {

@@ -22,11 +22,47 @@ use sstg_tables::clusters::ClusterRow;
 
 use crate::error::{Error, Result};
 use crate::navspace::NavSpace;
+use crate::stage::{Ctx, Input, Port, Report, Stage};
 
 /// Stage name.
-pub const NAME: &str = "fuse";
-/// Stage version.
-pub const VERSION: u32 = 1;
+pub const NAME: &str = <Fuse as Stage>::NAME;
+
+/// The stage.
+pub struct Fuse;
+
+impl Stage for Fuse {
+    type Params = Params;
+    type Error = Error;
+    const NAME: &'static str = "fuse";
+    const VERSION: u32 = 1;
+    const ABOUT: &'static str =
+        "Candidates → clusters, cluster_members (H^F): r_o 1.2 m, r_h 1.0 m, r_g 3.0 m, support 2 or 0.92";
+    const OUTPUTS: &'static [Port] = &[Port::table::<ClusterRow>(), Port::table::<ClusterMemberRow>()];
+    const NAV: bool = true;
+
+    fn inputs(_: &Params) -> Result<Vec<Input>> {
+        Ok(vec![Input::table::<CandidateRow>()])
+    }
+
+    fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
+        let candidates: Vec<CandidateRow> = ctx.read()?;
+        let o = run(&candidates, ctx.space()?, params)?;
+        let mut r = Report::default();
+        ctx.put(&mut r, &o.clusters)?;
+        ctx.put(&mut r, &o.members)?;
+        let retained = o.clusters.iter().filter(|c| c.retained).count();
+        r.figure("retained", retained);
+        r.figure("geodesic_calls", o.geodesic_calls);
+        r.summary = format!(
+            "fuse: {} clusters ({retained} retained) from {} members; {} close pairs, {} geodesic queries",
+            o.clusters.len(),
+            o.members.len(),
+            o.close_pairs,
+            o.geodesic_calls,
+        );
+        Ok(r)
+    }
+}
 
 /// Parameters (the authors' `rgbd_fusion` defaults; minival controls use `min_support = 1`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

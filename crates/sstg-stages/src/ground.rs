@@ -22,11 +22,49 @@ use sstg_tables::views::ViewRow;
 
 use crate::error::{Error, Result};
 use crate::navspace::NavSpace;
+use crate::stage::{Ctx, Input, Port, Report, Stage};
 
 /// Stage name.
-pub const NAME: &str = "ground";
-/// Stage version.
-pub const VERSION: u32 = 1;
+pub const NAME: &str = <Ground as Stage>::NAME;
+
+/// The stage.
+pub struct Ground;
+
+impl Stage for Ground {
+    type Params = Params;
+    type Error = Error;
+    const NAME: &'static str = "ground";
+    const VERSION: u32 = 1;
+    const ABOUT: &'static str =
+        "Detections → candidates (H^R): depth, back-projection, standoff 0.8 m, snap, reachability";
+    const OUTPUTS: &'static [Port] = &[Port::table::<CandidateRow>()];
+    const NAV: bool = true;
+
+    fn inputs(_: &Params) -> Result<Vec<Input>> {
+        Ok(vec![
+            Input::table::<NodeRow>(),
+            Input::table::<ViewRow>(),
+            Input::table::<FrameRow>(),
+            Input::table::<DetectionRow>(),
+        ])
+    }
+
+    fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
+        let (nodes, views, frames, detections) = (ctx.read()?, ctx.read()?, ctx.read()?, ctx.read()?);
+        let inputs = Inputs { nodes: &nodes, views: &views, frames: &frames, detections: &detections };
+        let o = run(&inputs, ctx.space()?, params)?;
+        let mut r = Report::default();
+        ctx.put(&mut r, &o.candidates)?;
+        r.count("candidates", &o.statuses);
+        r.details.push(format!("candidates: {}", r.counts_line("candidates")));
+        r.summary = format!(
+            "ground: {} candidates ({} ok)",
+            o.candidates.len(),
+            o.statuses.get(statuses::OK).copied().unwrap_or(0)
+        );
+        Ok(r)
+    }
+}
 
 /// Candidate statuses.
 pub mod statuses {

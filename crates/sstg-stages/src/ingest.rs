@@ -25,11 +25,84 @@ use sstg_tables::views::ViewRow;
 
 use crate::error::Result;
 use crate::navspace::NavSpace;
+use crate::stage::{Ctx, Input, Port, Report as StageReport, Stage, paths};
 
 /// Stage name.
-pub const NAME: &str = "ingest";
-/// Stage version.
-pub const VERSION: u32 = 1;
+pub const NAME: &str = <Ingest as Stage>::NAME;
+
+/// How many problems of one capture the stage report names (all are counted).
+const PROBLEMS_NAMED: usize = 20;
+
+/// The stage.
+pub struct Ingest;
+
+impl Stage for Ingest {
+    type Params = Params;
+    type Error = crate::Error;
+    const NAME: &'static str = "ingest";
+    const VERSION: u32 = 1;
+    const ABOUT: &'static str = "Survey capture → scenes, nodes, views, frames";
+    const OUTPUTS: &'static [Port] =
+        &[Port::table::<SceneRow>(), Port::table::<NodeRow>(), Port::table::<ViewRow>(), Port::table::<FrameRow>()];
+    const NAV: bool = true;
+
+    fn inputs(_: &Params) -> Result<Vec<Input>> {
+        // The world, when given, only numbers the scenes as the world does.
+        Ok(vec![Input::path(paths::CAPTURES), Input::path(paths::WORLD).optional()])
+    }
+
+    fn run(params: &Params, ctx: &Ctx<'_>) -> Result<StageReport> {
+        let mut recordings = crate::capture_scenes(ctx.path(paths::CAPTURES)?)?;
+        if let (Some(name), [only]) = (&ctx.scene, recordings.as_mut_slice()) {
+            only.0.clone_from(name);
+        }
+        let world =
+            if ctx.has(paths::WORLD) { Some(sstg_world::world::World::open(ctx.path(paths::WORLD)?)?) } else { None };
+        let mut captures = Vec::new();
+        for (i, (scene, path)) in recordings.iter().enumerate() {
+            let scene_index = match &world {
+                Some(w) => w.scene_index(scene)? as u32,
+                None => i as u32,
+            };
+            captures.push(Capture { scene_id: scene, scene_index, path });
+        }
+        ctx.progress.message(&format!("reading {} recordings", captures.len()));
+        let o = run(&captures, ctx.space()?, params)?;
+        let mut r = StageReport::default();
+        ctx.put(&mut r, &o.scenes)?;
+        ctx.put(&mut r, &o.nodes)?;
+        ctx.put(&mut r, &o.views)?;
+        ctx.put(&mut r, &o.frames)?;
+        let mut dropped = BTreeMap::new();
+        for rep in &o.reports {
+            for (k, v) in &rep.dropped {
+                *dropped.entry(k.clone()).or_insert(0) += v;
+            }
+            r.problem_examples
+                .extend(rep.problems.iter().take(PROBLEMS_NAMED).map(|p| format!("{}: {p}", rep.scene_id)));
+            let dropped = rep.dropped.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", ");
+            r.details.push(format!(
+                "{}: {} messages, {} nodes, {} colour images -> {} views{}",
+                rep.scene_id,
+                rep.messages,
+                rep.nodes,
+                rep.images,
+                rep.views,
+                if dropped.is_empty() { String::new() } else { format!("; dropped: {dropped}") }
+            ));
+            for problem in rep.problems.iter().take(PROBLEMS_NAMED) {
+                r.details.push(format!("  error: {problem}"));
+            }
+            if rep.problems.len() > PROBLEMS_NAMED {
+                r.details.push(format!("  ... and {} more problems", rep.problems.len() - PROBLEMS_NAMED));
+            }
+        }
+        r.count("dropped.views", &dropped);
+        r.problems = o.problem_count();
+        r.summary = format!("ingest: {} scenes, {} nodes, {} views", o.scenes.len(), o.nodes.len(), o.views.len());
+        Ok(r)
+    }
+}
 
 /// The capture convention's default topic names.
 pub mod topics {

@@ -30,6 +30,7 @@ pub mod params;
 pub mod plan;
 pub mod request;
 pub mod route_graph;
+pub mod stage;
 pub mod topology;
 pub mod verify;
 

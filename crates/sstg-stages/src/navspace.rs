@@ -130,6 +130,24 @@ impl NavSpace {
         &self.source
     }
 
+    /// The scenes it covers, with their scene indices: a world's in its order, a capture directory's in sorted
+    /// order, or one map (named `scene`, else by its file stem).
+    ///
+    /// # Errors
+    /// When the world or the captures cannot be listed.
+    pub fn scenes(&self, scene: Option<&str>) -> Result<Vec<(String, u32)>> {
+        Ok(match &self.source {
+            NavSource::World(w) => crate::world_scenes(w)?,
+            NavSource::Capture(c) => {
+                crate::capture_scenes(c)?.into_iter().enumerate().map(|(i, (s, _))| (s, i as u32)).collect()
+            }
+            NavSource::Map(m) => {
+                let stem = || m.file_stem().map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
+                vec![(scene.map_or_else(stem, str::to_owned), 0)]
+            }
+        })
+    }
+
     /// The navmesh of `scene`.
     pub fn mesh(&self, scene: &str) -> Result<Arc<NavMesh>> {
         if let Some(m) = self.meshes.lock().ok().and_then(|m| m.get(scene).cloned()) {

@@ -27,11 +27,85 @@ use sstg_tables::visits::VisitRow;
 
 use crate::error::{Error, Result};
 use crate::navspace::NavSpace;
+use crate::stage::{Ctx, Input, Port, Report, Stage, paths};
 
 /// Stage name.
-pub const NAME: &str = "plan";
-/// Stage version.
-pub const VERSION: u32 = 1;
+pub const NAME: &str = <Plan as Stage>::NAME;
+
+/// The file of the `geodesics` output (see [`Geodesics`]).
+pub const GEODESICS_FILE: &str = "geodesics.bin";
+
+/// The stage.
+pub struct Plan;
+
+impl Stage for Plan {
+    type Params = Params;
+    type Error = Error;
+    const NAME: &'static str = "plan";
+    const VERSION: u32 = 1;
+    const ABOUT: &'static str =
+        "Episodes + maps → visits, variants: every policy of the paper (camera-node, raw, fused, Top-K, fusion-aware)";
+    const OUTPUTS: &'static [Port] =
+        &[Port::table::<VisitRow>(), Port::table::<VariantRow>(), Port::Path(paths::GEODESICS)];
+    const NAV: bool = true;
+
+    fn inputs(params: &Params) -> Result<Vec<Input>> {
+        let mut v = vec![
+            Input::table::<EpisodeRow>(),
+            Input::table::<NodeRow>(),
+            Input::table::<EdgeRow>(),
+            Input::table::<DetectionRow>(),
+            Input::table::<CandidateRow>(),
+            Input::table::<sstg_tables::views::ViewRow>(),
+            Input::path(paths::GEODESICS).optional(),
+        ];
+        // Only fused variants read the fused layer, so a change to fusion leaves a raw-only plan alone.
+        if params.policies.iter().any(|p| matches!(p.representation.as_str(), "fused" | "fusion_aware")) {
+            v.push(Input::table::<ClusterRow>());
+        }
+        Ok(v)
+    }
+
+    fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
+        let (episodes, nodes, edges, detections, candidates) =
+            (ctx.read()?, ctx.read()?, ctx.read()?, ctx.read()?, ctx.read()?);
+        let clusters = ctx.read_optional()?;
+        let views: Vec<sstg_tables::views::ViewRow> = ctx.read()?;
+        let inputs = Inputs {
+            episodes: &episodes,
+            nodes: &nodes,
+            edges: &edges,
+            detections: &detections,
+            candidates: &candidates,
+            clusters: &clusters,
+            fov_deg: fov_of(&views),
+        };
+        let known = if ctx.has(paths::GEODESICS) {
+            let path = ctx.path(paths::GEODESICS)?.join(GEODESICS_FILE);
+            let bytes = std::fs::read(&path).map_err(crate::error::io("reading", &path))?;
+            Some(Geodesics::from_bytes(&bytes)?)
+        } else {
+            None
+        };
+        let o = run_with(&inputs, ctx.space()?, params, known.as_ref())?;
+        let mut r = Report::default();
+        ctx.put(&mut r, &o.visits)?;
+        ctx.put(&mut r, &o.variants)?;
+        let dir = ctx.out.join(paths::GEODESICS);
+        std::fs::create_dir_all(&dir).map_err(crate::error::io("creating", &dir))?;
+        crate::write_atomic(&dir.join(GEODESICS_FILE), &o.geodesics.to_bytes())?;
+        r.figure("geodesic_calls", o.geodesic_calls);
+        r.figure("geodesics_known", o.geodesics.len());
+        r.summary = format!(
+            "plan: {} variants, {} visits over {} episodes, {} geodesic queries",
+            o.variants.len(),
+            o.visits.len(),
+            episodes.len(),
+            o.geodesic_calls
+        );
+        Ok(r)
+    }
+}
 
 /// One policy variant.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

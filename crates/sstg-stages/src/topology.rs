@@ -10,11 +10,45 @@ use sstg_tables::nodes::NodeRow;
 
 use crate::error::Result;
 use crate::navspace::NavSpace;
+use crate::stage::{Ctx, Input, Port, Report, Stage};
 
 /// Stage name.
-pub const NAME: &str = "topology";
-/// Stage version.
-pub const VERSION: u32 = 1;
+pub const NAME: &str = <Topology as Stage>::NAME;
+
+/// The stage.
+pub struct Topology;
+
+impl Stage for Topology {
+    type Params = Params;
+    type Error = crate::Error;
+    const NAME: &'static str = "topology";
+    const VERSION: u32 = 1;
+    const ABOUT: &'static str =
+        "Navmesh → nodes, edges (farthest-point cover, r = 0.8 m, 8 neighbours, 2.4 m / 3.84 m)";
+    const OUTPUTS: &'static [Port] = &[Port::table::<NodeRow>(), Port::table::<EdgeRow>()];
+    const NAV: bool = true;
+
+    fn inputs(_: &Params) -> Result<Vec<Input>> {
+        Ok(Vec::new())
+    }
+
+    fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
+        let space = ctx.space()?;
+        let scenes = space.scenes(ctx.scene.as_deref())?;
+        let o = run(&scenes, space, params)?;
+        let mut r = Report::default();
+        ctx.put(&mut r, &o.nodes)?;
+        ctx.put(&mut r, &o.edges)?;
+        for s in &o.report {
+            r.details.push(format!(
+                "{}: pool {}, {} nodes (cover radius {:.4} m), {} edges from {} geodesic queries, {:.2} s",
+                s.scene_id, s.pool, s.nodes, s.cover_radius_m, s.edges, s.geodesic_calls, s.seconds
+            ));
+        }
+        r.summary = format!("topology: {} nodes, {} edges in {} scenes", o.nodes.len(), o.edges.len(), scenes.len());
+        Ok(r)
+    }
+}
 
 /// Parameters: sstg-nav's, where `seed` is the base the scene index is added to.
 pub type Params = TopologyParams;

@@ -26,12 +26,64 @@ use sstg_tables::responses::ResponseRow;
 use sstg_tables::views::ViewRow;
 
 use crate::error::{Error, Result};
+use crate::stage::{Backend, Ctx, Input, Port, Report, Stage, paths};
 use parser::{Item, PARSER_VERSION};
 
 /// Stage name.
-pub const NAME: &str = "detect";
-/// Stage version (2: the simulated detector's correlated errors and the gpt54/mimo/qwen3b profiles.)
-pub const VERSION: u32 = 2;
+pub const NAME: &str = <Detect as Stage>::NAME;
+/// Stage version.
+pub const VERSION: u32 = <Detect as Stage>::VERSION;
+
+/// The stage.
+pub struct Detect;
+
+impl Stage for Detect {
+    type Params = Params;
+    type Error = Error;
+    const NAME: &'static str = "detect";
+    /// 2: the simulated detector's correlated errors and the gpt54/mimo/qwen3b profiles.
+    const VERSION: u32 = 2;
+    const ABOUT: &'static str = "Views → responses, detections (backend sim or replay; parser bbox-norm-or-1000-v2)";
+    const OUTPUTS: &'static [Port] = &[Port::table::<ResponseRow>(), Port::table::<DetectionRow>()];
+    const NAV: bool = false;
+
+    fn inputs(params: &Params) -> Result<Vec<Input>> {
+        let mut v = vec![Input::table::<ViewRow>()];
+        v.extend(params.backend.inputs(&[paths::WORLD, paths::CAPTURES]));
+        Ok(v)
+    }
+
+    fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
+        let views: Vec<ViewRow> = ctx.read()?;
+        let detector: Box<dyn Detector> = match params.backend {
+            Backend::Sim => Box::new(sim::SimDetector::new(
+                &params.profile,
+                params.seed,
+                ctx.path(paths::WORLD)?,
+                ctx.path(paths::CAPTURES)?,
+            )?),
+            Backend::Replay => Box::new(replay::ReplayDetector::open(ctx.path(paths::REPLAY)?)?),
+        };
+        ctx.progress.message(&format!("{} views", views.len()));
+        let o = run(&views, detector.as_ref(), params)?;
+        let mut r = Report::default();
+        ctx.put(&mut r, &o.responses)?;
+        ctx.put(&mut r, &o.detections)?;
+        r.count("responses", &o.response_statuses);
+        r.count("detections", &o.statuses);
+        r.notes.clone_from(&o.notes);
+        r.details.push(format!("responses: {}", r.counts_line("responses")));
+        r.details.push(format!("detections: {}", r.counts_line("detections")));
+        r.summary = format!(
+            "detect ({}): {} responses, {} detections ({} kept)",
+            params.backend_label(),
+            o.responses.len(),
+            o.detections.len(),
+            o.statuses.get(parser::statuses::OK).copied().unwrap_or(0),
+        );
+        Ok(r)
+    }
+}
 
 /// The authors' prompt version for the 4-view grounding request.
 pub const PROMPT_VERSION: &str = "peterai-gpt-rgbd-grounding-v2-variable-resolution";
@@ -41,7 +93,7 @@ pub const PROMPT_VERSION: &str = "peterai-gpt-rgbd-grounding-v2-variable-resolut
 #[serde(deny_unknown_fields, default)]
 pub struct Params {
     /// `sim` or `replay`.
-    pub backend: String,
+    pub backend: Backend,
     /// Simulated detector profile: `gpt54` (like GPT-5.4), `mimo` (MiMo-v2.5) or `qwen3b` (Qwen2.5-VL-3B).
     pub profile: String,
     /// Seed of the simulated detector.
@@ -55,7 +107,7 @@ pub struct Params {
 impl Default for Params {
     fn default() -> Self {
         Self {
-            backend: "sim".into(),
+            backend: Backend::Sim,
             profile: "gpt54".into(),
             seed: 0,
             parser: PARSER_VERSION.into(),
@@ -70,9 +122,9 @@ impl Params {
         if !self.label.is_empty() {
             return self.label.clone();
         }
-        match self.backend.as_str() {
-            "sim" => format!("sim-{}", self.profile),
-            other => other.to_owned(),
+        match self.backend {
+            Backend::Sim => format!("sim-{}", self.profile),
+            Backend::Replay => Backend::Replay.as_str().to_owned(),
         }
     }
 }

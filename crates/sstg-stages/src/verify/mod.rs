@@ -23,11 +23,81 @@ use sstg_tables::visits::VisitRow;
 
 use crate::detect::json::{Value, loads};
 use crate::error::{Error, Result, io};
+use crate::stage::{Backend, Ctx, Input, Port, Report, Stage, paths};
+
+pub mod answers;
 
 /// Stage name.
-pub const NAME: &str = "verify";
-/// Stage version (2: the simulated verifier shares the detector's traits.)
-pub const VERSION: u32 = 2;
+pub const NAME: &str = <Verify as Stage>::NAME;
+/// Stage version.
+pub const VERSION: u32 = <Verify as Stage>::VERSION;
+
+/// The stage.
+pub struct Verify;
+
+impl Stage for Verify {
+    type Params = Params;
+    type Error = Error;
+    const NAME: &'static str = "verify";
+    /// 2: the simulated verifier shares the detector's traits.
+    const VERSION: u32 = 2;
+    const ABOUT: &'static str =
+        "Visits → verdicts: arrival verification (sim or replay) under strict_dual_geometry, rgbd_only, visible_depth";
+    const OUTPUTS: &'static [Port] = &[Port::table::<VerdictRow>()];
+    const NAV: bool = false;
+
+    fn inputs(params: &Params) -> Result<Vec<Input>> {
+        let mut v = vec![Input::table::<VisitRow>(), Input::table::<CandidateRow>()];
+        v.extend(params.backend.inputs(&[paths::WORLD]));
+        Ok(v)
+    }
+
+    fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
+        let (visits, candidates): (Vec<VisitRow>, Vec<CandidateRow>) = (ctx.read()?, ctx.read()?);
+        let looks_at = match params.backend {
+            Backend::Sim => paths::WORLD,
+            Backend::Replay => paths::REPLAY,
+        };
+        let inner: Box<dyn Verifier> = match params.backend {
+            Backend::Sim => {
+                Box::new(SimVerifier::new(&params.profile, params.seed, params.scale, ctx.path(looks_at)?)?)
+            }
+            Backend::Replay => Box::new(ReplayVerifier::open(ctx.path(looks_at)?)?),
+        };
+        // Answers are kept per candidate across runs when the runner keeps a cache and knows what the backend
+        // looks at: the key is the backend, its parameters and the digest of the world or the recorded answers.
+        let cache = match (&ctx.answers, ctx.digests.get(looks_at)) {
+            (Some(root), Some(digest)) => {
+                let key = serde_json::json!({
+                    "backend": params.backend, "profile": params.profile, "seed": params.seed,
+                    "scale": params.scale, "input": digest, "version": VERSION,
+                });
+                let key = answers::sha256_hex(key.to_string().as_bytes());
+                Some(answers::CachedVerifier::new(inner.as_ref(), &root.join(&key[..32])))
+            }
+            _ => None,
+        };
+        let verifier: &dyn Verifier = cache.as_ref().map_or(inner.as_ref(), |c| c as &dyn Verifier);
+        let o = run(&visits, &candidates, verifier, params)?;
+        let mut r = Report::default();
+        ctx.put(&mut r, &o.verdicts)?;
+        let accepted = o.verdicts.iter().filter(|v| v.accept).count();
+        r.figure("accepted", accepted);
+        if let Some(c) = &cache {
+            r.figure("candidates_verified", c.misses());
+            r.figure("candidates_from_answer_cache", c.hits());
+        }
+        r.summary = format!(
+            "verify ({}): {} verdicts ({accepted} accepted) from {} candidates verified once each ({} visits reused \
+             an answer)",
+            inner.name(),
+            o.verdicts.len(),
+            o.requests,
+            o.reused,
+        );
+        Ok(r)
+    }
+}
 /// The verifier's prompt version (the authors' `strict_v1`).
 pub const PROMPT_VERSION: &str = "gpt54-arrival-verifier-reference-rgbd-v1";
 /// Confidence needed to accept.
@@ -40,7 +110,7 @@ pub const DEPTH_RANGE_M: (f64, f64) = (0.25, 2.5);
 #[serde(deny_unknown_fields, default)]
 pub struct Params {
     /// `sim` or `replay`.
-    pub backend: String,
+    pub backend: Backend,
     /// Simulated verifier profile: `gpt54`, `mimo` or `qwen3b` (the detector's model: it shares its traits).
     pub profile: String,
     /// Seed of the simulated verifier.
@@ -56,7 +126,7 @@ pub struct Params {
 impl Default for Params {
     fn default() -> Self {
         Self {
-            backend: "sim".into(),
+            backend: Backend::Sim,
             profile: "gpt54".into(),
             seed: 0,
             scale: 0.25,

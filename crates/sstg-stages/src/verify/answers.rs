@@ -13,9 +13,18 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
-use sstg_stages::verify::{self, Depth, Request, Response, Verifier};
 
-use crate::cache::{hex, write_atomic};
+use crate::verify::{self, Depth, Request, Response, Verifier};
+use crate::write_atomic;
+
+/// Lower-case hex of the SHA-256 of `bytes`.
+pub(crate) fn sha256_hex(bytes: &[u8]) -> String {
+    use std::fmt::Write as _;
+    Sha256::digest(bytes).iter().fold(String::with_capacity(64), |mut s, b| {
+        let _ = write!(s, "{b:02x}");
+        s
+    })
+}
 
 /// A stored answer.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -51,7 +60,7 @@ impl<'a> CachedVerifier<'a> {
     }
 
     fn path(&self, signature: &str) -> PathBuf {
-        let h = hex(&Sha256::digest(signature.as_bytes()));
+        let h = sha256_hex(signature.as_bytes());
         self.dir.join(&h[..2]).join(format!("{}.json", &h[2..34]))
     }
 
@@ -72,7 +81,7 @@ impl Verifier for CachedVerifier<'_> {
         self.inner.name()
     }
 
-    fn verify(&self, request: &Request) -> sstg_stages::Result<Response> {
+    fn verify(&self, request: &Request) -> crate::Result<Response> {
         if let Some(r) = self.load(request) {
             self.hits.fetch_add(1, Ordering::Relaxed);
             return Ok(r);

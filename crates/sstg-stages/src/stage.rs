@@ -1,0 +1,318 @@
+//! One definition per stage: its name, version, parameters, what it reads and writes, and how it runs.
+//!
+//! Each stage module implements [`Stage`] beside its `run` function. The pipeline (`sstg-pipeline`'s
+//! registry) and `sstg stage NAME` are both derived from that one description:
+//! - the pipeline wires a stage's declared [`Input`]s to the outputs of the stages before it and keys its
+//!   cache entry by the name, the version, the parameters, the input digests and the declared outputs with
+//!   their tables' schema versions;
+//! - `sstg stage NAME` reads the declared tables from `--in`, the declared paths from `--world`, `--capture`
+//!   and `--responses`, and prints the stage's [`Report`].
+//!
+//! Adding a stage is its module (with its `impl Stage`) and one line in the registry.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use serde_json::Value;
+use sstg_tables::Table;
+use sstg_tables::io::{read_table, write_table};
+
+use crate::error::{Error, Result};
+use crate::navspace::NavSpace;
+
+/// Inputs that are files or directories rather than tables.
+pub mod paths {
+    /// The embedded world directory (`sstg world generate`).
+    pub const WORLD: &str = "world";
+    /// Survey captures: a directory of per-scene recordings, one rosbag2 directory or one `.mcap`.
+    pub const CAPTURES: &str = "captures";
+    /// Recorded model answers (JSON Lines) for a replay backend (`[replay] detect` or `verify`).
+    pub const REPLAY: &str = "replay";
+    /// Plan's known geodesics (`geodesics.bin`), reused by a later plan over the same candidates.
+    pub const GEODESICS: &str = "geodesics";
+    /// The rendered paper tables.
+    pub const TABLES: &str = "tables";
+    /// The run directory being assembled (read by the `tables` stage).
+    pub const RUN: &str = "run";
+}
+
+/// Something a stage reads or writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Port {
+    /// A table of DESIGN.md, with the schema version its rows are written in.
+    Table {
+        /// The table name.
+        name: &'static str,
+        /// `Table::VERSION`.
+        schema_version: u32,
+    },
+    /// A file or directory (see [`paths`]).
+    Path(&'static str),
+}
+
+impl Port {
+    /// The table `T`.
+    pub const fn table<T: Table>() -> Self {
+        Self::Table { name: T::NAME, schema_version: T::VERSION }
+    }
+
+    /// Its name: the table's, or the path's.
+    pub const fn name(&self) -> &'static str {
+        match self {
+            Self::Table { name, .. } | Self::Path(name) => name,
+        }
+    }
+
+    /// Whether it is a table.
+    pub const fn is_table(&self) -> bool {
+        matches!(self, Self::Table { .. })
+    }
+}
+
+/// A declared input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Input {
+    /// What is read.
+    pub port: Port,
+    /// Whether the stage runs without it (and does less).
+    pub optional: bool,
+}
+
+impl Input {
+    /// The table `T`, required.
+    pub const fn table<T: Table>() -> Self {
+        Self { port: Port::table::<T>(), optional: false }
+    }
+
+    /// A file or directory, required.
+    pub const fn path(name: &'static str) -> Self {
+        Self { port: Port::Path(name), optional: false }
+    }
+
+    /// The same input, optional.
+    #[must_use]
+    pub const fn optional(self) -> Self {
+        Self { optional: true, ..self }
+    }
+}
+
+/// Progress of a long stage, shown by whoever runs it.
+pub trait Progress: Sync {
+    /// What is being done now.
+    fn message(&self, _text: &str) {}
+    /// How many steps there are, from 0.
+    fn length(&self, _steps: u64) {}
+    /// One more step done.
+    fn step(&self) {}
+}
+
+/// Progress that shows nothing.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Quiet;
+
+impl Progress for Quiet {}
+
+/// What a stage gets: where to write, where each input is, the navigable space.
+pub struct Ctx<'a> {
+    /// The directory the stage writes into (tables as `<table>/`, paths as `<name>`).
+    pub out: &'a Path,
+    /// Input name → path: for a table, the directory that holds it; else the file or directory itself.
+    pub inputs: BTreeMap<String, PathBuf>,
+    /// Input name → content digest, when the runner knows it (the pipeline does; `sstg stage` does not).
+    pub digests: BTreeMap<String, String>,
+    /// The navigable space, for stages that declare [`Stage::NAV`].
+    pub nav: Option<&'a NavSpace>,
+    /// Root of the answer caches kept across runs (the verifier's), when the runner keeps them.
+    pub answers: Option<PathBuf>,
+    /// The scene id to give a single map or recording (`sstg stage --scene`).
+    pub scene: Option<String>,
+    /// Progress.
+    pub progress: &'a dyn Progress,
+}
+
+impl Ctx<'_> {
+    /// The path of input `name`.
+    ///
+    /// # Errors
+    /// [`Error::Internal`] when the runner did not provide an input the stage declared.
+    pub fn path(&self, name: &str) -> Result<&Path> {
+        self.inputs
+            .get(name)
+            .map(PathBuf::as_path)
+            .ok_or_else(|| Error::Internal(format!("the stage was given no input {name:?}")))
+    }
+
+    /// Whether input `name` was given (optional inputs).
+    pub fn has(&self, name: &str) -> bool {
+        self.inputs.contains_key(name)
+    }
+
+    /// The navigable space.
+    ///
+    /// # Errors
+    /// [`Error::Internal`] when the runner did not build it for a stage that declared it.
+    pub fn space(&self) -> Result<&NavSpace> {
+        self.nav.ok_or_else(|| Error::Internal("the stage was given no navigable space".into()))
+    }
+
+    /// The rows of input table `T`.
+    ///
+    /// # Errors
+    /// When the table is missing or cannot be read.
+    pub fn read<T: Table>(&self) -> Result<Vec<T>> {
+        Ok(read_table::<T>(self.path(T::NAME)?, None)?)
+    }
+
+    /// The rows of optional input table `T`, empty when it was not given.
+    ///
+    /// # Errors
+    /// When the table was given but cannot be read.
+    pub fn read_optional<T: Table>(&self) -> Result<Vec<T>> {
+        if self.has(T::NAME) { self.read() } else { Ok(Vec::new()) }
+    }
+
+    /// Writes output table `T` and counts its rows in `report`.
+    ///
+    /// # Errors
+    /// When the table cannot be written.
+    pub fn put<T: Table>(&self, report: &mut Report, rows: &[T]) -> Result<()> {
+        write_table(self.out, rows)?;
+        report.rows.insert(T::NAME.to_owned(), rows.len());
+        Ok(())
+    }
+}
+
+/// What a stage reports: rows per output table, counts by status, figures, and lines for people.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Report {
+    /// Output table → rows written.
+    pub rows: BTreeMap<String, usize>,
+    /// A status column → value → count (`candidates` → `ok` → 2,301).
+    pub counts: BTreeMap<String, BTreeMap<String, usize>>,
+    /// Other figures (`geodesic_calls`, `retained`, …).
+    pub figures: BTreeMap<String, Value>,
+    /// Notes for people (a replay line that matched nothing, …).
+    pub notes: Vec<String>,
+    /// Problems found in the input; the stage still wrote everything readable. `sstg stage` exits 2.
+    pub problems: usize,
+    /// The first problems, named.
+    pub problem_examples: Vec<String>,
+    /// Per-scene lines for people (`sstg stage` prints them to stderr).
+    pub details: Vec<String>,
+    /// One line for people: what was written.
+    pub summary: String,
+}
+
+impl Report {
+    /// Sets figure `name`.
+    pub fn figure(&mut self, name: &str, value: impl Into<Value>) {
+        self.figures.insert(name.to_owned(), value.into());
+    }
+
+    /// Sets the counts of `name`.
+    pub fn count(&mut self, name: &str, counts: &BTreeMap<String, usize>) {
+        self.counts.insert(name.to_owned(), counts.clone());
+    }
+
+    /// `ok 12, missing 3` for the counts of `name`.
+    pub fn counts_line(&self, name: &str) -> String {
+        self.counts
+            .get(name)
+            .map(|m| m.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "))
+            .unwrap_or_default()
+    }
+
+    /// The report as flat JSON, as the pipeline's cache manifest and `report.md` keep it: `rows.<table>`,
+    /// each count map and figure under its name, `notes`, `problems`, `problem_examples`.
+    pub fn to_json(&self) -> BTreeMap<String, Value> {
+        let mut m = BTreeMap::new();
+        for (t, n) in &self.rows {
+            m.insert(format!("rows.{t}"), Value::from(*n));
+        }
+        for (k, c) in &self.counts {
+            m.insert(k.clone(), Value::Object(c.iter().map(|(s, n)| (s.clone(), Value::from(*n))).collect()));
+        }
+        for (k, v) in &self.figures {
+            m.insert(k.clone(), v.clone());
+        }
+        if !self.notes.is_empty() {
+            m.insert("notes".into(), Value::from(self.notes.clone()));
+        }
+        if self.problems > 0 || !self.problem_examples.is_empty() {
+            m.insert("problems".into(), Value::from(self.problems));
+            m.insert("problem_examples".into(), Value::from(self.problem_examples.clone()));
+        }
+        m
+    }
+}
+
+/// A stage: written once, beside its `run` function.
+pub trait Stage: 'static {
+    /// Parameters: serde, documented, the paper's values as defaults, unknown keys refused.
+    type Params: Serialize + DeserializeOwned + Default + Clone + std::fmt::Debug + PartialEq + Send + Sync;
+    /// The stage's error.
+    type Error: std::error::Error + Send + Sync + From<Error> + 'static;
+
+    /// The name (`sstg stage NAME`, the cache directory).
+    const NAME: &'static str;
+    /// Bump when the stage's output changes for the same inputs and parameters (the cache key has it).
+    const VERSION: u32;
+    /// One line for `--help`: what it reads and writes.
+    const ABOUT: &'static str;
+    /// What it writes.
+    const OUTPUTS: &'static [Port];
+    /// Whether it needs the navigable space.
+    const NAV: bool;
+    /// Whether it belongs to the evaluator lane (the only stages that may read ground truth).
+    const EVALUATOR: bool = false;
+
+    /// What it reads with these parameters (a backend's inputs, an optional table).
+    ///
+    /// # Errors
+    /// When the parameters name a backend or mode that does not exist.
+    fn inputs(params: &Self::Params) -> Result<Vec<Input>>;
+
+    /// Runs the stage into `ctx.out`.
+    ///
+    /// # Errors
+    /// When an input cannot be read or the stage cannot produce its outputs.
+    fn run(params: &Self::Params, ctx: &Ctx<'_>) -> Result<Report, Self::Error>;
+}
+
+/// A detector or verifier backend.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// The embedded world's simulated model.
+    #[default]
+    Sim,
+    /// Recorded answers (JSON Lines).
+    Replay,
+}
+
+impl Backend {
+    /// The name in parameter files.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Self::Sim => "sim",
+            Self::Replay => "replay",
+        }
+    }
+
+    /// What the backend reads besides the stage's tables: the world (and, for detection, the captures'
+    /// semantic images), or the recorded answers.
+    pub fn inputs(self, sim: &[&'static str]) -> Vec<Input> {
+        match self {
+            Self::Sim => sim.iter().map(|p| Input::path(p)).collect(),
+            Self::Replay => vec![Input::path(paths::REPLAY)],
+        }
+    }
+}
+
+impl std::fmt::Display for Backend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
