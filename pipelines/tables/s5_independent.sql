@@ -8,9 +8,8 @@ WITH rows AS (
          CASE WHEN v.fov_deg IS NULL THEN '–' ELSE CAST(v.fov_deg AS VARCHAR) || '°' END AS sensor,
          CASE v.representation WHEN 'independent_oracle' THEN 0 WHEN 'camera_node' THEN 1 WHEN 'raw' THEN 2 ELSE 3 END AS o
   FROM variants v
-  WHERE v.protocol = 'paper' AND v.k_max = 1
-    AND (v.variant = 'independent_oracle' OR (v.study = 'single' AND v.representation IN ('camera_node', 'raw', 'fused') AND v.variant NOT LIKE '%graph%'
-         AND strpos(v.variant, '/') = 0))  -- the main lane; Table 5 shows the controls
+  WHERE v.protocol = 'paper' AND v.lane = 'main'  -- the main lane; Table 5 shows the controls
+    AND (v.study = 'oracle' OR (v.study = 'single' AND v.distance = 'geodesic'))
 )
 SELECT r.backend AS "Backend", r.representation AS "Representation", r.sensor AS "Sensor",
        round(avg(CAST(o.success AS DOUBLE)), 3) AS "SR",

@@ -2,14 +2,16 @@
 -- protocol: paper (success within 1.0 m of a goal viewpoint; SPL = S·ℓ/max(ℓ, p)); k = 1
 -- needs: outcomes, variants
 WITH s AS (
-  SELECT o.category, o.variant, count(*) AS n,
+  SELECT o.category, v.representation, count(*) AS n,
          CAST(round(avg(CAST(o.success AS DOUBLE)), 3) AS VARCHAR) || '/' || CAST(round(avg(o.spl), 3) AS VARCHAR) AS txt
-  FROM outcomes o WHERE o.k = 1 AND o.variant IN ('target_view', 'camera_node', 'raw', 'fused')
-  GROUP BY o.category, o.variant
+  FROM outcomes o JOIN variants v ON o.variant = v.variant
+  WHERE o.k = 1 AND v.protocol = 'paper' AND v.lane = 'main'
+    AND (v.study = 'coverage' OR (v.study = 'single' AND v.distance = 'geodesic'))
+  GROUP BY o.category, v.representation
 )
 SELECT category || ' (' || CAST(max(n) AS VARCHAR) || ')' AS "Category (n)",
-       max(CASE WHEN variant = 'target_view' THEN txt END) AS "Target-view oracle",
-       max(CASE WHEN variant = 'camera_node' THEN txt END) AS "Camera node",
-       max(CASE WHEN variant = 'raw' THEN txt END) AS "Raw RGB-D",
-       max(CASE WHEN variant = 'fused' THEN txt END) AS "Soft fusion"
+       max(CASE WHEN representation = 'target_view' THEN txt END) AS "Target-view oracle",
+       max(CASE WHEN representation = 'camera_node' THEN txt END) AS "Camera node",
+       max(CASE WHEN representation = 'raw' THEN txt END) AS "Raw RGB-D",
+       max(CASE WHEN representation = 'fused' THEN txt END) AS "Soft fusion"
 FROM s GROUP BY category ORDER BY category

@@ -1,17 +1,29 @@
 -- title: Table S7. Paired changes: gains/losses count success discordances from the first variant to the second; p is the exact McNemar test; ΔSPL with a paired bootstrap 95% interval (10,000 resamples, seed 20260719).
 -- protocol: paper (success within 1.0 m of a goal viewpoint; SPL = S·ℓ/max(ℓ, p)); k = 1, episodes joined on key
--- needs: outcomes
-WITH pairs AS (
-  SELECT 1 AS o, 'camera → raw' AS name, 'camera_node' AS a, 'raw' AS b
+-- needs: outcomes, variants
+WITH roles AS (
+  SELECT v.variant, v.k_max AS k,
+         CASE WHEN v.study = 'single' AND NOT v.depth THEN 'camera'
+              WHEN v.study = 'single' AND NOT v.fusion THEN 'raw'
+              WHEN v.study = 'single' THEN 'fused'
+              WHEN v.recovery = 'same_layer' AND v.fusion THEN 'fused_top3'
+              WHEN v.recovery = 'residual' THEN 'aware_top3' END AS role
+  FROM variants v
+  WHERE v.protocol = 'paper' AND v.lane = 'main' AND v.distance = 'geodesic' AND v.decision_rule IS NULL
+    AND (v.study = 'single' OR (v.study = 'topk' AND v.k_max = 3 AND v.separation_m = 2.0))
+),
+pairs AS (
+  SELECT 1 AS o, 'camera → raw' AS name, 'camera' AS a, 'raw' AS b
   UNION ALL SELECT 2, 'raw → fused', 'raw', 'fused'
-  UNION ALL SELECT 3, 'camera → fused', 'camera_node', 'fused'
-  UNION ALL SELECT 4, 'fused Top-3 → fusion-aware Top-3', 'fused_top3_sep2', 'fusion_aware_top3_sep2'
+  UNION ALL SELECT 3, 'camera → fused', 'camera', 'fused'
+  UNION ALL SELECT 4, 'fused Top-3 → fusion-aware Top-3', 'fused_top3', 'aware_top3'
 ),
 joined AS (
   SELECT p.o, p.name, x.episode_key, CAST(x.success AS BIGINT) AS sa, CAST(y.success AS BIGINT) AS sb, x.spl AS spla, y.spl AS splb
   FROM pairs p
-  JOIN outcomes x ON x.variant = p.a AND x.k = CASE WHEN p.o = 4 THEN 3 ELSE 1 END
-  JOIN outcomes y ON y.variant = p.b AND y.k = x.k AND y.episode_key = x.episode_key
+  JOIN roles ra ON ra.role = p.a JOIN roles rb ON rb.role = p.b
+  JOIN outcomes x ON x.variant = ra.variant AND x.k = ra.k
+  JOIN outcomes y ON y.variant = rb.variant AND y.k = x.k AND y.episode_key = x.episode_key
 )
 SELECT name AS "Comparison",
        CAST(sum(CASE WHEN sa = 0 AND sb = 1 THEN 1 ELSE 0 END) AS VARCHAR) || '/' ||

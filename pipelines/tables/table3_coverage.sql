@@ -13,8 +13,8 @@ rows AS (
          CASE WHEN v.representation = 'fused' THEN coalesce(v.detector_backend, 'detector') || ' fused' ELSE 'Oracle' END AS semantics,
          CASE v.representation WHEN 'target_view' THEN 1 WHEN 'independent_oracle' THEN 2 ELSE 3 END AS o
   FROM variants v
-  WHERE v.protocol = 'paper' AND v.k_max = 1 AND v.representation IN ('target_view', 'independent_oracle', 'fused')
-    AND v.variant IN ('target_view', 'independent_oracle', 'fused')
+  WHERE v.protocol = 'paper' AND v.lane = 'main'
+    AND (v.study IN ('coverage', 'oracle') OR (v.study = 'single' AND v.fusion AND v.distance = 'geodesic'))
 )
 SELECT r.protocol_name AS "Map protocol", r.semantics AS "Semantics", s.nodes AS "Nodes",
        round(avg(CAST(o.success AS DOUBLE)), 3) AS "SR", round(avg(o.spl), 3) AS "SPL", round(avg(o.dtg_m), 3) AS "DTG"

@@ -1,15 +1,14 @@
 -- title: Table 5. Same-response RGB-D and fusion ablations across backend and FoV: each entry is SR/SPL for one destination.
 -- protocol: paper (success within 1.0 m of a goal viewpoint; SPL = S·ℓ/max(ℓ, p)); k = 1
 -- needs: outcomes, variants
--- The main lane's variants are `camera_node`, `raw`, `fused`; a control lane's are `<control>/raw` etc.
+-- Each lane (`main`, or a control's name) has a camera-node, a raw and a fused single-target variant.
 WITH s AS (
   SELECT coalesce(v.detector_backend, '?') AS backend, v.fov_deg,
-         CASE WHEN strpos(v.variant, '/') > 0 THEN split_part(v.variant, '/', 1) ELSE 'main' END AS lane,
+         v.lane,
          v.representation,
          avg(CAST(o.success AS DOUBLE)) AS sr, avg(o.spl) AS spl, count(*) AS n
   FROM outcomes o JOIN variants v ON o.variant = v.variant
-  WHERE v.protocol = 'paper' AND v.study = 'single' AND o.k = 1 AND v.representation IN ('camera_node', 'raw', 'fused')
-    AND v.variant NOT LIKE '%graph%'
+  WHERE v.protocol = 'paper' AND v.study = 'single' AND o.k = 1 AND v.distance = 'geodesic'
   GROUP BY 1, 2, 3, 4
 ),
 cell AS (SELECT backend, fov_deg, lane, representation, n,

@@ -3,7 +3,7 @@
 -- needs: outcomes, variants
 WITH rows AS (
   SELECT 1 AS o, 'Single fused target (no recovery)' AS policy, 1 AS k, v.variant FROM variants v
-   WHERE v.protocol = 'paper' AND v.study = 'single' AND v.representation = 'fused' AND v.variant = 'fused'
+   WHERE v.protocol = 'paper' AND v.lane = 'main' AND v.study = 'single' AND v.fusion AND v.distance = 'geodesic'
   UNION ALL SELECT 2, 'Fusion-aware primary only', 1, v.variant FROM variants v
    WHERE v.protocol = 'paper' AND v.study = 'topk' AND v.representation = 'fusion_aware' AND v.separation_m = 2.0
   UNION ALL SELECT 3, 'Fused-only Top-3 control', 3, v.variant FROM variants v

@@ -9,8 +9,10 @@ use sstg_nav::NavMesh;
 use sstg_stages::navspace::NavSpace;
 use sstg_stages::verify::split_verified;
 use sstg_tables::episodes::EpisodeRow;
+use sstg_tables::outcomes::Failure;
 use sstg_tables::outcomes::OutcomeRow;
-use sstg_tables::variants::VariantRow;
+use sstg_tables::variants::{Study, VariantRow};
+use sstg_tables::verdicts::DecisionRule;
 use sstg_tables::verdicts::VerdictRow;
 use sstg_tables::visits::VisitRow;
 
@@ -47,7 +49,8 @@ impl Stage for Evaluate {
     type Params = Params;
     type Error = Error;
     const NAME: &'static str = "evaluate";
-    const VERSION: u32 = 1;
+    /// 2: the variants' factors, lane and vocabularies.
+    const VERSION: u32 = 2;
     const ABOUT: &'static str = "Evaluator lane: visits, verdicts, goals → outcomes (SR, SPL, DTG per k; both \
                                  protocols) and, with studies = true, the studies";
     const OUTPUTS: &'static [Port] = &[Port::table::<OutcomeRow>(), Port::table::<VariantRow>()];
@@ -80,7 +83,9 @@ impl Stage for Evaluate {
         let plan_variants: Vec<VariantRow> = ctx
             .read::<VariantRow>()?
             .into_iter()
-            .filter(|v| v.protocol == "paper" && matches!(v.study.as_str(), "single" | "topk"))
+            .filter(|v| {
+                v.protocol == sstg_tables::outcomes::Protocol::Paper && matches!(v.study, Study::Single | Study::Topk)
+            })
             .collect();
         let goals = Goals::new(&goal_rows, |s| space.mesh(s).ok());
         let mut o = run(&episodes, &goals, &visits, &verdicts, &plan_variants, space)?;
@@ -136,8 +141,8 @@ pub struct Score {
     pub attempts: u32,
     /// Rank of the accepted visit (autonomous).
     pub accepted_rank: Option<u32>,
-    /// "", `wrong_semantic_candidate`, `no_semantic_candidate`, `false_accept`, `no_verifier_accept`.
-    pub failure: &'static str,
+    /// Why it failed.
+    pub failure: Failure,
     /// Verifier confusion counts over the attempts.
     pub confusion: [u32; 4],
 }
@@ -153,10 +158,10 @@ pub fn score_oracle(attempts: &[Attempt], k: u32, optimal_m: f64, protocol: &Pro
         count += 1;
         last = Some(a);
         if protocol.success(a.dtg_m) {
-            return ended_at(a, count, true, None, optimal_m, "", [0; 4]);
+            return ended_at(a, count, true, None, optimal_m, Failure::None, [0; 4]);
         }
     }
-    unfinished(last, count, "wrong_semantic_candidate", [0; 4])
+    unfinished(last, count, Failure::WrongSemanticCandidate, [0; 4])
 }
 
 /// Scores one episode at `k` autonomously (REFERENCE.md §8): the first accepted visit ends it.
@@ -179,10 +184,18 @@ pub fn score_autonomous(attempts: &[Attempt], k: u32, optimal_m: f64, protocol: 
             (false, false) => 3,
         }] += 1;
         if accept {
-            return ended_at(a, count, ok, Some(a.rank), optimal_m, if ok { "" } else { "false_accept" }, confusion);
+            return ended_at(
+                a,
+                count,
+                ok,
+                Some(a.rank),
+                optimal_m,
+                if ok { Failure::None } else { Failure::FalseAccept },
+                confusion,
+            );
         }
     }
-    unfinished(last, count, "no_verifier_accept", confusion)
+    unfinished(last, count, Failure::NoVerifierAccept, confusion)
 }
 
 /// The episode ends at attempt `a` (the evaluator's success, or the verifier's accept).
@@ -192,7 +205,7 @@ fn ended_at(
     success: bool,
     accepted_rank: Option<u32>,
     optimal_m: f64,
-    failure: &'static str,
+    failure: Failure,
     confusion: [u32; 4],
 ) -> Score {
     Score {
@@ -209,7 +222,7 @@ fn ended_at(
 }
 
 /// No visit within k ended the episode: it stands where its last driven leg left it.
-fn unfinished(last: Option<&Attempt>, attempts: u32, failure: &'static str, confusion: [u32; 4]) -> Score {
+fn unfinished(last: Option<&Attempt>, attempts: u32, failure: Failure, confusion: [u32; 4]) -> Score {
     Score {
         success: false,
         spl: 0.0,
@@ -233,7 +246,7 @@ pub fn missing(optimal_m: f64) -> Score {
         success_rank: None,
         attempts: 0,
         accepted_rank: None,
-        failure: "no_semantic_candidate",
+        failure: Failure::NoSemanticCandidate,
         confusion: [0; 4],
     }
 }
@@ -246,7 +259,7 @@ pub fn row(scene: &str, variant: &str, ep: &EpisodeRow, k: u32, protocol: &Proto
         episode_key: ep.episode_key.clone(),
         k,
         category: ep.category.clone(),
-        protocol: protocol.name.into(),
+        protocol: protocol.name,
         success: s.success,
         spl: s.spl,
         dtg_m: s.dtg_m,
@@ -255,7 +268,7 @@ pub fn row(scene: &str, variant: &str, ep: &EpisodeRow, k: u32, protocol: &Proto
         success_rank: s.success_rank,
         attempts: s.attempts,
         accepted_rank: s.accepted_rank,
-        failure: s.failure.into(),
+        failure: s.failure,
         true_accepts: s.confusion[0],
         false_accepts: s.confusion[1],
         false_rejects: s.confusion[2],
@@ -267,7 +280,7 @@ pub fn row(scene: &str, variant: &str, ep: &EpisodeRow, k: u32, protocol: &Proto
 pub fn habitat_copy(v: &VariantRow) -> VariantRow {
     VariantRow {
         variant: format!("{}{}", v.variant, HABITAT.suffix),
-        protocol: HABITAT.name.into(),
+        protocol: HABITAT.name,
         description: format!("{} (habitat-lab protocol: success below 0.1 m of a viewpoint)", v.description),
         ..v.clone()
     }
@@ -381,8 +394,8 @@ pub fn run(
             let rule = split_verified(name).map_or("", |(_, r)| r);
             let v = VariantRow {
                 variant: (*name).to_owned(),
-                study: "verification".into(),
-                decision_rule: Some(rule.to_owned()),
+                study: Study::Verification,
+                decision_rule: Some(rule.parse::<DecisionRule>().map_err(Error::BadInput)?),
                 description: format!(
                     "{}, autonomous: the first visit the verifier accepts ({rule}) ends the episode",
                     p.description
@@ -411,7 +424,10 @@ mod tests {
     fn oracle_feedback_recedes_until_success() {
         let a = [at(1, 5.0, 3.0, None), at(2, 8.0, 0.5, None), at(3, 12.0, 0.2, None)];
         let s1 = score_oracle(&a, 1, 4.0, &PAPER);
-        assert_eq!((s1.success, s1.spl, s1.dtg_m, s1.failure), (false, 0.0, Some(3.0), "wrong_semantic_candidate"));
+        assert_eq!(
+            (s1.success, s1.spl, s1.dtg_m, s1.failure.as_str()),
+            (false, 0.0, Some(3.0), "wrong_semantic_candidate")
+        );
         let s2 = score_oracle(&a, 2, 4.0, &PAPER);
         assert_eq!((s2.success, s2.spl, s2.success_rank, s2.attempts), (true, 0.5, Some(2), 2));
         assert_eq!(score_oracle(&a, 3, 4.0, &PAPER), s2);
@@ -432,12 +448,12 @@ mod tests {
         let a = [at(1, 5.0, 0.5, Some(false)), at(2, 8.0, 3.0, Some(true)), at(3, 9.0, 0.1, Some(true))];
         let s = score_autonomous(&a, 3, 4.0, &PAPER);
         assert_eq!(
-            (s.success, s.accepted_rank, s.failure, s.confusion),
+            (s.success, s.accepted_rank, s.failure.as_str(), s.confusion),
             (false, Some(2), "false_accept", [0, 1, 1, 0])
         );
         assert_eq!(s.dtg_m, Some(3.0));
         let s1 = score_autonomous(&a, 1, 4.0, &PAPER);
-        assert_eq!((s1.failure, s1.planned_m, s1.confusion), ("no_verifier_accept", 5.0, [0, 0, 1, 0]));
+        assert_eq!((s1.failure.as_str(), s1.planned_m, s1.confusion), ("no_verifier_accept", 5.0, [0, 0, 1, 0]));
         let good = [at(1, 5.0, 3.0, Some(false)), at(2, 8.0, 0.5, Some(true))];
         let s = score_autonomous(&good, 2, 4.0, &PAPER);
         assert_eq!((s.success, s.spl, s.confusion), (true, 0.5, [1, 0, 0, 1]));

@@ -13,7 +13,7 @@ use sstg_tables::goals::GoalRow;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Protocol {
     /// Its name in `variants.protocol`.
-    pub name: &'static str,
+    pub name: sstg_tables::outcomes::Protocol,
     /// Variant suffix ("" for the paper's).
     pub suffix: &'static str,
     /// Success radius, metres.
@@ -23,9 +23,11 @@ pub struct Protocol {
 }
 
 /// The paper's protocol (the authors' code): DTG ≤ 1.0 m to the goal viewpoints.
-pub const PAPER: Protocol = Protocol { name: "paper", suffix: "", radius_m: 1.0, inclusive: true };
+pub const PAPER: Protocol =
+    Protocol { name: sstg_tables::outcomes::Protocol::Paper, suffix: "", radius_m: 1.0, inclusive: true };
 /// habitat-lab's ObjectNav: distance to the viewpoints below 0.1 m.
-pub const HABITAT: Protocol = Protocol { name: "habitat-lab", suffix: "@habitat", radius_m: 0.1, inclusive: false };
+pub const HABITAT: Protocol =
+    Protocol { name: sstg_tables::outcomes::Protocol::Habitat, suffix: "@habitat", radius_m: 0.1, inclusive: false };
 
 impl Protocol {
     /// Whether a DTG counts as success.

@@ -17,8 +17,9 @@ use sstg_stages::navspace::NavSpace;
 use sstg_tables::episodes::EpisodeRow;
 use sstg_tables::goals::GoalRow;
 use sstg_tables::nodes::NodeRow;
+use sstg_tables::outcomes::Failure;
 use sstg_tables::outcomes::OutcomeRow;
-use sstg_tables::variants::VariantRow;
+use sstg_tables::variants::{Policy, Recovery, Representation, Study, VariantRow};
 
 use crate::error::{Error, Result};
 use crate::evaluate::{Score, missing, row};
@@ -33,7 +34,8 @@ impl Stage for Studies {
     type Params = Params;
     type Error = Error;
     const NAME: &'static str = "studies";
-    const VERSION: u32 = 1;
+    /// 2: the variants' factors, lane and vocabularies.
+    const VERSION: u32 = 2;
     const ABOUT: &'static str = "Evaluator lane: episodes, goals, nodes → outcomes, variants of target view, independent oracle, density, corruption";
     const OUTPUTS: &'static [Port] = &[Port::table::<OutcomeRow>(), Port::table::<VariantRow>()];
     const NAV: bool = true;
@@ -211,21 +213,26 @@ pub fn score_nearest(
         success_rank: success.then_some(1),
         attempts: 1,
         accepted_rank: None,
-        failure: if success { "" } else { "wrong_semantic_candidate" },
+        failure: if success { Failure::None } else { Failure::WrongSemanticCandidate },
         confusion: [0; 4],
     }
 }
 
-fn study_variant(name: &str, study: &str, representation: &str, description: String) -> VariantRow {
+fn study_variant(name: &str, study: Study, representation: Representation, description: String) -> VariantRow {
     VariantRow {
         variant: name.to_owned(),
-        study: study.into(),
-        protocol: PAPER.name.into(),
+        study,
+        protocol: PAPER.name,
+        lane: "main".into(),
         detector_backend: None,
         detector_profile: None,
         fov_deg: None,
-        representation: representation.into(),
-        policy: "nearest".into(),
+        representation,
+        policy: Policy::Nearest,
+        depth: false,
+        fusion: false,
+        recovery: Recovery::None,
+        distance: None,
         k_max: 1,
         separation_m: None,
         retention: None,
@@ -339,14 +346,14 @@ pub fn run(
     let mut variants = vec![
         study_variant(
             "target_view",
-            "coverage",
-            "target_view",
+            Study::Coverage,
+            Representation::TargetView,
             "one node per goal instance at its highest-IoU viewpoint; nearest reachable".into(),
         ),
         study_variant(
             "independent_oracle",
-            "oracle",
-            "independent_oracle",
+            Study::Oracle,
+            Representation::IndependentOracle,
             format!(
                 "topology nodes labelled by the evaluator (goal within {} m); nearest reachable",
                 params.label_radius_m
@@ -358,8 +365,8 @@ pub fn run(
             density_fraction: Some(f),
             ..study_variant(
                 &format!("density_{}", fmt(f)),
-                "density",
-                "independent_oracle",
+                Study::Density,
+                Representation::IndependentOracle,
                 format!("the first {} of the topology nodes in farthest-point order, evaluator-labelled", fmt(f)),
             )
         });
@@ -370,7 +377,7 @@ pub fn run(
             semantic_dropout: Some(g.1),
             false_positive: Some(g.2),
             corruption_seed: Some(i64::from(g.3)),
-            ..study_variant(&stress_name(g), "corruption", "target_view", format!("target-view nodes kept with p = {}, labels dropped with p = {}, a false label added with p = {}, seed {}", g.0, g.1, g.2, g.3))
+            ..study_variant(&stress_name(g), Study::Corruption, Representation::TargetView, format!("target-view nodes kept with p = {}, labels dropped with p = {}, a false label added with p = {}, seed {}", g.0, g.1, g.2, g.3))
         });
     }
     for v in variants {

@@ -36,7 +36,7 @@ fn candidate(id: u32, confidence: f64, stop_x: f64) -> CandidateRow {
         confidence,
         center_u: 0.5,
         center_v: 0.5,
-        status: "ok".into(),
+        status: "ok".parse().unwrap(),
         depth_m: Some(2.0),
         object_x_m: Some(stop_x + 0.8),
         object_y_m: Some(2.0),
@@ -108,7 +108,7 @@ fn a_corridor_worked_out_on_paper() {
         node_id: 0,
         backend: "hand".into(),
         det_index: 0,
-        status: "ok".into(),
+        status: "ok".parse().unwrap(),
         view_index: Some(0),
         category: Some("chair".into()),
         confidence: Some(0.9),
@@ -139,10 +139,10 @@ fn a_corridor_worked_out_on_paper() {
     }];
     let p = |name: &str, rep: &str, k: u32| Policy {
         name: name.into(),
-        representation: rep.into(),
+        representation: rep.parse().unwrap(),
         k_max: k,
         separation_m: 0.0,
-        distance: "geodesic".into(),
+        distance: sstg_tables::variants::Distance::Geodesic,
         verify: false,
     };
     let params = plan::Params {

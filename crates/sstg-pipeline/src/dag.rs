@@ -250,11 +250,8 @@ pub fn build(p: &Pipeline) -> Result<Dag> {
     let planned = crate::spec::policies(&p.plan.variants)?;
     let mut raw_geodesics = None;
     for (name, fused) in [("raw", false), ("fused", true)] {
-        let policies: Vec<plan::Policy> = planned
-            .iter()
-            .filter(|x| matches!(x.representation.as_str(), "fused" | "fusion_aware") == fused)
-            .cloned()
-            .collect();
+        let policies: Vec<plan::Policy> =
+            planned.iter().filter(|x| x.representation.fusion() == fused).cloned().collect();
         if policies.is_empty() {
             continue;
         }
@@ -266,8 +263,11 @@ pub fn build(p: &Pipeline) -> Result<Dag> {
         if let Some(g) = &raw_geodesics {
             branch.provides.insert(paths::GEODESICS, Src::clone(g));
         }
-        let plan_id =
-            dag.add::<plan::Plan>(&format!("plan.{name}"), &plan::Params { policies, retention }, &mut branch)?;
+        let plan_id = dag.add::<plan::Plan>(
+            &format!("plan.{name}"),
+            &plan::Params { policies, retention, lane: "main".into() },
+            &mut branch,
+        )?;
         if !fused {
             raw_geodesics = Some(out(&plan_id, paths::GEODESICS));
         }
@@ -319,7 +319,7 @@ fn controls(dag: &mut Dag, p: &Pipeline) -> Result<()> {
             .into_iter()
             .map(|x| plan::Policy { name: format!("{}/{}", c.name, x.name), ..x })
             .collect();
-        let params = plan::Params { policies, retention: retention(&fuse) };
+        let params = plan::Params { policies, retention: retention(&fuse), lane: c.name.clone() };
         dag.add::<plan::Plan>(&format!("{prefix}plan"), &params, &mut lane)?;
         let eval = dag.add::<Evaluate>(&format!("{prefix}evaluate"), &evaluate_params(), &mut lane)?;
         dag.expose_all::<Evaluate>(&eval);

@@ -164,14 +164,16 @@ impl Perception {
         let clusters: Vec<ClusterRow> = read_table(run, None)?;
         let mut p = Self {
             requests: responses.len(),
-            detections: detections.iter().filter(|d| d.status == "ok").count(),
-            valid: candidates.iter().filter(|c| c.status == "ok").count(),
-            no_depth: candidates.iter().filter(|c| c.status == "no_depth").count(),
+            detections: detections.iter().filter(|d| d.status == sstg_tables::detections::Status::Ok).count(),
+            valid: candidates.iter().filter(|c| c.status == sstg_tables::candidates::Status::Ok).count(),
+            no_depth: candidates.iter().filter(|c| c.status == sstg_tables::candidates::Status::NoDepth).count(),
             fused: clusters.iter().filter(|c| c.retained).count(),
             ..Self::default()
         };
         let outcomes: Vec<OutcomeRow> = if run.join("outcomes").is_dir() { read_table(run, None)? } else { Vec::new() };
-        for o in outcomes.iter().filter(|o| o.protocol == "paper" && !o.variant.contains('/')) {
+        for o in
+            outcomes.iter().filter(|o| o.protocol == sstg_tables::outcomes::Protocol::Paper && !o.variant.contains('/'))
+        {
             let e = p.sr.entry((o.variant.clone(), o.k)).or_default();
             e.0 += usize::from(o.success);
             e.1 += 1;

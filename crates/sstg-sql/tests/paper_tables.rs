@@ -17,7 +17,10 @@ async fn counting_tables_match_the_sample_by_hand() {
     assert_eq!(rows, [["All scenes (2)", "6", "4"], ["apt-0", "3", "2"], ["apt-1", "3", "2"]]);
     let (_, rows) = grid(&session, &table("s4_requests")).await.unwrap();
     assert_eq!(rows, [["sim", "6", "6", "4", "4", "2"]]);
-    // The sample has no Top-K or verified variants: those tables are empty, not errors.
-    assert!(grid(&session, &table("table6_topk")).await.unwrap().1.is_empty());
+    // The sample has no Top-K or verified variants: Table 6 has only its single-target baseline, S10 is empty,
+    // and neither is an error.
+    let (_, rows) = grid(&session, &table("table6_topk")).await.unwrap();
+    assert_eq!(rows.len(), 1, "{rows:?}");
+    assert_eq!(rows[0][0], "Single fused target (no recovery)");
     assert!(grid(&session, &table("s10_arrival")).await.unwrap().1.is_empty());
 }

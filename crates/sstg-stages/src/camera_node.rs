@@ -28,8 +28,10 @@ pub struct CameraNode {
 /// The baseline over `nodes`, from the kept (`ok`) detections of `backend` (empty: all).
 pub fn baseline(nodes: &[NodeRow], detections: &[DetectionRow], backend: &str) -> Vec<CameraNode> {
     let mut per: BTreeMap<(&str, u32), Vec<(&str, f64)>> = BTreeMap::new();
-    let mut dets: Vec<&DetectionRow> =
-        detections.iter().filter(|d| d.status == "ok" && (backend.is_empty() || d.backend == backend)).collect();
+    let mut dets: Vec<&DetectionRow> = detections
+        .iter()
+        .filter(|d| d.status == sstg_tables::detections::Status::Ok && (backend.is_empty() || d.backend == backend))
+        .collect();
     dets.sort_by_key(|d| (d.scene_id.as_str(), d.node_id, d.det_index));
     for d in dets {
         if let (Some(c), Some(conf)) = (d.category.as_deref(), d.confidence) {
@@ -75,7 +77,7 @@ mod tests {
             node_id: node,
             backend: "sim-gpt54".into(),
             det_index: i,
-            status: "ok".into(),
+            status: sstg_tables::detections::Status::Ok,
             view_index: Some(0),
             category: Some(cat.into()),
             confidence: Some(conf),
@@ -104,7 +106,7 @@ mod tests {
             sampling_seed: None,
         };
         let mut rejected = det(3, 3, "bed", 0.99);
-        rejected.status = "rejected_box".into();
+        rejected.status = sstg_tables::detections::Status::RejectedBox;
         let dets = [det(3, 0, "chair", 0.6), det(3, 1, "chair", 0.8), det(3, 2, "plant", 0.7), rejected];
         let out = baseline(&[node], &dets, "");
         assert_eq!(out.len(), 1);

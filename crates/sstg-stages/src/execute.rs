@@ -192,7 +192,11 @@ pub fn markers(ep: &Episode, stamp_ns: i64) -> MarkerArray {
                 ..base.clone()
             });
         }
-        let score = if v.layer == "H^F" { format!("Q {:.2}", v.score) } else { format!("conf {:.2}", v.score) };
+        let score = if v.layer == sstg_tables::visits::Layer::Fused {
+            format!("Q {:.2}", v.score)
+        } else {
+            format!("conf {:.2}", v.score)
+        };
         out.push(Marker {
             id: id + 3,
             kind: Marker::TEXT_VIEW_FACING,
@@ -304,7 +308,7 @@ pub fn write_bag(out: &FsPath, episodes: &[Episode], params: &Params) -> Result<
                         "{{\"event\":\"leg_start\",\"episode\":{},\"rank\":{},\"layer\":{},\"candidate_id\":{},\"cluster_id\":{},\"leg_m\":{leg_m:.3}}}",
                         json_str(&ep.key),
                         v.rank,
-                        json_str(&v.layer),
+                        json_str(v.layer.as_str()),
                         v.candidate_id.map_or("null".into(), |c| c.to_string()),
                         v.cluster_id.map_or("null".into(), |c| c.to_string()),
                     )),

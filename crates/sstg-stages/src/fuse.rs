@@ -154,7 +154,8 @@ fn locate(mesh: &NavMesh, p: &Point3<f64>) -> Option<Location> {
 }
 
 fn scene(scene: &str, candidates: &[CandidateRow], space: &NavSpace, params: &Params) -> Result<Output> {
-    let mut ok: Vec<&CandidateRow> = candidates.iter().filter(|c| c.scene_id == scene && c.status == "ok").collect();
+    let mut ok: Vec<&CandidateRow> =
+        candidates.iter().filter(|c| c.scene_id == scene && c.status == sstg_tables::candidates::Status::Ok).collect();
     ok.sort_by_key(|c| c.candidate_id);
     let mut by_category: BTreeMap<&str, Vec<Member<'_>>> = BTreeMap::new();
     let mesh = space.mesh(scene)?;

@@ -15,7 +15,7 @@ use sstg_core::depth::{DepthView, patch_median};
 use sstg_core::frames::{Pose, yaw_toward};
 use sstg_core::geometry::{StandoffParams, back_project, standoff};
 use sstg_tables::candidates::CandidateRow;
-use sstg_tables::detections::DetectionRow;
+use sstg_tables::detections::{DetectionRow, Status as DetectionStatus};
 use sstg_tables::frames::FrameRow;
 use sstg_tables::nodes::NodeRow;
 use sstg_tables::views::ViewRow;
@@ -60,27 +60,14 @@ impl Stage for Ground {
         r.summary = format!(
             "ground: {} candidates ({} ok)",
             o.candidates.len(),
-            o.statuses.get(statuses::OK).copied().unwrap_or(0)
+            o.statuses.get(Status::Ok.as_str()).copied().unwrap_or(0)
         );
         Ok(r)
     }
 }
 
-/// Candidate statuses.
-pub mod statuses {
-    /// Grounded, with a reachable STOP pose.
-    pub const OK: &str = "ok";
-    /// The detection names a view the node does not have.
-    pub const NO_VIEW: &str = "no_view";
-    /// No valid depth in the patch.
-    pub const NO_DEPTH: &str = "no_depth";
-    /// Object and source (nearly) coincide in the ground plane.
-    pub const DEGENERATE_DIRECTION: &str = "degenerate_direction";
-    /// No navigable point near the standoff.
-    pub const SNAP_FAILED: &str = "snap_failed";
-    /// No path from the source node.
-    pub const UNREACHABLE: &str = "unreachable";
-}
+/// Candidate statuses (the `candidates.status` vocabulary).
+pub use sstg_tables::candidates::Status;
 
 /// Parameters (the authors' `rgbd_fusion` defaults).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -172,7 +159,7 @@ pub fn run(inputs: &Inputs<'_>, space: &NavSpace, params: &Params) -> Result<Out
     let mut out = Output::default();
     for rows in per {
         for r in rows? {
-            *out.statuses.entry(r.status.clone()).or_default() += 1;
+            *out.statuses.entry(r.status.as_str().to_owned()).or_default() += 1;
             out.candidates.push(r);
         }
     }
@@ -192,8 +179,11 @@ fn scene(
         inputs.views.iter().filter(|v| v.scene_id == scene).map(|v| ((v.node_id, v.view_index), v)).collect();
     let frames: BTreeMap<(u32, u32), &FrameRow> =
         inputs.frames.iter().filter(|f| f.scene_id == scene).map(|f| ((f.node_id, f.view_index), f)).collect();
-    let mut dets: Vec<&DetectionRow> =
-        inputs.detections.iter().filter(|d| d.scene_id == scene && d.backend == backend && d.status == "ok").collect();
+    let mut dets: Vec<&DetectionRow> = inputs
+        .detections
+        .iter()
+        .filter(|d| d.scene_id == scene && d.backend == backend && d.status == DetectionStatus::Ok)
+        .collect();
     dets.sort_by_key(|d| (d.node_id, d.det_index));
     let mesh = space.mesh(scene)?;
     let standoff_params = StandoffParams { standoff_m: params.standoff_m, min_direction_m: params.min_direction_m };
@@ -239,7 +229,7 @@ fn scene(
             confidence,
             center_u: u,
             center_v: v,
-            status: statuses::OK.into(),
+            status: Status::Ok,
             depth_m: None,
             object_x_m: None,
             object_y_m: None,
@@ -254,7 +244,7 @@ fn scene(
             source_geodesic_m: None,
         };
         let (Some(view), Some(frame)) = (view, frames.get(&(d.node_id, view_index))) else {
-            row.status = statuses::NO_VIEW.into();
+            row.status = Status::NoView;
             rows.push(row);
             continue;
         };
@@ -266,7 +256,7 @@ fn scene(
         }
         let depth = DepthView::new(frame.depth_width as usize, frame.depth_height as usize, &depth_cache[&key])?;
         let Some(z) = patch_median(&depth, u, v, params.max_depth_m as f32)? else {
-            row.status = statuses::NO_DEPTH.into();
+            row.status = Status::NoDepth;
             rows.push(row);
             continue;
         };
@@ -277,14 +267,14 @@ fn scene(
         let desired = match standoff(&object, &source, &standoff_params) {
             Ok(p) => p,
             Err(sstg_core::Error::DegenerateDirection { .. }) => {
-                row.status = statuses::DEGENERATE_DIRECTION.into();
+                row.status = Status::DegenerateDirection;
                 rows.push(row);
                 continue;
             }
             Err(e) => return Err(e.into()),
         };
         let Some(stop) = mesh.snap(&desired, params.snap_max_m) else {
-            row.status = statuses::SNAP_FAILED.into();
+            row.status = Status::SnapFailed;
             rows.push(row);
             continue;
         };
@@ -293,7 +283,7 @@ fn scene(
         let src = *source_locs.entry(d.node_id).or_insert_with(|| mesh.snap(&source, params.snap_max_m));
         match src.and_then(|s| mesh.geodesic_between(&s, &stop)) {
             Some(g) => row.source_geodesic_m = Some(g),
-            None => row.status = statuses::UNREACHABLE.into(),
+            None => row.status = Status::Unreachable,
         }
         rows.push(row);
     }

@@ -22,7 +22,7 @@ use sstg_tables::detections::DetectionRow;
 use sstg_tables::edges::EdgeRow;
 use sstg_tables::episodes::EpisodeRow;
 use sstg_tables::nodes::NodeRow;
-use sstg_tables::variants::VariantRow;
+use sstg_tables::variants::{Distance, Policy as PolicyKind, Representation, Study, VariantRow};
 use sstg_tables::visits::VisitRow;
 
 use crate::error::{Error, Result};
@@ -42,7 +42,8 @@ impl Stage for Plan {
     type Params = Params;
     type Error = Error;
     const NAME: &'static str = "plan";
-    const VERSION: u32 = 1;
+    /// 2: `visits.layer` and the `variants` vocabularies as enums; the variants' factors and lane.
+    const VERSION: u32 = 2;
     const ABOUT: &'static str =
         "Episodes + maps → visits, variants: every policy of the paper (camera-node, raw, fused, Top-K, fusion-aware)";
     const OUTPUTS: &'static [Port] =
@@ -60,7 +61,7 @@ impl Stage for Plan {
             Input::path(paths::GEODESICS).optional(),
         ];
         // Only fused variants read the fused layer, so a change to fusion leaves a raw-only plan alone.
-        if params.policies.iter().any(|p| matches!(p.representation.as_str(), "fused" | "fusion_aware")) {
+        if params.policies.iter().any(|p| p.representation.fusion()) {
             v.push(Input::table::<ClusterRow>());
         }
         Ok(v)
@@ -114,47 +115,41 @@ pub struct Policy {
     /// Variant name (the `variant` column).
     pub name: String,
     /// `camera_node`, `raw`, `fused` or `fusion_aware`.
-    pub representation: String,
+    pub representation: Representation,
     /// Visits planned (K).
     pub k_max: u32,
     /// Smallest 3-D distance between the STOP poses of two visits, metres (0: no deduplication).
     pub separation_m: f64,
     /// `geodesic` (the authors' code) or `graph` (the paper text's topology-graph distance).
     #[serde(default = "geodesic")]
-    pub distance: String,
+    pub distance: Distance,
     /// Whether arrival verification runs on this variant's visits.
     #[serde(default)]
     pub verify: bool,
 }
 
-fn geodesic() -> String {
-    "geodesic".into()
+fn geodesic() -> Distance {
+    Distance::Geodesic
 }
 
-fn policy(name: &str, representation: &str, k_max: u32, separation_m: f64, verify: bool) -> Policy {
-    Policy {
-        name: name.into(),
-        representation: representation.into(),
-        k_max,
-        separation_m,
-        distance: geodesic(),
-        verify,
-    }
+fn policy(name: &str, representation: Representation, k_max: u32, separation_m: f64, verify: bool) -> Policy {
+    Policy { name: name.into(), representation, k_max, separation_m, distance: geodesic(), verify }
 }
 
 /// The variants the paper's tables compare.
 pub fn paper_policies() -> Vec<Policy> {
+    use Representation::{CameraNode, Fused, FusionAware, Raw};
     let mut v = vec![
-        policy("camera_node", "camera_node", 1, 0.0, false),
-        policy("raw", "raw", 1, 0.0, false),
-        policy("fused", "fused", 1, 0.0, false),
+        policy("camera_node", CameraNode, 1, 0.0, false),
+        policy("raw", Raw, 1, 0.0, false),
+        policy("fused", Fused, 1, 0.0, false),
     ];
     for sep in [0.0, 2.0, 3.0] {
-        v.push(policy(&format!("raw_top3_sep{sep}"), "raw", 3, sep, sep == 3.0));
-        v.push(policy(&format!("fused_top3_sep{sep}"), "fused", 3, sep, false));
+        v.push(policy(&format!("raw_top3_sep{sep}"), Raw, 3, sep, sep == 3.0));
+        v.push(policy(&format!("fused_top3_sep{sep}"), Fused, 3, sep, false));
     }
-    v.push(policy("fusion_aware_top3_sep2", "fusion_aware", 3, 2.0, true));
-    v.push(Policy { distance: "graph".into(), ..policy("fused_graph", "fused", 1, 0.0, false) });
+    v.push(policy("fusion_aware_top3_sep2", FusionAware, 3, 2.0, true));
+    v.push(Policy { distance: Distance::Graph, ..policy("fused_graph", Fused, 1, 0.0, false) });
     v
 }
 
@@ -166,11 +161,13 @@ pub struct Params {
     pub policies: Vec<Policy>,
     /// What the fusion stage retained, for the `variants` table (its parameters are fuse's).
     pub retention: String,
+    /// The lane, for the `variants` table: `main`, or the name of a Table 5 control.
+    pub lane: String,
 }
 
 impl Default for Params {
     fn default() -> Self {
-        Self { policies: paper_policies(), retention: "min_support=2 or best>=0.92".into() }
+        Self { policies: paper_policies(), retention: "min_support=2 or best>=0.92".into(), lane: "main".into() }
     }
 }
 
@@ -291,26 +288,8 @@ pub fn fov_of(views: &[sstg_tables::views::ViewRow]) -> Option<f64> {
     views.first().map(|v| (v.hfov_deg * 10.0).round() / 10.0)
 }
 
-/// Which layer a candidate comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Layer {
-    /// A fused hypothesis (H^F).
-    Fused,
-    /// A grounded detection (H^R).
-    Residual,
-    /// A topology node (camera-node baseline).
-    Node,
-}
-
-impl Layer {
-    fn label(self) -> &'static str {
-        match self {
-            Self::Fused => "H^F",
-            Self::Residual => "H^R",
-            Self::Node => "node",
-        }
-    }
-}
+/// Which layer a candidate comes from (the `visits.layer` vocabulary).
+pub use sstg_tables::visits::Layer;
 
 /// A rankable destination.
 #[derive(Debug, Clone, PartialEq)]
@@ -470,7 +449,7 @@ fn scene_data<'a>(scene: &'a str, inputs: &Inputs<'a>, space: &NavSpace) -> Resu
     let mut by_id: HashMap<u32, &CandidateRow> = HashMap::new();
     for c in inputs.candidates.iter().filter(|c| c.scene_id == scene) {
         by_id.insert(c.candidate_id, c);
-        if c.status != "ok" {
+        if c.status != sstg_tables::candidates::Status::Ok {
             continue;
         }
         let (Some(x), Some(y), Some(z)) = (c.stop_x_m, c.stop_y_m, c.stop_z_m) else { continue };
@@ -536,16 +515,13 @@ pub fn run(inputs: &Inputs<'_>, space: &NavSpace, params: &Params) -> Result<Out
 pub fn run_with(inputs: &Inputs<'_>, space: &NavSpace, params: &Params, known: Option<&Geodesics>) -> Result<Output> {
     use rayon::prelude::*;
     for p in &params.policies {
-        if !matches!(p.representation.as_str(), "camera_node" | "raw" | "fused" | "fusion_aware") {
+        if !matches!(
+            p.representation,
+            Representation::CameraNode | Representation::Raw | Representation::Fused | Representation::FusionAware
+        ) {
             return Err(Error::BadInput(format!(
-                "plan variant {}: representation {:?}; expected camera_node, raw, fused or fusion_aware",
+                "plan variant {}: representation {}; expected camera_node, raw, fused or fusion_aware",
                 p.name, p.representation
-            )));
-        }
-        if !matches!(p.distance.as_str(), "geodesic" | "graph") {
-            return Err(Error::BadInput(format!(
-                "plan variant {}: distance {:?}; expected geodesic or graph",
-                p.name, p.distance
             )));
         }
         if p.k_max == 0 {
@@ -574,13 +550,18 @@ pub fn run_with(inputs: &Inputs<'_>, space: &NavSpace, params: &Params, known: O
     for p in &params.policies {
         out.variants.push(VariantRow {
             variant: p.name.clone(),
-            study: if p.k_max > 1 { "topk".into() } else { "single".into() },
-            protocol: "paper".into(),
+            study: if p.k_max > 1 { Study::Topk } else { Study::Single },
+            protocol: sstg_tables::outcomes::Protocol::Paper,
+            lane: params.lane.clone(),
             detector_backend: backend.clone(),
             detector_profile: backend.as_deref().and_then(|b| b.strip_prefix("sim-")).map(str::to_owned),
             fov_deg: inputs.fov_deg,
-            representation: p.representation.clone(),
-            policy: if p.k_max > 1 { format!("top{}", p.k_max) } else { "single".into() },
+            representation: p.representation,
+            policy: if p.k_max > 1 { PolicyKind::Topk } else { PolicyKind::Single },
+            depth: p.representation.depth(),
+            fusion: p.representation.fusion(),
+            recovery: p.representation.recovery(p.k_max),
+            distance: Some(p.distance),
             k_max: p.k_max,
             separation_m: Some(p.separation_m),
             retention: Some(params.retention.clone()),
@@ -650,7 +631,7 @@ fn plan_scene(
         };
         let cat = ep.category.as_str();
         for p in &params.policies {
-            let graph = p.distance == "graph";
+            let graph = p.distance == Distance::Graph;
             let mut ranked_of = |list: Option<&Vec<Candidate>>, key: RankingKey, calls: &mut usize| -> Vec<Ranked> {
                 let cands: Vec<Ranked> = list
                     .into_iter()
@@ -660,18 +641,18 @@ fn plan_scene(
                 rank(cands, key)
             };
             let k = p.k_max as usize;
-            let chosen = match p.representation.as_str() {
-                "camera_node" => diverse_candidates(
+            let chosen = match p.representation {
+                Representation::CameraNode => diverse_candidates(
                     &ranked_of(data.camera.get(cat), RankingKey::CategoryScore, &mut calls),
                     k,
                     p.separation_m,
                 ),
-                "raw" => diverse_candidates(
+                Representation::Raw => diverse_candidates(
                     &ranked_of(data.raw.get(cat), RankingKey::CategoryScore, &mut calls),
                     k,
                     p.separation_m,
                 ),
-                "fused" => diverse_candidates(
+                Representation::Fused => diverse_candidates(
                     &ranked_of(data.fused.get(cat), RankingKey::CategoryScore, &mut calls),
                     k,
                     p.separation_m,
@@ -704,7 +685,7 @@ fn plan_scene(
                     variant: p.name.clone(),
                     episode_key: ep.episode_key.clone(),
                     rank: r as u32 + 1,
-                    layer: c.layer.label().into(),
+                    layer: c.layer,
                     category: ep.category.clone(),
                     candidate_id: c.candidate_id,
                     cluster_id: c.cluster_id,

@@ -15,7 +15,7 @@ fn visit(rank: u32, x: f64, leg: f64, reachable: bool) -> VisitRow {
         variant: "v".into(),
         episode_key: "e".into(),
         rank,
-        layer: "H^R".into(),
+        layer: sstg_tables::visits::Layer::Residual,
         category: "sofa".into(),
         candidate_id: Some(rank),
         cluster_id: None,

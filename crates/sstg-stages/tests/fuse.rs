@@ -22,7 +22,7 @@ fn cand(id: u32, node: u32, category: &str, confidence: f64, object: [f64; 3], s
         confidence,
         center_u: 0.5,
         center_v: 0.5,
-        status: "ok".into(),
+        status: sstg_tables::candidates::Status::Ok,
         depth_m: Some(2.0),
         object_x_m: Some(object[0]),
         object_y_m: Some(object[1]),

@@ -32,7 +32,7 @@ fn one_detection_in_each_of_the_four_view_directions() {
     for (k, c) in out.candidates.iter().enumerate() {
         let yaw = (k as f64 * 90.0).to_radians();
         let (dx, dy) = (yaw.cos(), yaw.sin());
-        assert_eq!(c.status, "ok", "view {k}");
+        assert_eq!(c.status.as_str(), "ok", "view {k}");
         assert!(close(c.depth_m.unwrap(), 2.0));
         assert!(close(c.object_x_m.unwrap(), 2.0 * dx) && close(c.object_y_m.unwrap(), 2.0 * dy), "view {k}: {c:?}");
         assert!(close(c.object_z_m.unwrap(), 1.25));

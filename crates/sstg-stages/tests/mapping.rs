@@ -87,7 +87,7 @@ fn mapping_is_deterministic_accurate_and_blind_to_goals() {
     // this scene about 68 % land within 0.15 m of an object of their category.
     let candidates: Vec<sstg_tables::candidates::CandidateRow> =
         sstg_tables::io::read_table(&dir.path().join("a"), None).unwrap();
-    let ok: Vec<_> = candidates.iter().filter(|c| c.status == "ok").collect();
+    let ok: Vec<_> = candidates.iter().filter(|c| c.status.as_str() == "ok").collect();
     let on_object = ok
         .iter()
         .filter(|c| {

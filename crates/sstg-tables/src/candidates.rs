@@ -28,8 +28,8 @@ crate::define_table! {
         center_u: f64,
         /// Box centre v, normalised.
         center_v: f64,
-        /// `ok`, or why not: `no_depth`, `degenerate_direction`, `snap_failed`, `unreachable`.
-        status: String,
+        /// `ok`, or why the detection gave no reachable STOP pose.
+        status: Status,
         /// 7×7 patch-median depth at the box centre, metres.
         depth_m: Option<f64>,
         /// Object estimate x (Eq. 2), metres (map frame).
@@ -54,5 +54,23 @@ crate::define_table! {
         stop_yaw_rad: Option<f64>,
         /// Geodesic from the source node to the STOP, metres.
         source_geodesic_m: Option<f64>,
+    }
+}
+
+crate::vocabulary! {
+    /// Whether a kept detection became a reachable STOP pose, and why not.
+    pub enum Status {
+        /// Grounded, with a reachable STOP pose.
+        Ok = "ok",
+        /// The detection names a view the node does not have.
+        NoView = "no_view",
+        /// No valid depth in the patch.
+        NoDepth = "no_depth",
+        /// Object and source (nearly) coincide in the ground plane.
+        DegenerateDirection = "degenerate_direction",
+        /// No navigable point near the standoff.
+        SnapFailed = "snap_failed",
+        /// No path from the source node.
+        Unreachable = "unreachable",
     }
 }

@@ -19,6 +19,10 @@ pub trait ColumnType: Sized {
     fn nullable() -> bool {
         false
     }
+    /// The allowed values, for a vocabulary column (see [`crate::vocab`]).
+    fn values() -> Option<&'static [&'static str]> {
+        None
+    }
     /// Builds the column from one value per row.
     fn build<'a>(values: impl Iterator<Item = &'a Self>) -> ArrayRef
     where

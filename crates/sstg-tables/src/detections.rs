@@ -16,8 +16,8 @@ crate::define_table! {
         backend: String,
         /// Item index within the response, in the response's order.
         det_index: u32,
-        /// `ok`, or the rejection: `bad_item`, `unknown_category`, `bad_view`, `low_confidence`, `bad_box`.
-        status: String,
+        /// `ok`, or why the parser skipped or rejected the item.
+        status: Status,
         /// View index (0..4) the box is in, when readable.
         view_index: Option<i64>,
         /// Category string as returned, when present.
@@ -34,5 +34,29 @@ crate::define_table! {
         y2: Option<f64>,
         /// Whether the box was given on a 0–1000 scale and divided by 1000.
         scaled_from_1000: bool,
+    }
+}
+
+crate::vocabulary! {
+    /// What the parser made of one item of a detector's answer.
+    pub enum Status {
+        /// Kept.
+        Ok = "ok",
+        /// `int(view_index)` failed.
+        SkippedBadViewIndex = "skipped_bad_view_index",
+        /// `float(confidence)` failed.
+        SkippedBadConfidence = "skipped_bad_confidence",
+        /// `bbox_norm` is not four numbers.
+        SkippedBadBbox = "skipped_bad_bbox",
+        /// Not one of the six categories (exact, case-sensitive).
+        RejectedCategory = "rejected_category",
+        /// View outside 0–3.
+        RejectedViewIndex = "rejected_view_index",
+        /// Confidence below 0.60.
+        RejectedLowConfidence = "rejected_low_confidence",
+        /// Confidence NaN or infinite.
+        RejectedNonfiniteConfidence = "rejected_nonfinite_confidence",
+        /// Box outside [0, 1] or empty.
+        RejectedBox = "rejected_box",
     }
 }

@@ -25,12 +25,16 @@ fn table_json(t: &TableInfo) -> String {
         .columns
         .iter()
         .map(|c| {
-            serde_json::json!({
+            let mut col = serde_json::json!({
                 "name": c.name,
                 "type": c.data_type.to_string(),
                 "nullable": c.nullable,
                 "description": c.description,
-            })
+            });
+            if let (Some(values), Some(m)) = (c.values, col.as_object_mut()) {
+                m.insert("values".into(), serde_json::json!(values));
+            }
+            col
         })
         .collect();
     let value = serde_json::json!({
@@ -81,7 +85,14 @@ fn readme(tables: &[TableInfo]) -> String {
                 c.name,
                 c.data_type,
                 if c.nullable { "yes" } else { "" },
-                c.description
+                match c.values {
+                    Some(v) => format!(
+                        "{} One of: {}.",
+                        c.description,
+                        v.iter().map(|x| format!("`{x}`")).collect::<Vec<_>>().join(", ")
+                    ),
+                    None => c.description.clone(),
+                }
             );
         }
     }

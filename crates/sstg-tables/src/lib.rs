@@ -25,6 +25,7 @@ pub mod export;
 pub mod io;
 pub mod sample;
 pub mod table;
+pub mod vocab;
 
 pub mod candidates;
 pub mod cluster_members;

@@ -16,8 +16,8 @@ crate::define_table! {
         k: u32,
         /// Target category.
         category: String,
-        /// Measures used: `paper` (1.0 m to viewpoints) or `habitat` (0.1 m, SPL from the reset distance).
-        protocol: String,
+        /// Measures used: `paper` (1.0 m to viewpoints) or `habitat-lab` (0.1 m, SPL from the reset distance).
+        protocol: Protocol,
         /// Success within k visits.
         success: bool,
         /// SPL = S·ℓ/max(ℓ, p).
@@ -34,9 +34,8 @@ crate::define_table! {
         attempts: u32,
         /// Rank the verifier accepted, for autonomous variants.
         accepted_rank: Option<u32>,
-        /// Failure reason: empty on success, else e.g. `no_semantic_candidate`, `wrong_semantic_candidate`,
-        /// `false_accept`, `no_verifier_accept`.
-        failure: String,
+        /// Failure reason: empty on success.
+        failure: Failure,
         /// Verifier true accepts within k.
         true_accepts: u32,
         /// Verifier false accepts within k.
@@ -45,5 +44,31 @@ crate::define_table! {
         false_rejects: u32,
         /// Verifier true rejects within k.
         true_rejects: u32,
+    }
+}
+
+crate::vocabulary! {
+    /// The evaluation protocol of a row.
+    pub enum Protocol {
+        /// The authors' code: success within 1.0 m (inclusive) of a goal viewpoint.
+        Paper = "paper",
+        /// habitat-lab's ObjectNav measures: success within 0.1 m (strict), SPL from the reset distance.
+        Habitat = "habitat-lab",
+    }
+}
+
+crate::vocabulary! {
+    /// Why an episode failed.
+    pub enum Failure {
+        /// It did not: the episode succeeded.
+        None = "",
+        /// The map has no reachable candidate of the category.
+        NoSemanticCandidate = "no_semantic_candidate",
+        /// Every visit within k missed the goal.
+        WrongSemanticCandidate = "wrong_semantic_candidate",
+        /// The verifier accepted a visit that missed the goal (autonomous variants).
+        FalseAccept = "false_accept",
+        /// The verifier accepted no visit within k (autonomous variants).
+        NoVerifierAccept = "no_verifier_accept",
     }
 }

@@ -19,11 +19,11 @@ crate::define_table! {
         prompt_version: String,
         /// Parser that read the raw text (e.g. `bbox-norm-or-1000-v2`).
         parser_version: String,
-        /// `ok`, or `error` when no usable response came back or it could not be parsed as a whole.
-        status: String,
+        /// Whether a usable answer came back and parsed as a whole.
+        status: Status,
         /// The model's raw text, unchanged (null when the request itself failed).
         raw: Option<String>,
-        /// Why the response failed, when status is `error`.
+        /// Why the response failed, when status is not `ok`.
         error: Option<String>,
         /// Request latency, seconds, when recorded.
         latency_s: Option<f64>,
@@ -31,5 +31,19 @@ crate::define_table! {
         detections_kept: u32,
         /// Detection items the parser rejected (each is a `detections` row with its reason).
         detections_rejected: u32,
+    }
+}
+
+crate::vocabulary! {
+    /// Whether a model's answer came back and could be read (`responses`, and the verifier's in `verdicts`).
+    pub enum Status {
+        /// Answered, and the answer parsed as a whole.
+        Ok = "ok",
+        /// The request failed (an error recorded by the backend).
+        RequestError = "request_error",
+        /// No answer was recorded for it (a replay without that line).
+        Missing = "missing",
+        /// The answer came back but is not the JSON the prompt asks for.
+        ParseError = "parse_error",
     }
 }

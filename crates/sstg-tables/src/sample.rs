@@ -17,13 +17,13 @@ use crate::frames::FrameRow;
 use crate::goals::GoalRow;
 use crate::io::write_table;
 use crate::nodes::NodeRow;
-use crate::outcomes::OutcomeRow;
+use crate::outcomes::{Failure, OutcomeRow, Protocol};
 use crate::responses::ResponseRow;
 use crate::scenes::SceneRow;
-use crate::variants::VariantRow;
-use crate::verdicts::VerdictRow;
+use crate::variants::{Distance, Policy, Recovery, Representation, Study, VariantRow};
+use crate::verdicts::{DecisionRule, Geometry, VerdictRow};
 use crate::views::ViewRow;
-use crate::visits::VisitRow;
+use crate::visits::{Layer, VisitRow};
 
 /// The two sample scenes.
 pub const SCENES: [&str; 2] = ["apt-0", "apt-1"];
@@ -77,23 +77,29 @@ pub fn sample_run() -> SampleRun {
     for (index, scene) in SCENES.iter().enumerate() {
         add_scene(&mut run, index as u32, scene);
     }
-    run.variants = vec![variant("raw", "raw"), variant("fused", "fused")];
+    run.variants = vec![variant("raw", Representation::Raw), variant("fused", Representation::Fused)];
     run
 }
 
-fn variant(name: &str, representation: &str) -> VariantRow {
+fn variant(name: &str, representation: Representation) -> VariantRow {
+    let fused = representation == Representation::Fused;
     VariantRow {
         variant: s(name),
-        study: s("main"),
-        protocol: s("paper"),
+        study: Study::Single,
+        protocol: Protocol::Paper,
+        lane: s("main"),
         detector_backend: Some(s("sim")),
         detector_profile: Some(s("gpt54")),
         fov_deg: Some(120.0),
-        representation: s(representation),
-        policy: s("single"),
+        representation,
+        policy: Policy::Single,
+        depth: representation.depth(),
+        fusion: representation.fusion(),
+        recovery: Recovery::None,
+        distance: Some(Distance::Geodesic),
         k_max: 1,
         separation_m: None,
-        retention: (representation == "fused").then(|| s("support2_or_0.92")),
+        retention: Some(if fused { s("min_support=2 or best>=0.92") } else { s("not fused") }),
         decision_rule: None,
         density_fraction: None,
         keep_probability: None,
@@ -199,7 +205,7 @@ fn add_scene(run: &mut SampleRun, index: u32, scene: &str) {
             model: s("sim-gpt54"),
             prompt_version: s("peterai-gpt-rgbd-grounding-v2-variable-resolution"),
             parser_version: s("bbox-norm-or-1000-v2"),
-            status: s("ok"),
+            status: crate::responses::Status::Ok,
             raw: Some(if chair {
                 s(r#"{"detections":[{"view_index":0,"category":"chair","bbox_norm":[0.4,0.3,0.6,0.7],"confidence":0.9},{"view_index":1,"category":"couch","bbox_norm":[0.1,0.1,0.2,0.2],"confidence":0.8}]}"#)
             } else {
@@ -216,7 +222,7 @@ fn add_scene(run: &mut SampleRun, index: u32, scene: &str) {
                 node_id: node,
                 backend: s("sim"),
                 det_index: 0,
-                status: s("ok"),
+                status: crate::detections::Status::Ok,
                 view_index: Some(0),
                 category: Some(s("chair")),
                 confidence: Some(0.9 - 0.1 * f64::from(node)),
@@ -231,7 +237,7 @@ fn add_scene(run: &mut SampleRun, index: u32, scene: &str) {
                 node_id: node,
                 backend: s("sim"),
                 det_index: 1,
-                status: s("unknown_category"),
+                status: crate::detections::Status::RejectedCategory,
                 view_index: Some(1),
                 category: Some(s("couch")),
                 confidence: Some(0.8),
@@ -253,7 +259,7 @@ fn add_scene(run: &mut SampleRun, index: u32, scene: &str) {
                 confidence: 0.9 - 0.1 * f64::from(node),
                 center_u: 0.5,
                 center_v: 0.5,
-                status: s("ok"),
+                status: crate::candidates::Status::Ok,
                 depth_m: Some(2.0),
                 object_x_m: Some(nx + 2.0),
                 object_y_m: Some(2.0),
@@ -331,7 +337,7 @@ fn add_scene(run: &mut SampleRun, index: u32, scene: &str) {
                 variant: s(variant),
                 episode_key: key.clone(),
                 rank: 1,
-                layer: s(variant),
+                layer: if variant == "fused" { Layer::Fused } else { Layer::Residual },
                 category: s("chair"),
                 candidate_id: (variant == "raw").then_some(0),
                 cluster_id: (variant == "fused").then_some(0),
@@ -352,17 +358,17 @@ fn add_scene(run: &mut SampleRun, index: u32, scene: &str) {
                 episode_key: key.clone(),
                 rank: 1,
                 backend: s("sim"),
-                status: s("ok"),
+                status: crate::responses::Status::Ok,
                 signature: format!("{scene}/chair/2.20000,2.00000,0.00000"),
                 target_visible: success,
-                stop_geometry: s(if success { "valid" } else { "uncertain" }),
+                stop_geometry: if success { Geometry::Valid } else { Geometry::Uncertain },
                 confidence: if success { 0.9 } else { 0.4 },
                 view_index: success.then_some(0),
                 depth_m: success.then_some(1.1),
                 check_confidence: success,
                 check_depth: success,
                 check_geometry: success,
-                decision_rule: s("strict_dual_geometry"),
+                decision_rule: DecisionRule::StrictDualGeometry,
                 accept: success,
             });
             run.outcomes.push(OutcomeRow {
@@ -371,7 +377,7 @@ fn add_scene(run: &mut SampleRun, index: u32, scene: &str) {
                 episode_key: key.clone(),
                 k: 1,
                 category: s("chair"),
-                protocol: s("paper"),
+                protocol: Protocol::Paper,
                 success,
                 spl: if success { 4.0 / planned_m } else { 0.0 },
                 dtg_m: Some(if success { 0.2 } else { 2.5 }),
@@ -380,7 +386,7 @@ fn add_scene(run: &mut SampleRun, index: u32, scene: &str) {
                 success_rank: success.then_some(1),
                 attempts: 1,
                 accepted_rank: None,
-                failure: if success { String::new() } else { s("wrong_semantic_candidate") },
+                failure: if success { Failure::None } else { Failure::WrongSemanticCandidate },
                 true_accepts: 0,
                 false_accepts: 0,
                 false_rejects: 0,
@@ -440,11 +446,11 @@ pub fn tables_fixture() -> SampleRun {
         for (k, cells) in per_k.iter().enumerate() {
             for ((scene, key), c) in keys.iter().zip(cells) {
                 let failure = if c.0 {
-                    ""
+                    Failure::None
                 } else if (c.2 - 4.0).abs() < 1e-12 {
-                    "no_semantic_candidate"
+                    Failure::NoSemanticCandidate
                 } else {
-                    "wrong_semantic_candidate"
+                    Failure::WrongSemanticCandidate
                 };
                 run.outcomes.push(OutcomeRow {
                     scene_id: scene.clone(),
@@ -452,7 +458,7 @@ pub fn tables_fixture() -> SampleRun {
                     episode_key: key.clone(),
                     k: k as u32 + 1,
                     category: s("chair"),
-                    protocol: s("paper"),
+                    protocol: Protocol::Paper,
                     success: c.0,
                     spl: c.1,
                     dtg_m: Some(c.2),
@@ -461,7 +467,7 @@ pub fn tables_fixture() -> SampleRun {
                     success_rank: c.0.then_some(k as u32 + 1),
                     attempts: c.4,
                     accepted_rank: None,
-                    failure: s(failure),
+                    failure,
                     true_accepts: c.3[0],
                     false_accepts: c.3[1],
                     false_rejects: c.3[2],
@@ -471,10 +477,11 @@ pub fn tables_fixture() -> SampleRun {
         }
         run.variants.push(variant);
     };
-    let v = |name: &str, study: &str, representation: &str, k_max: u32, sep: Option<f64>| VariantRow {
+    let v = |name: &str, study: Study, representation: Representation, k_max: u32, sep: Option<f64>| VariantRow {
         variant: s(name),
-        study: s(study),
-        policy: s(if k_max > 1 { "top3" } else { "single" }),
+        study,
+        policy: if k_max > 1 { Policy::Topk } else { Policy::Single },
+        recovery: representation.recovery(k_max),
         k_max,
         separation_m: sep,
         ..variant(name, representation)
@@ -483,23 +490,27 @@ pub fn tables_fixture() -> SampleRun {
     let camera = [p(true, 0.5, 0.5), p(false, 0.0, 3.0), p(false, 0.0, 2.0), p(false, 0.0, 4.0)];
     let raw = [p(true, 0.8, 0.2), p(true, 0.8, 0.4), p(false, 0.0, 2.0), p(false, 0.0, 4.0)];
     let fused = [p(true, 1.0, 0.1), p(true, 0.8, 0.3), p(true, 0.5, 0.9), p(false, 0.0, 2.0)];
-    add(&mut run, v("camera_node", "single", "camera_node", 1, Some(0.0)), vec![camera]);
-    add(&mut run, v("raw", "single", "raw", 1, Some(0.0)), vec![raw]);
-    add(&mut run, v("fused", "single", "fused", 1, Some(0.0)), vec![fused]);
+    add(&mut run, v("camera_node", Study::Single, Representation::CameraNode, 1, Some(0.0)), vec![camera]);
+    add(&mut run, v("raw", Study::Single, Representation::Raw, 1, Some(0.0)), vec![raw]);
+    add(&mut run, v("fused", Study::Single, Representation::Fused, 1, Some(0.0)), vec![fused]);
     let mut fused3 = fused;
     fused3[3] = p(true, 0.4, 0.6);
     let mut fused2 = fused;
     fused2[3] = p(false, 0.0, 1.5);
-    add(&mut run, v("fused_top3_sep2", "topk", "fused", 3, Some(2.0)), vec![fused, fused2, fused3]);
+    add(&mut run, v("fused_top3_sep2", Study::Topk, Representation::Fused, 3, Some(2.0)), vec![fused, fused2, fused3]);
     let mut aware2 = fused;
     aware2[3] = p(true, 0.5, 0.7);
-    add(&mut run, v("fusion_aware_top3_sep2", "topk", "fusion_aware", 3, Some(2.0)), vec![fused, aware2, aware2]);
+    add(
+        &mut run,
+        v("fusion_aware_top3_sep2", Study::Topk, Representation::FusionAware, 3, Some(2.0)),
+        vec![fused, aware2, aware2],
+    );
     let mut raw2 = raw;
     raw2[2] = p(true, 0.4, 0.8);
-    add(&mut run, v("raw_top3_sep2", "topk", "raw", 3, Some(2.0)), vec![raw, raw2, raw2]);
+    add(&mut run, v("raw_top3_sep2", Study::Topk, Representation::Raw, 3, Some(2.0)), vec![raw, raw2, raw2]);
     let mut raw3 = raw2;
     raw3[3] = p(true, 0.2, 0.9);
-    add(&mut run, v("raw_top3_sep0", "topk", "raw", 3, Some(0.0)), vec![raw, raw2, raw3]);
+    add(&mut run, v("raw_top3_sep0", Study::Topk, Representation::Raw, 3, Some(0.0)), vec![raw, raw2, raw3]);
     // Verified fusion-aware: A accepted right (TA); B rejected right at rank 1 (FR), then accepted right at
     // rank 2; C accepted right; D accepted wrong at rank 1 (FA).
     let ver1 = [
@@ -513,30 +524,49 @@ pub fn tables_fixture() -> SampleRun {
     add(
         &mut run,
         VariantRow {
-            decision_rule: Some(s("strict_dual_geometry")),
-            ..v("fusion_aware_top3_sep2+verify:strict_dual_geometry", "verification", "fusion_aware", 3, Some(2.0))
+            decision_rule: Some(DecisionRule::StrictDualGeometry),
+            ..v(
+                "fusion_aware_top3_sep2+verify:strict_dual_geometry",
+                Study::Verification,
+                Representation::FusionAware,
+                3,
+                Some(2.0),
+            )
         },
         vec![ver1, ver2, ver2],
     );
-    let study = |name: &str, study: &str, representation: &str| VariantRow {
+    let study = |name: &str, study: Study, representation: Representation| VariantRow {
         detector_backend: None,
         detector_profile: None,
         fov_deg: None,
         retention: None,
-        policy: s("nearest"),
+        depth: false,
+        fusion: false,
+        distance: None,
+        policy: Policy::Nearest,
         ..v(name, study, representation, 1, None)
     };
-    add(&mut run, study("target_view", "coverage", "target_view"), vec![[p(true, 0.9, 0.0); 4]]);
-    add(&mut run, study("independent_oracle", "oracle", "independent_oracle"), vec![[p(true, 1.0, 0.5); 4]]);
+    add(&mut run, study("target_view", Study::Coverage, Representation::TargetView), vec![[p(true, 0.9, 0.0); 4]]);
+    add(
+        &mut run,
+        study("independent_oracle", Study::Oracle, Representation::IndependentOracle),
+        vec![[p(true, 1.0, 0.5); 4]],
+    );
     let half = [p(true, 1.0, 0.2), p(true, 1.0, 0.2), p(true, 1.0, 0.2), p(false, 0.0, 4.0)];
     add(
         &mut run,
-        VariantRow { density_fraction: Some(0.5), ..study("density_0.5", "density", "independent_oracle") },
+        VariantRow {
+            density_fraction: Some(0.5),
+            ..study("density_0.5", Study::Density, Representation::IndependentOracle)
+        },
         vec![half],
     );
     add(
         &mut run,
-        VariantRow { density_fraction: Some(1.0), ..study("density_1", "density", "independent_oracle") },
+        VariantRow {
+            density_fraction: Some(1.0),
+            ..study("density_1", Study::Density, Representation::IndependentOracle)
+        },
         vec![[p(true, 1.0, 0.5); 4]],
     );
     let stress = |keep: f64, d: f64, fp: f64, seed: i64| VariantRow {
@@ -544,7 +574,7 @@ pub fn tables_fixture() -> SampleRun {
         semantic_dropout: Some(d),
         false_positive: Some(fp),
         corruption_seed: Some(seed),
-        ..study(&format!("stress_keep{keep}_drop{d}_fp{fp}_seed{seed}"), "corruption", "target_view")
+        ..study(&format!("stress_keep{keep}_drop{d}_fp{fp}_seed{seed}"), Study::Corruption, Representation::TargetView)
     };
     add(&mut run, stress(1.0, 0.0, 0.0, 0), vec![[p(true, 0.9, 0.0); 4]]);
     add(&mut run, stress(1.0, 0.0, 0.0, 1), vec![[p(true, 0.9, 0.0); 4]]);

@@ -29,6 +29,8 @@ pub struct ColumnDoc {
     pub nullable: bool,
     /// What a value means, with its unit.
     pub description: String,
+    /// The allowed values of a vocabulary column (an enum), else `None`.
+    pub values: Option<&'static [&'static str]>,
 }
 
 /// A table that stages exchange: its schema, typed rows, key and sort order.
@@ -147,6 +149,7 @@ macro_rules! define_table {
                         data_type: <$ty as $crate::column::ColumnType>::data_type(),
                         nullable: <$ty as $crate::column::ColumnType>::nullable(),
                         description: $crate::table::join_doc(&[$($fdoc),*]),
+                        values: <$ty as $crate::column::ColumnType>::values(),
                     }
                 ),+]
             }

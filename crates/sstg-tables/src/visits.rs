@@ -14,8 +14,8 @@ crate::define_table! {
         episode_key: String,
         /// Rank, from 1; skipped unreachable legs still use up their rank.
         rank: u32,
-        /// Layer of the candidate: `fused` (H^F), `raw` (H^R) or `camera_node`.
-        layer: String,
+        /// Layer of the candidate.
+        layer: Layer,
         /// Category.
         category: String,
         /// Candidate id, for raw visits.
@@ -42,5 +42,17 @@ crate::define_table! {
         leg_m: Option<f64>,
         /// Cumulative planned length up to this stop, metres.
         cumulative_m: Option<f64>,
+    }
+}
+
+crate::vocabulary! {
+    /// Which layer of the map a visit's candidate comes from.
+    pub enum Layer {
+        /// The fused layer H^F (a cluster).
+        Fused = "H^F",
+        /// The residual layer H^R (a grounded candidate).
+        Residual = "H^R",
+        /// A camera node (the camera-node baseline).
+        Node = "node",
     }
 }

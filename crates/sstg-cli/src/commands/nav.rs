@@ -11,12 +11,13 @@ use sstg_stages::execute::{self, Episode};
 use sstg_stages::navspace::{NavSource, NavSpace};
 use sstg_stages::plan::{self, Policy};
 use sstg_stages::request::{Synonyms, resolve};
-use sstg_tables::candidates::CandidateRow;
+use sstg_tables::candidates::{CandidateRow, Status as CandidateStatus};
 use sstg_tables::clusters::ClusterRow;
 use sstg_tables::detections::DetectionRow;
 use sstg_tables::episodes::EpisodeRow;
 use sstg_tables::io::read_table;
 use sstg_tables::nodes::NodeRow;
+use sstg_tables::variants::{Distance, Representation};
 use sstg_tables::visits::VisitRow;
 
 /// Which map answers the request.
@@ -156,8 +157,11 @@ pub fn nav(args: &NavArgs) -> Result<ExitCode> {
         Err(sstg_tables::Error::Missing { .. }) => Vec::new(),
         Err(e) => return Err(e.into()),
     };
-    let mut known: Vec<String> =
-        detections.iter().filter(|d| d.status == "ok").filter_map(|d| d.category.clone()).collect();
+    let mut known: Vec<String> = detections
+        .iter()
+        .filter(|d| d.status == sstg_tables::detections::Status::Ok)
+        .filter_map(|d| d.category.clone())
+        .collect();
     known.sort();
     known.dedup();
     let synonyms = match &args.synonyms {
@@ -184,10 +188,10 @@ pub fn nav(args: &NavArgs) -> Result<ExitCode> {
         bail!("--k must be at least 1");
     }
     let representation = match args.policy {
-        PolicyName::FusionAware => "fusion_aware",
-        PolicyName::Fused => "fused",
-        PolicyName::Raw => "raw",
-        PolicyName::CameraNode => "camera_node",
+        PolicyName::FusionAware => Representation::FusionAware,
+        PolicyName::Fused => Representation::Fused,
+        PolicyName::Raw => Representation::Raw,
+        PolicyName::CameraNode => Representation::CameraNode,
     };
     let episode = EpisodeRow {
         scene_id: args.scene.clone(),
@@ -202,10 +206,14 @@ pub fn nav(args: &NavArgs) -> Result<ExitCode> {
     };
     let policy = Policy {
         name: "request".into(),
-        representation: representation.into(),
+        representation,
         k_max: args.k,
-        separation_m: if representation == "fusion_aware" || representation == "raw" { args.separation } else { 0.0 },
-        distance: "geodesic".into(),
+        separation_m: if matches!(representation, Representation::FusionAware | Representation::Raw) {
+            args.separation
+        } else {
+            0.0
+        },
+        distance: Distance::Geodesic,
         verify: false,
     };
     let inputs = plan::Inputs {
@@ -224,7 +232,7 @@ pub fn nav(args: &NavArgs) -> Result<ExitCode> {
             args.scene,
             on.point.x,
             on.point.y,
-            candidates.iter().filter(|c| c.category == category && c.status == "ok").count()
+            candidates.iter().filter(|c| c.category == category && c.status == CandidateStatus::Ok).count()
         );
     }
     println!(

@@ -182,7 +182,7 @@ fn semantic_map(out: &Path, scene: &str, run: &Path, space: &NavSpace) -> Result
         }
     }
     let floor0 = |z: f64| z < 1.5;
-    for c in cands.iter().filter(|c| c.status == "ok") {
+    for c in cands.iter().filter(|c| c.status == sstg_tables::candidates::Status::Ok) {
         if let (Some(x), Some(y), Some(z)) = (c.object_x_m, c.object_y_m, c.object_z_m)
             && floor0(z)
         {

@@ -180,14 +180,14 @@ mod tests {
         assert_eq!(parse_panorama("```json\n[]\n```").unwrap(), vec![]);
         let items = parse_panorama(r#"[{"bbox_2d":[700,400,900,600],"label":"chair","confidence":0.8}]"#).unwrap();
         assert_eq!(items.len(), 1);
-        assert_eq!((items[0].status, items[0].view_index), ("ok", Some(3)));
+        assert_eq!((items[0].status.as_str(), items[0].view_index), ("ok", Some(3)));
         let (u, v) = items[0].center().unwrap();
         assert!((u - 0.25).abs() < 1e-12 && (v - 140.0 / 360.0).abs() < 1e-12, "{u} {v}");
         let items = parse_view(r#"[{"bbox_2d":[100,200,500,800],"label":"plant","confidence":0.9}]"#, 2);
         assert_eq!(items.len(), 1);
         let it = &items[0];
         assert_eq!(
-            (it.status, it.category.as_deref(), it.confidence, it.view_index),
+            (it.status.as_str(), it.category.as_deref(), it.confidence, it.view_index),
             ("ok", Some("plant"), Some(0.9), Some(2))
         );
         assert_eq!(it.center(), Some((0.3, 0.5)));
@@ -197,9 +197,9 @@ mod tests {
     #[test]
     fn spanning_boxes_are_rejected_and_broken_json_is_repaired() {
         let items = parse_panorama(r#"[{"bbox_2d":[600,10,700,100],"label":"bed"}]"#).unwrap();
-        assert_eq!(items[0].status, "rejected_box");
+        assert_eq!(items[0].status.as_str(), "rejected_box");
         let items = parse_view(r#"[{"bbox_2d": [100, 200, 500, 800], "label": "sofa", "confidence": 0.9"#, 1);
         assert_eq!(items.len(), 1);
-        assert_eq!((items[0].status, items[0].category.as_deref()), ("ok", Some("sofa")));
+        assert_eq!((items[0].status.as_str(), items[0].category.as_deref()), ("ok", Some("sofa")));
     }
 }

@@ -22,7 +22,7 @@ pub mod sim;
 use std::collections::BTreeMap;
 
 use sstg_tables::detections::DetectionRow;
-use sstg_tables::responses::ResponseRow;
+use sstg_tables::responses::{ResponseRow, Status as ResponseStatus};
 use sstg_tables::views::ViewRow;
 
 use crate::error::{Error, Result};
@@ -79,7 +79,7 @@ impl Stage for Detect {
             params.backend_label(),
             o.responses.len(),
             o.detections.len(),
-            o.statuses.get(parser::statuses::OK).copied().unwrap_or(0),
+            o.statuses.get(parser::statuses::OK.as_str()).copied().unwrap_or(0),
         );
         Ok(r)
     }
@@ -136,8 +136,8 @@ pub struct Answer {
     pub raw: Option<String>,
     /// Why there is no usable answer.
     pub error: Option<String>,
-    /// `ok`, `request_error` or `missing`.
-    pub status: &'static str,
+    /// `ok`, `request_error` or `missing` (a parse error is found by the stage).
+    pub status: ResponseStatus,
     /// Model name.
     pub model: String,
     /// Prompt version.
@@ -207,7 +207,7 @@ pub fn run(views: &[ViewRow], detector: &dyn Detector, params: &Params) -> Resul
             model: a.model,
             prompt_version: a.prompt_version,
             parser_version: params.parser.clone(),
-            status: a.status.to_owned(),
+            status: a.status,
             raw: a.raw.clone(),
             error: a.error,
             latency_s: a.latency_s,
@@ -218,7 +218,7 @@ pub fn run(views: &[ViewRow], detector: &dyn Detector, params: &Params) -> Resul
             match parse_with(&params.parser, raw)? {
                 Ok(items) => {
                     for (i, it) in items.iter().enumerate() {
-                        *out.statuses.entry(it.status.to_owned()).or_default() += 1;
+                        *out.statuses.entry(it.status.as_str().to_owned()).or_default() += 1;
                         if it.status == parser::statuses::OK {
                             row.detections_kept += 1;
                         } else {
@@ -229,7 +229,7 @@ pub fn run(views: &[ViewRow], detector: &dyn Detector, params: &Params) -> Resul
                             node_id: node,
                             backend: backend.clone(),
                             det_index: i as u32,
-                            status: it.status.to_owned(),
+                            status: it.status,
                             view_index: it.view_index,
                             category: it.category.clone(),
                             confidence: it.confidence,
@@ -242,12 +242,12 @@ pub fn run(views: &[ViewRow], detector: &dyn Detector, params: &Params) -> Resul
                     }
                 }
                 Err(why) => {
-                    row.status = "parse_error".into();
+                    row.status = ResponseStatus::ParseError;
                     row.error = Some(why);
                 }
             }
         }
-        *out.response_statuses.entry(row.status.clone()).or_default() += 1;
+        *out.response_statuses.entry(row.status.as_str().to_owned()).or_default() += 1;
         out.responses.push(row);
     }
     Ok(out)

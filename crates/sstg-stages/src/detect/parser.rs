@@ -26,7 +26,7 @@ pub const MIN_CONFIDENCE: f64 = 0.60;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Item {
     /// `ok` or why not (see [`statuses`]).
-    pub status: &'static str,
+    pub status: Status,
     /// The view index, when it converted.
     pub view_index: Option<i64>,
     /// The category, when it was a string.
@@ -39,26 +39,30 @@ pub struct Item {
     pub scaled_from_1000: bool,
 }
 
-/// The statuses an item can have.
+/// The statuses an item can have (the `detections.status` vocabulary).
+pub use sstg_tables::detections::Status;
+
+/// The statuses by the names the parser's rules use.
 pub mod statuses {
+    use super::Status;
     /// Kept.
-    pub const OK: &str = "ok";
+    pub const OK: Status = Status::Ok;
     /// `int(view_index)` failed.
-    pub const BAD_VIEW_INDEX: &str = "skipped_bad_view_index";
+    pub const BAD_VIEW_INDEX: Status = Status::SkippedBadViewIndex;
     /// `float(confidence)` failed.
-    pub const BAD_CONFIDENCE: &str = "skipped_bad_confidence";
+    pub const BAD_CONFIDENCE: Status = Status::SkippedBadConfidence;
     /// `bbox_norm` is not four numbers.
-    pub const BAD_BBOX: &str = "skipped_bad_bbox";
+    pub const BAD_BBOX: Status = Status::SkippedBadBbox;
     /// Not one of the six categories (exact, case-sensitive).
-    pub const CATEGORY: &str = "rejected_category";
+    pub const CATEGORY: Status = Status::RejectedCategory;
     /// View outside 0–3.
-    pub const VIEW: &str = "rejected_view_index";
+    pub const VIEW: Status = Status::RejectedViewIndex;
     /// Confidence below 0.60.
-    pub const LOW_CONFIDENCE: &str = "rejected_low_confidence";
+    pub const LOW_CONFIDENCE: Status = Status::RejectedLowConfidence;
     /// Confidence NaN or infinite.
-    pub const NONFINITE_CONFIDENCE: &str = "rejected_nonfinite_confidence";
+    pub const NONFINITE_CONFIDENCE: Status = Status::RejectedNonfiniteConfidence;
     /// Box outside [0, 1] or empty.
-    pub const BOX: &str = "rejected_box";
+    pub const BOX: Status = Status::RejectedBox;
 }
 
 impl Item {
@@ -234,7 +238,7 @@ mod tests {
     use super::*;
 
     fn statuses_of(raw: &str) -> Vec<&'static str> {
-        parse(raw).unwrap().iter().map(|i| i.status).collect()
+        parse(raw).unwrap().iter().map(|i| i.status.as_str()).collect()
     }
 
     fn det(view: &str, cat: &str, bbox: &str, conf: &str) -> String {
@@ -247,7 +251,7 @@ mod tests {
         let items = parse(&raw).unwrap();
         assert_eq!(items.len(), 1);
         let it = &items[0];
-        assert_eq!((it.status, it.view_index, it.category.as_deref()), ("ok", Some(2), Some("sofa")));
+        assert_eq!((it.status.as_str(), it.view_index, it.category.as_deref()), ("ok", Some(2), Some("sofa")));
         assert_eq!(it.center(), Some((0.3, 0.5)));
     }
 
@@ -272,7 +276,7 @@ mod tests {
         // Slightly over 1 and all within [0, 1000]: divided, a tiny valid box.
         let raw = format!(r#"{{"detections": [{}]}}"#, det("1", "\"chair\"", "[0.5, 0.5, 1.2, 0.9]", "0.8"));
         let it = &parse(&raw).unwrap()[0];
-        assert_eq!((it.status, it.scaled_from_1000), ("ok", true));
+        assert_eq!((it.status.as_str(), it.scaled_from_1000), ("ok", true));
         assert_eq!(it.bbox, Some([0.0005, 0.0005, 0.0012, 0.0009]));
         // Out of [0, 1000] on one side: not scaled, and rejected (never clamped).
         let raw = format!(r#"{{"detections": [{}]}}"#, det("1", "\"chair\"", "[-0.1, 0.2, 0.5, 0.9]", "0.8"));

@@ -99,7 +99,7 @@ impl Detector for ReplayDetector {
             return Ok(Answer {
                 raw: None,
                 error: Some(format!("{} has no line for scene {scene} node {node_id}", self.path.display())),
-                status: "missing",
+                status: sstg_tables::responses::Status::Missing,
                 model: String::new(),
                 prompt_version: String::new(),
                 latency_s: None,
@@ -108,7 +108,11 @@ impl Detector for ReplayDetector {
         if let Ok(mut used) = self.used.lock() {
             used.insert(key);
         }
-        let status = if line.raw.is_some() { "ok" } else { "request_error" };
+        let status = if line.raw.is_some() {
+            sstg_tables::responses::Status::Ok
+        } else {
+            sstg_tables::responses::Status::RequestError
+        };
         Ok(Answer {
             raw: line.raw.clone(),
             error: line.error.clone().map(|e| format!("line {}: {e}", line.number)),

@@ -91,7 +91,7 @@ impl Detector for SimDetector {
                          simulation's semantic images)",
                         v.stamp_ns, v.view_index
                     )),
-                    status: "request_error",
+                    status: sstg_tables::responses::Status::RequestError,
                     model: self.profile.model().into(),
                     prompt_version: PROMPT_VERSION.into(),
                     latency_s: None,
@@ -103,7 +103,7 @@ impl Detector for SimDetector {
         Ok(Answer {
             raw: Some(raw),
             error: None,
-            status: "ok",
+            status: sstg_tables::responses::Status::Ok,
             model: self.profile.model().into(),
             prompt_version: PROMPT_VERSION.into(),
             // No latency: a simulated answer takes no time worth recording, and tables stay byte-identical.

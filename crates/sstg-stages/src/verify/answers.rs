@@ -30,7 +30,7 @@ pub(crate) fn sha256_hex(bytes: &[u8]) -> String {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 struct Stored {
     signature: String,
-    status: String,
+    status: sstg_tables::responses::Status,
     raw: Option<String>,
     depth_m: Option<f64>,
 }
@@ -91,12 +91,8 @@ impl Verifier for CachedVerifier<'_> {
         let Depth::Measured(depth_m) = fresh.depth else {
             return Ok(fresh);
         };
-        let stored = Stored {
-            signature: request.signature.clone(),
-            status: fresh.status.clone(),
-            raw: fresh.raw.clone(),
-            depth_m,
-        };
+        let stored =
+            Stored { signature: request.signature.clone(), status: fresh.status, raw: fresh.raw.clone(), depth_m };
         let path = self.path(&request.signature);
         // The cache is an optimisation: an answer that cannot be stored is still returned.
         if let Some(parent) = path.parent()

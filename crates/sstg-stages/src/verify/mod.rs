@@ -18,7 +18,8 @@ use nalgebra::Point3;
 use sstg_core::camera::NormBox;
 use sstg_core::depth::{DepthView, central_box_median};
 use sstg_tables::candidates::CandidateRow;
-use sstg_tables::verdicts::VerdictRow;
+use sstg_tables::responses::Status;
+use sstg_tables::verdicts::{DecisionRule, Geometry, VerdictRow};
 use sstg_tables::visits::VisitRow;
 
 use crate::detect::json::{Value, loads};
@@ -120,7 +121,7 @@ pub struct Params {
     /// Plan variants to verify.
     pub variants: Vec<String>,
     /// Decision rules; each gives verdicts under the variant `<variant>+verify:<rule>`.
-    pub rules: Vec<String>,
+    pub rules: Vec<DecisionRule>,
 }
 
 impl Default for Params {
@@ -131,7 +132,7 @@ impl Default for Params {
             seed: 0,
             scale: 0.25,
             variants: vec!["raw_top3_sep3".into(), "fusion_aware_top3_sep2".into()],
-            rules: vec!["strict_dual_geometry".into(), "rgbd_only".into(), "visible_depth".into()],
+            rules: vec![DecisionRule::StrictDualGeometry, DecisionRule::RgbdOnly, DecisionRule::VisibleDepth],
         }
     }
 }
@@ -152,7 +153,7 @@ pub struct Answer {
     /// `bool(target_visible)`, false when the returned category is another one.
     pub visible: bool,
     /// `valid`, `invalid` or `uncertain`.
-    pub geometry: String,
+    pub geometry: Geometry,
     /// Clamped to [0, 1]; NaN counts as 0.
     pub confidence: f64,
     /// The view and box, when valid.
@@ -204,8 +205,7 @@ pub fn parse_answer(raw: &str, expected: &str) -> Result<Answer, String> {
         },
         _ => "uncertain".into(),
     };
-    let geometry =
-        if matches!(geometry.as_str(), "valid" | "invalid" | "uncertain") { geometry } else { "uncertain".into() };
+    let geometry = geometry.parse::<Geometry>().unwrap_or(Geometry::Uncertain);
     let confidence = match data.get("confidence") {
         c if !truthy(c) => 0.0,
         Some(v) => number(v).ok_or_else(|| format!("confidence {v:?} is not a number"))?,
@@ -259,15 +259,12 @@ pub struct Checks {
 }
 
 /// Whether `rule` accepts.
-pub fn decide(rule: &str, c: &Checks) -> Result<bool> {
+pub fn decide(rule: DecisionRule, c: &Checks) -> bool {
     match rule {
-        "strict_dual_geometry" => Ok(c.visible && c.confidence && c.depth && c.geometry),
-        "rgbd_only" => Ok(c.visible && c.confidence && c.depth),
-        "visible_depth" => Ok(c.visible && c.depth),
-        "visible" => Ok(c.visible),
-        other => Err(Error::BadInput(format!(
-            "verify rule {other:?}: the rules are strict_dual_geometry, rgbd_only, visible_depth and visible"
-        ))),
+        DecisionRule::StrictDualGeometry => c.visible && c.confidence && c.depth && c.geometry,
+        DecisionRule::RgbdOnly => c.visible && c.confidence && c.depth,
+        DecisionRule::VisibleDepth => c.visible && c.depth,
+        DecisionRule::Visible => c.visible,
     }
 }
 
@@ -275,7 +272,7 @@ pub fn decide(rule: &str, c: &Checks) -> Result<bool> {
 #[derive(Debug, Clone)]
 pub struct Response {
     /// `ok`, `request_error` or `missing`.
-    pub status: String,
+    pub status: Status,
     /// Raw answer.
     pub raw: Option<String>,
     /// Depth per arrival view, metres, with its size (sim), or one recorded depth (replay).
@@ -368,7 +365,7 @@ impl Verifier for SimVerifier {
             &r.category,
             self.scale,
         )?;
-        Ok(Response { status: "ok".into(), raw: Some(a.raw), depth: Depth::Views(a.width, a.height, a.depth_m) })
+        Ok(Response { status: Status::Ok, raw: Some(a.raw), depth: Depth::Views(a.width, a.height, a.depth_m) })
     }
 }
 
@@ -408,11 +405,11 @@ impl Verifier for ReplayVerifier {
     fn verify(&self, r: &Request) -> Result<Response> {
         Ok(match self.answers.get(&r.signature) {
             Some((raw, depth)) => Response {
-                status: if raw.is_some() { "ok".into() } else { "request_error".into() },
+                status: if raw.is_some() { Status::Ok } else { Status::RequestError },
                 raw: raw.clone(),
                 depth: Depth::Measured(*depth),
             },
-            None => Response { status: "missing".into(), raw: None, depth: Depth::Measured(None) },
+            None => Response { status: Status::Missing, raw: None, depth: Depth::Measured(None) },
         })
     }
 }
@@ -480,7 +477,7 @@ pub fn measured(response: &Response, category: &str) -> Response {
             .and_then(|raw| parse_answer(raw, category).ok())
             .and_then(|a| arrival_depth(views, &a)),
     };
-    Response { status: response.status.clone(), raw: response.raw.clone(), depth: Depth::Measured(depth) }
+    Response { status: response.status, raw: response.raw.clone(), depth: Depth::Measured(depth) }
 }
 
 /// Verifies the reachable visits of `params.variants` under each rule.
@@ -491,9 +488,6 @@ pub fn run(
     params: &Params,
 ) -> Result<Output> {
     use rayon::prelude::*;
-    for rule in &params.rules {
-        decide(rule, &Checks { visible: true, confidence: true, depth: true, geometry: true })?;
-    }
     let by_id: BTreeMap<(&str, u32), &CandidateRow> =
         candidates.iter().map(|c| ((c.scene_id.as_str(), c.candidate_id), c)).collect();
     let mut todo: Vec<(&VisitRow, Request)> = Vec::new();
@@ -521,37 +515,37 @@ pub fn run(
     for (v, r) in &todo {
         let resp = &responses[r.signature.as_str()];
         let parsed = resp.raw.as_deref().map(|raw| parse_answer(raw, &r.category));
-        let (status, answer) = match (&resp.status[..], parsed) {
-            ("ok", Some(Ok(a))) => ("ok".to_owned(), Some(a)),
-            ("ok", Some(Err(_))) => ("parse_error".to_owned(), None),
-            (s, _) => (s.to_owned(), None),
+        let (status, answer) = match (resp.status, parsed) {
+            (Status::Ok, Some(Ok(a))) => (Status::Ok, Some(a)),
+            (Status::Ok, Some(Err(_))) => (Status::ParseError, None),
+            (s, _) => (s, None),
         };
         let depth = answer.as_ref().and_then(|a| arrival_depth(&resp.depth, a));
         let checks = Checks {
             visible: answer.as_ref().is_some_and(|a| a.visible),
             confidence: answer.as_ref().is_some_and(|a| a.confidence >= MIN_CONFIDENCE),
             depth: depth.is_some_and(|d| (DEPTH_RANGE_M.0..=DEPTH_RANGE_M.1).contains(&d)),
-            geometry: answer.as_ref().is_some_and(|a| a.geometry == "valid"),
+            geometry: answer.as_ref().is_some_and(|a| a.geometry == Geometry::Valid),
         };
         for rule in &params.rules {
             out.verdicts.push(VerdictRow {
                 scene_id: v.scene_id.clone(),
-                variant: verified_variant(&v.variant, rule),
+                variant: verified_variant(&v.variant, rule.as_str()),
                 episode_key: v.episode_key.clone(),
                 rank: v.rank,
                 backend: backend.clone(),
-                status: status.clone(),
+                status,
                 signature: r.signature.clone(),
                 target_visible: checks.visible,
-                stop_geometry: answer.as_ref().map_or_else(|| "uncertain".into(), |a| a.geometry.clone()),
+                stop_geometry: answer.as_ref().map_or(Geometry::Uncertain, |a| a.geometry),
                 confidence: answer.as_ref().map_or(0.0, |a| a.confidence),
                 view_index: answer.as_ref().and_then(|a| a.view_box.map(|(v, _)| v)),
                 depth_m: depth,
                 check_confidence: checks.confidence,
                 check_depth: checks.depth,
                 check_geometry: checks.geometry,
-                decision_rule: rule.clone(),
-                accept: status == "ok" && decide(rule, &checks)?,
+                decision_rule: *rule,
+                accept: status == Status::Ok && decide(*rule, &checks),
             });
         }
     }
@@ -594,13 +588,14 @@ mod tests {
     #[test]
     fn decision_rules_reread_the_same_signals() {
         let c = Checks { visible: true, confidence: false, depth: (0.25..=2.5).contains(&0.9), geometry: false };
-        assert!(!decide("strict_dual_geometry", &c).unwrap());
-        assert!(decide("visible", &c).unwrap());
-        assert!(decide("visible_depth", &c).unwrap());
+        let rule = |s: &str| s.parse::<DecisionRule>().unwrap();
+        assert!(!decide(rule("strict_dual_geometry"), &c));
+        assert!(decide(rule("visible"), &c));
+        assert!(decide(rule("visible_depth"), &c));
         let far = Checks { depth: (0.25..=2.5).contains(&3.0), ..c };
-        assert!(!decide("visible_depth", &far).unwrap());
+        assert!(!decide(rule("visible_depth"), &far));
         let all = Checks { visible: true, confidence: true, depth: true, geometry: false };
-        assert!(decide("rgbd_only", &all).unwrap() && !decide("strict_dual_geometry", &all).unwrap());
-        assert!(decide("lenient", &all).is_err());
+        assert!(decide(rule("rgbd_only"), &all) && !decide(rule("strict_dual_geometry"), &all));
+        assert!("lenient".parse::<DecisionRule>().is_err());
     }
 }

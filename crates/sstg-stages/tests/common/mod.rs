@@ -90,7 +90,7 @@ pub fn detection(node: u32, det: u32, view: i64, category: &str, confidence: f64
         node_id: node,
         backend: "hand".into(),
         det_index: det,
-        status: "ok".into(),
+        status: sstg_tables::detections::Status::Ok,
         view_index: Some(view),
         category: Some(category.into()),
         confidence: Some(confidence),

@@ -1,0 +1,129 @@
+//! The stage registry against what is committed: a stage whose parameter schema, inputs, outputs or output
+//! table schemas change must change its `VERSION` too, or cached entries built by the old code would be served
+//! for the new one. And only the evaluator lane declares ground truth as an input.
+//!
+//! `stage_fingerprints.txt` holds one line per stage: `name version fingerprint`. After a deliberate change
+//! (with the version bumped), record it with `SSTG_BLESS=1 cargo test -p sstg-pipeline --test stages`.
+#![allow(clippy::unwrap_used)]
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use serde_json::Value;
+use sha2::{Digest, Sha256};
+use sstg_pipeline::stages::STAGES;
+use sstg_stages::stage::Port;
+
+const FILE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/stage_fingerprints.txt");
+
+/// The shape of a parameter value: its keys and the types of its leaves, not their values (a default's value
+/// is in every cache key already).
+fn shape(v: &Value) -> Value {
+    match v {
+        Value::Object(m) => Value::Object(m.iter().map(|(k, v)| (k.clone(), shape(v))).collect()),
+        Value::Array(a) => Value::Array(a.first().map(shape).into_iter().collect()),
+        Value::Null => "null".into(),
+        Value::Bool(_) => "bool".into(),
+        Value::Number(_) => "number".into(),
+        Value::String(_) => "string".into(),
+    }
+}
+
+fn port(p: &Port) -> String {
+    match p {
+        Port::Table { name, schema_version } => format!("table {name} v{schema_version}"),
+        Port::Path(name) => format!("path {name}"),
+    }
+}
+
+fn fingerprints() -> BTreeMap<&'static str, (u32, String)> {
+    STAGES
+        .iter()
+        .map(|s| {
+            let defaults = s.defaults();
+            let inputs: Vec<String> = s
+                .inputs(&defaults)
+                .unwrap()
+                .iter()
+                .map(|i| format!("{}{}", port(&i.port), if i.optional { " optional" } else { "" }))
+                .collect();
+            let outputs: Vec<String> = s.outputs().iter().map(port).collect();
+            let text = serde_json::json!({
+                "params": shape(&defaults), "inputs": inputs, "outputs": outputs, "nav": s.nav(),
+            })
+            .to_string();
+            let digest = Sha256::digest(text.as_bytes()).iter().fold(String::new(), |mut s, b| {
+                let _ = write!(s, "{b:02x}");
+                s
+            });
+            (s.name(), (s.version(), digest[..16].to_owned()))
+        })
+        .collect()
+}
+
+#[test]
+fn a_stage_that_changes_shape_changes_its_version() {
+    let now = fingerprints();
+    if std::env::var("SSTG_BLESS").is_ok_and(|v| v == "1") {
+        let text = now.iter().fold(String::new(), |mut s, (n, (v, f))| {
+            let _ = writeln!(s, "{n} {v} {f}");
+            s
+        });
+        std::fs::write(FILE, text).unwrap();
+        return;
+    }
+    let committed = std::fs::read_to_string(FILE).unwrap();
+    let mut recorded = BTreeMap::new();
+    for line in committed.lines().filter(|l| !l.trim().is_empty()) {
+        let parts: Vec<&str> = line.split_whitespace().collect();
+        assert_eq!(parts.len(), 3, "{FILE}: expected `name version fingerprint`, got {line:?}");
+        recorded.insert(parts[0].to_owned(), (parts[1].parse::<u32>().unwrap(), parts[2].to_owned()));
+    }
+    let mut problems = Vec::new();
+    for (name, (version, fp)) in &now {
+        match recorded.get(*name) {
+            None => problems.push(format!("{name}: a new stage; record it (SSTG_BLESS=1)")),
+            Some((v, f)) if v == version && f != fp => problems.push(format!(
+                "{name}: its parameters, inputs or outputs changed but VERSION is still {version}; bump it, then \
+                 record it (SSTG_BLESS=1)"
+            )),
+            Some((v, f)) if v != version || f != fp => {
+                problems.push(format!("{name}: version {v} → {version}; record it (SSTG_BLESS=1)"));
+            }
+            Some(_) => {}
+        }
+    }
+    for name in recorded.keys() {
+        if !now.contains_key(name.as_str()) {
+            problems.push(format!("{name}: no longer a stage; record it (SSTG_BLESS=1)"));
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+#[test]
+fn only_the_evaluator_lane_reads_ground_truth() {
+    let truth = <sstg_tables::goals::GoalRow as sstg_tables::Table>::NAME;
+    for s in STAGES {
+        let reads_truth = s.inputs(&s.defaults()).unwrap().iter().any(|i| i.port.name() == truth);
+        assert!(!reads_truth || s.evaluator(), "{} reads {truth} but is not in the evaluator lane", s.name());
+    }
+    let evaluators: Vec<&str> = STAGES.iter().filter(|s| s.evaluator()).map(|s| s.name()).collect();
+    assert_eq!(evaluators, ["episodes", "evaluate", "studies"]);
+}
+
+#[test]
+fn stage_names_are_unique_and_outputs_declared_once() {
+    let mut names: Vec<&str> = STAGES.iter().map(|s| s.name()).collect();
+    names.sort_unstable();
+    let n = names.len();
+    names.dedup();
+    assert_eq!(names.len(), n, "two stages share a name");
+    for s in STAGES {
+        let mut outs: Vec<&str> = s.outputs().iter().map(Port::name).collect();
+        outs.sort_unstable();
+        let n = outs.len();
+        outs.dedup();
+        assert_eq!(outs.len(), n, "{} declares an output twice", s.name());
+    }
+}
