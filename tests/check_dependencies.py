@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Checks the dependency rules of ARCHITECTURE.md against `cargo metadata` and `cargo tree`.
+"""Checks the dependency rules of ARCHITECTURE.md (its `dependency-rules` block) against `cargo metadata`
+and `cargo tree`.
 
 * A crate may depend only on crates above it in the layer list (no cycles, no upward edges).
 * Heavy or application-only dependencies stay where ARCHITECTURE.md allows them, transitively.
@@ -11,37 +12,37 @@ import json
 import subprocess
 import sys
 
-LAYERS = [
-    "sstg-core", "sstg-nav", "sstg-tables", "sstg-ros", "sstg-world", "sstg-stages",
-    "sstg-eval", "sstg-sql", "sstg-pipeline", "sstg-cli",
-]
+def rules() -> dict:
+    """The `dependency-rules` TOML block of ARCHITECTURE.md: the one place the rules are written."""
+    import pathlib
+    import tomllib
+    text = (pathlib.Path(__file__).resolve().parent.parent / "ARCHITECTURE.md").read_text()
+    marker = "# dependency-rules"
+    start = text.index(marker)
+    block = text[start:text.index("```", start)]
+    return tomllib.loads(block)
+
+
+RULES = rules()
+LAYERS = RULES["layers"]
 # external crate -> the only workspace crates allowed to reach it (transitively, normal dependencies)
-ALLOWED = {
-    "datafusion": {"sstg-sql", "sstg-pipeline", "sstg-cli"},
-    "arrow": {"sstg-tables", "sstg-ros", "sstg-world", "sstg-stages", "sstg-eval", "sstg-sql", "sstg-pipeline", "sstg-cli"},
-    "parquet": {"sstg-tables", "sstg-ros", "sstg-world", "sstg-stages", "sstg-eval", "sstg-sql", "sstg-pipeline", "sstg-cli"},
-    "mcap": {"sstg-ros", "sstg-world", "sstg-stages", "sstg-eval", "sstg-pipeline", "sstg-cli"},
-    "anyhow": {"sstg-cli"},
-    "clap": {"sstg-cli"},
-    "sstg-eval": {"sstg-eval", "sstg-sql", "sstg-pipeline", "sstg-cli"},
-}
-
-
-# Ground truth reaches no mapping or planning source file (sstg-world holds both the capture side and the
-# goal files, so a crate edge alone cannot keep them apart).
-FORBIDDEN_IN_STAGES = ["read_content", "goals::", "GoalRow", "\"content\"", "content/"]
+ALLOWED = {k: set(v) for k, v in RULES["reach"].items()}
+# Ground truth reaches no mapping or planning source file.
+FORBIDDEN = RULES["forbidden_in_source"]
 
 
 def boundary_problems() -> list:
     import pathlib
     problems = []
-    root = pathlib.Path(__file__).resolve().parent.parent / "crates" / "sstg-stages" / "src"
-    for path in sorted(root.rglob("*.rs")):
-        for n, line in enumerate(path.read_text().splitlines(), 1):
-            code = line.split("//")[0]
-            for word in FORBIDDEN_IN_STAGES:
-                if word in code:
-                    problems.append(f"{path.relative_to(root.parent.parent.parent)}:{n} names {word} (ground truth is for sstg-eval only)")
+    repo = pathlib.Path(__file__).resolve().parent.parent
+    for rel, words in FORBIDDEN.items():
+        root = repo / rel
+        for path in sorted(root.rglob("*.rs")):
+            for n, line in enumerate(path.read_text().splitlines(), 1):
+                code = line.split("//")[0]
+                for word in words:
+                    if word in code:
+                        problems.append(f"{path.relative_to(repo)}:{n} names {word} (ground truth is for sstg-eval only)")
     return problems
 
 

@@ -1,5 +1,6 @@
 //! `sstg map` as a user runs it, on the real Willow Garage SLAM map and the built-in apartment.
 #![allow(clippy::unwrap_used)]
+#![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
 use std::path::PathBuf;
 use std::process::{Command, Output};

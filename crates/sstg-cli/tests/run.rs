@@ -1,6 +1,7 @@
 //! `sstg run` as a user runs it: a run killed mid-stage and started again gives the results of an uninterrupted
 //! run; `--explain` runs nothing; bad pipeline files and settings are refused with the valid keys.
 #![allow(clippy::unwrap_used)]
+#![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
 use std::path::Path;
 use std::process::{Command, Output};

@@ -1,5 +1,6 @@
 //! `sstg stage` as a user runs it: each mapping stage alone over the embedded world, parameters, errors.
 #![allow(clippy::unwrap_used)]
+#![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
 use std::path::Path;
 use std::process::{Command, Output};

@@ -1,5 +1,6 @@
 //! `sstg tables`, `sstg figures` and `sstg sql --format parquet` on the paper-tables fixture.
 #![allow(clippy::unwrap_used)]
+#![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
 use std::process::{Command, Output};
 

@@ -1,5 +1,6 @@
 //! `sstg world` as a user runs it.
 #![allow(clippy::unwrap_used)]
+#![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
 use std::process::{Command, Output};
 

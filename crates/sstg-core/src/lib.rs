@@ -13,7 +13,7 @@
 //! * [`tf`]: a transform buffer (frame tree, interpolation at a stamp), as ROS tf2 keeps one.
 //! * [`categories`] and [`ids`]: the benchmark categories and the episode key.
 //!
-//! Must not depend on: arrow, parquet, datafusion, mcap, or any other `sstg` crate.
+//! Its dependency rules are ARCHITECTURE.md's `dependency-rules` block (checked by `tests/check_dependencies.py`).
 //!
 //! ```
 //! use sstg_core::camera::CameraModel;
@@ -38,6 +38,7 @@ pub mod categories;
 pub mod depth;
 mod error;
 pub mod frames;
+pub mod fsx;
 pub mod fusion;
 pub mod geometry;
 pub mod ids;

@@ -2,6 +2,7 @@
 //! evaluate. Plan and verify never see goals: their outputs are byte-identical without the world's goal
 //! files, or with another world's. The evaluator's outputs are deterministic.
 #![allow(clippy::unwrap_used)]
+#![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
 use std::path::Path;
 

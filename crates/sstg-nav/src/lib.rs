@@ -11,7 +11,7 @@
 //! * [`render`]: a top-down PNG of a mesh, its islands and a topology.
 //! * [`grid`]: a 16-connected grid Dijkstra, only to measure what exactness buys.
 //!
-//! Must not depend on: arrow, mcap, any table or stage crate.
+//! Its dependency rules are ARCHITECTURE.md's `dependency-rules` block (checked by `tests/check_dependencies.py`).
 //!
 //! ```
 //! use nalgebra::Point3;

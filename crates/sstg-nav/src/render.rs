@@ -189,16 +189,13 @@ pub fn draw_overlay(canvas: &mut Canvas, overlay: &Overlay, px_per_m: f64) {
 
 /// Writes an RGB8 image as PNG, atomically (temporary file, then rename).
 pub fn write_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Result<(usize, usize)> {
-    let io = |source| Error::Io { path: path.to_path_buf(), source };
-    let tmp = path.with_extension("png.tmp");
-    {
-        let file = std::fs::File::create(&tmp).map_err(io)?;
-        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), width as u32, height as u32);
+    sstg_core::fsx::write_atomic_with(path, |w| {
+        let mut enc = png::Encoder::new(w, width as u32, height as u32);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
-        let mut writer = enc.write_header().map_err(|e| Error::BadInput(format!("png: {e}")))?;
-        writer.write_image_data(rgb).map_err(|e| Error::BadInput(format!("png: {e}")))?;
-    }
-    std::fs::rename(&tmp, path).map_err(io)?;
+        let mut writer = enc.write_header().map_err(|e| std::io::Error::other(format!("png: {e}")))?;
+        writer.write_image_data(rgb).map_err(|e| std::io::Error::other(format!("png: {e}")))
+    })
+    .map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
     Ok((width, height))
 }

@@ -1,5 +1,6 @@
 //! Habitat `.navmesh` files: written here byte by byte following NAVIGATION.md §2, then read back.
 #![allow(clippy::unwrap_used)]
+#![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
 use nalgebra::Point3;
 use sstg_nav::build::habitat;

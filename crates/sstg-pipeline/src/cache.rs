@@ -251,8 +251,8 @@ impl Building {
     pub fn commit(self, manifest: &Manifest) -> Result<()> {
         let text = serde_json::to_string_pretty(manifest).map_err(|e| Error::Spec(e.to_string()))?;
         let path = self.dir.join(MANIFEST);
-        fs::write(&path, format!("{text}\n")).map_err(io("writing", &path))?;
-        fs::rename(&self.dir, &self.final_dir).map_err(io("renaming into place", &self.dir))?;
+        sstg_core::fsx::write_atomic(&path, format!("{text}\n").as_bytes()).map_err(io("writing", &path))?;
+        sstg_core::fsx::rename_into_place(&self.dir, &self.final_dir).map_err(io("renaming into place", &self.dir))?;
         Ok(())
     }
 
@@ -264,7 +264,7 @@ impl Building {
 
 /// Writes `bytes` to `path` through a temporary file and a rename (`sstg_stages::write_atomic`).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    Ok(sstg_stages::write_atomic(path, bytes)?)
+    sstg_core::fsx::write_atomic(path, bytes).map_err(io("writing", path))
 }
 
 /// Links (or, across file systems, copies) every file under `from` to the same place under `to`.
@@ -284,6 +284,7 @@ pub fn link_tree(from: &Path, to: &Path) -> Result<()> {
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 mod tests {
     use super::*;
     use sstg_stages::stage::Port;

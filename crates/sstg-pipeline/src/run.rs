@@ -195,7 +195,7 @@ impl Runner<'_> {
             let resolved = match src {
                 Src::Out(id, output) => {
                     let d = self.done.get(id).ok_or_else(|| {
-                        Error::Spec(format!("internal: stage {} reads {id}, which has not run", node.id))
+                        Error::Internal(format!("stage {} reads {id}, which has not run", node.id))
                     })?;
                     let art = d.manifest.outputs.get(*output).ok_or_else(|| Error::Corrupt {
                         path: self.cache.entry_dir(&d.stage, &d.key),
@@ -549,26 +549,10 @@ fn refuse_foreign(out: &Path) -> Result<()> {
 fn swap(staging: &Path, out: &Path) -> Result<()> {
     if out.exists() {
         refuse_foreign(out)?;
-        let old = out.with_file_name(format!(
-            ".{}.old",
-            out.file_name().map_or_else(|| "run".into(), |n| n.to_string_lossy().into_owned())
-        ));
-        if old.exists() {
-            fs::remove_dir_all(&old).map_err(io("removing", &old))?;
-        }
-        fs::rename(out, &old).map_err(io("moving aside", out))?;
-        // What the CLI draws after a run (figures, the demo's example) is kept for it to reuse when the
-        // tables it was drawn from are unchanged (it checks `TABLES_KEY` inside).
-        for keep in CARRIED_OVER {
-            if old.join(keep).is_dir() && !staging.join(keep).exists() {
-                fs::rename(old.join(keep), staging.join(keep)).map_err(io("keeping", &old.join(keep)))?;
-            }
-        }
-        fs::rename(staging, out).map_err(io("renaming into place", staging))?;
-        fs::remove_dir_all(&old).map_err(io("removing", &old))?;
-    } else {
-        fs::rename(staging, out).map_err(io("renaming into place", staging))?;
     }
+    // What the CLI draws after a run (figures, the demo's example) is carried over for it to reuse when the
+    // tables it was drawn from are unchanged (it checks `TABLES_KEY` inside).
+    sstg_core::fsx::replace_dir(staging, out, CARRIED_OVER).map_err(io("renaming into place", staging))?;
     Ok(())
 }
 

@@ -4,6 +4,7 @@
 //! The pipeline is the minival one on a single scene with a coarser camera and fewer corruption seeds, so a
 //! debug build runs each pipeline in tens of seconds.
 #![allow(clippy::unwrap_used)]
+#![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -5,6 +5,7 @@
 //! `stage_fingerprints.txt` holds one line per stage: `name version fingerprint`. After a deliberate change
 //! (with the version bumped), record it with `SSTG_BLESS=1 cargo test -p sstg-pipeline --test stages`.
 #![allow(clippy::unwrap_used)]
+#![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;

@@ -150,8 +150,11 @@ impl BagWriter {
         })?;
         let file_name = format!("{name}_0.mcap");
         let path = partial.join(&file_name);
-        let file =
-            File::create(&path).map_err(|source| Error::Io { action: "creating", path: path.clone(), source })?;
+        let file = sstg_core::fsx::create_inside_partial(&path).map_err(|source| Error::Io {
+            action: "creating",
+            path: path.clone(),
+            source,
+        })?;
         let mcap = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_threads(0)
@@ -289,27 +292,16 @@ impl BagWriter {
         self.mcap.write_metadata(&record).map_err(|source| Error::Mcap { path: path.clone(), source })?;
         self.mcap.finish().map_err(|source| Error::Mcap { path: path.clone(), source })?;
         let meta = self.partial.join("metadata.yaml");
-        std::fs::write(&meta, yaml).map_err(|source| Error::Io { action: "writing", path: meta, source })?;
-        if self.dir.exists() {
-            let old = self.dir.with_file_name(format!(".{}.old", self.file_name.trim_end_matches("_0.mcap")));
-            std::fs::rename(&self.dir, &old).map_err(|source| Error::Io {
-                action: "moving aside",
-                path: self.dir.clone(),
-                source,
-            })?;
-            std::fs::rename(&self.partial, &self.dir).map_err(|source| Error::Io {
-                action: "renaming into place",
-                path: self.dir.clone(),
-                source,
-            })?;
-            std::fs::remove_dir_all(&old).map_err(|source| Error::Io { action: "removing", path: old, source })?;
-        } else {
-            std::fs::rename(&self.partial, &self.dir).map_err(|source| Error::Io {
-                action: "renaming into place",
-                path: self.dir.clone(),
-                source,
-            })?;
-        }
+        sstg_core::fsx::write_atomic(&meta, yaml.as_bytes()).map_err(|source| Error::Io {
+            action: "writing",
+            path: meta,
+            source,
+        })?;
+        sstg_core::fsx::replace_dir(&self.partial, &self.dir, &[]).map_err(|source| Error::Io {
+            action: "renaming into place",
+            path: self.dir.clone(),
+            source,
+        })?;
         Ok(self.dir.clone())
     }
 }

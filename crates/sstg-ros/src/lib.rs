@@ -10,7 +10,7 @@
 //! * [`bag`]: a rosbag2 writer (one MCAP file, zstd chunks, QoS identical in `metadata.yaml` and the MCAP
 //!   channel metadata), written into a temporary directory and renamed into place when finished.
 //!
-//! Must not depend on: stages, datafusion, arrow.
+//! Its dependency rules are ARCHITECTURE.md's `dependency-rules` block (checked by `tests/check_dependencies.py`).
 //!
 //! ```
 //! use sstg_ros::bag::{BagWriter, Qos};

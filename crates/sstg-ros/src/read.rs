@@ -5,6 +5,7 @@
 //!
 //! This is the transport layer of ingest: what a message *means* (TF, views, nodes) is the ingest stage's job.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
@@ -131,9 +132,7 @@ pub struct Recording {
 /// (a truncated file, a bad CRC); everything before it is kept and the damage is listed in
 /// [`Recording::problems`]. Only an unreadable path is an `Err`.
 pub fn read_recording(path: &Path) -> Result<Recording> {
-    use mcap::records::Record;
     use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
-    use std::collections::BTreeMap;
 
     let mut rec = Recording::default();
     for file in storage_files(path)? {
@@ -145,10 +144,7 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
             .with_validate_summary_section_crc(true);
         let mut reader = LinearReader::new_with_options(options);
         let mut fed = 0usize;
-        // schema id -> (name, encoding); channel id -> index in rec.channels (None: unusable channel)
-        let mut schemas: BTreeMap<u16, (String, String)> = BTreeMap::new();
-        let mut channels: BTreeMap<u16, Option<usize>> = BTreeMap::new();
-        let problem = |what: String, offset: Option<u64>| Problem { file: file.clone(), offset, what };
+        let mut records = Records { file: &file, rec: &mut rec, schemas: BTreeMap::new(), channels: BTreeMap::new() };
         while let Some(event) = reader.next_event() {
             let event = match event {
                 Ok(e) => e,
@@ -159,7 +155,7 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
                         }
                         other => other.to_string(),
                     };
-                    rec.problems.push(problem(format!("{what}; reading stopped here"), Some(fed as u64)));
+                    records.problem(format!("{what}; reading stopped here"), Some(fed as u64));
                     break;
                 }
             };
@@ -170,100 +166,109 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
                     reader.notify_read(n);
                     fed += n;
                 }
-                LinearReadEvent::Record { opcode, data } => {
-                    let record = match mcap::parse_record(opcode, data) {
-                        Ok(r) => r,
-                        Err(e) => {
-                            rec.problems.push(problem(format!("unreadable record (opcode {opcode:#04x}): {e}"), None));
-                            continue;
-                        }
-                    };
-                    match record {
-                        Record::Schema { header, .. } => {
-                            if header.encoding != "ros2msg" {
-                                rec.problems.push(problem(
-                                    format!(
-                                        "schema {} has encoding {:?}; expected ros2msg",
-                                        header.name, header.encoding
-                                    ),
-                                    None,
-                                ));
-                            }
-                            schemas.insert(header.id, (header.name, header.encoding));
-                        }
-                        Record::Channel(ch) => {
-                            if channels.contains_key(&ch.id) {
-                                continue; // repeated in the summary section
-                            }
-                            let schema = schemas.get(&ch.schema_id).cloned();
-                            let valid = match &schema {
-                                None => {
-                                    rec.problems.push(problem(
-                                        format!(
-                                            "channel {} names schema {} which the file does not define; expected a \
-                                             ros2msg schema before the channel",
-                                            ch.topic, ch.schema_id
-                                        ),
-                                        None,
-                                    ));
-                                    false
-                                }
-                                Some((_, enc)) if enc != "ros2msg" => false,
-                                Some(_) if ch.message_encoding != "cdr" => {
-                                    rec.problems.push(problem(
-                                        format!(
-                                            "channel {} has message encoding {:?}; expected cdr",
-                                            ch.topic, ch.message_encoding
-                                        ),
-                                        None,
-                                    ));
-                                    false
-                                }
-                                Some(_) => true,
-                            };
-                            let (name, enc) = schema.unwrap_or_default();
-                            rec.channels.push(ChannelInfo {
-                                file: file.clone(),
-                                topic: ch.topic.clone(),
-                                type_name: name,
-                                schema_encoding: enc,
-                                message_encoding: ch.message_encoding.clone(),
-                                messages: 0,
-                            });
-                            channels.insert(ch.id, valid.then_some(rec.channels.len() - 1));
-                        }
-                        Record::Message { header, data } => match channels.get(&header.channel_id) {
-                            Some(Some(i)) => {
-                                let ch = &mut rec.channels[*i];
-                                ch.messages += 1;
-                                rec.messages.push(RawMessage {
-                                    topic: ch.topic.clone(),
-                                    type_name: ch.type_name.clone(),
-                                    log_time_ns: header.log_time,
-                                    data: data.into_owned(),
-                                });
-                            }
-                            Some(None) => rec.unusable_messages += 1,
-                            None => {
-                                rec.unusable_messages += 1;
-                                if rec.unusable_messages == 1 {
-                                    rec.problems.push(problem(
-                                        format!(
-                                            "message on channel {} which the file never declared",
-                                            header.channel_id
-                                        ),
-                                        None,
-                                    ));
-                                }
-                            }
-                        },
-                        _ => {}
-                    }
-                }
+                LinearReadEvent::Record { opcode, data } => match mcap::parse_record(opcode, data) {
+                    Ok(record) => records.take(record),
+                    Err(e) => records.problem(format!("unreadable record (opcode {opcode:#04x}): {e}"), None),
+                },
             }
         }
     }
     Ok(rec)
+}
+
+/// The records of one file, as they are read: schemas and channels declared, messages kept on valid channels.
+struct Records<'a> {
+    file: &'a Path,
+    rec: &'a mut Recording,
+    /// Schema id → (name, encoding).
+    schemas: BTreeMap<u16, (String, String)>,
+    /// Channel id → index in `rec.channels` (`None`: a channel whose messages cannot be used).
+    channels: BTreeMap<u16, Option<usize>>,
+}
+
+impl Records<'_> {
+    fn problem(&mut self, what: String, offset: Option<u64>) {
+        self.rec.problems.push(Problem { file: self.file.to_path_buf(), offset, what });
+    }
+
+    fn take(&mut self, record: mcap::records::Record<'_>) {
+        use mcap::records::Record;
+        match record {
+            Record::Schema { header, .. } => {
+                if header.encoding != "ros2msg" {
+                    self.problem(
+                        format!("schema {} has encoding {:?}; expected ros2msg", header.name, header.encoding),
+                        None,
+                    );
+                }
+                self.schemas.insert(header.id, (header.name, header.encoding));
+            }
+            Record::Channel(ch) => self.channel(&ch),
+            Record::Message { header, data } => self.message(header.channel_id, header.log_time, data.into_owned()),
+            _ => {}
+        }
+    }
+
+    fn channel(&mut self, ch: &mcap::records::Channel) {
+        if self.channels.contains_key(&ch.id) {
+            return; // repeated in the summary section
+        }
+        let schema = self.schemas.get(&ch.schema_id).cloned();
+        let valid = match &schema {
+            None => {
+                self.problem(
+                    format!(
+                        "channel {} names schema {} which the file does not define; expected a ros2msg schema \
+                         before the channel",
+                        ch.topic, ch.schema_id
+                    ),
+                    None,
+                );
+                false
+            }
+            Some((_, enc)) if enc != "ros2msg" => false,
+            Some(_) if ch.message_encoding != "cdr" => {
+                self.problem(
+                    format!("channel {} has message encoding {:?}; expected cdr", ch.topic, ch.message_encoding),
+                    None,
+                );
+                false
+            }
+            Some(_) => true,
+        };
+        let (name, enc) = schema.unwrap_or_default();
+        self.rec.channels.push(ChannelInfo {
+            file: self.file.to_path_buf(),
+            topic: ch.topic.clone(),
+            type_name: name,
+            schema_encoding: enc,
+            message_encoding: ch.message_encoding.clone(),
+            messages: 0,
+        });
+        self.channels.insert(ch.id, valid.then_some(self.rec.channels.len() - 1));
+    }
+
+    fn message(&mut self, channel_id: u16, log_time_ns: u64, data: Vec<u8>) {
+        match self.channels.get(&channel_id) {
+            Some(Some(i)) => {
+                let ch = &mut self.rec.channels[*i];
+                ch.messages += 1;
+                self.rec.messages.push(RawMessage {
+                    topic: ch.topic.clone(),
+                    type_name: ch.type_name.clone(),
+                    log_time_ns,
+                    data,
+                });
+            }
+            Some(None) => self.rec.unusable_messages += 1,
+            None => {
+                self.rec.unusable_messages += 1;
+                if self.rec.unusable_messages == 1 {
+                    self.problem(format!("message on channel {channel_id} which the file never declared"), None);
+                }
+            }
+        }
+    }
 }
 
 /// Every message of a recording, in file order; any damage (bad CRC, truncation, a channel without a
@@ -277,6 +282,7 @@ pub fn read_messages(path: &Path) -> Result<Vec<RawMessage>> {
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 mod tests {
     use super::*;
     use crate::bag::{BagWriter, Qos};

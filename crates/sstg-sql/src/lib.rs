@@ -8,7 +8,7 @@
 //!   file with its documentation and examples; they call `sstg-core` so SQL and Rust agree to the bit.
 //!
 //! This is the workspace's heavy leaf (DataFusion compiles for minutes): nothing but `sstg-pipeline` and
-//! `sstg-cli` may depend on it. Must not depend on: stages.
+//! `sstg-cli` may depend on it. Its dependency rules are ARCHITECTURE.md's `dependency-rules` block (checked by `tests/check_dependencies.py`).
 //!
 //! ```
 //! # tokio::runtime::Runtime::new()?.block_on(async {

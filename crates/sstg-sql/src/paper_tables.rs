@@ -107,9 +107,8 @@ pub async fn write_all(
         for (style, ext) in styles {
             let text = render(t, &grid, *style);
             let path = dir.join(format!("{}.{ext}", t.name));
-            let tmp = dir.join(format!(".{}.{ext}.partial", t.name));
-            std::fs::write(&tmp, &text).map_err(|source| crate::error::Error::Io { path: tmp.clone(), source })?;
-            std::fs::rename(&tmp, &path).map_err(|source| crate::error::Error::Io { path: path.clone(), source })?;
+            sstg_core::fsx::write_atomic(&path, text.as_bytes())
+                .map_err(|source| crate::error::Error::Io { path: path.clone(), source })?;
             written += 1;
         }
     }

@@ -217,8 +217,77 @@ pub fn markers(ep: &Episode, stamp_ns: i64) -> MarkerArray {
     MarkerArray { markers: out }
 }
 
-fn json_str(s: &str) -> String {
-    serde_json::to_string(s).unwrap_or_else(|_| "\"\"".into())
+/// One line of `/sstg/events` (JSON, `{"event": "<kind>", …}`): what the robot is doing and why.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum Event<'a> {
+    /// A request arrives: the category it resolved to, the start and how many visits are planned.
+    Request {
+        /// Episode key.
+        episode: &'a str,
+        /// The request's words.
+        request: &'a str,
+        /// The category.
+        category: &'a str,
+        /// Start position, metres (to the millimetre).
+        start: [f64; 3],
+        /// Planned visits.
+        candidates: usize,
+    },
+    /// A planned visit whose leg is unreachable is skipped.
+    Skip {
+        /// Episode key.
+        episode: &'a str,
+        /// Rank of the visit.
+        rank: u32,
+        /// Why (`unreachable`).
+        reason: &'static str,
+    },
+    /// The robot sets off towards a visit's STOP pose.
+    LegStart {
+        /// Episode key.
+        episode: &'a str,
+        /// Rank of the visit.
+        rank: u32,
+        /// The visit's layer.
+        layer: sstg_tables::visits::Layer,
+        /// Candidate id, for H^R visits.
+        candidate_id: Option<u32>,
+        /// Cluster id, for H^F visits.
+        cluster_id: Option<u32>,
+        /// Leg length, metres (to the millimetre).
+        leg_m: f64,
+    },
+    /// The robot reaches the STOP pose.
+    Arrive {
+        /// Episode key.
+        episode: &'a str,
+        /// Rank of the visit.
+        rank: u32,
+    },
+    /// The arrival check: accepted, rejected, or left to the robot's own verifier.
+    Verdict {
+        /// Episode key.
+        episode: &'a str,
+        /// Rank of the visit.
+        rank: u32,
+        /// The recorded verdict, if any.
+        accept: Option<bool>,
+        /// `accept`, `move_on` or `verify_on_arrival`.
+        decision: &'static str,
+    },
+}
+
+impl Event<'_> {
+    /// The `std_msgs/msg/String` that carries it.
+    fn message(&self) -> StringMsg {
+        StringMsg { data: serde_json::to_string(self).unwrap_or_default() }
+    }
+}
+
+/// `x` to the millimetre, as the events print lengths.
+fn mm(x: f64) -> f64 {
+    (x * 1000.0).round() / 1000.0
 }
 
 /// What a bag holds.
@@ -269,50 +338,33 @@ pub fn write_bag(out: &FsPath, episodes: &[Episode], params: &Params) -> Result<
         let mut goals = 0;
         for ep in episodes {
             t += secs(0.1);
-            let ev = |data: String| StringMsg { data };
-            bag.write(
-                t_events,
-                t,
-                &ev(format!(
-                    "{{\"event\":\"request\",\"episode\":{},\"request\":{},\"category\":{},\"start\":[{:.3},{:.3},{:.3}],\"candidates\":{}}}",
-                    json_str(&ep.key),
-                    json_str(&ep.request),
-                    json_str(&ep.category),
-                    ep.start.x,
-                    ep.start.y,
-                    ep.start.z,
-                    ep.legs.len()
-                )),
-            )?;
+            let request = Event::Request {
+                episode: &ep.key,
+                request: &ep.request,
+                category: &ep.category,
+                start: [mm(ep.start.x), mm(ep.start.y), mm(ep.start.z)],
+                candidates: ep.legs.len(),
+            };
+            bag.write(t_events, t, &request.message())?;
             bag.write(t_markers, t, &markers(ep, t))?;
             for leg in &ep.legs {
                 let v = &leg.visit;
                 t += secs(0.1);
                 if !v.reachable {
-                    bag.write(
-                        t_events,
-                        t,
-                        &ev(format!(
-                            "{{\"event\":\"skip\",\"episode\":{},\"rank\":{},\"reason\":\"unreachable\"}}",
-                            json_str(&ep.key),
-                            v.rank
-                        )),
-                    )?;
+                    let skip = Event::Skip { episode: &ep.key, rank: v.rank, reason: "unreachable" };
+                    bag.write(t_events, t, &skip.message())?;
                     continue;
                 }
                 let leg_m = v.leg_m.unwrap_or(0.0);
-                bag.write(
-                    t_events,
-                    t,
-                    &ev(format!(
-                        "{{\"event\":\"leg_start\",\"episode\":{},\"rank\":{},\"layer\":{},\"candidate_id\":{},\"cluster_id\":{},\"leg_m\":{leg_m:.3}}}",
-                        json_str(&ep.key),
-                        v.rank,
-                        json_str(v.layer.as_str()),
-                        v.candidate_id.map_or("null".into(), |c| c.to_string()),
-                        v.cluster_id.map_or("null".into(), |c| c.to_string()),
-                    )),
-                )?;
+                let start = Event::LegStart {
+                    episode: &ep.key,
+                    rank: v.rank,
+                    layer: v.layer,
+                    candidate_id: v.candidate_id,
+                    cluster_id: v.cluster_id,
+                    leg_m: mm(leg_m),
+                };
+                bag.write(t_events, t, &start.message())?;
                 let header = Header::new(Time::from_ns(t), "map");
                 let yaw = leg.yaw();
                 let poses = leg
@@ -328,26 +380,15 @@ pub fn write_bag(out: &FsPath, episodes: &[Episode], params: &Params) -> Result<
                 bag.write(t_goal, t, &PoseStamped { header, pose: pose(&leg.stop(), yaw) })?;
                 goals += 1;
                 t += secs(leg_m / params.speed_m_s);
-                bag.write(
-                    t_events,
-                    t,
-                    &ev(format!("{{\"event\":\"arrive\",\"episode\":{},\"rank\":{}}}", json_str(&ep.key), v.rank)),
-                )?;
+                bag.write(t_events, t, &Event::Arrive { episode: &ep.key, rank: v.rank }.message())?;
                 t += secs(params.verify_s);
-                let (accept, decision) = match leg.verdict {
-                    Some(true) => ("true", "accept"),
-                    Some(false) => ("false", "move_on"),
-                    None => ("null", "verify_on_arrival"),
+                let decision = match leg.verdict {
+                    Some(true) => "accept",
+                    Some(false) => "move_on",
+                    None => "verify_on_arrival",
                 };
-                bag.write(
-                    t_events,
-                    t,
-                    &ev(format!(
-                        "{{\"event\":\"verdict\",\"episode\":{},\"rank\":{},\"accept\":{accept},\"decision\":\"{decision}\"}}",
-                        json_str(&ep.key),
-                        v.rank
-                    )),
-                )?;
+                let verdict = Event::Verdict { episode: &ep.key, rank: v.rank, accept: leg.verdict, decision };
+                bag.write(t_events, t, &verdict.message())?;
                 if leg.verdict == Some(true) {
                     break;
                 }

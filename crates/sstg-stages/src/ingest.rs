@@ -302,237 +302,278 @@ fn stamp_text(ns: i64) -> String {
     format!("{}.{:09} s", ns.div_euclid(1_000_000_000), ns.rem_euclid(1_000_000_000))
 }
 
-#[allow(clippy::too_many_lines, reason = "one pass over the capture, step by step")]
 fn one(capture: &Capture<'_>, space: &NavSpace, params: &Params) -> Result<Output> {
-    let scene = capture.scene_id;
     let rec = read_recording(capture.path)?;
-    let mut report = Report { scene_id: scene.to_owned(), messages: rec.messages.len(), ..Default::default() };
-    report.problems.extend(rec.problems.iter().map(ToString::to_string));
-    let drop = |report: &mut Report, reason: &str, problem: String| {
-        *report.dropped.entry(reason.to_owned()).or_default() += 1;
-        report.problems.push(problem);
-    };
-    let t = &params.topics;
-    let expect_type = |m: &RawMessage, ty: &str, report: &mut Report| -> bool {
-        if m.type_name == ty {
-            return true;
+    let mut acc = Accumulator::new(capture.scene_id, params);
+    acc.report.messages = rec.messages.len();
+    acc.report.problems.extend(rec.problems.iter().map(ToString::to_string));
+    for m in &rec.messages {
+        acc.feed(m);
+    }
+    acc.finish(capture, space)
+}
+
+/// A colour topic's images, in arrival order; a bad image still takes its place in the node's view order.
+#[derive(Default)]
+struct ColourTrack {
+    images: usize,
+    colours: Vec<Result<Colour, (i64, String)>>,
+    problems: Vec<String>,
+}
+
+/// What ingest keeps of a recording while it reads it, message by message, one accumulator per topic: the
+/// transform buffer, the node openings, the colour images (raw and compressed: compressed wins when the
+/// capture has it), the depth images and the camera infos by stamp. [`Accumulator::finish`] assembles the
+/// nodes and views.
+struct Accumulator<'p> {
+    scene: String,
+    params: &'p Params,
+    report: Report,
+    tf: TfBuffer,
+    node_opens: Vec<(i64, PoseStamped)>,
+    raw: ColourTrack,
+    compressed: ColourTrack,
+    depths: BTreeMap<i64, Depth>,
+    infos: BTreeMap<i64, CameraInfo>,
+}
+
+/// A view that cannot be used: the reason it is counted under, and the problem named.
+type Dropped = (&'static str, String);
+
+impl<'p> Accumulator<'p> {
+    fn new(scene: &str, params: &'p Params) -> Self {
+        Self {
+            scene: scene.to_owned(),
+            params,
+            report: Report { scene_id: scene.to_owned(), ..Default::default() },
+            tf: TfBuffer::new(params.tf_tolerance_ns),
+            node_opens: Vec::new(),
+            raw: ColourTrack::default(),
+            compressed: ColourTrack::default(),
+            depths: BTreeMap::new(),
+            infos: BTreeMap::new(),
         }
-        report.problems.push(format!(
+    }
+
+    /// Whether `m` has type `ty`; a problem named with its topic and stamp when not.
+    fn typed(m: &RawMessage, ty: &str) -> Result<(), String> {
+        if m.type_name == ty {
+            return Ok(());
+        }
+        Err(format!(
             "{} at {}: type {:?}; expected {ty} (remap the topic if this robot publishes it elsewhere)",
             m.topic,
             stamp_text(m.log_time_ns as i64),
             m.type_name
-        ));
-        false
-    };
+        ))
+    }
 
-    let mut tf = TfBuffer::new(params.tf_tolerance_ns);
-    let mut node_opens: Vec<(i64, PoseStamped)> = Vec::new();
-    let mut colours: Vec<Result<Colour, (i64, String)>> = Vec::new();
-    let mut depths: BTreeMap<i64, Depth> = BTreeMap::new();
-    let mut infos: BTreeMap<i64, CameraInfo> = BTreeMap::new();
-    let has_compressed = rec.messages.iter().any(|m| m.topic == t.rgb_compressed);
-    for m in &rec.messages {
-        let decode_problem =
-            |e: sstg_ros::Error| format!("{} at {}: cannot decode: {e}", m.topic, stamp_text(m.log_time_ns as i64));
-        if m.topic == t.tf || m.topic == t.tf_static {
-            if !expect_type(m, TfMessage::TYPE, &mut report) {
-                continue;
-            }
-            match TfMessage::decode(&m.data) {
-                Ok(msg) => {
-                    for ts in msg.transforms {
-                        tf.insert(
-                            strip(&ts.header.frame_id),
-                            strip(&ts.child_frame_id),
-                            ts.header.stamp.to_ns(),
-                            isometry(&ts.transform),
-                            m.topic == t.tf_static,
-                        );
-                    }
-                }
-                Err(e) => report.problems.push(decode_problem(e)),
-            }
+    fn decode_problem(m: &RawMessage) -> impl Fn(sstg_ros::Error) -> String + '_ {
+        move |e| format!("{} at {}: cannot decode: {e}", m.topic, stamp_text(m.log_time_ns as i64))
+    }
+
+    /// Takes one message of the recording, in log order.
+    fn feed(&mut self, m: &RawMessage) {
+        let t = &self.params.topics;
+        let problem = if m.topic == t.tf || m.topic == t.tf_static {
+            self.on_tf(m, m.topic == t.tf_static)
         } else if m.topic == t.node {
-            if !expect_type(m, PoseStamped::TYPE, &mut report) {
-                continue;
-            }
-            match PoseStamped::decode(&m.data) {
-                Ok(p) => node_opens.push((p.header.stamp.to_ns(), p)),
-                Err(e) => report.problems.push(decode_problem(e)),
-            }
-        } else if (m.topic == t.rgb && !has_compressed) || m.topic == t.rgb_compressed {
+            self.on_node(m)
+        } else if m.topic == t.rgb || m.topic == t.rgb_compressed {
+            // A type problem on a colour topic counts only if that topic's images are the ones ingested.
             let compressed = m.topic == t.rgb_compressed;
-            let ty = if compressed { CompressedImage::TYPE } else { Image::TYPE };
-            if !expect_type(m, ty, &mut report) {
-                continue;
+            if let Err(p) = self.on_colour(m, compressed) {
+                let track = if compressed { &mut self.compressed } else { &mut self.raw };
+                track.problems.push(p);
             }
-            report.images += 1;
-            let colour = if compressed {
-                CompressedImage::decode(&m.data).map_err(decode_problem).and_then(|c| compressed_colour(&c, &m.topic))
-            } else {
-                Image::decode(&m.data).map_err(decode_problem).and_then(|i| raw_colour(i, &m.topic))
-            };
-            // A bad image still takes its place in the node's view order.
-            colours.push(colour.map_err(|problem| (header_stamp(m, compressed), problem)));
+            Ok(())
         } else if m.topic == t.depth {
-            if !expect_type(m, Image::TYPE, &mut report) {
-                continue;
-            }
-            match Image::decode(&m.data) {
-                Ok(img) => {
-                    let stamp = img.header.stamp.to_ns();
-                    match depth_image(&img) {
-                        Ok(d) => {
-                            depths.insert(stamp, d);
-                        }
-                        Err(what) => report.problems.push(format!("{} at {}: {what}", m.topic, stamp_text(stamp))),
-                    }
-                }
-                Err(e) => report.problems.push(decode_problem(e)),
-            }
+            self.on_depth(m)
         } else if m.topic == t.camera_info {
-            if !expect_type(m, CameraInfo::TYPE, &mut report) {
-                continue;
-            }
-            match CameraInfo::decode(&m.data) {
-                Ok(info) => {
-                    infos.insert(info.header.stamp.to_ns(), info);
-                }
-                Err(e) => report.problems.push(decode_problem(e)),
-            }
+            self.on_camera_info(m)
+        } else {
+            Ok(())
+        };
+        if let Err(p) = problem {
+            self.report.problems.push(p);
         }
     }
-    if node_opens.is_empty() {
-        report.problems.push(format!(
-            "no {} message: nothing opens a node (schemas/capture.md); expected geometry_msgs/msg/PoseStamped in frame {}",
-            t.node, params.map_frame
-        ));
-    }
-    node_opens.sort_by_key(|(s, _)| *s);
-    colours.sort_by_key(|c| match c {
-        Ok(c) => c.stamp,
-        Err((stamp, _)) => *stamp,
-    });
 
-    let mesh = space.mesh(scene)?;
-    let floor_of = |p: &Point3<f64>| mesh.snap(p, 0.5).map_or(0, |l| mesh.layers()[l.layer].floor);
-    let mut out = Output::default();
-    for (k, (_, pose)) in node_opens.iter().enumerate() {
-        let p = &pose.pose;
-        let q = UnitQuaternion::from_quaternion(Quaternion::new(
-            p.orientation.w,
-            p.orientation.x,
-            p.orientation.y,
-            p.orientation.z,
-        ));
-        let position = Point3::new(p.position.x, p.position.y, p.position.z);
-        out.nodes.push(NodeRow {
-            scene_id: scene.to_owned(),
-            node_id: k as u32,
-            x_m: position.x,
-            y_m: position.y,
-            z_m: position.z,
-            yaw_rad: yaw_of(&Isometry3::from_parts(Translation3::identity(), q)),
-            floor: floor_of(&position),
-            source: "survey_capture".into(),
-            sampling_seed: None,
-        });
+    fn on_tf(&mut self, m: &RawMessage, is_static: bool) -> Result<(), String> {
+        Self::typed(m, TfMessage::TYPE)?;
+        let msg = TfMessage::decode(&m.data).map_err(Self::decode_problem(m))?;
+        for ts in msg.transforms {
+            self.tf.insert(
+                strip(&ts.header.frame_id),
+                strip(&ts.child_frame_id),
+                ts.header.stamp.to_ns(),
+                isometry(&ts.transform),
+                is_static,
+            );
+        }
+        Ok(())
     }
-    report.nodes = out.nodes.len();
 
-    let mut per_node: BTreeMap<u32, u32> = BTreeMap::new();
-    for c in colours {
-        let stamp = match &c {
+    fn on_node(&mut self, m: &RawMessage) -> Result<(), String> {
+        Self::typed(m, PoseStamped::TYPE)?;
+        let p = PoseStamped::decode(&m.data).map_err(Self::decode_problem(m))?;
+        self.node_opens.push((p.header.stamp.to_ns(), p));
+        Ok(())
+    }
+
+    fn on_colour(&mut self, m: &RawMessage, compressed: bool) -> Result<(), String> {
+        Self::typed(m, if compressed { CompressedImage::TYPE } else { Image::TYPE })?;
+        let colour = if compressed {
+            CompressedImage::decode(&m.data)
+                .map_err(Self::decode_problem(m))
+                .and_then(|c| compressed_colour(&c, &m.topic))
+        } else {
+            Image::decode(&m.data).map_err(Self::decode_problem(m)).and_then(|i| raw_colour(i, &m.topic))
+        };
+        let track = if compressed { &mut self.compressed } else { &mut self.raw };
+        track.images += 1;
+        track.colours.push(colour.map_err(|problem| (header_stamp(m, compressed), problem)));
+        Ok(())
+    }
+
+    fn on_depth(&mut self, m: &RawMessage) -> Result<(), String> {
+        Self::typed(m, Image::TYPE)?;
+        let img = Image::decode(&m.data).map_err(Self::decode_problem(m))?;
+        let stamp = img.header.stamp.to_ns();
+        let d = depth_image(&img).map_err(|what| format!("{} at {}: {what}", m.topic, stamp_text(stamp)))?;
+        self.depths.insert(stamp, d);
+        Ok(())
+    }
+
+    fn on_camera_info(&mut self, m: &RawMessage) -> Result<(), String> {
+        Self::typed(m, CameraInfo::TYPE)?;
+        let info = CameraInfo::decode(&m.data).map_err(Self::decode_problem(m))?;
+        self.infos.insert(info.header.stamp.to_ns(), info);
+        Ok(())
+    }
+
+    fn drop_view(&mut self, (reason, problem): Dropped) {
+        *self.report.dropped.entry(reason.to_owned()).or_default() += 1;
+        self.report.problems.push(problem);
+    }
+
+    /// The nodes, the views and the scene row of everything fed.
+    fn finish(mut self, capture: &Capture<'_>, space: &NavSpace) -> Result<Output> {
+        let t = &self.params.topics;
+        if self.node_opens.is_empty() {
+            self.report.problems.push(format!(
+                "no {} message: nothing opens a node (schemas/capture.md); expected geometry_msgs/msg/PoseStamped in frame {}",
+                t.node, self.params.map_frame
+            ));
+        }
+        self.node_opens.sort_by_key(|(s, _)| *s);
+        let track = if self.compressed.images > 0 || !self.compressed.problems.is_empty() {
+            std::mem::take(&mut self.compressed)
+        } else {
+            std::mem::take(&mut self.raw)
+        };
+        self.report.images = track.images;
+        self.report.problems.extend(track.problems);
+        let mut colours = track.colours;
+        colours.sort_by_key(|c| match c {
             Ok(c) => c.stamp,
             Err((stamp, _)) => *stamp,
-        };
-        let at = stamp_text(stamp);
-        let Some(k) = node_opens.iter().rposition(|(s, _)| *s <= stamp) else {
-            drop(
-                &mut report,
-                "before_first_node",
-                format!("colour image at {at}: before the first {} message", t.node),
-            );
-            continue;
-        };
-        // A view's index is its colour image's position within the node, dropped ones included, so indices
-        // keep matching the survey's view order (0/90/180/270°) when a view is lost.
-        let node_id = k as u32;
-        let view_index = {
-            let n = per_node.entry(node_id).or_default();
-            *n += 1;
-            *n - 1
-        };
-        let c = match c {
-            Ok(c) => c,
-            Err((_, problem)) => {
-                drop(&mut report, "bad_colour_image", problem);
+        });
+
+        let mesh = space.mesh(&self.scene)?;
+        let mut out = Output::default();
+        for (k, (_, pose)) in self.node_opens.iter().enumerate() {
+            out.nodes.push(node_row(&self.scene, k as u32, pose, &mesh));
+        }
+        self.report.nodes = out.nodes.len();
+
+        let mut per_node: BTreeMap<u32, u32> = BTreeMap::new();
+        for c in colours {
+            let stamp = match &c {
+                Ok(c) => c.stamp,
+                Err((stamp, _)) => *stamp,
+            };
+            let Some(k) = self.node_opens.iter().rposition(|(s, _)| *s <= stamp) else {
+                let problem = format!("colour image at {}: before the first {} message", stamp_text(stamp), t.node);
+                self.drop_view(("before_first_node", problem));
                 continue;
+            };
+            // A view's index is its colour image's position within the node, dropped ones included, so
+            // indices keep matching the survey's view order (0/90/180/270°) when a view is lost.
+            let node_id = k as u32;
+            let view_index = {
+                let n = per_node.entry(node_id).or_default();
+                *n += 1;
+                *n - 1
+            };
+            let c = match c {
+                Ok(c) => c,
+                Err((_, problem)) => {
+                    self.drop_view(("bad_colour_image", problem));
+                    continue;
+                }
+            };
+            match self.view(&c, (node_id, view_index), out.nodes[k].yaw_rad) {
+                Ok((view, frame)) => {
+                    out.views.push(view);
+                    out.frames.extend(frame);
+                }
+                Err(dropped) => self.drop_view(dropped),
             }
-        };
-        let Some(depth) = nearest(&depths, c.stamp, params.pair_tolerance_ns) else {
-            drop(
-                &mut report,
-                "no_depth",
-                format!("{} at {at}: no depth image on {} within {} ns", c.topic, t.depth, params.pair_tolerance_ns),
-            );
-            continue;
-        };
-        let Some(info) = nearest(&infos, c.stamp, params.pair_tolerance_ns) else {
-            drop(
-                &mut report,
-                "no_camera_info",
-                format!(
-                    "{} at {at}: no CameraInfo on {} within {} ns",
-                    c.topic, t.camera_info, params.pair_tolerance_ns
-                ),
-            );
-            continue;
-        };
+        }
+        self.report.views = out.views.len();
+        out.scenes.push(scene_row(&self.scene, capture.scene_index, space, &mesh));
+        out.reports.push(self.report);
+        Ok(out)
+    }
+
+    /// The view of colour image `c` (and its frame, when frames are kept), or why it cannot be used.
+    fn view(
+        &self,
+        c: &Colour,
+        (node_id, view_index): (u32, u32),
+        node_yaw: f64,
+    ) -> Result<(ViewRow, Option<FrameRow>), Dropped> {
+        let (params, t) = (self.params, &self.params.topics);
+        let at = stamp_text(c.stamp);
+        let tol = params.pair_tolerance_ns;
+        let depth = nearest(&self.depths, c.stamp, tol).ok_or_else(|| {
+            ("no_depth", format!("{} at {at}: no depth image on {} within {tol} ns", c.topic, t.depth))
+        })?;
+        let info = nearest(&self.infos, c.stamp, tol).ok_or_else(|| {
+            ("no_camera_info", format!("{} at {at}: no CameraInfo on {} within {tol} ns", c.topic, t.camera_info))
+        })?;
         if (depth.width, depth.height) != (c.width, c.height) || (info.width, info.height) != (c.width, c.height) {
-            drop(
-                &mut report,
+            return Err((
                 "size_mismatch",
                 format!(
                     "{} at {at}: colour {}x{}, depth {}x{}, CameraInfo {}x{}; expected depth aligned to colour (the same size)",
                     c.topic, c.width, c.height, depth.width, depth.height, info.width, info.height
                 ),
-            );
-            continue;
+            ));
         }
-        let camera = match CameraModel::from_k(c.width, c.height, info.k) {
-            Ok(cam) => cam,
-            Err(e) => {
-                drop(&mut report, "bad_camera_info", format!("{} at {at}: {e}", t.camera_info));
-                continue;
-            }
-        };
+        let camera = CameraModel::from_k(c.width, c.height, info.k)
+            .map_err(|e| ("bad_camera_info", format!("{} at {at}: {e}", t.camera_info)))?;
         let optical = if params.optical_frame.is_empty() { strip(&c.frame_id) } else { params.optical_frame.as_str() };
-        let poses = tf
+        let (map_from_optical, map_from_base) = self
+            .tf
             .lookup(&params.map_frame, optical, c.stamp)
-            .and_then(|cam| tf.lookup(&params.map_frame, &params.base_frame, c.stamp).map(|base| (cam, base)));
-        let (map_from_optical, map_from_base) = match poses {
-            Ok(p) => p,
-            Err(e) => {
-                drop(
-                    &mut report,
+            .and_then(|cam| self.tf.lookup(&params.map_frame, &params.base_frame, c.stamp).map(|base| (cam, base)))
+            .map_err(|e| {
+                (
                     "no_transform",
                     format!(
                         "{} at {at}: {e}; expected {} -> {} -> {optical} on {} and {}",
                         c.topic, params.map_frame, params.base_frame, t.tf, t.tf_static
                     ),
-                );
-                continue;
-            }
-        };
-        let node_yaw = out.nodes[k].yaw_rad;
+                )
+            })?;
         let base_yaw = yaw_of(&map_from_base);
         let offset = sstg_core::frames::wrap_angle(base_yaw - node_yaw).to_degrees().rem_euclid(360.0);
         let (ct, cq) = (map_from_optical.translation.vector, map_from_optical.rotation);
-        let k_ = camera.k();
-        out.views.push(ViewRow {
-            scene_id: scene.to_owned(),
+        let k = camera.k();
+        let view = ViewRow {
+            scene_id: self.scene.clone(),
             node_id,
             view_index,
             yaw_offset_deg: (offset * 1e6).round() / 1e6,
@@ -550,42 +591,65 @@ fn one(capture: &Capture<'_>, space: &NavSpace, params: &Params) -> Result<Outpu
             camera_qw: cq.w,
             width: c.width,
             height: c.height,
-            fx: k_[0],
-            fy: k_[4],
-            cx: k_[2],
-            cy: k_[5],
+            fx: k[0],
+            fy: k[4],
+            cx: k[2],
+            cy: k[5],
             hfov_deg: camera.hfov_deg(),
             frame_id: optical.to_owned(),
+        };
+        let frame = params.keep_frames.then(|| FrameRow {
+            scene_id: self.scene.clone(),
+            node_id,
+            view_index,
+            stamp_ns: c.stamp,
+            rgb_encoding: c.encoding.clone(),
+            rgb_width: c.width,
+            rgb_height: c.height,
+            rgb: c.data.clone(),
+            depth_encoding: depth.encoding.clone(),
+            depth_width: depth.width,
+            depth_height: depth.height,
+            depth: depth.data.clone(),
         });
-        if params.keep_frames {
-            out.frames.push(FrameRow {
-                scene_id: scene.to_owned(),
-                node_id,
-                view_index,
-                stamp_ns: c.stamp,
-                rgb_encoding: c.encoding,
-                rgb_width: c.width,
-                rgb_height: c.height,
-                rgb: c.data,
-                depth_encoding: depth.encoding.clone(),
-                depth_width: depth.width,
-                depth_height: depth.height,
-                depth: depth.data.clone(),
-            });
-        }
+        Ok((view, frame))
     }
-    report.views = out.views.len();
-    let (lo, hi) = mesh.bounds();
-    out.scenes.push(SceneRow {
+}
+
+/// The `nodes` row of the node opened by `pose`.
+fn node_row(scene: &str, node_id: u32, pose: &PoseStamped, mesh: &sstg_nav::NavMesh) -> NodeRow {
+    let p = &pose.pose;
+    let q = UnitQuaternion::from_quaternion(Quaternion::new(
+        p.orientation.w,
+        p.orientation.x,
+        p.orientation.y,
+        p.orientation.z,
+    ));
+    let position = Point3::new(p.position.x, p.position.y, p.position.z);
+    NodeRow {
         scene_id: scene.to_owned(),
-        scene_index: capture.scene_index,
+        node_id,
+        x_m: position.x,
+        y_m: position.y,
+        z_m: position.z,
+        yaw_rad: yaw_of(&Isometry3::from_parts(Translation3::identity(), q)),
+        floor: mesh.snap(&position, 0.5).map_or(0, |l| mesh.layers()[l.layer].floor),
+        source: "survey_capture".into(),
+        sampling_seed: None,
+    }
+}
+
+/// The `scenes` row of a capture's navigable space.
+fn scene_row(scene: &str, scene_index: u32, space: &NavSpace, mesh: &sstg_nav::NavMesh) -> SceneRow {
+    let (lo, hi) = mesh.bounds();
+    let mut floors: Vec<u32> = mesh.layers().iter().map(|l| l.floor).collect();
+    floors.sort_unstable();
+    floors.dedup();
+    SceneRow {
+        scene_id: scene.to_owned(),
+        scene_index,
         source: space.source().label().to_owned(),
-        floor_count: {
-            let mut floors: Vec<u32> = mesh.layers().iter().map(|l| l.floor).collect();
-            floors.sort_unstable();
-            floors.dedup();
-            floors.len() as u32
-        },
+        floor_count: floors.len() as u32,
         min_x_m: lo.x,
         min_y_m: lo.y,
         min_z_m: lo.z,
@@ -593,9 +657,7 @@ fn one(capture: &Capture<'_>, space: &NavSpace, params: &Params) -> Result<Outpu
         max_y_m: hi.y,
         max_z_m: hi.z,
         navigable_area_m2: Some(mesh.area_m2()),
-    });
-    out.reports.push(report);
-    Ok(out)
+    }
 }
 
 /// The header stamp of a colour message, or its receive time when it does not decode.

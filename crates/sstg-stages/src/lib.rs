@@ -8,15 +8,16 @@
 //! into categories, [`route_graph`] exports the topology for Nav2's Route Server. REFERENCE.md §1–§10 say what
 //! the authors' code does; the stages reproduce it and make the paper's reading a parameter where they differ.
 //!
-//! Every stage has a `NAME`, a `VERSION` (bumped when its semantics change, so cached outputs are not
-//! reused), `Params` (serde, the paper's values as defaults, unknown keys rejected) and a `run` function.
+//! Every stage is defined once, beside its `run` function, as an `impl` [`stage::Stage`]: its name, a
+//! `VERSION` (bumped when its semantics change, so cached outputs are not reused), `Params` (serde, the
+//! paper's values as defaults, unknown keys rejected), its declared inputs and outputs, and its report.
 //! Rows that cannot be used are kept with their reason (`status` columns), never dropped silently.
 //!
 //! The information boundary: nothing here reads episodes' goals (the `goals` table or a world's `content/`
 //! files); `tests/mapping.rs` proves mapping outputs do not change when they are removed or replaced, and
 //! `sstg-eval/tests/lane.rs` proves the same of plan and verify.
 //!
-//! Must not depend on: sstg-eval, datafusion.
+//! Its dependency rules are ARCHITECTURE.md's `dependency-rules` block (checked by `tests/check_dependencies.py`).
 
 pub mod camera_node;
 pub mod detect;
@@ -38,13 +39,9 @@ pub use error::{Error, Result};
 
 use std::path::Path;
 
-/// Writes `bytes` to `path` atomically (a temporary file beside it, named for this process so two processes
-/// writing one path do not share it, then a rename).
+/// Writes `bytes` to `path` atomically ([`sstg_core::fsx::write_atomic`], naming the path on failure).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("file");
-    let tmp = path.with_file_name(format!(".{name}.partial-{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(error::io("writing", &tmp))?;
-    std::fs::rename(&tmp, path).map_err(error::io("renaming into place", path))
+    sstg_core::fsx::write_atomic(path, bytes).map_err(error::io("writing", path))
 }
 
 /// The scenes of a world, in scene-index order (the order seeds use).

@@ -69,7 +69,7 @@ pub fn apply<P: Serialize + DeserializeOwned>(stage: &str, params: &P, settings:
 }
 
 fn unreachable_key(key: &str) -> Error {
-    Error::BadInput(format!("parameter {key:?} vanished while being set"))
+    Error::Internal(format!("parameter {key:?} vanished while being set"))
 }
 
 #[cfg(test)]

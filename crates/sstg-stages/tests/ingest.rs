@@ -2,6 +2,7 @@
 //! resolution through TF (static and interpolated dynamic), pairing by stamp, depth and colour encodings,
 //! remappings, and damaged input (every problem named, everything readable kept).
 #![allow(clippy::unwrap_used)]
+#![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
 mod common;
 

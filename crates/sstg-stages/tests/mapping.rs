@@ -1,6 +1,7 @@
 //! The mapping lane end to end on the embedded world: topology → survey → ingest → detect (sim) → ground →
 //! fuse, and the information boundary: mapping outputs do not depend on the episodes' goals.
 #![allow(clippy::unwrap_used)]
+#![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
 use std::collections::BTreeMap;
 use std::path::Path;

@@ -107,9 +107,7 @@ pub fn write(dir: &Path) -> std::io::Result<Vec<String>> {
         if let Some(parent) = path.parent() {
             std::fs::create_dir_all(parent)?;
         }
-        let tmp = path.with_extension("tmp");
-        std::fs::write(&tmp, content)?;
-        std::fs::rename(&tmp, &path)?;
+        sstg_core::fsx::write_atomic(&path, content.as_bytes())?;
         written.push(rel);
     }
     Ok(written)

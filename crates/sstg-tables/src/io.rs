@@ -90,15 +90,7 @@ pub fn write_table<T: Table>(dir: &Path, rows: &[T]) -> Result<()> {
     }
 
     // Swap into place: the old copy is moved aside first, so `dest` is always either old or new, never half.
-    if dest.exists() {
-        let old = dir.join(format!(".{}.old-{}", T::NAME, std::process::id()));
-        fs::rename(&dest, &old).map_err(io("moving aside", &dest))?;
-        fs::rename(&tmp, &dest).map_err(io("renaming into place", &tmp))?;
-        fs::remove_dir_all(&old).map_err(io("removing", &old))?;
-    } else {
-        fs::rename(&tmp, &dest).map_err(io("renaming into place", &tmp))?;
-    }
-    Ok(())
+    sstg_core::fsx::replace_dir(&tmp, &dest, &[]).map_err(io("renaming into place", &tmp))
 }
 
 fn writer_properties<T: Table>() -> Result<WriterProperties> {
@@ -133,7 +125,7 @@ fn write_file<T: Table>(path: &Path, rows: &[T]) -> Result<()> {
     let batch =
         RecordBatch::try_new(file_schema.clone(), columns).map_err(|source| Error::Arrow { table: T::NAME, source })?;
     let parquet_err = |source| Error::Parquet { table: T::NAME, path: path.to_path_buf(), source };
-    let file = File::create(path).map_err(|source| Error::Io {
+    let file = sstg_core::fsx::create_inside_partial(path).map_err(|source| Error::Io {
         table: T::NAME,
         action: "creating",
         path: path.to_path_buf(),

@@ -4,7 +4,7 @@
 //! metadata), a typed row struct, conversion both ways, and deterministic Parquet I/O partitioned by
 //! `scene_id` ([`io`]). The stable row order of each table is its key, written down in its module.
 //!
-//! Must not depend on: stages, datafusion, mcap. Depends on arrow and parquet only.
+//! Its dependency rules are ARCHITECTURE.md's `dependency-rules` block (checked by `tests/check_dependencies.py`).
 //!
 //! ```
 //! use sstg_tables::{io, nodes::NodeRow};

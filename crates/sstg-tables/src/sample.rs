@@ -113,6 +113,10 @@ fn variant(name: &str, representation: Representation) -> VariantRow {
 /// Three nodes on a line 1.6 m apart, four views each; two chair detections (one rejected item); two
 /// candidates fused into one cluster; two episodes; per variant, scene 0 succeeds on both episodes and
 /// scene 1 on one of two.
+#[allow(
+    clippy::too_many_lines,
+    reason = "a fixture: every row written out, so a reader can count the expected results by hand"
+)]
 fn add_scene(run: &mut SampleRun, index: u32, scene: &str) {
     let sc = s(scene);
     run.scenes.push(SceneRow {
@@ -434,6 +438,10 @@ fn plain(success: bool, spl: f64, dtg: f64) -> Cell {
 /// `pipelines/tables/`, four episodes each (apt-0_chair_0, apt-0_chair_1, apt-1_chair_0, apt-1_chair_1,
 /// ℓ = 4 m). The values are chosen so every aggregate can be worked out by hand; `tests/sql/paper_tables.slt`
 /// writes the arithmetic next to each expected row.
+#[allow(
+    clippy::too_many_lines,
+    reason = "a fixture: every variant and cell written out next to the arithmetic of paper_tables.slt"
+)]
 pub fn tables_fixture() -> SampleRun {
     let mut run = sample_run();
     run.visits.clear();

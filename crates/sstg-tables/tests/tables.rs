@@ -1,5 +1,6 @@
 //! Round trips, determinism, atomicity and errors of the table files.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
+#![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
 use std::collections::BTreeMap;
 use std::path::Path;

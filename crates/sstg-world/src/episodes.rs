@@ -287,13 +287,12 @@ pub fn write_content(path: &Path, house: &House, content: &Content) -> Result<()
         "category_to_scene_annotation_category_id": ids,
     });
     let text = serde_json::to_vec(&doc).map_err(|e| Error::BadInput(e.to_string()))?;
-    let tmp = path.with_extension("gz.tmp");
-    let file = std::fs::File::create(&tmp).map_err(io("creating", &tmp))?;
-    let mut gz = flate2::write::GzEncoder::new(file, flate2::Compression::new(6));
-    gz.write_all(&text).map_err(io("writing", &tmp))?;
-    gz.finish().map_err(io("writing", &tmp))?;
-    std::fs::rename(&tmp, path).map_err(io("renaming", path))?;
-    Ok(())
+    sstg_core::fsx::write_atomic_with(path, |w| {
+        let mut gz = flate2::write::GzEncoder::new(w, flate2::Compression::new(6));
+        gz.write_all(&text)?;
+        gz.finish().map(|_| ())
+    })
+    .map_err(io("writing", path))
 }
 
 fn num(v: &Value, what: &str, path: &Path) -> Result<f64> {

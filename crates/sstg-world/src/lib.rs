@@ -5,7 +5,7 @@
 //! Habitat's format ([`episodes`]), the survey capture as a ROS 2 bag ([`survey`]), and the simulated detector
 //! ([`detector`]) and arrival verifier ([`verifier`]).
 //!
-//! Must not depend on: stages, datafusion, arrow.
+//! Its dependency rules are ARCHITECTURE.md's `dependency-rules` block (checked by `tests/check_dependencies.py`).
 
 pub mod depth;
 pub mod detector;

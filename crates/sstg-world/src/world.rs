@@ -114,7 +114,7 @@ pub fn generate_world(preset: Preset, scenes: Option<usize>, seed: u64, out: &Pa
                 let house = generate(id, seed.wrapping_mul(1_000_003).wrapping_add(i as u64), &params);
                 let scene_json = serde_json::to_string(&house).map_err(|e| Error::BadInput(e.to_string()))?;
                 let path = partial.join("scenes").join(format!("{id}.json"));
-                std::fs::write(&path, scene_json).map_err(io("writing", &path))?;
+                sstg_core::fsx::write_atomic(&path, scene_json.as_bytes()).map_err(io("writing", &path))?;
                 let mesh = house.floor_plan().build(&sstg_nav::build::floorplan::FloorPlanParams::default())?;
                 let content = make_episodes(
                     &house,
@@ -132,11 +132,9 @@ pub fn generate_world(preset: Preset, scenes: Option<usize>, seed: u64, out: &Pa
     }
     let manifest = WorldManifest { sstg_world: 1, preset, seed, scenes: ids, episodes: written, house: params };
     let text = serde_json::to_string_pretty(&manifest).map_err(|e| Error::BadInput(e.to_string()))?;
-    std::fs::write(partial.join("world.json"), text + "\n").map_err(io("writing", &partial))?;
-    if out.exists() {
-        std::fs::remove_dir_all(out).map_err(io("replacing", out))?;
-    }
-    std::fs::rename(&partial, out).map_err(io("renaming into place", out))?;
+    sstg_core::fsx::write_atomic(&partial.join("world.json"), (text + "\n").as_bytes())
+        .map_err(io("writing", &partial))?;
+    sstg_core::fsx::replace_dir(&partial, out, &[]).map_err(io("renaming into place", out))?;
     World::open(out)
 }
 

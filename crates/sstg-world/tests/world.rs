@@ -1,5 +1,6 @@
 //! The embedded world: determinism, episode and viewpoint rules, the capture, the detector and verifier.
 #![allow(clippy::unwrap_used)]
+#![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
 use std::collections::BTreeMap;
 use std::path::Path;

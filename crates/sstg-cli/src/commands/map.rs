@@ -274,9 +274,8 @@ fn geodesic(args: &MeshArgs, pairs: &Path, out: Option<&Path>, snap: Option<f64>
     }
     match out {
         Some(path) => {
-            let tmp = path.with_extension("csv.tmp");
-            std::fs::write(&tmp, output).with_context(|| format!("writing {}", tmp.display()))?;
-            std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+            sstg_core::fsx::write_atomic(path, output.as_bytes())
+                .with_context(|| format!("writing {}", path.display()))?;
         }
         None => print!("{output}"),
     }

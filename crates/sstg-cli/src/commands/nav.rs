@@ -137,26 +137,66 @@ fn check_new(bag: Option<&PathBuf>) -> Result<()> {
     Ok(())
 }
 
+/// The map of one scene of a run, as a request reads it.
+struct SceneMap {
+    candidates: Vec<CandidateRow>,
+    clusters: Vec<ClusterRow>,
+    nodes: Vec<NodeRow>,
+    edges: Vec<sstg_tables::edges::EdgeRow>,
+    detections: Vec<DetectionRow>,
+}
+
+impl SceneMap {
+    fn read(run: &Path, scene: &str) -> Result<Self> {
+        let nodes: Vec<NodeRow> = read_table(run, Some(scene))?;
+        if nodes.is_empty() {
+            let all: Vec<NodeRow> = read_table(run, None)?;
+            let mut scenes: Vec<&str> = all.iter().map(|n| n.scene_id.as_str()).collect();
+            scenes.sort_unstable();
+            scenes.dedup();
+            bail!("no scene {scene:?} in {}; its scenes are {}", run.display(), scenes.join(", "));
+        }
+        // Edges serve only the graph-distance reading; a run from a robot bag may have none.
+        let edges = match read_table(run, Some(scene)) {
+            Ok(e) => e,
+            Err(sstg_tables::Error::Missing { .. }) => Vec::new(),
+            Err(e) => return Err(e.into()),
+        };
+        Ok(Self {
+            candidates: read_table(run, Some(scene))?,
+            clusters: read_table(run, Some(scene))?,
+            nodes,
+            edges,
+            detections: read_table(run, Some(scene))?,
+        })
+    }
+}
+
+/// The plan's visits for one request, as a table for people.
+fn print_visits(visits: &[VisitRow]) {
+    println!("rank  layer  category    score  support  leg m  total m  STOP x, y, z (yaw°)");
+    for v in visits {
+        println!(
+            "{:>4}  {:<5}  {:<10}  {:>5.3}  {:>7}  {:>5}  {:>7}  {:.2}, {:.2}, {:.2} ({:.0})",
+            v.rank,
+            v.layer,
+            v.category,
+            v.score,
+            v.support,
+            v.leg_m.map_or("-".into(), |l| format!("{l:.2}")),
+            v.cumulative_m.map_or("-".into(), |l| format!("{l:.2}")),
+            v.stop_x_m,
+            v.stop_y_m,
+            v.stop_z_m,
+            v.stop_yaw_rad.to_degrees()
+        );
+    }
+}
+
 pub fn nav(args: &NavArgs) -> Result<ExitCode> {
     check_new(args.bag.as_ref())?;
     let run = &args.run;
-    let candidates: Vec<CandidateRow> = read_table(run, Some(&args.scene))?;
-    let clusters: Vec<ClusterRow> = read_table(run, Some(&args.scene))?;
-    let nodes: Vec<NodeRow> = read_table(run, Some(&args.scene))?;
-    let detections: Vec<DetectionRow> = read_table(run, Some(&args.scene))?;
-    if nodes.is_empty() {
-        let all: Vec<NodeRow> = read_table(run, None)?;
-        let mut scenes: Vec<&str> = all.iter().map(|n| n.scene_id.as_str()).collect();
-        scenes.sort_unstable();
-        scenes.dedup();
-        bail!("no scene {:?} in {}; its scenes are {}", args.scene, run.display(), scenes.join(", "));
-    }
-    // Edges serve only the graph-distance reading; a run from a robot bag may have none.
-    let edges = match read_table(run, Some(&args.scene)) {
-        Ok(e) => e,
-        Err(sstg_tables::Error::Missing { .. }) => Vec::new(),
-        Err(e) => return Err(e.into()),
-    };
+    let SceneMap { candidates, clusters, nodes, edges, detections } = SceneMap::read(run, &args.scene)?;
     let mut known: Vec<String> = detections
         .iter()
         .filter(|d| d.status == sstg_tables::detections::Status::Ok)
@@ -239,23 +279,7 @@ pub fn nav(args: &NavArgs) -> Result<ExitCode> {
         "\"{}\" -> {category} in {} from ({:.2}, {:.2}), {representation}, K = {}",
         args.request, args.scene, on.point.x, on.point.y, args.k
     );
-    println!("rank  layer  category    score  support  leg m  total m  STOP x, y, z (yaw°)");
-    for v in &planned.visits {
-        println!(
-            "{:>4}  {:<5}  {:<10}  {:>5.3}  {:>7}  {:>5}  {:>7}  {:.2}, {:.2}, {:.2} ({:.0})",
-            v.rank,
-            v.layer,
-            v.category,
-            v.score,
-            v.support,
-            v.leg_m.map_or("-".into(), |l| format!("{l:.2}")),
-            v.cumulative_m.map_or("-".into(), |l| format!("{l:.2}")),
-            v.stop_x_m,
-            v.stop_y_m,
-            v.stop_z_m,
-            v.stop_yaw_rad.to_degrees()
-        );
-    }
+    print_visits(&planned.visits);
     let refs: Vec<&VisitRow> = planned.visits.iter().collect();
     let legs = execute::legs(&refs, &candidates, &clusters, &[], &mesh, &on.point);
     let ep = Episode { key: "request".into(), request: args.request.clone(), category, start: on.point, legs };
@@ -343,9 +367,7 @@ pub fn export(cmd: &ExportCommand) -> Result<ExitCode> {
             let nodes = read_table(run, None)?;
             let edges = read_table(run, None)?;
             let text = sstg_stages::route_graph::geojson(scene, &nodes, &edges)?;
-            let tmp = out.with_extension("geojson.partial");
-            std::fs::write(&tmp, &text).with_context(|| format!("writing {}", tmp.display()))?;
-            std::fs::rename(&tmp, out).with_context(|| format!("writing {}", out.display()))?;
+            sstg_core::fsx::write_atomic(out, text.as_bytes()).with_context(|| format!("writing {}", out.display()))?;
             println!("wrote {} ({} bytes)", out.display(), text.len());
             Ok(ExitCode::SUCCESS)
         }

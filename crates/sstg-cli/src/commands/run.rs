@@ -109,12 +109,9 @@ fn finish(p: &Pipeline, summary: &Summary, example: bool) -> Result<Vec<(String,
                 std::fs::remove_dir_all(&tmp).with_context(|| format!("removing {}", tmp.display()))?;
             }
             crate::figures::render(run_dir, &tmp, None)?;
-            std::fs::write(tmp.join(run::TABLES_KEY), &summary.tables_key)?;
+            sstg_core::fsx::write_atomic(&tmp.join(run::TABLES_KEY), summary.tables_key.as_bytes())?;
             let dest = run_dir.join("figures");
-            if dest.exists() {
-                std::fs::remove_dir_all(&dest).with_context(|| format!("removing {}", dest.display()))?;
-            }
-            std::fs::rename(&tmp, &dest).with_context(|| format!("writing {}", dest.display()))?;
+            sstg_core::fsx::replace_dir(&tmp, &dest, &[]).with_context(|| format!("writing {}", dest.display()))?;
             eprintln!("{:<28} drawn in {:.2} s", "figures", started.elapsed().as_secs_f64());
         }
         outputs.push(("figures (PNG and SVG)".to_owned(), PathBuf::from("figures")));
@@ -164,7 +161,7 @@ fn example_request(run_dir: &Path, tables_key: &str) -> Result<Option<String>> {
         synonyms: None,
     };
     super::nav::nav(&args)?;
-    std::fs::write(dir.join(run::TABLES_KEY), tables_key)?;
+    sstg_core::fsx::write_atomic(&dir.join(run::TABLES_KEY), tables_key.as_bytes())?;
     Ok(Some(what))
 }
 

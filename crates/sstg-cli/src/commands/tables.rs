@@ -85,9 +85,8 @@ pub fn run(args: &TablesArgs) -> Result<ExitCode> {
             match &args.out {
                 Some(dir) => {
                     let path = dir.join(format!("{}.{ext}", t.name));
-                    let tmp = dir.join(format!(".{}.{ext}.partial", t.name));
-                    std::fs::write(&tmp, &text).with_context(|| format!("writing {}", tmp.display()))?;
-                    std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))?;
+                    sstg_core::fsx::write_atomic(&path, text.as_bytes())
+                        .with_context(|| format!("writing {}", path.display()))?;
                 }
                 None => println!("{text}"),
             }

@@ -1,6 +1,6 @@
 //! `sstg world`: generate, survey and draw the embedded world.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -83,167 +83,182 @@ type SceneSummary = (String, usize, usize, usize, f64, usize, usize, String);
 
 pub fn run(cmd: &WorldCommand) -> Result<ExitCode> {
     match cmd {
-        WorldCommand::Generate { preset, scenes, seed, out } => {
-            let preset = Preset::parse(preset)?;
-            let started = Instant::now();
-            let world = generate_world(preset, *scenes, *seed, out)
-                .with_context(|| format!("generating a world in {}", out.display()))?;
-            println!(
-                "wrote {} scenes and {} episodes to {} in {:.1} s",
-                world.manifest.scenes.len(),
-                world.manifest.episodes,
-                out.display(),
-                started.elapsed().as_secs_f64()
-            );
-            Ok(ExitCode::SUCCESS)
-        }
+        WorldCommand::Generate { preset, scenes, seed, out } => generate(preset, *scenes, *seed, out),
         WorldCommand::Survey { world, out, fov, scale, depth, depth_model, scene } => {
-            let world = World::open(world)?;
-            let depth_32fc1 = match depth.to_ascii_uppercase().as_str() {
-                "16UC1" => false,
-                "32FC1" => true,
-                other => bail!("--depth {other}: expected 16UC1 or 32FC1"),
-            };
-            let Some(depth_model) = sstg_world::depth::DepthModel::parse(depth_model) else {
-                bail!("--depth-model {depth_model}: expected d435 or ideal");
-            };
-            if !(*fov == 90.0 || *fov == 120.0) {
-                bail!("--fov {fov}: the paper's cameras are 90 (640×360) and 120 (640×640)");
-            }
-            if !(*scale > 0.0 && *scale <= 1.0) {
-                bail!("--scale {scale}: expected a value in (0, 1]");
-            }
-            let scenes: Vec<String> = match scene {
-                Some(s) => {
-                    world.scene_index(s)?;
-                    vec![s.clone()]
-                }
-                None => world.manifest.scenes.clone(),
-            };
-            std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-            let started = Instant::now();
-            let (mut nodes, mut views, mut bytes) = (0, 0, 0u64);
-            for (i, id) in scenes.iter().enumerate() {
-                let house = world.house(id)?;
-                let params = SurveyParams {
-                    hfov_deg: *fov,
-                    scale: *scale,
-                    depth_32fc1,
-                    scene_index: world.scene_index(id)? as u64,
-                    depth_model,
-                };
-                let dir = out.join(id);
-                let t = Instant::now();
-                let report = survey(&house, &dir, &params).with_context(|| format!("surveying {id}"))?;
-                let size: u64 = std::fs::read_dir(&dir)?.filter_map(|e| e.ok()?.metadata().ok()).map(|m| m.len()).sum();
-                eprintln!(
-                    "[{}/{}] {id}: {} nodes, {} views, {} messages, {:.1} MB, {:.1} s",
-                    i + 1,
-                    scenes.len(),
-                    report.nodes,
-                    report.views,
-                    report.messages,
-                    size as f64 / 1e6,
-                    t.elapsed().as_secs_f64()
-                );
-                nodes += report.nodes;
-                views += report.views;
-                bytes += size;
-            }
-            let secs = started.elapsed().as_secs_f64();
-            let camera = sstg_world::survey::camera_for(*fov, *scale)?;
-            let rays = views as f64 * f64::from(camera.width * camera.height);
-            println!(
-                "surveyed {} scenes: {nodes} nodes, {views} views of {}x{}, {:.1} MB in {:.1} s ({:.2} M rays/s with {} threads)",
-                scenes.len(),
-                camera.width,
-                camera.height,
-                bytes as f64 / 1e6,
-                secs,
-                rays / secs / 1e6,
-                rayon::current_num_threads()
-            );
-            Ok(ExitCode::SUCCESS)
+            survey_world(world, out, (*fov, *scale), (depth, depth_model), scene.as_deref())
         }
-        WorldCommand::Info { world } => {
-            let world = World::open(world)?;
-            println!(
-                "{} ({:?}, seed {}): {} scenes, {} episodes",
-                world.dir.display(),
-                world.manifest.preset,
-                world.manifest.seed,
-                world.manifest.scenes.len(),
-                world.manifest.episodes
-            );
-            println!(
-                "{:<18} {:>6} {:>5} {:>7} {:>9} {:>6} {:>8}  goal objects",
-                "scene", "floors", "rooms", "objects", "area_m2", "nodes", "episodes"
-            );
-            let rows: Vec<Result<SceneSummary>> = {
-                use rayon::prelude::*;
-                world
-                    .manifest
-                    .scenes
-                    .par_iter()
-                    .enumerate()
-                    .map(|(i, id)| {
-                        let house = world.house(id)?;
-                        let mesh = house.floor_plan().build(&sstg_nav::build::floorplan::FloorPlanParams::default())?;
-                        let topo = build_topology(
-                            &mesh,
-                            &TopologyParams { seed: 20_260_719 + i as u64, ..Default::default() },
-                        );
-                        let content = sstg_world::episodes::read_content(
-                            &world.dir.join("content").join(format!("{id}.json.gz")),
-                        )?;
-                        let mut by_cat = std::collections::BTreeMap::<&str, usize>::new();
-                        for o in house.goal_objects() {
-                            *by_cat.entry(o.category.as_str()).or_default() += 1;
-                        }
-                        let cats = by_cat.iter().map(|(c, n)| format!("{c} {n}")).collect::<Vec<_>>().join(", ");
-                        Ok((
-                            id.clone(),
-                            house.floors.len(),
-                            house.rooms.len(),
-                            house.objects.len(),
-                            mesh.area_m2(),
-                            topo.nodes.len(),
-                            content.episodes.len(),
-                            cats,
-                        ))
-                    })
-                    .collect()
-            };
-            let mut nodes = Vec::new();
-            for r in rows {
-                let (id, floors, rooms, objects, area, n, episodes, cats) = r?;
-                println!("{id:<18} {floors:>6} {rooms:>5} {objects:>7} {area:>9.1} {n:>6} {episodes:>8}  {cats}");
-                nodes.push(n);
-            }
-            let mean = nodes.iter().sum::<usize>() as f64 / nodes.len().max(1) as f64;
-            println!(
-                "topology nodes per scene: min {}, mean {mean:.1}, max {} (the paper's HM3D split: 74, 184, 399)",
-                nodes.iter().min().unwrap_or(&0),
-                nodes.iter().max().unwrap_or(&0)
-            );
-            Ok(ExitCode::SUCCESS)
-        }
-        WorldCommand::Render { world, scene, out, floor, px_per_m } => {
-            let world = World::open(world)?;
-            let house = world.house(scene)?;
-            let mesh = house.floor_plan().build(&sstg_nav::build::floorplan::FloorPlanParams::default())?;
-            let index = world.scene_index(scene)? as u64;
-            let topo = build_topology(&mesh, &TopologyParams { seed: 20_260_719 + index, ..Default::default() });
-            let nodes: Vec<_> = topo.nodes.iter().map(|n| n.point).collect();
-            let (w, h) = sstg_world::topdown::render_house(&house, &mesh, &nodes, *floor, *px_per_m, out)?;
-            println!(
-                "wrote {} ({w}x{h} px): {} rooms, {} objects, {} survey nodes",
-                out.display(),
-                house.rooms.len(),
-                house.objects.len(),
-                nodes.len()
-            );
-            Ok(ExitCode::SUCCESS)
-        }
+        WorldCommand::Info { world } => info(world),
+        WorldCommand::Render { world, scene, out, floor, px_per_m } => render(world, scene, out, *floor, *px_per_m),
     }
+}
+
+fn generate(preset: &str, scenes: Option<usize>, seed: u64, out: &Path) -> Result<ExitCode> {
+    let preset = Preset::parse(preset)?;
+    let started = Instant::now();
+    let world = generate_world(preset, scenes, seed, out)
+        .with_context(|| format!("generating a world in {}", out.display()))?;
+    println!(
+        "wrote {} scenes and {} episodes to {} in {:.1} s",
+        world.manifest.scenes.len(),
+        world.manifest.episodes,
+        out.display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `sstg world survey`: every scene (or `scene`) of `world` into one rosbag2 directory each under `out`.
+fn survey_world(
+    world: &Path,
+    out: &Path,
+    (fov, scale): (f64, f64),
+    (depth, depth_model): (&str, &str),
+    scene: Option<&str>,
+) -> Result<ExitCode> {
+    let world = World::open(world)?;
+    let depth_32fc1 = match depth.to_ascii_uppercase().as_str() {
+        "16UC1" => false,
+        "32FC1" => true,
+        other => bail!("--depth {other}: expected 16UC1 or 32FC1"),
+    };
+    let Some(depth_model) = sstg_world::depth::DepthModel::parse(depth_model) else {
+        bail!("--depth-model {depth_model}: expected d435 or ideal");
+    };
+    if !(fov == 90.0 || fov == 120.0) {
+        bail!("--fov {fov}: the paper's cameras are 90 (640×360) and 120 (640×640)");
+    }
+    if !(scale > 0.0 && scale <= 1.0) {
+        bail!("--scale {scale}: expected a value in (0, 1]");
+    }
+    let scenes: Vec<String> = match scene {
+        Some(s) => {
+            world.scene_index(s)?;
+            vec![s.to_owned()]
+        }
+        None => world.manifest.scenes.clone(),
+    };
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let started = Instant::now();
+    let (mut nodes, mut views, mut bytes) = (0, 0, 0u64);
+    for (i, id) in scenes.iter().enumerate() {
+        let house = world.house(id)?;
+        let params = SurveyParams {
+            hfov_deg: fov,
+            scale,
+            depth_32fc1,
+            scene_index: world.scene_index(id)? as u64,
+            depth_model,
+        };
+        let dir = out.join(id);
+        let t = Instant::now();
+        let report = survey(&house, &dir, &params).with_context(|| format!("surveying {id}"))?;
+        let size: u64 = std::fs::read_dir(&dir)?.filter_map(|e| e.ok()?.metadata().ok()).map(|m| m.len()).sum();
+        eprintln!(
+            "[{}/{}] {id}: {} nodes, {} views, {} messages, {:.1} MB, {:.1} s",
+            i + 1,
+            scenes.len(),
+            report.nodes,
+            report.views,
+            report.messages,
+            size as f64 / 1e6,
+            t.elapsed().as_secs_f64()
+        );
+        nodes += report.nodes;
+        views += report.views;
+        bytes += size;
+    }
+    let secs = started.elapsed().as_secs_f64();
+    let camera = sstg_world::survey::camera_for(fov, scale)?;
+    let rays = views as f64 * f64::from(camera.width * camera.height);
+    println!(
+        "surveyed {} scenes: {nodes} nodes, {views} views of {}x{}, {:.1} MB in {:.1} s ({:.2} M rays/s with {} threads)",
+        scenes.len(),
+        camera.width,
+        camera.height,
+        bytes as f64 / 1e6,
+        secs,
+        rays / secs / 1e6,
+        rayon::current_num_threads()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `sstg world info`: one line per scene.
+fn info(world: &Path) -> Result<ExitCode> {
+    let world = World::open(world)?;
+    println!(
+        "{} ({:?}, seed {}): {} scenes, {} episodes",
+        world.dir.display(),
+        world.manifest.preset,
+        world.manifest.seed,
+        world.manifest.scenes.len(),
+        world.manifest.episodes
+    );
+    println!(
+        "{:<18} {:>6} {:>5} {:>7} {:>9} {:>6} {:>8}  goal objects",
+        "scene", "floors", "rooms", "objects", "area_m2", "nodes", "episodes"
+    );
+    let rows: Vec<Result<SceneSummary>> = {
+        use rayon::prelude::*;
+        world
+            .manifest
+            .scenes
+            .par_iter()
+            .enumerate()
+            .map(|(i, id)| {
+                let house = world.house(id)?;
+                let mesh = house.floor_plan().build(&sstg_nav::build::floorplan::FloorPlanParams::default())?;
+                let topo = build_topology(&mesh, &TopologyParams { seed: 20_260_719 + i as u64, ..Default::default() });
+                let content =
+                    sstg_world::episodes::read_content(&world.dir.join("content").join(format!("{id}.json.gz")))?;
+                let mut by_cat = std::collections::BTreeMap::<&str, usize>::new();
+                for o in house.goal_objects() {
+                    *by_cat.entry(o.category.as_str()).or_default() += 1;
+                }
+                let cats = by_cat.iter().map(|(c, n)| format!("{c} {n}")).collect::<Vec<_>>().join(", ");
+                Ok((
+                    id.clone(),
+                    house.floors.len(),
+                    house.rooms.len(),
+                    house.objects.len(),
+                    mesh.area_m2(),
+                    topo.nodes.len(),
+                    content.episodes.len(),
+                    cats,
+                ))
+            })
+            .collect()
+    };
+    let mut nodes = Vec::new();
+    for r in rows {
+        let (id, floors, rooms, objects, area, n, episodes, cats) = r?;
+        println!("{id:<18} {floors:>6} {rooms:>5} {objects:>7} {area:>9.1} {n:>6} {episodes:>8}  {cats}");
+        nodes.push(n);
+    }
+    let mean = nodes.iter().sum::<usize>() as f64 / nodes.len().max(1) as f64;
+    println!(
+        "topology nodes per scene: min {}, mean {mean:.1}, max {} (the paper's HM3D split: 74, 184, 399)",
+        nodes.iter().min().unwrap_or(&0),
+        nodes.iter().max().unwrap_or(&0)
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `sstg world render`: a top-down picture of one floor.
+fn render(world: &Path, scene: &str, out: &Path, floor: usize, px_per_m: f64) -> Result<ExitCode> {
+    let world = World::open(world)?;
+    let house = world.house(scene)?;
+    let mesh = house.floor_plan().build(&sstg_nav::build::floorplan::FloorPlanParams::default())?;
+    let index = world.scene_index(scene)? as u64;
+    let topo = build_topology(&mesh, &TopologyParams { seed: 20_260_719 + index, ..Default::default() });
+    let nodes: Vec<_> = topo.nodes.iter().map(|n| n.point).collect();
+    let (w, h) = sstg_world::topdown::render_house(&house, &mesh, &nodes, floor, px_per_m, out)?;
+    println!(
+        "wrote {} ({w}x{h} px): {} rooms, {} objects, {} survey nodes",
+        out.display(),
+        house.rooms.len(),
+        house.objects.len(),
+        nodes.len()
+    );
+    Ok(ExitCode::SUCCESS)
 }

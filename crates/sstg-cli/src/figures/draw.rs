@@ -178,9 +178,8 @@ impl Figure {
     pub fn save(mut self, stem: &Path) -> Result<()> {
         self.svg.push_str("</svg>\n");
         let svg = stem.with_extension("svg");
-        let tmp = stem.with_extension("svg.partial");
-        std::fs::write(&tmp, &self.svg).with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, &svg).with_context(|| format!("writing {}", svg.display()))?;
+        sstg_core::fsx::write_atomic(&svg, self.svg.as_bytes())
+            .with_context(|| format!("writing {}", svg.display()))?;
         sstg_nav::render::write_png(&stem.with_extension("png"), self.width, self.height, &self.px)
             .with_context(|| format!("writing {}", stem.with_extension("png").display()))?;
         Ok(())

@@ -298,6 +298,7 @@ pub fn build_from_yaml(yaml_path: &Path, params: &RasterParams) -> Result<(NavMe
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 mod tests {
     use super::*;
 

@@ -1,0 +1,131 @@
+//! Writing files and directories so that a reader never sees half of one: every file and directory `sstg`
+//! writes goes through here (clippy's `disallowed-methods` refuses `std::fs::write`, `std::fs::rename` and
+//! `File::create` elsewhere; see `clippy.toml`).
+//!
+//! - [`write_atomic`] and [`write_atomic_with`]: a file is written to a temporary name beside it
+//!   (`.<name>.partial-<pid>-<n>`, unique per process and call, so two writers of one path never share a
+//!   temporary file), flushed, then renamed over the destination (no fsync: a killed process never leaves
+//!   half a file; power loss is not guarded against).
+//! - [`replace_dir`]: a directory built elsewhere (a `.partial` sibling) replaces the destination; the old one
+//!   is moved aside first, so the destination is always the old or the new, never a mix.
+//! - [`create_inside_partial`]: a file created inside a directory that is itself renamed into place whole.
+
+#![allow(clippy::disallowed_methods)]
+
+use std::fs::{self, File};
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+static COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// A temporary name beside `path`, unique to this process and call.
+pub fn partial_beside(path: &Path) -> PathBuf {
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("file");
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    path.with_file_name(format!(".{name}.partial-{}-{n}", std::process::id()))
+}
+
+/// Writes `bytes` to `path` atomically.
+///
+/// # Errors
+/// The I/O error; the temporary file is removed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    write_atomic_with(path, |w| w.write_all(bytes))
+}
+
+/// Writes `path` atomically with `fill`, which writes into a buffered temporary file.
+///
+/// # Errors
+/// The I/O error of `fill`, the flush or the rename; the temporary file is removed.
+pub fn write_atomic_with(path: &Path, fill: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>) -> io::Result<()> {
+    let tmp = partial_beside(path);
+    let result = (|| {
+        let mut w = BufWriter::new(File::create(&tmp)?);
+        fill(&mut w)?;
+        // Flushed, not fsynced: atomic against a killed process (what the tests exercise), not against power
+        // loss, which would cost an fsync per file on caches of thousands of small files.
+        w.flush()?;
+        drop(w);
+        fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Replaces directory `dest` with `built` (a directory on the same file system, normally a hidden sibling).
+/// An existing `dest` is moved aside to `.<name>.old-<pid>-<n>` first and removed after; `keep` names entries
+/// of the old directory to carry over into the new one when the new one lacks them.
+///
+/// # Errors
+/// The I/O error; `dest` is then either the old directory or the new one.
+pub fn replace_dir(built: &Path, dest: &Path, keep: &[&str]) -> io::Result<()> {
+    if !dest.exists() {
+        return fs::rename(built, dest);
+    }
+    let name = dest.file_name().and_then(|n| n.to_str()).unwrap_or("dir");
+    let old =
+        dest.with_file_name(format!(".{name}.old-{}-{}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed)));
+    fs::rename(dest, &old)?;
+    for k in keep {
+        if old.join(k).exists() && !built.join(k).exists() {
+            fs::rename(old.join(k), built.join(k))?;
+        }
+    }
+    fs::rename(built, dest)?;
+    fs::remove_dir_all(&old)
+}
+
+/// Renames `from` to `to`, for an entry that is complete at `from` and may not exist at `to` yet (a cache
+/// entry committed under its key).
+///
+/// # Errors
+/// The I/O error.
+pub fn rename_into_place(from: &Path, to: &Path) -> io::Result<()> {
+    fs::rename(from, to)
+}
+
+/// Creates `path` for writing, where `path` lies inside a directory that is renamed into place whole when it
+/// is complete (a recording, a table's partition directory).
+///
+/// # Errors
+/// The I/O error.
+pub fn create_inside_partial(path: &Path) -> io::Result<File> {
+    File::create(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failed_write_leaves_the_old_file_and_no_temporary() {
+        let dir = std::env::temp_dir().join(format!("sstg-fsx-{}", std::process::id()));
+        fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("a.txt");
+        write_atomic(&f, b"old").unwrap();
+        let e = write_atomic_with(&f, |w| {
+            w.write_all(b"new, half")?;
+            Err(io::Error::other("disk full"))
+        });
+        assert!(e.is_err());
+        assert_eq!(fs::read(&f).unwrap(), b"old");
+        let left: Vec<_> = fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(left, ["a.txt"], "no temporary file is left");
+        write_atomic(&f, b"new").unwrap();
+        assert_eq!(fs::read(&f).unwrap(), b"new");
+        let built = dir.join(".d.partial");
+        fs::create_dir_all(&built).unwrap();
+        write_atomic(&built.join("x"), b"1").unwrap();
+        let d = dir.join("d");
+        replace_dir(&built, &d, &[]).unwrap();
+        fs::create_dir_all(&built).unwrap();
+        write_atomic(&built.join("y"), b"2").unwrap();
+        fs::create_dir_all(d.join("figures")).unwrap();
+        replace_dir(&built, &d, &["figures"]).unwrap();
+        assert!(d.join("y").exists() && d.join("figures").is_dir() && !d.join("x").exists());
+        fs::remove_dir_all(&dir).unwrap();
+    }
+}
