@@ -73,12 +73,13 @@ enum Command {
     /// `sstg world survey --world data/worlds/minival --out data/captures/minival`.
     #[command(subcommand)]
     World(commands::world::WorldCommand),
-    /// Run one mapping stage alone: topology, ingest, detect, ground or fuse.
+    /// Run one stage alone: the same stage, parameters and report as in a pipeline (NAME below).
     ///
     /// Each reads the tables of earlier stages from --in and writes its own to --out (the same directory
-    /// by default). Parameters have the paper's values; change them with --set key=value and list them with
-    /// --show-params. Ingest keeps everything readable from a damaged capture: it names each problem (topic,
-    /// stamp, what was expected), writes the tables, and exits with status 2.
+    /// by default); the world, captures and recorded answers it reads come from --world, --capture and
+    /// --responses. Parameters have the paper's values; change them with --set key=value and list them with
+    /// --show-params. A stage that finds problems in its input (ingest: a damaged capture) names each one
+    /// (topic, stamp, what was expected), writes everything readable, and exits with status 2.
     ///
     /// The embedded world, end to end:
     ///   sstg stage ingest --world W --capture C --out R

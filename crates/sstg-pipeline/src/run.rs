@@ -194,9 +194,10 @@ impl Runner<'_> {
         for (name, src) in &node.inputs {
             let resolved = match src {
                 Src::Out(id, output) => {
-                    let d = self.done.get(id).ok_or_else(|| {
-                        Error::Internal(format!("stage {} reads {id}, which has not run", node.id))
-                    })?;
+                    let d = self
+                        .done
+                        .get(id)
+                        .ok_or_else(|| Error::Internal(format!("stage {} reads {id}, which has not run", node.id)))?;
                     let art = d.manifest.outputs.get(*output).ok_or_else(|| Error::Corrupt {
                         path: self.cache.entry_dir(&d.stage, &d.key),
                         problem: format!("the entry has no output {output}"),

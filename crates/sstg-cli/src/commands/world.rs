@@ -142,13 +142,8 @@ fn survey_world(
     let (mut nodes, mut views, mut bytes) = (0, 0, 0u64);
     for (i, id) in scenes.iter().enumerate() {
         let house = world.house(id)?;
-        let params = SurveyParams {
-            hfov_deg: fov,
-            scale,
-            depth_32fc1,
-            scene_index: world.scene_index(id)? as u64,
-            depth_model,
-        };
+        let params =
+            SurveyParams { hfov_deg: fov, scale, depth_32fc1, scene_index: world.scene_index(id)? as u64, depth_model };
         let dir = out.join(id);
         let t = Instant::now();
         let report = survey(&house, &dir, &params).with_context(|| format!("surveying {id}"))?;
