@@ -65,8 +65,9 @@ pub fn run(cmd: &SchemaCommand) -> Result<ExitCode> {
             }
             println!();
             for c in &t.columns {
+                let values = c.values.map(|v| format!(" One of: {}.", v.join(", "))).unwrap_or_default();
                 println!(
-                    "  {:<28} {:<8} {}{}",
+                    "  {:<28} {:<8} {}{}{values}",
                     c.name,
                     c.data_type.to_string(),
                     if c.nullable { "(nullable) " } else { "" },
