@@ -23,6 +23,7 @@ TOPICS = {
     "/sstg/candidates": "visualization_msgs/msg/MarkerArray",
     "/plan": "nav_msgs/msg/Path",
     "/goal_pose": "geometry_msgs/msg/PoseStamped",
+    "/map": "nav_msgs/msg/OccupancyGrid",
 }
 VARIANT = "fused_top3_sep2"
 
@@ -103,6 +104,25 @@ def test_rosbags_decodes_every_message_and_our_cdr_is_theirs(bags, store):
                     assert msg.header.frame_id == "map"
             assert stamps == sorted(stamps)
         assert seen == set(TOPICS)
+
+
+def test_the_foxglove_layout_beside_each_bag_names_only_its_topics(bags):
+    for bag in bags:
+        layout = json.loads((bag / "foxglove_layout.json").read_text())
+        config = layout["configById"]
+        named = set()
+        for panel in config.values():
+            named |= set(panel.get("topics", {}))
+            if "topicPath" in panel:
+                named.add(panel["topicPath"])
+        assert named <= set(TOPICS), named - set(TOPICS)
+        three_d = next(v for k, v in config.items() if k.startswith("3D!"))
+        assert {"/map", "/plan", "/sstg/candidates", "/goal_pose"} <= set(three_d["topics"])
+        assert config["RawMessages!sstgevents"]["topicPath"] == "/sstg/events"
+        # Every panel in the layout tree is configured.
+        def leaves(node):
+            return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+        assert set(leaves(layout["layout"])) == set(config)
 
 
 def test_goal_poses_are_the_planned_visits(bags, lane):

@@ -297,6 +297,15 @@ impl BagWriter {
             path: meta,
             source,
         })?;
+        let topics: Vec<(&str, &str)> = self.topics.iter().map(|t| (t.name.as_str(), t.type_name)).collect();
+        let layout = crate::foxglove::layout(&topics);
+        let text = serde_json::to_string_pretty(&layout).unwrap_or_default() + "\n";
+        let file = self.partial.join(crate::foxglove::LAYOUT_FILE);
+        sstg_core::fsx::write_atomic(&file, text.as_bytes()).map_err(|source| Error::Io {
+            action: "writing",
+            path: file,
+            source,
+        })?;
         sstg_core::fsx::replace_dir(&self.partial, &self.dir, &[]).map_err(|source| Error::Io {
             action: "renaming into place",
             path: self.dir.clone(),

@@ -30,6 +30,7 @@
 pub mod bag;
 pub mod cdr;
 mod error;
+pub mod foxglove;
 pub mod msg;
 pub mod read;
 

@@ -19,8 +19,8 @@ use sstg_core::frames::yaw_toward;
 use sstg_nav::NavMesh;
 use sstg_ros::bag::{BagWriter, Qos};
 use sstg_ros::msg::{
-    ColorRgba, Header, Marker, MarkerArray, Path, Point, Pose, PoseStamped, Quaternion, StringMsg, TfMessage, Time,
-    Transform, TransformStamped, Vector3,
+    ColorRgba, Header, MapMetaData, Marker, MarkerArray, OccupancyGrid, Path, Point, Pose, PoseStamped, Quaternion,
+    StringMsg, TfMessage, Time, Transform, TransformStamped, Vector3,
 };
 use sstg_tables::candidates::CandidateRow;
 use sstg_tables::clusters::ClusterRow;
@@ -303,6 +303,36 @@ pub struct Summary {
 
 /// Writes `episodes` as a rosbag2 directory at `out` (which must not exist). Nothing is left behind on error.
 pub fn write_bag(out: &FsPath, episodes: &[Episode], params: &Params) -> Result<Summary> {
+    write_bag_on(out, episodes, None, params)
+}
+
+/// The ground floor of `mesh` as a `/map` occupancy grid (0 free, 100 not navigable) at `resolution` metres.
+pub fn occupancy(mesh: &NavMesh, resolution: f64, stamp_ns: i64) -> OccupancyGrid {
+    let (lo, hi) = mesh.bounds();
+    let z = mesh.layers().iter().find(|l| l.floor == 0).map_or(lo.z, |l| l.z_m);
+    let (w, h) = (((hi.x - lo.x) / resolution).ceil() as u32, ((hi.y - lo.y) / resolution).ceil() as u32);
+    let mut data = Vec::with_capacity(w as usize * h as usize);
+    for j in 0..h {
+        for i in 0..w {
+            let p = Point3::new(lo.x + (f64::from(i) + 0.5) * resolution, lo.y + (f64::from(j) + 0.5) * resolution, z);
+            data.push(if mesh.is_navigable(&p) { 0 } else { 100 });
+        }
+    }
+    OccupancyGrid {
+        header: Header::new(Time::from_ns(stamp_ns), "map"),
+        info: MapMetaData {
+            map_load_time: Time::from_ns(stamp_ns),
+            resolution: resolution as f32,
+            width: w,
+            height: h,
+            origin: Pose { position: Point { x: lo.x, y: lo.y, z }, orientation: Quaternion::default() },
+        },
+        data,
+    }
+}
+
+/// [`write_bag`], with the navigable space as `/map` when the episodes are of one scene (`mesh`).
+pub fn write_bag_on(out: &FsPath, episodes: &[Episode], mesh: Option<&NavMesh>, params: &Params) -> Result<Summary> {
     if episodes.is_empty() {
         return Err(Error::BadInput("nothing to execute: no episode has a planned visit".into()));
     }
@@ -320,6 +350,10 @@ pub fn write_bag(out: &FsPath, episodes: &[Episode], params: &Params) -> Result<
         let t_plan = bag.add_topic::<Path>("/plan", Qos::reliable_volatile())?;
         let t_goal = bag.add_topic::<PoseStamped>("/goal_pose", Qos::reliable_volatile())?;
         let mut t = params.start_ns;
+        if let Some(mesh) = mesh {
+            let t_map = bag.add_topic::<OccupancyGrid>("/map", Qos::latched())?;
+            bag.write(t_map, t, &occupancy(mesh, 0.1, t))?;
+        }
         bag.write(
             t_static,
             t,

@@ -110,7 +110,15 @@ fn the_capture_is_byte_identical_and_complete() {
     // 8 topics: per view tf, rgb, depth, info, semantic; per node the node pose; tf_static and map once.
     assert_eq!(ra.messages as usize, 5 * ra.views + ra.nodes + 2);
     let (fa, fb) = (files(&a), files(&b));
-    assert_eq!(fa.len(), 2);
+    assert_eq!(fa.len(), 3, "the MCAP, metadata.yaml and the Foxglove layout");
+    let layout: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join(sstg_ros::foxglove::LAYOUT_FILE)).unwrap()).unwrap();
+    let named = sstg_ros::foxglove::topics_named(&layout);
+    let bag = sstg_ros::read::read_recording(&a).unwrap();
+    for t in &named {
+        assert!(bag.channels.iter().any(|c| &c.topic == t), "the layout names {t}, which the capture lacks");
+    }
+    assert!(named.iter().any(|t| t == "/camera/color/image_raw") && named.iter().any(|t| t == "/map"), "{named:?}");
     assert!(fa == fb, "two surveys of the same house differ");
 }
 

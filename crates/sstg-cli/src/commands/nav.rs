@@ -284,12 +284,13 @@ pub fn nav(args: &NavArgs) -> Result<ExitCode> {
     let legs = execute::legs(&refs, &candidates, &clusters, &[], &mesh, &on.point);
     let ep = Episode { key: "request".into(), request: args.request.clone(), category, start: on.point, legs };
     if let Some(png) = &args.render {
-        let paths: Vec<_> = ep.legs.iter().map(|l| l.path.clone()).collect();
-        let (w, h) = execute::render(&mesh, &on.point, &paths, &execute::markers(&ep, 0), png, 40.0)?;
-        println!("wrote {} ({w}x{h} px)", png.display());
+        let fig = crate::figures::maps::request(&mesh, &ep, representation.as_str(), 40.0);
+        let (w, h) = fig.size();
+        fig.save(&png.with_extension(""))?;
+        println!("wrote {} and its .svg ({w}x{h} px)", png.with_extension("png").display());
     }
     if let Some(bag) = &args.bag {
-        let s = execute::write_bag(bag, std::slice::from_ref(&ep), &execute::Params::default())?;
+        let s = execute::write_bag_on(bag, std::slice::from_ref(&ep), Some(&mesh), &execute::Params::default())?;
         println!(
             "wrote {}: {} goals, {} messages over {:.1} s",
             bag.display(),
@@ -348,7 +349,14 @@ pub fn execute(args: &ExecuteArgs) -> Result<ExitCode> {
             legs,
         });
     }
-    let s = execute::write_bag(&args.bag, &eps, &execute::Params::default())?;
+    // One scene's episodes carry its navigable space as /map; a bag over several scenes has none to show.
+    let mut scenes: Vec<&str> = episodes.iter().map(|e| e.scene_id.as_str()).collect();
+    scenes.dedup();
+    let mesh = match scenes.as_slice() {
+        [one] => Some(space.mesh(one)?),
+        _ => None,
+    };
+    let s = execute::write_bag_on(&args.bag, &eps, mesh.as_deref(), &execute::Params::default())?;
     println!(
         "wrote {}: {} episodes of {}, {} goals, {} messages over {:.1} s",
         args.bag.display(),

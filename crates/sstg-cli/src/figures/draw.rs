@@ -1,11 +1,43 @@
-//! A drawing that is written twice: as SVG (text as text) and as PNG (rasterised here, labels in the
-//! public-domain 8×8 bitmap font of `font8x8`), so figures need no system fonts and no plotting library.
+//! A drawing that is written twice: as SVG (text as text, in DejaVu Sans when the viewer has it) and as PNG
+//! (rasterised here, text in the embedded subset of DejaVu Sans, `assets/DejaVuSans-subset.ttf`, freely
+//! licensed: `assets/DejaVuSans-LICENSE.txt`), so figures need no system fonts and no plotting library, and
+//! the same run gives the same bytes on any machine. Every text's box is recorded, so layout rules (inside the
+//! canvas, no two labels overlapping) can be checked.
 
 use std::fmt::Write as _;
 use std::path::Path;
+use std::sync::OnceLock;
 
+use ab_glyph::{Font as _, FontRef, PxScale, ScaleFont as _};
 use anyhow::{Context, Result};
-use font8x8::UnicodeFonts as _;
+
+/// The embedded typeface.
+const FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans-subset.ttf");
+
+fn font() -> Option<&'static FontRef<'static>> {
+    static FONT: OnceLock<Option<FontRef<'static>>> = OnceLock::new();
+    FONT.get_or_init(|| FontRef::try_from_slice(FONT_BYTES).ok()).as_ref()
+}
+
+/// The width of `s` at `size` pixels, in pixels.
+pub fn text_width(s: &str, size: f64) -> f64 {
+    let Some(f) = font() else { return 0.6 * size * s.chars().count() as f64 };
+    let sf = f.as_scaled(PxScale::from(size as f32));
+    let mut w = 0.0f32;
+    let mut prev = None;
+    for ch in s.chars() {
+        let id = sf.glyph_id(ch);
+        if let Some(p) = prev {
+            w += sf.kern(p, id);
+        }
+        w += sf.h_advance(id);
+        prev = Some(id);
+    }
+    f64::from(w)
+}
+
+/// A text's box on the figure: (left, top, right, bottom) in pixels, and the text.
+pub type TextBox = ([f64; 4], String);
 
 /// An RGB colour.
 pub type Rgb = [u8; 3];
@@ -27,6 +59,7 @@ pub struct Figure {
     height: usize,
     px: Vec<u8>,
     svg: String,
+    texts: Vec<TextBox>,
 }
 
 fn hex(c: Rgb) -> String {
@@ -41,9 +74,29 @@ impl Figure {
     /// A white figure.
     pub fn new(width: usize, height: usize) -> Self {
         let svg = format!(
-            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width}\" height=\"{height}\" viewBox=\"0 0 {width} {height}\" font-family=\"sans-serif\">\n<rect width=\"{width}\" height=\"{height}\" fill=\"#ffffff\"/>\n"
+            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width}\" height=\"{height}\" viewBox=\"0 0 {width} {height}\" font-family=\"DejaVu Sans, sans-serif\">\n<rect width=\"{width}\" height=\"{height}\" fill=\"#ffffff\"/>\n"
         );
-        Self { width, height, px: vec![255; width * height * 3], svg }
+        Self { width, height, px: vec![255; width * height * 3], svg, texts: Vec::new() }
+    }
+
+    /// Its size, pixels.
+    pub fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+
+    /// The box of every text drawn so far, in drawing order.
+    pub fn texts(&self) -> &[TextBox] {
+        &self.texts
+    }
+
+    fn blend(&mut self, x: i64, y: i64, c: Rgb, alpha: f32) {
+        if x >= 0 && y >= 0 && (x as usize) < self.width && (y as usize) < self.height && alpha > 0.0 {
+            let i = (y as usize * self.width + x as usize) * 3;
+            let a = alpha.min(1.0);
+            for (px, ink) in self.px[i..i + 3].iter_mut().zip(c) {
+                *px = (f32::from(*px) * (1.0 - a) + f32::from(ink) * a).round() as u8;
+            }
+        }
     }
 
     fn put(&mut self, x: i64, y: i64, c: Rgb) {
@@ -137,7 +190,7 @@ impl Figure {
         }
     }
 
-    /// Text of `size` pixels (a multiple of 8 in the PNG), anchored at (x, baseline y).
+    /// Text of `size` pixels, anchored at (x, baseline y).
     pub fn text(&mut self, x: f64, y: f64, s: &str, size: f64, anchor: Anchor, c: Rgb) {
         let a = match anchor {
             Anchor::Start => "start",
@@ -150,25 +203,34 @@ impl Figure {
             hex(c),
             esc(s)
         );
-        let scale = ((size / 10.0).round() as i64).max(1);
-        let w = s.chars().count() as i64 * 8 * scale;
+        let w = text_width(s, size);
         let x0 = match anchor {
-            Anchor::Start => x.round() as i64,
-            Anchor::Middle => x.round() as i64 - w / 2,
-            Anchor::End => x.round() as i64 - w,
+            Anchor::Start => x,
+            Anchor::Middle => x - w / 2.0,
+            Anchor::End => x - w,
         };
-        let y0 = y.round() as i64 - 8 * scale + scale;
-        for (i, ch) in s.chars().enumerate() {
-            let glyph = font8x8::BASIC_FONTS.get(ch).or_else(|| font8x8::BASIC_FONTS.get('?')).unwrap_or([0; 8]);
-            for (row, bits) in glyph.iter().enumerate() {
-                for col in 0..8 {
-                    if bits >> col & 1 == 1 {
-                        for sy in 0..scale {
-                            for sx in 0..scale {
-                                self.put(x0 + (i as i64 * 8 + col) * scale + sx, y0 + row as i64 * scale + sy, c);
-                            }
-                        }
-                    }
+        // The box a reader sees: cap height above the baseline, descenders below.
+        self.texts.push(([x0, y - 0.76 * size, x0 + w, y + 0.24 * size], s.to_owned()));
+        let Some(f) = font() else { return };
+        let scale = PxScale::from(size as f32);
+        let sf = f.as_scaled(scale);
+        let mut caret = x0 as f32;
+        let mut prev = None;
+        for ch in s.chars() {
+            let id = sf.glyph_id(ch);
+            if let Some(p) = prev {
+                caret += sf.kern(p, id);
+            }
+            let glyph = id.with_scale_and_position(scale, ab_glyph::point(caret, y as f32));
+            caret += sf.h_advance(id);
+            prev = Some(id);
+            if let Some(outline) = f.outline_glyph(glyph) {
+                let bounds = outline.px_bounds();
+                let (bx, by) = (bounds.min.x as i64, bounds.min.y as i64);
+                let mut cover = Vec::new();
+                outline.draw(|gx, gy, v| cover.push((bx + i64::from(gx), by + i64::from(gy), v)));
+                for (px, py, v) in cover {
+                    self.blend(px, py, c, v);
                 }
             }
         }

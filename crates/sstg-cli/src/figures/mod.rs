@@ -4,6 +4,7 @@
 //! tables' own queries (`pipelines/tables/`), so a figure and its table never disagree.
 
 pub mod draw;
+pub mod maps;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -84,6 +85,20 @@ async fn table(session: &Session, name: &str) -> Result<Option<Grid>> {
 type Bar = (String, f64, Option<(f64, f64)>);
 
 fn bars_with_ci(out: &Path, title: &str, items: &[Bar]) -> Result<()> {
+    save_checked(bars_figure(title, items), out)
+}
+
+/// Saves `fig`, saying which layout rules it breaks (a label off the canvas or over another).
+fn save_checked(fig: Figure, out: &Path) -> Result<()> {
+    for p in layout_problems(&fig) {
+        eprintln!("note: figure {}: {p}", out.display());
+    }
+    fig.save(out)
+}
+
+/// The bar chart: each bar's value label sits above the higher of the bar and its interval, so the two never
+/// cross.
+fn bars_figure(title: &str, items: &[Bar]) -> Figure {
     let (w, h) = (120 + 160 * items.len().max(1), 420);
     let mut fig = Figure::new(w, h);
     let ax = Axes { x0: 70.0, y0: 50.0, w: w as f64 - 100.0, h: 280.0, ymin: 0.0, ymax: 1.0 };
@@ -97,12 +112,33 @@ fn bars_with_ci(out: &Path, title: &str, items: &[Bar]) -> Result<()> {
             fig.line(cx - 8.0, ax.y(*lo), cx + 8.0, ax.y(*lo), INK, 2.0);
             fig.line(cx - 8.0, ax.y(*hi), cx + 8.0, ax.y(*hi), INK, 2.0);
         }
-        fig.text(cx, ax.y(*v) - 6.0, &format!("{v:.3}"), 10.0, Anchor::Middle, INK);
+        let top = ci.map_or(*v, |(_, hi)| hi.max(*v));
+        fig.text(cx, ax.y(top) - 7.0, &format!("{v:.3}"), 11.0, Anchor::Middle, INK);
         for (j, part) in label.split('\n').enumerate() {
-            fig.text(cx, ax.y0 + ax.h + 20.0 + 14.0 * j as f64, part, 10.0, Anchor::Middle, INK);
+            fig.text(cx, ax.y0 + ax.h + 20.0 + 14.0 * j as f64, part, 11.0, Anchor::Middle, INK);
         }
     }
-    fig.save(out)
+    fig
+}
+
+/// What breaks the layout rules of a figure: a text that leaves the canvas, or two texts that overlap.
+pub fn layout_problems(fig: &Figure) -> Vec<String> {
+    let (w, h) = fig.size();
+    let texts = fig.texts();
+    let mut out = Vec::new();
+    for (b, t) in texts {
+        if b[0] < 0.0 || b[1] < 0.0 || b[2] > w as f64 || b[3] > h as f64 {
+            out.push(format!("{t:?} leaves the {w}x{h} canvas: {b:?}"));
+        }
+    }
+    for (i, (a, ta)) in texts.iter().enumerate() {
+        for (b, tb) in &texts[i + 1..] {
+            if a[0] < b[2] && b[0] < a[2] && a[1] < b[3] && b[1] < a[3] {
+                out.push(format!("{ta:?} overlaps {tb:?}"));
+            }
+        }
+    }
+    out
 }
 
 fn grouped(out: &Path, title: &str, groups: &[String], series: &[&str], values: &[Vec<Option<f64>>]) -> Result<()> {
@@ -122,7 +158,7 @@ fn grouped(out: &Path, title: &str, groups: &[String], series: &[&str], values: 
         fig.text(ax.x0 + slot * (g as f64 + 0.5), ax.y0 + ax.h + 20.0, name, 10.0, Anchor::Middle, INK);
     }
     legend(&mut fig, ax.x0 + 10.0, ax.y0 + ax.h + 45.0, series);
-    fig.save(out)
+    save_checked(fig, out)
 }
 
 fn legend(fig: &mut Figure, x: f64, y: f64, names: &[&str]) {
@@ -130,7 +166,7 @@ fn legend(fig: &mut Figure, x: f64, y: f64, names: &[&str]) {
     for (i, n) in names.iter().enumerate() {
         fig.rect(cx, y - 9.0, 12.0, 12.0, SERIES[i % SERIES.len()]);
         fig.text(cx + 18.0, y + 1.0, n, 10.0, Anchor::Start, INK);
-        cx += 30.0 + 8.0 * n.chars().count() as f64;
+        cx += 32.0 + draw::text_width(n, 10.0);
     }
 }
 
@@ -161,58 +197,7 @@ fn lines(out: &Path, title: &str, xlabel: &str, ylabel: &str, series: &[(String,
     }
     let names: Vec<&str> = series.iter().map(|(n, _)| n.as_str()).collect();
     legend(&mut fig, ax.x0 + 10.0, ax.y0 + ax.h + 65.0, &names);
-    fig.save(out)
-}
-
-fn semantic_map(out: &Path, scene: &str, run: &Path, space: &NavSpace) -> Result<()> {
-    let mesh = space.mesh(scene)?;
-    let cands: Vec<sstg_tables::candidates::CandidateRow> = read_table(run, Some(scene))?;
-    let clusters: Vec<sstg_tables::clusters::ClusterRow> = read_table(run, Some(scene)).unwrap_or_default();
-    let (lo, hi) = mesh.bounds();
-    let s = 40.0;
-    let (w, h) = (((hi.x - lo.x) * s + 60.0) as usize, ((hi.y - lo.y) * s + 100.0) as usize);
-    let mut fig = Figure::new(w, h);
-    let tx = |x: f64| 30.0 + (x - lo.x) * s;
-    let ty = |y: f64| 70.0 + (hi.y - y) * s;
-    for layer in mesh.layers().iter().filter(|l| l.floor == 0) {
-        let v = layer.vertices();
-        for t in layer.triangles() {
-            let pts: Vec<(f64, f64)> = t.iter().map(|&i| (tx(v[i as usize][0]), ty(v[i as usize][1]))).collect();
-            fig.polygon(&pts, [232, 236, 241]);
-        }
-    }
-    let floor0 = |z: f64| z < 1.5;
-    for c in cands.iter().filter(|c| c.status == sstg_tables::candidates::Status::Ok) {
-        if let (Some(x), Some(y), Some(z)) = (c.object_x_m, c.object_y_m, c.object_z_m)
-            && floor0(z)
-        {
-            fig.disc(tx(x), ty(y), 2.0, sstg_world::topdown::category_colour(&c.category));
-        }
-    }
-    for k in clusters.iter().filter(|k| floor0(k.object_z_m)) {
-        let c = sstg_world::topdown::category_colour(&k.category);
-        if k.retained {
-            fig.disc(tx(k.object_x_m), ty(k.object_y_m), 6.0, c);
-            fig.ring(tx(k.object_x_m), ty(k.object_y_m), 7.0, INK);
-        } else {
-            fig.ring(tx(k.object_x_m), ty(k.object_y_m), 6.0, c);
-        }
-    }
-    fig.text(
-        w as f64 / 2.0,
-        24.0,
-        &format!("{scene}: candidates (dots), clusters (rings, filled: kept)"),
-        10.0,
-        Anchor::Middle,
-        INK,
-    );
-    let mut x = 30.0;
-    for cat in sstg_core::categories::CATEGORIES_SORTED {
-        fig.disc(x + 5.0, 48.0, 5.0, sstg_world::topdown::category_colour(cat));
-        fig.text(x + 14.0, 52.0, cat, 10.0, Anchor::Start, INK);
-        x += 24.0 + 8.0 * cat.len() as f64;
-    }
-    fig.save(out)
+    save_checked(fig, out)
 }
 
 pub fn run(args: &FiguresArgs) -> Result<ExitCode> {
@@ -289,13 +274,51 @@ pub fn render(run: &Path, out: &Path, nav: Option<&str>) -> Result<Vec<&'static 
             let mut scenes: Vec<&str> = cands.iter().map(|c| c.scene_id.as_str()).collect();
             scenes.sort_unstable();
             scenes.dedup();
-            for scene in scenes {
-                semantic_map(&out.join(format!("map_{scene}")), scene, run, &space)?;
+            let mut maps = Vec::new();
+            for scene in &scenes {
+                let m = maps::SceneMap::read(run, scene, &space)?;
+                save_checked(m.figure(40.0), &out.join(format!("map_{scene}")))?;
+                maps.push(m);
             }
             written.push("map_<scene>");
+            if maps.len() > 1 {
+                save_checked(maps::overview(&maps), &out.join("maps_overview"))?;
+                written.push("maps_overview");
+            }
         } else {
             eprintln!("note: no navigable space recorded in the run (give --nav): semantic maps skipped");
         }
     }
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The demo's results chart (minival, its SR and Wilson intervals): every label inside the canvas, none
+    /// over another. The old layout put 0.933 on its own error bar; this one cannot.
+    #[test]
+    fn the_demo_chart_labels_fit_and_do_not_overlap() {
+        let items: Vec<Bar> = vec![
+            ("evaluator geometry\nOracle".into(), 1.0, Some((0.886, 1.0))),
+            ("camera node\nsim-gpt54".into(), 0.733, Some((0.556, 0.858))),
+            ("raw RGB-D\nsim-gpt54".into(), 0.933, Some((0.787, 0.982))),
+            ("soft fusion\nsim-gpt54".into(), 0.933, Some((0.787, 0.982))),
+        ];
+        let fig = bars_figure("SR with Wilson 95% intervals (paper protocol, k = 1)", &items);
+        assert!(layout_problems(&fig).is_empty(), "{:?}", layout_problems(&fig));
+        // And the rule bites: a label drawn over another is reported.
+        let mut bad = Figure::new(100, 40);
+        bad.text(10.0, 20.0, "0.933", 11.0, Anchor::Start, INK);
+        bad.text(20.0, 22.0, "0.787", 11.0, Anchor::Start, INK);
+        bad.text(90.0, 20.0, "outside", 11.0, Anchor::Start, INK);
+        assert_eq!(layout_problems(&bad).len(), 2, "{:?}", layout_problems(&bad));
+    }
+
+    #[test]
+    fn text_is_drawn_in_the_embedded_typeface() {
+        assert!(draw::text_width("0.933", 11.0) > 20.0, "the font is embedded and has digits");
+        assert!(draw::text_width("✓ ✗ Δ ℓ °", 11.0) > 30.0, "and the symbols the tables use");
+    }
 }
