@@ -108,7 +108,10 @@ fn finish(p: &Pipeline, summary: &Summary, example: bool) -> Result<Vec<(String,
             if tmp.exists() {
                 std::fs::remove_dir_all(&tmp).with_context(|| format!("removing {}", tmp.display()))?;
             }
-            crate::figures::render(run_dir, &tmp, None)?;
+            let drawn = crate::figures::render(run_dir, &tmp, None)?;
+            if !drawn.problems.is_empty() {
+                eprintln!("note: {} figure layout problems (listed above)", drawn.problems.len());
+            }
             sstg_core::fsx::write_atomic(&tmp.join(run::TABLES_KEY), summary.tables_key.as_bytes())?;
             let dest = run_dir.join("figures");
             sstg_core::fsx::replace_dir(&tmp, &dest, &[]).with_context(|| format!("writing {}", dest.display()))?;

@@ -73,8 +73,10 @@ fn scale_bar(fig: &mut Figure, x: f64, y: f64, px_per_m: f64) {
 }
 
 /// A legend row: items drawn by `mark` with their labels, left to right from (x, y); returns where it ends.
-/// A legend entry: how to draw its mark at (x, y), and its label.
-type LegendItem<'a> = (&'a dyn Fn(&mut Figure, f64, f64), String);
+/// How a legend entry's mark is drawn at (x, y).
+type Mark<'a> = &'a dyn Fn(&mut Figure, f64, f64);
+/// A legend entry: its mark and its label.
+type LegendItem<'a> = (Mark<'a>, String);
 
 fn legend_row(fig: &mut Figure, x: f64, y: f64, items: &[LegendItem<'_>]) -> f64 {
     let mut cx = x;
@@ -146,50 +148,49 @@ impl SceneMap {
     pub fn figure(&self, px_per_m: f64) -> Figure {
         let (lo, hi) = self.mesh.bounds();
         let map_w = (hi.x - lo.x) * px_per_m;
-        let legend_w: f64 = sstg_core::categories::CATEGORIES_SORTED
-            .iter()
-            .map(|cat| 26.0 + text_width(&self.category_label(cat), 10.0))
-            .sum();
-        let w = (map_w.max(legend_w).max(420.0) + 60.0).ceil();
-        let h = ((hi.y - lo.y) * px_per_m + 150.0).ceil();
-        let mut fig = Figure::new(w as usize, h as usize);
         let kept = self.clusters.iter().filter(|k| k.retained).count();
         let title = format!(
-            "{}: {} grounded candidates, {} fused hypotheses ({kept} kept), {} survey nodes; per category: candidates/kept",
+            "{}: {} grounded candidates, {} fused hypotheses ({kept} kept), {} survey nodes",
             self.scene,
             self.candidates.len(),
             self.clusters.len(),
             self.nodes.len()
         );
+        let cats: Vec<(Rgb, String)> = sstg_core::categories::CATEGORIES_SORTED
+            .iter()
+            .map(|cat| (sstg_world::topdown::category_colour(cat), self.category_label(cat)))
+            .collect();
+        let symbols: [(Mark<'_>, &str); 5] = [
+            (&|f: &mut Figure, cx, cy| f.disc(cx, cy, 2.0, INK), "candidate (H^R)"),
+            (
+                &|f: &mut Figure, cx, cy| {
+                    f.disc(cx, cy, 5.0, NODE);
+                    f.ring(cx, cy, 6.0, INK);
+                },
+                "kept hypothesis (H^F)",
+            ),
+            (&|f: &mut Figure, cx, cy| f.ring(cx, cy, 5.0, INK), "dropped hypothesis"),
+            (&|f: &mut Figure, cx, cy| f.disc(cx, cy, 1.5, NODE), "survey node"),
+            (&|f: &mut Figure, cx, cy| f.rect(cx - 5.0, cy - 5.0, 10.0, 10.0, BLOCKED), "not navigable"),
+        ];
+        let row_w = |labels: &mut dyn Iterator<Item = f64>| labels.map(|w| 26.0 + w).sum::<f64>();
+        let cats_w = row_w(&mut cats.iter().map(|(_, l)| text_width(l, 10.0)));
+        let symbols_w = row_w(&mut symbols.iter().map(|(_, l)| text_width(l, 10.0)));
+        let w = (map_w.max(cats_w).max(symbols_w).max(text_width(&title, 12.0)) + 60.0).ceil();
+        let h = ((hi.y - lo.y) * px_per_m + 150.0).ceil();
+        let mut fig = Figure::new(w as usize, h as usize);
         fig.text(w / 2.0, 22.0, &title, 12.0, Anchor::Middle, INK);
         let mut x = 30.0;
-        for cat in sstg_core::categories::CATEGORIES_SORTED {
-            let colour = sstg_world::topdown::category_colour(cat);
-            let label = self.category_label(cat);
+        for (colour, label) in cats {
             x = legend_row(&mut fig, x, 46.0, &[(&move |f: &mut Figure, cx, cy| f.disc(cx, cy, 5.0, colour), label)]);
         }
         let v = self.view(30.0, 62.0, px_per_m);
         self.draw(&mut fig, &v, 2.0);
         let y = v.y0 + v.height() + 26.0;
-        legend_row(
-            &mut fig,
-            30.0,
-            y,
-            &[
-                (&|f: &mut Figure, cx, cy| f.disc(cx, cy, 2.0, INK), "candidate (H^R)".into()),
-                (
-                    &|f: &mut Figure, cx, cy| {
-                        f.disc(cx, cy, 5.0, NODE);
-                        f.ring(cx, cy, 6.0, INK);
-                    },
-                    "kept hypothesis (H^F)".into(),
-                ),
-                (&|f: &mut Figure, cx, cy| f.ring(cx, cy, 5.0, INK), "dropped hypothesis".into()),
-                (&|f: &mut Figure, cx, cy| f.disc(cx, cy, 1.5, NODE), "survey node".into()),
-                (&|f: &mut Figure, cx, cy| f.rect(cx - 5.0, cy - 5.0, 10.0, 10.0, BLOCKED), "not navigable".into()),
-            ],
-        );
+        let items: Vec<LegendItem<'_>> = symbols.iter().map(|(m, l)| (*m, (*l).to_owned())).collect();
+        legend_row(&mut fig, 30.0, y, &items);
         scale_bar(&mut fig, 30.0, y + 26.0, px_per_m);
+        fig.text(w - 30.0, y + 30.0, "per category: candidates/kept hypotheses", 10.0, Anchor::End, INK);
         fig
     }
 

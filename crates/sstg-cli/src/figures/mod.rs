@@ -84,16 +84,24 @@ async fn table(session: &Session, name: &str) -> Result<Option<Grid>> {
 /// A labelled bar: its value and its interval.
 type Bar = (String, f64, Option<(f64, f64)>);
 
-fn bars_with_ci(out: &Path, title: &str, items: &[Bar]) -> Result<()> {
-    save_checked(bars_figure(title, items), out)
+/// Figures written, and what breaks their layout rules.
+#[derive(Debug, Default)]
+pub struct Rendered {
+    /// Figure names, in drawing order.
+    pub written: Vec<&'static str>,
+    /// Layout problems (a label off its canvas or over another), each naming its figure.
+    pub problems: Vec<String>,
 }
 
-/// Saves `fig`, saying which layout rules it breaks (a label off the canvas or over another).
-fn save_checked(fig: Figure, out: &Path) -> Result<()> {
-    for p in layout_problems(&fig) {
-        eprintln!("note: figure {}: {p}", out.display());
+impl Rendered {
+    /// Saves `fig` as `out` (.png and .svg) under `name`, noting which layout rules it breaks.
+    fn save(&mut self, fig: Figure, out: &Path) -> Result<()> {
+        for p in layout_problems(&fig) {
+            eprintln!("note: figure {}: {p}", out.display());
+            self.problems.push(format!("{}: {p}", out.display()));
+        }
+        fig.save(out)
     }
-    fig.save(out)
 }
 
 /// The bar chart: each bar's value label sits above the higher of the bar and its interval, so the two never
@@ -141,8 +149,10 @@ pub fn layout_problems(fig: &Figure) -> Vec<String> {
     out
 }
 
-fn grouped(out: &Path, title: &str, groups: &[String], series: &[&str], values: &[Vec<Option<f64>>]) -> Result<()> {
-    let (w, h) = (240 + 130 * groups.len().max(1), 440);
+fn grouped(title: &str, groups: &[String], series: &[&str], values: &[Vec<Option<f64>>]) -> Figure {
+    let legend_w: f64 = series.iter().map(|n| 32.0 + draw::text_width(n, 10.0)).sum();
+    let w = (240 + 130 * groups.len().max(1)).max((legend_w + 110.0).ceil() as usize);
+    let h = 440;
     let mut fig = Figure::new(w, h);
     let ax = Axes { x0: 70.0, y0: 50.0, w: w as f64 - 100.0, h: 280.0, ymin: 0.0, ymax: 1.0 };
     ax.frame(&mut fig, title, "SR");
@@ -158,7 +168,7 @@ fn grouped(out: &Path, title: &str, groups: &[String], series: &[&str], values: 
         fig.text(ax.x0 + slot * (g as f64 + 0.5), ax.y0 + ax.h + 20.0, name, 10.0, Anchor::Middle, INK);
     }
     legend(&mut fig, ax.x0 + 10.0, ax.y0 + ax.h + 45.0, series);
-    save_checked(fig, out)
+    fig
 }
 
 fn legend(fig: &mut Figure, x: f64, y: f64, names: &[&str]) {
@@ -170,7 +180,7 @@ fn legend(fig: &mut Figure, x: f64, y: f64, names: &[&str]) {
     }
 }
 
-fn lines(out: &Path, title: &str, xlabel: &str, ylabel: &str, series: &[(String, Vec<(f64, f64)>)]) -> Result<()> {
+fn lines(title: &str, xlabel: &str, ylabel: &str, series: &[(String, Vec<(f64, f64)>)]) -> Figure {
     let (w, h) = (560, 420);
     let mut fig = Figure::new(w, h);
     let ax = Axes { x0: 70.0, y0: 50.0, w: 440.0, h: 280.0, ymin: 0.0, ymax: 1.0 };
@@ -197,20 +207,20 @@ fn lines(out: &Path, title: &str, xlabel: &str, ylabel: &str, series: &[(String,
     }
     let names: Vec<&str> = series.iter().map(|(n, _)| n.as_str()).collect();
     legend(&mut fig, ax.x0 + 10.0, ax.y0 + ax.h + 65.0, &names);
-    save_checked(fig, out)
+    fig
 }
 
 pub fn run(args: &FiguresArgs) -> Result<ExitCode> {
-    let written = render(&args.run, &args.out, args.nav.as_deref())?;
-    println!("wrote {} figures ({}) as PNG and SVG to {}", written.len(), written.join(", "), args.out.display());
+    let r = render(&args.run, &args.out, args.nav.as_deref())?;
+    println!("wrote {} figures ({}) as PNG and SVG to {}", r.written.len(), r.written.join(", "), args.out.display());
     Ok(ExitCode::SUCCESS)
 }
 
 /// Draws every figure the run's tables allow into `out`; returns their names.
-pub fn render(run: &Path, out: &Path, nav: Option<&str>) -> Result<Vec<&'static str>> {
+pub fn render(run: &Path, out: &Path, nav: Option<&str>) -> Result<Rendered> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
-    let mut written = Vec::new();
+    let mut r = Rendered::default();
     rt.block_on(async {
         let session = Session::open_run(run).with_context(|| format!("opening run {}", run.display()))?;
         if let Some((_, rows)) = table(&session, "s5_independent").await? {
@@ -218,28 +228,28 @@ pub fn render(run: &Path, out: &Path, nav: Option<&str>) -> Result<Vec<&'static 
                 .iter()
                 .filter_map(|r| Some((format!("{}\n{}", r[1], r[0]), num(&r[3])?, interval(&r[4]))))
                 .collect();
-            bars_with_ci(&out.join("results"), "SR with Wilson 95% intervals (paper protocol, k = 1)", &items)?;
-            written.push("results");
+            r.save(bars_figure("SR with Wilson 95% intervals (paper protocol, k = 1)", &items), &out.join("results"))?;
+            r.written.push("results");
         }
         if let Some((head, rows)) = table(&session, "s6_category").await? {
             let groups: Vec<String> = rows.iter().map(|r| r[0].clone()).collect();
             let series: Vec<&str> = head[1..].iter().map(String::as_str).collect();
             let values: Vec<Vec<Option<f64>>> =
                 (1..head.len()).map(|c| rows.iter().map(|r| r[c].split('/').next().and_then(num)).collect()).collect();
-            grouped(&out.join("per_category"), "SR per category", &groups, &series, &values)?;
-            written.push("per_category");
+            r.save(grouped("SR per category", &groups, &series, &values), &out.join("per_category"))?;
+            r.written.push("per_category");
         }
         if let Some((_, rows)) = table(&session, "s8_density").await? {
             let sr: Vec<(f64, f64)> = rows.iter().filter_map(|r| Some((num(&r[0])?, num(&r[2])?))).collect();
             let spl: Vec<(f64, f64)> = rows.iter().filter_map(|r| Some((num(&r[0])?, num(&r[3])?))).collect();
-            lines(
-                &out.join("density"),
+            let fig = lines(
                 "Oracle semantics on nested topologies",
                 "node fraction",
                 "SR, SPL",
                 &[("SR".into(), sr), ("SPL".into(), spl)],
-            )?;
-            written.push("density");
+            );
+            r.save(fig, &out.join("density"))?;
+            r.written.push("density");
         }
         if let Some((head, rows)) = table(&session, "s11_corruption").await?
             && let Some(full) = rows.iter().find(|r| num(&r[0]) == Some(1.0))
@@ -254,14 +264,9 @@ pub fn render(run: &Path, out: &Path, nav: Option<&str>) -> Result<Vec<&'static 
                     .collect();
                 series.push((label.to_owned(), pts));
             }
-            lines(
-                &out.join("corruption"),
-                "Mean SR over corrupted oracle labels, all nodes kept",
-                "label dropout",
-                "SR",
-                &series,
-            )?;
-            written.push("corruption");
+            let fig = lines("Mean SR over corrupted oracle labels, all nodes kept", "label dropout", "SR", &series);
+            r.save(fig, &out.join("corruption"))?;
+            r.written.push("corruption");
         }
         Ok::<_, anyhow::Error>(())
     })?;
@@ -277,19 +282,19 @@ pub fn render(run: &Path, out: &Path, nav: Option<&str>) -> Result<Vec<&'static 
             let mut maps = Vec::new();
             for scene in &scenes {
                 let m = maps::SceneMap::read(run, scene, &space)?;
-                save_checked(m.figure(40.0), &out.join(format!("map_{scene}")))?;
+                r.save(m.figure(40.0), &out.join(format!("map_{scene}")))?;
                 maps.push(m);
             }
-            written.push("map_<scene>");
+            r.written.push("map_<scene>");
             if maps.len() > 1 {
-                save_checked(maps::overview(&maps), &out.join("maps_overview"))?;
-                written.push("maps_overview");
+                r.save(maps::overview(&maps), &out.join("maps_overview"))?;
+                r.written.push("maps_overview");
             }
         } else {
             eprintln!("note: no navigable space recorded in the run (give --nav): semantic maps skipped");
         }
     }
-    Ok(written)
+    Ok(r)
 }
 
 #[cfg(test)]
@@ -314,6 +319,17 @@ mod tests {
         bad.text(20.0, 22.0, "0.787", 11.0, Anchor::Start, INK);
         bad.text(90.0, 20.0, "outside", 11.0, Anchor::Start, INK);
         assert_eq!(layout_problems(&bad).len(), 2, "{:?}", layout_problems(&bad));
+    }
+
+    /// Every chart the paper-tables fixture allows (results, per category, density, corruption) keeps its labels
+    /// on the canvas and apart.
+    #[test]
+    fn every_chart_of_the_fixture_keeps_its_layout() {
+        let dir = tempfile::tempdir().unwrap();
+        sstg_tables::sample::write_tables_fixture(&dir.path().join("run")).unwrap();
+        let r = render(&dir.path().join("run"), &dir.path().join("figures"), None).unwrap();
+        assert!(r.written.len() >= 4, "{:?}", r.written);
+        assert!(r.problems.is_empty(), "{:?}", r.problems);
     }
 
     #[test]
