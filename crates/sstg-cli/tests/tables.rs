@@ -63,6 +63,12 @@ fn every_table_renders_three_ways_and_the_figures_are_drawn() {
         let svg = std::fs::read_to_string(figs.join(format!("{f}.svg"))).unwrap();
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"), "{f}");
     }
+    // The same run draws the same bytes (the typeface is embedded, no system font is asked for).
+    let again = dir.path().join("fig2");
+    assert!(sstg(&["figures", "--run", run_s, "--out", again.to_str().unwrap()]).status.success());
+    for f in ["results.png", "per_category.png", "density.png", "corruption.png", "results.svg"] {
+        assert_eq!(std::fs::read(figs.join(f)).unwrap(), std::fs::read(again.join(f)).unwrap(), "{f}");
+    }
     // Query results as Parquet.
     let o = sstg(&[
         "sql",
