@@ -7,7 +7,8 @@
 //!   estimate as a sphere joined to its STOP, and a text label (rank, layer, category, score, support);
 //! * per leg `/plan` (`nav_msgs/Path`, the navmesh path of the leg) and `/goal_pose` (`geometry_msgs/PoseStamped`,
 //!   frame `map`, facing the object estimate), which bt_navigator turns into a NavigateToPose goal;
-//! * `/tf_static` (`map → odom`, identity) once.
+//! * `/tf_static` (`map → odom`, identity) once, and with [`write_bag_on`] the scene's ground floor as `/map`
+//!   (`nav_msgs/OccupancyGrid`, 0.1 m); the bag directory also holds a Foxglove layout (`sstg_ros::foxglove`).
 //!
 //! Stamps are spaced as a robot would send them: the next goal goes out after the leg's length at a nominal
 //! speed plus the verification time, so `ros2 bag play` sends one goal at a time.
