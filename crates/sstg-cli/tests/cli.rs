@@ -55,6 +55,22 @@ fn sample_run_then_sql_over_it_in_every_format() {
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(v[1]["variant"], "raw");
     assert_eq!(v[1]["s"], 3);
+    // SQL is read-only unless asked: neither INSERT nor COPY writes, and the run is unchanged.
+    let count = "SELECT count(*) AS n FROM candidates";
+    let before = stdout(&sstg(&["sql", "--run", run.to_str().unwrap(), "--format", "csv", count]));
+    let target = dir.path().join("copied.csv");
+    for write in [
+        "INSERT INTO candidates SELECT * FROM candidates".to_owned(),
+        format!("COPY (SELECT 1 AS x) TO '{}'", target.display()),
+        "CREATE TABLE t AS SELECT 1 AS x".to_owned(),
+    ] {
+        let o = sstg(&["sql", "--run", run.to_str().unwrap(), &write]);
+        assert!(!o.status.success() && stderr(&o).contains("--writable"), "{write}: {}", stderr(&o));
+    }
+    assert!(!target.exists(), "COPY wrote a file");
+    assert_eq!(stdout(&sstg(&["sql", "--run", run.to_str().unwrap(), "--format", "csv", count])), before);
+    let o = sstg(&["sql", "--writable", "--run", run.to_str().unwrap(), "--format", "csv", count]);
+    assert!(o.status.success() && stdout(&o) == before, "{}", stderr(&o));
     // A second sample into the same, now non-empty, directory is refused and changes nothing.
     let o = sstg(&["schema", "sample", "--out", run.to_str().unwrap()]);
     assert!(!o.status.success());

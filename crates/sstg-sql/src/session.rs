@@ -30,6 +30,7 @@ pub struct Session {
     ctx: SessionContext,
     run: Option<PathBuf>,
     tables: Vec<TableSummary>,
+    writable: bool,
 }
 
 impl Default for Session {
@@ -45,7 +46,16 @@ impl Session {
         let config = SessionConfig::new().with_information_schema(true);
         let ctx = SessionContext::new_with_config(config);
         crate::functions::register_all(&ctx);
-        Self { ctx, run: None, tables: Vec::new() }
+        Self { ctx, run: None, tables: Vec::new(), writable: false }
+    }
+
+    /// The session, allowed to run statements that write (`INSERT`, `COPY … TO`, `CREATE …`). A session is
+    /// read-only by default: a run's tables are hard links into the stage cache, and a query must not change
+    /// what later stages and `sstg nav` read.
+    #[must_use]
+    pub fn writable(mut self, allow: bool) -> Self {
+        self.writable = allow;
+        self
     }
 
     /// A session over every `sstg` table found in `run` (a directory holding `<table>/` directories).
@@ -114,7 +124,21 @@ impl Session {
     /// Runs one SQL statement and returns its result schema (empty for statements such as `SET`) and batches.
     pub async fn sql_with_schema(&self, query: &str) -> Result<(SchemaRef, Vec<RecordBatch>)> {
         let run = async {
-            let df = self.ctx.sql(query).await?;
+            let options = datafusion::execution::context::SQLOptions::new()
+                .with_allow_ddl(self.writable)
+                .with_allow_dml(self.writable);
+            let df = self.ctx.sql_with_options(query, options).await.map_err(|e| {
+                if self.writable || !e.to_string().contains("not supported") {
+                    e
+                } else {
+                    let e = e.to_string();
+                    DataFusionError::Plan(format!(
+                        "{}: sstg sql is read-only (a run's tables are shared with the stage cache); pass --writable \
+                         to write, or write results with --format parquet > FILE",
+                        e.trim_start_matches("Error during planning: ")
+                    ))
+                }
+            })?;
             let schema: SchemaRef = Arc::new(df.schema().as_arrow().clone());
             Ok::<_, DataFusionError>((schema, df.collect().await?))
         };

@@ -18,6 +18,10 @@ pub struct SqlArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     format: Format,
+    /// Allow statements that write (INSERT, COPY ... TO, CREATE TABLE/VIEW). Off by default: a run's tables are
+    /// shared with the stage cache, and what `sstg nav` and later stages read must not change under them.
+    #[arg(long)]
+    writable: bool,
     /// The SQL to run. Omit to read statements from standard input.
     query: Option<String>,
 }
@@ -28,7 +32,8 @@ pub fn run(args: &SqlArgs) -> Result<ExitCode> {
         let session = match &args.run {
             Some(dir) => Session::open_run(dir).with_context(|| format!("opening run {}", dir.display()))?,
             None => Session::new(),
-        };
+        }
+        .writable(args.writable);
         if let Some(query) = &args.query {
             run_statement(&session, query, args.format).await?;
             return Ok(ExitCode::SUCCESS);
