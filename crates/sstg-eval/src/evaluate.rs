@@ -57,6 +57,10 @@ impl Stage for Evaluate {
     const NAV: bool = true;
     const EVALUATOR: bool = true;
 
+    fn check(p: &Params) -> sstg_stages::Result<()> {
+        p.study.check()
+    }
+
     fn inputs(params: &Params) -> sstg_stages::Result<Vec<Input>> {
         let mut v = vec![
             Input::table::<EpisodeRow>(),

@@ -41,6 +41,10 @@ impl Stage for Studies {
     const NAV: bool = true;
     const EVALUATOR: bool = true;
 
+    fn check(p: &Params) -> sstg_stages::Result<()> {
+        p.check()
+    }
+
     fn inputs(_: &Params) -> sstg_stages::Result<Vec<Input>> {
         Ok(vec![Input::table::<EpisodeRow>(), Input::table::<GoalRow>(), Input::table::<NodeRow>()])
     }
@@ -90,6 +94,31 @@ impl Default for Params {
             seeds: 20,
             label_radius_m: 1.0,
         }
+    }
+}
+
+impl Params {
+    /// The grids within bounds: fractions and probabilities in [0, 1] (density fractions in (0, 1]), at most
+    /// 10,000 seeds, a positive label radius.
+    ///
+    /// # Errors
+    /// The first parameter out of bounds, named.
+    pub fn check(&self) -> sstg_stages::Result<()> {
+        use sstg_stages::stage::bounded;
+        for &f in &self.density_fractions {
+            bounded("study.density_fractions", f, (0.0, true), 1.0)?;
+        }
+        for (name, list) in [
+            ("study.keep", &self.keep),
+            ("study.dropout", &self.dropout),
+            ("study.false_positive", &self.false_positive),
+        ] {
+            for &x in list {
+                bounded(name, x, (0.0, false), 1.0)?;
+            }
+        }
+        bounded("study.seeds", f64::from(self.seeds), (0.0, false), 10_000.0)?;
+        bounded("study.label_radius_m", self.label_radius_m, (0.0, true), 100.0)
     }
 }
 

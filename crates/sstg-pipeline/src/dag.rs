@@ -115,6 +115,7 @@ impl Dag {
     /// in `lane`, its outputs put there.
     fn add<S: Stage>(&mut self, id: &str, params: &S::Params, lane: &mut Lane) -> Result<String> {
         if !self.has(id) {
+            S::check(params).map_err(|e| Error::Spec(format!("stage {id}: {e}")))?;
             let mut inputs: Vec<(String, Src)> = Vec::new();
             for input in S::inputs(params)? {
                 let name = input.port.name();

@@ -59,8 +59,17 @@ fn typed<S: Stage>(params: &Value) -> Result<S::Params> {
 ///
 /// # Errors
 /// [`Error::Internal`] when they do not serialise (a parameter struct sstg defines badly).
-pub fn to_json<P: Serialize>(stage: &str, params: &P) -> Result<Value> {
-    serde_json::to_value(params).map_err(|e| Error::Internal(format!("{stage} parameters do not serialise: {e}")))
+pub fn to_json<P: Serialize + serde::de::DeserializeOwned + PartialEq>(stage: &str, params: &P) -> Result<Value> {
+    let v = serde_json::to_value(params)
+        .map_err(|e| Error::Internal(format!("{stage} parameters do not serialise: {e}")))?;
+    // JSON has no NaN or infinity (serde_json writes them as null), so two different parameter sets would share
+    // a cache key: a value that does not come back as it went in is refused.
+    if P::deserialize(&v).ok().as_ref() != Some(params) {
+        return Err(Error::Spec(format!(
+            "{stage} parameters: a number is not finite (NaN or infinity); every parameter must be a finite number"
+        )));
+    }
+    Ok(v)
 }
 
 impl<S: Stage> AnyStage for Entry<S>
@@ -93,7 +102,9 @@ where
             Some(v) => typed::<S>(v)?,
             None => S::Params::default(),
         };
-        to_json(S::NAME, &params::apply(S::NAME, &base, settings)?)
+        let p = params::apply(S::NAME, &base, settings)?;
+        S::check(&p)?;
+        to_json(S::NAME, &p)
     }
     fn inputs(&self, params: &Value) -> Result<Vec<Input>> {
         Ok(S::inputs(&typed::<S>(params)?)?)

@@ -128,3 +128,24 @@ fn stage_names_are_unique_and_outputs_declared_once() {
         assert_eq!(outs.len(), n, "{} declares an output twice", s.name());
     }
 }
+
+#[test]
+fn parameters_are_checked_where_they_are_made() {
+    for s in STAGES {
+        s.configure(None, &[]).unwrap_or_else(|e| panic!("{}: the defaults are refused: {e}", s.name()));
+    }
+    let fuse = sstg_pipeline::stages::get("fuse").unwrap();
+    let set = |k: &str, v: &str| vec![(k.to_owned(), v.to_owned())];
+    let e = fuse.configure(None, &set("cluster_radius_m", "-1")).unwrap_err().to_string();
+    assert!(e.contains("fuse.cluster_radius_m = -1") && e.contains("(0, 100]"), "{e}");
+    let e = fuse.configure(None, &set("keep_single_confidence", "2")).unwrap_err().to_string();
+    assert!(e.contains("keep_single_confidence = 2"), "{e}");
+    let studies = sstg_pipeline::stages::get("studies").unwrap();
+    let e = studies.configure(None, &set("seeds", "100000000")).unwrap_err().to_string();
+    assert!(e.contains("study.seeds"), "{e}");
+    // A pipeline file can say nan (TOML has it); it is refused before anything runs, naming the stage.
+    let text = "name = \"x\"\n[world]\npreset = \"minival\"\n[ground]\nstandoff_m = nan\n";
+    let p = sstg_pipeline::spec::Pipeline::parse(text).unwrap();
+    let e = sstg_pipeline::dag::build(&p).unwrap_err().to_string();
+    assert!(e.contains("stage ground") && e.contains("standoff_m = NaN"), "{e}");
+}

@@ -22,7 +22,7 @@ use sstg_tables::clusters::ClusterRow;
 
 use crate::error::{Error, Result};
 use crate::navspace::NavSpace;
-use crate::stage::{Ctx, Input, Port, Report, Stage};
+use crate::stage::{Ctx, Input, Port, Report, Stage, bounded};
 
 /// Stage name.
 pub const NAME: &str = <Fuse as Stage>::NAME;
@@ -39,6 +39,14 @@ impl Stage for Fuse {
         "Candidates → clusters, cluster_members (H^F): r_o 1.2 m, r_h 1.0 m, r_g 3.0 m, support 2 or 0.92";
     const OUTPUTS: &'static [Port] = &[Port::table::<ClusterRow>(), Port::table::<ClusterMemberRow>()];
     const NAV: bool = true;
+
+    fn check(p: &Params) -> Result<()> {
+        bounded("fuse.cluster_radius_m", p.cluster_radius_m, (0.0, true), 100.0)?;
+        bounded("fuse.vertical_tolerance_m", p.vertical_tolerance_m, (0.0, false), 100.0)?;
+        bounded("fuse.max_stop_geodesic_m", p.max_stop_geodesic_m, (0.0, false), 1000.0)?;
+        bounded("fuse.min_support", f64::from(p.min_support), (1.0, false), 1e6)?;
+        bounded("fuse.keep_single_confidence", p.keep_single_confidence, (0.0, false), 1.0)
+    }
 
     fn inputs(_: &Params) -> Result<Vec<Input>> {
         Ok(vec![Input::table::<CandidateRow>()])

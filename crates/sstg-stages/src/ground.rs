@@ -22,7 +22,7 @@ use sstg_tables::views::ViewRow;
 
 use crate::error::{Error, Result};
 use crate::navspace::NavSpace;
-use crate::stage::{Ctx, Input, Port, Report, Stage};
+use crate::stage::{Ctx, Input, Port, Report, Stage, bounded};
 
 /// Stage name.
 pub const NAME: &str = <Ground as Stage>::NAME;
@@ -39,6 +39,13 @@ impl Stage for Ground {
         "Detections → candidates (H^R): depth, back-projection, standoff 0.8 m, snap, reachability";
     const OUTPUTS: &'static [Port] = &[Port::table::<CandidateRow>()];
     const NAV: bool = true;
+
+    fn check(p: &Params) -> Result<()> {
+        bounded("ground.standoff_m", p.standoff_m, (0.0, true), 10.0)?;
+        bounded("ground.min_direction_m", p.min_direction_m, (0.0, false), 10.0)?;
+        bounded("ground.max_depth_m", p.max_depth_m, (0.0, true), 100.0)?;
+        bounded("ground.snap_max_m", p.snap_max_m, (0.0, false), 10.0)
+    }
 
     fn inputs(_: &Params) -> Result<Vec<Input>> {
         Ok(vec![

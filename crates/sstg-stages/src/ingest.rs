@@ -25,7 +25,7 @@ use sstg_tables::views::ViewRow;
 
 use crate::error::Result;
 use crate::navspace::NavSpace;
-use crate::stage::{Ctx, Input, Port, Report as StageReport, Stage, paths};
+use crate::stage::{Ctx, Input, Port, Report as StageReport, Stage, bounded, paths};
 
 /// Stage name.
 pub const NAME: &str = <Ingest as Stage>::NAME;
@@ -45,6 +45,11 @@ impl Stage for Ingest {
     const OUTPUTS: &'static [Port] =
         &[Port::table::<SceneRow>(), Port::table::<NodeRow>(), Port::table::<ViewRow>(), Port::table::<FrameRow>()];
     const NAV: bool = true;
+
+    fn check(p: &Params) -> Result<()> {
+        bounded("ingest.pair_tolerance_ns", p.pair_tolerance_ns as f64, (0.0, false), 60e9)?;
+        bounded("ingest.tf_tolerance_ns", p.tf_tolerance_ns as f64, (0.0, false), 3600e9)
+    }
 
     fn inputs(_: &Params) -> Result<Vec<Input>> {
         // The world, when given, only numbers the scenes as the world does.

@@ -27,7 +27,7 @@ use sstg_tables::visits::VisitRow;
 
 use crate::error::{Error, Result};
 use crate::navspace::NavSpace;
-use crate::stage::{Ctx, Input, Port, Report, Stage, paths};
+use crate::stage::{Ctx, Input, Port, Report, Stage, bounded, paths};
 
 /// Stage name.
 pub const NAME: &str = <Plan as Stage>::NAME;
@@ -49,6 +49,14 @@ impl Stage for Plan {
     const OUTPUTS: &'static [Port] =
         &[Port::table::<VisitRow>(), Port::table::<VariantRow>(), Port::Path(paths::GEODESICS)];
     const NAV: bool = true;
+
+    fn check(p: &Params) -> Result<()> {
+        for policy in &p.policies {
+            bounded(&format!("plan variant {} k_max", policy.name), f64::from(policy.k_max), (1.0, false), 100.0)?;
+            bounded(&format!("plan variant {} separation_m", policy.name), policy.separation_m, (0.0, false), 100.0)?;
+        }
+        Ok(())
+    }
 
     fn inputs(params: &Params) -> Result<Vec<Input>> {
         let mut v = vec![

@@ -268,6 +268,15 @@ pub trait Stage: 'static {
     /// Whether it belongs to the evaluator lane (the only stages that may read ground truth).
     const EVALUATOR: bool = false;
 
+    /// Whether the parameters are usable: finite and within their documented bounds. Called wherever
+    /// parameters are made (`sstg stage --set`, pipeline files, `--set` on a pipeline) before anything runs.
+    ///
+    /// # Errors
+    /// [`Error::BadInput`] naming the parameter, its value and its bounds.
+    fn check(_params: &Self::Params) -> Result<()> {
+        Ok(())
+    }
+
     /// What it reads with these parameters (a backend's inputs, an optional table).
     ///
     /// # Errors
@@ -315,4 +324,19 @@ impl std::fmt::Display for Backend {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.pad(self.as_str())
     }
+}
+
+/// Checks a parameter against its bounds: finite, and `lo ≤ value ≤ hi` (`lo_open`: `lo < value`).
+///
+/// # Errors
+/// [`Error::BadInput`]: `fuse.cluster_radius_m = -1: expected a number in (0, 100]`.
+pub fn bounded(name: &str, value: f64, (lo, lo_open): (f64, bool), hi: f64) -> Result<()> {
+    let low_ok = if lo_open { value > lo } else { value >= lo };
+    if value.is_finite() && low_ok && value <= hi {
+        return Ok(());
+    }
+    Err(Error::BadInput(format!(
+        "{name} = {value}: expected a number in {}{lo}, {hi}]",
+        if lo_open { "(" } else { "[" }
+    )))
 }

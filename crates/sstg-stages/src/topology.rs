@@ -10,7 +10,7 @@ use sstg_tables::nodes::NodeRow;
 
 use crate::error::Result;
 use crate::navspace::NavSpace;
-use crate::stage::{Ctx, Input, Port, Report, Stage};
+use crate::stage::{Ctx, Input, Port, Report, Stage, bounded};
 
 /// Stage name.
 pub const NAME: &str = <Topology as Stage>::NAME;
@@ -27,6 +27,15 @@ impl Stage for Topology {
         "Navmesh → nodes, edges (farthest-point cover, r = 0.8 m, 8 neighbours, 2.4 m / 3.84 m)";
     const OUTPUTS: &'static [Port] = &[Port::table::<NodeRow>(), Port::table::<EdgeRow>()];
     const NAV: bool = true;
+
+    fn check(p: &Params) -> Result<()> {
+        bounded("topology.cover_radius_m", p.cover_radius_m, (0.0, true), 100.0)?;
+        bounded("topology.max_edge_m", p.max_edge_m, (0.0, true), 1000.0)?;
+        bounded("topology.max_edge_geodesic_m", p.max_edge_geodesic_m, (0.0, true), 1000.0)?;
+        bounded("topology.pool_size", p.pool_size as f64, (1.0, false), 10_000_000.0)?;
+        bounded("topology.max_nodes", p.max_nodes as f64, (1.0, false), 10_000_000.0)?;
+        bounded("topology.neighbors", p.neighbors as f64, (1.0, false), 1000.0)
+    }
 
     fn inputs(_: &Params) -> Result<Vec<Input>> {
         Ok(Vec::new())

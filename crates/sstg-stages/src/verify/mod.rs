@@ -24,7 +24,7 @@ use sstg_tables::visits::VisitRow;
 
 use crate::detect::json::{Value, loads};
 use crate::error::{Error, Result, io};
-use crate::stage::{Backend, Ctx, Input, Port, Report, Stage, paths};
+use crate::stage::{Backend, Ctx, Input, Port, Report, Stage, bounded, paths};
 
 pub mod answers;
 
@@ -46,6 +46,10 @@ impl Stage for Verify {
         "Visits → verdicts: arrival verification (sim or replay) under strict_dual_geometry, rgbd_only, visible_depth";
     const OUTPUTS: &'static [Port] = &[Port::table::<VerdictRow>()];
     const NAV: bool = false;
+
+    fn check(p: &Params) -> Result<()> {
+        bounded("verify.scale", p.scale, (0.0, true), 1.0)
+    }
 
     fn inputs(params: &Params) -> Result<Vec<Input>> {
         let mut v = vec![Input::table::<VisitRow>(), Input::table::<CandidateRow>()];
