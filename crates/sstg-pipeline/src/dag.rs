@@ -12,7 +12,7 @@ use std::path::PathBuf;
 
 use serde_json::Value;
 use sstg_eval::{episodes::Episodes, evaluate::Evaluate, studies::Studies};
-use sstg_stages::stage::{Stage, paths};
+use sstg_stages::stage::{Port, Stage, paths};
 use sstg_stages::{detect::Detect, fuse::Fuse, ground::Ground, ingest::Ingest, plan, topology::Topology, verify};
 
 use crate::error::{Error, Result};
@@ -236,7 +236,7 @@ pub fn build(p: &Pipeline) -> Result<Dag> {
     let ingest = dag.add::<Ingest>("ingest", &p.ingest, &mut lane)?;
     mapping(&mut dag, "", p, &mut lane, (&p.detect, &p.fuse))?;
     dag.expose_all::<Ingest>(&ingest);
-    dag.expose("edges", &topology);
+    dag.expose(Port::table::<sstg_tables::edges::EdgeRow>().name(), &topology);
     dag.expose_all::<Detect>("detect");
     dag.expose_all::<Ground>("ground");
     dag.expose_all::<Fuse>("fuse");
@@ -272,7 +272,7 @@ pub fn build(p: &Pipeline) -> Result<Dag> {
         if !fused {
             raw_geodesics = Some(out(&plan_id, paths::GEODESICS));
         }
-        dag.expose("visits", &plan_id);
+        dag.expose(Port::table::<sstg_tables::visits::VisitRow>().name(), &plan_id);
         let verify_variants: Vec<String> = p.verify.variants.iter().filter(|v| names.contains(v)).cloned().collect();
         if !verify_variants.is_empty() {
             if let Some(f) = &p.replay.verify {

@@ -47,28 +47,25 @@ pub fn storage_files(path: &Path) -> Result<Vec<PathBuf>> {
     }
     let text =
         std::fs::read_to_string(&meta).map_err(|source| Error::Io { action: "reading", path: meta.clone(), source })?;
-    // relative_file_paths is a YAML list of plain scalars: read its items without a YAML library.
+    let docs = yaml_rust2::YamlLoader::load_from_str(&text)
+        .map_err(|e| Error::Bag { path: meta.clone(), problem: format!("not YAML: {e}") })?;
+    let info = docs.first().map(|d| &d["rosbag2_bagfile_information"]);
+    let Some(list) = info.and_then(|i| i["relative_file_paths"].as_vec()) else {
+        return Err(Error::Bag {
+            path: meta,
+            problem: "no rosbag2_bagfile_information.relative_file_paths list (is this a rosbag2 metadata.yaml?)"
+                .into(),
+        });
+    };
     let mut files = Vec::new();
-    let mut in_list = false;
-    for line in text.lines() {
-        let trimmed = line.trim();
-        if trimmed.starts_with("relative_file_paths:") {
-            in_list = true;
-            let rest = trimmed.trim_start_matches("relative_file_paths:").trim();
-            for item in
-                rest.trim_start_matches('[').trim_end_matches(']').split(',').map(str::trim).filter(|s| !s.is_empty())
-            {
-                files.push(path.join(item.trim_matches('"')));
-            }
-            continue;
-        }
-        if in_list {
-            if let Some(item) = trimmed.strip_prefix("- ") {
-                files.push(path.join(item.trim().trim_matches('"')));
-            } else {
-                in_list = false;
-            }
-        }
+    for item in list {
+        let Some(name) = item.as_str() else {
+            return Err(Error::Bag {
+                path: meta,
+                problem: format!("relative_file_paths: {item:?} is not a file name"),
+            });
+        };
+        files.push(path.join(name));
     }
     if files.is_empty() {
         return Err(Error::Bag { path: meta, problem: "relative_file_paths lists no storage file".into() });
@@ -312,6 +309,14 @@ mod tests {
         assert_eq!(msgs[1].type_name, "geometry_msgs/msg/PoseStamped");
         assert_eq!(PoseStamped::decode(&msgs[2].data).unwrap().header.stamp.to_ns(), 102);
         assert_eq!(read_messages(&out.join("b_0.mcap")).unwrap(), msgs);
+        // metadata.yaml is read as YAML: flow style names the same storage file; a file that lists none says so.
+        let meta = out.join("metadata.yaml");
+        std::fs::write(&meta, "{rosbag2_bagfile_information: {version: 8, relative_file_paths: ['b_0.mcap']}}\n")
+            .unwrap();
+        assert_eq!(read_messages(&out).unwrap(), msgs);
+        std::fs::write(&meta, "rosbag2_bagfile_information:\n  version: 8\n").unwrap();
+        let e = read_messages(&out).unwrap_err().to_string();
+        assert!(e.contains("metadata.yaml") && e.contains("relative_file_paths"), "{e}");
         std::fs::remove_file(out.join("metadata.yaml")).unwrap();
         assert_eq!(read_messages(&out).unwrap(), msgs);
     }

@@ -7,6 +7,7 @@
 //! unknown (−1). Unknown is never navigable. Image row 0 is the top of the map.
 
 use std::path::{Path, PathBuf};
+use yaml_rust2::{Yaml, YamlLoader};
 
 use super::raster::{FreeMask, RasterParams, RasterReport, mask_to_layer};
 use crate::error::{Error, Result, bad_file};
@@ -78,52 +79,61 @@ impl OccupancyGrid {
     }
 }
 
-fn parse_scalar<T: std::str::FromStr>(path: &Path, key: &str, value: &str) -> Result<T> {
-    value
-        .trim()
-        .trim_matches('"')
-        .trim_matches('\'')
-        .parse()
-        .map_err(|_| bad_file(path, format!("{key}: cannot read {value:?}")))
+/// A YAML number (an integer or a real) as f64.
+fn number(y: &Yaml) -> Option<f64> {
+    match y {
+        Yaml::Real(_) => y.as_f64(),
+        Yaml::Integer(i) => Some(*i as f64),
+        _ => None,
+    }
 }
 
-/// Reads a map_server YAML file.
+/// Reads a map_server YAML file (block or flow style: it is parsed as YAML).
 pub fn read_yaml(path: &Path) -> Result<MapYaml> {
     let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
-    let mut image = None;
-    let (mut resolution, mut origin) = (None, None);
-    let (mut negate, mut occupied, mut free, mut mode) = (false, 0.65, 0.196, "trinary".to_owned());
-    for (n, raw) in text.lines().enumerate() {
-        let line = raw.split('#').next().unwrap_or("").trim();
-        if line.is_empty() {
-            continue;
+    let docs = YamlLoader::load_from_str(&text).map_err(|e| bad_file(path, format!("not YAML: {e}")))?;
+    let Some(doc @ Yaml::Hash(_)) = docs.first() else {
+        return Err(bad_file(path, "expected a mapping of map_server keys (image, resolution, origin, ...)"));
+    };
+    let key = |k: &str| -> Option<&Yaml> {
+        let v = &doc[k];
+        (!v.is_badvalue() && !v.is_null()).then_some(v)
+    };
+    let num = |k: &str, default: Option<f64>| -> Result<Option<f64>> {
+        match key(k) {
+            None => Ok(default),
+            Some(v) => number(v).map(Some).ok_or_else(|| bad_file(path, format!("{k}: expected a number, got {v:?}"))),
         }
-        let Some((key, value)) = line.split_once(':') else {
-            return Err(bad_file(path, format!("line {}: expected `key: value`, got {raw:?}", n + 1)));
-        };
-        let (key, value) = (key.trim(), value.trim());
-        match key {
-            "image" => image = Some(value.trim_matches('"').trim_matches('\'').to_owned()),
-            "resolution" => resolution = Some(parse_scalar::<f64>(path, key, value)?),
-            "origin" => {
-                let inner = value.trim_start_matches('[').trim_end_matches(']');
-                let parts: Vec<f64> = inner.split(',').map(|p| parse_scalar(path, key, p)).collect::<Result<_>>()?;
-                if parts.len() != 3 {
-                    return Err(bad_file(path, format!("origin: expected [x, y, yaw], got {value}")));
-                }
-                origin = Some([parts[0], parts[1], parts[2]]);
+    };
+    let image = match key("image") {
+        None => None,
+        Some(v) => Some(
+            v.as_str().ok_or_else(|| bad_file(path, format!("image: expected a file name, got {v:?}")))?.to_owned(),
+        ),
+    };
+    let resolution = num("resolution", None)?;
+    let origin = match key("origin") {
+        None => None,
+        Some(v) => {
+            let parts: Option<Vec<f64>> = v.as_vec().map(|list| list.iter().filter_map(number).collect());
+            match parts {
+                Some(p) if p.len() == 3 && v.as_vec().is_some_and(|l| l.len() == 3) => Some([p[0], p[1], p[2]]),
+                _ => return Err(bad_file(path, format!("origin: expected [x, y, yaw], got {v:?}"))),
             }
-            "negate" => {
-                negate = parse_scalar::<i64>(path, key, value)
-                    .or_else(|_| parse_scalar::<bool>(path, key, value).map(i64::from))?
-                    != 0;
-            }
-            "occupied_thresh" => occupied = parse_scalar(path, key, value)?,
-            "free_thresh" => free = parse_scalar(path, key, value)?,
-            "mode" => value.trim_matches('"').clone_into(&mut mode),
-            _ => {} // map_server ignores unknown keys too
         }
-    }
+    };
+    let negate = match key("negate") {
+        None => false,
+        Some(Yaml::Integer(i)) => *i != 0,
+        Some(Yaml::Boolean(b)) => *b,
+        Some(v) => return Err(bad_file(path, format!("negate: expected 0, 1, true or false, got {v:?}"))),
+    };
+    let occupied = num("occupied_thresh", Some(0.65))?.unwrap_or(0.65);
+    let free = num("free_thresh", Some(0.196))?.unwrap_or(0.196);
+    let mode = match key("mode") {
+        None => "trinary".to_owned(),
+        Some(v) => v.as_str().ok_or_else(|| bad_file(path, format!("mode: expected a name, got {v:?}")))?.to_owned(),
+    };
     let image = image.ok_or_else(|| bad_file(path, "no `image:` key (the map image file)"))?;
     let resolution_m = resolution.ok_or_else(|| bad_file(path, "no `resolution:` key (metres per cell)"))?;
     if !(resolution_m.is_finite() && resolution_m > 0.0) {
@@ -370,6 +380,31 @@ mod tests {
         let grid = OccupancyGrid { width: 10, height: 10, resolution_m: 0.1, origin: [0.0; 3], data };
         let (mesh, _) = grid.build(0.196, &RasterParams { agent_radius_m: 0.0, ..Default::default() }, "g").unwrap();
         assert!((mesh.area_m2() - 0.5).abs() < 1e-9);
+    }
+
+    /// A map_server file is YAML, in any style: flow style, comments, quotes and integer values read alike.
+    #[test]
+    fn flow_style_and_quoted_yaml_read_like_block_style() {
+        let dir = tempfile::tempdir().unwrap();
+        write(dir.path(), "m.pgm", &pgm(10, 10, |_, _| 254));
+        let block =
+            read_yaml(&write(dir.path(), "a.yaml", b"image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")).unwrap();
+        for text in [
+            &b"{image: m.pgm, resolution: 0.05, origin: [0, 0, 0]}\n"[..],
+            b"# a comment\nimage: \"m.pgm\"   # trailing comment\nresolution: 5.0e-2\norigin:\n  - 0\n  - 0.0\n  - 0\n",
+        ] {
+            let y = read_yaml(&write(dir.path(), "b.yaml", text)).unwrap();
+            assert_eq!(y, block, "{}", String::from_utf8_lossy(text));
+        }
+        for (bad, says) in [
+            (&b"image: m.pgm\nresolution: fast\norigin: [0, 0, 0]\n"[..], "resolution: expected a number"),
+            (b"image: m.pgm\nresolution: 0.05\norigin: [0, 0]\n", "origin: expected [x, y, yaw]"),
+            (b"- just\n- a list\n", "expected a mapping"),
+            (b"image: [unclosed\n", "not YAML"),
+        ] {
+            let e = read_yaml(&write(dir.path(), "c.yaml", bad)).unwrap_err().to_string();
+            assert!(e.contains("c.yaml") && e.contains(says), "{e}");
+        }
     }
 
     #[test]
