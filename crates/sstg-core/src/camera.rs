@@ -56,9 +56,10 @@ impl CameraModel {
     /// A camera from a ROS `CameraInfo`: its size and row-major K matrix `[fx 0 cx; 0 fy cy; 0 0 1]`.
     pub fn from_k(width: u32, height: u32, k: [f64; 9]) -> Result<Self> {
         check_size(width, height)?;
+        // A focal length below a pixel (or beyond ten million) is no camera: a broken CameraInfo.
         for (what, value) in [("K[0] (fx)", k[0]), ("K[4] (fy)", k[4])] {
-            if finite(what, value)? <= 0.0 {
-                return Err(Error::OutOfRange { what, value, expected: "(0, inf) pixels" });
+            if !(1.0..=1e7).contains(&finite(what, value)?) {
+                return Err(Error::OutOfRange { what, value, expected: "[1, 1e7] pixels" });
             }
         }
         let cx = finite("K[2] (cx)", k[2])?;

@@ -40,7 +40,8 @@ impl Stage for Ingest {
     type Params = Params;
     type Error = crate::Error;
     const NAME: &'static str = "ingest";
-    const VERSION: u32 = 1;
+    /// 2: non-finite and non-unit poses are problems; nodes are checked against `views_per_node`.
+    const VERSION: u32 = 2;
     const ABOUT: &'static str = "Survey capture → scenes, nodes, views, frames";
     const OUTPUTS: &'static [Port] =
         &[Port::table::<SceneRow>(), Port::table::<NodeRow>(), Port::table::<ViewRow>(), Port::table::<FrameRow>()];
@@ -181,6 +182,9 @@ pub struct Params {
     pub tf_tolerance_ns: i64,
     /// Keep the image bytes in `frames` (needed by ground and the replay of a real detector).
     pub keep_frames: bool,
+    /// Views a node has by the survey convention (the four 90° offsets); a node with more, or two at one offset,
+    /// is a problem. 0: no check.
+    pub views_per_node: u32,
 }
 
 impl Default for Params {
@@ -193,6 +197,7 @@ impl Default for Params {
             pair_tolerance_ns: 1_000_000,
             tf_tolerance_ns: 50_000_000,
             keep_frames: true,
+            views_per_node: 4,
         }
     }
 }
@@ -408,6 +413,18 @@ impl<'p> Accumulator<'p> {
         Self::typed(m, TfMessage::TYPE)?;
         let msg = TfMessage::decode(&m.data).map_err(Self::decode_problem(m))?;
         for ts in msg.transforms {
+            let (t, q) = (&ts.transform.translation, &ts.transform.rotation);
+            if let Err(why) = rigid([t.x, t.y, t.z], [q.x, q.y, q.z, q.w]) {
+                // The transform is left out (a lookup through it fails, naming the view), and counted here.
+                self.report.problems.push(format!(
+                    "{} at {}: transform {} -> {}: {why}",
+                    m.topic,
+                    stamp_text(ts.header.stamp.to_ns()),
+                    strip(&ts.header.frame_id),
+                    strip(&ts.child_frame_id)
+                ));
+                continue;
+            }
             self.tf.insert(
                 strip(&ts.header.frame_id),
                 strip(&ts.child_frame_id),
@@ -422,6 +439,10 @@ impl<'p> Accumulator<'p> {
     fn on_node(&mut self, m: &RawMessage) -> Result<(), String> {
         Self::typed(m, PoseStamped::TYPE)?;
         let p = PoseStamped::decode(&m.data).map_err(Self::decode_problem(m))?;
+        let (t, q) = (&p.pose.position, &p.pose.orientation);
+        rigid([t.x, t.y, t.z], [q.x, q.y, q.z, q.w]).map_err(|why| {
+            format!("{} at {}: node pose: {why}; the node is left out", m.topic, stamp_text(p.header.stamp.to_ns()))
+        })?;
         self.node_opens.push((p.header.stamp.to_ns(), p));
         Ok(())
     }
@@ -527,9 +548,42 @@ impl<'p> Accumulator<'p> {
             }
         }
         self.report.views = out.views.len();
+        self.check_node_views(&out.views);
         out.scenes.push(scene_row(&self.scene, capture.scene_index, space, &mesh));
         out.reports.push(self.report);
         Ok(out)
+    }
+
+    /// A node with more views than the survey convention (`views_per_node`, the four 90° offsets), or two views
+    /// at one yaw offset, is a problem: most likely a lost `/survey/node` merged two nodes into one.
+    fn check_node_views(&mut self, views: &[ViewRow]) {
+        let expected = self.params.views_per_node;
+        if expected == 0 {
+            return;
+        }
+        let mut by_node: BTreeMap<u32, Vec<f64>> = BTreeMap::new();
+        for v in views {
+            by_node.entry(v.node_id).or_default().push(v.yaw_offset_deg);
+        }
+        for (node, mut yaws) in by_node {
+            if yaws.len() > expected as usize {
+                self.report.problems.push(format!(
+                    "node {node}: {} views, the survey convention has {expected}; is a {} message missing (two nodes \
+                     merged)?",
+                    yaws.len(),
+                    self.params.topics.node
+                ));
+                continue;
+            }
+            yaws.sort_by(f64::total_cmp);
+            let circular = |a: f64, b: f64| ((a - b).rem_euclid(360.0)).min((b - a).rem_euclid(360.0));
+            let same = (0..yaws.len()).flat_map(|i| (i + 1..yaws.len()).map(move |j| (i, j)));
+            if let Some((a, _)) = same.map(|(i, j)| (yaws[i], yaws[j])).find(|&(a, b)| circular(a, b) < 1.0) {
+                self.report.problems.push(format!(
+                    "node {node}: two views at yaw offset {a:.1}°; expected one view per offset (0/90/180/270°)"
+                ));
+            }
+        }
     }
 
     /// The view of colour image `c` (and its frame, when frames are kept), or why it cannot be used.
@@ -663,6 +717,19 @@ fn scene_row(scene: &str, scene_index: u32, space: &NavSpace, mesh: &sstg_nav::N
         max_z_m: hi.z,
         navigable_area_m2: Some(mesh.area_m2()),
     }
+}
+
+/// Whether a pose is a rigid transform: a finite translation and a finite unit quaternion (to 1e-3). A zero or
+/// NaN quaternion would turn every pose through it into NaN.
+fn rigid(t: [f64; 3], q: [f64; 4]) -> Result<(), String> {
+    if !t.iter().all(|v| v.is_finite()) {
+        return Err(format!("translation {t:?} is not finite"));
+    }
+    let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if !(norm.is_finite() && (norm - 1.0).abs() <= 1e-3) {
+        return Err(format!("rotation {q:?} (x, y, z, w) has norm {norm}; expected a unit quaternion"));
+    }
+    Ok(())
 }
 
 /// The header stamp of a colour message, or its receive time when it does not decode.

@@ -383,3 +383,34 @@ fn a_truncated_capture_keeps_its_complete_chunks() {
     let problems = cut.reports[0].problems.join("\n");
     assert!(problems.contains("truncated") && problems.contains(&file.display().to_string()), "{problems}");
 }
+
+/// Broken poses and merged nodes are problems, named, not silently ingested.
+#[test]
+fn non_finite_transforms_and_merged_nodes_are_problems() {
+    let dir = tempfile::tempdir().unwrap();
+    let space = NavSpace::from_mesh(common::SCENE, common::split_floor());
+    // A NaN in /tf: that transform is refused (named); the view it would have placed takes the pose TF
+    // interpolates between its neighbours' samples, as tf2 would, and no NaN reaches a row.
+    let mut views = four();
+    views[1].tf = vec![(0, f64::NAN)];
+    let bag = write_capture(&dir.path().join("nan"), &[views], &DEFAULT_TOPICS, (W, H));
+    let out = ingest(&bag, &space, &Params::default());
+    assert!(out.views.iter().all(|v| v.camera_x_m.is_finite() && v.base_x_m.is_finite() && v.camera_qw.is_finite()));
+    let problems = &out.reports[0].problems;
+    assert!(problems.iter().any(|p| p.contains("/tf at") && p.contains("not finite")), "{problems:?}");
+    // Eight views under one node: a lost /survey/node merged two nodes.
+    let eight: Vec<ViewSpec> = four().into_iter().chain(four()).collect();
+    let bag = write_capture(&dir.path().join("eight"), &[eight], &DEFAULT_TOPICS, (W, H));
+    let out = ingest(&bag, &space, &Params::default());
+    let problems = &out.reports[0].problems;
+    assert!(problems.iter().any(|p| p.contains("node 0: 8 views") && p.contains("/survey/node")), "{problems:?}");
+    // With the check off (a robot whose nodes have other views), the same capture has no problem.
+    let out = ingest(&bag, &space, &Params { views_per_node: 0, ..Params::default() });
+    assert!(out.reports[0].problems.is_empty(), "{:?}", out.reports[0].problems);
+    // Two views at one yaw offset.
+    let twice: Vec<ViewSpec> = [0.0, 0.0, 180.0, 270.0].into_iter().map(ViewSpec::plain).collect();
+    let bag = write_capture(&dir.path().join("twice"), &[twice], &DEFAULT_TOPICS, (W, H));
+    let out = ingest(&bag, &space, &Params::default());
+    let problems = &out.reports[0].problems;
+    assert!(problems.iter().any(|p| p.contains("two views at yaw offset 0.0")), "{problems:?}");
+}
