@@ -126,14 +126,15 @@ pub fn run(args: &StageArgs) -> Result<ExitCode> {
                     inputs.insert(name.to_owned(), input.clone());
                 }
             }
-            Port::Path(name) => {
-                if i.optional && path_flag(args, stage.name(), name).is_err() {
-                    continue;
-                }
-                if let Some(p) = path_flag(args, stage.name(), name)? {
+            Port::Path(name) => match path_flag(args, stage.name(), name) {
+                Ok(Some(p)) => {
                     inputs.insert(name.to_owned(), p.clone());
                 }
-            }
+                Ok(None) => {}
+                // An optional path that was not given is simply left out.
+                Err(_) if i.optional => {}
+                Err(e) => return Err(e),
+            },
         }
     }
     let source = if stage.nav() {
