@@ -49,6 +49,14 @@ pub enum Error {
 /// `Result` with [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
+/// `e` with `what` (a file or map name) in front of a bare input problem, so the message says where.
+pub(crate) fn within(what: &str, e: Error) -> Error {
+    match e {
+        Error::BadInput(problem) => Error::BadInput(format!("{what}: {problem}")),
+        other => other,
+    }
+}
+
 pub(crate) fn bad_file(path: &std::path::Path, problem: impl Into<String>) -> Error {
     Error::BadFile { path: path.to_path_buf(), problem: problem.into() }
 }

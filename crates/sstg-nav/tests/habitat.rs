@@ -3,67 +3,7 @@
 #![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
 use nalgebra::Point3;
-use sstg_nav::build::habitat;
-
-fn put_i32(out: &mut Vec<u8>, v: i32) {
-    out.extend_from_slice(&v.to_le_bytes());
-}
-
-fn put_f32(out: &mut Vec<u8>, v: f32) {
-    out.extend_from_slice(&v.to_le_bytes());
-}
-
-/// One Detour tile with the given Habitat-frame vertices and quads/triangles.
-fn tile(verts: &[[f32; 3]], polys: &[Vec<u16>]) -> Vec<u8> {
-    let mut t = Vec::new();
-    for v in [0x444E_4156, 7, 0, 0, 0, 0, polys.len() as i32, verts.len() as i32, 0, 0, 0, 0, 0, 0, 0] {
-        put_i32(&mut t, v);
-    }
-    for v in [1.5, 0.1, 0.2, 0.0, 0.0, 0.0, 10.0, 4.0, 10.0, 1.0] {
-        put_f32(&mut t, v);
-    }
-    assert_eq!(t.len(), 100);
-    for v in verts {
-        for c in v {
-            put_f32(&mut t, *c);
-        }
-    }
-    for p in polys {
-        put_i32(&mut t, 0); // firstLink
-        for k in 0..6 {
-            t.extend_from_slice(&p.get(k).copied().unwrap_or(0).to_le_bytes());
-        }
-        t.extend_from_slice(&[0u8; 12]); // neis
-        t.extend_from_slice(&1u16.to_le_bytes()); // flags: walkable
-        t.push(p.len() as u8);
-        t.push(0); // area 0, ground type
-    }
-    t
-}
-
-fn navmesh(version: i32, tiles: &[Vec<u8>]) -> Vec<u8> {
-    let mut out = Vec::new();
-    for v in [0x4D53_4554, version, tiles.len() as i32] {
-        put_i32(&mut out, v);
-    }
-    for v in [0.0f32, 0.0, 0.0, 10.0, 10.0] {
-        put_f32(&mut out, v);
-    }
-    put_i32(&mut out, 1);
-    put_i32(&mut out, 1024);
-    if version >= 2 {
-        for v in [0.05f32, 0.2, 1.5, 0.1, 0.2, 45.0, 20.0, 20.0, 12.0, 1.3, 6.0, 6.0, 1.0] {
-            put_f32(&mut out, v);
-        }
-        out.extend_from_slice(&[1, 1, 1, 0]);
-    }
-    for (i, t) in tiles.iter().enumerate() {
-        put_i32(&mut out, i as i32 + 1);
-        put_i32(&mut out, t.len() as i32);
-        out.extend_from_slice(t);
-    }
-    out
-}
+use sstg_nav::build::habitat::{self, encode_navmesh as navmesh, encode_tile as tile};
 
 /// A floor at y = 0 (x 0–4), a ramp up to y = 3 (x 4–7) and a landing (x 7–9), all z 0–2, Habitat frame.
 fn ramp_tile() -> Vec<u8> {

@@ -54,6 +54,82 @@ pub struct Manifest {
     pub report: BTreeMap<String, Value>,
     /// Seconds the stage took when it was built.
     pub seconds: f64,
+    /// Every file of the entry (relative path → size and CRC-32), checked on every hit.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub files: BTreeMap<String, FileCheck>,
+}
+
+/// What a hit checks of one file: its size and CRC-32 (fast enough to check a whole entry on every use; the
+/// SHA-256 digests in [`Artifact`] are what keys are made of).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FileCheck {
+    /// Bytes.
+    pub bytes: u64,
+    /// CRC-32 (IEEE) of the bytes.
+    pub crc32: u32,
+}
+
+/// Size and CRC-32 of every file under `dir` except the manifest (hidden temporary files skipped).
+pub fn file_checks(dir: &Path) -> Result<BTreeMap<String, FileCheck>> {
+    let mut files = Vec::new();
+    collect(dir, dir, &mut files)?;
+    let mut out = BTreeMap::new();
+    let mut buf = vec![0u8; 1 << 20];
+    for (rel, abs) in files {
+        let rel = rel.to_string_lossy().replace('\\', "/");
+        if rel == MANIFEST {
+            continue;
+        }
+        let mut h = crc32fast::Hasher::new();
+        let mut bytes = 0u64;
+        let mut f = File::open(&abs).map_err(io("reading", &abs))?;
+        loop {
+            let n = f.read(&mut buf).map_err(io("reading", &abs))?;
+            if n == 0 {
+                break;
+            }
+            h.update(&buf[..n]);
+            bytes += n as u64;
+        }
+        out.insert(rel, FileCheck { bytes, crc32: h.finalize() });
+    }
+    Ok(out)
+}
+
+/// What is wrong with an entry's files, if anything: each file must have the size and CRC its manifest
+/// records, and no file may be missing or added. Entries written before manifests listed their files are
+/// checked against their outputs' SHA-256 digests instead.
+fn damage(dir: &Path, m: &Manifest) -> Result<Option<String>> {
+    if m.files.is_empty() {
+        for (name, art) in &m.outputs {
+            let path = dir.join(name);
+            let is_table = sstg_tables::lookup(name).is_some();
+            if !path.exists() && !is_table {
+                return Ok(Some(format!("output {name} is missing")));
+            }
+            if path.exists() && digest_path(&path)? != art.digest {
+                return Ok(Some(format!("output {name} does not match its digest")));
+            }
+        }
+        return Ok(None);
+    }
+    let found = file_checks(dir)?;
+    for (rel, want) in &m.files {
+        match found.get(rel) {
+            None => return Ok(Some(format!("{rel} is missing"))),
+            Some(got) if got.bytes != want.bytes => {
+                return Ok(Some(format!("{rel} is {} bytes, {} when it was written", got.bytes, want.bytes)));
+            }
+            Some(got) if got.crc32 != want.crc32 => {
+                return Ok(Some(format!("{rel} has changed since it was written (its CRC-32 differs)")));
+            }
+            Some(_) => {}
+        }
+    }
+    if let Some(extra) = found.keys().find(|k| !m.files.contains_key(*k)) {
+        return Ok(Some(format!("{extra} was added after the entry was written")));
+    }
+    Ok(None)
 }
 
 /// What identifies a stage's work: hashed into its key.
@@ -212,6 +288,18 @@ impl Cache {
                 problem: format!("manifest is for {} {}, not {stage} {key}", m.stage, m.key),
             });
         }
+        let dir = self.entry_dir(stage, key);
+        if let Some(problem) = damage(&dir, &m)? {
+            // Never serve it: set it aside (a rename, so a reader holding it open is not disturbed) and rebuild.
+            eprintln!(
+                "warning: cache entry {} is damaged ({problem}); it is removed and the stage runs again",
+                dir.display()
+            );
+            let aside = self.root.join(stage).join(format!(".damaged-{key}-{}", std::process::id()));
+            sstg_core::fsx::rename_into_place(&dir, &aside).map_err(io("setting aside", &dir))?;
+            fs::remove_dir_all(&aside).map_err(io("removing", &aside))?;
+            return Ok(None);
+        }
         Ok(Some(m))
     }
 
@@ -247,13 +335,14 @@ impl Cache {
 }
 
 impl Building {
-    /// Writes the manifest and renames the entry into place.
-    pub fn commit(self, manifest: &Manifest) -> Result<()> {
-        let text = serde_json::to_string_pretty(manifest).map_err(|e| Error::Spec(e.to_string()))?;
+    /// Records every file's size and CRC-32 in the manifest, writes it and renames the entry into place.
+    pub fn commit(self, mut manifest: Manifest) -> Result<Manifest> {
+        manifest.files = file_checks(&self.dir)?;
+        let text = serde_json::to_string_pretty(&manifest).map_err(|e| Error::Spec(e.to_string()))?;
         let path = self.dir.join(MANIFEST);
         sstg_core::fsx::write_atomic(&path, format!("{text}\n").as_bytes()).map_err(io("writing", &path))?;
         sstg_core::fsx::rename_into_place(&self.dir, &self.final_dir).map_err(io("renaming into place", &self.dir))?;
-        Ok(())
+        Ok(manifest)
     }
 
     /// Removes the temporary directory (a failed stage).
@@ -267,16 +356,21 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     sstg_core::fsx::write_atomic(path, bytes).map_err(io("writing", path))
 }
 
-/// Links (or, across file systems, copies) every file under `from` to the same place under `to`.
-pub fn link_tree(from: &Path, to: &Path) -> Result<()> {
+/// Copies every file under `from` to the same place under `to`.
+///
+/// Run directories hold copies of cache entries, never hard links: a file changed in a run (by `sstg sql
+/// --writable`, a notebook, an editor) must not change what the cache serves, and file modes cannot prevent
+/// it (root ignores them). `std::fs::copy` uses `copy_file_range`, which file systems with reflinks (btrfs,
+/// XFS, APFS through clonefile) turn into a copy-on-write clone, so there the copy costs no space.
+pub fn copy_tree(from: &Path, to: &Path) -> Result<()> {
     fs::create_dir_all(to).map_err(io("creating", to))?;
     for e in fs::read_dir(from).map_err(io("listing", from))? {
         let e = e.map_err(io("listing", from))?;
         let src = e.path();
         let dst = to.join(e.file_name());
         if src.is_dir() {
-            link_tree(&src, &dst)?;
-        } else if fs::hard_link(&src, &dst).is_err() {
+            copy_tree(&src, &dst)?;
+        } else {
             fs::copy(&src, &dst).map_err(io("copying", &src))?;
         }
     }
@@ -328,8 +422,9 @@ mod tests {
             outputs: BTreeMap::new(),
             report: BTreeMap::new(),
             seconds: 0.0,
+            files: BTreeMap::new(),
         };
-        b.commit(&m).unwrap();
+        let m = b.commit(m).unwrap();
         assert_eq!(cache.lookup("fuse", "k1").unwrap(), Some(m));
         assert!(cache.begin("fuse", "k1").unwrap().is_none(), "a complete entry is not rebuilt");
     }

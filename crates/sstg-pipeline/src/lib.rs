@@ -32,6 +32,7 @@
 pub mod cache;
 pub mod dag;
 pub mod error;
+pub mod fuzz;
 pub mod perception;
 pub mod report;
 pub mod run;

@@ -1,7 +1,8 @@
 //! Running a pipeline: each stage from the cache or built, then the run directory assembled and swapped into
 //! place whole.
 //!
-//! The run directory (`data/runs/<name>/` by default) holds hard links to the cache entries' Parquet files, so
+//! The run directory (`data/runs/<name>/` by default) holds copies of the cache entries' Parquet files (never links, so nothing done to a run reaches the
+//! cache), so
 //! `sstg sql`, `sstg tables`, polars and DuckDB read it like any run; a table that several stages write (e.g.
 //! `outcomes` from both evaluation lanes, the studies and the controls) gets one `part-<i>.parquet` per stage
 //! in each partition. `RUN/run.lock` records the key every stage used, its parameters and its inputs' digests;
@@ -18,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use sstg_stages::navspace::NavSource;
 
-use crate::cache::{Artifact, Building, Cache, KeyInputs, Manifest, digest_path, link_tree, write_atomic};
+use crate::cache::{Artifact, Building, Cache, KeyInputs, Manifest, copy_tree, digest_path, write_atomic};
 use crate::dag::{Dag, NavKind, Node, Src};
 use crate::error::{Error, Result, io};
 use crate::spec::{self, Pipeline};
@@ -313,9 +314,9 @@ impl Runner<'_> {
             outputs,
             report,
             seconds: started.elapsed().as_secs_f64(),
+            files: BTreeMap::new(),
         };
-        building.commit(&m)?;
-        Ok(m)
+        building.commit(m)
     }
 
     fn finish(
@@ -404,7 +405,13 @@ fn lock_run(out: &Path) -> Result<RunGuard> {
 
 /// Runs `pipeline`: every stage from the cache or built, then the run directory.
 pub fn run(pipeline: &Pipeline, opts: &Options) -> Result<Summary> {
-    let started = Instant::now();
+    run_then(pipeline, opts, |_| ()).map(|(summary, ())| summary)
+}
+
+/// Runs `pipeline`, then `then` on the finished run directory while it is still locked, so what `then` adds
+/// (figures, a report) cannot mix with another run's tables. A run that fails leaves no staging directory.
+pub fn run_then<T>(pipeline: &Pipeline, opts: &Options, then: impl FnOnce(&Summary) -> T) -> Result<(Summary, T)> {
+    check_places(opts)?;
     let dag = crate::dag::build(pipeline)?;
     let _guard = lock_run(&opts.out)?;
     refuse_foreign(&opts.out)?;
@@ -414,9 +421,85 @@ pub fn run(pipeline: &Pipeline, opts: &Options) -> Result<Summary> {
     if staging.exists() {
         fs::remove_dir_all(&staging).map_err(io("removing an unfinished run", &staging))?;
     }
+    match run_locked(pipeline, opts, &dag, &staging) {
+        Ok(summary) => {
+            let after = then(&summary);
+            Ok((summary, after))
+        }
+        Err(e) => {
+            if staging.exists() {
+                let _ = fs::remove_dir_all(&staging);
+            }
+            Err(e)
+        }
+    }
+}
+
+/// `path` made absolute against the current directory, with `.` and `..` resolved by name (the longest
+/// existing ancestor is canonicalised, so a symlinked parent compares as itself).
+fn absolute(path: &Path) -> Result<PathBuf> {
+    use std::path::Component;
+    let cwd = std::env::current_dir().map_err(io("reading the current directory", Path::new(".")))?;
+    let mut out = PathBuf::new();
+    for c in cwd.join(path).components() {
+        match c {
+            Component::ParentDir => {
+                out.pop();
+            }
+            Component::CurDir => {}
+            other => out.push(other),
+        }
+    }
+    let mut existing = out.clone();
+    let mut rest = Vec::new();
+    while !existing.exists() {
+        let Some(name) = existing.file_name().map(std::ffi::OsStr::to_owned) else { break };
+        rest.push(name);
+        existing.pop();
+    }
+    let mut resolved = fs::canonicalize(&existing).unwrap_or(existing);
+    resolved.extend(rest.iter().rev());
+    Ok(resolved)
+}
+
+/// Refuses, before any work, a run directory that a run cannot replace whole (the current directory or one
+/// above it) and a cache inside the run directory (the swap would delete it) or a run inside the cache.
+pub fn check_places(opts: &Options) -> Result<()> {
+    let out = absolute(&opts.out)?;
+    let cwd = absolute(Path::new("."))?;
+    if out.parent().is_none() || cwd.starts_with(&out) {
+        return Err(Error::Spec(format!(
+            "--out {} is the current directory or one above it: a run replaces its directory whole; give it a \
+             directory of its own, such as data/runs/NAME",
+            opts.out.display()
+        )));
+    }
+    let cache = absolute(&opts.cache)?;
+    if cache.starts_with(&out) {
+        return Err(Error::Spec(format!(
+            "--cache {} is inside --out {}: a run replaces its directory whole and would take the cache with it; \
+             keep the cache beside the runs (the default is data/cache)",
+            opts.cache.display(),
+            opts.out.display()
+        )));
+    }
+    if out.starts_with(&cache) {
+        return Err(Error::Spec(format!(
+            "--out {} is inside --cache {}: the cache holds only its entries; give the run a directory of its own",
+            opts.out.display(),
+            opts.cache.display()
+        )));
+    }
+    Ok(())
+}
+
+/// The body of a run, with the run directory locked: stages, then the staging directory swapped into place.
+fn run_locked(pipeline: &Pipeline, opts: &Options, dag: &Dag, staging: &Path) -> Result<Summary> {
+    let started = Instant::now();
+    let staging = staging.to_path_buf();
     let mut runner = Runner {
         cache: Cache::new(&opts.cache),
-        dag: &dag,
+        dag,
         done: BTreeMap::new(),
         external: BTreeMap::new(),
         staging: staging.clone(),
@@ -426,14 +509,14 @@ pub fn run(pipeline: &Pipeline, opts: &Options) -> Result<Summary> {
     let mut stages = Vec::new();
     for (i, node) in dag.nodes.iter().enumerate() {
         if node.stage == <stages::Tables as sstg_stages::stage::Stage>::NAME {
-            assemble(&runner, &dag, &staging, &opts.out)?;
+            assemble(&runner, dag, &staging, &opts.out)?;
         }
         stages.push(runner.step(i, node)?);
     }
     // The rendered tables, then the record, then the swap.
     let tables = runner.done.get("tables").map(|d| runner.cache.entry_dir(&d.stage, &d.key).join("tables"));
     if let Some(t) = tables {
-        link_tree(&t, &staging.join("tables"))?;
+        copy_tree(&t, &staging.join("tables"))?;
     }
     let lock = RunLock {
         pipeline: pipeline.name.clone(),
@@ -471,7 +554,7 @@ fn assemble(runner: &Runner<'_>, dag: &Dag, staging: &Path, out: &Path) -> Resul
         for (part, id) in nodes.iter().enumerate() {
             let Some(d) = runner.done.get(id) else { continue };
             let from = runner.cache.entry_dir(&d.stage, &d.key).join(table);
-            link_parts(&from, &staging.join(table), part)?;
+            copy_parts(&from, &staging.join(table), part)?;
         }
     }
     let world = match &dag.world {
@@ -490,7 +573,7 @@ fn assemble(runner: &Runner<'_>, dag: &Dag, staging: &Path, out: &Path) -> Resul
         Some(w) if matches!(dag.world, Some(Src::Out(..))) => {
             // The run keeps its own links to the world, so `sstg nav` and `sstg figures` work after the cache
             // is cleared.
-            link_tree(&w, &staging.join("world"))?;
+            copy_tree(&w, &staging.join("world"))?;
             NavSource::World(final_abs.join("world")).record(staging)?;
         }
         Some(w) => NavSource::World(w).record(staging)?,
@@ -516,19 +599,18 @@ fn assemble(runner: &Runner<'_>, dag: &Dag, staging: &Path, out: &Path) -> Resul
     Ok(())
 }
 
-/// Links `from/<partition>/part-0.parquet` as `to/<partition>/part-<part>.parquet`.
-fn link_parts(from: &Path, to: &Path, part: usize) -> Result<()> {
+/// Copies `from/<partition>/part-0.parquet` as `to/<partition>/part-<part>.parquet` (copies, not links: see
+/// [`copy_tree`]).
+fn copy_parts(from: &Path, to: &Path, part: usize) -> Result<()> {
     fs::create_dir_all(to).map_err(io("creating", to))?;
     for e in fs::read_dir(from).map_err(io("listing", from))? {
         let e = e.map_err(io("listing", from))?;
         let src = e.path();
         if src.is_dir() {
-            link_parts(&src, &to.join(e.file_name()), part)?;
+            copy_parts(&src, &to.join(e.file_name()), part)?;
         } else if src.extension().is_some_and(|x| x == "parquet") {
             let dst = to.join(format!("part-{part}.parquet"));
-            if fs::hard_link(&src, &dst).is_err() {
-                fs::copy(&src, &dst).map_err(io("copying", &src))?;
-            }
+            fs::copy(&src, &dst).map_err(io("copying", &src))?;
         }
     }
     Ok(())

@@ -161,3 +161,88 @@ fn a_run_directory_that_is_not_a_run_is_left_alone() {
     assert!(err.contains("is not a run directory"), "{err}");
     assert_eq!(std::fs::read_to_string(out.join("thesis.tex")).unwrap(), "precious");
 }
+
+/// A quick pipeline: the camera-node variant only, no studies.
+fn quick() -> Pipeline {
+    pipeline(&["evaluate.studies=false", "verify.variants=[]", "plan.variants=[\"camera_node\"]"])
+}
+
+/// The first Parquet file under `dir`.
+fn first_parquet(dir: &Path) -> PathBuf {
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let mut entries: Vec<PathBuf> = std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().path()).collect();
+        entries.sort();
+        for p in entries {
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "parquet") {
+                return p;
+            }
+        }
+    }
+    panic!("no parquet file under {}", dir.display())
+}
+
+#[test]
+fn a_file_changed_in_a_run_never_reaches_the_cache_and_a_damaged_entry_is_rebuilt() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (cache, out) = (tmp.path().join("c"), tmp.path().join("r"));
+    let p = quick();
+    go(&p, &cache, &out, &[]);
+    let before = files(&out);
+    let lock = run::RunLock::read(&out).unwrap().unwrap();
+    let ground = lock.stages.iter().find(|s| s.id == "ground").unwrap();
+    let entry = cache.join("ground").join(&ground.key).join("candidates");
+    let cached = std::fs::read(first_parquet(&entry)).unwrap();
+
+    // Emptied in the run: the cache entry keeps its bytes, and the next run puts the file back from it.
+    std::fs::write(first_parquet(&out.join("candidates")), b"").unwrap();
+    assert_eq!(std::fs::read(first_parquet(&entry)).unwrap(), cached, "the run's copy is not the cache's file");
+    let again = go(&p, &cache, &out, &[]);
+    assert!(again.ran().is_empty(), "ran {:?}", again.ran());
+    assert_eq!(files(&out), before);
+
+    // Damaged in the cache itself: the entry is not served; the stage runs again and the run is the same bytes.
+    std::fs::write(first_parquet(&entry), b"PAR1").unwrap();
+    let rebuilt = go(&p, &cache, &out, &[]);
+    assert!(rebuilt.ran().contains(&"ground"), "ran {:?}", rebuilt.ran());
+    assert_eq!(std::fs::read(first_parquet(&entry)).unwrap(), cached);
+    assert_eq!(files(&out), before);
+    // A file added to an entry is damage too.
+    std::fs::write(entry.join("extra.parquet"), b"x").unwrap();
+    assert!(go(&p, &cache, &out, &[]).ran().contains(&"ground"));
+}
+
+#[test]
+fn the_run_directory_stays_locked_while_what_follows_a_run_is_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let opts = Options { cache: tmp.path().join("c"), out: out.clone(), settings: vec![], progress: false };
+    let (_, locked) = run::run_then(&quick(), &opts, |s| {
+        assert!(s.run.join(run::RUN_LOCK).is_file(), "the run is in place when `then` runs");
+        let lock = std::fs::File::options().write(true).open(tmp.path().join(".r.lock")).unwrap();
+        lock.try_lock().is_err()
+    })
+    .unwrap();
+    assert!(locked, "another run could have written the directory meanwhile");
+    let names: Vec<String> =
+        std::fs::read_dir(tmp.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert!(!names.iter().any(|n| n.contains("staging")), "{names:?}");
+}
+
+#[test]
+fn places_a_run_cannot_replace_whole_are_refused_before_any_work() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = quick();
+    let refuse = |out: PathBuf, cache: PathBuf, why: &str| {
+        let opts = Options { cache, out: out.clone(), settings: vec![], progress: false };
+        let err = run::run(&p, &opts).unwrap_err().to_string();
+        assert!(err.contains(why), "{}: {err}", out.display());
+    };
+    refuse(PathBuf::from("."), tmp.path().join("c"), "is the current directory or one above it");
+    refuse(PathBuf::from(".."), tmp.path().join("c"), "is the current directory or one above it");
+    refuse(tmp.path().join("r"), tmp.path().join("r/cache"), "is inside --out");
+    refuse(tmp.path().join("c/runs/r"), tmp.path().join("c"), "is inside --cache");
+    assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 0, "nothing was written");
+}

@@ -129,48 +129,104 @@ pub struct Recording {
 /// (a truncated file, a bad CRC); everything before it is kept and the damage is listed in
 /// [`Recording::problems`]. Only an unreadable path is an `Err`.
 pub fn read_recording(path: &Path) -> Result<Recording> {
-    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
-
     let mut rec = Recording::default();
     for file in storage_files(path)? {
-        let bytes =
-            std::fs::read(&file).map_err(|source| Error::Io { action: "reading", path: file.clone(), source })?;
-        let options = LinearReaderOptions::default()
-            .with_prevalidate_chunk_crcs(true)
-            .with_validate_data_section_crc(true)
-            .with_validate_summary_section_crc(true);
-        let mut reader = LinearReader::new_with_options(options);
-        let mut fed = 0usize;
-        let mut records = Records { file: &file, rec: &mut rec, schemas: BTreeMap::new(), channels: BTreeMap::new() };
-        while let Some(event) = reader.next_event() {
-            let event = match event {
-                Ok(e) => e,
-                Err(e) => {
-                    let what = match e {
-                        mcap::McapError::UnexpectedEof => {
-                            "the file ends inside a record: truncated (was the recording interrupted?)".to_owned()
-                        }
-                        other => other.to_string(),
-                    };
-                    records.problem(format!("{what}; reading stopped here"), Some(fed as u64));
-                    break;
-                }
-            };
-            match event {
-                LinearReadEvent::ReadRequest(need) => {
-                    let n = need.min(bytes.len() - fed);
-                    reader.insert(n).copy_from_slice(&bytes[fed..fed + n]);
-                    reader.notify_read(n);
-                    fed += n;
-                }
-                LinearReadEvent::Record { opcode, data } => match mcap::parse_record(opcode, data) {
-                    Ok(record) => records.take(record),
-                    Err(e) => records.problem(format!("unreadable record (opcode {opcode:#04x}): {e}"), None),
-                },
-            }
-        }
+        let opened =
+            std::fs::File::open(&file).map_err(|source| Error::Io { action: "reading", path: file.clone(), source })?;
+        let len =
+            opened.metadata().map_err(|source| Error::Io { action: "reading", path: file.clone(), source })?.len();
+        read_file(&file, std::io::BufReader::new(opened), len, &mut rec)?;
     }
     Ok(rec)
+}
+
+/// Reads one MCAP file held in memory as [`read_recording`] reads a file (`name` is only for messages).
+pub fn read_mcap_bytes(name: &Path, bytes: &[u8]) -> Recording {
+    let mut rec = Recording::default();
+    // Reading from a slice cannot fail.
+    let _ = read_file(name, bytes, bytes.len() as u64, &mut rec);
+    rec
+}
+
+/// The most a chunk may hold once decompressed, whatever the file's size: a chunk is held whole to check its
+/// CRC before any message of it is used, so its declared size is an allocation. rosbag2 writes 768 KiB chunks
+/// and sstg about 4 MiB; an uncompressed 4K colour image is 25 MB.
+pub const MAX_CHUNK_BYTES: u64 = 256 << 20;
+
+/// Streams one storage file through the sans-IO reader: at most one record (or one decompressed chunk) is held
+/// at a time, and no record may claim more than the file holds (or, for a decompressed chunk, more than
+/// [`MAX_CHUNK_BYTES`] or the file's size, whichever is larger).
+fn read_file(file: &Path, mut source: impl std::io::Read, len: u64, rec: &mut Recording) -> Result<()> {
+    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+
+    let limit = usize::try_from(len.max(MAX_CHUNK_BYTES)).unwrap_or(usize::MAX);
+    let options = LinearReaderOptions::default()
+        .with_prevalidate_chunk_crcs(true)
+        .with_validate_data_section_crc(true)
+        .with_validate_summary_section_crc(true)
+        .with_record_length_limit(limit);
+    let mut reader = LinearReader::new_with_options(options);
+    let mut fed = 0u64;
+    let mut records = Records { file, rec, schemas: BTreeMap::new(), channels: BTreeMap::new() };
+    while let Some(event) = reader.next_event() {
+        let event = match event {
+            Ok(e) => e,
+            Err(e) => {
+                let what = match e {
+                    mcap::McapError::UnexpectedEof => {
+                        "the file ends inside a record: truncated (was the recording interrupted?)".to_owned()
+                    }
+                    mcap::McapError::RecordTooLarge { opcode, len: claimed } => format!(
+                        "a record (opcode {opcode:#04x}) claims {claimed} bytes, more than a {len}-byte file \
+                         can hold (a damaged length field)"
+                    ),
+                    mcap::McapError::ChunkTooLarge(claimed) | mcap::McapError::ChunkBufferTooLarge(claimed) => {
+                        format!(
+                            "a chunk claims {claimed} bytes, more than a {len}-byte file can justify (at most \
+                             {MAX_CHUNK_BYTES} bytes decompressed): a damaged size field"
+                        )
+                    }
+                    other => other.to_string(),
+                };
+                records.problem(format!("{what}; reading stopped here"), Some(fed));
+                break;
+            }
+        };
+        match event {
+            LinearReadEvent::ReadRequest(need) => {
+                // Never ask the reader for more than the file has left: a length field cannot make us allocate.
+                let left = usize::try_from(len.saturating_sub(fed)).unwrap_or(usize::MAX);
+                let n = need.min(left);
+                let buf = reader.insert(n);
+                let got = read_full(&mut source, buf).map_err(|source| Error::Io {
+                    action: "reading",
+                    path: file.to_path_buf(),
+                    source,
+                })?;
+                reader.notify_read(got);
+                fed += got as u64;
+            }
+            LinearReadEvent::Record { opcode, data } => match mcap::parse_record(opcode, data) {
+                Ok(record) => records.take(record),
+                Err(e) => records.problem(format!("unreadable record (opcode {opcode:#04x}): {e}"), None),
+            },
+        }
+    }
+    Ok(())
+}
+
+/// Reads until `buf` is full or the source ends; returns the bytes read.
+fn read_full(source: &mut impl std::io::Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut got = 0;
+    while got < buf.len() {
+        match source.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(got)
 }
 
 /// The records of one file, as they are read: schemas and channels declared, messages kept on valid channels.

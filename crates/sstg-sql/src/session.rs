@@ -50,8 +50,8 @@ impl Session {
     }
 
     /// The session, allowed to run statements that write (`INSERT`, `COPY … TO`, `CREATE …`). A session is
-    /// read-only by default: a run's tables are hard links into the stage cache, and a query must not change
-    /// what later stages and `sstg nav` read.
+    /// read-only by default: a query must not change what `sstg nav`, `sstg tables` and the figures read from a
+    /// run.
     #[must_use]
     pub fn writable(mut self, allow: bool) -> Self {
         self.writable = allow;

@@ -70,6 +70,61 @@ pub enum BenchCommand {
         #[arg(long, env = "SSTG_CACHE", default_value = "data/cache")]
         cache: PathBuf,
     },
+    /// Fuzzes every reader of outside input (MCAP files, CDR messages, map images and YAML, Habitat navmeshes,
+    /// pipeline files and --set lines, replay JSONL, detector and verifier answers) with INPUTS inputs each,
+    /// mutated from valid seeds (bit flips, boundary-value words, hostile text tokens, cut and repeated spans).
+    /// Prints inputs, panics, the slowest input and throughput per target; exits 1 if anything panicked, with
+    /// the panicking inputs written to --crashes.
+    Fuzz {
+        /// Inputs per target.
+        #[arg(long, default_value_t = 1_000_000)]
+        inputs: u64,
+        /// Only this target (see the list in the output).
+        #[arg(long)]
+        target: Option<String>,
+        /// The generator's seed (the same seed tries the same inputs).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Where panicking inputs are written, one file each.
+        #[arg(long, default_value = "data/fuzz-crashes")]
+        crashes: PathBuf,
+    },
+}
+
+fn fuzz(inputs: u64, only: Option<&str>, seed: u64, crashes: &std::path::Path) -> Result<ExitCode> {
+    use sstg_pipeline::fuzz::{self, TARGETS};
+    let targets: Vec<&fuzz::Target> = match only {
+        None => TARGETS.iter().collect(),
+        Some(name) => vec![fuzz::target(name).with_context(|| {
+            let names: Vec<&str> = TARGETS.iter().map(|t| t.name).collect();
+            format!("no fuzz target {name:?}; the targets are {}", names.join(", "))
+        })?],
+    };
+    println!("{:<16} {:>10} {:>7} {:>12} {:>11}  reads", "target", "inputs", "panics", "slowest (ms)", "inputs/s");
+    let mut panics = 0;
+    for t in targets {
+        let out = fuzz::fuzz(t, inputs, seed, |n| {
+            eprint!("\r{:<16} {n:>10}", t.name);
+        });
+        eprint!("\r{:<28}\r", "");
+        println!(
+            "{:<16} {:>10} {:>7} {:>12.2} {:>11.0}  {}",
+            t.name,
+            out.inputs,
+            out.panics,
+            out.slowest_s * 1e3,
+            out.inputs as f64 / out.seconds.max(1e-9),
+            t.about
+        );
+        for (i, c) in out.crashes.iter().enumerate() {
+            std::fs::create_dir_all(crashes).with_context(|| format!("creating {}", crashes.display()))?;
+            let file = crashes.join(format!("{}-{i}.bin", t.name));
+            sstg_core::fsx::write_atomic(&file, &c.input).with_context(|| format!("writing {}", file.display()))?;
+            println!("  panic: {} (input in {})", c.message, file.display());
+        }
+        panics += out.panics;
+    }
+    Ok(if panics == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }
 
 /// The pipelines `sstg bench perception` runs, embedded so the binary works from any directory.
@@ -124,6 +179,7 @@ pub fn run(cmd: &BenchCommand) -> Result<ExitCode> {
         BenchCommand::Perception { preset, profile, fov, settings, out, run, cache } => {
             perception(preset, profile, *fov, settings, out.as_deref(), run.as_deref(), cache)
         }
+        BenchCommand::Fuzz { inputs, target, seed, crashes } => fuzz(*inputs, target.as_deref(), *seed, crashes),
     }
 }
 

@@ -67,8 +67,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     if args.explain {
         return explain(&p, &opts);
     }
-    let summary = run::run(&p, &opts)?;
-    let outputs = finish(&p, &summary, false)?;
+    // Figures and the report are drawn while the run directory is still locked.
+    let (summary, outputs) = run::run_then(&p, &opts, |s| finish(&p, s, false))?;
+    let outputs = outputs?;
     print_summary(&summary, &outputs);
     Ok(ExitCode::SUCCESS)
 }
@@ -108,13 +109,19 @@ fn finish(p: &Pipeline, summary: &Summary, example: bool) -> Result<Vec<(String,
             if tmp.exists() {
                 std::fs::remove_dir_all(&tmp).with_context(|| format!("removing {}", tmp.display()))?;
             }
-            let drawn = crate::figures::render(run_dir, &tmp, None)?;
+            let dest = run_dir.join("figures");
+            let drawn = (|| -> Result<_> {
+                let drawn = crate::figures::render(run_dir, &tmp, None)?;
+                sstg_core::fsx::write_atomic(&tmp.join(run::TABLES_KEY), summary.tables_key.as_bytes())?;
+                sstg_core::fsx::replace_dir(&tmp, &dest, &[]).with_context(|| format!("writing {}", dest.display()))?;
+                Ok(drawn)
+            })();
+            let drawn = drawn.inspect_err(|_| {
+                let _ = std::fs::remove_dir_all(&tmp); // nothing half-drawn is left
+            })?;
             if !drawn.problems.is_empty() {
                 eprintln!("note: {} figure layout problems (listed above)", drawn.problems.len());
             }
-            sstg_core::fsx::write_atomic(&tmp.join(run::TABLES_KEY), summary.tables_key.as_bytes())?;
-            let dest = run_dir.join("figures");
-            sstg_core::fsx::replace_dir(&tmp, &dest, &[]).with_context(|| format!("writing {}", dest.display()))?;
             eprintln!("{:<28} drawn in {:.2} s", "figures", started.elapsed().as_secs_f64());
         }
         outputs.push(("figures (PNG and SVG)".to_owned(), PathBuf::from("figures")));
@@ -128,7 +135,10 @@ fn finish(p: &Pipeline, summary: &Summary, example: bool) -> Result<Vec<(String,
                 outputs.push(("its picture".to_owned(), PathBuf::from("example/request.png")));
             }
             Ok(None) => eprintln!("no episode to make an example request from"),
-            Err(e) => eprintln!("the example request failed (the run itself is complete): {e:#}"),
+            Err(e) => {
+                let _ = std::fs::remove_dir_all(run_dir.join("example")); // nothing half-written is left
+                eprintln!("the example request failed (the run itself is complete): {e:#}");
+            }
         }
     }
     let report = sstg_pipeline::report::write(summary, &outputs)?;
@@ -205,8 +215,8 @@ pub fn demo(args: &DemoArgs) -> Result<ExitCode> {
         args.cache.display()
     );
     let opts = Options { cache: args.cache.clone(), out: args.out.clone(), settings, progress: !args.quiet };
-    let summary = run::run(&p, &opts)?;
-    let outputs = finish(&p, &summary, true)?;
+    let (summary, outputs) = run::run_then(&p, &opts, |s| finish(&p, s, true))?;
+    let outputs = outputs?;
     print_summary(&summary, &outputs);
     for t in ["table4_ablation", "table6_topk"] {
         if let Some(text) = sstg_pipeline::report::table_md(&summary.run, t) {

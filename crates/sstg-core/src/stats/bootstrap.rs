@@ -5,6 +5,13 @@ use crate::error::{Error, Result, finite};
 /// The two-sided level of the paper's bootstrap intervals: the 2.5 % and 97.5 % quantiles.
 pub const BOOTSTRAP_LEVEL: f64 = 0.95;
 
+/// The most resamples an interval may draw: 100 times the paper's 10,000. More gains no precision a table
+/// can show, and a damaged or hostile `n_boot` must not allocate or loop without bound.
+pub const MAX_BOOTSTRAP_RESAMPLES: usize = 1_000_000;
+
+/// The most single draws (`n_boot` × values) one interval may make: about a minute on one core.
+pub const MAX_BOOTSTRAP_DRAWS: u64 = 5_000_000_000;
+
 /// The authors' `bootstrap_ci(values, seed, n_boot)`: the percentile interval of the mean.
 ///
 /// `rng = default_rng(seed); means = mean(rng.choice(values, (n_boot, len)), axis=1);
@@ -17,10 +24,24 @@ pub fn bootstrap_mean_ci(values: &[f64], seed: u64, n_boot: usize) -> Result<Int
     if n_boot == 0 {
         return Err(Error::Empty { what: "bootstrap interval", unit: "resample" });
     }
+    if n_boot > MAX_BOOTSTRAP_RESAMPLES {
+        return Err(Error::OutOfRange {
+            what: "bootstrap resamples (n_boot)",
+            value: n_boot as f64,
+            expected: "[1, 1000000] (the paper uses 10,000)",
+        });
+    }
     for &v in values {
         finite("bootstrap value", v)?;
     }
     let n = values.len();
+    if (n as u64).saturating_mul(n_boot as u64) > MAX_BOOTSTRAP_DRAWS {
+        return Err(Error::OutOfRange {
+            what: "bootstrap draws (n_boot × values)",
+            value: n as f64 * n_boot as f64,
+            expected: "[0, 5e9] (use fewer resamples, or fewer rows per group)",
+        });
+    }
     if n as u64 > 1 << 32 {
         return Err(Error::OutOfRange {
             what: "bootstrap sample size",
@@ -84,6 +105,16 @@ mod tests {
     }
 
     /// The authors' determinism test: two calls give the same interval.
+    #[test]
+    fn resample_counts_are_bounded_before_any_work() {
+        let e = bootstrap_mean_ci(&[1.0, 0.0], 0, 2_000_000_000).unwrap_err().to_string();
+        assert!(e.contains("n_boot") && e.contains("1000000"), "{e}");
+        let many = vec![1.0; 10_000];
+        let e = bootstrap_mean_ci(&many, 0, MAX_BOOTSTRAP_RESAMPLES).unwrap_err().to_string();
+        assert!(e.contains("draws"), "{e}");
+        assert!(bootstrap_mean_ci(&[1.0, 0.0], 0, 10_000).is_ok());
+    }
+
     #[test]
     fn deterministic_for_a_seed() {
         let a = bootstrap_mean_ci(&[0.0, 1.0, 1.0], 7, 1000).unwrap();

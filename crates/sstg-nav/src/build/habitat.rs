@@ -15,7 +15,7 @@
 
 use std::path::Path;
 
-use crate::error::{Error, Result, bad_file};
+use crate::error::{Error, Result, bad_file, within};
 use crate::mesh::{LayerInput, NavMesh};
 
 const MSET: i32 = 0x4D53_4554;
@@ -188,9 +188,72 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<(LayerInput, HabitatReport)> {
     Ok((LayerInput { floor: 0, z_m, vertices, triangles, has_heights: true }, report))
 }
 
+fn put_i32(out: &mut Vec<u8>, v: i32) {
+    out.extend_from_slice(&v.to_le_bytes());
+}
+
+fn put_f32(out: &mut Vec<u8>, v: f32) {
+    out.extend_from_slice(&v.to_le_bytes());
+}
+
+/// One Detour tile (version 7) with the given Habitat-frame vertices and polygons (3 to 6 vertex indices each),
+/// walkable ground, no links, detail meshes or BV tree: a minimal file for tests and fuzzing.
+pub fn encode_tile(verts: &[[f32; 3]], polys: &[Vec<u16>]) -> Vec<u8> {
+    let mut t = Vec::new();
+    for v in [DNAV, DETOUR_VERSION, 0, 0, 0, 0, polys.len() as i32, verts.len() as i32, 0, 0, 0, 0, 0, 0, 0] {
+        put_i32(&mut t, v);
+    }
+    for v in [1.5, 0.1, 0.2, 0.0, 0.0, 0.0, 10.0, 4.0, 10.0, 1.0] {
+        put_f32(&mut t, v);
+    }
+    debug_assert_eq!(t.len(), TILE_HEADER);
+    for v in verts {
+        for c in v {
+            put_f32(&mut t, *c);
+        }
+    }
+    for p in polys {
+        put_i32(&mut t, 0); // firstLink
+        for k in 0..6 {
+            t.extend_from_slice(&p.get(k).copied().unwrap_or(0).to_le_bytes());
+        }
+        t.extend_from_slice(&[0u8; 12]); // neis
+        t.extend_from_slice(&1u16.to_le_bytes()); // flags: walkable
+        t.push(p.len() as u8);
+        t.push(0); // area 0, ground type
+    }
+    t
+}
+
+/// An `MSET` container (version 1 or 2) around `tiles`.
+pub fn encode_navmesh(version: i32, tiles: &[Vec<u8>]) -> Vec<u8> {
+    let mut out = Vec::new();
+    for v in [MSET, version, tiles.len() as i32] {
+        put_i32(&mut out, v);
+    }
+    for v in [0.0f32, 0.0, 0.0, 10.0, 10.0] {
+        put_f32(&mut out, v);
+    }
+    put_i32(&mut out, 1);
+    put_i32(&mut out, 1024);
+    if version >= 2 {
+        for v in [0.05f32, 0.2, 1.5, 0.1, 0.2, 45.0, 20.0, 20.0, 12.0, 1.3, 6.0, 6.0, 1.0] {
+            put_f32(&mut out, v);
+        }
+        out.extend_from_slice(&[1, 1, 1, 0]);
+    }
+    for (i, t) in tiles.iter().enumerate() {
+        put_i32(&mut out, i as i32 + 1);
+        put_i32(&mut out, t.len() as i32);
+        out.extend_from_slice(t);
+    }
+    out
+}
+
 /// Reads a `.navmesh` file into a navmesh.
 pub fn read(path: &Path) -> Result<(NavMesh, HabitatReport)> {
     let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
     let (layer, report) = parse(path, &bytes)?;
-    Ok((NavMesh::new(vec![layer], vec![])?, report))
+    let mesh = NavMesh::new(vec![layer], vec![]).map_err(|e| within(&path.display().to_string(), e))?;
+    Ok((mesh, report))
 }

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use yaml_rust2::{Yaml, YamlLoader};
 
 use super::raster::{FreeMask, RasterParams, RasterReport, mask_to_layer};
-use crate::error::{Error, Result, bad_file};
+use crate::error::{Error, Result, bad_file, within};
 use crate::mesh::NavMesh;
 
 /// A map_server map's metadata.
@@ -75,7 +75,7 @@ impl OccupancyGrid {
             return Err(Error::BadInput(format!("{what}: resolution must be positive, got {}", self.resolution_m)));
         }
         let (layer, report) = mask_to_layer(self.free_mask(free_thresh), params, 0, 0.0, what)?;
-        Ok((NavMesh::new(vec![layer], vec![])?, report))
+        Ok((NavMesh::new(vec![layer], vec![]).map_err(|e| within(what, e))?, report))
     }
 }
 
@@ -91,7 +91,12 @@ fn number(y: &Yaml) -> Option<f64> {
 /// Reads a map_server YAML file (block or flow style: it is parsed as YAML).
 pub fn read_yaml(path: &Path) -> Result<MapYaml> {
     let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
-    let docs = YamlLoader::load_from_str(&text).map_err(|e| bad_file(path, format!("not YAML: {e}")))?;
+    parse_yaml(path, &text)
+}
+
+/// Parses a map_server YAML text (`path` names it in messages and anchors the image's relative path).
+pub fn parse_yaml(path: &Path, text: &str) -> Result<MapYaml> {
+    let docs = YamlLoader::load_from_str(text).map_err(|e| bad_file(path, format!("not YAML: {e}")))?;
     let Some(doc @ Yaml::Hash(_)) = docs.first() else {
         return Err(bad_file(path, "expected a mapping of map_server keys (image, resolution, origin, ...)"));
     };
@@ -140,6 +145,9 @@ pub fn read_yaml(path: &Path) -> Result<MapYaml> {
         return Err(bad_file(path, format!("resolution must be a positive number of metres, got {resolution_m}")));
     }
     let origin = origin.ok_or_else(|| bad_file(path, "no `origin:` key ([x, y, yaw] of the lower-left pixel)"))?;
+    if origin.iter().any(|v| !v.is_finite()) {
+        return Err(bad_file(path, format!("origin: expected finite [x, y, yaw], got {origin:?}")));
+    }
     if !matches!(mode.as_str(), "trinary" | "scale" | "raw") {
         return Err(bad_file(path, format!("mode {mode:?}: expected trinary, scale or raw")));
     }
@@ -175,10 +183,15 @@ pub struct GreyImage {
 /// Reads a PGM (P5 binary or P2 ASCII, 8- or 16-bit) or PNG image as shades.
 pub fn read_image(path: &Path) -> Result<GreyImage> {
     let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+    parse_image(path, &bytes)
+}
+
+/// Parses a PGM or PNG image held in memory (`path` names it in messages).
+pub fn parse_image(path: &Path, bytes: &[u8]) -> Result<GreyImage> {
     if bytes.starts_with(b"P5") || bytes.starts_with(b"P2") {
-        read_pgm(path, &bytes)
+        read_pgm(path, bytes)
     } else if bytes.starts_with(&[0x89, b'P', b'N', b'G']) {
-        read_png(path, &bytes)
+        read_png(path, bytes)
     } else {
         Err(bad_file(path, "not a PGM (P5/P2) or PNG image"))
     }
@@ -214,13 +227,17 @@ fn read_pgm(path: &Path, bytes: &[u8]) -> Result<GreyImage> {
     if width == 0 || height == 0 || maxval == 0 || maxval > 65535 {
         return Err(bad_file(path, format!("PGM header {width}x{height} maxval {maxval} is invalid")));
     }
-    let n = width * height;
+    // Every pixel takes at least one byte of the file (two for a P2 value and its separator), so a header that
+    // claims more pixels than the file has bytes is refused before anything is allocated for them.
+    let n = width.checked_mul(height).filter(|n| *n <= bytes.len()).ok_or_else(|| {
+        bad_file(path, format!("PGM header claims {width}x{height} pixels but the file has {} bytes", bytes.len()))
+    })?;
     let scale = |v: usize| ((v * 255 + maxval / 2) / maxval).min(255) as u8;
     let shades = if bytes.starts_with(b"P5") {
         i += 1; // the single whitespace after maxval
         let per = if maxval > 255 { 2 } else { 1 };
         let data = bytes.get(i..).unwrap_or_default();
-        if data.len() < n * per {
+        if data.len() / per < n {
             return Err(bad_file(
                 path,
                 format!("PGM data is truncated: {width}x{height} needs {} bytes, found {}", n * per, data.len()),
@@ -249,11 +266,21 @@ fn read_pgm(path: &Path, bytes: &[u8]) -> Result<GreyImage> {
     Ok(GreyImage { width, height, shades })
 }
 
+/// The most one byte of deflate data can expand to.
+const PNG_MAX_RATIO: usize = 1032;
+
 fn read_png(path: &Path, bytes: &[u8]) -> Result<GreyImage> {
-    let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+    // Deflate cannot expand a byte into more than 1,032, so a header that claims a larger image than that is
+    // damaged; the decoder is held to the same bound for what it allocates itself.
+    let bound = bytes.len().saturating_mul(PNG_MAX_RATIO).max(1 << 20);
+    let mut decoder = png::Decoder::new_with_limits(std::io::Cursor::new(bytes), png::Limits { bytes: bound });
     decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
     let mut reader = decoder.read_info().map_err(|e| bad_file(path, format!("PNG: {e}")))?;
-    let mut buf = vec![0; reader.output_buffer_size().unwrap_or(0)];
+    let size = reader.output_buffer_size().filter(|n| *n <= bound).ok_or_else(|| {
+        let (w, h) = reader.info().size();
+        bad_file(path, format!("PNG header claims {w}x{h} pixels, more than {} bytes can hold", bytes.len()))
+    })?;
+    let mut buf = vec![0; size];
     let info = reader.next_frame(&mut buf).map_err(|e| bad_file(path, format!("PNG: {e}")))?;
     let channels = info.color_type.samples();
     let colour = match info.color_type {

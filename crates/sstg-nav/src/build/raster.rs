@@ -362,7 +362,13 @@ pub fn prepare(mask: &mut FreeMask, params: &RasterParams) -> RasterReport {
     report
 }
 
-/// Runs the pipeline on `mask` and returns one layer at height `z_m`.
+/// The finest cell a map may have, metres (0.1 mm): finer is a damaged resolution field.
+pub const MIN_RESOLUTION_M: f64 = 1e-4;
+/// The coarsest cell a map may have, metres.
+pub const MAX_RESOLUTION_M: f64 = 1e3;
+
+/// Runs the pipeline on `mask` and returns one layer at height `z_m`. The resolution must lie within
+/// [`MIN_RESOLUTION_M`, `MAX_RESOLUTION_M`] and the origin be finite.
 pub fn mask_to_layer(
     mut mask: FreeMask,
     params: &RasterParams,
@@ -372,6 +378,26 @@ pub fn mask_to_layer(
 ) -> Result<(LayerInput, RasterReport)> {
     if !(params.agent_radius_m >= 0.0 && params.min_region_area_m2 >= 0.0 && params.simplify_cells >= 0.0) {
         return Err(Error::BadInput(format!("raster parameters must be non-negative: {params:?}")));
+    }
+    let res = mask.resolution_m;
+    if !(MIN_RESOLUTION_M..=MAX_RESOLUTION_M).contains(&res) {
+        return Err(Error::BadInput(format!(
+            "{what}: resolution {res} m per cell is outside [{MIN_RESOLUTION_M}, {MAX_RESOLUTION_M}] m"
+        )));
+    }
+    if !(mask.origin.iter().all(|v| v.is_finite()) && mask.origin_yaw_rad.is_finite()) {
+        return Err(Error::BadInput(format!(
+            "{what}: origin ({}, {}, yaw {}) is not finite",
+            mask.origin[0], mask.origin[1], mask.origin_yaw_rad
+        )));
+    }
+    if mask.free.len() != mask.width.saturating_mul(mask.height) {
+        return Err(Error::BadInput(format!(
+            "{what}: a {}x{} grid holds {} cells",
+            mask.width,
+            mask.height,
+            mask.free.len()
+        )));
     }
     let mut report = prepare(&mut mask, params);
     if report.free_cells_out == 0 {

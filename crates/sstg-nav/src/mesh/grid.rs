@@ -20,7 +20,10 @@ impl TriangleGrid {
             }
         }
         let area = ((max[0] - min[0]) * (max[1] - min[1])).max(1e-6);
-        let cell_m = (area / triangles.len().max(1) as f64).sqrt().clamp(0.25, 4.0);
+        // About one triangle a cell, between 0.25 and 4 m; a sparse mesh over a wide area gets larger cells so
+        // the grid never has many more cells than triangles.
+        let tris = triangles.len().max(1) as f64;
+        let cell_m = (area / tris).sqrt().clamp(0.25, 4.0).max((area / (16.0 * tris + 4096.0)).sqrt());
         let nx = (((max[0] - min[0]) / cell_m).ceil() as usize).max(1);
         let ny = (((max[1] - min[1]) / cell_m).ceil() as usize).max(1);
         let mut grid = Self { min, cell_m, nx, ny, cells: vec![Vec::new(); nx * ny] };

@@ -25,11 +25,6 @@ pub struct Layer {
 impl Layer {
     pub(super) fn new(input: LayerInput) -> Result<Self> {
         let LayerInput { floor, z_m, vertices, triangles, has_heights } = input;
-        for (i, v) in vertices.iter().enumerate() {
-            if !v.iter().all(|c| c.is_finite()) {
-                return Err(Error::BadInput(format!("layer {floor}: vertex {i} is not finite: {v:?}")));
-            }
-        }
         // Keep proper triangles, counter-clockwise, and only the vertices they use.
         let mut used = vec![u32::MAX; vertices.len()];
         let mut kept_vertices = Vec::new();

@@ -19,6 +19,11 @@ pub use layer::Layer;
 /// How far above or below a layer's surface a query point may be and still be "on" it, metres.
 pub const DEFAULT_VERTICAL_TOLERANCE_M: f64 = 1.0;
 
+/// How far from the map origin a navmesh vertex may lie, metres (100 km). The path engine works in single
+/// precision, where 100 km still resolves 8 mm; a vertex farther out comes from a damaged resolution, origin
+/// or vertex, and is refused before anything is sized by it.
+pub const MAX_EXTENT_M: f64 = 1e5;
+
 /// One floor (or, for Habitat meshes, one height-varying surface) as input to [`NavMesh::new`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct LayerInput {
@@ -32,6 +37,30 @@ pub struct LayerInput {
     pub triangles: Vec<[u32; 3]>,
     /// Whether the vertex heights vary (ramps, stairs inside the layer); else every vertex is at `z_m`.
     pub has_heights: bool,
+}
+
+impl LayerInput {
+    /// Every vertex finite and within [`MAX_EXTENT_M`] of the origin, checked before anything (the fold
+    /// split, the triangle grid, the path engine) is sized by the coordinates.
+    fn check(&self) -> Result<()> {
+        let floor = self.floor;
+        for (i, v) in self.vertices.iter().enumerate() {
+            if !v.iter().all(|c| c.is_finite()) {
+                return Err(Error::BadInput(format!("layer {floor}: vertex {i} is not finite: {v:?}")));
+            }
+            if v.iter().any(|c| c.abs() > MAX_EXTENT_M) {
+                return Err(Error::BadInput(format!(
+                    "layer {floor}: vertex {i} at {v:?} is more than {} km from the origin (the path engine works \
+                     in single precision; is the map's resolution or origin damaged?)",
+                    MAX_EXTENT_M / 1000.0
+                )));
+            }
+        }
+        if !self.z_m.is_finite() {
+            return Err(Error::BadInput(format!("layer {floor}: floor height {} is not finite", self.z_m)));
+        }
+        Ok(())
+    }
 }
 
 /// A connector between two layers: a stair or ramp, walked from `a` to `b` (and back) at a 3-D length.
@@ -88,6 +117,9 @@ impl NavMesh {
     pub fn new(layers: Vec<LayerInput>, connectors: Vec<Connector>) -> Result<Self> {
         if layers.is_empty() {
             return Err(Error::NoFreeSpace { what: "the navmesh".into(), hint: " (no layers)".into() });
+        }
+        for input in &layers {
+            input.check()?;
         }
         // Surfaces that fold over themselves are split into non-overlapping parts joined by seams.
         let mut split_layers = Vec::new();

@@ -39,6 +39,11 @@ impl ReplayDetector {
     /// integer) and `raw` (string) or `error` is an error naming the line.
     pub fn open(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(io("reading", path))?;
+        Self::parse(path, &text)
+    }
+
+    /// Reads recorded answers from `text` (`path` names it in messages), as [`ReplayDetector::open`] does.
+    pub fn parse(path: &Path, text: &str) -> Result<Self> {
         let mut lines = BTreeMap::new();
         let mut replaced = 0;
         for (i, line) in text.lines().enumerate() {
