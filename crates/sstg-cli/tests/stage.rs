@@ -152,6 +152,10 @@ fn missing_inputs_say_what_to_give() {
     assert!(!o.status.success() && text(&o).contains("candidates") && text(&o).contains("ground"), "{}", text(&o));
     let o = sstg(&["stage", "detect", "--out", p(&r), "--responses", p(&dir.path().join("none.jsonl"))]);
     assert!(!o.status.success() && text(&o).contains("views"), "{}", text(&o));
+    assert!(!r.exists(), "a stage that fails leaves no output directory it created");
+    let o = sstg(&["figures", "--run", p(&r), "--out", p(&dir.path().join("figs/new"))]);
+    assert!(!o.status.success());
+    assert!(!dir.path().join("figs").exists(), "nor do figures that could not be drawn");
 }
 
 #[test]
@@ -198,4 +202,8 @@ fn replayed_answers_with_bad_lines_are_recorded_not_fatal() {
     std::fs::write(&file, format!("{}\nnot json\n", answers[0])).unwrap();
     let o = sstg(&["stage", "detect", "--responses", p(&file), "--out", p(&r)]);
     assert!(!o.status.success() && text(&o).contains("line 2: not JSON"), "{}", text(&o));
+    // An empty replay would record every node as missing: it is refused, naming the file.
+    std::fs::write(&file, "\n\n").unwrap();
+    let o = sstg(&["stage", "detect", "--responses", p(&file), "--out", p(&r)]);
+    assert!(!o.status.success() && text(&o).contains("answers.jsonl") && text(&o).contains("no recorded answer"));
 }

@@ -96,6 +96,48 @@ pub fn create_inside_partial(path: &Path) -> io::Result<File> {
     File::create(path)
 }
 
+/// A command's output directory, created if needed. Until [`OutputDir::keep`] is called, dropping it (a
+/// command that failed) removes the directories this call created, with whatever was written into them, so a
+/// failure leaves no empty or half-filled directory behind. A directory that already existed is never removed.
+#[derive(Debug)]
+#[must_use = "call keep() once the command has succeeded"]
+pub struct OutputDir {
+    created: Option<PathBuf>,
+    kept: bool,
+}
+
+impl OutputDir {
+    /// Creates `path` and any missing parents.
+    pub fn create(path: &Path) -> io::Result<Self> {
+        let mut top = None;
+        let mut p = path;
+        while !p.as_os_str().is_empty() && !p.exists() {
+            top = Some(p.to_path_buf());
+            match p.parent() {
+                Some(parent) => p = parent,
+                None => break,
+            }
+        }
+        fs::create_dir_all(path)?;
+        Ok(Self { created: top, kept: false })
+    }
+
+    /// The command succeeded: keep what it wrote.
+    pub fn keep(mut self) {
+        self.kept = true;
+    }
+}
+
+impl Drop for OutputDir {
+    fn drop(&mut self) {
+        if !self.kept
+            && let Some(top) = &self.created
+        {
+            let _ = fs::remove_dir_all(top);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -126,6 +168,21 @@ mod tests {
         fs::create_dir_all(d.join("figures")).unwrap();
         replace_dir(&built, &d, &["figures"]).unwrap();
         assert!(d.join("y").exists() && d.join("figures").is_dir() && !d.join("x").exists());
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn an_output_dir_of_a_failed_command_is_removed_and_an_existing_one_kept() {
+        let dir = std::env::temp_dir().join(format!("sstg-fsx-out-{}", std::process::id()));
+        let out = dir.join("a/b");
+        let failed = OutputDir::create(&out).unwrap();
+        write_atomic(&out.join("half"), b"1").unwrap();
+        drop(failed);
+        assert!(!dir.exists(), "every level it created is gone");
+        OutputDir::create(&out).unwrap().keep();
+        write_atomic(&out.join("mine"), b"1").unwrap();
+        drop(OutputDir::create(&out).unwrap());
+        assert!(out.join("mine").exists(), "a directory that existed is left alone");
         fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -5,27 +5,12 @@
 use nalgebra::Point3;
 use sstg_nav::build::habitat::{self, encode_navmesh as navmesh, encode_tile as tile};
 
-/// A floor at y = 0 (x 0–4), a ramp up to y = 3 (x 4–7) and a landing (x 7–9), all z 0–2, Habitat frame.
-fn ramp_tile() -> Vec<u8> {
-    let verts = [
-        [0.0, 0.0, 0.0],
-        [4.0, 0.0, 0.0],
-        [4.0, 0.0, 2.0],
-        [0.0, 0.0, 2.0],
-        [7.0, 3.0, 0.0],
-        [7.0, 3.0, 2.0],
-        [9.0, 3.0, 0.0],
-        [9.0, 3.0, 2.0],
-    ];
-    tile(&verts, &[vec![0, 3, 2, 1], vec![1, 2, 5, 4], vec![4, 5, 7, 6]])
-}
-
 /// From Habitat (1, 0, 1) on the floor to (8, 3, 1) on the landing: 3 + √(3² + 3²) + 1 = 8.2426 m in 3-D,
 /// converted to the map frame as (−z, −x, y).
 #[test]
 fn reads_versions_1_and_2_and_measures_the_climb() {
     for version in [1, 2] {
-        let bytes = navmesh(version, &[ramp_tile()]);
+        let bytes = navmesh(version, &[habitat::example_ramp_tile()]);
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("scene.navmesh");
         std::fs::write(&path, &bytes).unwrap();
@@ -47,27 +32,27 @@ fn reads_versions_1_and_2_and_measures_the_climb() {
 fn bad_files_are_clear_errors() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bad.navmesh");
-    let mut bytes = navmesh(2, &[ramp_tile()]);
+    let mut bytes = navmesh(2, &[habitat::example_ramp_tile()]);
     bytes[0] = b'X';
     std::fs::write(&path, &bytes).unwrap();
     let msg = habitat::read(&path).unwrap_err().to_string();
     assert!(msg.contains("bad.navmesh") && msg.contains("bad magic"), "{msg}");
 
     // A tile whose dataSize does not match its sections.
-    let mut t = ramp_tile();
+    let mut t = habitat::example_ramp_tile();
     t.extend_from_slice(&[0; 8]);
     std::fs::write(&path, navmesh(2, &[t])).unwrap();
     let msg = habitat::read(&path).unwrap_err().to_string();
     assert!(msg.contains("sections add up to") && msg.contains("dataSize"), "{msg}");
 
     // Truncated in the middle of a tile.
-    let bytes = navmesh(1, &[ramp_tile()]);
+    let bytes = navmesh(1, &[habitat::example_ramp_tile()]);
     std::fs::write(&path, &bytes[..bytes.len() - 40]).unwrap();
     let msg = habitat::read(&path).unwrap_err().to_string();
     assert!(msg.contains("runs past the end"), "{msg}");
 
     // A version this reader does not know.
-    let mut bytes = navmesh(2, &[ramp_tile()]);
+    let mut bytes = navmesh(2, &[habitat::example_ramp_tile()]);
     bytes[4] = 9;
     std::fs::write(&path, &bytes).unwrap();
     assert!(habitat::read(&path).unwrap_err().to_string().contains("MSET version 9"));

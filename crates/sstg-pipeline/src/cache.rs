@@ -81,16 +81,7 @@ pub fn file_checks(dir: &Path) -> Result<BTreeMap<String, FileCheck>> {
             continue;
         }
         let mut h = crc32fast::Hasher::new();
-        let mut bytes = 0u64;
-        let mut f = File::open(&abs).map_err(io("reading", &abs))?;
-        loop {
-            let n = f.read(&mut buf).map_err(io("reading", &abs))?;
-            if n == 0 {
-                break;
-            }
-            h.update(&buf[..n]);
-            bytes += n as u64;
-        }
+        let bytes = stream(&abs, &mut buf, |b| h.update(b))?;
         out.insert(rel, FileCheck { bytes, crc32: h.finalize() });
     }
     Ok(out)
@@ -213,16 +204,23 @@ pub fn digest_path(path: &Path) -> Result<String> {
         h.update(rel.to_string_lossy().as_bytes());
         h.update([0]);
         h.update(meta.len().to_le_bytes());
-        let mut f = File::open(&abs).map_err(io("reading", &abs))?;
-        loop {
-            let n = f.read(&mut buf).map_err(io("reading", &abs))?;
-            if n == 0 {
-                break;
-            }
-            h.update(&buf[..n]);
-        }
+        stream(&abs, &mut buf, |b| h.update(b))?;
     }
     Ok(hex(&h.finalize()))
+}
+
+/// Feeds the bytes of `path` to `take` through `buf`; returns how many there were.
+fn stream(path: &Path, buf: &mut [u8], mut take: impl FnMut(&[u8])) -> Result<u64> {
+    let mut f = File::open(path).map_err(io("reading", path))?;
+    let mut total = 0u64;
+    loop {
+        let n = f.read(buf).map_err(io("reading", path))?;
+        if n == 0 {
+            return Ok(total);
+        }
+        take(&buf[..n]);
+        total += n as u64;
+    }
 }
 
 fn collect(root: &Path, dir: &Path, out: &mut Vec<(PathBuf, PathBuf)>) -> Result<()> {

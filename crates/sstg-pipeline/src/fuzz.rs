@@ -558,19 +558,12 @@ mod seeds {
     }
 
     pub(super) fn habitat() -> Vec<Vec<u8>> {
-        use sstg_nav::build::habitat::{encode_navmesh, encode_tile};
-        let verts = [
-            [0.0, 0.0, 0.0],
-            [4.0, 0.0, 0.0],
-            [4.0, 0.0, 2.0],
-            [0.0, 0.0, 2.0],
-            [7.0, 3.0, 0.0],
-            [7.0, 3.0, 2.0],
-            [9.0, 3.0, 0.0],
-            [9.0, 3.0, 2.0],
-        ];
-        let tile = encode_tile(&verts, &[vec![0, 3, 2, 1], vec![1, 2, 5, 4], vec![4, 5, 7, 6]]);
-        let small = encode_tile(&verts[..4], &[vec![0, 1, 2], vec![0, 2, 3]]);
+        use sstg_nav::build::habitat::{encode_navmesh, encode_tile, example_ramp_tile};
+        let tile = example_ramp_tile();
+        let small = encode_tile(
+            &[[0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [4.0, 0.0, 2.0], [0.0, 0.0, 2.0]],
+            &[vec![0, 1, 2], vec![0, 2, 3]],
+        );
         vec![encode_navmesh(1, std::slice::from_ref(&tile)), encode_navmesh(2, &[tile, small])]
     }
 

@@ -120,6 +120,9 @@ fn parse_start(text: &str) -> Result<(Point3<f64>, f64)> {
         .map(|s| s.trim().parse::<f64>())
         .collect::<Result<_, _>>()
         .with_context(|| format!("--start {text:?}: expected X,Y[,Z[,YAW]] in metres and radians"))?;
+    if v.iter().any(|x| !x.is_finite()) {
+        bail!("--start {text:?}: every number must be finite");
+    }
     match v.as_slice() {
         [x, y] => Ok((Point3::new(*x, *y, 0.0), 0.0)),
         [x, y, z] => Ok((Point3::new(*x, *y, *z), 0.0)),

@@ -11,6 +11,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use clap::builder::{PossibleValue, PossibleValuesParser};
+use sstg_core::fsx::OutputDir;
 use sstg_pipeline::stages::{self, AnyStage};
 use sstg_stages::navspace::{NavSource, NavSpace};
 use sstg_stages::params;
@@ -81,11 +82,11 @@ fn nav_source(args: &StageArgs, input: &Path) -> Result<Option<NavSource>> {
     Ok(args.capture.clone().map(NavSource::Capture))
 }
 
-fn dirs(args: &StageArgs) -> Result<(PathBuf, PathBuf)> {
+fn dirs(args: &StageArgs) -> Result<(PathBuf, PathBuf, OutputDir)> {
     let out = args.out.clone().or_else(|| args.input.clone()).context("give --out DIR (and --in DIR for inputs)")?;
     let input = args.input.clone().unwrap_or_else(|| out.clone());
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    Ok((input, out))
+    let created = OutputDir::create(&out).with_context(|| format!("creating {}", out.display()))?;
+    Ok((input, out, created))
 }
 
 /// The flag that gives path input `port`, and what it is for.
@@ -116,7 +117,7 @@ pub fn run(args: &StageArgs) -> Result<ExitCode> {
         }
         return Ok(ExitCode::SUCCESS);
     }
-    let (input, out) = dirs(args)?;
+    let (input, out, created) = dirs(args)?;
     let mut inputs = std::collections::BTreeMap::new();
     for i in stage.inputs(&params)? {
         match i.port {
@@ -165,6 +166,7 @@ pub fn run(args: &StageArgs) -> Result<ExitCode> {
     for n in &report.notes {
         eprintln!("note: {n}");
     }
+    created.keep();
     println!("{} -> {}", report.summary, out.display());
     eprintln!("{} took {:.2} s", stage.name(), started.elapsed().as_secs_f64());
     if report.problems > 0 {

@@ -137,7 +137,8 @@ fn survey_world(
         }
         None => world.manifest.scenes.clone(),
     };
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    // A survey that fails removes the directory it created (a scene half-surveyed is no capture).
+    let created = sstg_core::fsx::OutputDir::create(out).with_context(|| format!("creating {}", out.display()))?;
     let started = Instant::now();
     let (mut nodes, mut views, mut bytes) = (0, 0, 0u64);
     for (i, id) in scenes.iter().enumerate() {
@@ -162,6 +163,7 @@ fn survey_world(
         views += report.views;
         bytes += size;
     }
+    created.keep();
     let secs = started.elapsed().as_secs_f64();
     let camera = sstg_world::survey::camera_for(fov, scale)?;
     let rays = views as f64 * f64::from(camera.width * camera.height);

@@ -218,7 +218,13 @@ pub fn run(args: &FiguresArgs) -> Result<ExitCode> {
 
 /// Draws every figure the run's tables allow into `out`; returns their names.
 pub fn render(run: &Path, out: &Path, nav: Option<&str>) -> Result<Rendered> {
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let created = sstg_core::fsx::OutputDir::create(out).with_context(|| format!("creating {}", out.display()))?;
+    let rendered = render_into(run, out, nav)?;
+    created.keep();
+    Ok(rendered)
+}
+
+fn render_into(run: &Path, out: &Path, nav: Option<&str>) -> Result<Rendered> {
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     let mut r = Rendered::default();
     rt.block_on(async {

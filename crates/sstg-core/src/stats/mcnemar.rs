@@ -1,3 +1,18 @@
+/// The most discordant pairs [`mcnemar_checked`] accepts: the exact sum takes one term per pair of the smaller
+/// side, so ten million is a tenth of a second; a benchmark of 1,000 episodes has at most 1,000.
+pub const MAX_MCNEMAR_PAIRS: u64 = 10_000_000;
+
+/// [`mcnemar_exact`] for counts from outside (SQL): more than [`MAX_MCNEMAR_PAIRS`] discordant pairs is an
+/// error rather than minutes of summing.
+pub fn mcnemar_checked(gains: u64, losses: u64) -> Result<f64, String> {
+    match gains.checked_add(losses) {
+        Some(n) if n <= MAX_MCNEMAR_PAIRS => Ok(mcnemar_exact(gains, losses)),
+        _ => {
+            Err(format!("{gains} + {losses} discordant pairs is more than the exact test takes ({MAX_MCNEMAR_PAIRS})"))
+        }
+    }
+}
+
 /// The exact two-sided McNemar p-value for `gains` (a fails, b succeeds) and `losses` (a succeeds, b fails).
 ///
 /// `p = min(1, 2·Σ_{i=0}^{min(g,l)} C(g+l, i) / 2^(g+l))`, and 1 when there are no discordant pairs.

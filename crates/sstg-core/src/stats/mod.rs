@@ -12,7 +12,7 @@ pub mod numpy;
 mod wilson;
 
 pub use bootstrap::{BOOTSTRAP_LEVEL, bootstrap_mean_ci, paired_bootstrap_delta_ci};
-pub use mcnemar::mcnemar_exact;
+pub use mcnemar::{MAX_MCNEMAR_PAIRS, mcnemar_checked, mcnemar_exact};
 pub use wilson::{WILSON_Z, wilson};
 
 /// A two-sided interval `[lo, hi]`.

@@ -250,6 +250,22 @@ pub fn encode_navmesh(version: i32, tiles: &[Vec<u8>]) -> Vec<u8> {
     out
 }
 
+/// A tile of three quads: a floor at y = 0 (x 0–4), a ramp up to y = 3 (x 4–7) and a landing (x 7–9), all
+/// z 0–2, Habitat frame; from (1, 0, 1) to (8, 3, 1) is 3 + √18 + 1 m. For tests and fuzzing.
+pub fn example_ramp_tile() -> Vec<u8> {
+    let verts = [
+        [0.0, 0.0, 0.0],
+        [4.0, 0.0, 0.0],
+        [4.0, 0.0, 2.0],
+        [0.0, 0.0, 2.0],
+        [7.0, 3.0, 0.0],
+        [7.0, 3.0, 2.0],
+        [9.0, 3.0, 0.0],
+        [9.0, 3.0, 2.0],
+    ];
+    encode_tile(&verts, &[vec![0, 3, 2, 1], vec![1, 2, 5, 4], vec![4, 5, 7, 6]])
+}
+
 /// Reads a `.navmesh` file into a navmesh.
 pub fn read(path: &Path) -> Result<(NavMesh, HabitatReport)> {
     let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;

@@ -27,5 +27,5 @@ static DOC: LazyLock<Documentation> = LazyLock::new(|| {
 
 /// The `mcnemar_p` function.
 pub fn udf() -> ScalarUDF {
-    ScalarUDF::new_from_impl(CountsFunction::new("mcnemar_p", &DOC, |g, l| Ok(sstg_core::stats::mcnemar_exact(g, l))))
+    ScalarUDF::new_from_impl(CountsFunction::new("mcnemar_p", &DOC, sstg_core::stats::mcnemar_checked))
 }

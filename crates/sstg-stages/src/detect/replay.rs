@@ -83,6 +83,14 @@ impl ReplayDetector {
                 replaced += 1;
             }
         }
+        if lines.is_empty() {
+            return Err(Error::BadFile {
+                path: path.to_path_buf(),
+                problem: "holds no recorded answer (expected one JSON object per line, one per request); an empty \
+                          replay would record every node as missing"
+                    .into(),
+            });
+        }
         Ok(Self { path: path.to_path_buf(), lines, replaced, used: Mutex::new(BTreeSet::new()) })
     }
 
