@@ -234,6 +234,8 @@ pub struct Outcome {
     pub crashes: Vec<Crash>,
     /// The slowest input, seconds.
     pub slowest_s: f64,
+    /// The slowest input's bytes.
+    pub slowest: Vec<u8>,
     /// Seconds in all.
     pub seconds: f64,
 }
@@ -259,7 +261,11 @@ pub fn fuzz(target: &Target, count: u64, seed: u64, progress: impl Fn(u64) + Syn
                 let input = apply(base, &random_edits(&mut rng));
                 let t = Instant::now();
                 let result = std::panic::catch_unwind(|| (target.check)(&input));
-                out.slowest_s = out.slowest_s.max(t.elapsed().as_secs_f64());
+                let took = t.elapsed().as_secs_f64();
+                if took > out.slowest_s {
+                    out.slowest_s = took;
+                    out.slowest.clone_from(&input);
+                }
                 out.inputs += 1;
                 if let Err(payload) = result {
                     out.panics += 1;
@@ -280,7 +286,10 @@ pub fn fuzz(target: &Target, count: u64, seed: u64, progress: impl Fn(u64) + Syn
     for p in parts {
         total.inputs += p.inputs;
         total.panics += p.panics;
-        total.slowest_s = total.slowest_s.max(p.slowest_s);
+        if p.slowest_s >= total.slowest_s {
+            total.slowest_s = p.slowest_s;
+            total.slowest = p.slowest;
+        }
         total.crashes.extend(p.crashes);
     }
     total.crashes.truncate(5);

@@ -74,7 +74,7 @@ pub enum BenchCommand {
     /// pipeline files and --set lines, replay JSONL, detector and verifier answers) with INPUTS inputs each,
     /// mutated from valid seeds (bit flips, boundary-value words, hostile text tokens, cut and repeated spans).
     /// Prints inputs, panics, the slowest input and throughput per target; exits 1 if anything panicked, with
-    /// the panicking inputs written to --crashes.
+    /// the panicking inputs (and each target's slowest input) written to --crashes.
     Fuzz {
         /// Inputs per target.
         #[arg(long, default_value_t = 1_000_000)]
@@ -85,7 +85,7 @@ pub enum BenchCommand {
         /// The generator's seed (the same seed tries the same inputs).
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Where panicking inputs are written, one file each.
+        /// Where panicking inputs, and each target's slowest input, are written.
         #[arg(long, default_value = "data/fuzz-crashes")]
         crashes: PathBuf,
     },
@@ -103,10 +103,15 @@ fn fuzz(inputs: u64, only: Option<&str>, seed: u64, crashes: &std::path::Path) -
     println!("{:<16} {:>10} {:>7} {:>12} {:>11}  reads", "target", "inputs", "panics", "slowest (ms)", "inputs/s");
     let mut panics = 0;
     for t in targets {
+        let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
         let out = fuzz::fuzz(t, inputs, seed, |n| {
-            eprint!("\r{:<16} {n:>10}", t.name);
+            if tty {
+                eprint!("\r{:<16} {n:>10}", t.name);
+            }
         });
-        eprint!("\r{:<28}\r", "");
+        if tty {
+            eprint!("\r{:<40}\r", "");
+        }
         println!(
             "{:<16} {:>10} {:>7} {:>12.2} {:>11.0}  {}",
             t.name,
@@ -122,6 +127,10 @@ fn fuzz(inputs: u64, only: Option<&str>, seed: u64, crashes: &std::path::Path) -
             sstg_core::fsx::write_atomic(&file, &c.input).with_context(|| format!("writing {}", file.display()))?;
             println!("  panic: {} (input in {})", c.message, file.display());
         }
+        std::fs::create_dir_all(crashes).with_context(|| format!("creating {}", crashes.display()))?;
+        let slowest = crashes.join(format!("{}-slowest.bin", t.name));
+        sstg_core::fsx::write_atomic(&slowest, &out.slowest)
+            .with_context(|| format!("writing {}", slowest.display()))?;
         panics += out.panics;
     }
     Ok(if panics == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })

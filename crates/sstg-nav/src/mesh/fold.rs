@@ -7,6 +7,7 @@ use nalgebra::Point3;
 
 use super::grid::tri_bounds;
 use super::{Connector, LayerInput};
+use crate::error::{Error, Result};
 
 /// Whether two triangles overlap in plan view (interiors intersect; touching does not count).
 pub(super) fn triangles_overlap(a: [[f64; 2]; 3], b: [[f64; 2]; 3]) -> bool {
@@ -32,11 +33,20 @@ pub(super) fn triangles_overlap(a: [[f64; 2]; 3], b: [[f64; 2]; 3]) -> bool {
 /// sampled point instead of the optimal one adds about (spacing/2)²/d to a path (under 3 mm for d ≥ 1 m).
 pub const SEAM_SPACING_M: f64 = 0.1;
 
+/// The most crossing points along one seam edge: an edge longer than 3.2 m gets a coarser spacing (a path
+/// through it gains at most (spacing/2)²/d). Real folds are stair switchbacks, a few metres long.
+pub const MAX_POINTS_PER_SEAM: usize = 32;
+
+/// The most crossing points of a whole surface. Every pair of connector ends on one part is joined by a
+/// geodesic when the mesh is built, so this bounds the build at about a million searches; a surface that folds
+/// over itself along more seam than that is refused rather than built for hours.
+pub const MAX_SEAM_POINTS: usize = 1024;
+
 /// Splits a surface whose parts may lie above one another (floors in a Habitat navmesh) into parts that never
 /// overlap in plan view, by flood fill over shared edges, and joins the parts with zero-length connectors at
 /// points along their shared edges. A 2-D path engine cannot search a surface that folds over itself (a
 /// switchback stair), so the parts are searched separately and joined through the connectors.
-pub(super) fn split_overlapping(input: LayerInput, first_layer: usize) -> (Vec<LayerInput>, Vec<Connector>) {
+pub(super) fn split_overlapping(input: LayerInput, first_layer: usize) -> Result<(Vec<LayerInput>, Vec<Connector>)> {
     let LayerInput { floor, z_m, vertices, triangles, has_heights } = input;
     let xy = |t: &[u32; 3]| t.map(|i| [vertices[i as usize][0], vertices[i as usize][1]]);
     let mut edge_tris: HashMap<(u32, u32), Vec<usize>> = HashMap::new();
@@ -118,12 +128,18 @@ pub(super) fn split_overlapping(input: LayerInput, first_layer: usize) -> (Vec<L
         }
         let (va, vb) = (vertices[*a as usize], vertices[*b as usize]);
         let (pa, pb) = (Point3::new(va[0], va[1], va[2]), Point3::new(vb[0], vb[1], vb[2]));
-        let pieces = ((pb - pa).norm() / SEAM_SPACING_M).ceil().max(1.0) as usize;
+        let pieces = ((pb - pa).norm() / SEAM_SPACING_M).ceil().clamp(1.0, MAX_POINTS_PER_SEAM as f64) as usize;
         for k in 0..=pieces {
             let q = pa + (pb - pa) * (k as f64 / pieces as f64);
             let key = [(q.x * 1e6).round() as i64, (q.y * 1e6).round() as i64, (q.z * 1e6).round() as i64];
             if !seen.insert(key) {
                 continue;
+            }
+            if seen.len() > MAX_SEAM_POINTS {
+                return Err(Error::BadInput(format!(
+                    "floor {floor} folds over itself along more seam than sstg joins ({MAX_SEAM_POINTS} crossing \
+                     points): is a vertex displaced, or do floors overlap everywhere?"
+                )));
             }
             for w in owners.windows(2) {
                 connectors.push(Connector {
@@ -137,5 +153,5 @@ pub(super) fn split_overlapping(input: LayerInput, first_layer: usize) -> (Vec<L
             }
         }
     }
-    (layers, connectors)
+    Ok((layers, connectors))
 }

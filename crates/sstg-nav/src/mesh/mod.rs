@@ -129,7 +129,7 @@ impl NavMesh {
         for input in layers {
             let first = split_layers.len();
             if input.has_heights {
-                let (parts, seams) = split_overlapping(input, split_layers.len());
+                let (parts, seams) = split_overlapping(input, split_layers.len())?;
                 split_layers.extend(parts);
                 connectors.extend(seams);
             } else {
