@@ -2,6 +2,8 @@
 //! edit lists over the targets' valid seeds, and any panic fails with the smallest edit list that causes it.
 //! `sstg bench fuzz` runs the same targets on a million inputs each.
 
+#![allow(clippy::unwrap_used)]
+
 use proptest::prelude::*;
 use sstg_pipeline::fuzz::{self, Edit, TARGETS};
 

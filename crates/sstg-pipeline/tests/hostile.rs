@@ -1,5 +1,6 @@
 //! Hostile inputs, one per class of the probe that found them (issue 19): each is refused with a message that
 //! names what was wrong, without a panic, an abort, a hang or an allocation the input's size does not justify.
+#![allow(clippy::unwrap_used)]
 #![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
 use std::path::Path;
