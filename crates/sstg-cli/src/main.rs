@@ -91,6 +91,9 @@ enum Command {
     ///   sstg stage detect --responses gpt54.jsonl --out R
     #[command(verbatim_doc_comment)]
     Stage(commands::stage::StageArgs),
+    /// A robot's recording: check it against what ingest reads before mapping it.
+    #[command(subcommand)]
+    Capture(commands::capture::CaptureCommand),
     /// The paper's tables from a run's outcomes, variants and counts, as Markdown, LaTeX (booktabs) or CSV.
     ///
     /// Each table is a SQL file in pipelines/tables/ (embedded); the same query runs on any run. A table whose
@@ -130,6 +133,7 @@ fn main() -> ExitCode {
         Command::Map(cmd) => commands::map::run(&cmd),
         Command::World(cmd) => commands::world::run(&cmd),
         Command::Stage(args) => commands::stage::run(&args),
+        Command::Capture(cmd) => commands::capture::run(&cmd),
         Command::Bench(cmd) => commands::bench::run(&cmd),
         Command::Nav(args) => commands::nav::nav(&args),
         Command::Tables(args) => commands::tables::run(&args),

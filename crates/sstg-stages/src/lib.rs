@@ -20,6 +20,7 @@
 //! Its dependency rules are ARCHITECTURE.md's `dependency-rules` block (checked by `tests/check_dependencies.py`).
 
 pub mod camera_node;
+pub mod capture_check;
 pub mod detect;
 mod error;
 pub mod execute;
