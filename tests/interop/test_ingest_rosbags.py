@@ -1,6 +1,7 @@
 """A survey capture written by an independent writer (the Python `rosbags` package, MCAP storage, Humble and
 Jazzy type stores) is ingested by `sstg stage ingest`, and the tables it writes are read back with polars:
-nodes, views with the camera pose resolved through TF, frames with the bytes as sent."""
+nodes, views with the camera pose resolved through TF, frames with the bytes as sent. `sstg capture check`
+passes such a capture, and names the fix for one laid out as a RealSense on a Nav2 robot writes it."""
 
 import math
 import struct
@@ -27,7 +28,24 @@ def png_rgb(rgb: np.ndarray) -> bytes:
     return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b"")
 
 
-def write_capture(path: Path, store, compressed: bool) -> dict:
+# A RealSense (realsense2_camera 4.x) on a Nav2 robot: the camera namespace doubled, bgr8 colour, base_footprint.
+ROBOT = {
+    "rgb": "/camera/camera/color/image_raw",
+    "depth": "/camera/camera/aligned_depth_to_color/image_raw",
+    "info": "/camera/camera/color/camera_info",
+    "base": "base_footprint",
+    "encoding": "bgr8",
+}
+OURS = {
+    "rgb": "/camera/color/image_raw",
+    "depth": "/camera/aligned_depth_to_color/image_raw",
+    "info": "/camera/color/camera_info",
+    "base": "base_link",
+    "encoding": "rgb8",
+}
+
+
+def write_capture(path: Path, store, compressed: bool, layout: dict = OURS) -> dict:
     ts = get_typestore(store)
     T = ts.types
     Time = T["builtin_interfaces/msg/Time"]
@@ -55,15 +73,15 @@ def write_capture(path: Path, store, compressed: bool) -> dict:
     optical_q = (-0.5, 0.5, -0.5, 0.5)
     sent = {"nodes": [], "rgb": {}}
     with Writer(path, version=8, storage_plugin=StoragePlugin.MCAP) as w:
-        rgb_topic = "/camera/color/image_raw/compressed" if compressed else "/camera/color/image_raw"
+        rgb_topic = layout["rgb"] + "/compressed" if compressed else layout["rgb"]
         rgb_type = "sensor_msgs/msg/CompressedImage" if compressed else "sensor_msgs/msg/Image"
         c = {
             "node": w.add_connection("/survey/node", "geometry_msgs/msg/PoseStamped", typestore=ts),
             "tf": w.add_connection("/tf", "tf2_msgs/msg/TFMessage", typestore=ts),
             "tf_static": w.add_connection("/tf_static", "tf2_msgs/msg/TFMessage", typestore=ts),
             "rgb": w.add_connection(rgb_topic, rgb_type, typestore=ts),
-            "depth": w.add_connection("/camera/aligned_depth_to_color/image_raw", "sensor_msgs/msg/Image", typestore=ts),
-            "info": w.add_connection("/camera/color/camera_info", "sensor_msgs/msg/CameraInfo", typestore=ts),
+            "depth": w.add_connection(layout["depth"], "sensor_msgs/msg/Image", typestore=ts),
+            "info": w.add_connection(layout["info"], "sensor_msgs/msg/CameraInfo", typestore=ts),
             "map": w.add_connection("/map", "nav_msgs/msg/OccupancyGrid", typestore=ts),
         }
 
@@ -71,7 +89,7 @@ def write_capture(path: Path, store, compressed: bool) -> dict:
             w.write(c[name], ns, ts.serialize_cdr(msg, msgtype))
 
         put("tf_static", T0, TFMessage(transforms=[
-            tf(T0, "base_link", "camera_link", (0.0, 0.0, 1.25), (0.0, 0.0, 0.0, 1.0)),
+            tf(T0, layout["base"], "camera_link", (0.0, 0.0, 1.25), (0.0, 0.0, 0.0, 1.0)),
             tf(T0, "camera_link", "camera_color_optical_frame", (0.0, 0.0, 0.0), optical_q),
         ]), "tf2_msgs/msg/TFMessage")
         grid = OccupancyGrid(
@@ -90,7 +108,7 @@ def write_capture(path: Path, store, compressed: bool) -> dict:
             for v in range(4):
                 s = t + 100_000_000 + v * 500_000_000
                 yaw = v * math.pi / 2
-                put("tf", s, TFMessage(transforms=[tf(s, "map", "base_link", (x, y, 0.0), (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)))]),
+                put("tf", s, TFMessage(transforms=[tf(s, "map", layout["base"], (x, y, 0.0), (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)))]),
                     "tf2_msgs/msg/TFMessage")
                 rgb = rng.integers(0, 255, size=(H, W, 3), dtype=np.uint8)
                 if compressed:
@@ -99,7 +117,7 @@ def write_capture(path: Path, store, compressed: bool) -> dict:
                         data=np.frombuffer(data, dtype=np.uint8)), "sensor_msgs/msg/CompressedImage")
                     sent["rgb"][(k, v)] = data
                 else:
-                    put("rgb", s, Image(header=header(s, "camera_color_optical_frame"), height=H, width=W, encoding="rgb8",
+                    put("rgb", s, Image(header=header(s, "camera_color_optical_frame"), height=H, width=W, encoding=layout["encoding"],
                         is_bigendian=0, step=3 * W, data=rgb.reshape(-1)), "sensor_msgs/msg/Image")
                     sent["rgb"][(k, v)] = rgb.tobytes()
                 depth = np.full((H, W), 2.0, dtype=np.float32)
@@ -150,3 +168,37 @@ def test_sstg_ingests_a_rosbags_capture(sstg, tmp_path, store, compressed):
     assert out.returncode == 0, out.stderr
     again = pl.read_parquet(tmp_path / "run2" / "views" / "**" / "*.parquet", hive_partitioning=True).sort(["node_id", "view_index"])
     assert again.equals(views)
+
+
+def test_capture_check_passes_ours_and_names_the_fix_for_a_robot_layout(sstg, tmp_path):
+    """`sstg capture check` on rosbags-written bags: our layout passes; a RealSense/Nav2 layout fails with the
+    exact --set lines, and after them it passes and ingests the same nodes."""
+    ours = tmp_path / "ours"
+    write_capture(ours, Stores.ROS2_HUMBLE, False)
+    out = subprocess.run([str(sstg), "capture", "check", str(ours)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "ingest keeps 3 nodes and 12 views" in out.stdout
+
+    robot = tmp_path / "robot"
+    sent = write_capture(robot, Stores.ROS2_JAZZY, False, ROBOT)
+    out = subprocess.run([str(sstg), "capture", "check", str(robot)], capture_output=True, text=True)
+    assert out.returncode == 2, out.stdout + out.stderr
+    lines = out.stdout.splitlines()
+    fix = lines[lines.index("likely fix (sstg capture check / sstg stage ingest):") + 1].split()
+    assert fix == ["--set", "base_frame=base_footprint", "--set", "topics.camera_info=" + ROBOT["info"],
+                   "--set", "topics.depth=" + ROBOT["depth"], "--set", "topics.rgb=" + ROBOT["rgb"]], fix
+    out = subprocess.run([str(sstg), "capture", "check", str(robot), *fix], capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout + out.stderr
+    run = tmp_path / "run"
+    out = subprocess.run([str(sstg), "stage", "ingest", "--capture", str(robot), "--out", str(run), *fix],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    nodes = pl.read_parquet(run / "nodes" / "**" / "*.parquet", hive_partitioning=True).sort("node_id")
+    assert [(r["x_m"], r["y_m"]) for r in nodes.iter_rows(named=True)] == sent["nodes"]
+    frames = pl.read_parquet(run / "frames" / "**" / "*.parquet", hive_partitioning=True)
+    # bgr8 is stored as rgb8: the same pixels with the channels swapped.
+    assert frames["rgb_encoding"].unique().to_list() == ["rgb8"]
+    for r in frames.iter_rows(named=True):
+        got = np.frombuffer(r["rgb"], dtype=np.uint8).reshape(H, W, 3)
+        bgr = np.frombuffer(sent["rgb"][(r["node_id"], r["view_index"])], dtype=np.uint8).reshape(H, W, 3)
+        assert (got == bgr[..., ::-1]).all()
