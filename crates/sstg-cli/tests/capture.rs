@@ -4,23 +4,13 @@
 #![allow(clippy::unwrap_used)]
 #![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
-use std::path::Path;
-use std::process::{Command, Output};
+mod common;
 
+use std::path::Path;
+
+use common::{p, sstg, text};
 use sstg_ros::bag::{BagWriter, Qos};
 use sstg_ros::msg::{self, Header, Time};
-
-fn sstg(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sstg")).args(args).output().unwrap()
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
 
 fn tf(parent: &str, child: &str, ns: i64, x: f64) -> msg::TransformStamped {
     msg::TransformStamped {

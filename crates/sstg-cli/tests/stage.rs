@@ -2,16 +2,11 @@
 #![allow(clippy::unwrap_used)]
 #![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
+mod common;
+
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn sstg(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sstg")).args(args).output().unwrap()
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
+use common::{p, sstg, text};
 
 fn ok(args: &[&str]) -> String {
     let o = sstg(args);
@@ -26,10 +21,6 @@ fn copy_dir(from: &Path, to: &Path) {
         let dest = to.join(e.file_name().unwrap());
         if e.is_dir() { copy_dir(&e, &dest) } else { std::fs::copy(&e, &dest).map(|_| ()).unwrap() }
     }
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
 }
 
 #[test]

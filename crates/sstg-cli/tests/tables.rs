@@ -2,15 +2,9 @@
 #![allow(clippy::unwrap_used)]
 #![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
-use std::process::{Command, Output};
+mod common;
 
-fn sstg(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sstg")).args(args).output().unwrap()
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
+use common::{sstg, text};
 
 #[test]
 fn every_table_renders_three_ways_and_the_figures_are_drawn() {

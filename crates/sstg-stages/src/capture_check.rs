@@ -107,18 +107,7 @@ impl Seen {
                 for ts in TfMessage::decode(&m.data).map(|x| x.transforms).unwrap_or_default() {
                     let (parent, child) = (strip(&ts.header.frame_id), strip(&ts.child_frame_id));
                     *self.links.entry((parent.clone(), child.clone(), is_static)).or_default() += 1;
-                    let tr = &ts.transform;
-                    let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                        tr.rotation.w,
-                        tr.rotation.x,
-                        tr.rotation.y,
-                        tr.rotation.z,
-                    ));
-                    let pose = nalgebra::Isometry3::from_parts(
-                        nalgebra::Translation3::new(tr.translation.x, tr.translation.y, tr.translation.z),
-                        q,
-                    );
-                    tf.insert(&parent, &child, ts.header.stamp.to_ns(), pose, is_static);
+                    tf.insert(&parent, &child, ts.header.stamp.to_ns(), ingest::isometry(&ts.transform), is_static);
                 }
             }
             Image::TYPE => {

@@ -274,7 +274,7 @@ fn strip(frame: &str) -> &str {
     frame.strip_prefix('/').unwrap_or(frame)
 }
 
-fn isometry(t: &sstg_ros::msg::Transform) -> Isometry3<f64> {
+pub(crate) fn isometry(t: &sstg_ros::msg::Transform) -> Isometry3<f64> {
     let q = UnitQuaternion::from_quaternion(Quaternion::new(t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z));
     Isometry3::from_parts(Translation3::new(t.translation.x, t.translation.y, t.translation.z), q)
 }
