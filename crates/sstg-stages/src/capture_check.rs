@@ -77,7 +77,7 @@ impl Check {
 }
 
 fn strip(frame: &str) -> String {
-    frame.strip_prefix('/').unwrap_or(frame).to_owned()
+    ingest::strip(frame).to_owned()
 }
 
 /// What is read while the recording streams past.

@@ -270,7 +270,7 @@ pub fn run(captures: &[Capture<'_>], space: &NavSpace, params: &Params) -> Resul
     Ok(out)
 }
 
-fn strip(frame: &str) -> &str {
+pub(crate) fn strip(frame: &str) -> &str {
     frame.strip_prefix('/').unwrap_or(frame)
 }
 
