@@ -50,7 +50,8 @@ impl Stage for Evaluate {
     type Error = Error;
     const NAME: &'static str = "evaluate";
     /// 2: the variants' factors, lane and vocabularies.
-    const VERSION: u32 = 2;
+    /// 3: geodesics from the corner graph (exact where polyanya was not).
+    const VERSION: u32 = 3;
     const ABOUT: &'static str = "Evaluator lane: visits, verdicts, goals → outcomes (SR, SPL, DTG per k; both \
                                  protocols) and, with studies = true, the studies";
     const OUTPUTS: &'static [Port] = &[Port::table::<OutcomeRow>(), Port::table::<VariantRow>()];

@@ -6,7 +6,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::sync::Mutex;
 
 use nalgebra::Point3;
-use sstg_nav::{Location, NavMesh};
+use sstg_nav::{Field, Location, NavMesh};
 use sstg_tables::goals::GoalRow;
 
 /// A success protocol.
@@ -67,6 +67,8 @@ type DtgKey = (String, String, [u64; 3]);
 /// Goal viewpoints per (scene, category), located on the navmesh, with a DTG cache.
 pub struct Goals<'a> {
     viewpoints: BTreeMap<(&'a str, &'a str), Vec<Location>>,
+    /// One multi-source distance field per (scene, category), from all its viewpoints, made on first use.
+    fields: Mutex<HashMap<(String, String), std::sync::Arc<Field>>>,
     cache: Mutex<HashMap<DtgKey, Option<f64>>>,
     queries: Mutex<usize>,
 }
@@ -83,7 +85,7 @@ impl<'a> Goals<'a> {
                 viewpoints.entry((g.scene_id.as_str(), g.category.as_str())).or_default().push(loc);
             }
         }
-        Self { viewpoints, cache: Mutex::default(), queries: Mutex::new(0) }
+        Self { viewpoints, fields: Mutex::default(), cache: Mutex::default(), queries: Mutex::new(0) }
     }
 
     /// Whether the scene has any viewpoint of `category`.
@@ -100,7 +102,18 @@ impl<'a> Goals<'a> {
         let d = (|| {
             let targets = self.viewpoints.get(&(scene, category))?;
             let from = mesh.locate(p).or_else(|| mesh.snap(p, 0.5))?;
-            mesh.nearest_geodesic(&from, targets).map(|(_, d)| d)
+            let field = {
+                let key = (scene.to_owned(), category.to_owned());
+                let known = self.fields.lock().ok().and_then(|f| f.get(&key).cloned());
+                known.unwrap_or_else(|| {
+                    let field = std::sync::Arc::new(mesh.distance_field(targets));
+                    if let Ok(mut f) = self.fields.lock() {
+                        f.insert(key, field.clone());
+                    }
+                    field
+                })
+            };
+            field.to(mesh, &from)
         })();
         if let Ok(mut q) = self.queries.lock() {
             *q += 1;

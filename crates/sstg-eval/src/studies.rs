@@ -35,7 +35,8 @@ impl Stage for Studies {
     type Error = Error;
     const NAME: &'static str = "studies";
     /// 2: the variants' factors, lane and vocabularies.
-    const VERSION: u32 = 2;
+    /// 3: geodesics from the corner graph (exact where polyanya was not).
+    const VERSION: u32 = 3;
     const ABOUT: &'static str = "Evaluator lane: episodes, goals, nodes → outcomes, variants of target view, independent oracle, density, corruption";
     const OUTPUTS: &'static [Port] = &[Port::table::<OutcomeRow>(), Port::table::<VariantRow>()];
     const NAV: bool = true;
@@ -335,7 +336,8 @@ pub fn run(
             let eps: Vec<&EpisodeRow> = episodes.iter().filter(|e| e.scene_id == *scene).collect();
             for ep in eps {
                 let start = Point3::new(ep.start_x_m, ep.start_y_m, ep.start_z_m);
-                let from = mesh.snap(&start, 0.5);
+                // One distance field from the start serves every node (one pass over the corner graph).
+                let field = mesh.snap(&start, 0.5).map(|a| mesh.distance_field(&[a]));
                 let dist_to = |nodes: &[LabelledNode], all: bool| -> BTreeMap<u32, Option<f64>> {
                     nodes
                         .iter()
@@ -343,10 +345,10 @@ pub fn run(
                         .map(|n| {
                             (
                                 n.id,
-                                from.and_then(|a| {
+                                field.as_ref().and_then(|f| {
                                     mesh.locate(&n.position)
                                         .or_else(|| mesh.snap(&n.position, 0.5))
-                                        .and_then(|b| mesh.geodesic_between(&a, &b))
+                                        .and_then(|b| f.to(&mesh, &b))
                                 }),
                             )
                         })

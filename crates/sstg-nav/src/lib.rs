@@ -4,8 +4,10 @@
 //! test, ranking, leg lengths, SPL, the 1 m success test) is a shortest path on this navmesh.
 //!
 //! * [`NavMesh`]: triangulated floors (layers), connectors between floors (stairs), islands; queries
-//!   `locate`/`is_navigable`, `snap`, seeded area-weighted `sample`, `geodesic`, `path`, one-to-many and
-//!   bounded geodesics. Shortest paths are exact (any-angle, optimal) through polyanya; lengths are 3-D.
+//!   `locate`/`is_navigable`, `snap`, seeded area-weighted `sample`, `geodesic`, `path`, one-to-many
+//!   ([`NavMesh::distance_field`], [`Field`]) and bounded geodesics. Shortest paths are exact (any-angle,
+//!   optimal): on flat meshes through a corner graph with all-pairs distances between reflex corners
+//!   ([`CornerGraph`]), on surfaces with heights through polyanya; lengths are 3-D.
 //! * [`build`]: from floor-plan polygons, ROS map_server maps and occupancy grids, Habitat `.navmesh` files.
 //! * [`topology`]: the navigable pool, greedy farthest-point cover and edges (REFERENCE.md §1).
 //! * [`render`]: a top-down PNG of a mesh, its islands and a topology.
@@ -38,4 +40,4 @@ pub mod render;
 pub mod topology;
 
 pub use error::{Error, Result};
-pub use mesh::{Connector, Island, LayerInput, Location, NavMesh};
+pub use mesh::{Connector, CornerGraph, Field, Island, LayerInput, Location, NavMesh};

@@ -22,6 +22,11 @@ fn reads_versions_1_and_2_and_measures_the_climb() {
         let d = mesh.geodesic(&a, &b).unwrap().unwrap();
         assert!((d - (4.0 + 18f64.sqrt())).abs() < 1e-3, "v{version}: {d}");
         assert!((mesh.area_m2() - 18.0).abs() < 1e-4);
+        // A surface with heights is answered by the path engine (3-D lengths over the surface), not the
+        // corner graph, and a one-to-many field falls back to it.
+        assert!(mesh.corner_graph().is_none());
+        let field = mesh.distance_field(&[mesh.locate(&a).unwrap()]);
+        assert_eq!(field.to(&mesh, &mesh.locate(&b).unwrap()), Some(d));
         // The ramp's middle is at half height.
         let mid = mesh.locate(&Point3::new(-1.0, -5.5, 1.5)).unwrap();
         assert!((mid.point.z - 1.5).abs() < 1e-4);

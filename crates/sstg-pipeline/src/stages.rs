@@ -153,7 +153,8 @@ impl Stage for World {
     type Error = Error;
     const NAME: &'static str = "world";
     /// 2: furniture of parts.
-    const VERSION: u32 = 2;
+    /// 3: geodesics from the corner graph (exact where polyanya was not).
+    const VERSION: u32 = 3;
     const ABOUT: &'static str = "The embedded world: houses, their navmeshes and ObjectNav content";
     const OUTPUTS: &'static [Port] = &[Port::Path(paths::WORLD)];
     const NAV: bool = false;

@@ -34,7 +34,8 @@ impl Stage for Fuse {
     type Params = Params;
     type Error = Error;
     const NAME: &'static str = "fuse";
-    const VERSION: u32 = 1;
+    /// 2: geodesics from the corner graph (exact where polyanya was not).
+    const VERSION: u32 = 2;
     const ABOUT: &'static str =
         "Candidates → clusters, cluster_members (H^F): r_o 1.2 m, r_h 1.0 m, r_g 3.0 m, support 2 or 0.92";
     const OUTPUTS: &'static [Port] = &[Port::table::<ClusterRow>(), Port::table::<ClusterMemberRow>()];

@@ -34,7 +34,8 @@ impl Stage for Ground {
     type Params = Params;
     type Error = Error;
     const NAME: &'static str = "ground";
-    const VERSION: u32 = 1;
+    /// 2: geodesics from the corner graph (exact where polyanya was not).
+    const VERSION: u32 = 2;
     const ABOUT: &'static str =
         "Detections → candidates (H^R): depth, back-projection, standoff 0.8 m, snap, reachability";
     const OUTPUTS: &'static [Port] = &[Port::table::<CandidateRow>()];

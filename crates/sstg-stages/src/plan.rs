@@ -15,7 +15,7 @@ use std::collections::{BTreeMap, BinaryHeap, HashMap};
 
 use nalgebra::Point3;
 use sstg_core::ranking::{RankInputs, RankingKey, compare_keys};
-use sstg_nav::{Location, NavMesh};
+use sstg_nav::{Field, Location, NavMesh};
 use sstg_tables::candidates::CandidateRow;
 use sstg_tables::clusters::ClusterRow;
 use sstg_tables::detections::DetectionRow;
@@ -43,7 +43,8 @@ impl Stage for Plan {
     type Error = Error;
     const NAME: &'static str = "plan";
     /// 2: `visits.layer` and the `variants` vocabularies as enums; the variants' factors and lane.
-    const VERSION: u32 = 2;
+    /// 3: geodesics from the corner graph (exact where polyanya was not).
+    const VERSION: u32 = 3;
     const ABOUT: &'static str =
         "Episodes + maps → visits, variants: every policy of the paper (camera-node, raw, fused, Top-K, fusion-aware)";
     const OUTPUTS: &'static [Port] =
@@ -606,15 +607,23 @@ fn plan_scene(
     let mesh = &data.mesh;
     let mut calls = 0;
     let learned = std::cell::RefCell::new(Learned::new());
-    // The geodesic from `from` (snapped within 0.5 m) to `to` (located), remembered.
-    let geodesic = |from: &Point3<f64>, to: &Point3<f64>, calls: &mut usize| {
+    // The geodesic from `from` (snapped within 0.5 m) to `to` (located), remembered. `field` is `from`'s
+    // distance field when it is the episode's start: one pass over the corner graph serves every candidate
+    // (the same sums in the same order as the point-to-point query, so the same bits).
+    let geodesic = |from: &Point3<f64>,
+                    field: Option<&std::cell::OnceCell<Option<Field>>>,
+                    to: &Point3<f64>,
+                    calls: &mut usize| {
         let key = (bits(from), bits(to));
         if let Some(d) = known.and_then(|k| k.get(&key)).copied().or_else(|| learned.borrow().get(&key).copied()) {
             return d;
         }
         *calls += 1;
-        let d = match (mesh.snap(from, 0.5), locate(mesh, to)) {
-            (Some(a), Some(b)) => mesh.geodesic_between(&a, &b),
+        let d = match (field, mesh.snap(from, 0.5), locate(mesh, to)) {
+            (Some(f), Some(a), Some(b)) => {
+                f.get_or_init(|| Some(mesh.distance_field(&[a]))).as_ref().and_then(|f| f.to(mesh, &b))
+            }
+            (None, Some(a), Some(b)) => mesh.geodesic_between(&a, &b),
             _ => None,
         };
         learned.borrow_mut().insert(key, d);
@@ -626,6 +635,7 @@ fn plan_scene(
     for ep in episodes {
         let start = Point3::new(ep.start_x_m, ep.start_y_m, ep.start_z_m);
         let graph_from_start = data.graph.from(&start);
+        let start_field = std::cell::OnceCell::new();
         // Distances from the start, computed once per candidate position and mode.
         let mut dist_cache: HashMap<(u64, u64, u64, bool), Option<f64>> = HashMap::new();
         let mut dist = |p: &Point3<f64>, graph: bool, calls: &mut usize| -> Option<f64> {
@@ -633,7 +643,7 @@ fn plan_scene(
                 if graph {
                     graph_from_start.as_ref().and_then(|g| data.graph.distance(g, p))
                 } else {
-                    geodesic(&start, p, calls)
+                    geodesic(&start, Some(&start_field), p, calls)
                 }
             })
         };
@@ -679,7 +689,7 @@ fn plan_scene(
                 let leg = if graph {
                     current_graph.as_ref().and_then(|g| data.graph.distance(g, &c.stop))
                 } else {
-                    geodesic(&current, &c.stop, &mut calls)
+                    geodesic(&current, (current == start).then_some(&start_field), &c.stop, &mut calls)
                 };
                 if let Some(l) = leg {
                     cumulative += l;

@@ -22,7 +22,8 @@ impl Stage for Topology {
     type Params = Params;
     type Error = crate::Error;
     const NAME: &'static str = "topology";
-    const VERSION: u32 = 1;
+    /// 2: geodesics from the corner graph (exact where polyanya was not).
+    const VERSION: u32 = 2;
     const ABOUT: &'static str =
         "Navmesh → nodes, edges (farthest-point cover, r = 0.8 m, 8 neighbours, 2.4 m / 3.84 m)";
     const OUTPUTS: &'static [Port] = &[Port::table::<NodeRow>(), Port::table::<EdgeRow>()];

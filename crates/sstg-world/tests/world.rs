@@ -287,3 +287,32 @@ fn an_instances_mislabel_is_the_same_in_every_view_and_node() {
     assert!(other * 5 < same, "{other} reports with another label vs {same}");
     assert_eq!(traits(Profile::Qwen3b, &house, &object), traits(Profile::Qwen3b, &house, &object));
 }
+
+/// Every house of the `full` split: the corner graph (which answers every geodesic on these flat floor plans)
+/// equals the path engine, polyanya, within 1e-6 relative on random pairs, across floors and stairs too.
+#[test]
+fn corner_graph_equals_the_path_engine_in_every_full_house() {
+    let dir = tempfile::tempdir().unwrap();
+    let w = generate_world(Preset::Full, None, 0, &dir.path().join("w")).unwrap();
+    let mut pairs = 0;
+    for scene in &w.manifest.scenes {
+        let mesh = w
+            .house(scene)
+            .unwrap()
+            .floor_plan()
+            .build(&sstg_nav::build::floorplan::FloorPlanParams::default())
+            .unwrap();
+        assert!(mesh.corner_graph().is_some(), "{scene}");
+        for pair in mesh.sample(300, 3, false).chunks(2) {
+            let (a, b) = (&pair[0], &pair[1]);
+            let (ours, theirs) = (mesh.geodesic_between(a, b), mesh.search_geodesic_between(a, b));
+            let same = match (ours, theirs) {
+                (Some(x), Some(y)) => (x - y).abs() <= 1e-6 * y.max(1.0),
+                (x, y) => x == y,
+            };
+            assert!(same, "{scene}: {:?} -> {:?}: corner graph {ours:?}, polyanya {theirs:?}", a.point, b.point);
+            pairs += 1;
+        }
+    }
+    assert_eq!(pairs, 150 * w.manifest.scenes.len());
+}

@@ -202,7 +202,7 @@ fn planning(run: &std::path::Path, world: &std::path::Path, repeat: usize) -> Re
     let candidates: Vec<sstg_tables::candidates::CandidateRow> = read_table(run, None)?;
     let clusters = read_table(run, None)?;
     let goal_rows: Vec<sstg_tables::goals::GoalRow> = read_table(run, None)?;
-    let names = ["plan", "verify", "evaluate", "studies"];
+    let names = ["corner graphs", "fuse", "plan", "verify", "evaluate", "studies"];
     let mut times: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
     let mut summary = Vec::new();
     for rep in 0..repeat {
@@ -213,9 +213,18 @@ fn planning(run: &std::path::Path, world: &std::path::Path, repeat: usize) -> Re
             s.dedup();
             s
         };
+        let mut meshes = Vec::new();
         for s in &scenes {
-            space.mesh(s)?;
+            meshes.push(space.mesh(s)?);
         }
+        let t = Instant::now();
+        for m in &meshes {
+            m.corner_graph();
+        }
+        times[0].push(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        let fused = sstg_stages::fuse::run(&candidates, &space, &sstg_stages::fuse::Params::default())?;
+        times[1].push(t.elapsed().as_secs_f64());
         let t = Instant::now();
         let inputs = sstg_stages::plan::Inputs {
             episodes: &episodes,
@@ -227,16 +236,16 @@ fn planning(run: &std::path::Path, world: &std::path::Path, repeat: usize) -> Re
             fov_deg: None,
         };
         let plan = sstg_stages::plan::run(&inputs, &space, &sstg_stages::plan::Params::default())?;
-        times[0].push(t.elapsed().as_secs_f64());
+        times[2].push(t.elapsed().as_secs_f64());
         let t = Instant::now();
         let vp = sstg_stages::verify::Params::default();
         let verifier = sstg_stages::verify::SimVerifier::new(&vp.profile, vp.seed, vp.scale, world)?;
         let verdicts = sstg_stages::verify::run(&plan.visits, &candidates, &verifier, &vp)?;
-        times[1].push(t.elapsed().as_secs_f64());
+        times[3].push(t.elapsed().as_secs_f64());
         let t = Instant::now();
         let goals = sstg_eval::metrics::Goals::new(&goal_rows, |s| space.mesh(s).ok());
         let ev = sstg_eval::evaluate::run(&episodes, &goals, &plan.visits, &verdicts.verdicts, &plan.variants, &space)?;
-        times[2].push(t.elapsed().as_secs_f64());
+        times[4].push(t.elapsed().as_secs_f64());
         let dtg_queries = goals.queries();
         let t = Instant::now();
         let st = sstg_eval::studies::run(
@@ -247,7 +256,7 @@ fn planning(run: &std::path::Path, world: &std::path::Path, repeat: usize) -> Re
             &space,
             &sstg_eval::studies::Params::default(),
         )?;
-        times[3].push(t.elapsed().as_secs_f64());
+        times[5].push(t.elapsed().as_secs_f64());
         eprintln!("repetition {}/{repeat} done", rep + 1);
         if rep == 0 {
             summary = vec![
@@ -257,6 +266,13 @@ fn planning(run: &std::path::Path, world: &std::path::Path, repeat: usize) -> Re
                     plan.variants.len(),
                     plan.visits.len()
                 ),
+                format!(
+                    "corner graphs: {} nodes, {} edges over {} scenes",
+                    meshes.iter().filter_map(|m| m.corner_graph()).map(sstg_nav::CornerGraph::nodes).sum::<usize>(),
+                    meshes.iter().filter_map(|m| m.corner_graph()).map(sstg_nav::CornerGraph::edges).sum::<usize>(),
+                    meshes.len()
+                ),
+                format!("fuse: {} clusters, {} geodesic queries", fused.clusters.len(), fused.geodesic_calls),
                 format!("plan: {} geodesic queries", plan.geodesic_calls),
                 format!(
                     "verify: {} candidates rendered and answered, {} visits reused an answer",

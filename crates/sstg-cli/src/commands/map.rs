@@ -309,6 +309,16 @@ fn bench(args: &MeshArgs, pairs: usize, grid: bool) -> Result<ExitCode> {
         mesh.area_m2(),
         mesh.islands().len()
     );
+    match mesh.corner_graph() {
+        Some(g) => println!(
+            "corner graph: {} nodes, {} edges, built in {:.3} s, {:.1} MiB",
+            g.nodes(),
+            g.edges(),
+            g.build_seconds(),
+            g.bytes() as f64 / (1024.0 * 1024.0)
+        ),
+        None => println!("corner graph: none (a surface with heights, or too many corners); polyanya answers"),
+    }
     let pool = mesh.sample(20 * pairs.max(1), 1, true);
     // Short queries: pairs within 3.84 m, as topology edges and fusion tests make.
     let mut near = Vec::new();
@@ -356,10 +366,62 @@ fn bench(args: &MeshArgs, pairs: usize, grid: bool) -> Result<ExitCode> {
         lengths.iter().sum::<f64>() / lengths.len().max(1) as f64,
         lengths.len()
     );
+    search_comparison(&mesh, &pool, pairs);
+    one_to_many(&mesh, &pool, pairs);
     if grid {
         grid_comparison(args, &mesh, pairs)?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The path engine (polyanya) on the same long pairs: its speed, and how often the corner graph finds a
+/// shorter path (polyanya is not always optimal on real maps; the corner graph is checked against a brute force).
+fn search_comparison(mesh: &NavMesh, pool: &[sstg_nav::Location], pairs: usize) {
+    if mesh.corner_graph().is_none() {
+        return;
+    }
+    let (mut times, mut shorter, mut worst, mut compared) = (Vec::new(), 0, 0.0f64, 0);
+    for w in pool.chunks(2).take(pairs) {
+        if w.len() < 2 {
+            break;
+        }
+        let t = Instant::now();
+        let theirs = mesh.search_geodesic_between(&w[0], &w[1]);
+        times.push(t.elapsed().as_secs_f64() * 1e6);
+        if let (Some(e), Some(c)) = (theirs, mesh.geodesic_between(&w[0], &w[1])) {
+            compared += 1;
+            if c < e - 1e-6 * e - 2e-5 {
+                shorter += 1;
+                worst = worst.max(100.0 * (e / c - 1.0));
+            }
+        }
+    }
+    println!(
+        "path engine (polyanya) on the same pairs: median {:.1} µs; the corner graph is shorter on {shorter} of \
+         {compared} (polyanya longer by up to {worst:.2} %)",
+        median(times)
+    );
+}
+
+/// One source to many targets: a distance field from the source, then each target.
+fn one_to_many(mesh: &NavMesh, pool: &[sstg_nav::Location], pairs: usize) {
+    let sources = pool.len().min(20);
+    let targets = &pool[sources..];
+    let started = Instant::now();
+    let mut reached = 0usize;
+    for s in &pool[..sources] {
+        let field = mesh.distance_field(std::slice::from_ref(s));
+        reached += targets.iter().filter(|t| field.to(mesh, t).is_some()).count();
+    }
+    let s = started.elapsed().as_secs_f64();
+    let n = sources * targets.len();
+    println!(
+        "one-to-many: {sources} sources × {} targets in {s:.3} s = {:.0} targets/s on one core ({reached} reachable; \
+         each target's visible corners computed once, then cached)",
+        targets.len(),
+        n as f64 / s
+    );
+    let _ = pairs;
 }
 
 /// Exact geodesics against a 16-connected grid Dijkstra between the same free-cell centres.

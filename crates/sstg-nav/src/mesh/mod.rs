@@ -5,12 +5,15 @@ use nalgebra::Point3;
 use crate::error::{Error, Result};
 
 mod connectors;
+mod corners;
 mod fold;
 mod grid;
 mod islands;
 mod layer;
 mod sample;
+mod visibility;
 
+pub use corners::{CornerGraph, MAX_CORNER_NODES};
 pub use fold::SEAM_SPACING_M;
 use fold::split_overlapping;
 pub use islands::Island;
@@ -110,6 +113,37 @@ pub struct NavMesh {
     nodes: Vec<Location>,
     /// In-layer geodesics between connector ends (infinite when unreachable or on different layers).
     node_dist: Vec<Vec<f64>>,
+    /// Exact all-pairs distances between corners, for meshes of flat layers (`None`: polyanya answers),
+    /// built on the first geodesic query (building a mesh to render or sample it does not pay for it).
+    corners: std::sync::OnceLock<Option<CornerGraph>>,
+}
+
+/// Geodesics from a set of sources (one, or many such as a category's viewpoints) to any point, computed once:
+/// with a corner graph, the distance from the nearest source to every corner; each target then costs only the
+/// corners it sees. Made by [`NavMesh::distance_field`].
+#[derive(Debug, Clone)]
+pub struct Field {
+    sources: Vec<Location>,
+    to: Option<Vec<f64>>,
+}
+
+impl Field {
+    /// The sources.
+    pub fn sources(&self) -> &[Location] {
+        &self.sources
+    }
+
+    /// The geodesic from the nearest source to `b` (`None` when no source reaches it).
+    pub fn to(&self, mesh: &NavMesh, b: &Location) -> Option<f64> {
+        match (mesh.corner_graph(), &self.to) {
+            (Some(g), Some(to)) => {
+                let mut reach = self.sources.iter().filter(|a| mesh.island_of(a) == mesh.island_of(b)).peekable();
+                reach.peek()?;
+                g.geodesic_from(&mesh.layers, &self.sources, to, b)
+            }
+            _ => mesh.nearest_by_search(b, &self.sources).map(|(_, d)| d),
+        }
+    }
 }
 
 impl NavMesh {
@@ -147,11 +181,18 @@ impl NavMesh {
             vertical_tolerance_m: DEFAULT_VERTICAL_TOLERANCE_M,
             nodes: Vec::new(),
             node_dist: Vec::new(),
+            corners: std::sync::OnceLock::new(),
         };
         mesh.find_islands(&connectors)?;
         mesh.connectors = connectors;
         mesh.link_connector_ends()?;
         Ok(mesh)
+    }
+
+    /// The corner graph that answers geodesics on flat meshes (`None` on surfaces with heights, or above
+    /// [`MAX_CORNER_NODES`], where polyanya answers).
+    pub fn corner_graph(&self) -> Option<&CornerGraph> {
+        self.corners.get_or_init(|| CornerGraph::build(&self.layers, &self.connectors, &self.nodes)).as_ref()
     }
 
     /// The layers.
@@ -259,8 +300,29 @@ impl NavMesh {
         Ok(self.path_between(&la, &lb))
     }
 
-    /// The shortest path between two locations.
+    /// The shortest path between two locations: the corner graph's on flat meshes, else the path engine's.
     pub fn path_between(&self, a: &Location, b: &Location) -> Option<Vec<Point3<f64>>> {
+        if self.island_of(a) != self.island_of(b) {
+            return None;
+        }
+        if let Some(path) = self.corner_graph().and_then(|g| g.path(&self.layers, a, b)) {
+            let last = path.len() - 1;
+            return Some(
+                path.into_iter()
+                    .enumerate()
+                    .map(|(i, (layer, p))| match i {
+                        0 => a.point,
+                        _ if i == last => b.point,
+                        _ => Point3::new(p[0], p[1], self.layers[layer].z_m),
+                    })
+                    .collect(),
+            );
+        }
+        self.search_path_between(a, b)
+    }
+
+    /// The path engine's (polyanya's) shortest path, whatever answers [`Self::path_between`].
+    pub fn search_path_between(&self, a: &Location, b: &Location) -> Option<Vec<Point3<f64>>> {
         if self.island_of(a) != self.island_of(b) {
             return None;
         }
@@ -273,32 +335,68 @@ impl NavMesh {
     /// Exact geodesic distance from `a` to `b`, metres: `None` when unreachable; an error when either point
     /// is off the mesh.
     pub fn geodesic(&self, a: &Point3<f64>, b: &Point3<f64>) -> Result<Option<f64>> {
-        Ok(self.path(a, b)?.map(|p| polyline_length(&p)))
+        let (la, lb) = (self.require(a)?, self.require(b)?);
+        Ok(self.geodesic_between(&la, &lb))
     }
 
-    /// Geodesic between two locations.
+    /// Geodesic between two locations: through the corner graph where there is one, else the length of the
+    /// path engine's path.
     pub fn geodesic_between(&self, a: &Location, b: &Location) -> Option<f64> {
-        self.path_between(a, b).map(|p| polyline_length(&p))
+        if self.island_of(a) != self.island_of(b) {
+            return None;
+        }
+        match self.corner_graph() {
+            Some(g) => g.geodesic(&self.layers, a, b, f64::INFINITY),
+            None => self.search_path_between(a, b).map(|p| polyline_length(&p)),
+        }
+    }
+
+    /// The corner graph's shortest path, plan view with layers (`None` without a corner graph or when
+    /// unreachable); for checking it against the path engine.
+    #[doc(hidden)]
+    pub fn corner_path(&self, a: &Location, b: &Location) -> Option<Vec<(usize, [f64; 2])>> {
+        self.corner_graph()?.path(&self.layers, a, b)
+    }
+
+    /// The length of the path engine's shortest path (polyanya), whatever answers [`Self::geodesic_between`];
+    /// for checking one engine against the other.
+    pub fn search_geodesic_between(&self, a: &Location, b: &Location) -> Option<f64> {
+        self.search_path_between(a, b).map(|p| polyline_length(&p))
     }
 
     /// The geodesic from `a` to `b` if it is at most `radius_m`, else `None`. Pairs whose 3-D straight-line
-    /// distance already exceeds the radius (or on different islands) return at once, with no search.
+    /// distance already exceeds the radius (or on different islands) return at once, with no search; the
+    /// corner graph skips every corner farther than the radius.
     pub fn geodesic_within(&self, a: &Location, b: &Location, radius_m: f64) -> Option<f64> {
-        if (a.point - b.point).norm() > radius_m {
+        if (a.point - b.point).norm() > radius_m || self.island_of(a) != self.island_of(b) {
             return None;
         }
-        self.geodesic_between(a, b).filter(|d| *d <= radius_m)
+        match self.corner_graph() {
+            Some(g) => g.geodesic(&self.layers, a, b, radius_m),
+            None => self.geodesic_between(a, b).filter(|d| *d <= radius_m),
+        }
     }
 
-    /// Geodesics from `a` to every target (`None` where unreachable). Targets must be on the mesh.
+    /// The field of `sources`: geodesics from the nearest source to anywhere, computed once ([`Field::to`]).
+    pub fn distance_field(&self, sources: &[Location]) -> Field {
+        let to = self.corner_graph().map(|g| g.field(&self.layers, sources));
+        Field { sources: sources.to_vec(), to }
+    }
+
+    /// Geodesics from `a` to every target (`None` where unreachable), in one pass over the corner graph.
+    /// Targets must be on the mesh.
     pub fn geodesics_from(&self, a: &Point3<f64>, targets: &[Point3<f64>]) -> Result<Vec<Option<f64>>> {
-        let la = self.require(a)?;
-        targets.iter().map(|t| Ok(self.geodesic_between(&la, &self.require(t)?))).collect()
+        let field = self.distance_field(&[self.require(a)?]);
+        targets.iter().map(|t| Ok(field.to(self, &self.require(t)?))).collect()
     }
 
     /// The nearest target by geodesic, with its index: targets are tried in order of straight-line distance
     /// and the search stops once that lower bound exceeds the best geodesic found.
     pub fn nearest_geodesic(&self, a: &Location, targets: &[Location]) -> Option<(usize, f64)> {
+        self.nearest_by_search(a, targets)
+    }
+
+    fn nearest_by_search(&self, a: &Location, targets: &[Location]) -> Option<(usize, f64)> {
         let mut order: Vec<(f64, usize)> =
             targets.iter().enumerate().map(|(i, t)| ((t.point - a.point).norm(), i)).collect();
         order.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));

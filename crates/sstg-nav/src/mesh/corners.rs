@@ -1,0 +1,449 @@
+//! The corner graph: exact one-to-many geodesics on flat layers.
+//!
+//! A shortest path among polygonal obstacles is a polyline that bends only at the obstacles' convex corners,
+//! which are the reflex vertices of the free space (the classic visibility-graph construction). The graph's
+//! nodes are those vertices on every layer (and every vertex that is not a plain convex boundary vertex, so
+//! meshes with interior or pinched vertices stay exact) plus the connector ends; its edges join nodes that see
+//! each other and are tangent at both ends (a shortest path never bends the other way round a corner), and
+//! each connector. All-pairs distances over it are computed once, when the mesh is built.
+//!
+//! A query from `a` to `b` is then: the straight line when `a` sees `b`, else the minimum over the corners `a`
+//! sees and the corners `b` sees of `|a c| + D[c][c'] + |c' b|`. One source to many targets computes the
+//! source's field over all nodes once (`D` rows against the source's visible corners) and each target costs
+//! only its own visible corners. Visible-corner sets are found by triangular expansion (the visible part of
+//! the mesh only) and cached for fixed points.
+//!
+//! Vertices are taken at the path engine's single-precision positions, so a length here is the same sum of the
+//! same segments polyanya's path gives, up to the order of the additions (the last bits).
+
+use std::collections::{BinaryHeap, HashMap};
+use std::sync::{Arc, Mutex};
+
+use super::Location;
+use super::layer::Layer;
+use super::visibility::{NONE, Plane, SLACK_M, dist, orient};
+use crate::Connector;
+
+/// The largest graph whose all-pairs table is kept (8,192 nodes: 512 MiB of distances). A mesh with more
+/// nodes answers through the path engine.
+pub const MAX_CORNER_NODES: usize = 8192;
+
+/// How many fixed points' visible corners are cached per mesh before the cache starts again.
+const MAX_CACHED_POINTS: usize = 1 << 16;
+
+/// A node of the graph.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    layer: usize,
+    /// The layer vertex it sits on (`NONE` for a connector end).
+    vertex: u32,
+    point: [f64; 2],
+    /// The boundary neighbours (previous, next) of a corner with one fan, for the tangency test.
+    tangent: Option<([f64; 2], [f64; 2])>,
+}
+
+/// The corners a point sees, with the plan-view distance to each.
+type Sight = Arc<[(u32, f64)]>;
+
+/// Exact all-pairs distances between obstacle corners and connector ends, for meshes of flat layers.
+#[derive(Debug)]
+pub struct CornerGraph {
+    planes: Vec<Plane>,
+    nodes: Vec<Node>,
+    /// The node of each vertex of each layer (`NONE` when the vertex is not a node).
+    node_of: Vec<Vec<u32>>,
+    /// Connector-end nodes per layer.
+    ends_on: Vec<Vec<u32>>,
+    /// Row-major all-pairs distances (infinite when unreachable).
+    table: Vec<f64>,
+    /// Each node's edges (node, length), sorted by node.
+    adjacency: Vec<Vec<(u32, f64)>>,
+    edges: usize,
+    build_s: f64,
+    sights: Mutex<HashMap<(usize, u64, u64), Sight>>,
+}
+
+/// Whether the segment from corner `c` toward `other` is tangent at `c` (does not cut into the obstacle): both
+/// boundary neighbours on one side of the line. A neighbour counts as on the line when it, or `other`, lies
+/// within [`SLACK_M`] of the line through `c` and the other one: a point on a wall in double precision is that
+/// far from the single-precision wall, which tilts a short segment along the wall by a large angle. Only a
+/// pruning: a segment kept here still has to be seen.
+fn tangent_at(node: &Node, other: [f64; 2]) -> bool {
+    node.tangent.is_none_or(|(prev, next)| {
+        let span = dist(node.point, other);
+        let side = |x: [f64; 2]| {
+            let o = orient(node.point, other, x);
+            if o.abs() <= SLACK_M * span.max(dist(node.point, x)) { 0.0 } else { o }
+        };
+        side(prev) * side(next) >= 0.0
+    })
+}
+
+impl CornerGraph {
+    /// Builds the graph for flat layers; `None` when a layer has heights or the graph would be too large.
+    pub(super) fn build(layers: &[Layer], connectors: &[Connector], ends: &[Location]) -> Option<Self> {
+        if layers.iter().any(|l| l.has_heights) {
+            return None;
+        }
+        let started = std::time::Instant::now();
+        let planes: Vec<Plane> = layers.iter().map(|l| Plane::new(&l.vertices, &l.triangles)).collect();
+        let mut nodes = Vec::new();
+        let mut node_of = Vec::new();
+        for (li, plane) in planes.iter().enumerate() {
+            let mut of = vec![NONE; plane.points.len()];
+            for (v, slot) in of.iter_mut().enumerate() {
+                let tangent = match corner_kind(plane, v as u32) {
+                    Kind::Convex => continue,
+                    Kind::Corner(prev, next) => Some((prev, next)),
+                    Kind::Other => None,
+                };
+                {
+                    *slot = nodes.len() as u32;
+                    nodes.push(Node { layer: li, vertex: v as u32, point: plane.points[v], tangent });
+                }
+            }
+            node_of.push(of);
+        }
+        let mut ends_on = vec![Vec::new(); planes.len()];
+        for end in ends {
+            ends_on[end.layer].push(nodes.len() as u32);
+            nodes.push(Node { layer: end.layer, vertex: NONE, point: [end.point.x, end.point.y], tangent: None });
+        }
+        if nodes.len() > MAX_CORNER_NODES {
+            return None;
+        }
+        let mut graph = Self {
+            planes,
+            nodes,
+            node_of,
+            ends_on,
+            table: Vec::new(),
+            adjacency: Vec::new(),
+            edges: 0,
+            build_s: 0.0,
+            sights: Mutex::default(),
+        };
+        let adjacency = graph.adjacency(layers, connectors, ends);
+        graph.edges = adjacency.iter().map(Vec::len).sum::<usize>() / 2;
+        graph.table = all_pairs(&adjacency);
+        graph.adjacency = adjacency;
+        graph.build_s = started.elapsed().as_secs_f64();
+        Some(graph)
+    }
+
+    /// Edges: visible, tangent node pairs on each layer, and the connectors.
+    fn adjacency(&self, layers: &[Layer], connectors: &[Connector], ends: &[Location]) -> Vec<Vec<(u32, f64)>> {
+        let n = self.nodes.len();
+        let mut adjacency: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
+        let first_end = n - ends.len();
+        for i in 0..first_end {
+            let node = self.nodes[i];
+            let plane = &self.planes[node.layer];
+            for (j, d) in &self.sight_from(node.layer, node.point, &plane.fans[node.vertex as usize]) {
+                if (*j as usize) > i && (*j as usize) < first_end && tangent_at(&node, self.nodes[*j as usize].point) {
+                    adjacency[i].push((*j, *d));
+                    adjacency[*j as usize].push((i as u32, *d));
+                }
+            }
+        }
+        for (e, end) in ends.iter().enumerate() {
+            let i = first_end + e;
+            let starts = starts_of(&layers[end.layer], end);
+            let p = [end.point.x, end.point.y];
+            for (j, d) in &self.sight_from(end.layer, p, &starts) {
+                if (*j as usize) < first_end {
+                    adjacency[i].push((*j, *d));
+                    adjacency[*j as usize].push((i as u32, *d));
+                }
+            }
+            for (f, other) in ends.iter().enumerate().skip(e + 1) {
+                let q = [other.point.x, other.point.y];
+                if other.layer == end.layer && self.planes[end.layer].sees(p, &starts, q) {
+                    let d = dist(p, q);
+                    adjacency[i].push(((first_end + f) as u32, d));
+                    adjacency[first_end + f].push((i as u32, d));
+                }
+            }
+        }
+        for (k, c) in connectors.iter().enumerate() {
+            let (a, b) = (first_end + 2 * k, first_end + 2 * k + 1);
+            adjacency[a].push((b as u32, c.length_m));
+            adjacency[b].push((a as u32, c.length_m));
+        }
+        for list in &mut adjacency {
+            list.sort_by(|x, y| x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)));
+        }
+        adjacency
+    }
+
+    /// Nodes in the graph.
+    pub fn nodes(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Edges in the graph (connectors included).
+    pub fn edges(&self) -> usize {
+        self.edges
+    }
+
+    /// Seconds the graph took to build (visibility, then all-pairs distances).
+    pub fn build_seconds(&self) -> f64 {
+        self.build_s
+    }
+
+    /// Bytes held by the all-pairs table and the graph.
+    pub fn bytes(&self) -> usize {
+        self.table.len() * 8
+            + self.edges * 2 * 16
+            + self.nodes.len() * std::mem::size_of::<Node>()
+            + self.planes.iter().map(|p| p.triangles.len() * 24 + p.points.len() * 40).sum::<usize>()
+    }
+
+    /// The corners (and connector ends) on `layer` that `p`, in triangles `starts`, sees, tangent at each
+    /// corner.
+    fn sight_from(&self, layer: usize, p: [f64; 2], starts: &[u32]) -> Vec<(u32, f64)> {
+        let plane = &self.planes[layer];
+        let mut seen: Vec<(u32, f64)> = Vec::new();
+        plane.visible_vertices(p, starts, |v| {
+            let node = self.node_of[layer][v as usize];
+            if node != NONE {
+                seen.push((node, dist(p, plane.points[v as usize])));
+            }
+        });
+        seen.sort_by_key(|a| a.0);
+        seen.dedup_by_key(|s| s.0);
+        seen.retain(|(n, _)| tangent_at(&self.nodes[*n as usize], p));
+        for &e in &self.ends_on[layer] {
+            let q = self.nodes[e as usize].point;
+            if plane.sees(p, starts, q) {
+                seen.push((e, dist(p, q)));
+            }
+        }
+        seen
+    }
+
+    /// What a located point sees, cached.
+    fn sight(&self, layer: &Layer, loc: &Location) -> Sight {
+        let key = (loc.layer, loc.point.x.to_bits(), loc.point.y.to_bits());
+        if let Some(s) = self.sights.lock().ok().and_then(|c| c.get(&key).cloned()) {
+            return s;
+        }
+        let starts = starts_of(layer, loc);
+        let s: Sight = self.sight_from(loc.layer, [loc.point.x, loc.point.y], &starts).into();
+        if let Ok(mut c) = self.sights.lock() {
+            if c.len() >= MAX_CACHED_POINTS {
+                c.clear();
+            }
+            c.insert(key, s.clone());
+        }
+        s
+    }
+
+    /// Whether `a` sees `b` (same layer): the straight-line length if so.
+    fn direct(&self, layer: &Layer, a: &Location, b: &Location) -> Option<f64> {
+        if a.layer != b.layer {
+            return None;
+        }
+        let (p, q) = ([a.point.x, a.point.y], [b.point.x, b.point.y]);
+        self.planes[a.layer].sees(p, &starts_of(layer, a), q).then(|| dist(p, q))
+    }
+
+    /// The geodesic between two located points of the same island, `None` when unreachable or longer than
+    /// `limit` (pass infinity for no limit).
+    pub(super) fn geodesic(&self, layers: &[Layer], a: &Location, b: &Location, limit: f64) -> Option<f64> {
+        let straight = if a.layer == b.layer { dist([a.point.x, a.point.y], [b.point.x, b.point.y]) } else { 0.0 };
+        if straight > limit {
+            return None;
+        }
+        if let Some(d) = self.direct(&layers[a.layer], a, b) {
+            return Some(d);
+        }
+        let (sa, sb) = (self.sight(&layers[a.layer], a), self.sight(&layers[b.layer], b));
+        let n = self.nodes.len();
+        let mut best = f64::INFINITY;
+        for &(i, da) in sa.iter().filter(|s| s.1 <= limit) {
+            let row = &self.table[i as usize * n..(i as usize + 1) * n];
+            for &(j, db) in sb.iter() {
+                let d = da + row[j as usize] + db;
+                if d < best {
+                    best = d;
+                }
+            }
+        }
+        (best <= limit).then_some(best)
+    }
+
+    /// The shortest path between two located points as plan-view points with their layers, from `a` to `b`
+    /// (consecutive points on different layers are a connector's two ends).
+    pub(super) fn path(&self, layers: &[Layer], a: &Location, b: &Location) -> Option<Vec<(usize, [f64; 2])>> {
+        let (p, q) = ([a.point.x, a.point.y], [b.point.x, b.point.y]);
+        if self.direct(&layers[a.layer], a, b).is_some() {
+            return Some(vec![(a.layer, p), (b.layer, q)]);
+        }
+        let (sa, sb) = (self.sight(&layers[a.layer], a), self.sight(&layers[b.layer], b));
+        let n = self.nodes.len();
+        let mut best = (f64::INFINITY, 0, 0);
+        for &(i, da) in sa.iter() {
+            for &(j, db) in sb.iter() {
+                let d = da + self.table[i as usize * n + j as usize] + db;
+                if d < best.0 {
+                    best = (d, i, j);
+                }
+            }
+        }
+        if !best.0.is_finite() {
+            return None;
+        }
+        let (_, mut u, j) = best;
+        let mut out = vec![(a.layer, p)];
+        out.push((self.nodes[u as usize].layer, self.nodes[u as usize].point));
+        // Follow, from each node, the edge that keeps to the shortest path to `j` (the one whose length plus
+        // the rest matches the table best), always strictly nearer `j`: no cycles, at most n hops.
+        for _ in 0..n {
+            if u == j {
+                out.push((b.layer, q));
+                return Some(out);
+            }
+            let rest = self.table[u as usize * n + j as usize];
+            let miss = |&(k, w): &(u32, f64)| (w + self.table[k as usize * n + j as usize] - rest).abs();
+            u = self.adjacency[u as usize]
+                .iter()
+                .filter(|(k, _)| *k == j || self.table[*k as usize * n + j as usize] < rest)
+                .min_by(|x, y| miss(x).total_cmp(&miss(y)))?
+                .0;
+            out.push((self.nodes[u as usize].layer, self.nodes[u as usize].point));
+        }
+        None
+    }
+
+    /// The field of a set of sources: the geodesic from the nearest source to every node.
+    pub(super) fn field(&self, layers: &[Layer], sources: &[Location]) -> Vec<f64> {
+        let n = self.nodes.len();
+        let mut to = vec![f64::INFINITY; n];
+        for a in sources {
+            for &(i, da) in self.sight(&layers[a.layer], a).iter() {
+                let row = &self.table[i as usize * n..(i as usize + 1) * n];
+                for (slot, &d) in to.iter_mut().zip(row) {
+                    let via = da + d;
+                    if via < *slot {
+                        *slot = via;
+                    }
+                }
+            }
+        }
+        to
+    }
+
+    /// The geodesic from the nearest of a field's sources to `b`.
+    pub(super) fn geodesic_from(
+        &self,
+        layers: &[Layer],
+        sources: &[Location],
+        to: &[f64],
+        b: &Location,
+    ) -> Option<f64> {
+        let mut best =
+            self.sight(&layers[b.layer], b).iter().map(|&(j, db)| to[j as usize] + db).fold(f64::INFINITY, f64::min);
+        // A source that sees `b` directly: only those nearer in a straight line than the best so far.
+        for a in sources.iter().filter(|a| a.layer == b.layer) {
+            let straight = dist([a.point.x, a.point.y], [b.point.x, b.point.y]);
+            if straight < best && self.direct(&layers[a.layer], a, b).is_some() {
+                best = straight;
+            }
+        }
+        best.is_finite().then_some(best)
+    }
+}
+
+/// The triangles of a layer that contain a located point (several on an edge or a vertex).
+fn starts_of(layer: &Layer, loc: &Location) -> Vec<u32> {
+    let mut starts: Vec<u32> = layer.locate([loc.point.x, loc.point.y]).into_iter().map(|(t, _)| t).collect();
+    if starts.is_empty() {
+        starts.push(loc.triangle);
+    }
+    starts
+}
+
+/// What a vertex is to the graph.
+enum Kind {
+    /// A plain convex boundary vertex: a shortest path never bends there.
+    Convex,
+    /// A reflex or straight boundary vertex with one fan, with its boundary neighbours (previous, next).
+    Corner([f64; 2], [f64; 2]),
+    /// An interior or pinched vertex: a node, with no tangency test.
+    Other,
+}
+
+/// Whether vertex `v` is a node, and its tangency neighbours.
+fn corner_kind(plane: &Plane, v: u32) -> Kind {
+    let fan = &plane.fans[v as usize];
+    if fan.is_empty() {
+        return Kind::Convex;
+    }
+    let p = plane.points[v as usize];
+    let mut angle = 0.0;
+    let (mut prev, mut next, mut outgoing) = (None, None, 0);
+    for &t in fan {
+        let tri = plane.triangles[t as usize];
+        let k = tri.iter().position(|&x| x == v).unwrap_or(0);
+        let (b, c) = (tri[(k + 1) % 3], tri[(k + 2) % 3]);
+        let (pb, pc) = (plane.points[b as usize], plane.points[c as usize]);
+        let (ub, uc) = ([pb[0] - p[0], pb[1] - p[1]], [pc[0] - p[0], pc[1] - p[1]]);
+        angle += (ub[0] * uc[1] - ub[1] * uc[0]).atan2(ub[0] * uc[0] + ub[1] * uc[1]);
+        // Edge k (v → b) on the boundary: b is the next boundary vertex; edge k + 2 (c → v): c the previous.
+        if plane.neighbours[t as usize][k] == NONE {
+            next = Some(pb);
+            outgoing += 1;
+        }
+        if plane.neighbours[t as usize][(k + 2) % 3] == NONE {
+            prev = Some(pc);
+        }
+    }
+    match (outgoing, prev, next) {
+        (1, Some(prev), Some(next)) if angle > std::f64::consts::PI - 1e-9 => Kind::Corner(prev, next),
+        (1, Some(_), Some(_)) => Kind::Convex,
+        _ => Kind::Other,
+    }
+}
+
+/// Dijkstra from every node.
+fn all_pairs(adjacency: &[Vec<(u32, f64)>]) -> Vec<f64> {
+    let n = adjacency.len();
+    let mut table = vec![f64::INFINITY; n * n];
+    let mut heap = BinaryHeap::new();
+    for (s, row) in table.chunks_mut(n.max(1)).enumerate().take(n) {
+        row[s] = 0.0;
+        heap.push(Entry(0.0, s as u32));
+        while let Some(Entry(d, u)) = heap.pop() {
+            if d > row[u as usize] {
+                continue;
+            }
+            for &(v, w) in &adjacency[u as usize] {
+                let nd = d + w;
+                if nd < row[v as usize] {
+                    row[v as usize] = nd;
+                    heap.push(Entry(nd, v));
+                }
+            }
+        }
+    }
+    table
+}
+
+/// A heap entry ordered by smallest distance first, then node.
+#[derive(PartialEq)]
+struct Entry(f64, u32);
+
+impl Eq for Entry {}
+
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Entry {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        other.0.total_cmp(&self.0).then(other.1.cmp(&self.1))
+    }
+}
