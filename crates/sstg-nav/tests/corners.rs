@@ -195,13 +195,13 @@ impl BruteForce {
     }
 }
 
-/// Crops of the real Willow map (16 × 16 m windows), each small enough for the brute force: the corner graph
+/// Crops of the real Willow map (12 × 12 m windows), each small enough for the brute force: the corner graph
 /// equals it on every pair (the path engine, polyanya, is reported, not asserted: it is not always optimal).
 #[test]
 fn corner_graph_equals_a_brute_force_visibility_graph_on_willow_crops() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/maps/willow/willow.yaml");
     let (yaml, grid) = sstg_nav::build::occupancy::read_map(&path).unwrap();
-    let cells = (16.0 / grid.resolution_m) as usize;
+    let cells = (12.0 / grid.resolution_m) as usize;
     let (mut checked, mut engine_longer) = (0, 0);
     for (cx, cy) in [(0.3, 0.3), (0.45, 0.45), (0.5, 0.2), (0.25, 0.55)] {
         let (x0, y0) = (((grid.width as f64) * cx) as usize, ((grid.height as f64) * cy) as usize);

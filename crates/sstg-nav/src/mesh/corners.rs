@@ -29,7 +29,9 @@ use crate::Connector;
 pub const MAX_CORNER_NODES: usize = 8192;
 
 /// How many fixed points' visible corners are cached per mesh before the cache starts again.
-const MAX_CACHED_POINTS: usize = 1 << 16;
+/// 16 Ki points: a house's candidates, viewpoints, nodes and starts are a few thousand; at a few dozen corners
+/// a point that is a few MiB a mesh.
+const MAX_CACHED_POINTS: usize = 1 << 14;
 
 /// A node of the graph.
 #[derive(Debug, Clone, Copy)]
