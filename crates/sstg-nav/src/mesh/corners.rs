@@ -408,28 +408,46 @@ fn corner_kind(plane: &Plane, v: u32) -> Kind {
     }
 }
 
-/// Dijkstra from every node.
+/// Dijkstra from every node. The rows are shared among plain threads, one a core: not rayon's, because the
+/// graph is built inside a `OnceLock` that rayon workers wait on, and a worker stealing work inside the build
+/// could ask for the same graph again. Each row is computed alone, so the table does not depend on the split.
 fn all_pairs(adjacency: &[Vec<(u32, f64)>]) -> Vec<f64> {
     let n = adjacency.len();
     let mut table = vec![f64::INFINITY; n * n];
-    let mut heap = BinaryHeap::new();
-    for (s, row) in table.chunks_mut(n.max(1)).enumerate().take(n) {
-        row[s] = 0.0;
-        heap.push(Entry(0.0, s as u32));
-        while let Some(Entry(d, u)) = heap.pop() {
-            if d > row[u as usize] {
-                continue;
-            }
-            for &(v, w) in &adjacency[u as usize] {
-                let nd = d + w;
-                if nd < row[v as usize] {
-                    row[v as usize] = nd;
-                    heap.push(Entry(nd, v));
+    if n == 0 {
+        return table;
+    }
+    let threads = std::thread::available_parallelism().map_or(1, std::num::NonZero::get).min(n / 256 + 1);
+    let rows = n.div_ceil(threads);
+    std::thread::scope(|scope| {
+        for (c, chunk) in table.chunks_mut(rows * n).enumerate() {
+            scope.spawn(move || {
+                let mut heap = BinaryHeap::new();
+                for (r, row) in chunk.chunks_mut(n).enumerate() {
+                    dijkstra(adjacency, (c * rows + r) as u32, row, &mut heap);
                 }
+            });
+        }
+    });
+    table
+}
+
+/// Shortest distances from `source` into `row`.
+fn dijkstra(adjacency: &[Vec<(u32, f64)>], source: u32, row: &mut [f64], heap: &mut BinaryHeap<Entry>) {
+    row[source as usize] = 0.0;
+    heap.push(Entry(0.0, source));
+    while let Some(Entry(d, u)) = heap.pop() {
+        if d > row[u as usize] {
+            continue;
+        }
+        for &(v, w) in &adjacency[u as usize] {
+            let nd = d + w;
+            if nd < row[v as usize] {
+                row[v as usize] = nd;
+                heap.push(Entry(nd, v));
             }
         }
     }
-    table
 }
 
 /// A heap entry ordered by smallest distance first, then node.
