@@ -367,7 +367,7 @@ fn bench(args: &MeshArgs, pairs: usize, grid: bool) -> Result<ExitCode> {
         lengths.len()
     );
     search_comparison(&mesh, &pool, pairs);
-    one_to_many(&mesh, &pool, pairs);
+    one_to_many(&mesh, &pool);
     if grid {
         grid_comparison(args, &mesh, pairs)?;
     }
@@ -404,7 +404,7 @@ fn search_comparison(mesh: &NavMesh, pool: &[sstg_nav::Location], pairs: usize) 
 }
 
 /// One source to many targets: a distance field from the source, then each target.
-fn one_to_many(mesh: &NavMesh, pool: &[sstg_nav::Location], pairs: usize) {
+fn one_to_many(mesh: &NavMesh, pool: &[sstg_nav::Location]) {
     let sources = pool.len().min(20);
     let targets = &pool[sources..];
     let started = Instant::now();
@@ -421,7 +421,6 @@ fn one_to_many(mesh: &NavMesh, pool: &[sstg_nav::Location], pairs: usize) {
         targets.len(),
         n as f64 / s
     );
-    let _ = pairs;
 }
 
 /// Exact geodesics against a 16-connected grid Dijkstra between the same free-cell centres.

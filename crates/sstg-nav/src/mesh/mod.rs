@@ -137,8 +137,9 @@ impl Field {
     pub fn to(&self, mesh: &NavMesh, b: &Location) -> Option<f64> {
         match (mesh.corner_graph(), &self.to) {
             (Some(g), Some(to)) => {
-                let mut reach = self.sources.iter().filter(|a| mesh.island_of(a) == mesh.island_of(b)).peekable();
-                reach.peek()?;
+                if !self.sources.iter().any(|a| mesh.island_of(a) == mesh.island_of(b)) {
+                    return None;
+                }
                 g.geodesic_from(&mesh.layers, &self.sources, to, b)
             }
             _ => mesh.nearest_by_search(b, &self.sources).map(|(_, d)| d),

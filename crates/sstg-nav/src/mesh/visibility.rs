@@ -83,6 +83,11 @@ impl Plane {
         self.points[v as usize]
     }
 
+    /// The edge of triangle `n` that borders triangle `from`.
+    fn edge_back(&self, n: u32, from: u32) -> usize {
+        (0..3).find(|&j| self.neighbours[n as usize][j] == from).unwrap_or(0)
+    }
+
     /// Pushes the windows through the edges of the start triangles that `p` looks through.
     fn seed(&self, p: [f64; 2], starts: &[u32], stack: &mut Vec<Step>) {
         for &t in starts {
@@ -92,7 +97,7 @@ impl Plane {
                 if n == NONE || orient(p, self.at(a), self.at(b)) <= 0.0 {
                     continue;
                 }
-                let j = (0..3).find(|&j| self.neighbours[n as usize][j] == t).unwrap_or(0);
+                let j = self.edge_back(n, t);
                 stack.push(Step { triangle: n, edge: j, right: a, left: b });
             }
         }
@@ -124,7 +129,7 @@ impl Plane {
                 if n == NONE || orient(p, self.at(wr), self.at(wl)) <= 0.0 {
                     continue;
                 }
-                let j = (0..3).find(|&j| self.neighbours[n as usize][j] == s.triangle).unwrap_or(0);
+                let j = self.edge_back(n, s.triangle);
                 stack.push(Step { triangle: n, edge: j, right: wr, left: wl });
             }
         }
@@ -186,7 +191,7 @@ impl Plane {
             if self.contains(n, q) {
                 return Walk::Reached;
             }
-            let j = (0..3).find(|&j| self.neighbours[n as usize][j] == from).unwrap_or(0);
+            let j = self.edge_back(n, from);
             let w = self.corner(n, j + 2);
             let o = orient(p, q, self.at(w));
             if o == 0.0 {
