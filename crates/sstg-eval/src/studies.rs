@@ -22,6 +22,12 @@ use sstg_tables::outcomes::OutcomeRow;
 use sstg_tables::variants::{Policy, Recovery, Representation, Study, VariantRow};
 
 use crate::error::{Error, Result};
+use sstg_tables::Table as _;
+use sstg_tables::io::TableWriter;
+
+fn stage_error(e: sstg_tables::Error) -> Error {
+    Error::Stages(e.into())
+}
 use crate::evaluate::{Score, missing, row};
 use crate::metrics::{Goals, HABITAT, PAPER};
 use crate::pyrandom::PyRandom;
@@ -55,11 +61,22 @@ impl Stage for Studies {
         let (episodes, goal_rows, nodes): (Vec<EpisodeRow>, Vec<GoalRow>, Vec<NodeRow>) =
             (ctx.read()?, ctx.read()?, ctx.read()?);
         let goals = Goals::new(&goal_rows, |s| space.mesh(s).ok());
-        let o = run(&episodes, &goal_rows, &goals, &nodes, space, params)?;
+        let inputs = StudyInputs { episodes: &episodes, goal_rows: &goal_rows, goals: &goals, nodes: &nodes };
+        // Each scene's outcomes are written as its partition as soon as it is scored.
+        let lost = || Error::BadInput("a thread panicked in the studies".into());
+        let writer = std::sync::Mutex::new((TableWriter::<OutcomeRow>::begin(ctx.out).map_err(stage_error)?, 0));
+        let variants = run_streaming(&inputs, space, params, &|scene, rows| {
+            let mut w = writer.lock().map_err(|_| lost())?;
+            w.0.write_partition(scene, &rows).map_err(stage_error)?;
+            w.1 += rows.len();
+            Ok(())
+        })?;
+        let (writer, outcome_rows) = writer.into_inner().map_err(|_| lost())?;
+        writer.finish().map_err(stage_error)?;
         let mut r = Report::default();
-        ctx.put(&mut r, &o.outcomes)?;
-        ctx.put(&mut r, &o.variants)?;
-        r.summary = format!("studies: {} outcome rows for {} variants", o.outcomes.len(), o.variants.len());
+        r.rows.insert(OutcomeRow::NAME.to_owned(), outcome_rows);
+        ctx.put(&mut r, &variants)?;
+        r.summary = format!("studies: {outcome_rows} outcome rows for {} variants", variants.len());
         Ok(r)
     }
 }
@@ -299,7 +316,40 @@ pub fn run(
     space: &NavSpace,
     params: &Params,
 ) -> Result<Output> {
+    let kept = std::sync::Mutex::new(Vec::new());
+    let inputs = StudyInputs { episodes, goal_rows, goals, nodes };
+    let variants = run_streaming(&inputs, space, params, &|_, rows| {
+        kept.lock().map_err(|_| Error::BadInput("a thread panicked in the studies".into()))?.extend(rows);
+        Ok(())
+    })?;
+    let mut outcomes = kept.into_inner().map_err(|_| Error::BadInput("a thread panicked in the studies".into()))?;
+    outcomes.sort_by(|a, b| a.scene_id.cmp(&b.scene_id));
+    Ok(Output { outcomes, variants })
+}
+
+/// The studies' inputs.
+#[derive(Clone, Copy)]
+pub struct StudyInputs<'a> {
+    /// `episodes`.
+    pub episodes: &'a [EpisodeRow],
+    /// `goals` (evaluator lane).
+    pub goal_rows: &'a [GoalRow],
+    /// The goals' geodesic index.
+    pub goals: &'a Goals<'a>,
+    /// `nodes`.
+    pub nodes: &'a [NodeRow],
+}
+
+/// The studies, handing each scene's outcome rows to `outcomes` as soon as the scene is scored (the stage writes
+/// them as that scene's partition, so the grid's rows are never all in memory); returns the variants.
+pub fn run_streaming(
+    inputs: &StudyInputs<'_>,
+    space: &NavSpace,
+    params: &Params,
+    outcomes: &(dyn Fn(&str, Vec<OutcomeRow>) -> Result<()> + Sync),
+) -> Result<Vec<VariantRow>> {
     use rayon::prelude::*;
+    let StudyInputs { episodes, goal_rows, goals, nodes } = *inputs;
     let mut scenes: Vec<&str> = episodes.iter().map(|e| e.scene_id.as_str()).collect();
     scenes.sort_unstable();
     scenes.dedup();
@@ -317,7 +367,7 @@ pub fn run(
     }
     let stress_name =
         |(k, d, f, s): (f64, f64, f64, u32)| format!("stress_keep{}_drop{}_fp{}_seed{s}", fmt(k), fmt(d), fmt(f));
-    let per_scene: Vec<Result<Vec<OutcomeRow>>> = scenes
+    let per_scene: Vec<Result<()>> = scenes
         .par_iter()
         .map(|scene| {
             let mesh = space.mesh(scene)?;
@@ -367,12 +417,11 @@ pub fn run(
                     }
                 }
             }
-            Ok(out)
+            outcomes(scene, out)
         })
         .collect();
-    let mut out = Output::default();
     for r in per_scene {
-        out.outcomes.extend(r?);
+        r?;
     }
     let mut variants = vec![
         study_variant(
@@ -411,9 +460,10 @@ pub fn run(
             ..study_variant(&stress_name(g), Study::Corruption, Representation::TargetView, format!("target-view nodes kept with p = {}, labels dropped with p = {}, a false label added with p = {}, seed {}", g.0, g.1, g.2, g.3))
         });
     }
+    let mut out = Vec::with_capacity(2 * variants.len());
     for v in variants {
-        out.variants.push(crate::evaluate::habitat_copy(&v));
-        out.variants.push(v);
+        out.push(crate::evaluate::habitat_copy(&v));
+        out.push(v);
     }
     Ok(out)
 }

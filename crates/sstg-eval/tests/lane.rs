@@ -58,7 +58,12 @@ fn planning_is_blind_to_goals_and_evaluation_is_deterministic() {
     let ing = ingest::run(&cap, &space, &ingest::Params::default()).unwrap();
     let sim = SimDetector::new("gpt54", 0, &world_dir, &caps).unwrap();
     let det = detect::run(&ing.views, &sim, &detect::Params::default()).unwrap();
-    let gin = ground::Inputs { nodes: &ing.nodes, views: &ing.views, frames: &ing.frames, detections: &det.detections };
+    let gin = ground::Inputs {
+        nodes: &ing.nodes,
+        views: &ing.views,
+        frames: ground::Frames::Rows(&ing.frames),
+        detections: &det.detections,
+    };
     let cands = ground::run(&gin, &space, &ground::Params::default()).unwrap().candidates;
     let fused = fuse::run(&cands, &space, &fuse::Params { min_support: 1, ..Default::default() }).unwrap();
     let lane = sstg_eval::episodes::from_world(&world_dir).unwrap();

@@ -54,6 +54,10 @@ pub struct Manifest {
     pub report: BTreeMap<String, Value>,
     /// Seconds the stage took when it was built.
     pub seconds: f64,
+    /// The process's peak resident memory while the stage was built, bytes ([`crate::memory`]; absent where
+    /// it cannot be measured, and in entries written before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peak_rss_bytes: Option<u64>,
     /// Every file of the entry (relative path → size and CRC-32), checked on every hit.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub files: BTreeMap<String, FileCheck>,
@@ -420,6 +424,7 @@ mod tests {
             outputs: BTreeMap::new(),
             report: BTreeMap::new(),
             seconds: 0.0,
+            peak_rss_bytes: None,
             files: BTreeMap::new(),
         };
         let m = b.commit(m).unwrap();

@@ -33,6 +33,7 @@ pub mod cache;
 pub mod dag;
 pub mod error;
 pub mod fuzz;
+pub mod memory;
 pub mod perception;
 pub mod report;
 pub mod run;

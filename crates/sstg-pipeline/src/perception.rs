@@ -170,10 +170,14 @@ impl Perception {
             fused: clusters.iter().filter(|c| c.retained).count(),
             ..Self::default()
         };
-        let outcomes: Vec<OutcomeRow> = if run.join("outcomes").is_dir() { read_table(run, None)? } else { Vec::new() };
-        for o in
-            outcomes.iter().filter(|o| o.protocol == sstg_tables::outcomes::Protocol::Paper && !o.variant.contains('/'))
-        {
+        // A scene at a time: the studies' outcomes (most of the table) are skipped without being held.
+        let mut outcomes: Vec<OutcomeRow> = Vec::new();
+        for scene in sstg_tables::io::partitions::<OutcomeRow>(run)? {
+            let mut rows: Vec<OutcomeRow> = read_table(run, Some(&scene))?;
+            rows.retain(|o| o.protocol == sstg_tables::outcomes::Protocol::Paper && !o.variant.contains('/'));
+            outcomes.extend(rows);
+        }
+        for o in &outcomes {
             let e = p.sr.entry((o.variant.clone(), o.k)).or_default();
             e.0 += usize::from(o.success);
             e.1 += 1;

@@ -87,13 +87,28 @@ pub fn write(summary: &Summary, outputs: &[(String, PathBuf)]) -> Result<PathBuf
             }
         }
     }
-    let _ = writeln!(md, "\n## Timings\n\n| stage | status | this run, s | when built, s |\n|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "\n## Timings and memory\n\nPeak memory is the process's resident high-water mark while the stage was built \
+         (what earlier stages still held included; `–` where it cannot be measured).\n\n\
+         | stage | status | this run, s | when built, s | peak memory when built, MiB |\n|---|---|---|---|---:|"
+    );
     for s in &summary.stages {
         let status = match s.status {
             Status::Ran => "ran",
             Status::Cached => "cached",
         };
-        let _ = writeln!(md, "| {} | {status} | {:.2} | {:.2} |", s.id, s.seconds, s.built_seconds);
+        let _ = writeln!(
+            md,
+            "| {} | {status} | {:.2} | {:.2} | {} |",
+            s.id,
+            s.seconds,
+            s.built_seconds,
+            crate::memory::mib(s.built_peak_bytes)
+        );
+    }
+    for p in &summary.phases {
+        let _ = writeln!(md, "| ({}) | – | {:.2} | – | {} |", p.name, p.seconds, crate::memory::mib(p.peak_bytes));
     }
     let _ = writeln!(md, "\n## Outputs\n");
     let mut files: Vec<String> = std::fs::read_dir(run.join("tables"))

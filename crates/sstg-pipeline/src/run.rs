@@ -123,6 +123,8 @@ pub struct StageResult {
     pub seconds: f64,
     /// Seconds it took when it was built.
     pub built_seconds: f64,
+    /// The process's peak resident memory while it was built, bytes ([`crate::memory`]).
+    pub built_peak_bytes: Option<u64>,
     /// The stage's report (rows per table, counts by status).
     pub report: BTreeMap<String, Value>,
 }
@@ -136,8 +138,30 @@ pub struct Summary {
     pub tables_key: String,
     /// Every stage.
     pub stages: Vec<StageResult>,
+    /// The work around the stages (assembling the run directory), timed and measured like a stage.
+    pub phases: Vec<Phase>,
     /// Wall time, seconds.
     pub seconds: f64,
+}
+
+/// Work outside the stages (assembling the run, drawing figures), with its time and peak memory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Phase {
+    /// What it was.
+    pub name: String,
+    /// Seconds.
+    pub seconds: f64,
+    /// The process's peak resident memory during it, bytes ([`crate::memory`]).
+    pub peak_bytes: Option<u64>,
+}
+
+impl Phase {
+    /// Runs `f` as phase `name`.
+    pub fn measure<T>(name: &str, f: impl FnOnce() -> T) -> (T, Self) {
+        let started = Instant::now();
+        let (out, peak_bytes) = crate::memory::measure(f);
+        (out, Self { name: name.to_owned(), seconds: started.elapsed().as_secs_f64(), peak_bytes })
+    }
 }
 
 impl Summary {
@@ -287,7 +311,8 @@ impl Runner<'_> {
             scene: None,
             progress: &progress,
         };
-        let report = match stage.run(&node.params, &ctx) {
+        let (result, peak) = crate::memory::measure(|| stage.run(&node.params, &ctx));
+        let report = match result {
             Ok(r) => r.to_json(),
             Err(e) => {
                 building.abandon();
@@ -314,6 +339,7 @@ impl Runner<'_> {
             outputs,
             report,
             seconds: started.elapsed().as_secs_f64(),
+            peak_rss_bytes: peak,
             files: BTreeMap::new(),
         };
         building.commit(m)
@@ -334,11 +360,14 @@ impl Runner<'_> {
             status,
             seconds: started.elapsed().as_secs_f64(),
             built_seconds: m.seconds,
+            built_peak_bytes: m.peak_rss_bytes,
             report: m.report.clone(),
         };
         if self.progress {
             let what = match status {
-                Status::Ran => format!("ran in {:.2} s", r.seconds),
+                Status::Ran => {
+                    format!("ran in {:.2} s, peak {} MiB", r.seconds, crate::memory::mib(r.built_peak_bytes))
+                }
                 Status::Cached => format!("cached ({})", &m.key[..12]),
             };
             eprintln!("{:<28} {what}{}", node.id, rows_line(&r.report));
@@ -507,9 +536,13 @@ fn run_locked(pipeline: &Pipeline, opts: &Options, dag: &Dag, staging: &Path) ->
         spaces: Vec::new(),
     };
     let mut stages = Vec::new();
+    let mut phases = Vec::new();
     for (i, node) in dag.nodes.iter().enumerate() {
         if node.stage == <stages::Tables as sstg_stages::stage::Stage>::NAME {
-            assemble(&runner, dag, &staging, &opts.out)?;
+            let (r, phase) =
+                Phase::measure("assemble the run's tables", || assemble(&runner, dag, &staging, &opts.out));
+            r?;
+            phases.push(phase);
         }
         stages.push(runner.step(i, node)?);
     }
@@ -544,7 +577,7 @@ fn run_locked(pipeline: &Pipeline, opts: &Options, dag: &Dag, staging: &Path) ->
     write_atomic(&staging.join(RUN_LOCK), format!("{text}\n").as_bytes())?;
     swap(&staging, &opts.out)?;
     let tables_key = runner.done.get("tables").map(|d| d.key.clone()).unwrap_or_default();
-    Ok(Summary { run: opts.out.clone(), tables_key, stages, seconds: started.elapsed().as_secs_f64() })
+    Ok(Summary { run: opts.out.clone(), tables_key, stages, phases, seconds: started.elapsed().as_secs_f64() })
 }
 
 /// Links the exposed tables (and the world) into the staging directory.

@@ -183,7 +183,8 @@ impl Stage for Survey {
     type Error = Error;
     const NAME: &'static str = "survey";
     /// 2: furniture of parts; the D435 depth camera.
-    const VERSION: u32 = 2;
+    /// 3: views rasterised (`sstg_world::raster`), not ray cast.
+    const VERSION: u32 = 3;
     const ABOUT: &'static str = "The survey of the embedded world: one rosbag2 capture per scene";
     const OUTPUTS: &'static [Port] = &[Port::Path(paths::CAPTURES)];
     const NAV: bool = false;

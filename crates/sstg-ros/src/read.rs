@@ -129,13 +129,24 @@ pub struct Recording {
 /// (a truncated file, a bad CRC); everything before it is kept and the damage is listed in
 /// [`Recording::problems`]. Only an unreadable path is an `Err`.
 pub fn read_recording(path: &Path) -> Result<Recording> {
+    let mut messages = Vec::new();
+    let mut rec = read_recording_each(path, &mut |m| messages.push(m))?;
+    rec.messages = messages;
+    Ok(rec)
+}
+
+/// [`read_recording`] without holding the messages: each is handed to `on_message` as it is read, in file order,
+/// so a reader that keeps only what it needs (one topic, or what it has not yet assembled) never holds the
+/// recording. The returned [`Recording::messages`] is empty; channels, problems and counts are as
+/// [`read_recording`] gives them.
+pub fn read_recording_each(path: &Path, on_message: &mut dyn FnMut(RawMessage)) -> Result<Recording> {
     let mut rec = Recording::default();
     for file in storage_files(path)? {
         let opened =
             std::fs::File::open(&file).map_err(|source| Error::Io { action: "reading", path: file.clone(), source })?;
         let len =
             opened.metadata().map_err(|source| Error::Io { action: "reading", path: file.clone(), source })?.len();
-        read_file(&file, std::io::BufReader::new(opened), len, &mut rec)?;
+        read_file(&file, std::io::BufReader::new(opened), len, &mut rec, on_message)?;
     }
     Ok(rec)
 }
@@ -143,8 +154,10 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
 /// Reads one MCAP file held in memory as [`read_recording`] reads a file (`name` is only for messages).
 pub fn read_mcap_bytes(name: &Path, bytes: &[u8]) -> Recording {
     let mut rec = Recording::default();
+    let mut messages = Vec::new();
     // Reading from a slice cannot fail.
-    let _ = read_file(name, bytes, bytes.len() as u64, &mut rec);
+    let _ = read_file(name, bytes, bytes.len() as u64, &mut rec, &mut |m| messages.push(m));
+    rec.messages = messages;
     rec
 }
 
@@ -156,7 +169,13 @@ pub const MAX_CHUNK_BYTES: u64 = 256 << 20;
 /// Streams one storage file through the sans-IO reader: at most one record (or one decompressed chunk) is held
 /// at a time, and no record may claim more than the file holds (or, for a decompressed chunk, more than
 /// [`MAX_CHUNK_BYTES`] or the file's size, whichever is larger).
-fn read_file(file: &Path, mut source: impl std::io::Read, len: u64, rec: &mut Recording) -> Result<()> {
+fn read_file(
+    file: &Path,
+    mut source: impl std::io::Read,
+    len: u64,
+    rec: &mut Recording,
+    on_message: &mut dyn FnMut(RawMessage),
+) -> Result<()> {
     use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
     let limit = usize::try_from(len.max(MAX_CHUNK_BYTES)).unwrap_or(usize::MAX);
@@ -167,7 +186,7 @@ fn read_file(file: &Path, mut source: impl std::io::Read, len: u64, rec: &mut Re
         .with_record_length_limit(limit);
     let mut reader = LinearReader::new_with_options(options);
     let mut fed = 0u64;
-    let mut records = Records { file, rec, schemas: BTreeMap::new(), channels: BTreeMap::new() };
+    let mut records = Records { file, rec, on_message, schemas: BTreeMap::new(), channels: BTreeMap::new() };
     while let Some(event) = reader.next_event() {
         let event = match event {
             Ok(e) => e,
@@ -233,6 +252,7 @@ fn read_full(source: &mut impl std::io::Read, buf: &mut [u8]) -> std::io::Result
 struct Records<'a> {
     file: &'a Path,
     rec: &'a mut Recording,
+    on_message: &'a mut dyn FnMut(RawMessage),
     /// Schema id → (name, encoding).
     schemas: BTreeMap<u16, (String, String)>,
     /// Channel id → index in `rec.channels` (`None`: a channel whose messages cannot be used).
@@ -306,7 +326,7 @@ impl Records<'_> {
             Some(Some(i)) => {
                 let ch = &mut self.rec.channels[*i];
                 ch.messages += 1;
-                self.rec.messages.push(RawMessage {
+                (self.on_message)(RawMessage {
                     topic: ch.topic.clone(),
                     type_name: ch.type_name.clone(),
                     log_time_ns,

@@ -14,6 +14,7 @@ use sstg_core::camera::CameraModel;
 use sstg_core::depth::{DepthView, patch_median};
 use sstg_core::frames::{Pose, yaw_toward};
 use sstg_core::geometry::{StandoffParams, back_project, standoff};
+use sstg_tables::Table as _;
 use sstg_tables::candidates::CandidateRow;
 use sstg_tables::detections::{DetectionRow, Status as DetectionStatus};
 use sstg_tables::frames::FrameRow;
@@ -58,8 +59,10 @@ impl Stage for Ground {
     }
 
     fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
-        let (nodes, views, frames, detections) = (ctx.read()?, ctx.read()?, ctx.read()?, ctx.read()?);
-        let inputs = Inputs { nodes: &nodes, views: &views, frames: &frames, detections: &detections };
+        let (nodes, views, detections) = (ctx.read()?, ctx.read()?, ctx.read()?);
+        // Depth is read one scene at a time, inside each scene's work: the survey's frames are never all in memory.
+        let frames = Frames::Table(ctx.path(FrameRow::NAME)?);
+        let inputs = Inputs { nodes: &nodes, views: &views, frames, detections: &detections };
         let o = run(&inputs, ctx.space()?, params)?;
         let mut r = Report::default();
         ctx.put(&mut r, &o.candidates)?;
@@ -108,9 +111,28 @@ pub struct Inputs<'a> {
     /// `views`.
     pub views: &'a [ViewRow],
     /// `frames` (depth).
-    pub frames: &'a [FrameRow],
+    pub frames: Frames<'a>,
     /// `detections`.
     pub detections: &'a [DetectionRow],
+}
+
+/// Where the depth images come from.
+#[derive(Debug, Clone, Copy)]
+pub enum Frames<'a> {
+    /// Rows in memory.
+    Rows(&'a [FrameRow]),
+    /// The `frames` table under this directory, read a scene at a time.
+    Table(&'a std::path::Path),
+}
+
+impl<'a> Frames<'a> {
+    /// Scene `scene`'s frames (borrowed rows may hold other scenes too).
+    fn of_scene(self, scene: &str) -> Result<std::borrow::Cow<'a, [FrameRow]>> {
+        Ok(match self {
+            Self::Rows(rows) => std::borrow::Cow::Borrowed(rows),
+            Self::Table(dir) => std::borrow::Cow::Owned(sstg_tables::io::read_table::<FrameRow>(dir, Some(scene))?),
+        })
+    }
 }
 
 /// Table and counts.
@@ -185,8 +207,9 @@ fn scene(
         inputs.nodes.iter().filter(|n| n.scene_id == scene).map(|n| (n.node_id, n)).collect();
     let views: BTreeMap<(u32, u32), &ViewRow> =
         inputs.views.iter().filter(|v| v.scene_id == scene).map(|v| ((v.node_id, v.view_index), v)).collect();
+    let loaded = inputs.frames.of_scene(scene)?;
     let frames: BTreeMap<(u32, u32), &FrameRow> =
-        inputs.frames.iter().filter(|f| f.scene_id == scene).map(|f| ((f.node_id, f.view_index), f)).collect();
+        loaded.iter().filter(|f| f.scene_id == scene).map(|f| ((f.node_id, f.view_index), f)).collect();
     let mut dets: Vec<&DetectionRow> = inputs
         .detections
         .iter()

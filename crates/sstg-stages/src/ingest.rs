@@ -17,13 +17,14 @@ use sstg_core::camera::CameraModel;
 use sstg_core::frames::yaw_of;
 use sstg_core::tf::TfBuffer;
 use sstg_ros::msg::{CameraInfo, CompressedImage, Image, Message, PoseStamped, TfMessage};
-use sstg_ros::read::{RawMessage, read_recording};
+use sstg_ros::read::{RawMessage, read_recording_each};
+use sstg_tables::Table as _;
 use sstg_tables::frames::FrameRow;
 use sstg_tables::nodes::NodeRow;
 use sstg_tables::scenes::SceneRow;
 use sstg_tables::views::ViewRow;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::navspace::NavSpace;
 use crate::stage::{Ctx, Input, Port, Report as StageReport, Stage, bounded, paths};
 
@@ -73,12 +74,21 @@ impl Stage for Ingest {
             captures.push(Capture { scene_id: scene, scene_index, path });
         }
         ctx.progress.message(&format!("reading {} recordings", captures.len()));
-        let o = run(&captures, ctx.space()?, params)?;
+        let writer = std::sync::Mutex::new((sstg_tables::io::TableWriter::<FrameRow>::begin(ctx.out)?, 0usize));
+        let o = run_streaming(&captures, ctx.space()?, params, &|scene, frames| {
+            let mut w = writer.lock().map_err(|_| Error::Internal("a thread panicked while ingesting".into()))?;
+            w.0.write_partition(scene, &frames)?;
+            w.1 += frames.len();
+            Ok(())
+        })?;
+        let (writer, frame_rows) =
+            writer.into_inner().map_err(|_| Error::Internal("a thread panicked while ingesting".into()))?;
         let mut r = StageReport::default();
         ctx.put(&mut r, &o.scenes)?;
         ctx.put(&mut r, &o.nodes)?;
         ctx.put(&mut r, &o.views)?;
-        ctx.put(&mut r, &o.frames)?;
+        writer.finish()?;
+        r.rows.insert(FrameRow::NAME.to_owned(), frame_rows);
         let mut dropped = BTreeMap::new();
         for rep in &o.reports {
             for (k, v) in &rep.dropped {
@@ -254,17 +264,42 @@ impl Output {
     }
 }
 
-/// Ingests each capture (in parallel over captures).
+/// Ingests each capture (in parallel over captures), keeping every frame in [`Output::frames`].
 pub fn run(captures: &[Capture<'_>], space: &NavSpace, params: &Params) -> Result<Output> {
+    let kept = std::sync::Mutex::new(Vec::new());
+    let mut out = run_streaming(captures, space, params, &|_, frames| {
+        kept.lock().map_err(|_| Error::Internal("a thread panicked while ingesting".into()))?.extend(frames);
+        Ok(())
+    })?;
+    out.frames = kept.into_inner().map_err(|_| Error::Internal("a thread panicked while ingesting".into()))?;
+    out.frames.sort_by(|a, b| (&a.scene_id, a.node_id, a.view_index).cmp(&(&b.scene_id, b.node_id, b.view_index)));
+    Ok(out)
+}
+
+/// Ingests each capture (in parallel over captures), handing each scene's frames to `frames` as soon as the
+/// scene is read (the stage writes them as that scene's partition), so memory holds the scenes being read, not
+/// the survey. [`Output::frames`] stays empty.
+pub fn run_streaming(
+    captures: &[Capture<'_>],
+    space: &NavSpace,
+    params: &Params,
+    frames: &(dyn Fn(&str, Vec<FrameRow>) -> Result<()> + Sync),
+) -> Result<Output> {
     use rayon::prelude::*;
-    let per: Vec<Result<Output>> = captures.par_iter().map(|c| one(c, space, params)).collect();
+    let per: Vec<Result<Output>> = captures
+        .par_iter()
+        .map(|c| {
+            let mut o = one(c, space, params)?;
+            frames(c.scene_id, std::mem::take(&mut o.frames))?;
+            Ok(o)
+        })
+        .collect();
     let mut out = Output::default();
     for o in per {
         let o = o?;
         out.scenes.extend(o.scenes);
         out.nodes.extend(o.nodes);
         out.views.extend(o.views);
-        out.frames.extend(o.frames);
         out.reports.extend(o.reports);
     }
     Ok(out)
@@ -313,13 +348,16 @@ fn stamp_text(ns: i64) -> String {
 }
 
 fn one(capture: &Capture<'_>, space: &NavSpace, params: &Params) -> Result<Output> {
-    let rec = read_recording(capture.path)?;
     let mut acc = Accumulator::new(capture.scene_id, params);
-    acc.report.messages = rec.messages.len();
-    acc.report.problems.extend(rec.problems.iter().map(ToString::to_string));
-    for m in &rec.messages {
-        acc.feed(m);
-    }
+    // Messages are taken as they are read, so the recording is never held whole; the reader's problems (found
+    // as it reads) come first in the report, as they did when the whole recording was read first.
+    let mut messages = 0;
+    let rec = read_recording_each(capture.path, &mut |m| {
+        messages += 1;
+        acc.feed(&m);
+    })?;
+    acc.report.messages = messages;
+    acc.report.problems.splice(0..0, rec.problems.iter().map(ToString::to_string));
     acc.finish(capture, space)
 }
 

@@ -4,7 +4,7 @@
 mod common;
 
 use common::{SCENE, detection, node, split_floor, view};
-use sstg_stages::ground::{Inputs, Params, run};
+use sstg_stages::ground::{self, Inputs, Params, run};
 use sstg_stages::navspace::NavSpace;
 
 fn close(a: f64, b: f64) -> bool {
@@ -26,7 +26,7 @@ fn one_detection_in_each_of_the_four_view_directions() {
         dets.push(detection(0, k, i64::from(k), "chair", 0.9, 0.5, 0.5));
     }
     let nodes = [node(0, 0.0, 0.0)];
-    let inputs = Inputs { nodes: &nodes, views: &views, frames: &frames, detections: &dets };
+    let inputs = Inputs { nodes: &nodes, views: &views, frames: ground::Frames::Rows(&frames), detections: &dets };
     let out = run(&inputs, &NavSpace::from_mesh(SCENE, split_floor()), &Params::default()).unwrap();
     assert_eq!(out.candidates.len(), 4);
     for (k, c) in out.candidates.iter().enumerate() {
@@ -52,7 +52,7 @@ fn off_centre_boxes_move_the_estimate_as_the_pinhole_says() {
     let (v, f) = view(0, 0, 0.0, 0.0, 0.0, 2.0);
     let nodes = [node(0, 0.0, 0.0)];
     let d = [detection(0, 0, 0, "sofa", 0.9, 0.75, 0.25)];
-    let inputs = Inputs { nodes: &nodes, views: &[v], frames: &[f], detections: &d };
+    let inputs = Inputs { nodes: &nodes, views: &[v], frames: ground::Frames::Rows(&[f]), detections: &d };
     let c = &run(&inputs, &NavSpace::from_mesh(SCENE, split_floor()), &Params::default()).unwrap().candidates[0];
     // Facing +x, right is −y.
     assert!(
@@ -79,7 +79,7 @@ fn every_failure_has_its_status() {
     let nodes = [node(0, 0.0, 0.0), node(1, 2.0, 0.0), node(2, 9.5, 0.0), node(3, 4.0, 0.0), node(4, 0.0, 0.0)];
     let mut dets: Vec<_> = (0..5).map(|n| detection(n, 0, 0, "bed", 0.8, 0.5, 0.5)).collect();
     dets.push(detection(4, 1, 3, "bed", 0.8, 0.5, 0.5)); // node 4 has no view 3
-    let inputs = Inputs { nodes: &nodes, views: &views, frames: &frames, detections: &dets };
+    let inputs = Inputs { nodes: &nodes, views: &views, frames: ground::Frames::Rows(&frames), detections: &dets };
     let out = run(&inputs, &NavSpace::from_mesh(SCENE, split_floor()), &Params::default()).unwrap();
     let statuses: Vec<&str> = out.candidates.iter().map(|c| c.status.as_str()).collect();
     assert_eq!(statuses, ["no_depth", "degenerate_direction", "snap_failed", "unreachable", "ok", "no_view"]);
@@ -95,8 +95,12 @@ fn two_detectors_need_a_choice() {
     let mut other = detection(0, 1, 0, "bed", 0.8, 0.5, 0.5);
     other.backend = "replay".into();
     let d = [detection(0, 0, 0, "bed", 0.8, 0.5, 0.5), other];
-    let inputs =
-        Inputs { nodes: &nodes, views: std::slice::from_ref(&v), frames: std::slice::from_ref(&f), detections: &d };
+    let inputs = Inputs {
+        nodes: &nodes,
+        views: std::slice::from_ref(&v),
+        frames: ground::Frames::Rows(std::slice::from_ref(&f)),
+        detections: &d,
+    };
     let space = NavSpace::from_mesh(SCENE, split_floor());
     let err = run(&inputs, &space, &Params::default()).unwrap_err().to_string();
     assert!(err.contains("2 backends") && err.contains("hand, replay"), "{err}");

@@ -44,8 +44,12 @@ fn map_world(world: &Path, captures: &Path, out: &Path) -> (topology::Output, in
     let det_params = detect::Params::default();
     let sim = SimDetector::new(&det_params.profile, det_params.seed, world, captures).unwrap();
     let det = detect::run(&ing.views, &sim, &det_params).unwrap();
-    let inputs =
-        ground::Inputs { nodes: &ing.nodes, views: &ing.views, frames: &ing.frames, detections: &det.detections };
+    let inputs = ground::Inputs {
+        nodes: &ing.nodes,
+        views: &ing.views,
+        frames: ground::Frames::Rows(&ing.frames),
+        detections: &det.detections,
+    };
     let gr = ground::run(&inputs, &space, &ground::Params::default()).unwrap();
     let fu = fuse::run(&gr.candidates, &space, &fuse::Params::default()).unwrap();
     write_table(out, &topo.edges).unwrap();

@@ -42,55 +42,141 @@ pub fn table_path<T: Table>(dir: &Path) -> PathBuf {
     dir.join(T::NAME)
 }
 
+/// The scenes of partitioned table `T` under `dir`, sorted (empty when the table is absent): for reading a large
+/// table one scene at a time with [`read_table`].
+pub fn partitions<T: Table>(dir: &Path) -> Result<Vec<String>> {
+    let root = table_path::<T>(dir);
+    if !root.is_dir() {
+        return Ok(Vec::new());
+    }
+    let mut scenes = Vec::new();
+    for entry in fs::read_dir(&root).map_err(table_io::<T>("listing", &root))? {
+        let entry = entry.map_err(table_io::<T>("listing", &root))?;
+        if let Some(scene) = entry.file_name().to_string_lossy().strip_prefix(&format!("{PARTITION_COLUMN}=")) {
+            scenes.push(scene.to_owned());
+        }
+    }
+    scenes.sort();
+    Ok(scenes)
+}
+
 /// Writes `rows` as table `T` under `dir`, replacing any previous copy atomically.
 ///
 /// Rows are sorted by key; a repeated key is an error, as is a scene id that cannot name a directory.
 pub fn write_table<T: Table>(dir: &Path, rows: &[T]) -> Result<()> {
     let mut sorted: Vec<&T> = rows.iter().collect();
     sorted.sort_by(|a, b| a.partition().cmp(&b.partition()).then_with(|| a.cmp_key(b)));
-    if let Some(w) = sorted.windows(2).find(|w| w[0].partition() == w[1].partition() && w[0].cmp_key(w[1]).is_eq()) {
-        return Err(Error::DuplicateKey { table: T::NAME, key: w[0].key_display(), columns: T::KEY.join(", ") });
-    }
-
-    let dest = table_path::<T>(dir);
-    let tmp = dir.join(format!(".{}.tmp-{}", T::NAME, std::process::id()));
-    let io = |action: &'static str, path: &Path| {
-        let path = path.to_path_buf();
-        move |source| Error::Io { table: T::NAME, action, path, source }
-    };
-    if tmp.exists() {
-        fs::remove_dir_all(&tmp).map_err(io("removing stale temporary directory", &tmp))?;
-    }
-    fs::create_dir_all(&tmp).map_err(io("creating", &tmp))?;
-
-    let result = (|| {
-        if T::PARTITIONED {
-            let mut start = 0;
-            while start < sorted.len() {
-                let scene = sorted[start].partition().unwrap_or_default();
-                if !is_valid_scene_id(scene) {
-                    return Err(Error::BadSceneId { table: T::NAME, scene_id: scene.to_owned() });
-                }
-                let end = start + sorted[start..].iter().take_while(|r| r.partition() == Some(scene)).count();
-                let part_dir = tmp.join(format!("{PARTITION_COLUMN}={scene}"));
-                fs::create_dir_all(&part_dir).map_err(io("creating", &part_dir))?;
-                let part: Vec<T> = sorted[start..end].iter().map(|r| (*r).clone()).collect();
-                write_file::<T>(&part_dir.join(PART_FILE), &part)?;
-                start = end;
-            }
-        } else {
-            let all: Vec<T> = sorted.iter().map(|r| (*r).clone()).collect();
-            write_file::<T>(&tmp.join(PART_FILE), &all)?;
+    check_unique(&sorted)?;
+    let mut writer = TableWriter::<T>::begin(dir)?;
+    if T::PARTITIONED {
+        let mut start = 0;
+        while start < sorted.len() {
+            let scene = sorted[start].partition().unwrap_or_default();
+            let end = start + sorted[start..].iter().take_while(|r| r.partition() == Some(scene)).count();
+            writer.write_sorted(scene, &sorted[start..end])?;
+            start = end;
         }
-        Ok(())
-    })();
-    if let Err(e) = result {
-        let _ = fs::remove_dir_all(&tmp);
-        return Err(e);
+    } else {
+        let all: Vec<T> = sorted.iter().map(|r| (*r).clone()).collect();
+        writer.write_whole(&all)?;
+    }
+    writer.finish()
+}
+
+fn check_unique<T: Table>(sorted: &[&T]) -> Result<()> {
+    match sorted.windows(2).find(|w| w[0].partition() == w[1].partition() && w[0].cmp_key(w[1]).is_eq()) {
+        Some(w) => Err(Error::DuplicateKey { table: T::NAME, key: w[0].key_display(), columns: T::KEY.join(", ") }),
+        None => Ok(()),
+    }
+}
+
+/// A table written a partition at a time, so a stage never holds every scene's rows (ingest's `frames`): the
+/// partitions go into a temporary directory beside the destination, which [`TableWriter::finish`] swaps into
+/// place whole. Dropped unfinished, it removes what it wrote and the old copy stays. The files are the bytes
+/// [`write_table`] writes for the same rows.
+#[derive(Debug)]
+pub struct TableWriter<T: Table> {
+    tmp: PathBuf,
+    dest: PathBuf,
+    written: std::collections::BTreeSet<String>,
+    done: bool,
+    table: std::marker::PhantomData<T>,
+}
+
+impl<T: Table> TableWriter<T> {
+    /// Starts table `T` under `dir`.
+    pub fn begin(dir: &Path) -> Result<Self> {
+        let dest = table_path::<T>(dir);
+        let tmp = dir.join(format!(".{}.tmp-{}", T::NAME, std::process::id()));
+        if tmp.exists() {
+            fs::remove_dir_all(&tmp).map_err(table_io::<T>("removing stale temporary directory", &tmp))?;
+        }
+        fs::create_dir_all(&tmp).map_err(table_io::<T>("creating", &tmp))?;
+        Ok(Self { tmp, dest, written: std::collections::BTreeSet::new(), done: false, table: std::marker::PhantomData })
     }
 
-    // Swap into place: the old copy is moved aside first, so `dest` is always either old or new, never half.
-    sstg_core::fsx::replace_dir(&tmp, &dest, &[]).map_err(io("renaming into place", &tmp))
+    /// Writes scene `scene`'s partition from `rows` (all of that scene; any order). A scene written twice, a
+    /// row of another scene, or a repeated key is an error.
+    pub fn write_partition(&mut self, scene: &str, rows: &[T]) -> Result<()> {
+        if let Some(r) = rows.iter().find(|r| r.partition() != Some(scene)) {
+            return Err(Error::Column {
+                table: T::NAME,
+                column: PARTITION_COLUMN,
+                problem: format!("a row of scene {:?} in the partition of scene {scene:?}", r.partition()),
+                path: None,
+            });
+        }
+        let mut sorted: Vec<&T> = rows.iter().collect();
+        sorted.sort_by(|a, b| a.cmp_key(b));
+        check_unique(&sorted)?;
+        self.write_sorted(scene, &sorted)
+    }
+
+    fn write_sorted(&mut self, scene: &str, sorted: &[&T]) -> Result<()> {
+        if !is_valid_scene_id(scene) {
+            return Err(Error::BadSceneId { table: T::NAME, scene_id: scene.to_owned() });
+        }
+        if !self.written.insert(scene.to_owned()) {
+            return Err(Error::Column {
+                table: T::NAME,
+                column: PARTITION_COLUMN,
+                problem: format!("scene {scene:?} written twice"),
+                path: None,
+            });
+        }
+        let part_dir = self.tmp.join(format!("{PARTITION_COLUMN}={scene}"));
+        fs::create_dir_all(&part_dir).map_err(table_io::<T>("creating", &part_dir))?;
+        let part: Vec<T> = sorted.iter().map(|r| (*r).clone()).collect();
+        write_file::<T>(&part_dir.join(PART_FILE), &part)
+    }
+
+    fn write_whole(&mut self, sorted: &[T]) -> Result<()> {
+        write_file::<T>(&self.tmp.join(PART_FILE), sorted)
+    }
+
+    /// Swaps the table into place: `dest` is always either the old copy or the new one, never half.
+    pub fn finish(mut self) -> Result<()> {
+        self.done = true;
+        let result = sstg_core::fsx::replace_dir(&self.tmp, &self.dest, &[])
+            .map_err(table_io::<T>("renaming into place", &self.tmp));
+        if result.is_err() {
+            let _ = fs::remove_dir_all(&self.tmp);
+        }
+        result
+    }
+}
+
+impl<T: Table> Drop for TableWriter<T> {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = fs::remove_dir_all(&self.tmp);
+        }
+    }
+}
+
+fn table_io<T: Table>(action: &'static str, path: &Path) -> impl FnOnce(std::io::Error) -> Error {
+    let path = path.to_path_buf();
+    move |source| Error::Io { table: T::NAME, action, path, source }
 }
 
 fn writer_properties<T: Table>() -> Result<WriterProperties> {

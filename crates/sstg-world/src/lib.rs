@@ -12,6 +12,7 @@ pub mod detector;
 pub mod episodes;
 mod error;
 pub mod house;
+pub mod raster;
 pub mod render;
 pub mod rng;
 pub mod scene;

@@ -1,4 +1,6 @@
-//! Ray-cast RGB-D and semantic views, in parallel over rows.
+//! RGB-D and semantic views: [`render`] rasterises the scene's boxes ([`crate::raster`]); [`render_raycast`] casts
+//! a ray per pixel through parry3d's BVH, in parallel over rows, and is kept as the reference the rasteriser is
+//! checked against (`tests/render.rs`) and for `sstg bench render`.
 //!
 //! Depth is z-depth along the optical axis (what RGB-D cameras and Habitat report), quantised to millimetres
 //! for 16UC1 (0 = no return beyond the range) or kept in metres for 32FC1. RGB is flat per-material colour
@@ -58,8 +60,13 @@ impl View {
     }
 }
 
-/// Renders the view of `camera` at `map_from_camera` (ROS optical frame).
+/// Renders the view of `camera` at `map_from_camera` (ROS optical frame), on the calling thread.
 pub fn render(scene: &Scene, camera: &CameraModel, map_from_camera: &Pose) -> View {
+    crate::raster::rasterise(scene, camera, map_from_camera)
+}
+
+/// The same view by casting one ray per pixel (parallel over rows): the reference for [`render`].
+pub fn render_raycast(scene: &Scene, camera: &CameraModel, map_from_camera: &Pose) -> View {
     let (w, h) = (camera.width as usize, camera.height as usize);
     let origin = Point3::from(map_from_camera.translation.vector);
     let forward = map_from_camera.rotation * Vector3::z();

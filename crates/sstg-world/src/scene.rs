@@ -36,6 +36,29 @@ struct PartInfo {
 pub struct Scene {
     compound: Compound,
     parts: Vec<PartInfo>,
+    /// Every part's box as the ray caster sees it (its f32 centre ± f32 half extents), for the rasteriser.
+    boxes: Vec<[[f64; 3]; 2]>,
+}
+
+/// A part's box as parry3d holds it: an f32 centre and f32 half extents.
+fn as_cast(a: &Aabb) -> [[f64; 3]; 2] {
+    let (c, h) = (a.centre(), a.half());
+    let lo = std::array::from_fn(|i| f64::from(c[i] as f32) - f64::from(h[i] as f32));
+    let hi = std::array::from_fn(|i| f64::from(c[i] as f32) + f64::from(h[i] as f32));
+    [lo, hi]
+}
+
+/// What the rasteriser needs of one part.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PartView {
+    /// Its box, `[min, max]`.
+    pub aabb: [[f64; 3]; 2],
+    /// Object id (0 for structure).
+    pub object_id: u32,
+    /// Colour before shading.
+    pub colour: [u8; 3],
+    /// Material.
+    pub material: Material,
 }
 
 impl std::fmt::Debug for Scene {
@@ -58,8 +81,10 @@ impl Scene {
     pub fn new(house: &House) -> Self {
         let mut shapes = Vec::new();
         let mut parts = Vec::new();
+        let mut boxes = Vec::new();
         for s in &house.structure {
             shapes.push(cuboid(&s.aabb));
+            boxes.push(as_cast(&s.aabb));
             let colour = match s.kind {
                 StructureKind::Floor => [176, 150, 118],
                 StructureKind::Ceiling => [235, 235, 230],
@@ -71,10 +96,17 @@ impl Scene {
         for o in &house.objects {
             for p in o.solid_parts() {
                 shapes.push(cuboid(&p.aabb));
+                boxes.push(as_cast(&p.aabb));
                 parts.push(PartInfo { object_id: o.id, colour: p.colour, material: p.material });
             }
         }
-        Self { compound: Compound::new(shapes), parts }
+        Self { compound: Compound::new(shapes), parts, boxes }
+    }
+
+    /// Part `i` for the rasteriser.
+    pub(crate) fn part(&self, i: usize) -> PartView {
+        let info = self.parts[i];
+        PartView { aabb: self.boxes[i], object_id: info.object_id, colour: info.colour, material: info.material }
     }
 
     /// Number of parts (rays are cast against all of them through a BVH).

@@ -24,6 +24,7 @@ use crate::house::House;
 use crate::render::{View, render};
 use crate::rng::Rng;
 use crate::scene::Scene;
+use rayon::prelude::*;
 
 /// Topic names of the capture convention.
 pub mod topics {
@@ -120,6 +121,38 @@ fn image(stamp: i64, view: &View, encoding: &str, bytes_per_pixel: u32, data: Ve
     }
 }
 
+/// The intrinsics message of `camera` at `stamp` (no distortion).
+fn camera_info(camera: &CameraModel, stamp: i64) -> CameraInfo {
+    let k = camera.k();
+    CameraInfo {
+        header: Header::new(Time::from_ns(stamp), frames::OPTICAL),
+        height: camera.height,
+        width: camera.width,
+        distortion_model: "plumb_bob".into(),
+        d: vec![0.0; 5],
+        k,
+        r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        p: [k[0], 0.0, k[2], 0.0, 0.0, k[4], k[5], 0.0, 0.0, 0.0, 1.0, 0.0],
+        binning_x: 0,
+        binning_y: 0,
+        roi: RegionOfInterest::default(),
+    }
+}
+
+/// One rendered view's messages, before they are written.
+struct Shot {
+    stamp: i64,
+    rotation: UnitQuaternion<f64>,
+    rgb: Image,
+    depth: Image,
+    semantic: Image,
+}
+
+/// The stamp of node `n`'s `/survey/node` message: one node every 3 s from 1 s after the start.
+fn node_stamp(n: usize) -> i64 {
+    EPOCH_NS + 1_000_000_000 + n as i64 * 3_000_000_000
+}
+
 /// Surveys `house` into the bag directory `out` (absent, or a bag it replaces once the new one is complete).
 pub fn survey(house: &House, out: &Path, params: &SurveyParams) -> Result<SurveyReport> {
     let plan = house.floor_plan();
@@ -170,10 +203,34 @@ pub fn survey(house: &House, out: &Path, params: &SurveyParams) -> Result<Survey
         },
     )?;
     let k = camera.k();
-    let mut views = 0;
-    for (n, node) in topo.nodes.iter().enumerate() {
-        let base_t = t0 + 1_000_000_000 + n as i64 * 3_000_000_000;
-        let p = node.point;
+    // A node's four views render in parallel while the previous node's messages are written, so the bag's
+    // bytes (written in node and stamp order) do not depend on the thread count.
+    let shoot = |n: usize| -> Vec<Shot> {
+        let p = topo.nodes[n].point;
+        let base_t = node_stamp(n);
+        (0..4u32)
+            .into_par_iter()
+            .map(|v| {
+                let stamp = base_t + 100_000_000 + i64::from(v) * 500_000_000;
+                let base = pose_from_xyz_yaw(p.x, p.y, p.z, f64::from(v) * std::f64::consts::FRAC_PI_2);
+                let mut view = render(&scene, &camera, &map_from_camera(&base, crate::episodes::CAMERA_HEIGHT_M));
+                let mut noise = Rng::new(house.seed, &format!("depth/{}/{stamp}", house.scene_id));
+                params.depth_model.apply(&mut view, k[0], &mut noise);
+                let depth = if params.depth_32fc1 {
+                    image(stamp, &view, "32FC1", 4, view.depth_32fc1())
+                } else {
+                    image(stamp, &view, "16UC1", 2, view.depth_16uc1())
+                };
+                let semantic = image(stamp, &view, "32SC1", 4, view.semantic_32sc1());
+                let rgb_bytes = std::mem::take(&mut view.rgb);
+                let rgb = image(stamp, &view, "rgb8", 3, rgb_bytes);
+                Shot { stamp, rotation: base.rotation, rgb, depth, semantic }
+            })
+            .collect()
+    };
+    let mut write_node = |n: usize, shots: Vec<Shot>| -> Result<()> {
+        let p = topo.nodes[n].point;
+        let base_t = node_stamp(n);
         bag.write(
             t_node,
             base_t,
@@ -182,46 +239,36 @@ pub fn survey(house: &House, out: &Path, params: &SurveyParams) -> Result<Survey
                 pose: Pose { position: Point { x: p.x, y: p.y, z: p.z }, orientation: Quaternion::default() },
             },
         )?;
-        for v in 0..4u32 {
-            let stamp = base_t + 100_000_000 + i64::from(v) * 500_000_000;
-            let yaw = f64::from(v) * std::f64::consts::FRAC_PI_2;
-            let base = pose_from_xyz_yaw(p.x, p.y, p.z, yaw);
+        for s in shots {
+            let stamp = s.stamp;
             bag.write(
                 t_tf,
                 stamp,
-                &TfMessage { transforms: vec![tf(stamp, frames::MAP, frames::BASE, [p.x, p.y, p.z], &base.rotation)] },
+                &TfMessage { transforms: vec![tf(stamp, frames::MAP, frames::BASE, [p.x, p.y, p.z], &s.rotation)] },
             )?;
-            let mut view = render(&scene, &camera, &map_from_camera(&base, crate::episodes::CAMERA_HEIGHT_M));
-            let mut noise = Rng::new(house.seed, &format!("depth/{}/{stamp}", house.scene_id));
-            params.depth_model.apply(&mut view, k[0], &mut noise);
-            bag.write(t_rgb, stamp, &image(stamp, &view, "rgb8", 3, view.rgb.clone()))?;
-            let depth = if params.depth_32fc1 {
-                image(stamp, &view, "32FC1", 4, view.depth_32fc1())
-            } else {
-                image(stamp, &view, "16UC1", 2, view.depth_16uc1())
-            };
-            bag.write(t_depth, stamp, &depth)?;
-            bag.write(
-                t_info,
-                stamp,
-                &CameraInfo {
-                    header: Header::new(Time::from_ns(stamp), frames::OPTICAL),
-                    height: camera.height,
-                    width: camera.width,
-                    distortion_model: "plumb_bob".into(),
-                    d: vec![0.0; 5],
-                    k,
-                    r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-                    p: [k[0], 0.0, k[2], 0.0, 0.0, k[4], k[5], 0.0, 0.0, 0.0, 1.0, 0.0],
-                    binning_x: 0,
-                    binning_y: 0,
-                    roi: RegionOfInterest::default(),
-                },
-            )?;
-            bag.write(t_sem, stamp, &image(stamp, &view, "32SC1", 4, view.semantic_32sc1()))?;
-            views += 1;
+            bag.write(t_rgb, stamp, &s.rgb)?;
+            bag.write(t_depth, stamp, &s.depth)?;
+            bag.write(t_info, stamp, &camera_info(&camera, stamp))?;
+            bag.write(t_sem, stamp, &s.semantic)?;
         }
+        Ok(())
+    };
+    let mut pending: Option<(usize, Vec<Shot>)> = None;
+    for n in 0..topo.nodes.len() {
+        let (shots, written) = match pending.take() {
+            Some((m, prev)) => {
+                let (shots, written) = rayon::join(|| shoot(n), || write_node(m, prev));
+                (shots, written)
+            }
+            None => (shoot(n), Ok(())),
+        };
+        written?;
+        pending = Some((n, shots));
     }
+    if let Some((m, prev)) = pending {
+        write_node(m, prev)?;
+    }
+    let views = 4 * topo.nodes.len();
     let messages = bag.message_count();
     bag.finish()?;
     Ok(SurveyReport { nodes: topo.nodes.len(), views, messages })

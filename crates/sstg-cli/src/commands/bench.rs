@@ -343,8 +343,12 @@ fn mapping(world: &std::path::Path, capture: &std::path::Path, repeat: usize, mi
         let sim = SimDetector::new(&dp.profile, dp.seed, world, capture)?;
         let det = detect::run(&ing.views, &sim, &dp)?;
         times[3].push(lap());
-        let inputs =
-            ground::Inputs { nodes: &ing.nodes, views: &ing.views, frames: &ing.frames, detections: &det.detections };
+        let inputs = ground::Inputs {
+            nodes: &ing.nodes,
+            views: &ing.views,
+            frames: ground::Frames::Rows(&ing.frames),
+            detections: &det.detections,
+        };
         let gr = ground::run(&inputs, &space, &ground::Params::default())?;
         times[4].push(lap());
         let fu = fuse::run(&gr.candidates, &space, &fuse::Params { min_support, ..fuse::Params::default() })?;

@@ -98,6 +98,7 @@ fn explain(p: &Pipeline, opts: &Options) -> Result<ExitCode> {
 fn finish(p: &Pipeline, summary: &Summary, example: bool) -> Result<Vec<(String, PathBuf)>> {
     let run_dir = &summary.run;
     let mut outputs = Vec::new();
+    let mut phases = Vec::new();
     let key_file = |dir: &str| run_dir.join(dir).join(run::TABLES_KEY);
     let up_to_date = |dir: &str| std::fs::read_to_string(key_file(dir)).is_ok_and(|k| k.trim() == summary.tables_key);
     if p.outputs.figures && run_dir.join("outcomes").is_dir() {
@@ -111,7 +112,9 @@ fn finish(p: &Pipeline, summary: &Summary, example: bool) -> Result<Vec<(String,
             }
             let dest = run_dir.join("figures");
             let drawn = (|| -> Result<_> {
-                let drawn = crate::figures::render(run_dir, &tmp, None)?;
+                let (drawn, phase) = run::Phase::measure("figures", || crate::figures::render(run_dir, &tmp, None));
+                phases.push(phase);
+                let drawn = drawn?;
                 sstg_core::fsx::write_atomic(&tmp.join(run::TABLES_KEY), summary.tables_key.as_bytes())?;
                 sstg_core::fsx::replace_dir(&tmp, &dest, &[]).with_context(|| format!("writing {}", dest.display()))?;
                 Ok(drawn)
@@ -129,7 +132,9 @@ fn finish(p: &Pipeline, summary: &Summary, example: bool) -> Result<Vec<(String,
         std::fs::remove_dir_all(run_dir.join("figures"))?;
     }
     if example {
-        match example_request(run_dir, &summary.tables_key) {
+        let (made, phase) = run::Phase::measure("example request", || example_request(run_dir, &summary.tables_key));
+        phases.push(phase);
+        match made {
             Ok(Some(what)) => {
                 outputs.push((format!("Nav2 bag for {what}"), PathBuf::from("example/nav_bag")));
                 outputs.push(("its picture".to_owned(), PathBuf::from("example/request.png")));
@@ -141,7 +146,9 @@ fn finish(p: &Pipeline, summary: &Summary, example: bool) -> Result<Vec<(String,
             }
         }
     }
-    let report = sstg_pipeline::report::write(summary, &outputs)?;
+    let mut with_phases = summary.clone();
+    with_phases.phases.extend(phases);
+    let report = sstg_pipeline::report::write(&with_phases, &outputs)?;
     outputs.push(("report".to_owned(), report.strip_prefix(run_dir).unwrap_or(&report).to_path_buf()));
     Ok(outputs)
 }

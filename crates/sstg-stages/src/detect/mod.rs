@@ -154,6 +154,9 @@ pub trait Detector: Sync {
     fn notes(&self) -> Vec<String> {
         Vec::new()
     }
+    /// Every node of `scene` has been answered: what the backend loaded for it can go. Nodes are asked for
+    /// scene by scene, so a backend holds one scene at a time.
+    fn release(&self, _scene: &str) {}
 }
 
 /// Tables and counts.
@@ -196,7 +199,12 @@ pub fn run(views: &[ViewRow], detector: &dyn Detector, params: &Params) -> Resul
     }
     let backend = params.backend_label();
     let keys: Vec<(&str, u32)> = by_node.keys().copied().collect();
-    let answers: Vec<Result<Answer>> = keys.par_iter().map(|k| detector.respond(k.0, k.1, &by_node[k])).collect();
+    // Scene by scene (its nodes in parallel), so a backend that loads a scene holds one at a time.
+    let mut answers: Vec<Result<Answer>> = Vec::with_capacity(keys.len());
+    for scene_keys in keys.chunk_by(|a, b| a.0 == b.0) {
+        answers.extend(scene_keys.par_iter().map(|k| detector.respond(k.0, k.1, &by_node[k])).collect::<Vec<_>>());
+        detector.release(scene_keys[0].0);
+    }
     let mut out = Output { notes: detector.notes(), ..Default::default() };
     for ((scene, node), answer) in keys.into_iter().zip(answers) {
         let a = answer?;

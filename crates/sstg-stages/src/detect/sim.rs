@@ -50,9 +50,15 @@ impl SimDetector {
         }
         let house = self.world.house(scene)?;
         let bag = if self.captures.join(scene).exists() { self.captures.join(scene) } else { self.captures.clone() };
-        let rec = sstg_ros::read::read_recording(&bag)?;
+        // Only the semantic images are kept as the recording is read.
+        let mut images = Vec::new();
+        sstg_ros::read::read_recording_each(&bag, &mut |m| {
+            if m.topic == SEMANTIC_TOPIC {
+                images.push(m);
+            }
+        })?;
         let mut semantic = BTreeMap::new();
-        for m in rec.messages.iter().filter(|m| m.topic == SEMANTIC_TOPIC) {
+        for m in &images {
             let img = Image::decode(&m.data)?;
             if img.encoding != "32SC1" || img.data.len() != 4 * (img.width * img.height) as usize {
                 return Err(Error::BadFile {
@@ -70,6 +76,7 @@ impl SimDetector {
             let ids = img.data.chunks_exact(4).map(|b| i32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
             semantic.insert(img.header.stamp.to_ns(), (img.width, img.height, ids));
         }
+        drop(images);
         let data = std::sync::Arc::new(SceneData { house, semantic });
         if let Ok(mut m) = self.scenes.lock() {
             m.insert(scene.to_owned(), data.clone());
@@ -79,6 +86,12 @@ impl SimDetector {
 }
 
 impl Detector for SimDetector {
+    fn release(&self, scene: &str) {
+        if let Ok(mut m) = self.scenes.lock() {
+            m.remove(scene);
+        }
+    }
+
     fn respond(&self, scene: &str, node_id: u32, views: &[&ViewRow]) -> Result<Answer> {
         let data = self.scene(scene)?;
         let mut sem = Vec::new();

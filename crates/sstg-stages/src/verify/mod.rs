@@ -41,7 +41,8 @@ impl Stage for Verify {
     type Error = Error;
     const NAME: &'static str = "verify";
     /// 2: the simulated verifier shares the detector's traits.
-    const VERSION: u32 = 2;
+    /// 3: the simulated verifier's arrival views are rasterised.
+    const VERSION: u32 = 3;
     const ABOUT: &'static str =
         "Visits → verdicts: arrival verification (sim or replay) under strict_dual_geometry, rgbd_only, visible_depth";
     const OUTPUTS: &'static [Port] = &[Port::table::<VerdictRow>()];
