@@ -63,14 +63,27 @@ pub struct Manifest {
     pub files: BTreeMap<String, FileCheck>,
 }
 
-/// What a hit checks of one file: its size and CRC-32 (fast enough to check a whole entry on every use; the
-/// SHA-256 digests in [`Artifact`] are what keys are made of).
+/// What a hit checks of one file: its size and CRC-32 (the SHA-256 digests in [`Artifact`] are what keys are
+/// made of). A file whose size and modification time are those recorded is taken as unchanged without being
+/// read, as `git status` does: entries are never written after they are committed (runs hold copies), so any
+/// write to a file changes its time, and only then is the CRC computed. A change that also restores the time
+/// (`touch -d`, `cp -p` over it) is not noticed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct FileCheck {
     /// Bytes.
     pub bytes: u64,
     /// CRC-32 (IEEE) of the bytes.
     pub crc32: u32,
+    /// Modification time, nanoseconds since the Unix epoch, when it was committed (absent in older entries,
+    /// which are always read).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mtime_ns: Option<i128>,
+}
+
+fn mtime_ns(path: &Path) -> Option<i128> {
+    let t = fs::metadata(path).ok()?.modified().ok()?;
+    let d = t.duration_since(std::time::UNIX_EPOCH).ok()?;
+    i128::try_from(d.as_nanos()).ok()
 }
 
 /// Size and CRC-32 of every file under `dir` except the manifest (hidden temporary files skipped).
@@ -86,9 +99,16 @@ pub fn file_checks(dir: &Path) -> Result<BTreeMap<String, FileCheck>> {
         }
         let mut h = crc32fast::Hasher::new();
         let bytes = stream(&abs, &mut buf, |b| h.update(b))?;
-        out.insert(rel, FileCheck { bytes, crc32: h.finalize() });
+        out.insert(rel, FileCheck { bytes, crc32: h.finalize(), mtime_ns: mtime_ns(&abs) });
     }
     Ok(out)
+}
+
+fn crc_of(path: &Path) -> Result<u32> {
+    let mut buf = vec![0u8; 1 << 20];
+    let mut h = crc32fast::Hasher::new();
+    stream(path, &mut buf, |b| h.update(b))?;
+    Ok(h.finalize())
 }
 
 /// What is wrong with an entry's files, if anything: each file must have the size and CRC its manifest
@@ -108,17 +128,24 @@ fn damage(dir: &Path, m: &Manifest) -> Result<Option<String>> {
         }
         return Ok(None);
     }
-    let found = file_checks(dir)?;
+    let mut files = Vec::new();
+    collect(dir, dir, &mut files)?;
+    let found: BTreeMap<String, PathBuf> = files
+        .into_iter()
+        .map(|(rel, abs)| (rel.to_string_lossy().replace('\\', "/"), abs))
+        .filter(|(rel, _)| rel != MANIFEST)
+        .collect();
     for (rel, want) in &m.files {
-        match found.get(rel) {
-            None => return Ok(Some(format!("{rel} is missing"))),
-            Some(got) if got.bytes != want.bytes => {
-                return Ok(Some(format!("{rel} is {} bytes, {} when it was written", got.bytes, want.bytes)));
-            }
-            Some(got) if got.crc32 != want.crc32 => {
-                return Ok(Some(format!("{rel} has changed since it was written (its CRC-32 differs)")));
-            }
-            Some(_) => {}
+        let Some(abs) = found.get(rel) else { return Ok(Some(format!("{rel} is missing"))) };
+        let bytes = fs::metadata(abs).map_err(io("reading", abs))?.len();
+        if bytes != want.bytes {
+            return Ok(Some(format!("{rel} is {bytes} bytes, {} when it was written", want.bytes)));
+        }
+        if want.mtime_ns.is_some() && mtime_ns(abs) == want.mtime_ns {
+            continue;
+        }
+        if crc_of(abs)? != want.crc32 {
+            return Ok(Some(format!("{rel} has changed since it was written (its CRC-32 differs)")));
         }
     }
     if let Some(extra) = found.keys().find(|k| !m.files.contains_key(*k)) {
@@ -402,6 +429,36 @@ mod tests {
         assert_ne!(k("fuse", 1, &p1), key(&inputs, &newer), "a table's schema version is in the key");
         let more = [outputs[0], Port::Path("geodesics")];
         assert_ne!(k("fuse", 1, &p1), key(&inputs, &more), "so is every declared output");
+    }
+
+    /// Files are committed with their times, and a same-size rewrite (its time changed) is still found by its
+    /// CRC.
+    #[test]
+    fn a_same_size_rewrite_is_found_and_an_untouched_entry_is_not_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let cache = Cache::new(dir.path());
+        let b = cache.begin("fuse", "k2").unwrap().unwrap();
+        fs::create_dir_all(b.dir.join("clusters")).unwrap();
+        fs::write(b.dir.join("clusters").join("part-0.parquet"), b"abcdef").unwrap();
+        let m = Manifest {
+            stage: "fuse".into(),
+            version: 1,
+            key: "k2".into(),
+            params: Value::Null,
+            inputs: BTreeMap::new(),
+            outputs: BTreeMap::new(),
+            report: BTreeMap::new(),
+            seconds: 0.0,
+            peak_rss_bytes: None,
+            files: BTreeMap::new(),
+        };
+        let m = b.commit(m).unwrap();
+        assert!(m.files.values().all(|f| f.mtime_ns.is_some()), "{:?}", m.files);
+        let file = cache.entry_dir("fuse", "k2").join("clusters").join("part-0.parquet");
+        assert_eq!(cache.lookup("fuse", "k2").unwrap(), Some(m));
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        fs::write(&file, b"abcdeF").unwrap();
+        assert!(cache.lookup("fuse", "k2").unwrap().is_none(), "a same-size rewrite is damage");
     }
 
     #[test]

@@ -51,6 +51,11 @@ fn map_world(world: &Path, captures: &Path, out: &Path) -> (topology::Output, in
         detections: &det.detections,
     };
     let gr = ground::run(&inputs, &space, &ground::Params::default()).unwrap();
+    // The stage reads depth a scene at a time from the table: the same candidates as from rows in memory.
+    let frames_dir = tempfile::tempdir().unwrap();
+    write_table(frames_dir.path(), &ing.frames).unwrap();
+    let from_table = ground::Inputs { frames: ground::Frames::Table(frames_dir.path()), ..inputs };
+    assert_eq!(ground::run(&from_table, &space, &ground::Params::default()).unwrap().candidates, gr.candidates);
     let fu = fuse::run(&gr.candidates, &space, &fuse::Params::default()).unwrap();
     write_table(out, &topo.edges).unwrap();
     write_table(out, &ing.scenes).unwrap();

@@ -167,3 +167,33 @@ fn files_carry_table_name_and_schema_version() {
     let names: Vec<String> = meta.schema_descr().columns().iter().map(|c| c.name().to_owned()).collect();
     assert!(!names.contains(&"scene_id".to_owned()) && names.contains(&"node_id".to_owned()));
 }
+
+/// A table written a partition at a time is the bytes `write_table` writes; a scene twice, a row of another
+/// scene, or an unfinished writer are refused or leave the old copy.
+#[test]
+fn a_table_written_by_partition_is_the_same_bytes() {
+    use sstg_tables::io::{TableWriter, partitions};
+    use sstg_tables::outcomes::OutcomeRow;
+    let r = sample_run();
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    write_table(a.path(), &r.outcomes).unwrap();
+    let scenes = partitions::<OutcomeRow>(a.path()).unwrap();
+    assert!(scenes.len() >= 2, "the sample has two scenes");
+    let mut w = TableWriter::<OutcomeRow>::begin(b.path()).unwrap();
+    for scene in scenes.iter().rev() {
+        let mut rows: Vec<OutcomeRow> = r.outcomes.iter().filter(|o| &o.scene_id == scene).cloned().collect();
+        rows.reverse();
+        w.write_partition(scene, &rows).unwrap();
+    }
+    let again = r.outcomes.iter().filter(|o| o.scene_id == scenes[0]).cloned().collect::<Vec<_>>();
+    assert!(w.write_partition(&scenes[0], &again).is_err(), "a scene written twice");
+    assert!(w.write_partition(&scenes[1], &again).is_err(), "rows of another scene");
+    w.finish().unwrap();
+    assert_eq!(files_under(a.path()), files_under(b.path()));
+
+    // Dropped unfinished: the table already there stays, and nothing is left beside it.
+    let mut w = TableWriter::<OutcomeRow>::begin(b.path()).unwrap();
+    w.write_partition(&scenes[0], &again[..1]).unwrap();
+    drop(w);
+    assert_eq!(files_under(a.path()), files_under(b.path()));
+}

@@ -168,7 +168,7 @@ fn survey_world(
     let camera = sstg_world::survey::camera_for(fov, scale)?;
     let rays = views as f64 * f64::from(camera.width * camera.height);
     println!(
-        "surveyed {} scenes: {nodes} nodes, {views} views of {}x{}, {:.1} MB in {:.1} s ({:.2} M rays/s with {} threads)",
+        "surveyed {} scenes: {nodes} nodes, {views} views of {}x{}, {:.1} MB in {:.1} s ({:.2} M pixels/s with {} threads)",
         scenes.len(),
         camera.width,
         camera.height,
