@@ -31,8 +31,11 @@ step "doc tests"
 cargo test --workspace --locked --doc
 
 step "interop tests (Python: polars, DuckDB, NumPy, rosbags, mcap)"
-cargo build --locked -p sstg-cli
+# The binary the test build made (the CLI tests run it), so no second build with another feature set.
 export SSTG_BIN="$PWD/target/debug/sstg"
+if [[ ! -x "$SSTG_BIN" ]]; then
+    cargo build --locked -p sstg-cli
+fi
 venv=tests/.venv
 if [[ ! -x "$venv/bin/python" ]]; then
     python3 -m venv "$venv"
