@@ -28,6 +28,11 @@ use sstg_tables::io::TableWriter;
 fn stage_error(e: sstg_tables::Error) -> Error {
     Error::Stages(e.into())
 }
+
+/// A lock whose holder panicked (the panic itself is reported by the thread pool).
+fn poisoned() -> Error {
+    Error::BadInput("a thread panicked in the studies".into())
+}
 use crate::evaluate::{Score, missing, row};
 use crate::metrics::{Goals, HABITAT, PAPER};
 use crate::pyrandom::PyRandom;
@@ -63,15 +68,14 @@ impl Stage for Studies {
         let goals = Goals::new(&goal_rows, |s| space.mesh(s).ok());
         let inputs = StudyInputs { episodes: &episodes, goal_rows: &goal_rows, goals: &goals, nodes: &nodes };
         // Each scene's outcomes are written as its partition as soon as it is scored.
-        let lost = || Error::BadInput("a thread panicked in the studies".into());
         let writer = std::sync::Mutex::new((TableWriter::<OutcomeRow>::begin(ctx.out).map_err(stage_error)?, 0));
         let variants = run_streaming(&inputs, space, params, &|scene, rows| {
-            let mut w = writer.lock().map_err(|_| lost())?;
+            let mut w = writer.lock().map_err(|_| poisoned())?;
             w.0.write_partition(scene, &rows).map_err(stage_error)?;
             w.1 += rows.len();
             Ok(())
         })?;
-        let (writer, outcome_rows) = writer.into_inner().map_err(|_| lost())?;
+        let (writer, outcome_rows) = writer.into_inner().map_err(|_| poisoned())?;
         writer.finish().map_err(stage_error)?;
         let mut r = Report::default();
         r.rows.insert(OutcomeRow::NAME.to_owned(), outcome_rows);
@@ -319,10 +323,10 @@ pub fn run(
     let kept = std::sync::Mutex::new(Vec::new());
     let inputs = StudyInputs { episodes, goal_rows, goals, nodes };
     let variants = run_streaming(&inputs, space, params, &|_, rows| {
-        kept.lock().map_err(|_| Error::BadInput("a thread panicked in the studies".into()))?.extend(rows);
+        kept.lock().map_err(|_| poisoned())?.extend(rows);
         Ok(())
     })?;
-    let mut outcomes = kept.into_inner().map_err(|_| Error::BadInput("a thread panicked in the studies".into()))?;
+    let mut outcomes = kept.into_inner().map_err(|_| poisoned())?;
     outcomes.sort_by(|a, b| a.scene_id.cmp(&b.scene_id));
     Ok(Output { outcomes, variants })
 }

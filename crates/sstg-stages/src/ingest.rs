@@ -76,13 +76,12 @@ impl Stage for Ingest {
         ctx.progress.message(&format!("reading {} recordings", captures.len()));
         let writer = std::sync::Mutex::new((sstg_tables::io::TableWriter::<FrameRow>::begin(ctx.out)?, 0usize));
         let o = run_streaming(&captures, ctx.space()?, params, &|scene, frames| {
-            let mut w = writer.lock().map_err(|_| Error::Internal("a thread panicked while ingesting".into()))?;
+            let mut w = writer.lock().map_err(|_| poisoned())?;
             w.0.write_partition(scene, &frames)?;
             w.1 += frames.len();
             Ok(())
         })?;
-        let (writer, frame_rows) =
-            writer.into_inner().map_err(|_| Error::Internal("a thread panicked while ingesting".into()))?;
+        let (writer, frame_rows) = writer.into_inner().map_err(|_| poisoned())?;
         let mut r = StageReport::default();
         ctx.put(&mut r, &o.scenes)?;
         ctx.put(&mut r, &o.nodes)?;
@@ -264,14 +263,19 @@ impl Output {
     }
 }
 
+/// A lock whose holder panicked (the panic itself is reported by the thread pool).
+fn poisoned() -> Error {
+    Error::Internal("a thread panicked while ingesting".into())
+}
+
 /// Ingests each capture (in parallel over captures), keeping every frame in [`Output::frames`].
 pub fn run(captures: &[Capture<'_>], space: &NavSpace, params: &Params) -> Result<Output> {
     let kept = std::sync::Mutex::new(Vec::new());
     let mut out = run_streaming(captures, space, params, &|_, frames| {
-        kept.lock().map_err(|_| Error::Internal("a thread panicked while ingesting".into()))?.extend(frames);
+        kept.lock().map_err(|_| poisoned())?.extend(frames);
         Ok(())
     })?;
-    out.frames = kept.into_inner().map_err(|_| Error::Internal("a thread panicked while ingesting".into()))?;
+    out.frames = kept.into_inner().map_err(|_| poisoned())?;
     out.frames.sort_by(|a, b| (&a.scene_id, a.node_id, a.view_index).cmp(&(&b.scene_id, b.node_id, b.view_index)));
     Ok(out)
 }

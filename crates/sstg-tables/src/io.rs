@@ -129,10 +129,15 @@ impl<T: Table> TableWriter<T> {
         let mut sorted: Vec<&T> = rows.iter().collect();
         sorted.sort_by(|a, b| a.cmp_key(b));
         check_unique(&sorted)?;
+        if sorted.is_empty() {
+            // As `write_table`: a scene without rows has no partition.
+            return self.claim(scene);
+        }
         self.write_sorted(scene, &sorted)
     }
 
-    fn write_sorted(&mut self, scene: &str, sorted: &[&T]) -> Result<()> {
+    /// Records that `scene` has been written (a second write is an error).
+    fn claim(&mut self, scene: &str) -> Result<()> {
         if !is_valid_scene_id(scene) {
             return Err(Error::BadSceneId { table: T::NAME, scene_id: scene.to_owned() });
         }
@@ -144,6 +149,11 @@ impl<T: Table> TableWriter<T> {
                 path: None,
             });
         }
+        Ok(())
+    }
+
+    fn write_sorted(&mut self, scene: &str, sorted: &[&T]) -> Result<()> {
+        self.claim(scene)?;
         let part_dir = self.tmp.join(format!("{PARTITION_COLUMN}={scene}"));
         fs::create_dir_all(&part_dir).map_err(table_io::<T>("creating", &part_dir))?;
         let part: Vec<T> = sorted.iter().map(|r| (*r).clone()).collect();

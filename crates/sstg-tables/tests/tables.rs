@@ -191,6 +191,14 @@ fn a_table_written_by_partition_is_the_same_bytes() {
     w.finish().unwrap();
     assert_eq!(files_under(a.path()), files_under(b.path()));
 
+    // A scene without rows has no partition, as with write_table.
+    let c = tempfile::tempdir().unwrap();
+    let mut w = TableWriter::<OutcomeRow>::begin(c.path()).unwrap();
+    w.write_partition("empty-scene", &[]).unwrap();
+    assert!(w.write_partition("empty-scene", &[]).is_err(), "an empty scene written twice");
+    w.finish().unwrap();
+    assert!(partitions::<OutcomeRow>(c.path()).unwrap().is_empty());
+
     // Dropped unfinished: the table already there stays, and nothing is left beside it.
     let mut w = TableWriter::<OutcomeRow>::begin(b.path()).unwrap();
     w.write_partition(&scenes[0], &again[..1]).unwrap();
