@@ -431,6 +431,22 @@ mod tests {
         assert_ne!(k("fuse", 1, &p1), key(&inputs, &more), "so is every declared output");
     }
 
+    /// A fuse manifest with nothing in it but its key (commit fills in the files).
+    fn empty_manifest(key: &str) -> Manifest {
+        Manifest {
+            stage: "fuse".into(),
+            version: 1,
+            key: key.into(),
+            params: Value::Null,
+            inputs: BTreeMap::new(),
+            outputs: BTreeMap::new(),
+            report: BTreeMap::new(),
+            seconds: 0.0,
+            peak_rss_bytes: None,
+            files: BTreeMap::new(),
+        }
+    }
+
     /// Files are committed with their times, and a same-size rewrite (its time changed) is still found by its
     /// CRC.
     #[test]
@@ -440,19 +456,7 @@ mod tests {
         let b = cache.begin("fuse", "k2").unwrap().unwrap();
         fs::create_dir_all(b.dir.join("clusters")).unwrap();
         fs::write(b.dir.join("clusters").join("part-0.parquet"), b"abcdef").unwrap();
-        let m = Manifest {
-            stage: "fuse".into(),
-            version: 1,
-            key: "k2".into(),
-            params: Value::Null,
-            inputs: BTreeMap::new(),
-            outputs: BTreeMap::new(),
-            report: BTreeMap::new(),
-            seconds: 0.0,
-            peak_rss_bytes: None,
-            files: BTreeMap::new(),
-        };
-        let m = b.commit(m).unwrap();
+        let m = b.commit(empty_manifest("k2")).unwrap();
         assert!(m.files.values().all(|f| f.mtime_ns.is_some()), "{:?}", m.files);
         let file = cache.entry_dir("fuse", "k2").join("clusters").join("part-0.parquet");
         assert_eq!(cache.lookup("fuse", "k2").unwrap(), Some(m));
@@ -472,19 +476,7 @@ mod tests {
         let b = cache.begin("fuse", "k1").unwrap().unwrap();
         let leftovers = fs::read_dir(dir.path().join("fuse")).unwrap().count();
         assert_eq!(leftovers, 1, "the stale temporary directory was removed");
-        let m = Manifest {
-            stage: "fuse".into(),
-            version: 1,
-            key: "k1".into(),
-            params: Value::Null,
-            inputs: BTreeMap::new(),
-            outputs: BTreeMap::new(),
-            report: BTreeMap::new(),
-            seconds: 0.0,
-            peak_rss_bytes: None,
-            files: BTreeMap::new(),
-        };
-        let m = b.commit(m).unwrap();
+        let m = b.commit(empty_manifest("k1")).unwrap();
         assert_eq!(cache.lookup("fuse", "k1").unwrap(), Some(m));
         assert!(cache.begin("fuse", "k1").unwrap().is_none(), "a complete entry is not rebuilt");
     }

@@ -259,18 +259,9 @@ fn band_span(px: &[[f64; 2]], yl: f64, yh: f64) -> Option<(f64, f64)> {
 /// incidence, exactly as [`crate::render::render_raycast`] forms them from a hit.
 fn shade(scene: &Scene, eye: &Eye, camera: &CameraModel, rows: &[[f64; 3]], zbuf: &[f64], face: &[u32]) -> View {
     let (w, h) = (camera.width as usize, camera.height as usize);
-    let n = w * h;
     let forward = Vector3::from(eye.axes[2]);
     let light = (-Vector3::from(eye.axes[1]) * 0.6 - forward * 0.8).normalize();
-    let mut view = View {
-        width: camera.width,
-        height: camera.height,
-        depth_m: Vec::with_capacity(n),
-        rgb: Vec::with_capacity(3 * n),
-        semantic: Vec::with_capacity(n),
-        material: Vec::with_capacity(n),
-        cos_incidence: Vec::with_capacity(n),
-    };
+    let mut view = View::with_capacity(camera);
     for (y, base) in rows.iter().enumerate().take(h) {
         for x in 0..w {
             let i = y * w + x;

@@ -38,6 +38,20 @@ pub struct View {
 }
 
 impl View {
+    /// An empty view of `camera`'s size, with room for every pixel.
+    pub(crate) fn with_capacity(camera: &CameraModel) -> Self {
+        let n = camera.width as usize * camera.height as usize;
+        Self {
+            width: camera.width,
+            height: camera.height,
+            depth_m: Vec::with_capacity(n),
+            rgb: Vec::with_capacity(3 * n),
+            semantic: Vec::with_capacity(n),
+            material: Vec::with_capacity(n),
+            cos_incidence: Vec::with_capacity(n),
+        }
+    }
+
     /// Depth as 16UC1 millimetres, little-endian bytes (0 = no return).
     pub fn depth_16uc1(&self) -> Vec<u8> {
         self.depth_m
@@ -99,16 +113,7 @@ pub fn render_raycast(scene: &Scene, camera: &CameraModel, map_from_camera: &Pos
             row
         })
         .collect();
-    let n = w * h;
-    let mut view = View {
-        width: camera.width,
-        height: camera.height,
-        depth_m: Vec::with_capacity(n),
-        rgb: Vec::with_capacity(3 * n),
-        semantic: Vec::with_capacity(n),
-        material: Vec::with_capacity(n),
-        cos_incidence: Vec::with_capacity(n),
-    };
+    let mut view = View::with_capacity(camera);
     for r in rows {
         view.depth_m.extend(r.depth);
         view.rgb.extend(r.rgb);
