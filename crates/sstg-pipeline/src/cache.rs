@@ -88,27 +88,31 @@ fn mtime_ns(path: &Path) -> Option<i128> {
 
 /// Size and CRC-32 of every file under `dir` except the manifest (hidden temporary files skipped).
 pub fn file_checks(dir: &Path) -> Result<BTreeMap<String, FileCheck>> {
-    let mut files = Vec::new();
-    collect(dir, dir, &mut files)?;
     let mut out = BTreeMap::new();
     let mut buf = vec![0u8; 1 << 20];
-    for (rel, abs) in files {
-        let rel = rel.to_string_lossy().replace('\\', "/");
-        if rel == MANIFEST {
-            continue;
-        }
-        let mut h = crc32fast::Hasher::new();
-        let bytes = stream(&abs, &mut buf, |b| h.update(b))?;
-        out.insert(rel, FileCheck { bytes, crc32: h.finalize(), mtime_ns: mtime_ns(&abs) });
+    for (rel, abs) in entry_files(dir)? {
+        let (bytes, crc32) = crc_of(&abs, &mut buf)?;
+        out.insert(rel, FileCheck { bytes, crc32, mtime_ns: mtime_ns(&abs) });
     }
     Ok(out)
 }
 
-fn crc_of(path: &Path) -> Result<u32> {
-    let mut buf = vec![0u8; 1 << 20];
+/// Every file of an entry but its manifest (hidden temporary files skipped): relative path → path.
+fn entry_files(dir: &Path) -> Result<BTreeMap<String, PathBuf>> {
+    let mut files = Vec::new();
+    collect(dir, dir, &mut files)?;
+    Ok(files
+        .into_iter()
+        .map(|(rel, abs)| (rel.to_string_lossy().replace('\\', "/"), abs))
+        .filter(|(rel, _)| rel != MANIFEST)
+        .collect())
+}
+
+/// Length and CRC-32 of a file, read through `buf`.
+fn crc_of(path: &Path, buf: &mut [u8]) -> Result<(u64, u32)> {
     let mut h = crc32fast::Hasher::new();
-    stream(path, &mut buf, |b| h.update(b))?;
-    Ok(h.finalize())
+    let bytes = stream(path, buf, |b| h.update(b))?;
+    Ok((bytes, h.finalize()))
 }
 
 /// What is wrong with an entry's files, if anything: each file must have the size and CRC its manifest
@@ -128,13 +132,8 @@ fn damage(dir: &Path, m: &Manifest) -> Result<Option<String>> {
         }
         return Ok(None);
     }
-    let mut files = Vec::new();
-    collect(dir, dir, &mut files)?;
-    let found: BTreeMap<String, PathBuf> = files
-        .into_iter()
-        .map(|(rel, abs)| (rel.to_string_lossy().replace('\\', "/"), abs))
-        .filter(|(rel, _)| rel != MANIFEST)
-        .collect();
+    let found = entry_files(dir)?;
+    let mut buf = Vec::new();
     for (rel, want) in &m.files {
         let Some(abs) = found.get(rel) else { return Ok(Some(format!("{rel} is missing"))) };
         let bytes = fs::metadata(abs).map_err(io("reading", abs))?.len();
@@ -144,7 +143,10 @@ fn damage(dir: &Path, m: &Manifest) -> Result<Option<String>> {
         if want.mtime_ns.is_some() && mtime_ns(abs) == want.mtime_ns {
             continue;
         }
-        if crc_of(abs)? != want.crc32 {
+        if buf.is_empty() {
+            buf = vec![0u8; 1 << 20];
+        }
+        if crc_of(abs, &mut buf)?.1 != want.crc32 {
             return Ok(Some(format!("{rel} has changed since it was written (its CRC-32 differs)")));
         }
     }
