@@ -14,8 +14,28 @@ started=$(date +%s)
 if [[ -z "${SSTG_SKIP_LINT:-}" ]]; then
     step "cargo fmt --check"
     cargo fmt --all -- --check
-    step "cargo clippy (warnings are errors)"
-    cargo clippy --workspace --all-targets --locked -- -D warnings
+    # Clippy lints while the test build compiles: clippy-driver wraps rustc for the workspace's crates (what
+    # `cargo clippy` does, in check mode), so the dependencies are compiled once, for the tests and the demo,
+    # instead of a second time for a check build. Warnings are errors. Every target the lints should see is
+    # built below (libraries, binaries, unit and integration tests; the workspace has no benches or examples).
+    export RUSTC_WORKSPACE_WRAPPER="$(rustc --print sysroot)/bin/clippy-driver"
+    export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
+    if [[ ! -x "$RUSTC_WORKSPACE_WRAPPER" ]]; then
+        RUSTC_WORKSPACE_WRAPPER="$(command -v clippy-driver || true)"
+    fi
+    if [[ -z "$RUSTC_WORKSPACE_WRAPPER" ]]; then
+        echo "clippy-driver not found: install it with 'rustup component add clippy'" >&2
+        exit 1
+    fi
+    step "build with clippy's lints (warnings are errors)"
+    mkdir -p target
+    cargo test --workspace --locked --no-run 2>&1 | tee target/lint.log
+    # CLIPPY_ARGS is clippy's own channel to its driver; should a toolchain stop honouring it, a lint would only
+    # warn, so any warning the build prints (cargo replays cached ones) fails here too.
+    if grep -q '^warning' target/lint.log; then
+        echo "the build printed warnings (above); they are errors" >&2
+        exit 1
+    fi
 fi
 
 step "dependency rules (ARCHITECTURE.md)"

@@ -1,6 +1,6 @@
 //! `sstg bench`: timings of the method's stages, as medians over repetitions.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -75,6 +75,31 @@ pub enum BenchCommand {
     /// mutated from valid seeds (bit flips, boundary-value words, hostile text tokens, cut and repeated spans).
     /// Prints inputs, panics, the slowest input and throughput per target; exits 1 if anything panicked, with
     /// the panicking inputs (and each target's slowest input) written to --crashes.
+    /// What users wait on, in one table beside the targets: the PRESET pipeline through the cache (each stage's
+    /// build time and the peak resident memory, from the manifests), re-fusion (the pipeline again after one
+    /// `fuse.*` change, to a radius never used, so each call adds one re-fusion to the cache), the survey at the
+    /// paper's 640×640 on SAMPLE scenes scaled to all by node count, and long geodesics (≥ 10 m) on a real map.
+    /// The fresh-clone build figure is `tests/fresh_clone.sh`'s.
+    Speed {
+        /// The world: full (36 scenes, 1,000 episodes) or minival (2 scenes, 30 episodes).
+        #[arg(long, default_value = "full", value_parser = ["minival", "full"])]
+        preset: String,
+        /// The stage cache.
+        #[arg(long, env = "SSTG_CACHE", default_value = "data/cache")]
+        cache: PathBuf,
+        /// The run directory (default: data/runs/bench-speed-PRESET).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The map the geodesics are timed on.
+        #[arg(long, default_value = "../shared/data/maps/willow/willow.yaml")]
+        map: PathBuf,
+        /// Scenes surveyed at 640×640.
+        #[arg(long, default_value_t = 2)]
+        sample: usize,
+        /// Random pairs for the geodesics (those ≥ 10 m apart along the path are timed).
+        #[arg(long, default_value_t = 2000)]
+        pairs: usize,
+    },
     Fuzz {
         /// Inputs per target.
         #[arg(long, default_value_t = 1_000_000)]
@@ -181,12 +206,117 @@ fn perception(
     Ok(ExitCode::SUCCESS)
 }
 
+/// `sstg bench speed`: the figures users wait on, measured now, in one table beside their targets.
+///
+/// The pipeline of `preset` runs through the cache first (cold when the cache is empty); its stages' build times
+/// and peak memory come from their manifests. Then one `fuse.*` parameter is changed to a value never used before
+/// and the pipeline runs again (re-fusion: fuse and what depends on it); a few scenes are surveyed at the paper's
+/// 640×640 into a temporary directory and the time scaled to every scene by node count; and long geodesics are
+/// timed on a real SLAM map.
+fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usize, pairs: usize) -> Result<ExitCode> {
+    use sstg_pipeline::run::{Options, Status, run};
+    let mut p = sstg_pipeline::spec::Pipeline::parse(if preset == "full" { FULL_TOML } else { MINIVAL_TOML })?;
+    p.name = format!("bench-speed-{preset}");
+    let out = out.map_or_else(|| Path::new("data/runs").join(&p.name), Path::to_path_buf);
+    let opts = Options { cache: cache.to_path_buf(), out: out.clone(), settings: vec![], progress: true };
+    eprintln!("1/4 the {preset} pipeline, through the cache {}", cache.display());
+    let first = run(&p, &opts)?;
+    let built: f64 = first.stages.iter().map(|s| s.built_seconds).sum();
+    let peak = first.stages.iter().filter_map(|s| s.built_peak_bytes).max().unwrap_or(0);
+    let peak_stage = first.stages.iter().max_by_key(|s| s.built_peak_bytes.unwrap_or(0)).map_or("", |s| s.id.as_str());
+    let stage = |id: &str| first.stages.iter().find(|s| s.id == id);
+    let survey_s = stage("survey").map_or(f64::NAN, |s| s.built_seconds);
+    let nodes_total = stage("topology").and_then(|s| s.report.get("nodes")).and_then(serde_json::Value::as_u64);
+
+    eprintln!("2/4 re-fusion: fuse.cluster_radius_m changed");
+    // A radius no run has used (to the microsecond of the clock), so fuse and what depends on it really run.
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
+    let radius = format!("fuse.cluster_radius_m={:.6}", 1.5 + f64::from(nanos % 999_983 + 1) * 1e-8);
+    let mut changed = p.clone();
+    changed.set(&radius)?;
+    let second = run(&changed, &Options { settings: vec![radius.clone()], progress: false, ..opts })?;
+    let split: Vec<String> = second
+        .stages
+        .iter()
+        .filter(|s| s.status == Status::Ran)
+        .map(|s| format!("{} {:.2}", s.id, s.seconds))
+        .chain(second.phases.iter().map(|ph| format!("{} {:.2}", ph.name, ph.seconds)))
+        .collect();
+
+    eprintln!("3/4 the survey at 640×640 on {sample} scene(s)");
+    let world_dir = first.run.join("world");
+    let world = sstg_world::world::World::open(&world_dir)?;
+    let tmp = tempdir()?;
+    let (mut sampled_nodes, mut sampled_s) = (0usize, 0.0);
+    for (i, id) in world.manifest.scenes.iter().take(sample.max(1)).enumerate() {
+        let house = world.house(id)?;
+        let params = sstg_world::survey::SurveyParams {
+            hfov_deg: 120.0,
+            scale: 1.0,
+            depth_32fc1: false,
+            scene_index: i as u64,
+            depth_model: sstg_world::depth::DepthModel::D435,
+        };
+        let t = Instant::now();
+        let report = sstg_world::survey::survey(&house, &tmp.join(id), &params)?;
+        sampled_s += t.elapsed().as_secs_f64();
+        sampled_nodes += report.nodes;
+        std::fs::remove_dir_all(tmp.join(id)).with_context(|| format!("removing {}", tmp.join(id).display()))?;
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+    let survey_640 = nodes_total.map_or(f64::NAN, |n| sampled_s * n as f64 / sampled_nodes.max(1) as f64);
+
+    eprintln!("4/4 long geodesics on {}", map.display());
+    let geodesic = if map.exists() {
+        let (mesh, _) = sstg_nav::build::load(map, &sstg_nav::build::raster::RasterParams::default())?;
+        let _ = mesh.corner_graph();
+        let pool = mesh.sample(2 * pairs.max(1), 1, true);
+        let mut times = Vec::new();
+        for w in pool.chunks_exact(2) {
+            let t = Instant::now();
+            let d = mesh.geodesic_between(&w[0], &w[1]);
+            let us = t.elapsed().as_secs_f64() * 1e6;
+            if d.is_some_and(|d| d >= 10.0) {
+                times.push(us);
+            }
+        }
+        Some((median(times.clone()), times.len()))
+    } else {
+        None
+    };
+
+    let mib = |b: u64| b as f64 / (1024.0 * 1024.0);
+    println!("| measure | now | target |");
+    println!("|---|---:|---|");
+    println!("| {preset}: every stage, built once (sum of build times) | {built:.1} s | – |");
+    println!("| {preset}: peak resident memory (stage {peak_stage}) | {:.0} MiB | ≤ 2,048 MiB |", mib(peak));
+    println!("| {preset}: survey at the pipeline's resolution | {survey_s:.1} s | ≤ 20 s (full, 160×160) |");
+    println!(
+        "| {preset}: survey at 640×640 ({} of {} nodes surveyed, scaled by nodes) | {survey_640:.0} s | ≤ 300 s (full) |",
+        sampled_nodes,
+        nodes_total.unwrap_or(0)
+    );
+    println!("| {preset}: re-fusion after {radius}, pipeline | {:.2} s | < 2 s (full) |", second.seconds);
+    println!("| … of which | {} | – |", split.join(", "));
+    match geodesic {
+        Some((us, n)) => {
+            println!("| long geodesic (≥ 10 m, {n} pairs) on {}, median | {us:.1} µs | ≤ 100 µs |", map.display());
+        }
+        None => println!("| long geodesic | {} not found | ≤ 100 µs |", map.display()),
+    }
+    println!("| a fresh clone's two README commands | tests/fresh_clone.sh (README) | ≤ 12 min |");
+    Ok(ExitCode::SUCCESS)
+}
+
 pub fn run(cmd: &BenchCommand) -> Result<ExitCode> {
     match cmd {
         BenchCommand::Mapping { world, capture, repeat, min_support } => mapping(world, capture, *repeat, *min_support),
         BenchCommand::Planning { run, world, repeat } => planning(run, world, *repeat),
         BenchCommand::Perception { preset, profile, fov, settings, out, run, cache } => {
             perception(preset, profile, *fov, settings, out.as_deref(), run.as_deref(), cache)
+        }
+        BenchCommand::Speed { preset, cache, out, map, sample, pairs } => {
+            speed(preset, cache, out.as_deref(), map, *sample, *pairs)
         }
         BenchCommand::Fuzz { inputs, target, seed, crashes } => fuzz(*inputs, target.as_deref(), *seed, crashes),
     }

@@ -63,6 +63,9 @@ impl Default for FloorPlanParams {
     }
 }
 
+/// Whether `p` is inside `ring` (even-odd rule): the per-point reference that [`mark_inside`] answers a row at a
+/// time.
+#[cfg(test)]
 fn inside(ring: &[[f64; 2]], p: [f64; 2]) -> bool {
     let mut c = false;
     let n = ring.len();
@@ -73,6 +76,38 @@ fn inside(ring: &[[f64; 2]], p: [f64; 2]) -> bool {
         }
     }
     c
+}
+
+/// Marks in `out` the cells of one row (centres `xs`, increasing, at height `py`) that [`inside`] finds inside
+/// `ring`: a cell is inside when an odd number of the ring's crossings of the row lie to its right, which for
+/// sorted crossings `c` is `c[2k] <= x < c[2k + 1]`.
+fn mark_inside(ring: &[[f64; 2]], py: f64, xs: &[f64], crossings: &mut Vec<f64>, out: &mut [bool]) {
+    crossings.clear();
+    let n = ring.len();
+    for i in 0..n {
+        let (a, b) = (ring[i], ring[(i + 1) % n]);
+        if (a[1] > py) != (b[1] > py) {
+            crossings.push((b[0] - a[0]) * (py - a[1]) / (b[1] - a[1]) + a[0]);
+        }
+    }
+    if crossings.is_empty() {
+        return;
+    }
+    crossings.sort_by(f64::total_cmp);
+    if crossings.len() % 2 == 1 || crossings.iter().any(|c| c.is_nan()) {
+        // Not a closed ring's crossings (cannot happen for finite points); ask every cell.
+        for (o, &x) in out.iter_mut().zip(xs) {
+            *o |= crossings.iter().filter(|&&c| x < c).count() % 2 == 1;
+        }
+        return;
+    }
+    for pair in crossings.chunks_exact(2) {
+        let from = xs.partition_point(|&x| x < pair[0]);
+        let to = xs.partition_point(|&x| x < pair[1]);
+        for o in &mut out[from..to.max(from)] {
+            *o = true;
+        }
+    }
 }
 
 impl FloorPlan {
@@ -100,12 +135,20 @@ impl FloorPlan {
         let origin = [(lo[0] / resolution_m).floor() * resolution_m, (lo[1] / resolution_m).floor() * resolution_m];
         let width = ((hi[0] - origin[0]) / resolution_m).ceil() as usize;
         let height = ((hi[1] - origin[1]) / resolution_m).ceil() as usize;
+        // Row by row: a ring's edges cross a row's centre line at the same abscissae for every cell of the row,
+        // so each ring gives the row a set of intervals, and the cells are exactly those `inside` accepts.
+        let xs: Vec<f64> = (0..width).map(|x| origin[0] + (x as f64 + 0.5) * resolution_m).collect();
         let mut free = Vec::with_capacity(width * height);
+        let (mut row, mut hole, mut crossings) = (vec![false; width], vec![false; width], Vec::new());
         for y in 0..height {
-            for x in 0..width {
-                let p = [origin[0] + (x as f64 + 0.5) * resolution_m, origin[1] + (y as f64 + 0.5) * resolution_m];
-                free.push(inside(&floor.outer, p) && !floor.holes.iter().any(|h| inside(h, p)));
+            let py = origin[1] + (y as f64 + 0.5) * resolution_m;
+            row.fill(false);
+            hole.fill(false);
+            mark_inside(&floor.outer, py, &xs, &mut crossings, &mut row);
+            for h in &floor.holes {
+                mark_inside(h, py, &xs, &mut crossings, &mut hole);
             }
+            free.extend(row.iter().zip(&hole).map(|(&r, &h)| r && !h));
         }
         Ok(FreeMask { width, height, resolution_m, origin, origin_yaw_rad: 0.0, free })
     }
@@ -200,5 +243,61 @@ pub fn example_apartment(two_floors: bool) -> FloorPlan {
     FloorPlan {
         floors: vec![ground, loft],
         stairs: vec![Stair { lower: 0, bottom: [4.5, 6.0], upper: 1, top: [1.0, 8.0] }],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// The cell-by-cell rule the row-by-row rasterisation replaces.
+    fn mask_by_cells(floor: &Floor, mask: &FreeMask) -> Vec<bool> {
+        let r = mask.resolution_m;
+        let mut free = Vec::new();
+        for y in 0..mask.height {
+            for x in 0..mask.width {
+                let p = [mask.origin[0] + (x as f64 + 0.5) * r, mask.origin[1] + (y as f64 + 0.5) * r];
+                free.push(inside(&floor.outer, p) && !floor.holes.iter().any(|h| inside(h, p)));
+            }
+        }
+        free
+    }
+
+    #[test]
+    fn rows_give_the_cells_the_point_test_gives() {
+        // Star-shaped rings with many vertices, holes that overlap each other and the boundary, vertices on
+        // cell centres' rows, and a few resolutions.
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let ring = |cx: f64, cy: f64, r: f64, n: usize, next: &mut dyn FnMut() -> f64| -> Vec<[f64; 2]> {
+            (0..n)
+                .map(|i| {
+                    let a = i as f64 / n as f64 * std::f64::consts::TAU;
+                    let rr = r * (0.3 + 0.7 * next());
+                    // Every fourth vertex on a row of cell centres (0.05 m cells: centres at k*0.05 + 0.025).
+                    let y = cy + rr * a.sin();
+                    let y = if i % 4 == 0 { (y / 0.05).floor() * 0.05 + 0.025 } else { y };
+                    [cx + rr * a.cos(), y]
+                })
+                .collect()
+        };
+        for case in 0..40 {
+            let outer = ring(5.0, 4.0, 4.0, 5 + case % 17, &mut next);
+            let holes = (0..case % 9)
+                .map(|_| ring(2.0 + 6.0 * next(), 1.0 + 6.0 * next(), 1.0, 4 + case % 5, &mut next))
+                .collect();
+            let floor = Floor { z_m: 0.0, outer, holes };
+            let plan = FloorPlan::single(floor.clone());
+            for resolution in [0.05, 0.1, 0.037] {
+                let mask = plan.floor_mask(0, resolution).unwrap();
+                assert_eq!(mask.free, mask_by_cells(&floor, &mask), "case {case}, resolution {resolution}");
+            }
+        }
     }
 }

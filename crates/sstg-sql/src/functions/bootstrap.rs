@@ -14,6 +14,7 @@ use arrow::datatypes::{DataType, Field, FieldRef};
 use datafusion::common::{Result, ScalarValue, exec_err};
 use datafusion::logical_expr::function::{AccumulatorArgs, StateFieldsArgs};
 use datafusion::logical_expr::{Accumulator, AggregateUDFImpl, Documentation, Signature, TypeSignature, Volatility};
+use sstg_core::stats::Interval;
 
 /// Which bound an aggregate returns.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
@@ -187,7 +188,7 @@ impl Accumulator for BootstrapAccumulator {
         let mut order: Vec<usize> = (0..self.values.len()).collect();
         order.sort_by(|&a, &b| self.keys[a].cmp(&self.keys[b]).then(self.values[a].total_cmp(&self.values[b])));
         let sorted: Vec<f64> = order.iter().map(|&i| self.values[i]).collect();
-        match sstg_core::stats::bootstrap_mean_ci(&sorted, seed as u64, n_boot as usize) {
+        match interval(&sorted, seed as u64, n_boot as usize) {
             Ok(ci) => Ok(ScalarValue::Float64(Some(match self.bound {
                 Bound::Lo => ci.lo,
                 Bound::Hi => ci.hi,
@@ -244,4 +245,31 @@ impl Accumulator for BootstrapAccumulator {
         }
         Ok(())
     }
+}
+
+/// What one interval is keyed on: its seed, resample count and the values' bits in resampling order.
+type IntervalKey = (u64, usize, Vec<u64>);
+
+/// Intervals computed in this process, so `*_lo` and `*_hi` over the same group (a table asks for both) draw
+/// the resamples once. Keyed exactly (no hash stands for the values), and bounded.
+static INTERVALS: std::sync::LazyLock<std::sync::Mutex<std::collections::HashMap<IntervalKey, Interval>>> =
+    std::sync::LazyLock::new(Default::default);
+
+/// The most intervals [`INTERVALS`] keeps; when full it starts again.
+const MAX_REMEMBERED: usize = 256;
+
+/// [`sstg_core::stats::bootstrap_mean_ci`], remembered.
+fn interval(values: &[f64], seed: u64, n_boot: usize) -> sstg_core::Result<Interval> {
+    let key = (seed, n_boot, values.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+    if let Some(ci) = INTERVALS.lock().ok().and_then(|m| m.get(&key).copied()) {
+        return Ok(ci);
+    }
+    let ci = sstg_core::stats::bootstrap_mean_ci(values, seed, n_boot)?;
+    if let Ok(mut m) = INTERVALS.lock() {
+        if m.len() >= MAX_REMEMBERED {
+            m.clear();
+        }
+        m.insert(key, ci);
+    }
+    Ok(ci)
 }
