@@ -226,7 +226,7 @@ fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usi
     let peak_stage = first.stages.iter().max_by_key(|s| s.built_peak_bytes.unwrap_or(0)).map_or("", |s| s.id.as_str());
     let stage = |id: &str| first.stages.iter().find(|s| s.id == id);
     let survey_s = stage("survey").map_or(f64::NAN, |s| s.built_seconds);
-    let nodes_total = stage("topology").and_then(|s| s.report.get("nodes")).and_then(serde_json::Value::as_u64);
+    let nodes_total = stage("topology").and_then(|s| s.report.get("rows.nodes")).and_then(serde_json::Value::as_u64);
 
     eprintln!("2/4 re-fusion: fuse.cluster_radius_m changed");
     // A radius no run has used (to the microsecond of the clock), so fuse and what depends on it really run.
@@ -292,7 +292,7 @@ fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usi
     println!("| {preset}: peak resident memory (stage {peak_stage}) | {:.0} MiB | ≤ 2,048 MiB |", mib(peak));
     println!("| {preset}: survey at the pipeline's resolution | {survey_s:.1} s | ≤ 20 s (full, 160×160) |");
     println!(
-        "| {preset}: survey at 640×640 ({} of {} nodes surveyed, scaled by nodes) | {survey_640:.0} s | ≤ 300 s (full) |",
+        "| {preset}: survey at 640×640 ({} of {} nodes surveyed in {sampled_s:.1} s, scaled by nodes) | {survey_640:.0} s | ≤ 300 s (full) |",
         sampled_nodes,
         nodes_total.unwrap_or(0)
     );
