@@ -45,7 +45,26 @@ OURS = {
 }
 
 
-def write_capture(path: Path, store, compressed: bool, layout: dict = OURS) -> dict:
+def survey_shots():
+    """The survey convention: three nodes 2 m apart, four views each, turned 90° apart."""
+    shots = []
+    for k in range(3):
+        t = T0 + 1_000_000_000 + k * 3_000_000_000
+        for v in range(4):
+            shots.append((k, t, 1.0 + 2.0 * k, 3.0, v * math.pi / 2, t + 100_000_000 + v * 500_000_000))
+    return shots
+
+
+def drive_shots():
+    """A robot that never publishes /survey/node: it drives along +x at 0.25 m an image, stops at x = 3 to turn
+    in place (four images 90° apart), and drives on."""
+    track = [(1.0 + 0.25 * i, 0.0) for i in range(8)]
+    track += [(3.0, v * math.pi / 2) for v in range(4)]
+    track += [(3.25 + 0.25 * i, 0.0) for i in range(8)]
+    return [(None, None, x, 3.0, yaw, T0 + 1_000_000_000 + i * 200_000_000) for i, (x, yaw) in enumerate(track)]
+
+
+def write_capture(path: Path, store, compressed: bool, layout: dict = OURS, shots=None) -> dict:
     ts = get_typestore(store)
     T = ts.types
     Time = T["builtin_interfaces/msg/Time"]
@@ -76,7 +95,7 @@ def write_capture(path: Path, store, compressed: bool, layout: dict = OURS) -> d
         rgb_topic = layout["rgb"] + "/compressed" if compressed else layout["rgb"]
         rgb_type = "sensor_msgs/msg/CompressedImage" if compressed else "sensor_msgs/msg/Image"
         c = {
-            "node": w.add_connection("/survey/node", "geometry_msgs/msg/PoseStamped", typestore=ts),
+            **({"node": w.add_connection("/survey/node", "geometry_msgs/msg/PoseStamped", typestore=ts)} if shots is None else {}),
             "tf": w.add_connection("/tf", "tf2_msgs/msg/TFMessage", typestore=ts),
             "tf_static": w.add_connection("/tf_static", "tf2_msgs/msg/TFMessage", typestore=ts),
             "rgb": w.add_connection(rgb_topic, rgb_type, typestore=ts),
@@ -99,36 +118,36 @@ def write_capture(path: Path, store, compressed: bool, layout: dict = OURS) -> d
             data=np.zeros(100 * 80, dtype=np.int8))
         put("map", T0, grid, "nav_msgs/msg/OccupancyGrid")
         rng = np.random.default_rng(0)
-        for k in range(3):
-            x, y = 1.0 + 2.0 * k, 3.0
-            t = T0 + 1_000_000_000 + k * 3_000_000_000
-            sent["nodes"].append((x, y))
-            put("node", t, PoseStamped(header=header(t, "map"), pose=Pose(position=Point(x=x, y=y, z=0.0),
-                orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))), "geometry_msgs/msg/PoseStamped")
-            for v in range(4):
-                s = t + 100_000_000 + v * 500_000_000
-                yaw = v * math.pi / 2
-                put("tf", s, TFMessage(transforms=[tf(s, "map", layout["base"], (x, y, 0.0), (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)))]),
-                    "tf2_msgs/msg/TFMessage")
-                rgb = rng.integers(0, 255, size=(H, W, 3), dtype=np.uint8)
-                if compressed:
-                    data = png_rgb(rgb)
-                    put("rgb", s, CompressedImage(header=header(s, "camera_color_optical_frame"), format="png",
-                        data=np.frombuffer(data, dtype=np.uint8)), "sensor_msgs/msg/CompressedImage")
-                    sent["rgb"][(k, v)] = data
-                else:
-                    put("rgb", s, Image(header=header(s, "camera_color_optical_frame"), height=H, width=W, encoding=layout["encoding"],
-                        is_bigendian=0, step=3 * W, data=rgb.reshape(-1)), "sensor_msgs/msg/Image")
-                    sent["rgb"][(k, v)] = rgb.tobytes()
-                depth = np.full((H, W), 2.0, dtype=np.float32)
-                put("depth", s, Image(header=header(s, "camera_color_optical_frame"), height=H, width=W, encoding="32FC1",
-                    is_bigendian=0, step=4 * W, data=depth.view(np.uint8).reshape(-1)), "sensor_msgs/msg/Image")
-                f = W / 2.0
-                info = CameraInfo(header=header(s, "camera_color_optical_frame"), height=H, width=W, distortion_model="plumb_bob",
-                    d=np.zeros(5), k=np.array([f, 0, W / 2 - 0.5, 0, f, H / 2 - 0.5, 0, 0, 1], dtype=np.float64),
-                    r=np.eye(3).reshape(-1), p=np.zeros(12), binning_x=0, binning_y=0,
-                    roi=RegionOfInterest(x_offset=0, y_offset=0, height=0, width=0, do_rectify=False))
-                put("info", s, info, "sensor_msgs/msg/CameraInfo")
+        opened = set()
+        for n, (k, t, x, y, yaw, s) in enumerate(shots or survey_shots()):
+            # Survey shots carry their node (k) and its /survey/node stamp (t); a trajectory's carry neither.
+            if k is not None and k not in opened:
+                opened.add(k)
+                sent["nodes"].append((x, y))
+                put("node", t, PoseStamped(header=header(t, "map"), pose=Pose(position=Point(x=x, y=y, z=0.0),
+                    orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))), "geometry_msgs/msg/PoseStamped")
+            key = (k, n % 4) if k is not None else s
+            put("tf", s, TFMessage(transforms=[tf(s, "map", layout["base"], (x, y, 0.0), (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)))]),
+                "tf2_msgs/msg/TFMessage")
+            rgb = rng.integers(0, 255, size=(H, W, 3), dtype=np.uint8)
+            if compressed:
+                data = png_rgb(rgb)
+                put("rgb", s, CompressedImage(header=header(s, "camera_color_optical_frame"), format="png",
+                    data=np.frombuffer(data, dtype=np.uint8)), "sensor_msgs/msg/CompressedImage")
+                sent["rgb"][key] = data
+            else:
+                put("rgb", s, Image(header=header(s, "camera_color_optical_frame"), height=H, width=W, encoding=layout["encoding"],
+                    is_bigendian=0, step=3 * W, data=rgb.reshape(-1)), "sensor_msgs/msg/Image")
+                sent["rgb"][key] = rgb.tobytes()
+            depth = np.full((H, W), 2.0, dtype=np.float32)
+            put("depth", s, Image(header=header(s, "camera_color_optical_frame"), height=H, width=W, encoding="32FC1",
+                is_bigendian=0, step=4 * W, data=depth.view(np.uint8).reshape(-1)), "sensor_msgs/msg/Image")
+            f = W / 2.0
+            info = CameraInfo(header=header(s, "camera_color_optical_frame"), height=H, width=W, distortion_model="plumb_bob",
+                d=np.zeros(5), k=np.array([f, 0, W / 2 - 0.5, 0, f, H / 2 - 0.5, 0, 0, 1], dtype=np.float64),
+                r=np.eye(3).reshape(-1), p=np.zeros(12), binning_x=0, binning_y=0,
+                roi=RegionOfInterest(x_offset=0, y_offset=0, height=0, width=0, do_rectify=False))
+            put("info", s, info, "sensor_msgs/msg/CameraInfo")
     return sent
 
 
@@ -202,3 +221,42 @@ def test_capture_check_passes_ours_and_names_the_fix_for_a_robot_layout(sstg, tm
         got = np.frombuffer(r["rgb"], dtype=np.uint8).reshape(H, W, 3)
         bgr = np.frombuffer(sent["rgb"][(r["node_id"], r["view_index"])], dtype=np.uint8).reshape(H, W, 3)
         assert (got == bgr[..., ::-1]).all()
+
+
+def test_a_robot_with_no_node_topic_maps_from_its_trajectory(sstg, tmp_path):
+    """A RealSense/Nav2 layout with no /survey/node (bgr8 colour, 32FC1 depth, base_footprint), driving with one
+    stop to turn in place: `capture check` names every fix, `nodes=trajectory` among them; after them it passes,
+    and ingest makes nodes from the map -> base_footprint track: every 0.8 m of path while driving (the first
+    image at or past it), the stop one node with four views."""
+    robot = tmp_path / "robot"
+    sent = write_capture(robot, Stores.ROS2_JAZZY, False, ROBOT, drive_shots())
+    out = subprocess.run([str(sstg), "capture", "check", str(robot)], capture_output=True, text=True)
+    assert out.returncode == 2, out.stdout + out.stderr
+    lines = out.stdout.splitlines()
+    fix = lines[lines.index("likely fix (sstg capture check / sstg stage ingest):") + 1].split()
+    assert fix == ["--set", "base_frame=base_footprint", "--set", "nodes=trajectory",
+                   "--set", "topics.camera_info=" + ROBOT["info"], "--set", "topics.depth=" + ROBOT["depth"],
+                   "--set", "topics.rgb=" + ROBOT["rgb"]], fix
+    out = subprocess.run([str(sstg), "capture", "check", str(robot), *fix], capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "ingest keeps 5 nodes and 8 views" in out.stdout, out.stdout
+    run = tmp_path / "run"
+    out = subprocess.run([str(sstg), "stage", "ingest", "--capture", str(robot), "--out", str(run), *fix],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    nodes = pl.read_parquet(run / "nodes" / "**" / "*.parquet", hive_partitioning=True).sort("node_id")
+    assert [(r["x_m"], r["y_m"]) for r in nodes.iter_rows(named=True)] == [(1.0, 3.0), (2.0, 3.0), (3.0, 3.0), (3.25, 3.0), (4.25, 3.0)]
+    views = pl.read_parquet(run / "views" / "**" / "*.parquet", hive_partitioning=True).sort(["node_id", "view_index"])
+    assert [(r["node_id"], r["view_index"]) for r in views.iter_rows(named=True)] == [
+        (0, 0), (1, 0), (2, 0), (2, 1), (2, 2), (2, 3), (3, 0), (4, 0)]
+    for r in views.iter_rows(named=True):
+        assert r["yaw_offset_deg"] == pytest.approx(90.0 * r["view_index"])
+    # Each view's frame holds the image taken at its stamp (bgr8 stored as rgb8).
+    frames = pl.read_parquet(run / "frames" / "**" / "*.parquet", hive_partitioning=True)
+    assert frames.height == 8
+    for r in frames.iter_rows(named=True):
+        got = np.frombuffer(r["rgb"], dtype=np.uint8).reshape(H, W, 3)
+        bgr = np.frombuffer(sent["rgb"][r["stamp_ns"]], dtype=np.uint8).reshape(H, W, 3)
+        assert (got == bgr[..., ::-1]).all()
+    # The twelve images between offsets are counted in the stage's report, not lost silently.
+    assert "between_offsets 12" in out.stdout + out.stderr, out.stdout + out.stderr

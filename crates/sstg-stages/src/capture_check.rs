@@ -19,6 +19,7 @@ use sstg_ros::read::{RawMessage, read_recording};
 use crate::error::Result;
 use crate::ingest::{self, Capture, Params, Topics};
 use crate::navspace::NavSpace;
+use crate::trajectory::NodeSource;
 
 /// One topic of the recording.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -290,7 +291,7 @@ pub fn check(path: &Path, params: &Params, space: Option<&NavSpace>) -> Result<C
         .map(|((p, ch, s), n)| TfLink { parent: p.clone(), child: ch.clone(), is_static: *s, count: *n })
         .collect();
 
-    topics(&mut c, t, &seen);
+    topics(&mut c, params, &seen);
     chains(&mut c, params, &seen, &tf);
     camera(&mut c, params, &seen);
     kept(&mut c, path, params, space);
@@ -300,7 +301,8 @@ pub fn check(path: &Path, params: &Params, space: Option<&NavSpace>) -> Result<C
 }
 
 /// The topics ingest reads, and the channel that would do when a name differs.
-fn topics(c: &mut Check, t: &Topics, seen: &Seen) {
+fn topics(c: &mut Check, params: &Params, seen: &Seen) {
+    let t = &params.topics;
     // Topics: what ingest reads, and the channel that would do when a name differs.
     let is_colour = |s: &TopicSummary| s.encodings.iter().any(|e| matches!(e.as_str(), "rgb8" | "bgr8"));
     let is_depth = |s: &TopicSummary| s.encodings.iter().any(|e| matches!(e.as_str(), "16UC1" | "mono16" | "32FC1"));
@@ -312,11 +314,15 @@ fn topics(c: &mut Check, t: &Topics, seen: &Seen) {
             suggest_topic(c, "rgb_compressed", &t.rgb_compressed, CompressedImage::TYPE, |_| true);
         }
     }
+    let by_topic = params.nodes == NodeSource::Topic;
     for (key, topic, ty) in [
         ("depth", &t.depth, Image::TYPE),
         ("camera_info", &t.camera_info, CameraInfo::TYPE),
         ("node", &t.node, PoseStamped::TYPE),
     ] {
+        if key == "node" && !by_topic {
+            continue;
+        }
         if !has(topic) {
             c.problems.push(format!("no {ty} messages on {topic} (ingest's topics.{key})"));
             match key {
@@ -332,7 +338,10 @@ fn topics(c: &mut Check, t: &Topics, seen: &Seen) {
                     }
                 }
                 _ => {
-                    suggest_topic(c, key, topic, ty, |_| true);
+                    // No pose topic to remap to: the nodes can come from the map -> base track instead.
+                    if !suggest_topic(c, key, topic, ty, |_| true) {
+                        c.suggestions.push("nodes=trajectory".into());
+                    }
                 }
             }
         }

@@ -3,9 +3,11 @@
 //! The capture is a rosbag2 directory or a bare `.mcap`, from the embedded world or a real robot. Ingest
 //! checks the file as `mcap doctor` does (CRCs, schemas, channels), fills a transform buffer from `/tf` and
 //! `/tf_static`, pairs each colour image with the depth image and `CameraInfo` of the same stamp, resolves the
-//! camera pose `map → optical frame` at that stamp (interpolated), and assigns views to the node opened by the
-//! latest `/survey/node` at or before them; a view's index is
-//! the position of its colour image within the node (a dropped view leaves a gap). Every view that cannot be used (no depth, no transform, an unknown
+//! camera pose `map → optical frame` at that stamp (interpolated), and assigns views to nodes. With
+//! `nodes = "topic"` (the default) a view belongs to the node opened by the latest `/survey/node` at or before
+//! it, and its index is the position of its colour image within the node (a dropped view leaves a gap); with
+//! `nodes = "trajectory"` nodes come from the `map → base` track and a view's index is its yaw offset's
+//! (0/90/180/270°), by the rule of [`crate::trajectory`]. Every view that cannot be used (no depth, no transform, an unknown
 //! encoding, a size mismatch) is counted with its reason and named (topic, stamp, what was expected) in the
 //! report; everything usable is still ingested, also from a truncated file.
 
@@ -27,6 +29,7 @@ use sstg_tables::views::ViewRow;
 use crate::error::{Error, Result};
 use crate::navspace::NavSpace;
 use crate::stage::{Ctx, Input, Port, Report as StageReport, Stage, bounded, paths};
+use crate::trajectory::{NodeSource, Sample, TrajectoryParams};
 
 /// Stage name.
 pub const NAME: &str = <Ingest as Stage>::NAME;
@@ -50,7 +53,12 @@ impl Stage for Ingest {
 
     fn check(p: &Params) -> Result<()> {
         bounded("ingest.pair_tolerance_ns", p.pair_tolerance_ns as f64, (0.0, false), 60e9)?;
-        bounded("ingest.tf_tolerance_ns", p.tf_tolerance_ns as f64, (0.0, false), 3600e9)
+        bounded("ingest.tf_tolerance_ns", p.tf_tolerance_ns as f64, (0.0, false), 3600e9)?;
+        let t = &p.trajectory;
+        bounded("ingest.trajectory.spacing_m", t.spacing_m, (0.0, true), 1e3)?;
+        bounded("ingest.trajectory.stop_radius_m", t.stop_radius_m, (0.0, false), 1e3)?;
+        bounded("ingest.trajectory.turn_deg", t.turn_deg, (0.0, false), 36_000.0)?;
+        bounded("ingest.trajectory.yaw_tolerance_deg", t.yaw_tolerance_deg, (0.0, false), 45.0)
     }
 
     fn inputs(_: &Params) -> Result<Vec<Input>> {
@@ -194,6 +202,11 @@ pub struct Params {
     /// Views a node has by the survey convention (the four 90° offsets); a node with more, or two at one offset,
     /// is a problem. 0: no check.
     pub views_per_node: u32,
+    /// Where nodes come from: `topic` (the `/survey/node` messages) or `trajectory` (the `map → base` track at
+    /// each colour image, cut into stops and `trajectory.spacing_m` stretches; [`crate::trajectory`]).
+    pub nodes: NodeSource,
+    /// The trajectory rule's parameters (with `nodes = "trajectory"`).
+    pub trajectory: TrajectoryParams,
 }
 
 impl Default for Params {
@@ -207,6 +220,8 @@ impl Default for Params {
             tf_tolerance_ns: 50_000_000,
             keep_frames: true,
             views_per_node: 4,
+            nodes: NodeSource::Topic,
+            trajectory: TrajectoryParams::default(),
         }
     }
 }
@@ -527,14 +542,6 @@ impl<'p> Accumulator<'p> {
 
     /// The nodes, the views and the scene row of everything fed.
     fn finish(mut self, capture: &Capture<'_>, space: &NavSpace) -> Result<Output> {
-        let t = &self.params.topics;
-        if self.node_opens.is_empty() {
-            self.report.problems.push(format!(
-                "no {} message: nothing opens a node (schemas/capture.md); expected geometry_msgs/msg/PoseStamped in frame {}",
-                t.node, self.params.map_frame
-            ));
-        }
-        self.node_opens.sort_by_key(|(s, _)| *s);
         let track = if self.compressed.images > 0 || !self.compressed.problems.is_empty() {
             std::mem::take(&mut self.compressed)
         } else {
@@ -547,41 +554,26 @@ impl<'p> Accumulator<'p> {
             Ok(c) => c.stamp,
             Err((stamp, _)) => *stamp,
         });
+        let (nodes, placed) = match self.params.nodes {
+            NodeSource::Topic => self.place_by_topic(colours),
+            NodeSource::Trajectory => self.place_by_trajectory(colours),
+        };
 
         let mesh = space.mesh(&self.scene)?;
         let mut out = Output::default();
-        for (k, (_, pose)) in self.node_opens.iter().enumerate() {
+        for (k, pose) in nodes.iter().enumerate() {
             out.nodes.push(node_row(&self.scene, k as u32, pose, &mesh));
         }
         self.report.nodes = out.nodes.len();
-
-        let mut per_node: BTreeMap<u32, u32> = BTreeMap::new();
-        for c in colours {
-            let stamp = match &c {
-                Ok(c) => c.stamp,
-                Err((stamp, _)) => *stamp,
-            };
-            let Some(k) = self.node_opens.iter().rposition(|(s, _)| *s <= stamp) else {
-                let problem = format!("colour image at {}: before the first {} message", stamp_text(stamp), t.node);
-                self.drop_view(("before_first_node", problem));
-                continue;
-            };
-            // A view's index is its colour image's position within the node, dropped ones included, so
-            // indices keep matching the survey's view order (0/90/180/270°) when a view is lost.
-            let node_id = k as u32;
-            let view_index = {
-                let n = per_node.entry(node_id).or_default();
-                *n += 1;
-                *n - 1
-            };
-            let c = match c {
-                Ok(c) => c,
-                Err((_, problem)) => {
-                    self.drop_view(("bad_colour_image", problem));
+        for p in placed {
+            let (c, node_id, view_index) = match p {
+                Ok(p) => p,
+                Err(dropped) => {
+                    self.drop_view(dropped);
                     continue;
                 }
             };
-            match self.view(&c, (node_id, view_index), out.nodes[k].yaw_rad) {
+            match self.view(&c, (node_id, view_index), out.nodes[node_id as usize].yaw_rad) {
                 Ok((view, frame)) => {
                     out.views.push(view);
                     out.frames.extend(frame);
@@ -594,6 +586,100 @@ impl<'p> Accumulator<'p> {
         out.scenes.push(scene_row(&self.scene, capture.scene_index, space, &mesh));
         out.reports.push(self.report);
         Ok(out)
+    }
+
+    /// The nodes opened by `/survey/node`, and each colour image (in stamp order) placed in the latest node
+    /// opened at or before it, at its position within the node.
+    fn place_by_topic(&mut self, colours: Vec<Result<Colour, (i64, String)>>) -> (Vec<PoseStamped>, Vec<Placed>) {
+        let t = &self.params.topics;
+        if self.node_opens.is_empty() {
+            self.report.problems.push(format!(
+                "no {} message: nothing opens a node (schemas/capture.md); expected geometry_msgs/msg/PoseStamped in \
+                 frame {}, or ingest.nodes = \"trajectory\" for nodes from the {} -> {} track",
+                t.node, self.params.map_frame, self.params.map_frame, self.params.base_frame
+            ));
+        }
+        self.node_opens.sort_by_key(|(s, _)| *s);
+        let mut per_node: BTreeMap<u32, u32> = BTreeMap::new();
+        let mut placed = Vec::with_capacity(colours.len());
+        for c in colours {
+            let stamp = match &c {
+                Ok(c) => c.stamp,
+                Err((stamp, _)) => *stamp,
+            };
+            let Some(k) = self.node_opens.iter().rposition(|(s, _)| *s <= stamp) else {
+                let problem = format!("colour image at {}: before the first {} message", stamp_text(stamp), t.node);
+                placed.push(Err(("before_first_node", problem)));
+                continue;
+            };
+            // A view's index is its colour image's position within the node, dropped ones included, so
+            // indices keep matching the survey's view order (0/90/180/270°) when a view is lost.
+            let node_id = k as u32;
+            let view_index = {
+                let n = per_node.entry(node_id).or_default();
+                *n += 1;
+                *n - 1
+            };
+            placed.push(c.map(|c| (c, node_id, view_index)).map_err(|(_, problem)| ("bad_colour_image", problem)));
+        }
+        (self.node_opens.iter().map(|(_, p)| p.clone()).collect(), placed)
+    }
+
+    /// The nodes of the `map → base` track at the colour images' stamps ([`crate::trajectory`]), and the images
+    /// chosen at each node's four offsets, node by node (index = offset). The node's other images are counted as
+    /// `between_offsets`; an image whose base pose cannot be looked up is dropped as `no_transform`.
+    fn place_by_trajectory(&mut self, colours: Vec<Result<Colour, (i64, String)>>) -> (Vec<PoseStamped>, Vec<Placed>) {
+        let params = self.params;
+        let mut placed = Vec::new();
+        let mut track: Vec<(Colour, Sample, Isometry3<f64>)> = Vec::with_capacity(colours.len());
+        for c in colours {
+            let c = match c {
+                Ok(c) => c,
+                Err((_, problem)) => {
+                    placed.push(Err(("bad_colour_image", problem)));
+                    continue;
+                }
+            };
+            match self.tf.lookup(&params.map_frame, &params.base_frame, c.stamp) {
+                Ok(base) => {
+                    let s = Sample { x: base.translation.x, y: base.translation.y, yaw: yaw_of(&base) };
+                    track.push((c, s, base));
+                }
+                Err(e) => {
+                    let problem = format!(
+                        "{} at {}: {e}; nodes = \"trajectory\" needs the base pose {} -> {} at every colour image",
+                        c.topic,
+                        stamp_text(c.stamp),
+                        params.map_frame,
+                        params.base_frame
+                    );
+                    placed.push(Err(("no_transform", problem)));
+                }
+            }
+        }
+        let samples: Vec<Sample> = track.iter().map(|(_, s, _)| *s).collect();
+        let found = crate::trajectory::nodes(&samples, &params.trajectory);
+        let anchors: Vec<PoseStamped> = found
+            .iter()
+            .map(|n| {
+                let (c, _, base) = &track[n.anchor];
+                base_pose(&params.map_frame, c.stamp, base)
+            })
+            .collect();
+        let mut slots: Vec<Option<Colour>> = track.into_iter().map(|(c, _, _)| Some(c)).collect();
+        let mut between = 0;
+        for (k, node) in found.iter().enumerate() {
+            for (offset, chosen) in node.views.iter().enumerate() {
+                if let Some(c) = chosen.and_then(|i| slots[i].take()) {
+                    placed.push(Ok((c, k as u32, offset as u32)));
+                }
+            }
+            between += slots[node.anchor..node.end].iter().filter(|c| c.is_some()).count();
+        }
+        if between > 0 {
+            *self.report.dropped.entry("between_offsets".to_owned()).or_default() += between;
+        }
+        (anchors, placed)
     }
 
     /// A node with more views than the survey convention (`views_per_node`, the four 90° offsets), or two views
@@ -714,6 +800,22 @@ impl<'p> Accumulator<'p> {
             depth: depth.data.clone(),
         });
         Ok((view, frame))
+    }
+}
+
+/// A colour image placed in a node: the image, the node id and the view index.
+type Placed = std::result::Result<(Colour, u32, u32), Dropped>;
+
+/// A node pose at `stamp` from a base pose: its position and its heading (yaw only, as `/survey/node` has it).
+fn base_pose(map_frame: &str, stamp: i64, base: &Isometry3<f64>) -> PoseStamped {
+    let t = base.translation.vector;
+    let q = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_of(base));
+    PoseStamped {
+        header: sstg_ros::msg::Header::new(sstg_ros::msg::Time::from_ns(stamp), map_frame),
+        pose: sstg_ros::msg::Pose {
+            position: sstg_ros::msg::Point { x: t.x, y: t.y, z: t.z },
+            orientation: sstg_ros::msg::Quaternion { x: q.i, y: q.j, z: q.k, w: q.w },
+        },
     }
 }
 

@@ -34,6 +34,7 @@ pub mod request;
 pub mod route_graph;
 pub mod stage;
 pub mod topology;
+pub mod trajectory;
 pub mod verify;
 
 pub use error::{Error, Result};

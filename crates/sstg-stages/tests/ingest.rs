@@ -414,3 +414,40 @@ fn non_finite_transforms_and_merged_nodes_are_problems() {
     let problems = &out.reports[0].problems;
     assert!(problems.iter().any(|p| p.contains("two views at yaw offset 0.0")), "{problems:?}");
 }
+
+/// `nodes = "trajectory"`: on a stop-and-turn capture the map → base track gives the nodes and views
+/// `/survey/node` gives, also with no node topic at all; a robot driving straight gives a node every
+/// `trajectory.spacing_m` of path with one view, and its other images are counted, not lost silently.
+#[test]
+fn nodes_from_the_trajectory() {
+    use sstg_stages::trajectory::NodeSource;
+    let dir = tempfile::tempdir().unwrap();
+    let space = NavSpace::from_mesh(common::SCENE, common::split_floor());
+    let trajectory = Params { nodes: NodeSource::Trajectory, ..Params::default() };
+    let bag = write_capture(&dir.path().join("stops"), &[four(), four(), four()], &DEFAULT_TOPICS, (W, H));
+    let by_topic = ingest(&bag, &space, &Params::default());
+    let by_track = ingest(&bag, &space, &trajectory);
+    assert!(by_track.reports[0].problems.is_empty(), "{:?}", by_track.reports[0].problems);
+    assert_eq!(by_track.nodes, by_topic.nodes);
+    assert_eq!(by_track.views, by_topic.views);
+    assert_eq!(by_track.frames, by_topic.frames);
+    // No node topic (the recording names it otherwise): topic mode names the fix, trajectory mode does not need it.
+    let unnamed = Topics { rgb: DEFAULT_TOPICS.rgb, node: "/unused" };
+    let bag = write_capture(&dir.path().join("no_node"), &[four(), four(), four()], &unnamed, (W, H));
+    let problems = ingest(&bag, &space, &Params::default()).reports[0].problems.join("\n");
+    assert!(problems.contains("ingest.nodes = \"trajectory\""), "{problems}");
+    let out = ingest(&bag, &space, &trajectory);
+    assert!(out.reports[0].problems.is_empty(), "{:?}", out.reports[0].problems);
+    assert_eq!(out.views, by_topic.views);
+    // Driving: ten images 0.25 m apart, all facing +x: nodes at 0, 1 and 2 m of path, one view each.
+    let drive: Vec<ViewSpec> =
+        (0..10).map(|i| ViewSpec { tf: vec![(0, 0.25 * f64::from(i))], ..ViewSpec::plain(0.0) }).collect();
+    let bag = write_capture(&dir.path().join("drive"), &[drive], &unnamed, (W, H));
+    let out = ingest(&bag, &space, &trajectory);
+    let r = &out.reports[0];
+    assert!(r.problems.is_empty(), "{:?}", r.problems);
+    let xs: Vec<f64> = out.nodes.iter().map(|n| n.x_m).collect();
+    assert_eq!(xs, vec![1.0, 2.0, 3.0]);
+    assert_eq!(out.views.iter().map(|v| (v.node_id, v.view_index)).collect::<Vec<_>>(), vec![(0, 0), (1, 0), (2, 0)]);
+    assert_eq!((r.images, r.views, r.dropped.get("between_offsets").copied()), (10, 3, Some(7)));
+}
