@@ -29,6 +29,8 @@ LAYERS = RULES["layers"]
 ALLOWED = {k: set(v) for k, v in RULES["reach"].items()}
 # Ground truth reaches no mapping or planning source file.
 FORBIDDEN = RULES["forbidden_in_source"]
+# file -> words it may name anyway (each exception is explained beside it in ARCHITECTURE.md)
+EXCEPT = RULES.get("allowed_in_source", {})
 
 
 def boundary_problems() -> list:
@@ -38,10 +40,11 @@ def boundary_problems() -> list:
     for rel, words in FORBIDDEN.items():
         root = repo / rel
         for path in sorted(root.rglob("*.rs")):
+            allowed = set(EXCEPT.get(str(path.relative_to(repo)), []))
             for n, line in enumerate(path.read_text().splitlines(), 1):
                 code = line.split("//")[0]
                 for word in words:
-                    if word in code:
+                    if word in code and word not in allowed:
                         problems.append(f"{path.relative_to(repo)}:{n} names {word} (ground truth is for sstg-eval only)")
     return problems
 

@@ -128,8 +128,8 @@ fn a_robot_layout_is_named_difference_by_difference_with_the_fix() {
     ] {
         assert!(out.contains(want), "{want:?} in\n{out}");
     }
-    // With the suggested settings only the node convention is left.
-    let o = sstg(&[
+    // With the suggested settings only the node convention is left, and nodes from the trajectory are the fix.
+    let mut args = vec![
         "capture",
         "check",
         p(&bag),
@@ -141,12 +141,17 @@ fn a_robot_layout_is_named_difference_by_difference_with_the_fix() {
         "topics.camera_info=/camera/camera/color/camera_info",
         "--set",
         "base_frame=base_footprint",
-    ]);
+    ];
+    let o = sstg(&args);
     let out = text(&o);
     assert_eq!(o.status.code(), Some(2), "{out}");
     assert!(out.contains("map -> base_footprint: map -> odom -> base_footprint"), "{out}");
-    assert!(out.contains("1 problems") && out.contains("/survey/node") && !out.contains("likely fix"), "{out}");
+    assert!(out.contains("1 problems") && out.contains("/survey/node"), "{out}");
+    assert!(out.contains("likely fix") && out.contains("--set nodes=trajectory"), "{out}");
     assert!(out.contains("depth 32FC1: median 2"), "{out}");
+    args.extend(["--set", "nodes=trajectory"]);
+    let o = sstg(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
 }
 
 #[test]

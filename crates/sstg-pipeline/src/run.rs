@@ -307,7 +307,7 @@ impl Runner<'_> {
             inputs: inputs.iter().map(|(k, (p, _))| (k.clone(), p.clone())).collect(),
             digests: digests.clone(),
             nav: space.map(|i| &self.spaces[i]),
-            answers: Some(self.cache.root().join("verify-answers")),
+            answers: Some(self.cache.root().to_path_buf()),
             scene: None,
             progress: &progress,
         };

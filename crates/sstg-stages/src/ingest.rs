@@ -45,7 +45,8 @@ impl Stage for Ingest {
     type Error = crate::Error;
     const NAME: &'static str = "ingest";
     /// 2: non-finite and non-unit poses are problems; nodes are checked against `views_per_node`.
-    const VERSION: u32 = 2;
+    /// 3: `nodes = "trajectory"` (nodes from the `map → base` track); `/survey/node` output unchanged.
+    const VERSION: u32 = 3;
     const ABOUT: &'static str = "Survey capture → scenes, nodes, views, frames";
     const OUTPUTS: &'static [Port] =
         &[Port::table::<SceneRow>(), Port::table::<NodeRow>(), Port::table::<ViewRow>(), Port::table::<FrameRow>()];

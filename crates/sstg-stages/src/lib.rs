@@ -21,6 +21,7 @@
 
 pub mod camera_node;
 pub mod capture_check;
+pub mod chat;
 pub mod detect;
 mod error;
 pub mod execute;

@@ -124,7 +124,8 @@ pub struct Ctx<'a> {
     pub digests: BTreeMap<String, String>,
     /// The navigable space, for stages that declare [`Stage::NAV`].
     pub nav: Option<&'a NavSpace>,
-    /// Root of the answer caches kept across runs (the verifier's), when the runner keeps them.
+    /// Root of the answer caches kept across runs (`verify-answers/`, `chat-answers/`), when the runner keeps
+    /// them (the pipeline: its cache directory).
     pub answers: Option<PathBuf>,
     /// The scene id to give a single map or recording (`sstg stage --scene`).
     pub scene: Option<String>,
@@ -299,6 +300,8 @@ pub enum Backend {
     Sim,
     /// Recorded answers (JSON Lines).
     Replay,
+    /// A live chat-completions endpoint ([`crate::chat`]).
+    Openai,
 }
 
 impl Backend {
@@ -307,6 +310,7 @@ impl Backend {
         match self {
             Self::Sim => "sim",
             Self::Replay => "replay",
+            Self::Openai => "openai",
         }
     }
 
@@ -316,6 +320,7 @@ impl Backend {
         match self {
             Self::Sim => sim.iter().map(|p| Input::path(p)).collect(),
             Self::Replay => vec![Input::path(paths::REPLAY)],
+            Self::Openai => Vec::new(),
         }
     }
 }

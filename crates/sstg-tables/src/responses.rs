@@ -4,7 +4,7 @@
 
 crate::define_table! {
     /// One detector request for one node (four views), as recorded.
-    pub struct ResponseRow => "responses", version 1, made_by "detect", partitioned true,
+    pub struct ResponseRow => "responses", version 2, made_by "detect", partitioned true,
     key [scene_id, node_id, backend],
     {
         /// Scene id.
@@ -25,8 +25,12 @@ crate::define_table! {
         raw: Option<String>,
         /// Why the response failed, when status is not `ok`.
         error: Option<String>,
-        /// Request latency, seconds, when recorded.
+        /// Request latency, seconds, when recorded (retries and their waits included).
         latency_s: Option<f64>,
+        /// Prompt tokens, when the endpoint reported usage.
+        prompt_tokens: Option<u32>,
+        /// Completion tokens, when the endpoint reported usage.
+        completion_tokens: Option<u32>,
         /// Detections the parser kept.
         detections_kept: u32,
         /// Detection items the parser rejected (each is a `detections` row with its reason).

@@ -217,6 +217,8 @@ fn add_scene(run: &mut SampleRun, index: u32, scene: &str) {
             }),
             error: None,
             latency_s: Some(1.5),
+            prompt_tokens: None,
+            completion_tokens: None,
             detections_kept: u32::from(chair),
             detections_rejected: u32::from(chair),
         });

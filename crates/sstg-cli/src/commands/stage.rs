@@ -55,6 +55,10 @@ pub struct StageArgs {
     /// Scene id when the input is a single map or recording (default: the file or directory name).
     #[arg(long)]
     pub scene: Option<String>,
+    /// detect only: after the stage, write its responses as replay JSON Lines to FILE, so the run can be
+    /// reproduced offline (`--responses FILE --set label=<the backend column>`).
+    #[arg(long, value_name = "FILE")]
+    pub export_replay: Option<PathBuf>,
 }
 
 /// The stage's parameters: its defaults, `backend = replay` when answers are given, then `--set`.
@@ -117,6 +121,9 @@ pub fn run(args: &StageArgs) -> Result<ExitCode> {
         }
         return Ok(ExitCode::SUCCESS);
     }
+    if args.export_replay.is_some() && stage.name() != "detect" {
+        bail!("--export-replay is for the detect stage (its responses); {} has none", stage.name());
+    }
     let (input, out, created) = dirs(args)?;
     let mut inputs = std::collections::BTreeMap::new();
     for i in stage.inputs(&params)? {
@@ -167,6 +174,12 @@ pub fn run(args: &StageArgs) -> Result<ExitCode> {
         eprintln!("note: {n}");
     }
     created.keep();
+    if let Some(file) = &args.export_replay {
+        let responses: Vec<sstg_tables::responses::ResponseRow> = sstg_tables::io::read_table(&out, None)?;
+        let text = sstg_stages::detect::replay::export(&responses);
+        sstg_core::fsx::write_atomic(file, text.as_bytes()).with_context(|| format!("writing {}", file.display()))?;
+        eprintln!("{} responses written as replay lines to {}", text.lines().count(), file.display());
+    }
     println!("{} -> {}", report.summary, out.display());
     eprintln!("{} took {:.2} s", stage.name(), started.elapsed().as_secs_f64());
     if report.problems > 0 {

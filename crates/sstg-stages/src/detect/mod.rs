@@ -7,14 +7,15 @@
 //!   mapping lane that sees either.
 //! * [`replay::ReplayDetector`]: recorded answers in JSON Lines (`{"scene_id", "node_id", "model",
 //!   "prompt_version", "raw"}`, optional `latency_s`, `error`), how a user brings GPT-5.4 or Qwen answers.
-//! * A live endpoint is a third implementation: `respond` sends the node's four views (from `frames`) with
-//!   the prompt and returns the raw text, the model name and the latency; the stage, the parser and the
-//!   tables stay as they are. It is left out here because the tests and CI have no network.
+//! * [`openai::OpenAiDetector`]: a live chat-completions endpoint (vLLM, SGLang, llama.cpp, Ollama, hosted
+//!   services): the node's four views from `frames` with the grounding prompt, through the answer cache
+//!   ([`crate::chat`]); `sstg stage detect --export-replay F` writes its answers as replay JSON Lines.
 //!
 //! Parsing always re-runs from the raw text, so a parser change needs no new requests.
 
 pub mod json;
 pub mod local;
+pub mod openai;
 pub mod parser;
 pub mod replay;
 pub mod sim;
@@ -42,13 +43,26 @@ impl Stage for Detect {
     type Error = Error;
     const NAME: &'static str = "detect";
     /// 2: the simulated detector's correlated errors and the gpt54/mimo/qwen3b profiles.
-    const VERSION: u32 = 2;
-    const ABOUT: &'static str = "Views → responses, detections (backend sim or replay; parser bbox-norm-or-1000-v2)";
+    /// 3: `responses` carries `prompt_tokens` and `completion_tokens`; the live `openai` backend.
+    const VERSION: u32 = 3;
+    const ABOUT: &'static str =
+        "Views → responses, detections (backend sim, replay or openai; parser bbox-norm-or-1000-v2)";
     const OUTPUTS: &'static [Port] = &[Port::table::<ResponseRow>(), Port::table::<DetectionRow>()];
     const NAV: bool = false;
 
+    fn check(params: &Params) -> Result<()> {
+        if params.backend == Backend::Openai {
+            params.openai.check("detect.openai")?;
+            openai::prompt(&params.prompt)?;
+        }
+        Ok(())
+    }
+
     fn inputs(params: &Params) -> Result<Vec<Input>> {
         let mut v = vec![Input::table::<ViewRow>()];
+        if params.backend == Backend::Openai {
+            v.push(Input::table::<sstg_tables::frames::FrameRow>());
+        }
         v.extend(params.backend.inputs(&[paths::WORLD, paths::CAPTURES]));
         Ok(v)
     }
@@ -63,6 +77,12 @@ impl Stage for Detect {
                 ctx.path(paths::CAPTURES)?,
             )?),
             Backend::Replay => Box::new(replay::ReplayDetector::open(ctx.path(paths::REPLAY)?)?),
+            Backend::Openai => Box::new(openai::OpenAiDetector::new(
+                &params.openai,
+                &params.prompt,
+                ctx.path(<sstg_tables::frames::FrameRow as sstg_tables::Table>::NAME)?,
+                Some(&ctx.answers.clone().unwrap_or_else(|| ctx.out.to_path_buf()).join("chat-answers")),
+            )?),
         };
         ctx.progress.message(&format!("{} views", views.len()));
         let o = run(&views, detector.as_ref(), params)?;
@@ -89,7 +109,7 @@ impl Stage for Detect {
 pub const PROMPT_VERSION: &str = "peterai-gpt-rgbd-grounding-v2-variable-resolution";
 
 /// Parameters.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Params {
     /// `sim` or `replay`.
@@ -100,8 +120,12 @@ pub struct Params {
     pub seed: u64,
     /// Parser: `bbox-norm-or-1000-v2` (GPT-5.4, MiMo) or `qwen-panorama-v1` (local Qwen, 90° camera).
     pub parser: String,
-    /// The `backend` column; empty: `sim-<profile>` or `replay`.
+    /// The `backend` column; empty: `sim-<profile>`, `replay` or `openai`.
     pub label: String,
+    /// The live endpoint (`backend = "openai"`).
+    pub openai: crate::chat::ChatParams,
+    /// The grounding prompt's version (`pipelines/prompts/<version>.txt`), for `backend = "openai"`.
+    pub prompt: String,
 }
 
 impl Default for Params {
@@ -112,6 +136,8 @@ impl Default for Params {
             seed: 0,
             parser: PARSER_VERSION.into(),
             label: String::new(),
+            openai: crate::chat::ChatParams::default(),
+            prompt: "sstg-grounding-v1".into(),
         }
     }
 }
@@ -124,7 +150,7 @@ impl Params {
         }
         match self.backend {
             Backend::Sim => format!("sim-{}", self.profile),
-            Backend::Replay => Backend::Replay.as_str().to_owned(),
+            Backend::Replay | Backend::Openai => self.backend.as_str().to_owned(),
         }
     }
 }
@@ -144,6 +170,10 @@ pub struct Answer {
     pub prompt_version: String,
     /// Seconds the request took.
     pub latency_s: Option<f64>,
+    /// Prompt tokens, when the endpoint reported usage.
+    pub prompt_tokens: Option<u32>,
+    /// Completion tokens, when reported.
+    pub completion_tokens: Option<u32>,
 }
 
 /// A detector backend.
@@ -157,6 +187,10 @@ pub trait Detector: Sync {
     /// Every node of `scene` has been answered: what the backend loaded for it can go. Nodes are asked for
     /// scene by scene, so a backend holds one scene at a time.
     fn release(&self, _scene: &str) {}
+    /// Requests to have in flight at once, for a backend that waits on the network (else the CPU threads).
+    fn concurrency(&self) -> Option<usize> {
+        None
+    }
 }
 
 /// Tables and counts.
@@ -201,8 +235,21 @@ pub fn run(views: &[ViewRow], detector: &dyn Detector, params: &Params) -> Resul
     let keys: Vec<(&str, u32)> = by_node.keys().copied().collect();
     // Scene by scene (its nodes in parallel), so a backend that loads a scene holds one at a time.
     let mut answers: Vec<Result<Answer>> = Vec::with_capacity(keys.len());
+    let pool = match detector.concurrency() {
+        Some(n) => Some(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| Error::Internal(format!("starting {n} request threads: {e}")))?,
+        ),
+        None => None,
+    };
     for scene_keys in keys.chunk_by(|a, b| a.0 == b.0) {
-        answers.extend(scene_keys.par_iter().map(|k| detector.respond(k.0, k.1, &by_node[k])).collect::<Vec<_>>());
+        let ask = || scene_keys.par_iter().map(|k| detector.respond(k.0, k.1, &by_node[k])).collect::<Vec<_>>();
+        answers.extend(match &pool {
+            Some(p) => p.install(ask),
+            None => ask(),
+        });
         detector.release(scene_keys[0].0);
     }
     let mut out = Output { notes: detector.notes(), ..Default::default() };
@@ -219,6 +266,8 @@ pub fn run(views: &[ViewRow], detector: &dyn Detector, params: &Params) -> Resul
             raw: a.raw.clone(),
             error: a.error,
             latency_s: a.latency_s,
+            prompt_tokens: a.prompt_tokens,
+            completion_tokens: a.completion_tokens,
             detections_kept: 0,
             detections_rejected: 0,
         };

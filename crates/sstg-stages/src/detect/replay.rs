@@ -1,6 +1,7 @@
 //! The replay backend: recorded detector answers in JSON Lines, one request per line:
 //! `{"scene_id": "...", "node_id": 12, "model": "gpt-5.4", "prompt_version": "...", "raw": "<text>"}`,
-//! optional `latency_s`, `usage` (ignored) and `error` (a failed request, with `raw` absent or null).
+//! optional `latency_s`, `usage` (`prompt_tokens`, `completion_tokens`) and `error` (a failed request, with `raw`
+//! absent or null, recorded as it was written).
 //! Only `raw` is parsed; nothing else in the line is trusted. A later line for the same node replaces an
 //! earlier one (a re-request); nodes without a line are recorded as `missing`; lines for nodes that have
 //! no views are listed in the notes.
@@ -23,6 +24,7 @@ struct Line {
     raw: Option<String>,
     error: Option<String>,
     latency_s: Option<f64>,
+    tokens: (Option<u32>, Option<u32>),
 }
 
 /// Recorded answers keyed by scene and node.
@@ -78,6 +80,15 @@ impl ReplayDetector {
                 raw,
                 error,
                 latency_s: obj.get("latency_s").and_then(Value::as_f64),
+                tokens: {
+                    let t = |k: &str| {
+                        obj.get("usage")
+                            .and_then(|u| u.get(k))
+                            .and_then(Value::as_u64)
+                            .and_then(|n| u32::try_from(n).ok())
+                    };
+                    (t("prompt_tokens"), t("completion_tokens"))
+                },
             };
             if lines.insert((scene, node), entry).is_some() {
                 replaced += 1;
@@ -105,6 +116,35 @@ impl ReplayDetector {
     }
 }
 
+/// The replay JSON Lines of `responses`, one line per response in table order: what a live run answered, so
+/// `backend = "replay"` (with `label` set to the live run's `backend` column) reproduces its tables offline.
+/// A response with no answer (`missing`) has no line: a replay records it as missing again.
+pub fn export(responses: &[sstg_tables::responses::ResponseRow]) -> String {
+    let mut out = String::new();
+    for r in responses {
+        if r.raw.is_none() && r.error.is_none() {
+            continue;
+        }
+        let mut line = serde_json::json!({
+            "scene_id": r.scene_id, "node_id": r.node_id, "model": r.model, "prompt_version": r.prompt_version,
+            "raw": r.raw,
+        });
+        if r.raw.is_none() {
+            line["error"] = serde_json::json!(r.error);
+        }
+        if let Some(l) = r.latency_s {
+            line["latency_s"] = serde_json::json!(l);
+        }
+        if r.prompt_tokens.is_some() || r.completion_tokens.is_some() {
+            line["usage"] =
+                serde_json::json!({"prompt_tokens": r.prompt_tokens, "completion_tokens": r.completion_tokens});
+        }
+        out.push_str(&line.to_string());
+        out.push('\n');
+    }
+    out
+}
+
 impl Detector for ReplayDetector {
     fn respond(&self, scene: &str, node_id: u32, _views: &[&ViewRow]) -> Result<Answer> {
         let key = (scene.to_owned(), node_id);
@@ -116,6 +156,8 @@ impl Detector for ReplayDetector {
                 model: String::new(),
                 prompt_version: String::new(),
                 latency_s: None,
+                prompt_tokens: None,
+                completion_tokens: None,
             });
         };
         if let Ok(mut used) = self.used.lock() {
@@ -128,11 +170,13 @@ impl Detector for ReplayDetector {
         };
         Ok(Answer {
             raw: line.raw.clone(),
-            error: line.error.clone().map(|e| format!("line {}: {e}", line.number)),
+            error: line.error.clone(),
             status,
             model: line.model.clone(),
             prompt_version: line.prompt_version.clone(),
             latency_s: line.latency_s,
+            prompt_tokens: line.tokens.0,
+            completion_tokens: line.tokens.1,
         })
     }
 

@@ -108,6 +108,8 @@ impl Detector for SimDetector {
                     model: self.profile.model().into(),
                     prompt_version: PROMPT_VERSION.into(),
                     latency_s: None,
+                    prompt_tokens: None,
+                    completion_tokens: None,
                 });
             };
             sem.push(SemanticView { width: *w, height: *h, ids });
@@ -121,6 +123,8 @@ impl Detector for SimDetector {
             prompt_version: PROMPT_VERSION.into(),
             // No latency: a simulated answer takes no time worth recording, and tables stay byte-identical.
             latency_s: None,
+            prompt_tokens: None,
+            completion_tokens: None,
         })
     }
 }

@@ -28,6 +28,15 @@ use crate::stage::{Backend, Ctx, Input, Port, Report, Stage, bounded, paths};
 
 pub mod answers;
 
+/// `verify.backend = "openai"` is refused: the live verifier (the arrival views sent to an endpoint) is not built.
+fn no_live_verifier() -> Error {
+    Error::BadInput(
+        "verify.backend = \"openai\": a live verifier is not available yet (detect.backend = \"openai\" is); use \
+         sim, or replay with the verifier's recorded answers"
+            .into(),
+    )
+}
+
 /// Stage name.
 pub const NAME: &str = <Verify as Stage>::NAME;
 /// Stage version.
@@ -49,6 +58,9 @@ impl Stage for Verify {
     const NAV: bool = false;
 
     fn check(p: &Params) -> Result<()> {
+        if p.backend == Backend::Openai {
+            return Err(no_live_verifier());
+        }
         bounded("verify.scale", p.scale, (0.0, true), 1.0)
     }
 
@@ -63,12 +75,14 @@ impl Stage for Verify {
         let looks_at = match params.backend {
             Backend::Sim => paths::WORLD,
             Backend::Replay => paths::REPLAY,
+            Backend::Openai => return Err(no_live_verifier()),
         };
         let inner: Box<dyn Verifier> = match params.backend {
             Backend::Sim => {
                 Box::new(SimVerifier::new(&params.profile, params.seed, params.scale, ctx.path(looks_at)?)?)
             }
             Backend::Replay => Box::new(ReplayVerifier::open(ctx.path(looks_at)?)?),
+            Backend::Openai => return Err(no_live_verifier()),
         };
         // Answers are kept per candidate across runs when the runner keeps a cache and knows what the backend
         // looks at: the key is the backend, its parameters and the digest of the world or the recorded answers.
@@ -79,7 +93,7 @@ impl Stage for Verify {
                     "scale": params.scale, "input": digest, "version": VERSION,
                 });
                 let key = answers::sha256_hex(key.to_string().as_bytes());
-                Some(answers::CachedVerifier::new(inner.as_ref(), &root.join(&key[..32])))
+                Some(answers::CachedVerifier::new(inner.as_ref(), &root.join("verify-answers").join(&key[..32])))
             }
             _ => None,
         };

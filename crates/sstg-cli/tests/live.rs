@@ -1,0 +1,151 @@
+//! `sstg stage detect --set backend=openai` as a user runs it, against a chat-completions server on a loopback
+//! port: the API key goes only into the Authorization header (never into a table, the answer cache or what the
+//! command prints), a killed run restarts and sends only the missing requests, and the exported replay
+//! reproduces the live run's tables byte for byte offline.
+#![allow(clippy::unwrap_used)]
+#![allow(clippy::disallowed_methods)] // test fixtures are read directly
+
+#[path = "../../sstg-stages/tests/common/chat_server.rs"]
+mod chat_server;
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use chat_server::{Reply, answer, serve};
+use common::{p, sstg, text};
+
+const SECRET: &str = "sk-test-0123456789abcdef";
+
+fn files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let e = e.unwrap().path();
+        if e.is_dir() { files(&e, out) } else { out.push(e) }
+    }
+}
+
+fn live(base_url: &str, r: &Path, extra: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_sstg"));
+    c.args(["stage", "detect", "--out", p(r), "--set", "backend=openai", "--set"])
+        .arg(format!("openai.base_url={base_url}"))
+        .args([
+            "--set",
+            "openai.model=sim-vlm",
+            "--set",
+            "openai.api_key_env=SSTG_TEST_KEY",
+            "--set",
+            "openai.backoff_s=0.01",
+        ])
+        .args(extra)
+        .env("SSTG_TEST_KEY", SECRET);
+    c
+}
+
+#[test]
+fn live_detection_resumes_after_a_kill_and_replays_byte_for_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let (w, c, r) = (dir.path().join("w"), dir.path().join("c"), dir.path().join("r"));
+    let o = sstg(&["world", "generate", "--preset", "minival", "--scenes", "1", "--seed", "4", "--out", p(&w)]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = sstg(&["world", "survey", "--world", p(&w), "--out", p(&c), "--scale", "0.1"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = sstg(&["stage", "ingest", "--world", p(&w), "--capture", p(&c), "--out", p(&r)]);
+    assert!(o.status.success(), "{}", text(&o));
+
+    // A slow endpoint (50 ms an answer, one request at a time): kill the run after a few answers.
+    let server = serve(Box::new(|_, b| Reply {
+        status: 200,
+        body: answer(b),
+        delay: Duration::from_millis(50),
+        retry_after: None,
+    }));
+    let mut child = live(&server.base_url, &r, &["--set", "openai.concurrency=1"]).spawn().unwrap();
+    let started = Instant::now();
+    while server.seen.lock().unwrap().len() < 5 && started.elapsed() < Duration::from_mins(1) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    child.kill().unwrap();
+    let _ = child.wait();
+    std::thread::sleep(Duration::from_millis(100)); // an answer in flight lands in the cache or not at all
+    let before_restart = server.seen.lock().unwrap().len();
+    assert!((5..20).contains(&before_restart), "{before_restart} requests before the kill");
+    assert!(!r.join("responses").exists(), "a killed stage writes no table");
+    let answered = {
+        let mut v = Vec::new();
+        files(&r.join("chat-answers"), &mut v);
+        v.len()
+    };
+    assert!(answered >= 4, "{answered} answers kept before the kill");
+
+    // The restart sends only what has no answer yet.
+    let out = live(&server.base_url, &r, &["--export-replay", p(&dir.path().join("replay.jsonl"))]).output().unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    let all = server.seen.lock().unwrap().clone();
+    let nodes = std::fs::read_to_string(dir.path().join("replay.jsonl")).unwrap().lines().count();
+    assert!(nodes > 10, "{nodes} nodes");
+    assert_eq!(all.len() - before_restart, nodes - answered, "only the unanswered nodes are requested again");
+    // The key went into the header and nowhere else.
+    assert!(all.iter().all(|s| s.authorization.as_deref() == Some(&format!("Bearer {SECRET}") as &str)));
+    assert!(!text(&out).contains(SECRET));
+    let mut written = Vec::new();
+    files(&r, &mut written);
+    for f in &written {
+        let bytes = std::fs::read(f).unwrap();
+        assert!(!bytes.windows(SECRET.len()).any(|w| w == SECRET.as_bytes()), "the key is in {}", f.display());
+    }
+
+    // Offline: the exported answers through the replay backend give the same tables, byte for byte.
+    let offline = dir.path().join("offline");
+    std::fs::create_dir_all(&offline).unwrap();
+    let out = sstg(&[
+        "stage",
+        "detect",
+        "--in",
+        p(&r),
+        "--out",
+        p(&offline),
+        "--responses",
+        p(&dir.path().join("replay.jsonl")),
+        "--set",
+        "label=openai",
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
+    for table in ["responses", "detections"] {
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        files(&r.join(table), &mut a);
+        files(&offline.join(table), &mut b);
+        assert_eq!(a.len(), b.len(), "{table}");
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(std::fs::read(x).unwrap(), std::fs::read(y).unwrap(), "{table}: {} differs", x.display());
+        }
+    }
+}
+
+#[test]
+fn bad_endpoint_settings_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    for (set, says) in [
+        ("openai.base_url=ftp://x", "base_url"),
+        ("openai.max_tokens_field=tokens", "max_completion_tokens"),
+        ("openai.concurrency=0", "concurrency"),
+    ] {
+        let o = sstg(&[
+            "stage",
+            "detect",
+            "--out",
+            p(dir.path()),
+            "--set",
+            "backend=openai",
+            "--set",
+            "openai.model=m",
+            "--set",
+            set,
+        ]);
+        assert!(!o.status.success() && text(&o).contains(says), "{set}: {}", text(&o));
+    }
+    let o = sstg(&["stage", "detect", "--out", p(dir.path()), "--set", "backend=openai"]);
+    assert!(!o.status.success() && text(&o).contains("openai.model is empty"), "{}", text(&o));
+    let o = sstg(&["stage", "verify", "--out", p(dir.path()), "--set", "backend=openai"]);
+    assert!(!o.status.success() && text(&o).contains("live verifier is not available"), "{}", text(&o));
+}

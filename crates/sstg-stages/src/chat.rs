@@ -1,0 +1,450 @@
+//! Live model endpoints: chat completions (`POST {base_url}/chat/completions`), the protocol vLLM, SGLang, the
+//! llama.cpp server, Ollama and hosted services speak, and the answer cache that makes a re-run free.
+//!
+//! * **Requests** are sent by [`ChatClient::complete`], at temperature 0 with `max_tokens` (or
+//!   `max_completion_tokens`, as the endpoint needs) and, optionally, a `response_format`. The API key is read
+//!   from the environment variable named by `api_key_env` when the client is made; it goes only into the
+//!   `Authorization` header, never into a table, a log line, `run.lock`, a cache key or an error message.
+//! * **Failures.** A 429, a 5xx, a timeout or a dropped connection is retried up to `max_retries` times, after
+//!   `min(max_backoff_s, backoff_s · 2^attempt)` seconds scaled by a jitter in [0.5, 1) (drawn from the request's
+//!   key, so reruns wait alike), or after the `Retry-After` the endpoint sent, capped the same way. Every HTTP
+//!   request counts against `budget` (0: none). A request that still fails (retries spent, another 4xx, a body
+//!   that is not a chat completion, the budget spent) returns [`Outcome`] with its error: the caller records it
+//!   as a failed response and the run goes on.
+//! * **The answer cache** ([`AnswerCache`]) keeps each successful answer in `DIR/<hh>/<key>.json`, written
+//!   atomically as soon as it arrives, keyed by the model, the prompt version and the digest of the request's
+//!   content (text and image bytes). A re-run asks only for what it has no answer for, so a killed run resumes
+//!   where it stopped and a finished one costs nothing.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+
+use crate::error::{Error, Result};
+
+/// An endpoint's settings (`detect.openai.*`, `verify.openai.*`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ChatParams {
+    /// The API root; `/chat/completions` is appended (e.g. `http://127.0.0.1:8000/v1` for vLLM).
+    pub base_url: String,
+    /// The model name sent with each request (and recorded, with what the endpoint says answered).
+    pub model: String,
+    /// The environment variable that holds the API key; unset or empty: no `Authorization` header.
+    pub api_key_env: String,
+    /// Seconds a request may take, from connecting to the last byte.
+    pub timeout_s: f64,
+    /// Retries after a 429, a 5xx, a timeout or a dropped connection.
+    pub max_retries: u32,
+    /// The first retry's wait, seconds; it doubles with each retry.
+    pub backoff_s: f64,
+    /// The longest wait between retries, seconds (also caps `Retry-After`).
+    pub max_backoff_s: f64,
+    /// Requests in flight at once.
+    pub concurrency: u32,
+    /// HTTP requests a run may send, retries included (0: no limit).
+    pub budget: u64,
+    /// The answer's token limit.
+    pub max_tokens: u32,
+    /// The request field for it: `max_tokens` or `max_completion_tokens` (newer OpenAI models).
+    pub max_tokens_field: String,
+    /// `none`, `json_object`, or `json_schema` (the prompt's schema, for endpoints with structured output).
+    pub response_format: String,
+    /// Image `detail` sent with each data URL (`high`, as the paper's requests; `low`, `auto`).
+    pub detail: String,
+}
+
+impl Default for ChatParams {
+    fn default() -> Self {
+        Self {
+            base_url: "http://127.0.0.1:8000/v1".into(),
+            model: String::new(),
+            api_key_env: "OPENAI_API_KEY".into(),
+            timeout_s: 240.0,
+            max_retries: 6,
+            backoff_s: 1.0,
+            max_backoff_s: 30.0,
+            concurrency: 4,
+            budget: 0,
+            max_tokens: 1600,
+            max_tokens_field: "max_tokens".into(),
+            response_format: "none".into(),
+            detail: "high".into(),
+        }
+    }
+}
+
+impl ChatParams {
+    /// Checks the settings, naming the parameter under `prefix` (e.g. `detect.openai`).
+    pub fn check(&self, prefix: &str) -> Result<()> {
+        let bad = |what: String| Err(Error::BadInput(format!("{prefix}.{what}")));
+        if self.model.trim().is_empty() {
+            return bad("model is empty: name the endpoint's model (e.g. --set openai.model=gpt-5.4)".into());
+        }
+        if !(self.base_url.starts_with("http://") || self.base_url.starts_with("https://")) {
+            return bad(format!("base_url = {:?}: expected http://HOST[:PORT]/PATH or https://…", self.base_url));
+        }
+        if self.base_url.starts_with("https://") && !cfg!(feature = "tls") {
+            return bad(format!(
+                "base_url = {:?}: this sstg was built without TLS; build it with `--features tls` for https \
+                 endpoints, or use plain HTTP to a local server",
+                self.base_url
+            ));
+        }
+        if !(self.timeout_s.is_finite() && self.timeout_s > 0.0) {
+            return bad(format!("timeout_s = {}: expected seconds > 0", self.timeout_s));
+        }
+        if !(self.backoff_s.is_finite() && self.backoff_s >= 0.0 && self.max_backoff_s.is_finite()) {
+            return bad(format!("backoff_s = {}: expected seconds ≥ 0", self.backoff_s));
+        }
+        if self.concurrency == 0 || self.concurrency > 256 {
+            return bad(format!("concurrency = {}: expected 1 to 256", self.concurrency));
+        }
+        if !matches!(self.max_tokens_field.as_str(), "max_tokens" | "max_completion_tokens") {
+            return bad(format!(
+                "max_tokens_field = {:?}: expected max_tokens or max_completion_tokens",
+                self.max_tokens_field
+            ));
+        }
+        if !matches!(self.response_format.as_str(), "none" | "json_object" | "json_schema") {
+            return bad(format!(
+                "response_format = {:?}: expected none, json_object or json_schema",
+                self.response_format
+            ));
+        }
+        Ok(())
+    }
+
+    /// What the answers depend on besides the request content: the endpoint and model (no key, no limits).
+    pub fn answer_key(&self) -> String {
+        format!("{}\u{1f}{}\u{1f}{}", self.base_url.trim_end_matches('/'), self.model, self.response_format)
+    }
+}
+
+/// One request's result.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Outcome {
+    /// The answer's text; `None` when the request failed.
+    pub raw: Option<String>,
+    /// Why it failed.
+    pub error: Option<String>,
+    /// The model the endpoint says answered (else the one asked for).
+    pub model: String,
+    /// Seconds from the first attempt to the answer (or the failure), retries and waits included.
+    pub latency_s: f64,
+    /// Prompt tokens, when the endpoint reports usage.
+    pub prompt_tokens: Option<u32>,
+    /// Completion tokens, when reported.
+    pub completion_tokens: Option<u32>,
+    /// HTTP requests sent for it.
+    pub attempts: u32,
+    /// Whether it came from the answer cache.
+    #[serde(skip)]
+    pub cached: bool,
+}
+
+/// A chat-completions client with retries, a budget and bounded waits.
+pub struct ChatClient {
+    params: ChatParams,
+    url: String,
+    key: Option<String>,
+    agent: ureq::Agent,
+    sent: AtomicU64,
+}
+
+impl std::fmt::Debug for ChatClient {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // The key is never shown.
+        f.debug_struct("ChatClient")
+            .field("url", &self.url)
+            .field("model", &self.params.model)
+            .field("key", &self.key.as_ref().map(|_| "<from the environment>"))
+            .finish_non_exhaustive()
+    }
+}
+
+/// Whether a failure is worth another attempt, and the wait the endpoint asked for.
+enum Failure {
+    Retry(String, Option<f64>),
+    Final(String),
+}
+
+impl ChatClient {
+    /// A client for `params` (checked), reading the key from the environment.
+    pub fn new(params: &ChatParams, prefix: &str) -> Result<Self> {
+        params.check(prefix)?;
+        let key = std::env::var(&params.api_key_env).ok().filter(|k| !k.trim().is_empty());
+        let agent = ureq::Agent::config_builder()
+            .timeout_global(Some(Duration::from_secs_f64(params.timeout_s)))
+            .http_status_as_error(false)
+            .build()
+            .new_agent();
+        Ok(Self {
+            url: format!("{}/chat/completions", params.base_url.trim_end_matches('/')),
+            params: params.clone(),
+            key,
+            agent,
+            sent: AtomicU64::new(0),
+        })
+    }
+
+    /// HTTP requests sent so far.
+    pub fn sent(&self) -> u64 {
+        self.sent.load(Ordering::Relaxed)
+    }
+
+    /// Requests in flight at once.
+    pub fn concurrency(&self) -> usize {
+        self.params.concurrency as usize
+    }
+
+    /// The request body for `content` (the user message's parts) and an optional JSON schema of the answer.
+    pub fn body(&self, content: &[Value], schema: Option<&Value>) -> Value {
+        let mut body = json!({
+            "model": self.params.model,
+            "temperature": 0,
+            "messages": [{"role": "user", "content": content}],
+        });
+        body[self.params.max_tokens_field.as_str()] = json!(self.params.max_tokens);
+        match (self.params.response_format.as_str(), schema) {
+            ("json_object", _) => body["response_format"] = json!({"type": "json_object"}),
+            ("json_schema", Some(s)) => {
+                body["response_format"] =
+                    json!({"type": "json_schema", "json_schema": {"name": "answer", "schema": s, "strict": false}});
+            }
+            _ => {}
+        }
+        body
+    }
+
+    /// An image part: a data URL of `bytes` (`mime` e.g. `image/jpeg`) at the configured detail.
+    pub fn image_part(&self, mime: &str, bytes: &[u8]) -> Value {
+        json!({"type": "image_url", "image_url": {"url": format!("data:{mime};base64,{}", base64(bytes)), "detail": self.params.detail}})
+    }
+
+    /// Sends `body`, retrying as the module docs say; `key` seeds the jitter.
+    pub fn complete(&self, body: &Value, key: &str) -> Outcome {
+        let started = Instant::now();
+        let text = body.to_string();
+        let mut attempt = 0u32;
+        loop {
+            let budget = self.params.budget;
+            let admitted = self
+                .sent
+                .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |n| (budget == 0 || n < budget).then_some(n + 1));
+            if admitted.is_err() {
+                return self.failed(started, attempt, format!("the request budget ({budget} requests) is spent"));
+            }
+            attempt += 1;
+            match self.once(&text) {
+                Ok(mut o) => {
+                    o.latency_s = started.elapsed().as_secs_f64();
+                    o.attempts = attempt;
+                    return o;
+                }
+                Err(Failure::Final(why)) => return self.failed(started, attempt, why),
+                Err(Failure::Retry(why, retry_after)) => {
+                    if attempt > self.params.max_retries {
+                        let why = format!("{why} (after {attempt} attempts)");
+                        return self.failed(started, attempt, why);
+                    }
+                    let exp = self.params.backoff_s * 2f64.powi(attempt as i32 - 1);
+                    let wait = retry_after.unwrap_or(exp * (0.5 + 0.5 * jitter(key, attempt)));
+                    std::thread::sleep(Duration::from_secs_f64(wait.clamp(0.0, self.params.max_backoff_s)));
+                }
+            }
+        }
+    }
+
+    fn failed(&self, started: Instant, attempts: u32, why: String) -> Outcome {
+        Outcome {
+            error: Some(why),
+            model: self.params.model.clone(),
+            latency_s: started.elapsed().as_secs_f64(),
+            attempts,
+            ..Outcome::default()
+        }
+    }
+
+    fn once(&self, body: &str) -> std::result::Result<Outcome, Failure> {
+        let mut req = self.agent.post(&self.url).header("Content-Type", "application/json");
+        if let Some(k) = &self.key {
+            req = req.header("Authorization", format!("Bearer {k}"));
+        }
+        let mut resp = req.send(body).map_err(|e| transport(&e, &self.url))?;
+        let status = resp.status().as_u16();
+        let retry_after = resp
+            .headers()
+            .get("retry-after")
+            .and_then(|v| v.to_str().ok())
+            .and_then(|s| s.trim().parse::<f64>().ok())
+            .filter(|s| s.is_finite() && *s >= 0.0);
+        let text = resp
+            .body_mut()
+            .with_config()
+            .limit(64 << 20)
+            .read_to_string()
+            .map_err(|e| Failure::Retry(format!("{}: reading the answer: {e}", self.url), None))?;
+        if status == 429 || status >= 500 {
+            return Err(Failure::Retry(format!("{}: HTTP {status}: {}", self.url, snippet(&text)), retry_after));
+        }
+        if status != 200 {
+            return Err(Failure::Final(format!("{}: HTTP {status}: {}", self.url, snippet(&text))));
+        }
+        parse_completion(&text, &self.params.model).map_err(|why| Failure::Final(format!("{}: {why}", self.url)))
+    }
+}
+
+fn transport(e: &ureq::Error, url: &str) -> Failure {
+    match e {
+        ureq::Error::Timeout(t) => Failure::Retry(format!("{url}: timed out ({t})"), None),
+        ureq::Error::Io(_) | ureq::Error::ConnectionFailed | ureq::Error::HostNotFound => {
+            Failure::Retry(format!("{url}: {e}"), None)
+        }
+        _ => Failure::Final(format!("{url}: {e}")),
+    }
+}
+
+/// The first 200 characters of an answer body, for messages.
+fn snippet(text: &str) -> String {
+    let s: String = text.chars().take(200).collect();
+    if text.chars().count() > 200 { format!("{s}…") } else { s }
+}
+
+/// The answer text, the model and the usage of a chat completion body.
+fn parse_completion(text: &str, asked: &str) -> std::result::Result<Outcome, String> {
+    let v: Value = serde_json::from_str(text)
+        .map_err(|e| format!("the answer is not JSON ({e}); expected a chat completion: {}", snippet(text)))?;
+    let message = &v["choices"][0]["message"];
+    let content = match &message["content"] {
+        Value::String(s) => s.clone(),
+        // Some servers send the content as parts.
+        Value::Array(parts) => parts.iter().filter_map(|p| p["text"].as_str()).collect::<Vec<_>>().join(""),
+        _ => {
+            return Err(format!(
+                "the answer has no choices[0].message.content; expected a chat completion: {}",
+                snippet(text)
+            ));
+        }
+    };
+    let tokens = |k: &str| v["usage"][k].as_u64().and_then(|t| u32::try_from(t).ok());
+    Ok(Outcome {
+        raw: Some(content),
+        model: v["model"].as_str().filter(|m| !m.is_empty()).unwrap_or(asked).to_owned(),
+        prompt_tokens: tokens("prompt_tokens"),
+        completion_tokens: tokens("completion_tokens"),
+        ..Outcome::default()
+    })
+}
+
+/// A number in [0, 1) from `key` and `attempt` (FNV-1a), so retries spread out but reruns wait alike.
+fn jitter(key: &str, attempt: u32) -> f64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in key.bytes().chain(attempt.to_le_bytes()) {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    (h >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// Standard base64 with padding.
+pub fn base64(bytes: &[u8]) -> String {
+    const ABC: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for c in bytes.chunks(3) {
+        let n =
+            (u32::from(c[0]) << 16) | (u32::from(*c.get(1).unwrap_or(&0)) << 8) | u32::from(*c.get(2).unwrap_or(&0));
+        for (i, shift) in [18, 12, 6, 0].into_iter().enumerate() {
+            s.push(if i <= c.len() { ABC[((n >> shift) & 63) as usize] as char } else { '=' });
+        }
+    }
+    s
+}
+
+/// Successful answers kept across runs, one file each.
+#[derive(Debug, Clone)]
+pub struct AnswerCache {
+    dir: PathBuf,
+}
+
+/// A kept answer.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Kept {
+    key: String,
+    outcome: Outcome,
+}
+
+impl AnswerCache {
+    /// A cache in `dir` (made when the first answer is kept).
+    pub fn new(dir: &Path) -> Self {
+        Self { dir: dir.to_path_buf() }
+    }
+
+    /// The key of a request: the endpoint and model, the prompt version and the digest of the content.
+    pub fn key(endpoint: &str, prompt_version: &str, content_digest: &str) -> String {
+        crate::verify::answers::sha256_hex(format!("{endpoint}\u{1e}{prompt_version}\u{1e}{content_digest}").as_bytes())
+    }
+
+    fn path(&self, key: &str) -> PathBuf {
+        self.dir.join(&key[..2]).join(format!("{}.json", &key[2..]))
+    }
+
+    /// The answer kept for `key`, if any (a damaged file is no answer).
+    pub fn get(&self, key: &str) -> Option<Outcome> {
+        let text = std::fs::read_to_string(self.path(key)).ok()?;
+        let k: Kept = serde_json::from_str(&text).ok()?;
+        (k.key == key && k.outcome.raw.is_some()).then_some(Outcome { cached: true, ..k.outcome })
+    }
+
+    /// Keeps a successful answer (a failed one is asked again next time).
+    pub fn put(&self, key: &str, outcome: &Outcome) -> Result<()> {
+        if outcome.raw.is_none() {
+            return Ok(());
+        }
+        let path = self.path(key);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent).map_err(crate::error::io("creating", parent))?;
+        }
+        let text = serde_json::to_string(&Kept { key: key.to_owned(), outcome: outcome.clone() })
+            .map_err(|e| Error::Internal(e.to_string()))?;
+        crate::write_atomic(&path, text.as_bytes())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_of_the_rfc_vectors() {
+        for (plain, coded) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(base64(plain.as_bytes()), coded);
+        }
+    }
+
+    #[test]
+    fn completions_are_read_and_bad_bodies_named() {
+        let o = parse_completion(
+            r#"{"model":"m-1","choices":[{"message":{"content":"{}"}}],"usage":{"prompt_tokens":9,"completion_tokens":2}}"#,
+            "m",
+        )
+        .unwrap_or_default();
+        assert_eq!(
+            (o.raw.as_deref(), o.model.as_str(), o.prompt_tokens, o.completion_tokens),
+            (Some("{}"), "m-1", Some(9), Some(2))
+        );
+        assert!(parse_completion("<html>bad gateway</html>", "m").is_err_and(|e| e.contains("not JSON")));
+        assert!(parse_completion(r#"{"choices":[]}"#, "m").is_err_and(|e| e.contains("choices[0]")));
+    }
+}
