@@ -260,3 +260,18 @@ def test_a_robot_with_no_node_topic_maps_from_its_trajectory(sstg, tmp_path):
         assert (got == bgr[..., ::-1]).all()
     # The twelve images between offsets are counted in the stage's report, not lost silently.
     assert "between_offsets 12" in out.stdout + out.stderr, out.stdout + out.stderr
+    # The route graph for Nav2's Route Server: the robot's own nodes, joined by the topology's edge rule on the
+    # capture's /map (the run has no topology of its own).
+    import json
+    graph = tmp_path / "graph.geojson"
+    out = subprocess.run([str(sstg), "export", "route-graph", "--run", str(run), "--scene", "robot", "-o", str(graph)],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    features = json.loads(graph.read_text())["features"]
+    points = [f for f in features if f["geometry"]["type"] == "Point"]
+    lines = [f for f in features if f["geometry"]["type"] == "MultiLineString"]
+    assert len(points) == 5 and lines, out.stdout
+    # Each edge in both directions, between nodes that exist.
+    ids = {f["properties"]["id"] for f in points}
+    assert all(f["properties"]["startid"] in ids and f["properties"]["endid"] in ids for f in lines)
+    assert len(lines) % 2 == 0

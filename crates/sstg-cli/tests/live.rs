@@ -26,8 +26,13 @@ fn files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
 }
 
 fn live(base_url: &str, r: &Path, extra: &[&str]) -> Command {
+    live_stage("detect", base_url, r, extra)
+}
+
+/// `sstg stage STAGE` on the live backend at `base_url`, the key in the environment.
+fn live_stage(stage: &str, base_url: &str, r: &Path, extra: &[&str]) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_sstg"));
-    c.args(["stage", "detect", "--out", p(r), "--set", "backend=openai", "--set"])
+    c.args(["stage", stage, "--out", p(r), "--set", "backend=openai", "--set"])
         .arg(format!("openai.base_url={base_url}"))
         .args([
             "--set",
@@ -50,8 +55,10 @@ fn live_detection_resumes_after_a_kill_and_replays_byte_for_byte() {
     assert!(o.status.success(), "{}", text(&o));
     let o = sstg(&["world", "survey", "--world", p(&w), "--out", p(&c), "--scale", "0.1"]);
     assert!(o.status.success(), "{}", text(&o));
-    let o = sstg(&["stage", "ingest", "--world", p(&w), "--capture", p(&c), "--out", p(&r)]);
-    assert!(o.status.success(), "{}", text(&o));
+    for stage in ["topology", "ingest"] {
+        let o = sstg(&["stage", stage, "--world", p(&w), "--capture", p(&c), "--out", p(&r)]);
+        assert!(o.status.success(), "{}", text(&o));
+    }
 
     // A slow endpoint (50 ms an answer, one request at a time): kill the run after a few answers.
     let server = serve(Box::new(|_, b| Reply {
@@ -120,6 +127,32 @@ fn live_detection_resumes_after_a_kill_and_replays_byte_for_byte() {
             assert_eq!(std::fs::read(x).unwrap(), std::fs::read(y).unwrap(), "{table}: {} differs", x.display());
         }
     }
+
+    // The live verifier on the map those detections make: one request per distinct candidate, none on a re-run.
+    for args in [
+        vec!["stage", "ground", "--out", p(&r)],
+        vec!["stage", "fuse", "--out", p(&r), "--set", "min_support=1"],
+        vec!["stage", "episodes", "--world", p(&w), "--out", p(&r)],
+    ] {
+        let o = sstg(&args);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let nav = format!("world:{}", p(&w));
+    let o = sstg(&["stage", "plan", "--out", p(&r), "--nav", &nav]);
+    assert!(o.status.success(), "{}", text(&o));
+    let verify =
+        || live_stage("verify", &server.base_url, &r, &["--world", p(&w), "--set", "scale=0.1"]).output().unwrap();
+    let before = server.seen.lock().unwrap().len();
+    let o = verify();
+    assert!(o.status.success(), "{}", text(&o));
+    let asked = server.seen.lock().unwrap().len() - before;
+    assert!(asked > 0, "{}", text(&o));
+    assert!(text(&o).contains(&format!("{asked} candidates verified once each")), "{asked}: {}", text(&o));
+    let o = sstg(&["sql", "--run", p(&r), "SELECT status, count(*) AS n FROM verdicts GROUP BY status"]);
+    assert!(text(&o).contains("ok") && !text(&o).contains("request_error"), "{}", text(&o));
+    let o = verify();
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(server.seen.lock().unwrap().len() - before, asked, "a re-run asks nothing: {}", text(&o));
 }
 
 #[test]
@@ -147,5 +180,5 @@ fn bad_endpoint_settings_are_refused_by_name() {
     let o = sstg(&["stage", "detect", "--out", p(dir.path()), "--set", "backend=openai"]);
     assert!(!o.status.success() && text(&o).contains("openai.model is empty"), "{}", text(&o));
     let o = sstg(&["stage", "verify", "--out", p(dir.path()), "--set", "backend=openai"]);
-    assert!(!o.status.success() && text(&o).contains("live verifier is not available"), "{}", text(&o));
+    assert!(!o.status.success() && text(&o).contains("verify.openai.model is empty"), "{}", text(&o));
 }

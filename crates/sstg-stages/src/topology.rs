@@ -144,6 +144,29 @@ pub fn rows(
     (nodes, edges)
 }
 
+/// Edges over nodes the topology did not place (a robot's own, from ingest), by the topology's edge rule
+/// (`params`' neighbours, straight-line and geodesic limits) on `mesh`. A node off the mesh (farther than 0.5 m)
+/// gets no edge.
+pub fn edges_over(scene: &str, nodes: &[NodeRow], mesh: &sstg_nav::NavMesh, params: &Params) -> Vec<EdgeRow> {
+    let placed: Vec<(u32, sstg_nav::Location)> = nodes
+        .iter()
+        .filter(|n| n.scene_id == scene)
+        .filter_map(|n| mesh.snap(&nalgebra::Point3::new(n.x_m, n.y_m, n.z_m), 0.5).map(|l| (n.node_id, l)))
+        .collect();
+    let locations: Vec<sstg_nav::Location> = placed.iter().map(|(_, l)| *l).collect();
+    let (edges, _) = sstg_nav::topology::build_edges(mesh, &locations, params);
+    edges
+        .iter()
+        .map(|e| EdgeRow {
+            scene_id: scene.to_owned(),
+            source_node: placed[e.source].0,
+            target_node: placed[e.target].0,
+            euclidean_m: e.euclidean_m,
+            geodesic_m: e.geodesic_m,
+        })
+        .collect()
+}
+
 fn one(scene: &str, index: u32, space: &NavSpace, params: &Params) -> Result<Output> {
     let started = Instant::now();
     let mesh = space.mesh(scene)?;

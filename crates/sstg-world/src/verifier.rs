@@ -11,7 +11,7 @@ use sstg_core::frames::{map_from_camera, pose_from_xyz_yaw, yaw_toward};
 
 use crate::detector::{Profile, perceived_label};
 use crate::house::House;
-use crate::render::render;
+use crate::render::{View, render};
 use crate::rng::Rng;
 use crate::scene::Scene;
 
@@ -26,6 +26,25 @@ pub struct Arrival {
     pub width: u32,
     /// View size.
     pub height: u32,
+}
+
+/// The four arrival views at `stop` (view 0 facing `object_estimate`, then turned 90° at a time) with the
+/// verifier's 640×640, 120° camera at `scale`, 1.25 m up: what the simulated and the live verifiers look at.
+pub fn arrival_views(
+    scene: &Scene,
+    stop: &Point3<f64>,
+    object_estimate: &Point3<f64>,
+    scale: f64,
+) -> crate::Result<(sstg_core::camera::CameraModel, Vec<View>)> {
+    let camera = crate::survey::camera_for(120.0, scale)?;
+    let yaw0 = yaw_toward(stop, object_estimate);
+    let views = (0..4usize)
+        .map(|v| {
+            let base = pose_from_xyz_yaw(stop.x, stop.y, stop.z, yaw0 + v as f64 * std::f64::consts::FRAC_PI_2);
+            render(scene, &camera, &map_from_camera(&base, crate::episodes::CAMERA_HEIGHT_M))
+        })
+        .collect();
+    Ok((camera, views))
 }
 
 /// Renders four views at `stop` (view 0 facing `object_estimate`) and answers for `expected`.
@@ -43,8 +62,7 @@ pub fn verify(
     expected: &str,
     scale: f64,
 ) -> crate::Result<Arrival> {
-    let camera = crate::survey::camera_for(120.0, scale)?;
-    let yaw0 = yaw_toward(stop, object_estimate);
+    let (camera, views) = arrival_views(scene, stop, object_estimate, scale)?;
     let key = format!("verify/{}/{expected}/{:.3},{:.3}", house.scene_id, stop.x, stop.y);
     let mut rng = Rng::new(seed, &key);
     let total = f64::from(camera.width * camera.height);
@@ -52,9 +70,7 @@ pub fn verify(
     let mut depths = Vec::new();
     let looks_like_target: Vec<bool> =
         house.objects.iter().map(|o| perceived_label(profile, house, o).as_deref() == Some(expected)).collect();
-    for v in 0..4usize {
-        let base = pose_from_xyz_yaw(stop.x, stop.y, stop.z, yaw0 + v as f64 * std::f64::consts::FRAC_PI_2);
-        let view = render(scene, &camera, &map_from_camera(&base, crate::episodes::CAMERA_HEIGHT_M));
+    for (v, view) in views.into_iter().enumerate() {
         let mut count = 0;
         let (mut lo, mut hi) = ([u32::MAX; 2], [0u32; 2]);
         let mut nearest = f32::INFINITY;

@@ -375,8 +375,26 @@ pub fn execute(args: &ExecuteArgs) -> Result<ExitCode> {
 pub fn export(cmd: &ExportCommand) -> Result<ExitCode> {
     match cmd {
         ExportCommand::RouteGraph { run, scene, out } => {
-            let nodes = read_table(run, None)?;
-            let edges = read_table(run, None)?;
+            let nodes: Vec<sstg_tables::nodes::NodeRow> = read_table(run, None)?;
+            let has_edges = run.join("edges").is_dir();
+            let mut edges: Vec<sstg_tables::edges::EdgeRow> =
+                if has_edges { read_table(run, None)? } else { Vec::new() };
+            if !edges.iter().any(|e| &e.scene_id == scene) {
+                // A robot's own nodes (ingest) with no topology run over them: join them by the topology's edge
+                // rule on the run's navigable space.
+                let mesh = space(run, None)?.mesh(scene)?;
+                let params = sstg_stages::topology::Params::default();
+                edges = sstg_stages::topology::edges_over(scene, &nodes, &mesh, &params);
+                println!(
+                    "{} has no edges for {scene}: {} joined by the topology's rule ({} nearest, ≤ {} m straight, ≤ {} m \
+                     geodesic)",
+                    run.display(),
+                    edges.len(),
+                    params.neighbors,
+                    params.max_edge_m,
+                    params.max_edge_geodesic_m
+                );
+            }
             let text = sstg_stages::route_graph::geojson(scene, &nodes, &edges)?;
             sstg_core::fsx::write_atomic(out, text.as_bytes()).with_context(|| format!("writing {}", out.display()))?;
             println!("wrote {} ({} bytes)", out.display(), text.len());

@@ -6,8 +6,9 @@
 //! Decision rules: `strict_dual_geometry` (the default: visible, confidence ≥ 0.75, depth in range, and the
 //! verifier's geometry `valid`), `rgbd_only` (geometry from depth alone) and `visible_depth` (visible and depth
 //! in range, no confidence test, as `arrival_evaluate --decision-policy visible_depth`). Backends implement
-//! [`Verifier`]: `sim` (the world's verifier, rendering the arrival views) and `replay` (recorded answers keyed
-//! by candidate signature). A response is requested once per signature (scene, category, STOP and object
+//! [`Verifier`]: `sim` (the world's verifier, rendering the arrival views), `replay` (recorded answers keyed
+//! by candidate signature) and `openai` (the same rendered arrival views sent to a live chat-completions
+//! endpoint; [`openai`]). A response is requested once per signature (scene, category, STOP and object
 //! estimate rounded to 10 µm, source node, view and box), however many variants and rules visit it.
 
 use std::collections::BTreeMap;
@@ -28,14 +29,7 @@ use crate::stage::{Backend, Ctx, Input, Port, Report, Stage, bounded, paths};
 
 pub mod answers;
 
-/// `verify.backend = "openai"` is refused: the live verifier (the arrival views sent to an endpoint) is not built.
-fn no_live_verifier() -> Error {
-    Error::BadInput(
-        "verify.backend = \"openai\": a live verifier is not available yet (detect.backend = \"openai\" is); use \
-         sim, or replay with the verifier's recorded answers"
-            .into(),
-    )
-}
+pub mod openai;
 
 /// Stage name.
 pub const NAME: &str = <Verify as Stage>::NAME;
@@ -51,7 +45,8 @@ impl Stage for Verify {
     const NAME: &'static str = "verify";
     /// 2: the simulated verifier shares the detector's traits.
     /// 3: the simulated verifier's arrival views are rasterised.
-    const VERSION: u32 = 3;
+    /// 4: the live `openai` backend (its endpoint and prompt parameters); sim and replay verdicts unchanged.
+    const VERSION: u32 = 4;
     const ABOUT: &'static str =
         "Visits → verdicts: arrival verification (sim or replay) under strict_dual_geometry, rgbd_only, visible_depth";
     const OUTPUTS: &'static [Port] = &[Port::table::<VerdictRow>()];
@@ -59,7 +54,8 @@ impl Stage for Verify {
 
     fn check(p: &Params) -> Result<()> {
         if p.backend == Backend::Openai {
-            return Err(no_live_verifier());
+            p.openai.check("verify.openai")?;
+            openai::prompt(&p.prompt)?;
         }
         bounded("verify.scale", p.scale, (0.0, true), 1.0)
     }
@@ -67,39 +63,70 @@ impl Stage for Verify {
     fn inputs(params: &Params) -> Result<Vec<Input>> {
         let mut v = vec![Input::table::<VisitRow>(), Input::table::<CandidateRow>()];
         v.extend(params.backend.inputs(&[paths::WORLD]));
+        if params.backend == Backend::Openai {
+            // The live verifier looks at the world's arrival views.
+            v.push(Input::path(paths::WORLD));
+        }
         Ok(v)
     }
 
     fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
         let (visits, candidates): (Vec<VisitRow>, Vec<CandidateRow>) = (ctx.read()?, ctx.read()?);
         let looks_at = match params.backend {
-            Backend::Sim => paths::WORLD,
+            Backend::Sim | Backend::Openai => paths::WORLD,
             Backend::Replay => paths::REPLAY,
-            Backend::Openai => return Err(no_live_verifier()),
         };
+        let mut live = None;
         let inner: Box<dyn Verifier> = match params.backend {
             Backend::Sim => {
                 Box::new(SimVerifier::new(&params.profile, params.seed, params.scale, ctx.path(looks_at)?)?)
             }
             Backend::Replay => Box::new(ReplayVerifier::open(ctx.path(looks_at)?)?),
-            Backend::Openai => return Err(no_live_verifier()),
+            Backend::Openai => {
+                let v = Arc::new(openai::OpenAiVerifier::new(
+                    &params.openai,
+                    &params.prompt,
+                    params.scale,
+                    ctx.path(looks_at)?,
+                    Some(&ctx.answers.clone().unwrap_or_else(|| ctx.out.to_path_buf()).join("chat-answers")),
+                )?);
+                live = Some(v.clone());
+                Box::new(SharedVerifier(v))
+            }
         };
         // Answers are kept per candidate across runs when the runner keeps a cache and knows what the backend
         // looks at: the key is the backend, its parameters and the digest of the world or the recorded answers.
         let cache = match (&ctx.answers, ctx.digests.get(looks_at)) {
             (Some(root), Some(digest)) => {
-                let key = serde_json::json!({
+                let mut key = serde_json::json!({
                     "backend": params.backend, "profile": params.profile, "seed": params.seed,
                     "scale": params.scale, "input": digest, "version": VERSION,
                 });
+                if params.backend == Backend::Openai {
+                    key["endpoint"] = serde_json::json!(params.openai.answer_key());
+                    key["prompt"] = serde_json::json!(params.prompt);
+                }
                 let key = answers::sha256_hex(key.to_string().as_bytes());
                 Some(answers::CachedVerifier::new(inner.as_ref(), &root.join("verify-answers").join(&key[..32])))
             }
             _ => None,
         };
         let verifier: &dyn Verifier = cache.as_ref().map_or(inner.as_ref(), |c| c as &dyn Verifier);
-        let o = run(&visits, &candidates, verifier, params)?;
+        let o = match &live {
+            Some(v) => rayon::ThreadPoolBuilder::new()
+                .num_threads(v.concurrency())
+                .build()
+                .map_err(|e| Error::Internal(format!("starting the request threads: {e}")))?
+                .install(|| run(&visits, &candidates, verifier, params))?,
+            None => run(&visits, &candidates, verifier, params)?,
+        };
         let mut r = Report::default();
+        if let Some(v) = &live {
+            let (failed, sent) = v.failures();
+            r.figure("http_requests", sent as usize);
+            r.figure("requests_failed", failed.len());
+            r.notes.extend(failed.iter().take(20).map(|f| format!("request failed: {f}")));
+        }
         ctx.put(&mut r, &o.verdicts)?;
         let accepted = o.verdicts.iter().filter(|v| v.accept).count();
         r.figure("accepted", accepted);
@@ -129,7 +156,7 @@ pub const DEPTH_RANGE_M: (f64, f64) = (0.25, 2.5);
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Params {
-    /// `sim` or `replay`.
+    /// `sim`, `replay` or `openai` (a live endpoint looking at the world's arrival views).
     pub backend: Backend,
     /// Simulated verifier profile: `gpt54`, `mimo` or `qwen3b` (the detector's model: it shares its traits).
     pub profile: String,
@@ -141,6 +168,10 @@ pub struct Params {
     pub variants: Vec<String>,
     /// Decision rules; each gives verdicts under the variant `<variant>+verify:<rule>`.
     pub rules: Vec<DecisionRule>,
+    /// The live endpoint (`backend = "openai"`).
+    pub openai: crate::chat::ChatParams,
+    /// The arrival prompt's version (`pipelines/prompts/<version>.txt`), for `backend = "openai"`.
+    pub prompt: String,
 }
 
 impl Default for Params {
@@ -152,6 +183,8 @@ impl Default for Params {
             scale: 0.25,
             variants: vec!["raw_top3_sep3".into(), "fusion_aware_top3_sep2".into()],
             rules: vec![DecisionRule::StrictDualGeometry, DecisionRule::RgbdOnly, DecisionRule::VisibleDepth],
+            openai: crate::chat::ChatParams { max_tokens: 900, ..crate::chat::ChatParams::default() },
+            prompt: "sstg-arrival-v1".into(),
         }
     }
 }
@@ -328,6 +361,19 @@ pub trait Verifier: Sync {
     fn name(&self) -> String;
     /// Looks at the candidate.
     fn verify(&self, request: &Request) -> Result<Response>;
+}
+
+/// A verifier shared with the stage (which reads its counts afterwards).
+struct SharedVerifier(Arc<openai::OpenAiVerifier>);
+
+impl Verifier for SharedVerifier {
+    fn name(&self) -> String {
+        self.0.name()
+    }
+
+    fn verify(&self, request: &Request) -> Result<Response> {
+        self.0.verify(request)
+    }
 }
 
 /// The world's simulated verifier.

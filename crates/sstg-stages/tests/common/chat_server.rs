@@ -85,8 +85,15 @@ pub fn serve(script: Box<Script>) -> Server {
     Server { base_url, seen }
 }
 
-/// The simulated model: one detection in VIEW 0 whose category follows the first image's bytes.
+/// The simulated model: one detection in VIEW 0 whose category follows the first image's bytes; asked about an
+/// arrival (the prompt names ARRIVAL VIEW), the target seen in view 0 at a valid stop.
 pub fn answer(body: &Value) -> String {
+    let parts = body["messages"][0]["content"].as_array().unwrap();
+    if parts.iter().any(|p| p["text"].as_str().is_some_and(|t| t.starts_with("ARRIVAL VIEW"))) {
+        let raw = json!({"target_visible": true, "stop_geometry": "valid", "view_index": 0,
+                         "bbox_norm": [0.3, 0.3, 0.7, 0.7], "confidence": 0.9});
+        return json!({"model": "sim-vlm-1", "choices": [{"message": {"content": raw.to_string()}}]}).to_string();
+    }
     let first = body["messages"][0]["content"].as_array().unwrap().iter().find_map(|p| p["image_url"]["url"].as_str());
     let h = first.unwrap().bytes().fold(0u64, |h, b| h.wrapping_mul(31).wrapping_add(u64::from(b)));
     let category = ["chair", "sofa", "bed", "plant"][(h % 4) as usize];
