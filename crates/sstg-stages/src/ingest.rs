@@ -83,14 +83,14 @@ impl Stage for Ingest {
             captures.push(Capture { scene_id: scene, scene_index, path });
         }
         ctx.progress.message(&format!("reading {} recordings", captures.len()));
-        let writer = std::sync::Mutex::new((sstg_tables::io::TableWriter::<FrameRow>::begin(ctx.out)?, 0usize));
-        let o = run_streaming(&captures, ctx.space()?, params, &|scene, frames| {
-            let mut w = writer.lock().map_err(|_| poisoned())?;
-            w.0.write_partition(scene, &frames)?;
-            w.1 += frames.len();
-            Ok(())
+        let writer = std::sync::Mutex::new(sstg_tables::io::TableWriter::<FrameRow>::begin(ctx.out)?);
+        let frame_rows = std::sync::atomic::AtomicUsize::new(0);
+        let o = run_streaming(&captures, ctx.space()?, params, &|scene| {
+            let part = writer.lock().map_err(|_| poisoned())?.stream_partition(scene)?;
+            Ok(Box::new(Partition { part, rows: &frame_rows }) as Box<dyn FrameSink>)
         })?;
-        let (writer, frame_rows) = writer.into_inner().map_err(|_| poisoned())?;
+        let writer = writer.into_inner().map_err(|_| poisoned())?;
+        let frame_rows = frame_rows.into_inner();
         let mut r = StageReport::default();
         ctx.put(&mut r, &o.scenes)?;
         ctx.put(&mut r, &o.nodes)?;
@@ -284,36 +284,69 @@ fn poisoned() -> Error {
     Error::Internal("a thread panicked while ingesting".into())
 }
 
+/// Where one scene's frames go as they are read, in key order (node, view), a batch at a time.
+pub trait FrameSink: Send {
+    /// Takes the next frames.
+    fn push(&mut self, frames: Vec<FrameRow>) -> Result<()>;
+    /// Every frame of the scene has been pushed.
+    fn finish(self: Box<Self>) -> Result<()>;
+}
+
+/// Opens the sink of a scene's frames.
+pub type OpenSink<'a> = dyn Fn(&str) -> Result<Box<dyn FrameSink + 'a>> + Sync + 'a;
+
+/// A sink that writes a scene's partition of `frames` as the frames come (the stage).
+struct Partition<'a> {
+    part: sstg_tables::io::PartitionStream<FrameRow>,
+    rows: &'a std::sync::atomic::AtomicUsize,
+}
+
+impl FrameSink for Partition<'_> {
+    fn push(&mut self, frames: Vec<FrameRow>) -> Result<()> {
+        self.part.push(&frames)?;
+        self.rows.fetch_add(frames.len(), std::sync::atomic::Ordering::Relaxed);
+        Ok(())
+    }
+
+    fn finish(self: Box<Self>) -> Result<()> {
+        Ok(self.part.finish()?)
+    }
+}
+
+/// A sink that keeps the frames (for [`run`]).
+struct Keep<'a>(&'a std::sync::Mutex<Vec<FrameRow>>);
+
+impl FrameSink for Keep<'_> {
+    fn push(&mut self, frames: Vec<FrameRow>) -> Result<()> {
+        self.0.lock().map_err(|_| poisoned())?.extend(frames);
+        Ok(())
+    }
+
+    fn finish(self: Box<Self>) -> Result<()> {
+        Ok(())
+    }
+}
+
 /// Ingests each capture (in parallel over captures), keeping every frame in [`Output::frames`].
 pub fn run(captures: &[Capture<'_>], space: &NavSpace, params: &Params) -> Result<Output> {
     let kept = std::sync::Mutex::new(Vec::new());
-    let mut out = run_streaming(captures, space, params, &|_, frames| {
-        kept.lock().map_err(|_| poisoned())?.extend(frames);
-        Ok(())
-    })?;
+    let mut out = run_streaming(captures, space, params, &|_| Ok(Box::new(Keep(&kept)) as Box<dyn FrameSink>))?;
     out.frames = kept.into_inner().map_err(|_| poisoned())?;
     out.frames.sort_by(|a, b| (&a.scene_id, a.node_id, a.view_index).cmp(&(&b.scene_id, b.node_id, b.view_index)));
     Ok(out)
 }
 
-/// Ingests each capture (in parallel over captures), handing each scene's frames to `frames` as soon as the
-/// scene is read (the stage writes them as that scene's partition), so memory holds the scenes being read, not
-/// the survey. [`Output::frames`] stays empty.
+/// Ingests each capture (in parallel over captures), handing each scene's frames to the sink `open` gives for
+/// it, a batch at a time, so memory holds a bounded window of images, not the survey ([`fill_frames`]).
+/// [`Output::frames`] stays empty.
 pub fn run_streaming(
     captures: &[Capture<'_>],
     space: &NavSpace,
     params: &Params,
-    frames: &(dyn Fn(&str, Vec<FrameRow>) -> Result<()> + Sync),
+    open: &OpenSink<'_>,
 ) -> Result<Output> {
     use rayon::prelude::*;
-    let per: Vec<Result<Output>> = captures
-        .par_iter()
-        .map(|c| {
-            let mut o = one(c, space, params)?;
-            frames(c.scene_id, std::mem::take(&mut o.frames))?;
-            Ok(o)
-        })
-        .collect();
+    let per: Vec<Result<Output>> = captures.par_iter().map(|c| one(c, space, params, open)).collect();
     let mut out = Output::default();
     for o in per {
         let o = o?;
@@ -342,6 +375,8 @@ struct Colour {
     encoding: String,
     data: Vec<u8>,
     topic: String,
+    /// Its position among the messages of its topic with the same header stamp (0 for the first).
+    occurrence: usize,
 }
 
 struct Depth {
@@ -349,10 +384,25 @@ struct Depth {
     height: u32,
     encoding: String,
     data: Vec<u8>,
+    /// Its position among the usable depth images with the same stamp (the last one is kept).
+    occurrence: usize,
+}
+
+/// Where a frame's images are in the recording: the colour message and the depth message, each by header
+/// stamp and occurrence (the second read finds them by these).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+struct FrameRef {
+    colour: (i64, usize),
+    depth: (i64, usize),
 }
 
 /// Keyed by stamp; the nearest within `tol`.
 fn nearest<T>(map: &BTreeMap<i64, T>, stamp: i64, tol: i64) -> Option<&T> {
+    nearest_entry(map, stamp, tol).map(|(_, v)| v)
+}
+
+/// Keyed by stamp; the nearest within `tol`, with its stamp.
+fn nearest_entry<T>(map: &BTreeMap<i64, T>, stamp: i64, tol: i64) -> Option<(i64, &T)> {
     let before = map.range(..=stamp).next_back();
     let after = map.range(stamp..).next();
     [before, after]
@@ -360,14 +410,16 @@ fn nearest<T>(map: &BTreeMap<i64, T>, stamp: i64, tol: i64) -> Option<&T> {
         .flatten()
         .filter(|(s, _)| (**s - stamp).abs() <= tol)
         .min_by_key(|(s, _)| (**s - stamp).abs())
-        .map(|(_, v)| v)
+        .map(|(s, v)| (*s, v))
 }
 
 fn stamp_text(ns: i64) -> String {
     format!("{}.{:09} s", ns.div_euclid(1_000_000_000), ns.rem_euclid(1_000_000_000))
 }
 
-fn one(capture: &Capture<'_>, space: &NavSpace, params: &Params) -> Result<Output> {
+/// One capture, read twice: the first read keeps everything but the pixels and decides every node, view and
+/// pairing; the second takes the pixels of the frames the views use, as they stream past.
+fn one(capture: &Capture<'_>, space: &NavSpace, params: &Params, open: &OpenSink<'_>) -> Result<Output> {
     let mut acc = Accumulator::new(capture.scene_id, params);
     // Messages are taken as they are read, so the recording is never held whole; the reader's problems (found
     // as it reads) come first in the report, as they did when the whole recording was read first.
@@ -378,7 +430,132 @@ fn one(capture: &Capture<'_>, space: &NavSpace, params: &Params) -> Result<Outpu
     })?;
     acc.report.messages = messages;
     acc.report.problems.splice(0..0, rec.problems.iter().map(ToString::to_string));
-    acc.finish(capture, space)
+    let (mut out, refs, compressed) = acc.finish(capture, space)?;
+    let stubs = std::mem::take(&mut out.frames);
+    if params.keep_frames {
+        let mut sink = open(capture.scene_id)?;
+        fill_frames(capture.path, params, compressed, stubs, &refs, sink.as_mut())?;
+        sink.finish()?;
+    }
+    Ok(out)
+}
+
+/// Bytes of frames handed to a sink at once (each batch is a row group of `frames`).
+const FRAME_BATCH_BYTES: usize = 32 << 20;
+
+/// The second read: fills `stubs` (frames without pixels, in any order) with their colour and depth images,
+/// found by stamp and occurrence (`refs`, one per stub), and hands them to `sink` in key order. Memory holds only
+/// the images whose partner or predecessor in key order has not streamed past yet, and one batch.
+fn fill_frames(
+    path: &Path,
+    params: &Params,
+    compressed: bool,
+    mut stubs: Vec<FrameRow>,
+    refs: &[FrameRef],
+    sink: &mut dyn FrameSink,
+) -> Result<()> {
+    use std::collections::HashMap;
+    let t = &params.topics;
+    let colour_topic = if compressed { t.rgb_compressed.as_str() } else { t.rgb.as_str() };
+    let colour_type = if compressed { CompressedImage::TYPE } else { Image::TYPE };
+    // Emission order: by key.
+    let mut order: Vec<usize> = (0..stubs.len()).collect();
+    order.sort_by_key(|&i| (stubs[i].node_id, stubs[i].view_index));
+    let mut position = vec![0; stubs.len()];
+    for (p, &i) in order.iter().enumerate() {
+        position[i] = p;
+    }
+    let mut need_colour: HashMap<(i64, usize), usize> = HashMap::new();
+    let mut need_depth: HashMap<(i64, usize), Vec<usize>> = HashMap::new();
+    for (i, r) in refs.iter().enumerate() {
+        need_colour.insert(r.colour, i);
+        need_depth.entry(r.depth).or_default().push(i);
+    }
+    let depth_stamps: std::collections::HashSet<i64> = need_depth.keys().map(|k| k.0).collect();
+    let (mut colour_seen, mut depth_seen) = (HashMap::<i64, usize>::new(), HashMap::<i64, usize>::new());
+    let mut missing: Vec<u8> = vec![2; stubs.len()]; // images still to come per stub
+    let mut ready: BTreeMap<usize, FrameRow> = BTreeMap::new();
+    let (mut next, mut batch, mut batch_bytes) = (0usize, Vec::new(), 0usize);
+    let mut failed: Option<Error> = None;
+    let mut slots: Vec<Option<FrameRow>> = stubs.drain(..).map(Some).collect();
+    let mut done = |i: usize, slots: &mut Vec<Option<FrameRow>>, failed: &mut Option<Error>| {
+        missing[i] -= 1;
+        if missing[i] > 0 {
+            return;
+        }
+        if let Some(f) = slots[i].take() {
+            ready.insert(position[i], f);
+        }
+        while let Some(f) = ready.remove(&next) {
+            batch_bytes += f.rgb.len() + f.depth.len();
+            batch.push(f);
+            next += 1;
+            if batch_bytes >= FRAME_BATCH_BYTES {
+                batch_bytes = 0;
+                if let Err(e) = sink.push(std::mem::take(&mut batch)) {
+                    failed.get_or_insert(e);
+                }
+            }
+        }
+    };
+    read_recording_each(path, &mut |m| {
+        if failed.is_some() {
+            return;
+        }
+        if m.topic == colour_topic && m.type_name == colour_type {
+            let stamp = header_stamp(&m, compressed);
+            let n = colour_seen.entry(stamp).or_default();
+            let key = (stamp, *n);
+            *n += 1;
+            let Some(i) = need_colour.remove(&key) else { return };
+            let colour = if compressed {
+                CompressedImage::decode(&m.data)
+                    .map_err(|e| e.to_string())
+                    .and_then(|c| compressed_colour(&c, &m.topic))
+            } else {
+                Image::decode(&m.data).map_err(|e| e.to_string()).and_then(|img| raw_colour(img, &m.topic))
+            };
+            match (colour, slots[i].as_mut()) {
+                (Ok(c), Some(f)) => f.rgb = c.data,
+                (Err(why), _) => {
+                    failed.get_or_insert(Error::Internal(format!("{}: the second read of {why}", path.display())));
+                    return;
+                }
+                (Ok(_), None) => {}
+            }
+            done(i, &mut slots, &mut failed);
+        } else if m.topic == t.depth && m.type_name == Image::TYPE {
+            let Ok(img) = Image::decode(&m.data) else { return };
+            let stamp = img.header.stamp.to_ns();
+            if !depth_stamps.contains(&stamp) {
+                return;
+            }
+            let Ok(d) = depth_image(&img) else { return };
+            let n = depth_seen.entry(stamp).or_default();
+            let key = (stamp, *n);
+            *n += 1;
+            let Some(users) = need_depth.remove(&key) else { return };
+            for i in users {
+                if let Some(f) = slots[i].as_mut() {
+                    f.depth.clone_from(&d.data);
+                }
+                done(i, &mut slots, &mut failed);
+            }
+        }
+    })?;
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    if next < order.len() {
+        let f = &order[next];
+        return Err(Error::Internal(format!(
+            "{}: the second read did not find the images of frame {} (of {} frames); the file changed while it was read?",
+            path.display(),
+            f,
+            order.len()
+        )));
+    }
+    sink.push(batch)
 }
 
 /// A colour topic's images, in arrival order; a bad image still takes its place in the node's view order.
@@ -387,6 +564,8 @@ struct ColourTrack {
     images: usize,
     colours: Vec<Result<Colour, (i64, String)>>,
     problems: Vec<String>,
+    /// Messages seen per header stamp (a colour's occurrence).
+    seen: BTreeMap<i64, usize>,
 }
 
 /// What ingest keeps of a recording while it reads it, message by message, one accumulator per topic: the
@@ -402,6 +581,8 @@ struct Accumulator<'p> {
     raw: ColourTrack,
     compressed: ColourTrack,
     depths: BTreeMap<i64, Depth>,
+    /// Usable depth images seen per stamp (a depth's occurrence).
+    depth_seen: BTreeMap<i64, usize>,
     infos: BTreeMap<i64, CameraInfo>,
 }
 
@@ -419,6 +600,7 @@ impl<'p> Accumulator<'p> {
             raw: ColourTrack::default(),
             compressed: ColourTrack::default(),
             depths: BTreeMap::new(),
+            depth_seen: BTreeMap::new(),
             infos: BTreeMap::new(),
         }
     }
@@ -516,7 +698,18 @@ impl<'p> Accumulator<'p> {
         };
         let track = if compressed { &mut self.compressed } else { &mut self.raw };
         track.images += 1;
-        track.colours.push(colour.map_err(|problem| (header_stamp(m, compressed), problem)));
+        let stamp = match &colour {
+            Ok(c) => c.stamp,
+            Err(_) => header_stamp(m, compressed),
+        };
+        let occurrence = {
+            let n = track.seen.entry(stamp).or_default();
+            *n += 1;
+            *n - 1
+        };
+        // The pixels are not kept: the second read (`fill_frames`) takes them for the views that use them.
+        let colour = colour.map(|c| Colour { data: Vec::new(), occurrence, ..c });
+        track.colours.push(colour.map_err(|problem| (stamp, problem)));
         Ok(())
     }
 
@@ -525,7 +718,12 @@ impl<'p> Accumulator<'p> {
         let img = Image::decode(&m.data).map_err(Self::decode_problem(m))?;
         let stamp = img.header.stamp.to_ns();
         let d = depth_image(&img).map_err(|what| format!("{} at {}: {what}", m.topic, stamp_text(stamp)))?;
-        self.depths.insert(stamp, d);
+        let occurrence = {
+            let n = self.depth_seen.entry(stamp).or_default();
+            *n += 1;
+            *n - 1
+        };
+        self.depths.insert(stamp, Depth { data: Vec::new(), occurrence, ..d });
         Ok(())
     }
 
@@ -541,13 +739,11 @@ impl<'p> Accumulator<'p> {
         self.report.problems.push(problem);
     }
 
-    /// The nodes, the views and the scene row of everything fed.
-    fn finish(mut self, capture: &Capture<'_>, space: &NavSpace) -> Result<Output> {
-        let track = if self.compressed.images > 0 || !self.compressed.problems.is_empty() {
-            std::mem::take(&mut self.compressed)
-        } else {
-            std::mem::take(&mut self.raw)
-        };
+    /// The nodes, the views and the scene row of everything fed; the frames without their pixels (`fill_frames`
+    /// reads them), where each frame's images are, and whether the compressed colour topic was used.
+    fn finish(mut self, capture: &Capture<'_>, space: &NavSpace) -> Result<(Output, Vec<FrameRef>, bool)> {
+        let compressed = self.compressed.images > 0 || !self.compressed.problems.is_empty();
+        let track = if compressed { std::mem::take(&mut self.compressed) } else { std::mem::take(&mut self.raw) };
         self.report.images = track.images;
         self.report.problems.extend(track.problems);
         let mut colours = track.colours;
@@ -566,6 +762,7 @@ impl<'p> Accumulator<'p> {
             out.nodes.push(node_row(&self.scene, k as u32, pose, &mesh));
         }
         self.report.nodes = out.nodes.len();
+        let mut refs = Vec::new();
         for p in placed {
             let (c, node_id, view_index) = match p {
                 Ok(p) => p,
@@ -577,7 +774,10 @@ impl<'p> Accumulator<'p> {
             match self.view(&c, (node_id, view_index), out.nodes[node_id as usize].yaw_rad) {
                 Ok((view, frame)) => {
                     out.views.push(view);
-                    out.frames.extend(frame);
+                    if let Some((f, at)) = frame {
+                        out.frames.push(f);
+                        refs.push(at);
+                    }
                 }
                 Err(dropped) => self.drop_view(dropped),
             }
@@ -586,7 +786,7 @@ impl<'p> Accumulator<'p> {
         self.check_node_views(&out.views);
         out.scenes.push(scene_row(&self.scene, capture.scene_index, space, &mesh));
         out.reports.push(self.report);
-        Ok(out)
+        Ok((out, refs, compressed))
     }
 
     /// The nodes opened by `/survey/node`, and each colour image (in stamp order) placed in the latest node
@@ -721,11 +921,11 @@ impl<'p> Accumulator<'p> {
         c: &Colour,
         (node_id, view_index): (u32, u32),
         node_yaw: f64,
-    ) -> Result<(ViewRow, Option<FrameRow>), Dropped> {
+    ) -> Result<(ViewRow, Option<(FrameRow, FrameRef)>), Dropped> {
         let (params, t) = (self.params, &self.params.topics);
         let at = stamp_text(c.stamp);
         let tol = params.pair_tolerance_ns;
-        let depth = nearest(&self.depths, c.stamp, tol).ok_or_else(|| {
+        let (depth_stamp, depth) = nearest_entry(&self.depths, c.stamp, tol).ok_or_else(|| {
             ("no_depth", format!("{} at {at}: no depth image on {} within {tol} ns", c.topic, t.depth))
         })?;
         let info = nearest(&self.infos, c.stamp, tol).ok_or_else(|| {
@@ -800,7 +1000,8 @@ impl<'p> Accumulator<'p> {
             depth_height: depth.height,
             depth: depth.data.clone(),
         });
-        Ok((view, frame))
+        let at = FrameRef { colour: (c.stamp, c.occurrence), depth: (depth_stamp, depth.occurrence) };
+        Ok((view, frame.map(|f| (f, at))))
     }
 }
 
@@ -921,6 +1122,7 @@ fn raw_colour(img: Image, topic: &str) -> Result<Colour, String> {
         encoding: "rgb8".into(),
         data,
         topic: topic.to_owned(),
+        occurrence: 0,
     })
 }
 
@@ -950,6 +1152,7 @@ fn compressed_colour(img: &CompressedImage, topic: &str) -> Result<Colour, Strin
         encoding: encoding.into(),
         data: img.data.clone(),
         topic: topic.to_owned(),
+        occurrence: 0,
     })
 }
 
@@ -982,7 +1185,7 @@ fn depth_image(img: &Image) -> Result<Depth, String> {
         }
     }
     let encoding = if bpp == 2 { "16UC1" } else { "32FC1" };
-    Ok(Depth { width: img.width, height: img.height, encoding: encoding.into(), data })
+    Ok(Depth { width: img.width, height: img.height, encoding: encoding.into(), data, occurrence: 0 })
 }
 
 /// The depth of a frame in metres (16UC1 millimetres converted; 0 and NaN stay invalid).

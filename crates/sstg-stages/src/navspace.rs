@@ -182,13 +182,17 @@ impl NavSpace {
 
 /// The navmesh of the last `/map` message of a capture.
 pub fn map_from_capture(bag: &Path) -> Result<NavMesh> {
-    let rec = sstg_ros::read::read_recording(bag)?;
-    let msg =
-        rec.messages.iter().rev().find(|m| m.topic == crate::ingest::topics::MAP).ok_or_else(|| Error::BadFile {
-            path: bag.to_path_buf(),
-            problem: "no /map message (nav_msgs/msg/OccupancyGrid); give the navigable space with --nav map:FILE"
-                .into(),
-        })?;
+    // Streamed: only the latest /map is kept, not the recording (a survey bag can be many gigabytes).
+    let mut last = None;
+    sstg_ros::read::read_recording_each(bag, &mut |m| {
+        if m.topic == crate::ingest::topics::MAP {
+            last = Some(m);
+        }
+    })?;
+    let msg = last.as_ref().ok_or_else(|| Error::BadFile {
+        path: bag.to_path_buf(),
+        problem: "no /map message (nav_msgs/msg/OccupancyGrid); give the navigable space with --nav map:FILE".into(),
+    })?;
     let grid = sstg_ros::msg::OccupancyGrid::decode(&msg.data)?;
     let q = &grid.info.origin.orientation;
     let yaw = (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));

@@ -160,6 +160,20 @@ impl<T: Table> TableWriter<T> {
         write_file::<T>(&part_dir.join(PART_FILE), &part)
     }
 
+    /// Opens scene `scene`'s partition to be written a batch of rows at a time ([`PartitionStream`]), so a stage
+    /// holds one batch, not the scene (ingest's `frames` of a multi-gigabyte capture). The partition is claimed
+    /// now; the stream can be written from another thread while this writer starts other partitions.
+    pub fn stream_partition(&mut self, scene: &str) -> Result<PartitionStream<T>> {
+        self.claim(scene)?;
+        let dir = self.tmp.join(format!("{PARTITION_COLUMN}={scene}"));
+        fs::create_dir_all(&dir).map_err(table_io::<T>("creating", &dir))?;
+        let path = dir.join(PART_FILE);
+        let file = sstg_core::fsx::create_inside_partial(&path).map_err(table_io::<T>("creating", &path))?;
+        let writer = ArrowWriter::try_new(file, T::file_schema(), Some(writer_properties::<T>()?))
+            .map_err(|source| Error::Parquet { table: T::NAME, path: path.clone(), source })?;
+        Ok(PartitionStream { scene: scene.to_owned(), dir, path, writer: Some(writer), last: None, rows: 0 })
+    }
+
     fn write_whole(&mut self, sorted: &[T]) -> Result<()> {
         write_file::<T>(&self.tmp.join(PART_FILE), sorted)
     }
@@ -184,6 +198,96 @@ impl<T: Table> Drop for TableWriter<T> {
     }
 }
 
+/// One partition written a batch at a time, in key order ([`TableWriter::stream_partition`]). Each batch becomes
+/// its own row group, so the file holds the same rows as [`write_table`] writes but, for more than one batch, not
+/// the same bytes; the batches (and so the bytes) depend only on the rows given. A row out of key order, a
+/// repeated key or a row of another scene is an error. A partition finished with no rows is removed, as
+/// [`write_table`] writes none.
+#[derive(Debug)]
+pub struct PartitionStream<T: Table> {
+    scene: String,
+    dir: PathBuf,
+    path: PathBuf,
+    writer: Option<ArrowWriter<File>>,
+    last: Option<T>,
+    rows: usize,
+}
+
+impl<T: Table> PartitionStream<T> {
+    /// Appends `rows` (sorted by key, after every row written before) as one row group.
+    pub fn push(&mut self, rows: &[T]) -> Result<()> {
+        if rows.is_empty() {
+            return Ok(());
+        }
+        let mut prev = self.last.as_ref();
+        for r in rows {
+            if r.partition() != Some(self.scene.as_str()) {
+                return Err(Error::Column {
+                    table: T::NAME,
+                    column: PARTITION_COLUMN,
+                    problem: format!("a row of scene {:?} in the partition of scene {:?}", r.partition(), self.scene),
+                    path: None,
+                });
+            }
+            if let Some(last) = prev {
+                match last.cmp_key(r) {
+                    std::cmp::Ordering::Less => {}
+                    std::cmp::Ordering::Equal => {
+                        return Err(Error::DuplicateKey {
+                            table: T::NAME,
+                            key: r.key_display(),
+                            columns: T::KEY.join(", "),
+                        });
+                    }
+                    std::cmp::Ordering::Greater => {
+                        return Err(Error::Column {
+                            table: T::NAME,
+                            column: PARTITION_COLUMN,
+                            problem: format!(
+                                "row {} after {}: rows must come in key order",
+                                r.key_display(),
+                                last.key_display()
+                            ),
+                            path: Some(self.path.clone()),
+                        });
+                    }
+                }
+            }
+            prev = Some(r);
+        }
+        let batch = file_batch::<T>(rows, &self.path)?;
+        let parquet_err = |source| Error::Parquet { table: T::NAME, path: self.path.clone(), source };
+        let writer = self.writer.as_mut().ok_or_else(|| Error::Column {
+            table: T::NAME,
+            column: PARTITION_COLUMN,
+            problem: "written after it was finished".into(),
+            path: Some(self.path.clone()),
+        })?;
+        writer.write(&batch).map_err(parquet_err)?;
+        writer.flush().map_err(parquet_err)?;
+        self.rows += rows.len();
+        self.last = rows.last().cloned();
+        Ok(())
+    }
+
+    /// Closes the file (or removes the partition when no row was written).
+    pub fn finish(mut self) -> Result<()> {
+        let Some(writer) = self.writer.take() else { return Ok(()) };
+        let parquet_err = |source| Error::Parquet { table: T::NAME, path: self.path.clone(), source };
+        let file = writer.into_inner().map_err(parquet_err)?;
+        if self.rows == 0 {
+            drop(file);
+            return fs::remove_dir_all(&self.dir).map_err(table_io::<T>("removing", &self.dir));
+        }
+        file.sync_all().map_err(|source| Error::Io {
+            table: T::NAME,
+            action: "syncing",
+            path: self.path.clone(),
+            source,
+        })
+    }
+}
+
 fn table_io<T: Table>(action: &'static str, path: &Path) -> impl FnOnce(std::io::Error) -> Error {
     let path = path.to_path_buf();
     move |source| Error::Io { table: T::NAME, action, path, source }
@@ -203,8 +307,8 @@ fn writer_properties<T: Table>() -> Result<WriterProperties> {
         .build())
 }
 
-/// Encodes `rows` (already sorted, one partition) as one Parquet file at `path`.
-fn write_file<T: Table>(path: &Path, rows: &[T]) -> Result<()> {
+/// `rows` as a batch of the file schema (the partition column left out); `path` names the file in messages.
+fn file_batch<T: Table>(rows: &[T], path: &Path) -> Result<RecordBatch> {
     let full = T::to_batch(rows)?;
     let file_schema = T::file_schema();
     let columns = file_schema
@@ -218,8 +322,13 @@ fn write_file<T: Table>(path: &Path, rows: &[T]) -> Result<()> {
             problem: "file schema does not match the table schema".to_owned(),
             path: Some(path.to_path_buf()),
         })?;
-    let batch =
-        RecordBatch::try_new(file_schema.clone(), columns).map_err(|source| Error::Arrow { table: T::NAME, source })?;
+    RecordBatch::try_new(file_schema, columns).map_err(|source| Error::Arrow { table: T::NAME, source })
+}
+
+/// Encodes `rows` (already sorted, one partition) as one Parquet file at `path`.
+fn write_file<T: Table>(path: &Path, rows: &[T]) -> Result<()> {
+    let batch = file_batch::<T>(rows, path)?;
+    let file_schema = T::file_schema();
     let parquet_err = |source| Error::Parquet { table: T::NAME, path: path.to_path_buf(), source };
     let file = sstg_core::fsx::create_inside_partial(path).map_err(|source| Error::Io {
         table: T::NAME,

@@ -205,3 +205,40 @@ fn a_table_written_by_partition_is_the_same_bytes() {
     drop(w);
     assert_eq!(files_under(a.path()), files_under(b.path()));
 }
+
+/// A partition streamed a batch at a time holds the rows `write_table` writes (read back equal), one row group
+/// per batch; rows out of key order, a repeated key or another scene's row are refused; no rows, no partition.
+#[test]
+fn a_streamed_partition_holds_the_same_rows() {
+    use sstg_tables::io::{TableWriter, partitions, read_table};
+    use sstg_tables::outcomes::OutcomeRow;
+    let r = sample_run();
+    let a = tempfile::tempdir().unwrap();
+    write_table(a.path(), &r.outcomes).unwrap();
+    let scenes = partitions::<OutcomeRow>(a.path()).unwrap();
+    let scene = &scenes[0];
+    let mut rows: Vec<OutcomeRow> = r.outcomes.iter().filter(|o| &o.scene_id == scene).cloned().collect();
+    rows.sort_by(sstg_tables::Table::cmp_key);
+    assert!(rows.len() >= 3);
+    let b = tempfile::tempdir().unwrap();
+    let mut w = TableWriter::<OutcomeRow>::begin(b.path()).unwrap();
+    let mut part = w.stream_partition(scene).unwrap();
+    part.push(&rows[..1]).unwrap();
+    part.push(&rows[1..]).unwrap();
+    assert!(part.push(&rows[..1]).is_err(), "a row before the last one written");
+    let other = r.outcomes.iter().find(|o| &o.scene_id != scene).unwrap().clone();
+    assert!(part.push(&[other]).is_err(), "a row of another scene");
+    part.finish().unwrap();
+    assert!(w.stream_partition(scene).is_err(), "a scene opened twice");
+    let empty = w.stream_partition("empty-scene").unwrap();
+    empty.finish().unwrap();
+    w.finish().unwrap();
+    assert_eq!(read_table::<OutcomeRow>(b.path(), Some(scene)).unwrap(), rows);
+    assert_eq!(partitions::<OutcomeRow>(b.path()).unwrap(), vec![scene.clone()]);
+    let file = b.path().join("outcomes").join(format!("scene_id={scene}")).join("part-0.parquet");
+    let meta = parquet::file::reader::FileReader::metadata(
+        &parquet::file::serialized_reader::SerializedFileReader::new(std::fs::File::open(&file).unwrap()).unwrap(),
+    )
+    .clone();
+    assert_eq!(meta.num_row_groups(), 2, "one row group per batch");
+}

@@ -70,11 +70,6 @@ pub enum BenchCommand {
         #[arg(long, env = "SSTG_CACHE", default_value = "data/cache")]
         cache: PathBuf,
     },
-    /// Fuzzes every reader of outside input (MCAP files, CDR messages, map images and YAML, Habitat navmeshes,
-    /// pipeline files and --set lines, replay JSONL, detector and verifier answers) with INPUTS inputs each,
-    /// mutated from valid seeds (bit flips, boundary-value words, hostile text tokens, cut and repeated spans).
-    /// Prints inputs, panics, the slowest input and throughput per target; exits 1 if anything panicked, with
-    /// the panicking inputs (and each target's slowest input) written to --crashes.
     /// What users wait on, in one table beside the targets: the PRESET pipeline through the cache (each stage's
     /// build time and the peak resident memory, from the manifests), re-fusion (the pipeline again after one
     /// `fuse.*` change, to a radius never used, so each call adds one re-fusion to the cache), the survey at the
@@ -100,6 +95,11 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 2000)]
         pairs: usize,
     },
+    /// Fuzzes every reader of outside input (MCAP files, CDR messages, map images and YAML, Habitat navmeshes,
+    /// pipeline files and --set lines, replay JSONL, detector and verifier answers) with INPUTS inputs each,
+    /// mutated from valid seeds (bit flips, boundary-value words, hostile text tokens, cut and repeated spans).
+    /// Prints inputs, panics, the slowest input and throughput per target; exits 1 if anything panicked, with
+    /// the panicking inputs (and each target's slowest input) written to --crashes.
     Fuzz {
         /// Inputs per target.
         #[arg(long, default_value_t = 1_000_000)]
@@ -113,6 +113,17 @@ pub enum BenchCommand {
         /// Where panicking inputs, and each target's slowest input, are written.
         #[arg(long, default_value = "data/fuzz-crashes")]
         crashes: PathBuf,
+    },
+    /// Ingest's peak resident memory on a capture of GB gigabytes: synthesises one in the survey convention
+    /// (640×640 noise images zstd cannot shrink, so the bag is as large as its images) in DIR/capture, or reuses
+    /// it, then runs the ingest stage as the pipeline does and prints the capture size, the time and the peak.
+    CaptureMemory {
+        /// Gigabytes of images in the capture.
+        #[arg(long, default_value_t = 5.0)]
+        gb: f64,
+        /// Where the capture and the ingested tables go (the capture is kept for reruns).
+        #[arg(long, default_value = "data/bench/capture-memory")]
+        dir: PathBuf,
     },
 }
 
@@ -319,6 +330,7 @@ pub fn run(cmd: &BenchCommand) -> Result<ExitCode> {
             speed(preset, cache, out.as_deref(), map, *sample, *pairs)
         }
         BenchCommand::Fuzz { inputs, target, seed, crashes } => fuzz(*inputs, target.as_deref(), *seed, crashes),
+        BenchCommand::CaptureMemory { gb, dir } => super::bench_memory::run(*gb, dir),
     }
 }
 

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod bench;
+pub mod bench_memory;
 pub mod capture;
 pub mod map;
 pub mod nav;
