@@ -13,7 +13,7 @@ use sstg_core::frames::{base_from_optical, map_from_camera, pose_from_xyz_yaw};
 use sstg_ros::bag::{BagWriter, Qos};
 use sstg_ros::msg::{
     CameraInfo, CompressedImage, Header, Image, MapMetaData, OccupancyGrid, Point, Pose, PoseStamped, Quaternion,
-    TfMessage, Time, Transform, TransformStamped, Vector3,
+    TfMessage, Time, TransformStamped,
 };
 use sstg_stages::ingest::{Capture, Output, Params, run};
 use sstg_stages::navspace::{NavSource, NavSpace};
@@ -24,14 +24,7 @@ const H: u32 = 6;
 
 fn ts(stamp: i64, parent: &str, child: &str, iso: &Isometry3<f64>) -> TransformStamped {
     let (t, q) = (iso.translation.vector, iso.rotation);
-    TransformStamped {
-        header: Header::new(Time::from_ns(stamp), parent),
-        child_frame_id: child.into(),
-        transform: Transform {
-            translation: Vector3 { x: t.x, y: t.y, z: t.z },
-            rotation: Quaternion { x: q.i, y: q.j, z: q.k, w: q.w },
-        },
-    }
+    TransformStamped::new(stamp, parent, child, [t.x, t.y, t.z], [q.i, q.j, q.k, q.w])
 }
 
 /// How to write one view.

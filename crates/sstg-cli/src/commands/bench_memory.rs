@@ -15,7 +15,7 @@ use sstg_core::frames::{base_from_optical, pose_from_xyz_yaw};
 use sstg_ros::bag::{BagWriter, Qos};
 use sstg_ros::msg::{
     CameraInfo, Header, Image, MapMetaData, OccupancyGrid, Point, Pose, PoseStamped, Quaternion, TfMessage, Time,
-    Transform, TransformStamped, Vector3,
+    TransformStamped,
 };
 use sstg_stages::stage::{Ctx, Quiet, paths};
 
@@ -24,14 +24,7 @@ const SIDE: u32 = 640;
 
 fn tf(stamp: i64, parent: &str, child: &str, pose: &nalgebra::Isometry3<f64>) -> TransformStamped {
     let (t, q) = (pose.translation.vector, pose.rotation);
-    TransformStamped {
-        header: Header::new(Time::from_ns(stamp), parent),
-        child_frame_id: child.into(),
-        transform: Transform {
-            translation: Vector3 { x: t.x, y: t.y, z: t.z },
-            rotation: Quaternion { x: q.i, y: q.j, z: q.k, w: q.w },
-        },
-    }
+    TransformStamped::new(stamp, parent, child, [t.x, t.y, t.z], [q.i, q.j, q.k, q.w])
 }
 
 /// Fills `buf` with xorshift noise from `seed`.

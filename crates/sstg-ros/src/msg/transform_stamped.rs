@@ -1,4 +1,4 @@
-use super::{Header, Message, SchemaPart, Transform};
+use super::{Header, Message, Quaternion, SchemaPart, Time, Transform, Vector3};
 use crate::cdr::{Reader, Writer};
 use crate::error::Result;
 
@@ -11,6 +11,22 @@ pub struct TransformStamped {
     pub child_frame_id: String,
     /// parent_from_child.
     pub transform: Transform,
+}
+
+impl TransformStamped {
+    /// `parent ← child` at `stamp_ns`: a translation and a unit rotation `[x, y, z, w]`.
+    pub fn new(stamp_ns: i64, parent: &str, child: &str, translation: [f64; 3], rotation: [f64; 4]) -> Self {
+        let [x, y, z] = translation;
+        let [qx, qy, qz, qw] = rotation;
+        Self {
+            header: Header::new(Time::from_ns(stamp_ns), parent),
+            child_frame_id: child.to_owned(),
+            transform: Transform {
+                translation: Vector3 { x, y, z },
+                rotation: Quaternion { x: qx, y: qy, z: qz, w: qw },
+            },
+        }
+    }
 }
 
 impl Message for TransformStamped {
