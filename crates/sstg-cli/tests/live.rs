@@ -182,3 +182,55 @@ fn bad_endpoint_settings_are_refused_by_name() {
     let o = sstg(&["stage", "verify", "--out", p(dir.path()), "--set", "backend=openai"]);
     assert!(!o.status.success() && text(&o).contains("verify.openai.model is empty"), "{}", text(&o));
 }
+
+/// In a pipeline, a live detect whose requests partly failed is not reused: the next `sstg run` runs it again,
+/// `--explain` says why, and only the failed request is sent (the rest come from the answer cache).
+#[test]
+fn a_pipeline_retries_only_the_failed_live_requests() {
+    let dir = tempfile::tempdir().unwrap();
+    let (run, cache) = (dir.path().join("run"), dir.path().join("cache"));
+    // The first request fails (HTTP 500; no retries), every other one is answered.
+    let server = serve(Box::new(|n, b| {
+        if n == 0 {
+            return Reply { status: 500, body: "{}".into(), delay: Duration::ZERO, retry_after: None };
+        }
+        Reply { status: 200, body: answer(b), delay: Duration::ZERO, retry_after: None }
+    }));
+    let settings: Vec<String> = [
+        "survey.scale=0.1",
+        "detect.backend=openai",
+        &format!("detect.openai.base_url={}", server.base_url),
+        "detect.openai.model=sim-vlm",
+        "detect.openai.max_retries=0",
+        "evaluate.studies=false",
+        "outputs.figures=false",
+    ]
+    .iter()
+    .flat_map(|s| ["--set".to_owned(), (*s).to_owned()])
+    .collect();
+    let pipeline = concat!(env!("CARGO_MANIFEST_DIR"), "/../../pipelines/minival.toml");
+    let sstg_run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_sstg"))
+            .args(["run", pipeline, "--out", p(&run), "--cache", p(&cache), "-q"])
+            .args(&settings)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = sstg_run(&[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let first = server.seen.lock().unwrap().len();
+    let o = sstg(&["sql", "--run", p(&run), "SELECT count(*) AS failed FROM responses WHERE status = 'request_error'"]);
+    assert!(text(&o).contains("| 1 "), "{}", text(&o));
+    let o = sstg_run(&["--explain"]);
+    assert!(text(&o).contains("failed live requests"), "{}", text(&o));
+    let o = sstg_run(&[]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(server.seen.lock().unwrap().len(), first + 1, "only the failed request is sent again");
+    let o = sstg(&["sql", "--run", p(&run), "SELECT count(*) AS failed FROM responses WHERE status = 'request_error'"]);
+    assert!(text(&o).contains("| 0 "), "{}", text(&o));
+    // Complete now: a third run reuses everything and sends nothing.
+    let o = sstg_run(&[]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(server.seen.lock().unwrap().len(), first + 1);
+}

@@ -334,6 +334,15 @@ impl Cache {
         Ok(Some(m))
     }
 
+    /// Removes entry `key` of `stage` (set aside by a rename first, so a reader holding it open is not
+    /// disturbed), so the stage runs again.
+    pub fn discard(&self, stage: &str, key: &str) -> Result<()> {
+        let dir = self.entry_dir(stage, key);
+        let aside = self.root.join(stage).join(format!(".discarded-{key}-{}", std::process::id()));
+        sstg_core::fsx::rename_into_place(&dir, &aside).map_err(io("setting aside", &dir))?;
+        fs::remove_dir_all(&aside).map_err(io("removing", &aside))
+    }
+
     /// Takes the build lock of `key` (waiting for another process that holds it). Returns `Ok(None)` when the
     /// entry appeared meanwhile.
     pub fn begin(&self, stage: &str, key: &str) -> Result<Option<Building>> {

@@ -272,7 +272,14 @@ impl Runner<'_> {
         let stage = node.stage;
         let n = self.dag.nodes.len();
         let bar = bar(self.progress, &format!("[{}/{n}] {}", index + 1, node.id));
-        let found = match self.cache.lookup(stage, &key)? {
+        let mut cached = self.cache.lookup(stage, &key)?;
+        if cached.as_ref().is_some_and(|m| m.report.get(sstg_stages::stage::INCOMPLETE) == Some(&Value::Bool(true))) {
+            // Live requests failed last time: run it again (answers already received come from the answer cache).
+            eprintln!("{}: the cached run has failed live requests; running it again", node.id);
+            self.cache.discard(stage, &key)?;
+            cached = None;
+        }
+        let found = match cached {
             Some(m) => Some(m),
             None => match self.cache.begin(stage, &key)? {
                 None => self.cache.lookup(stage, &key)?,
@@ -721,7 +728,17 @@ pub fn explain(pipeline: &Pipeline, opts: &Options) -> Result<Vec<Plan>> {
         let inputs = runner.resolve(node)?;
         let (params, digests, key) = Runner::key(node, &inputs)?;
         let stage = stages::get(node.stage)?;
-        if let Some(m) = runner.cache.lookup(stage.name(), &key)? {
+        let found = runner.cache.lookup(stage.name(), &key)?;
+        if found.as_ref().is_some_and(|m| m.report.get(sstg_stages::stage::INCOMPLETE) == Some(&Value::Bool(true))) {
+            plans.push(Plan {
+                id: node.id.clone(),
+                runs: true,
+                why: vec!["its cached run has failed live requests (only those are sent again)".into()],
+            });
+            will_run.push(node.id.clone());
+            continue;
+        }
+        if let Some(m) = found {
             plans.push(Plan { id: node.id.clone(), runs: false, why: vec![format!("cached ({})", &key[..12])] });
             runner.done.insert(node.id.clone(), Done { stage: m.stage.clone(), key, manifest: m });
             continue;

@@ -185,6 +185,9 @@ impl Ctx<'_> {
     }
 }
 
+/// The report key of [`Report::incomplete`].
+pub const INCOMPLETE: &str = "incomplete";
+
 /// What a stage reports: rows per output table, counts by status, figures, and lines for people.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Report {
@@ -204,6 +207,10 @@ pub struct Report {
     pub details: Vec<String>,
     /// One line for people: what was written.
     pub summary: String,
+    /// Part of the output stands for live requests that failed and may succeed on a later try: a pipeline
+    /// does not reuse such an entry but runs the stage again (its answer cache makes that cost only the failed
+    /// requests).
+    pub incomplete: bool,
 }
 
 impl Report {
@@ -240,6 +247,9 @@ impl Report {
         }
         if !self.notes.is_empty() {
             m.insert("notes".into(), Value::from(self.notes.clone()));
+        }
+        if self.incomplete {
+            m.insert(INCOMPLETE.into(), Value::Bool(true));
         }
         if self.problems > 0 || !self.problem_examples.is_empty() {
             m.insert("problems".into(), Value::from(self.problems));

@@ -92,6 +92,8 @@ impl Stage for Detect {
         r.count("responses", &o.response_statuses);
         r.count("detections", &o.statuses);
         r.notes.clone_from(&o.notes);
+        r.incomplete = params.backend == Backend::Openai
+            && o.response_statuses.get(ResponseStatus::RequestError.as_str()).is_some_and(|n| *n > 0);
         r.details.push(format!("responses: {}", r.counts_line("responses")));
         r.details.push(format!("detections: {}", r.counts_line("detections")));
         r.summary = format!(

@@ -125,6 +125,7 @@ impl Stage for Verify {
             let (failed, sent) = v.failures();
             r.figure("http_requests", sent as usize);
             r.figure("requests_failed", failed.len());
+            r.incomplete = !failed.is_empty();
             r.notes.extend(failed.iter().take(20).map(|f| format!("request failed: {f}")));
         }
         ctx.put(&mut r, &o.verdicts)?;
