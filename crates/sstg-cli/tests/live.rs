@@ -114,8 +114,6 @@ fn live_detection_resumes_after_a_kill_and_replays_byte_for_byte() {
         p(&offline),
         "--responses",
         p(&dir.path().join("replay.jsonl")),
-        "--set",
-        "label=openai",
     ]);
     assert!(out.status.success(), "{}", text(&out));
     for table in ["responses", "detections"] {

@@ -56,7 +56,7 @@ pub struct StageArgs {
     #[arg(long)]
     pub scene: Option<String>,
     /// detect only: after the stage, write its responses as replay JSON Lines to FILE, so the run can be
-    /// reproduced offline (`--responses FILE --set label=<the backend column>`).
+    /// reproduced offline, byte for byte (`--responses FILE`).
     #[arg(long, value_name = "FILE")]
     pub export_replay: Option<PathBuf>,
 }

@@ -189,6 +189,11 @@ pub trait Detector: Sync {
     /// Every node of `scene` has been answered: what the backend loaded for it can go. Nodes are asked for
     /// scene by scene, so a backend holds one scene at a time.
     fn release(&self, _scene: &str) {}
+    /// The `backend` column the answers themselves name (a replay of an exported live run), used when
+    /// `label` is not set.
+    fn label(&self) -> Option<String> {
+        None
+    }
     /// Requests to have in flight at once, for a backend that waits on the network (else the CPU threads).
     fn concurrency(&self) -> Option<usize> {
         None
@@ -233,7 +238,11 @@ pub fn run(views: &[ViewRow], detector: &dyn Detector, params: &Params) -> Resul
     for list in by_node.values_mut() {
         list.sort_by_key(|v| v.view_index);
     }
-    let backend = params.backend_label();
+    let backend = if params.label.is_empty() {
+        detector.label().unwrap_or_else(|| params.backend_label())
+    } else {
+        params.backend_label()
+    };
     let keys: Vec<(&str, u32)> = by_node.keys().copied().collect();
     // Scene by scene (its nodes in parallel), so a backend that loads a scene holds one at a time.
     let mut answers: Vec<Result<Answer>> = Vec::with_capacity(keys.len());

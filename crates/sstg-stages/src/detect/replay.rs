@@ -1,7 +1,8 @@
 //! The replay backend: recorded detector answers in JSON Lines, one request per line:
 //! `{"scene_id": "...", "node_id": 12, "model": "gpt-5.4", "prompt_version": "...", "raw": "<text>"}`,
-//! optional `latency_s`, `usage` (`prompt_tokens`, `completion_tokens`) and `error` (a failed request, with `raw`
-//! absent or null, recorded as it was written).
+//! optional `latency_s`, `usage` (`prompt_tokens`, `completion_tokens`), `error` (a failed request, with `raw`
+//! absent or null, recorded as it was written) and `backend` (the live run's `backend` column: when every line
+//! names the same one, the replay's rows carry it, so an exported run replays byte for byte).
 //! Only `raw` is parsed; nothing else in the line is trusted. A later line for the same node replaces an
 //! earlier one (a re-request); nodes without a line are recorded as `missing`; lines for nodes that have
 //! no views are listed in the notes.
@@ -25,6 +26,7 @@ struct Line {
     error: Option<String>,
     latency_s: Option<f64>,
     tokens: (Option<u32>, Option<u32>),
+    backend: Option<String>,
 }
 
 /// Recorded answers keyed by scene and node.
@@ -80,6 +82,7 @@ impl ReplayDetector {
                 raw,
                 error,
                 latency_s: obj.get("latency_s").and_then(Value::as_f64),
+                backend: text_field("backend"),
                 tokens: {
                     let t = |k: &str| {
                         obj.get("usage")
@@ -116,8 +119,8 @@ impl ReplayDetector {
     }
 }
 
-/// The replay JSON Lines of `responses`, one line per response in table order: what a live run answered, so
-/// `backend = "replay"` (with `label` set to the live run's `backend` column) reproduces its tables offline.
+/// The replay JSON Lines of `responses`, one line per response in table order: what a live run answered, with
+/// its `backend` column, so `backend = "replay"` reproduces its tables offline.
 /// A response with no answer (`missing`) has no line: a replay records it as missing again.
 pub fn export(responses: &[sstg_tables::responses::ResponseRow]) -> String {
     let mut out = String::new();
@@ -126,8 +129,8 @@ pub fn export(responses: &[sstg_tables::responses::ResponseRow]) -> String {
             continue;
         }
         let mut line = serde_json::json!({
-            "scene_id": r.scene_id, "node_id": r.node_id, "model": r.model, "prompt_version": r.prompt_version,
-            "raw": r.raw,
+            "scene_id": r.scene_id, "node_id": r.node_id, "backend": r.backend, "model": r.model,
+            "prompt_version": r.prompt_version, "raw": r.raw,
         });
         if r.raw.is_none() {
             line["error"] = serde_json::json!(r.error);
@@ -146,6 +149,12 @@ pub fn export(responses: &[sstg_tables::responses::ResponseRow]) -> String {
 }
 
 impl Detector for ReplayDetector {
+    fn label(&self) -> Option<String> {
+        let mut names = self.lines.values().map(|l| l.backend.clone());
+        let first = names.next()??;
+        names.all(|n| n.as_deref() == Some(first.as_str())).then_some(first)
+    }
+
     fn respond(&self, scene: &str, node_id: u32, _views: &[&ViewRow]) -> Result<Answer> {
         let key = (scene.to_owned(), node_id);
         let Some(line) = self.lines.get(&key) else {
