@@ -95,3 +95,97 @@ fn bad_requests_say_what_is_wrong() {
         sstg(&["world", "survey", "--world", mine.to_str().unwrap(), "--out", dir.path().join("c").to_str().unwrap()]);
     assert!(!o.status.success() && err(&o).contains("no world.json"), "{}", err(&o));
 }
+
+/// A changed world and a partial re-survey of it: the same scenes and survey places, some objects moved,
+/// removed and added (named in the evaluator's content/changes/), fresh episodes; `--nodes 0.25 --epoch 2`
+/// visits a quarter of the first survey's places (those still navigable), stamped 30 days later.
+#[test]
+fn a_rearranged_world_is_resurveyed_in_part_later() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_str().unwrap().to_owned();
+    let ok = |args: &[&str]| {
+        let o = sstg(args);
+        assert!(o.status.success(), "sstg {}: {}", args.join(" "), err(&o));
+        format!("{}{}", String::from_utf8_lossy(&o.stdout), err(&o))
+    };
+    ok(&["world", "generate", "--preset", "minival", "--scenes", "1", "--seed", "2", "--out", &p("w")]);
+    let out = ok(&["world", "rearrange", "--world", &p("w"), "--seed", "5", "--out", &p("w2")]);
+    assert!(out.contains("objects moved") && out.contains("1 scenes"), "{out}");
+    let scene = "00800-sstg2";
+    let changes: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("w2/content/changes").join(format!("{scene}.json"))).unwrap(),
+    )
+    .unwrap();
+    assert!(!changes["moved"].as_array().unwrap().is_empty(), "{changes}");
+    assert!(dir.path().join("w2/content").join(format!("{scene}.json.gz")).is_file());
+    // The same seed gives the same changed world.
+    ok(&["world", "rearrange", "--world", &p("w"), "--seed", "5", "--out", &p("w2b")]);
+    for f in [
+        format!("scenes/{scene}.json"),
+        format!("content/changes/{scene}.json"),
+        format!("scenes/{scene}.positions.json"),
+    ] {
+        assert_eq!(
+            std::fs::read(dir.path().join("w2").join(&f)).unwrap(),
+            std::fs::read(dir.path().join("w2b").join(&f)).unwrap(),
+            "{f}"
+        );
+    }
+    ok(&["world", "survey", "--world", &p("w"), "--out", &p("c1"), "--scale", "0.1"]);
+    ok(&[
+        "world",
+        "survey",
+        "--world",
+        &p("w2"),
+        "--out",
+        &p("c2"),
+        "--scale",
+        "0.1",
+        "--nodes",
+        "0.25",
+        "--epoch",
+        "2",
+    ]);
+    for (c, w, r) in [("c1", "w", "r1"), ("c2", "w2", "r2")] {
+        ok(&["stage", "ingest", "--world", &p(w), "--capture", &p(c), "--out", &p(r)]);
+    }
+    let read = |r: &str, t: &str| {
+        let o = sstg(&["sql", "--run", &p(r), "--format", "csv", t]);
+        String::from_utf8_lossy(&o.stdout).lines().skip(1).map(str::to_owned).collect::<Vec<_>>()
+    };
+    let first = read("r1", "SELECT x_m, y_m FROM nodes ORDER BY x_m, y_m");
+    let second = read("r2", "SELECT x_m, y_m FROM nodes ORDER BY x_m, y_m");
+    assert!(!second.is_empty() && second.len() * 3 < first.len(), "{} of {}", second.len(), first.len());
+    assert!(second.iter().all(|n| first.contains(n)), "every re-survey node is a first-survey place");
+    let last = read("r1", "SELECT max(stamp_ns) FROM views")[0].parse::<i64>().unwrap();
+    let later = read("r2", "SELECT min(stamp_ns) FROM views")[0].parse::<i64>().unwrap();
+    assert!(later - last > 29 * 86_400 * 1_000_000_000, "{last} {later}");
+    // Rooms, and what is refused.
+    ok(&[
+        "world",
+        "survey",
+        "--world",
+        &p("w2"),
+        "--out",
+        &p("c3"),
+        "--scale",
+        "0.1",
+        "--nodes",
+        "rooms:0,1",
+        "--epoch",
+        "3",
+    ]);
+    for (args, says) in [
+        (vec!["world", "survey", "--world", &p("w2"), "--out", &p("c4"), "--nodes", "1.5"], "--nodes 1.5"),
+        (vec!["world", "survey", "--world", &p("w2"), "--out", &p("c4"), "--nodes", "rooms:x"], "room id"),
+        (vec!["world", "survey", "--world", &p("w2"), "--out", &p("c4"), "--epoch", "0"], "--epoch 0"),
+        (vec!["world", "rearrange", "--world", &p("w"), "--out", &p("w2")], "exists"),
+        (
+            vec!["world", "rearrange", "--world", &p("w"), "--moved", "0.8", "--removed", "0.5", "--out", &p("w5")],
+            "more than",
+        ),
+    ] {
+        let o = sstg(&args);
+        assert!(!o.status.success() && err(&o).contains(says), "{args:?}: {}", err(&o));
+    }
+}

@@ -207,6 +207,7 @@ impl Stage for Survey {
                 depth_32fc1: p.depth == "32FC1",
                 scene_index: world.scene_index(id)? as u64,
                 depth_model: p.depth_model,
+                ..Default::default()
             };
             let report = sstg_world::survey::survey(&world.house(id)?, &out.join(id), &params)?;
             nodes += report.nodes;

@@ -13,6 +13,7 @@ pub mod episodes;
 mod error;
 pub mod house;
 pub mod raster;
+pub mod rearrange;
 pub mod render;
 pub mod rng;
 pub mod scene;

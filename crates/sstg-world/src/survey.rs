@@ -58,6 +58,17 @@ pub mod frames {
     pub const OPTICAL: &str = "camera_color_optical_frame";
 }
 
+/// Which of the survey positions a survey visits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NodeSubset {
+    /// Every one (a first survey).
+    All,
+    /// This fraction of them, drawn with the scene's seed and the epoch, visited in node order.
+    Fraction(f64),
+    /// Those inside the rooms whose ids are set in this mask (bit k: room k).
+    Rooms(u64),
+}
+
 /// Capture settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SurveyParams {
@@ -71,11 +82,23 @@ pub struct SurveyParams {
     pub scene_index: u64,
     /// The depth camera ([`DepthModel`]): a D435-like sensor by default, `ideal` for exact geometry.
     pub depth_model: DepthModel,
+    /// The survey's epoch (1: the first survey). Epoch e's clock starts (e − 1) × 30 days after epoch 1's.
+    pub epoch: u32,
+    /// Which survey positions it visits.
+    pub nodes: NodeSubset,
 }
 
 impl Default for SurveyParams {
     fn default() -> Self {
-        Self { hfov_deg: 120.0, scale: 0.25, depth_32fc1: false, scene_index: 0, depth_model: DepthModel::D435 }
+        Self {
+            hfov_deg: 120.0,
+            scale: 0.25,
+            depth_32fc1: false,
+            scene_index: 0,
+            depth_model: DepthModel::D435,
+            epoch: 1,
+            nodes: NodeSubset::All,
+        }
     }
 }
 
@@ -94,6 +117,8 @@ pub struct SurveyReport {
     pub views: usize,
     /// Messages written.
     pub messages: u64,
+    /// Survey positions left out because they are no longer on the navigable space (furniture moved there).
+    pub unreachable: usize,
 }
 
 const EPOCH_NS: i64 = 1_767_225_600_000_000_000; // 2026-01-01T00:00:00Z: a fixed clock, so captures are reproducible
@@ -148,16 +173,45 @@ struct Shot {
     semantic: Image,
 }
 
-/// The stamp of node `n`'s `/survey/node` message: one node every 3 s from 1 s after the start.
-fn node_stamp(n: usize) -> i64 {
-    EPOCH_NS + 1_000_000_000 + n as i64 * 3_000_000_000
+/// Days between the starts of successive epochs' clocks.
+const EPOCH_DAYS: i64 = 30;
+
+/// The start of epoch `epoch`'s clock.
+fn epoch_start(epoch: u32) -> i64 {
+    EPOCH_NS + i64::from(epoch.max(1) - 1) * EPOCH_DAYS * 86_400 * 1_000_000_000
+}
+
+/// The stamp of node `n`'s `/survey/node` message: one node every 3 s from 1 s after the epoch's start.
+fn node_stamp(t0: i64, n: usize) -> i64 {
+    t0 + 1_000_000_000 + n as i64 * 3_000_000_000
+}
+
+/// The survey positions of `house` (scene index `scene_index`): the goal-independent topology of its floor plan,
+/// as the first survey visits them.
+pub fn survey_positions(house: &House, scene_index: u64) -> Result<Vec<nalgebra::Point3<f64>>> {
+    let mesh = house.floor_plan().build(&sstg_nav::build::floorplan::FloorPlanParams::default())?;
+    let topo = build_topology(&mesh, &TopologyParams { seed: 20_260_719 + scene_index, ..Default::default() });
+    Ok(topo.nodes.iter().map(|n| n.point).collect())
 }
 
 /// Surveys `house` into the bag directory `out` (absent, or a bag it replaces once the new one is complete).
 pub fn survey(house: &House, out: &Path, params: &SurveyParams) -> Result<SurveyReport> {
+    survey_at(house, out, params, None)
+}
+
+/// [`survey`], at `positions` (a changed house surveyed again where the first survey stood; those no longer
+/// on the navigable space are left out and counted) or, when `None`, at the house's own survey positions. Of
+/// those, `params.nodes` picks the ones visited.
+pub fn survey_at(
+    house: &House,
+    out: &Path,
+    params: &SurveyParams,
+    positions: Option<&[nalgebra::Point3<f64>]>,
+) -> Result<SurveyReport> {
     let plan = house.floor_plan();
     let mesh = plan.build(&sstg_nav::build::floorplan::FloorPlanParams::default())?;
-    let topo = build_topology(&mesh, &TopologyParams { seed: 20_260_719 + params.scene_index, ..Default::default() });
+    let (points, unreachable) = stops(house, &mesh, params, positions);
+    let t0 = epoch_start(params.epoch);
     let camera = camera_for(params.hfov_deg, params.scale)?;
     let scene = Scene::new(house);
     let mut bag = BagWriter::create_replacing(out)?;
@@ -170,7 +224,6 @@ pub fn survey(house: &House, out: &Path, params: &SurveyParams) -> Result<Survey
     let t_map = bag.add_topic::<OccupancyGrid>(topics::MAP, Qos::latched())?;
     let t_sem = bag.add_topic::<Image>(topics::SEMANTIC, Qos::reliable_volatile())?;
 
-    let t0 = EPOCH_NS;
     let identity = UnitQuaternion::identity();
     bag.write(
         t_static,
@@ -206,8 +259,8 @@ pub fn survey(house: &House, out: &Path, params: &SurveyParams) -> Result<Survey
     // A node's four views render in parallel while the previous node's messages are written, so the bag's
     // bytes (written in node and stamp order) do not depend on the thread count.
     let shoot = |n: usize| -> Vec<Shot> {
-        let p = topo.nodes[n].point;
-        let base_t = node_stamp(n);
+        let p = points[n];
+        let base_t = node_stamp(t0, n);
         (0..4u32)
             .into_par_iter()
             .map(|v| {
@@ -229,8 +282,8 @@ pub fn survey(house: &House, out: &Path, params: &SurveyParams) -> Result<Survey
             .collect()
     };
     let mut write_node = |n: usize, shots: Vec<Shot>| -> Result<()> {
-        let p = topo.nodes[n].point;
-        let base_t = node_stamp(n);
+        let p = points[n];
+        let base_t = node_stamp(t0, n);
         bag.write(
             t_node,
             base_t,
@@ -254,7 +307,7 @@ pub fn survey(house: &House, out: &Path, params: &SurveyParams) -> Result<Survey
         Ok(())
     };
     let mut pending: Option<(usize, Vec<Shot>)> = None;
-    for n in 0..topo.nodes.len() {
+    for n in 0..points.len() {
         let (shots, written) = match pending.take() {
             Some((m, prev)) => {
                 let (shots, written) = rayon::join(|| shoot(n), || write_node(m, prev));
@@ -268,8 +321,60 @@ pub fn survey(house: &House, out: &Path, params: &SurveyParams) -> Result<Survey
     if let Some((m, prev)) = pending {
         write_node(m, prev)?;
     }
-    let views = 4 * topo.nodes.len();
+    let views = 4 * points.len();
     let messages = bag.message_count();
     bag.finish()?;
-    Ok(SurveyReport { nodes: topo.nodes.len(), views, messages })
+    Ok(SurveyReport { nodes: points.len(), views, messages, unreachable })
+}
+
+/// Where a survey stands: `positions` (those still on `mesh`; the rest are counted) or the house's own topology,
+/// narrowed to `params.nodes`.
+fn stops(
+    house: &House,
+    mesh: &sstg_nav::NavMesh,
+    params: &SurveyParams,
+    positions: Option<&[nalgebra::Point3<f64>]>,
+) -> (Vec<nalgebra::Point3<f64>>, usize) {
+    // Given positions (a re-survey of a changed house) may now lie under moved furniture; the house's own
+    // topology lies on its mesh by construction.
+    let (on_mesh, unreachable) = if let Some(given) = positions {
+        let kept: Vec<nalgebra::Point3<f64>> = given.iter().copied().filter(|p| mesh.locate(p).is_some()).collect();
+        let left_out = given.len() - kept.len();
+        (kept, left_out)
+    } else {
+        let topo =
+            build_topology(mesh, &TopologyParams { seed: 20_260_719 + params.scene_index, ..Default::default() });
+        (topo.nodes.iter().map(|n| n.point).collect(), 0)
+    };
+    (pick(house, on_mesh, params), unreachable)
+}
+
+/// The positions of `points` a survey with `params.nodes` visits, in their order.
+fn pick(house: &House, points: Vec<nalgebra::Point3<f64>>, params: &SurveyParams) -> Vec<nalgebra::Point3<f64>> {
+    match params.nodes {
+        NodeSubset::All => points,
+        NodeSubset::Fraction(f) => {
+            let n = points.len();
+            let keep = ((f.clamp(0.0, 1.0) * n as f64).round() as usize).clamp(usize::from(n > 0), n);
+            let mut order: Vec<usize> = (0..n).collect();
+            let mut rng = Rng::new(house.seed, &format!("resurvey/{}/{}", house.scene_id, params.epoch));
+            for i in (1..n).rev() {
+                order.swap(i, rng.index(i + 1));
+            }
+            let mut chosen: Vec<usize> = order[..keep].to_vec();
+            chosen.sort_unstable();
+            chosen.into_iter().map(|i| points[i]).collect()
+        }
+        NodeSubset::Rooms(mask) => points
+            .into_iter()
+            .filter(|p| {
+                house.rooms.iter().any(|r| {
+                    r.id < 64
+                        && mask & (1 << r.id) != 0
+                        && (r.rect[0]..=r.rect[2]).contains(&p.x)
+                        && (r.rect[1]..=r.rect[3]).contains(&p.y)
+                })
+            })
+            .collect(),
+    }
 }

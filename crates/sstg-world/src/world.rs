@@ -168,6 +168,30 @@ impl World {
         })
     }
 
+    /// Where the first survey of `scene` stood, when this world is a changed copy of another
+    /// (`scenes/<scene>.positions.json`, IEEE-754 bits, written by [`crate::rearrange::rearrange_world`]); `None` for a world
+    /// surveyed at its own topology.
+    pub fn survey_positions(&self, scene: &str) -> Result<Option<Vec<nalgebra::Point3<f64>>>> {
+        let path = self.dir.join("scenes").join(format!("{scene}.positions.json"));
+        if !path.exists() {
+            return Ok(None);
+        }
+        let text = std::fs::read_to_string(&path).map_err(io("reading", &path))?;
+        // Each position as the IEEE-754 bits of x, y, z (exact, as decimal text need not be).
+        let points: Vec<[u64; 3]> = serde_json::from_str(&text).map_err(|e| Error::BadFile {
+            path: path.clone(),
+            problem: format!("{e}; expected [[x_bits, y_bits, z_bits], ...] (IEEE-754 bit patterns)"),
+        })?;
+        let point =
+            |p: [u64; 3]| nalgebra::Point3::new(f64::from_bits(p[0]), f64::from_bits(p[1]), f64::from_bits(p[2]));
+        let bad =
+            points.iter().map(|p| point(*p)).position(|p| !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()));
+        if let Some(i) = bad {
+            return Err(Error::BadFile { path, problem: format!("position {i} is not finite") });
+        }
+        Ok(Some(points.into_iter().map(point).collect()))
+    }
+
     /// Loads one house.
     pub fn house(&self, scene: &str) -> Result<House> {
         self.scene_index(scene)?;

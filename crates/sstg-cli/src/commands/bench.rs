@@ -267,6 +267,7 @@ fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usi
             depth_32fc1: false,
             scene_index: i as u64,
             depth_model: sstg_world::depth::DepthModel::D435,
+            ..Default::default()
         };
         let t = Instant::now();
         let report = sstg_world::survey::survey(&house, &tmp.join(id), &params)?;

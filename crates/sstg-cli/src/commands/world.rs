@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use sstg_nav::topology::{TopologyParams, build_topology};
-use sstg_world::survey::{SurveyParams, survey};
+use sstg_world::survey::SurveyParams;
 use sstg_world::world::{Preset, World, generate_world};
 
 #[derive(Debug, Subcommand)]
@@ -48,9 +48,41 @@ pub enum WorldCommand {
         /// (exact z-depth).
         #[arg(long, default_value = "d435")]
         depth_model: String,
+        /// Which survey positions to visit: all (a first survey), a fraction such as 0.25 (drawn with the scene's
+        /// seed and the epoch), or rooms:ID,ID,... (the positions inside those rooms; `sstg world info` lists them).
+        #[arg(long, default_value = "all")]
+        nodes: String,
+        /// The survey's epoch: 1 for the first; epoch e's clock starts (e − 1) × 30 days later. A changed world
+        /// (`sstg world rearrange`) is surveyed where the first survey stood.
+        #[arg(long, default_value_t = 1)]
+        epoch: u32,
         /// Only this scene.
         #[arg(long)]
         scene: Option<String>,
+    },
+    /// A changed copy of a world, as a building is found on a later visit: the same houses and scene ids with a
+    /// fraction of the benchmark objects moved (within their room), removed and added (copies of the house's
+    /// own objects in rooms of the same kind), fresh episodes and goals, and content/changes/<scene>.json
+    /// naming what changed (evaluator lane only; sstg_world::rearrange has the rule).
+    Rearrange {
+        /// The world to change.
+        #[arg(long)]
+        world: PathBuf,
+        /// The draws' seed (the same seed gives the same changed world).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Fraction of benchmark objects moved.
+        #[arg(long, default_value_t = 0.2)]
+        moved: f64,
+        /// Fraction removed.
+        #[arg(long, default_value_t = 0.1)]
+        removed: f64,
+        /// Fraction added (of the original count).
+        #[arg(long, default_value_t = 0.1)]
+        added: f64,
+        /// The changed world's directory (must not exist).
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Per scene: floors, rooms, goal objects by category, navigable area, topology nodes and episodes.
     Info {
@@ -84,10 +116,27 @@ type SceneSummary = (String, usize, usize, usize, f64, usize, usize, String);
 pub fn run(cmd: &WorldCommand) -> Result<ExitCode> {
     match cmd {
         WorldCommand::Generate { preset, scenes, seed, out } => generate(preset, *scenes, *seed, out),
-        WorldCommand::Survey { world, out, fov, scale, depth, depth_model, scene } => {
-            survey_world(world, out, (*fov, *scale), (depth, depth_model), scene.as_deref())
+        WorldCommand::Survey { world, out, fov, scale, depth, depth_model, scene, nodes, epoch } => {
+            survey_world(world, out, (*fov, *scale), (depth, depth_model), scene.as_deref(), (nodes, *epoch))
         }
         WorldCommand::Info { world } => info(world),
+        WorldCommand::Rearrange { world, seed, moved, removed, added, out } => {
+            let w = sstg_world::world::World::open(world)?;
+            let p =
+                sstg_world::rearrange::RearrangeParams { seed: *seed, moved: *moved, removed: *removed, added: *added };
+            let (w2, changes) = sstg_world::rearrange::rearrange_world(&w, &p, out)?;
+            let sum = |f: fn(&sstg_world::rearrange::Changes) -> usize| changes.iter().map(f).sum::<usize>();
+            println!(
+                "{}: {} scenes, {} episodes; {} objects moved, {} removed, {} added (content/changes/ names them)",
+                out.display(),
+                w2.manifest.scenes.len(),
+                w2.manifest.episodes,
+                sum(|c| c.moved.len()),
+                sum(|c| c.removed.len()),
+                sum(|c| c.added.len())
+            );
+            Ok(ExitCode::SUCCESS)
+        }
         WorldCommand::Render { world, scene, out, floor, px_per_m } => render(world, scene, out, *floor, *px_per_m),
     }
 }
@@ -108,14 +157,41 @@ fn generate(preset: &str, scenes: Option<usize>, seed: u64, out: &Path) -> Resul
 }
 
 /// `sstg world survey`: every scene (or `scene`) of `world` into one rosbag2 directory each under `out`.
+/// `--nodes`: all, a fraction in (0, 1], or rooms:ID,ID,...
+fn node_subset(text: &str) -> Result<sstg_world::survey::NodeSubset> {
+    use sstg_world::survey::NodeSubset;
+    if text == "all" {
+        return Ok(NodeSubset::All);
+    }
+    if let Some(list) = text.strip_prefix("rooms:") {
+        let mut mask = 0u64;
+        for id in list.split(',') {
+            let k: u32 = id.trim().parse().ok().filter(|k| *k < 64).with_context(|| {
+                format!("--nodes {text}: room id {id:?} is not a number below 64 (sstg world info lists the rooms)")
+            })?;
+            mask |= 1 << k;
+        }
+        return Ok(NodeSubset::Rooms(mask));
+    }
+    match text.parse::<f64>() {
+        Ok(f) if f > 0.0 && f <= 1.0 => Ok(if f == 1.0 { NodeSubset::All } else { NodeSubset::Fraction(f) }),
+        _ => bail!("--nodes {text}: expected all, a fraction in (0, 1] such as 0.25, or rooms:ID,ID,..."),
+    }
+}
+
 fn survey_world(
     world: &Path,
     out: &Path,
     (fov, scale): (f64, f64),
     (depth, depth_model): (&str, &str),
     scene: Option<&str>,
+    (nodes, epoch): (&str, u32),
 ) -> Result<ExitCode> {
     let world = World::open(world)?;
+    let subset = node_subset(nodes)?;
+    if epoch == 0 {
+        bail!("--epoch 0: epochs count from 1 (the first survey)");
+    }
     let depth_32fc1 = match depth.to_ascii_uppercase().as_str() {
         "16UC1" => false,
         "32FC1" => true,
@@ -143,11 +219,26 @@ fn survey_world(
     let (mut nodes, mut views, mut bytes) = (0, 0, 0u64);
     for (i, id) in scenes.iter().enumerate() {
         let house = world.house(id)?;
-        let params =
-            SurveyParams { hfov_deg: fov, scale, depth_32fc1, scene_index: world.scene_index(id)? as u64, depth_model };
+        let params = SurveyParams {
+            hfov_deg: fov,
+            scale,
+            depth_32fc1,
+            scene_index: world.scene_index(id)? as u64,
+            depth_model,
+            epoch,
+            nodes: subset,
+        };
         let dir = out.join(id);
         let t = Instant::now();
-        let report = survey(&house, &dir, &params).with_context(|| format!("surveying {id}"))?;
+        let positions = world.survey_positions(id)?;
+        let report = sstg_world::survey::survey_at(&house, &dir, &params, positions.as_deref())
+            .with_context(|| format!("surveying {id}"))?;
+        if report.unreachable > 0 {
+            eprintln!(
+                "{id}: {} of the first survey's positions are no longer navigable (furniture moved there) and are left out",
+                report.unreachable
+            );
+        }
         let size: u64 = std::fs::read_dir(&dir)?.filter_map(|e| e.ok()?.metadata().ok()).map(|m| m.len()).sum();
         eprintln!(
             "[{}/{}] {id}: {} nodes, {} views, {} messages, {:.1} MB, {:.1} s",
