@@ -47,6 +47,46 @@ fn live_stage(stage: &str, base_url: &str, r: &Path, extra: &[&str]) -> Command 
     c
 }
 
+/// The simulated detector's raw answer for each node of the run `r` (ingested from captures `c` of world `w`),
+/// keyed by the data URLs of the node's views as the live backend sends them; and the nodes whose four views are
+/// the same images as another node's (a content-keyed answer cache rightly answers those alike).
+fn sim_answers(w: &Path, c: &Path, r: &Path) -> (std::collections::HashMap<String, String>, Vec<u32>) {
+    use sstg_stages::detect::Detector as _;
+    let views: Vec<sstg_tables::views::ViewRow> = sstg_tables::io::read_table(r, None).unwrap();
+    let frames: Vec<sstg_tables::frames::FrameRow> = sstg_tables::io::read_table(r, None).unwrap();
+    let sim = sstg_stages::detect::sim::SimDetector::new("gpt54", 0, w, c).unwrap();
+    let mut by_node: std::collections::BTreeMap<(String, u32), Vec<&sstg_tables::views::ViewRow>> =
+        std::collections::BTreeMap::new();
+    for v in &views {
+        by_node.entry((v.scene_id.clone(), v.node_id)).or_default().push(v);
+    }
+    let (mut out, mut owner, mut twins) =
+        (std::collections::HashMap::new(), std::collections::HashMap::new(), Vec::new());
+    for ((scene, node), mut vs) in by_node {
+        vs.sort_by_key(|v| v.view_index);
+        let mut key = String::new();
+        for v in &vs {
+            let f = frames.iter().find(|f| f.scene_id == scene && f.node_id == node && f.view_index == v.view_index);
+            let (mime, bytes) = sstg_stages::detect::openai::image_of(f.unwrap()).unwrap();
+            key.push_str("data:");
+            key.push_str(mime);
+            key.push_str(";base64,");
+            key.push_str(&sstg_stages::chat::base64(&bytes));
+        }
+        if let Some(first) = owner.insert(key.clone(), node) {
+            twins.extend([first, node]);
+        }
+        out.insert(key, sim.respond(&scene, node, &vs).unwrap().raw.unwrap());
+    }
+    (out, twins)
+}
+
+/// The key `sim_answers` uses for a request body: its image URLs, in order.
+fn request_key(body: &serde_json::Value) -> String {
+    let parts = body["messages"][0]["content"].as_array().cloned().unwrap_or_default();
+    parts.iter().filter_map(|p| p["image_url"]["url"].as_str()).collect()
+}
+
 #[test]
 fn live_detection_resumes_after_a_kill_and_replays_byte_for_byte() {
     let dir = tempfile::tempdir().unwrap();
@@ -60,12 +100,18 @@ fn live_detection_resumes_after_a_kill_and_replays_byte_for_byte() {
         assert!(o.status.success(), "{}", text(&o));
     }
 
-    // A slow endpoint (50 ms an answer, one request at a time): kill the run after a few answers.
-    let server = serve(Box::new(|_, b| Reply {
-        status: 200,
-        body: answer(b),
-        delay: Duration::from_millis(50),
-        retry_after: None,
+    // The endpoint answers as the simulated detector does for the node whose views it is sent (found by its
+    // first image), slowly (50 ms an answer, one request at a time): kill the run after a few answers.
+    let (sim, twins) = sim_answers(&w, &c, &r);
+    let server = serve(Box::new(move |_, b| {
+        // A node's views: the simulated detector's answer; anything else (the verifier's arrival views): the
+        // server's own simulated model.
+        let Some(raw) = sim.get(&request_key(b)).cloned() else {
+            return Reply { status: 200, body: answer(b), delay: Duration::ZERO, retry_after: None };
+        };
+        let body = serde_json::json!({"model": "sim-vlm-1", "choices": [{"message": {"content": raw}}],
+                                      "usage": {"prompt_tokens": 812, "completion_tokens": 40}});
+        Reply { status: 200, body: body.to_string(), delay: Duration::from_millis(50), retry_after: None }
     }));
     let mut child = live(&server.base_url, &r, &["--set", "openai.concurrency=1"]).spawn().unwrap();
     let started = Instant::now();
@@ -88,6 +134,24 @@ fn live_detection_resumes_after_a_kill_and_replays_byte_for_byte() {
     // The restart sends only what has no answer yet.
     let out = live(&server.base_url, &r, &["--export-replay", p(&dir.path().join("replay.jsonl"))]).output().unwrap();
     assert!(out.status.success(), "{}", text(&out));
+    // The live run's detections are the simulated backend's, item for item.
+    let s = dir.path().join("sim");
+    let o = sstg(&["stage", "detect", "--in", p(&r), "--out", p(&s), "--world", p(&w), "--capture", p(&c)]);
+    assert!(o.status.success(), "{}", text(&o));
+    let not_twins = if twins.is_empty() {
+        String::new()
+    } else {
+        format!("WHERE node_id NOT IN ({})", twins.iter().map(ToString::to_string).collect::<Vec<_>>().join(", "))
+    };
+    let items = |run: &Path| {
+        let q = format!(
+            "SELECT node_id, det_index, status, view_index, category, confidence, x1, y1, x2, y2 FROM detections \
+             {not_twins} ORDER BY node_id, det_index"
+        );
+        text(&sstg(&["sql", "--run", p(run), "--format", "csv", &q]))
+    };
+    assert_eq!(items(&r), items(&s));
+    assert!(items(&r).lines().count() > 5, "{}", items(&r));
     let all = server.seen.lock().unwrap().clone();
     let nodes = std::fs::read_to_string(dir.path().join("replay.jsonl")).unwrap().lines().count();
     assert!(nodes > 10, "{nodes} nodes");

@@ -140,8 +140,9 @@ impl OpenAiDetector {
     }
 }
 
-/// A frame's colour image as sent: JPEG for raw pixels, the recorded bytes for a compressed image.
-fn image_of(f: &FrameRow) -> std::result::Result<(&'static str, Vec<u8>), String> {
+/// A frame's colour image as sent: JPEG for raw pixels, the recorded bytes for a compressed image (its MIME type
+/// and bytes).
+pub fn image_of(f: &FrameRow) -> std::result::Result<(&'static str, Vec<u8>), String> {
     match f.rgb_encoding.as_str() {
         "jpeg" | "jpg" => Ok(("image/jpeg", f.rgb.clone())),
         "png" => Ok(("image/png", f.rgb.clone())),
