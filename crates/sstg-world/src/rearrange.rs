@@ -342,7 +342,7 @@ fn episode_counts(world: &World) -> Result<Vec<usize>> {
         return Err(Error::BadInput(format!("{} has no scenes", world.dir.display())));
     }
     let (_, episodes) = world.manifest.preset.size();
-    Ok((0..n).map(|i| episodes / n + usize::from(i < episodes % n)).collect())
+    Ok(crate::world::episodes_per_scene(episodes, n))
 }
 
 #[cfg(test)]

@@ -76,6 +76,11 @@ pub fn scene_id(seed: u64, index: usize) -> String {
     format!("{:05}-sstg{seed}", 800 + index)
 }
 
+/// `episodes` spread over `n` scenes as evenly as possible, earlier scenes taking the remainder.
+pub(crate) fn episodes_per_scene(episodes: usize, n: usize) -> Vec<usize> {
+    (0..n).map(|i| episodes / n + usize::from(i < episodes % n)).collect()
+}
+
 /// Generates a world into `out`.
 pub fn generate_world(preset: Preset, scenes: Option<usize>, seed: u64, out: &Path) -> Result<World> {
     let (default_scenes, episodes) = preset.size();
@@ -104,8 +109,7 @@ pub fn generate_world(preset: Preset, scenes: Option<usize>, seed: u64, out: &Pa
         ..Default::default()
     };
     let ids: Vec<String> = (0..n).map(|i| scene_id(seed, i)).collect();
-    // Spread episodes over scenes as evenly as possible, earlier scenes take the remainder.
-    let per: Vec<usize> = (0..n).map(|i| episodes / n + usize::from(i < episodes % n)).collect();
+    let per = episodes_per_scene(episodes, n);
     let results: Vec<Result<usize>> = {
         use rayon::prelude::*;
         ids.par_iter()
