@@ -12,7 +12,7 @@ import polars as pl
 
 def test_every_table_reads_in_polars_with_scene_id_from_the_directory(sample_run: Path):
     schemas = {p.stem: json.loads(p.read_text()) for p in (Path(__file__).parents[2] / "schemas" / "tables").glob("*.json")}
-    assert len(schemas) == 16
+    assert len(schemas) == 19
     for name, schema in schemas.items():
         if schema["partitioned_by"]:
             df = pl.scan_parquet(str(sample_run / name / "**" / "*.parquet"), hive_partitioning=True).collect()

@@ -14,7 +14,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use chat_server::{Reply, answer, serve};
-use common::{p, sstg, text};
+use common::{copy_dir, p, sstg, text};
 
 const SECRET: &str = "sk-test-0123456789abcdef";
 
@@ -54,7 +54,7 @@ fn sim_answers(w: &Path, c: &Path, r: &Path) -> (std::collections::HashMap<Strin
     use sstg_stages::detect::Detector as _;
     let views: Vec<sstg_tables::views::ViewRow> = sstg_tables::io::read_table(r, None).unwrap();
     let frames: Vec<sstg_tables::frames::FrameRow> = sstg_tables::io::read_table(r, None).unwrap();
-    let sim = sstg_stages::detect::sim::SimDetector::new("gpt54", 0, w, c).unwrap();
+    let sim = sstg_stages::detect::sim::SimDetector::new("gpt54", 0, w, c, None).unwrap();
     let mut by_node: std::collections::BTreeMap<(String, u32), Vec<&sstg_tables::views::ViewRow>> =
         std::collections::BTreeMap::new();
     for v in &views {
@@ -295,4 +295,56 @@ fn a_pipeline_retries_only_the_failed_live_requests() {
     let o = sstg_run(&[]);
     assert!(o.status.success(), "{}", text(&o));
     assert_eq!(server.seen.lock().unwrap().len(), first + 1);
+}
+
+#[test]
+fn a_resurvey_folded_into_the_map_asks_the_endpoint_only_about_its_new_nodes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (w, w2) = (d.join("w"), d.join("w2"));
+    let run = |args: &[&str]| {
+        let o = sstg(args);
+        assert!(o.status.success(), "{args:?}: {}", text(&o));
+    };
+    run(&["world", "generate", "--preset", "minival", "--scenes", "1", "--seed", "4", "--out", p(&w)]);
+    run(&["world", "survey", "--world", p(&w), "--out", p(&d.join("c1")), "--scale", "0.1"]);
+    run(&["world", "rearrange", "--world", p(&w), "--seed", "1", "--out", p(&w2)]);
+    // The changed world is surveyed 30 days later (its epoch, 2) at half of the first survey's places.
+    run(&["world", "survey", "--world", p(&w2), "--out", p(&d.join("c2")), "--scale", "0.1", "--nodes", "0.5"]);
+    let scene = std::fs::read_dir(d.join("c1")).unwrap().next().unwrap().unwrap().file_name();
+    let both = d.join("both");
+    copy_dir(&d.join("c1").join(&scene), &both.join(&scene).join("survey-01"));
+    copy_dir(&d.join("c2").join(&scene), &both.join(&scene).join("survey-02"));
+    let (r1, r2) = (d.join("r1"), d.join("r2"));
+    run(&["stage", "ingest", "--world", p(&w2), "--capture", p(&d.join("c1")), "--out", p(&r1)]);
+    run(&["stage", "ingest", "--world", p(&w2), "--capture", p(&both), "--out", p(&r2)]);
+    let nodes = |r: &Path| sstg_tables::io::read_table::<sstg_tables::nodes::NodeRow>(r, None).unwrap().len();
+    let (first, all) = (nodes(&r1), nodes(&r2));
+    assert!(all > first, "the re-survey added no nodes");
+
+    let server =
+        serve(Box::new(|_, b| Reply { status: 200, body: answer(b), delay: Duration::ZERO, retry_after: None }));
+    let o = live(&server.base_url, &r1, &[]).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let asked_first: std::collections::HashSet<String> =
+        server.seen.lock().unwrap().iter().map(|s| request_key(&s.body)).collect();
+    assert_eq!(server.seen.lock().unwrap().len(), first);
+    // The map of both surveys, detected into the same directory (its answer cache): only new content is sent,
+    // none of survey 1's nodes again. (At this scale some re-surveyed places, unchanged, give the very images
+    // survey 1 took there: the same request, answered from the cache too.)
+    let o = live(&server.base_url, &r1, &["--in", p(&r2)]).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let seen = server.seen.lock().unwrap();
+    let second: Vec<String> = seen[first..].iter().map(|s| request_key(&s.body)).collect();
+    assert!(
+        !second.is_empty() && second.len() <= all - first,
+        "{} requests for {} new nodes",
+        second.len(),
+        all - first
+    );
+    assert!(second.iter().all(|k| !asked_first.contains(k)), "survey 1's nodes were asked again");
+    let responses: Vec<sstg_tables::responses::ResponseRow> = sstg_tables::io::read_table(&r1, None).unwrap();
+    assert_eq!(responses.len(), all);
+    let cached = all - second.len();
+    assert!(text(&o).contains(&format!("{cached} answers from the answer cache")), "{}", text(&o));
 }

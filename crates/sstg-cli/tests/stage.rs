@@ -4,23 +4,12 @@
 
 mod common;
 
-use std::path::Path;
-
-use common::{p, sstg, text};
+use common::{copy_dir, p, sstg, text};
 
 fn ok(args: &[&str]) -> String {
     let o = sstg(args);
     assert!(o.status.success(), "sstg {}: {}", args.join(" "), text(&o));
     text(&o)
-}
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap().path();
-        let dest = to.join(e.file_name().unwrap());
-        if e.is_dir() { copy_dir(&e, &dest) } else { std::fs::copy(&e, &dest).map(|_| ()).unwrap() }
-    }
 }
 
 #[test]

@@ -9,6 +9,7 @@
 //!
 //! Nothing in the mapping or planning lane may depend on this crate (`tests/check_dependencies.py`).
 
+pub mod changes;
 pub mod episodes;
 mod error;
 pub mod evaluate;

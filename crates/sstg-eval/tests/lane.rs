@@ -56,7 +56,7 @@ fn planning_is_blind_to_goals_and_evaluation_is_deterministic() {
     let bag = caps.join(&scene);
     let cap = [ingest::Capture { scene_id: &scene, scene_index: 0, path: &bag }];
     let ing = ingest::run(&cap, &space, &ingest::Params::default()).unwrap();
-    let sim = SimDetector::new("gpt54", 0, &world_dir, &caps).unwrap();
+    let sim = SimDetector::new("gpt54", 0, &world_dir, &caps, None).unwrap();
     let det = detect::run(&ing.views, &sim, &detect::Params::default()).unwrap();
     let gin = ground::Inputs {
         nodes: &ing.nodes,

@@ -16,8 +16,10 @@ use sstg_stages::stage::{Port, Stage, paths};
 use sstg_stages::{detect::Detect, fuse::Fuse, ground::Ground, ingest::Ingest, plan, topology::Topology, verify};
 
 use crate::error::{Error, Result};
-use crate::spec::{Pipeline, WorldSection};
-use crate::stages::{Survey, Tables, TablesParams, World, to_json};
+use crate::spec::{MaintenanceSection, Pipeline, SurveySection, WorldSection};
+use crate::stages::{
+    CostLane, Costs, CostsParams, EARLIER, Gather, Rearrange, Survey, Tables, TablesParams, World, to_json,
+};
 
 /// Where an input comes from.
 #[derive(Debug, Clone, PartialEq)]
@@ -218,6 +220,9 @@ fn main_space(p: &Pipeline, world: Option<&Src>, captures: &Src) -> Result<Space
 
 /// The DAG of `p`.
 pub fn build(p: &Pipeline) -> Result<Dag> {
+    if let Some(m) = &p.maintenance {
+        return maintenance(p, m);
+    }
     let mut dag = Dag::default();
     let world = p.world.as_ref().map(|w| world_src(&mut dag, "world", w)).transpose()?;
     let captures = if let Some(c) = &p.capture {
@@ -328,9 +333,100 @@ fn controls(dag: &mut Dag, p: &Pipeline) -> Result<()> {
     Ok(())
 }
 
+/// The `nodes` setting of a re-survey of fraction `f`.
+fn resurvey_nodes(f: f64) -> String {
+    if f >= 1.0 { "all".into() } else { format!("{f}") }
+}
+
+/// A map-maintenance study: the world (W) and its rearranged copy (W2); the first survey of W; re-surveys of
+/// W2 at each fraction of the first survey's places; then one lane per map, each from ingest to evaluation on
+/// W2's episodes: `stale` (survey 1), `updated-<f>` (survey 1 + the re-survey of fraction f, gathered into one
+/// capture of two surveys per scene) and `fresh` (the full re-survey alone). Every lane maps and plans on W2's
+/// navigable space, as a robot returning to the changed house would; the simulated detector answers each view
+/// with the house of its survey's epoch.
+fn maintenance(p: &Pipeline, m: &MaintenanceSection) -> Result<Dag> {
+    let mut dag = Dag::default();
+    let w = p.world.as_ref().ok_or_else(|| Error::Spec("[maintenance] needs [world]".into()))?;
+    let before = world_src(&mut dag, "world", w)?;
+    let nowhere = || Lane::new(Space { kind: NavKind::World, inputs: Vec::new() });
+    let rearranged =
+        dag.add::<Rearrange>("rearrange", &m.rearrange(), &mut nowhere().with(paths::WORLD, before.clone()))?;
+    let after = out(&rearranged, paths::WORLD);
+    let first_survey = SurveySection { nodes: "all".into(), epoch: 0, ..p.survey.clone() };
+    let first = dag.add::<Survey>("survey", &first_survey, &mut nowhere().with(paths::WORLD, before.clone()))?;
+    let first = out(&first, paths::CAPTURES);
+
+    let space = Space { kind: NavKind::World, inputs: vec![(paths::WORLD, after.clone())] };
+    let mut base = Lane::new(space).with(paths::WORLD, after.clone());
+    let topology = dag.add::<Topology>("topology", &p.topology, &mut base)?;
+    dag.expose(Port::table::<sstg_tables::edges::EdgeRow>().name(), &topology);
+    let episodes = dag.add::<Episodes>("episodes", &sstg_eval::episodes::NoParams {}, &mut base)?;
+    dag.expose_all::<Episodes>(&episodes);
+    let changes = dag.add::<sstg_eval::changes::Changes>("changes", &sstg_eval::episodes::NoParams {}, &mut base)?;
+    dag.expose_all::<sstg_eval::changes::Changes>(&changes);
+    dag.world = Some(after.clone());
+
+    let mut lanes: Vec<(CostLane, Src)> =
+        vec![(CostLane { lane: "stale".into(), resurvey: None, reuses_first: true }, first.clone())];
+    let mut full = None;
+    for &f in &m.resurvey {
+        let survey = SurveySection { nodes: resurvey_nodes(f), epoch: 0, ..p.survey.clone() };
+        let id =
+            dag.add::<Survey>(&format!("resurvey.{f:?}"), &survey, &mut nowhere().with(paths::WORLD, after.clone()))?;
+        let again = out(&id, paths::CAPTURES);
+        if f >= 1.0 {
+            full = Some(again.clone());
+        }
+        let mut lane = nowhere().with(EARLIER, first.clone()).with(paths::CAPTURES, again);
+        let gathered = dag.add::<Gather>(&format!("gather.{f:?}"), &crate::stages::NoParams {}, &mut lane)?;
+        lanes.push((
+            CostLane { lane: format!("updated-{f:?}"), resurvey: Some(f), reuses_first: true },
+            out(&gathered, paths::CAPTURES),
+        ));
+    }
+    let full = if let Some(s) = full {
+        s
+    } else {
+        let survey = SurveySection { nodes: "all".into(), epoch: 0, ..p.survey.clone() };
+        let id = dag.add::<Survey>("resurvey.1.0", &survey, &mut nowhere().with(paths::WORLD, after.clone()))?;
+        out(&id, paths::CAPTURES)
+    };
+    lanes.push((CostLane { lane: "fresh".into(), resurvey: Some(1.0), reuses_first: false }, full));
+
+    let policies = crate::spec::policies(&m.variants)?;
+    let mut cost_inputs = Vec::new();
+    for (cost, captures) in &lanes {
+        let name = &cost.lane;
+        let mut lane = base.clone().with(paths::CAPTURES, captures.clone());
+        let ingest = dag.add::<Ingest>(&format!("{name}.ingest"), &p.ingest, &mut lane)?;
+        let prefix = format!("{name}.");
+        mapping(&mut dag, &prefix, p, &mut lane, (&p.detect, &p.fuse))?;
+        let named: Vec<plan::Policy> =
+            policies.iter().map(|x| plan::Policy { name: format!("{name}/{}", x.name), ..x.clone() }).collect();
+        let params = plan::Params { policies: named, retention: retention(&p.fuse), lane: name.clone() };
+        dag.add::<plan::Plan>(&format!("{prefix}plan"), &params, &mut lane)?;
+        let eval = dag.add::<Evaluate>(&format!("{prefix}evaluate"), &evaluate_params(), &mut lane)?;
+        dag.expose_all::<Evaluate>(&eval);
+        cost_inputs.push((cost.input("views"), out(&ingest, Port::table::<sstg_tables::views::ViewRow>().name())));
+        cost_inputs.push((
+            cost.input("responses"),
+            out(&format!("{prefix}detect"), Port::table::<sstg_tables::responses::ResponseRow>().name()),
+        ));
+    }
+    let params = CostsParams { lanes: lanes.iter().map(|(c, _)| c.clone()).collect() };
+    let costs = dag.add::<Costs>("costs", &params, &mut nowhere())?;
+    if let Some(n) = dag.nodes.iter_mut().find(|n| n.id == costs) {
+        n.inputs.extend(cost_inputs);
+    }
+    dag.expose_all::<Costs>(&costs);
+    finish(dag, p)
+}
+
 fn finish(mut dag: Dag, p: &Pipeline) -> Result<Dag> {
     let mut lane = Lane::new(Space { kind: NavKind::World, inputs: Vec::new() }).with(paths::RUN, Src::Run);
-    dag.add::<Tables>("tables", &TablesParams::new(&p.outputs.tables), &mut lane)?;
+    let tables = TablesParams::new(&p.outputs.tables);
+    let tables = if p.maintenance.is_some() { tables.only(&["m1_"]) } else { tables };
+    dag.add::<Tables>("tables", &tables, &mut lane)?;
     // The tables read the run directory; the exposed outputs are inputs too, so the key changes with them.
     let mut more = Vec::new();
     for (table, nodes) in &dag.exposed {

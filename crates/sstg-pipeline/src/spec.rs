@@ -63,9 +63,95 @@ pub struct Pipeline {
     /// The world the controls run on (the paper's: minival).
     #[serde(default)]
     pub controls_world: Option<WorldSection>,
+    /// A map-maintenance study instead of the paper's lanes: the world changed, re-surveyed in part, and the
+    /// stale, updated and fresh maps scored on the changed world's episodes.
+    #[serde(default)]
+    pub maintenance: Option<MaintenanceSection>,
     /// What the run renders.
     #[serde(default)]
     pub outputs: Outputs,
+}
+
+/// `[maintenance]`: how the world changes (`sstg world rearrange`'s settings), the re-surveys folded into the
+/// first survey's map, and the variants scored on each map.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MaintenanceSection {
+    /// The rearrangement's seed.
+    pub seed: u64,
+    /// Fraction of benchmark objects moved.
+    pub moved: f64,
+    /// Fraction removed.
+    pub removed: f64,
+    /// Fraction added.
+    pub added: f64,
+    /// Re-survey fractions of the first survey's places, each folded into the first survey's map (1.0 is also
+    /// the fresh map's survey).
+    pub resurvey: Vec<f64>,
+    /// The plan variants scored on each map (the paper's names).
+    pub variants: Vec<String>,
+}
+
+impl Default for MaintenanceSection {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            moved: 0.2,
+            removed: 0.1,
+            added: 0.1,
+            resurvey: vec![0.25, 0.5, 1.0],
+            variants: vec!["fused".into()],
+        }
+    }
+}
+
+/// The `rearrange` stage's parameters (the part of `[maintenance]` that changes the world).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RearrangeSection {
+    /// The draws' seed.
+    pub seed: u64,
+    /// Fraction of benchmark objects moved.
+    pub moved: f64,
+    /// Fraction removed.
+    pub removed: f64,
+    /// Fraction added.
+    pub added: f64,
+}
+
+impl MaintenanceSection {
+    /// What the `rearrange` stage needs.
+    pub fn rearrange(&self) -> RearrangeSection {
+        RearrangeSection { seed: self.seed, moved: self.moved, removed: self.removed, added: self.added }
+    }
+
+    /// The checks before anything runs.
+    ///
+    /// # Errors
+    /// [`Error::Spec`] naming the key.
+    pub fn check(&self) -> Result<()> {
+        for (name, v) in [("moved", self.moved), ("removed", self.removed), ("added", self.added)] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(Error::Spec(format!("maintenance.{name} = {v}: expected a fraction in [0, 1]")));
+            }
+        }
+        if self.moved + self.removed > 1.0 {
+            return Err(Error::Spec("maintenance.moved + maintenance.removed is more than every object".into()));
+        }
+        if let Some(f) = self.resurvey.iter().find(|f| !(**f > 0.0 && **f <= 1.0)) {
+            return Err(Error::Spec(format!("maintenance.resurvey: {f} is not a fraction in (0, 1]")));
+        }
+        let mut sorted = self.resurvey.clone();
+        sorted.sort_by(f64::total_cmp);
+        sorted.dedup();
+        if sorted.len() != self.resurvey.len() {
+            return Err(Error::Spec("maintenance.resurvey: a fraction is given twice".into()));
+        }
+        if self.variants.is_empty() {
+            return Err(Error::Spec("maintenance.variants: name at least one plan variant".into()));
+        }
+        policies(&self.variants).map(|_| ())
+    }
 }
 
 /// `[world]`: generate the embedded world, or use one on disk.
@@ -102,11 +188,34 @@ pub struct SurveySection {
     /// Depth camera: `d435` (a RealSense D435-like sensor: noise σ ∝ z², dropouts on dark screens, at grazing
     /// angles, below 0.28 m and beyond 8 m, occlusion bands and flying pixels at edges) or `ideal`.
     pub depth_model: sstg_world::depth::DepthModel,
+    /// Which survey positions to visit: `all`, a fraction such as `0.25`, or `rooms:ID,ID,...`.
+    #[serde(skip_serializing_if = "is_all")]
+    pub nodes: String,
+    /// The survey's epoch (0: the world's own, 1 for a generated world); epoch e's clock starts (e − 1) × 30
+    /// days after epoch 1's.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub epoch: u32,
+}
+
+fn is_all(s: &str) -> bool {
+    s == "all"
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)] // serde's signature
+fn is_zero(e: &u32) -> bool {
+    *e == 0
 }
 
 impl Default for SurveySection {
     fn default() -> Self {
-        Self { fov_deg: 120.0, scale: 0.25, depth: "16UC1".into(), depth_model: sstg_world::depth::DepthModel::D435 }
+        Self {
+            fov_deg: 120.0,
+            scale: 0.25,
+            depth: "16UC1".into(),
+            depth_model: sstg_world::depth::DepthModel::D435,
+            nodes: "all".into(),
+            epoch: 0,
+        }
     }
 }
 
@@ -282,6 +391,8 @@ impl Pipeline {
         if !(self.survey.scale > 0.0 && self.survey.scale <= 1.0) {
             return Err(Error::Spec(format!("survey.scale {}: expected a value in (0, 1]", self.survey.scale)));
         }
+        sstg_world::survey::NodeSubset::parse(&self.survey.nodes)
+            .map_err(|e| Error::Spec(format!("survey.nodes {e}")))?;
         if !matches!(self.survey.depth.as_str(), "16UC1" | "32FC1") {
             return Err(Error::Spec(format!("survey.depth {:?}: expected 16UC1 or 32FC1", self.survey.depth)));
         }
@@ -308,6 +419,15 @@ impl Pipeline {
             return Err(Error::Spec(
                 "[[control]] lanes survey the embedded world; they cannot run with [capture]".into(),
             ));
+        }
+        if let Some(m) = &self.maintenance {
+            m.check()?;
+            if self.world.is_none() {
+                return Err(Error::Spec("[maintenance] rearranges the embedded world: give [world]".into()));
+            }
+            if !self.controls.is_empty() {
+                return Err(Error::Spec("[maintenance] runs its own lanes; it cannot run with [[control]]".into()));
+            }
         }
         for f in &self.outputs.tables {
             if !matches!(f.as_str(), "md" | "tex" | "csv") {

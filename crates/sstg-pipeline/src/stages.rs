@@ -13,7 +13,7 @@ use sstg_stages::params;
 use sstg_stages::stage::{Ctx, Input, Port, Report, Stage, paths};
 
 use crate::error::{Error, Result, io};
-use crate::spec::{SurveySection, WorldSection};
+use crate::spec::{RearrangeSection, SurveySection, WorldSection};
 
 /// A stage with its parameters as JSON: what the pipeline's DAG and `sstg stage` hold.
 pub trait AnyStage: Sync {
@@ -128,6 +128,10 @@ pub static STAGES: &[&dyn AnyStage] = &[
     &Entry::<sstg_stages::verify::Verify>(PhantomData),
     &Entry::<sstg_eval::evaluate::Evaluate>(PhantomData),
     &Entry::<sstg_eval::studies::Studies>(PhantomData),
+    &Entry::<Rearrange>(PhantomData),
+    &Entry::<Gather>(PhantomData),
+    &Entry::<sstg_eval::changes::Changes>(PhantomData),
+    &Entry::<Costs>(PhantomData),
     &Entry::<Tables>(PhantomData),
 ];
 
@@ -139,10 +143,14 @@ pub fn get(name: &str) -> Result<&'static dyn AnyStage> {
     STAGES.iter().copied().find(|s| s.name() == name).ok_or_else(|| Error::Internal(format!("no stage {name:?}")))
 }
 
-/// The stages a person runs alone with `sstg stage NAME` (not the pipeline's own `world`, `survey`, `tables`,
-/// which have their own commands: `sstg world generate`, `sstg world survey`, `sstg tables`).
+/// The stages a person runs alone with `sstg stage NAME` (not the pipeline's own `world`, `survey`,
+/// `rearrange`, `gather`, `costs` and `tables`, which have their own commands or only make sense in a
+/// pipeline: `sstg world generate`, `sstg world survey`, `sstg world rearrange`, `sstg tables`).
 pub fn standalone() -> impl Iterator<Item = &'static dyn AnyStage> {
-    STAGES.iter().copied().filter(|s| !matches!(s.name(), "world" | "survey" | "tables"))
+    STAGES
+        .iter()
+        .copied()
+        .filter(|s| !matches!(s.name(), "world" | "survey" | "rearrange" | "gather" | "costs" | "tables"))
 }
 
 /// Generates the embedded world.
@@ -195,10 +203,14 @@ impl Stage for Survey {
 
     fn run(p: &SurveySection, ctx: &Ctx<'_>) -> Result<Report> {
         let world = sstg_world::world::World::open(ctx.path(paths::WORLD)?)?;
+        let subset =
+            sstg_world::survey::NodeSubset::parse(&p.nodes).map_err(|e| Error::Spec(format!("survey.nodes {e}")))?;
+        let epoch = if p.epoch == 0 { world.manifest.epoch } else { p.epoch };
+        world.check_survey_epoch(epoch).map_err(|e| Error::Spec(format!("survey.epoch {e}")))?;
         let out = ctx.out.join(paths::CAPTURES);
         std::fs::create_dir_all(&out).map_err(io("creating", &out))?;
         ctx.progress.length(world.manifest.scenes.len() as u64);
-        let (mut nodes, mut views) = (0, 0);
+        let (mut nodes, mut views, mut unreachable) = (0, 0, 0);
         for id in &world.manifest.scenes {
             ctx.progress.message(id);
             let params = sstg_world::survey::SurveyParams {
@@ -207,17 +219,211 @@ impl Stage for Survey {
                 depth_32fc1: p.depth == "32FC1",
                 scene_index: world.scene_index(id)? as u64,
                 depth_model: p.depth_model,
-                ..Default::default()
+                epoch,
+                nodes: subset,
             };
-            let report = sstg_world::survey::survey(&world.house(id)?, &out.join(id), &params)?;
+            let positions = world.survey_positions(id)?;
+            let report =
+                sstg_world::survey::survey_at(&world.house(id)?, &out.join(id), &params, positions.as_deref())?;
             nodes += report.nodes;
             views += report.views;
+            unreachable += report.unreachable;
             ctx.progress.step();
         }
         let mut r = Report::default();
         r.figure("nodes", nodes);
         r.figure("views", views);
-        r.summary = format!("survey: {nodes} nodes, {views} views");
+        if unreachable > 0 {
+            r.figure("unreachable", unreachable);
+        }
+        r.summary = format!("survey (epoch {epoch}): {nodes} nodes, {views} views");
+        Ok(r)
+    }
+}
+
+/// The changed world (`sstg world rearrange`): objects moved, removed and added.
+pub struct Rearrange;
+
+impl Stage for Rearrange {
+    type Params = RearrangeSection;
+    type Error = Error;
+    const NAME: &'static str = "rearrange";
+    const VERSION: u32 = 1;
+    const ABOUT: &'static str = "The changed world: the same houses with objects moved, removed and added";
+    const OUTPUTS: &'static [Port] = &[Port::Path(paths::WORLD)];
+    const NAV: bool = false;
+
+    fn inputs(_: &RearrangeSection) -> sstg_stages::Result<Vec<Input>> {
+        Ok(vec![Input::path(paths::WORLD)])
+    }
+
+    fn run(p: &RearrangeSection, ctx: &Ctx<'_>) -> Result<Report> {
+        let world = sstg_world::world::World::open(ctx.path(paths::WORLD)?)?;
+        ctx.progress.message("rearranging the world");
+        let params =
+            sstg_world::rearrange::RearrangeParams { seed: p.seed, moved: p.moved, removed: p.removed, added: p.added };
+        let (w, changes) = sstg_world::rearrange::rearrange_world(&world, &params, &ctx.out.join(paths::WORLD))?;
+        let mut r = Report::default();
+        let count = |f: fn(&sstg_world::rearrange::Changes) -> usize| changes.iter().map(f).sum::<usize>();
+        r.figure("moved", count(|c| c.moved.len()));
+        r.figure("removed", count(|c| c.removed.len()));
+        r.figure("added", count(|c| c.added.len()));
+        r.figure("episodes", w.manifest.episodes);
+        r.summary = format!(
+            "rearrange: {} moved, {} removed, {} added; {} episodes",
+            count(|c| c.moved.len()),
+            count(|c| c.removed.len()),
+            count(|c| c.added.len()),
+            w.manifest.episodes
+        );
+        Ok(r)
+    }
+}
+
+/// The input of [`Gather`] that holds the earlier surveys.
+pub const EARLIER: &str = "earlier_captures";
+
+/// `gather`'s parameters (none).
+pub type NoParams = sstg_eval::episodes::NoParams;
+
+/// Several surveys of each scene as one captures directory: `captures/<scene>/survey-NN/`, the earlier
+/// surveys' recordings first, then the new one (files hard-linked, not copied, where the file system allows).
+pub struct Gather;
+
+impl Stage for Gather {
+    type Params = NoParams;
+    type Error = Error;
+    const NAME: &'static str = "gather";
+    const VERSION: u32 = 1;
+    const ABOUT: &'static str = "Earlier surveys + a new one → one captures directory, several surveys per scene";
+    const OUTPUTS: &'static [Port] = &[Port::Path(paths::CAPTURES)];
+    const NAV: bool = false;
+
+    fn inputs(_: &NoParams) -> sstg_stages::Result<Vec<Input>> {
+        Ok(vec![Input::path(EARLIER), Input::path(paths::CAPTURES)])
+    }
+
+    fn run(_: &NoParams, ctx: &Ctx<'_>) -> Result<Report> {
+        let out = ctx.out.join(paths::CAPTURES);
+        let mut surveys: BTreeMap<String, Vec<std::path::PathBuf>> = BTreeMap::new();
+        for input in [EARLIER, paths::CAPTURES] {
+            for (scene, recordings) in sstg_stages::capture_scenes(ctx.path(input)?)? {
+                surveys.entry(scene).or_default().extend(recordings);
+            }
+        }
+        let mut r = Report::default();
+        let mut linked = 0;
+        for (scene, recordings) in &surveys {
+            for (i, from) in recordings.iter().enumerate() {
+                let ext = if from.is_file() { ".mcap" } else { "" };
+                let to = out.join(scene).join(format!("survey-{:02}{ext}", i + 1));
+                linked += link_tree(from, &to)?;
+            }
+        }
+        r.figure("scenes", surveys.len());
+        r.figure("files", linked);
+        r.summary =
+            format!("gather: {} scenes, {} recordings", surveys.len(), surveys.values().map(Vec::len).sum::<usize>());
+        Ok(r)
+    }
+}
+
+/// Hard-links (or, across file systems, copies) the file or directory tree `from` to `to`; the files done.
+fn link_tree(from: &Path, to: &Path) -> Result<usize> {
+    if from.is_file() {
+        if let Some(parent) = to.parent() {
+            std::fs::create_dir_all(parent).map_err(io("creating", parent))?;
+        }
+        if std::fs::hard_link(from, to).is_err() {
+            std::fs::copy(from, to).map_err(io("copying", from))?;
+        }
+        return Ok(1);
+    }
+    std::fs::create_dir_all(to).map_err(io("creating", to))?;
+    let mut n = 0;
+    let mut entries: Vec<_> = std::fs::read_dir(from)
+        .map_err(io("listing", from))?
+        .map(|e| e.map(|e| e.path()))
+        .collect::<std::io::Result<_>>()
+        .map_err(io("listing", from))?;
+    entries.sort();
+    for p in entries {
+        let name = p.file_name().map(std::ffi::OsStr::to_os_string).unwrap_or_default();
+        n += link_tree(&p, &to.join(name))?;
+    }
+    Ok(n)
+}
+
+/// `costs`' parameters: the lanes of a maintenance study, in row order.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CostsParams {
+    /// Each lane: its name, its re-survey fraction, and whether its first survey is the one already paid for.
+    pub lanes: Vec<CostLane>,
+}
+
+/// One lane of [`CostsParams`].
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CostLane {
+    /// Lane name.
+    pub lane: String,
+    /// Re-survey fraction (none for the stale map).
+    pub resurvey: Option<f64>,
+    /// Whether the lane's first survey is the first survey of the study (paid for already).
+    pub reuses_first: bool,
+}
+
+impl CostLane {
+    /// The input holding the lane's table `table` (`views@stale`).
+    pub fn input(&self, table: &str) -> String {
+        format!("{table}@{}", self.lane)
+    }
+}
+
+/// What each map of a maintenance study cost: views and detector requests, in all and beyond the first survey.
+pub struct Costs;
+
+impl Stage for Costs {
+    type Params = CostsParams;
+    type Error = Error;
+    const NAME: &'static str = "costs";
+    const VERSION: u32 = 1;
+    const ABOUT: &'static str = "A maintenance study's maps → map_costs (views and detector requests each cost)";
+    const OUTPUTS: &'static [Port] = &[Port::table::<sstg_tables::map_costs::MapCostRow>()];
+    const NAV: bool = false;
+
+    fn inputs(_: &CostsParams) -> sstg_stages::Result<Vec<Input>> {
+        // Each lane's views and responses are wired by the maintenance DAG (`views@<lane>`, `responses@<lane>`).
+        Ok(Vec::new())
+    }
+
+    fn run(p: &CostsParams, ctx: &Ctx<'_>) -> Result<Report> {
+        use sstg_tables::responses::ResponseRow;
+        use sstg_tables::views::ViewRow;
+        let mut rows = Vec::new();
+        for (i, l) in p.lanes.iter().enumerate() {
+            let views: Vec<ViewRow> = sstg_tables::io::read_table(ctx.path(&l.input("views"))?, None)?;
+            let responses: Vec<ResponseRow> = sstg_tables::io::read_table(ctx.path(&l.input("responses"))?, None)?;
+            let epoch_of: std::collections::HashMap<(&str, u32), u32> =
+                views.iter().map(|v| ((v.scene_id.as_str(), v.node_id), v.epoch)).collect();
+            let new =
+                |scene: &str, node: u32| !l.reuses_first || epoch_of.get(&(scene, node)).copied().unwrap_or(1) > 1;
+            let count = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
+            rows.push(sstg_tables::map_costs::MapCostRow {
+                position: i as u32,
+                lane: l.lane.clone(),
+                resurvey: l.resurvey,
+                surveys: views.iter().map(|v| v.epoch).max().unwrap_or(0),
+                views: count(views.len()),
+                requests: count(responses.len()),
+                views_new: count(views.iter().filter(|v| new(&v.scene_id, v.node_id)).count()),
+                requests_new: count(responses.iter().filter(|r| new(&r.scene_id, r.node_id)).count()),
+            });
+        }
+        let mut r = Report::default();
+        ctx.put(&mut r, &rows)?;
+        r.summary = format!("costs: {} maps", rows.len());
         Ok(r)
     }
 }
@@ -237,6 +443,13 @@ impl TablesParams {
     pub fn new(formats: &[String]) -> Self {
         let sql = sstg_sql::paper_tables::all().iter().map(|t| (t.name.to_owned(), t.sql.to_owned())).collect();
         Self { formats: formats.to_vec(), sql }
+    }
+
+    /// Only the tables whose names start with one of `prefixes` (a maintenance run renders Table M1 alone).
+    #[must_use]
+    pub fn only(mut self, prefixes: &[&str]) -> Self {
+        self.sql.retain(|name, _| prefixes.iter().any(|p| name.starts_with(p)));
+        self
     }
 }
 
@@ -278,7 +491,8 @@ impl Stage for Tables {
             .collect();
         let (written, skipped) = rt.block_on(async {
             let session = sstg_sql::Session::open_run(run)?;
-            Ok::<_, Error>(sstg_sql::paper_tables::write_all(&session, &out, &styles).await?)
+            let names: Vec<&str> = p.sql.keys().map(String::as_str).collect();
+            Ok::<_, Error>(sstg_sql::paper_tables::write_all(&session, &out, &styles, &names).await?)
         })?;
         let mut r = Report::default();
         r.figure("files", written);

@@ -246,3 +246,75 @@ fn places_a_run_cannot_replace_whole_are_refused_before_any_work() {
     refuse(tmp.path().join("c/runs/r"), tmp.path().join("c"), "is inside --cache");
     assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 0, "nothing was written");
 }
+
+const MAINTENANCE: &str = r#"
+name = "maintenance-small"
+[world]
+preset = "minival"
+scenes = 1
+seed = 3
+[survey]
+scale = 0.125
+[maintenance]
+moved = 0.4
+removed = 0.2
+resurvey = [0.5]
+variants = ["fused"]
+[outputs]
+tables = ["md", "csv"]
+figures = false
+"#;
+
+#[test]
+fn a_maintenance_study_folds_a_resurvey_into_the_first_surveys_map() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = Pipeline::parse(MAINTENANCE).unwrap();
+    let dag = sstg_pipeline::dag::build(&p).unwrap();
+    let ids: Vec<&str> = dag.nodes.iter().map(|n| n.id.as_str()).collect();
+    for id in ["rearrange", "survey", "resurvey.0.5", "resurvey.1.0", "gather.0.5", "changes", "costs", "tables"] {
+        assert!(ids.contains(&id), "no stage {id} in {ids:?}");
+    }
+    for lane in ["stale", "updated-0.5", "fresh"] {
+        for stage in ["ingest", "detect", "ground", "fuse", "plan", "evaluate"] {
+            assert!(ids.contains(&format!("{lane}.{stage}").as_str()), "no {lane}.{stage}");
+        }
+    }
+    // The mapping lanes read the changed world, never its goals: only the evaluator's stages read `changes`.
+    let rearranged = sstg_pipeline::dag::Src::Out("rearrange".into(), "world");
+    let gather = dag.node("gather.0.5").unwrap();
+    assert!(
+        gather
+            .inputs
+            .iter()
+            .any(|(k, s)| k == "earlier_captures" && *s == sstg_pipeline::dag::Src::Out("survey".into(), "captures"))
+    );
+    assert!(dag.node("updated-0.5.detect").unwrap().inputs.iter().any(|(k, s)| k == "world" && *s == rearranged));
+    for n in &dag.nodes {
+        let stage = sstg_pipeline::stages::get(n.stage).unwrap();
+        if !stage.evaluator() && n.stage != "tables" {
+            assert!(
+                !n.inputs.iter().any(|(k, _)| k == "object_changes" || k == "goals"),
+                "{} reads ground truth",
+                n.id
+            );
+        }
+    }
+
+    let s = go(&p, &tmp.path().join("cache"), &tmp.path().join("run"), &[]);
+    let table = std::fs::read_to_string(tmp.path().join("run/tables/m1_maintenance.md")).unwrap();
+    for map in ["stale (survey 1)", "updated (survey 1 + 0.5 re-survey)", "fresh (survey 2 alone)"] {
+        assert!(table.contains(map), "{table}");
+    }
+    assert!(!tmp.path().join("run/tables/table4_ablation.md").exists(), "a maintenance run renders Table M1 alone");
+    // The updated map's detector answered survey 1's nodes from the answer cache the stale map filled.
+    let stale_nodes = s.stages.iter().find(|x| x.id == "stale.ingest").unwrap().report["rows.nodes"].as_u64().unwrap();
+    let detect = s.stages.iter().find(|x| x.id == "updated-0.5.detect").unwrap();
+    let notes = detect.report["notes"].to_string();
+    assert!(notes.contains(&format!("{stale_nodes} from the answer cache")), "{notes}");
+    let costs: Vec<sstg_tables::map_costs::MapCostRow> =
+        sstg_tables::io::read_table(&tmp.path().join("run"), None).unwrap();
+    assert_eq!(costs.iter().map(|c| c.lane.as_str()).collect::<Vec<_>>(), ["stale", "updated-0.5", "fresh"]);
+    assert_eq!((costs[0].views_new, costs[0].requests_new), (0, 0));
+    assert!(costs[1].views_new > 0 && costs[1].views_new < costs[2].views_new);
+    assert_eq!(costs[1].views, costs[0].views + costs[1].views_new);
+}

@@ -110,7 +110,16 @@ fn only_the_evaluator_lane_reads_ground_truth() {
         assert!(!reads_truth || s.evaluator(), "{} reads {truth} but is not in the evaluator lane", s.name());
     }
     let evaluators: Vec<&str> = STAGES.iter().filter(|s| s.evaluator()).map(|s| s.name()).collect();
-    assert_eq!(evaluators, ["episodes", "evaluate", "studies"]);
+    assert_eq!(evaluators, ["episodes", "evaluate", "studies", "changes"]);
+    // What a changed world changed is ground truth too: no stage reads it (only the tables do, from the run).
+    let changes = <sstg_tables::object_changes::ObjectChangeRow as sstg_tables::Table>::NAME;
+    for s in STAGES {
+        assert!(
+            !s.inputs(&s.defaults()).unwrap().iter().any(|i| i.port.name() == changes),
+            "{} reads {changes}",
+            s.name()
+        );
+    }
 }
 
 #[test]

@@ -41,6 +41,7 @@ const FILES: &[(&str, &str)] = &[
     ("s9_separation", include_str!("../../../pipelines/tables/s9_separation.sql")),
     ("s10_arrival", include_str!("../../../pipelines/tables/s10_arrival.sql")),
     ("s11_corruption", include_str!("../../../pipelines/tables/s11_corruption.sql")),
+    ("m1_maintenance", include_str!("../../../pipelines/tables/m1_maintenance.sql")),
 ];
 
 fn header(sql: &str, key: &str) -> String {
@@ -73,18 +74,19 @@ pub fn missing_inputs(table: &PaperTable, have: &[String]) -> Option<String> {
     (!missing.is_empty()).then(|| format!("{}: the run has no {}", table.name, missing.join(", ")))
 }
 
-/// Renders every paper table the session's run can make into `dir/<name>.<ext>` for each `(style, ext)` (each
-/// query runs once; each file is written through a temporary file and a rename). Returns how many files were
-/// written and why the other tables were skipped.
+/// Renders every paper table named in `names` that the session's run can make into `dir/<name>.<ext>` for each
+/// `(style, ext)` (each query runs once; each file is written through a temporary file and a rename). Returns
+/// how many files were written and why the other tables were skipped.
 pub async fn write_all(
     session: &Session,
     dir: &std::path::Path,
     styles: &[(Style, &str)],
+    names: &[&str],
 ) -> Result<(usize, Vec<String>)> {
     let have: Vec<String> = session.tables().iter().map(|t| t.name.clone()).collect();
     let (mut written, mut skipped) = (0, Vec::new());
     let mut runnable = Vec::new();
-    for t in all() {
+    for t in all().into_iter().filter(|t| names.contains(&t.name)) {
         match missing_inputs(&t, &have) {
             Some(why) => skipped.push(why),
             None => runnable.push(t),

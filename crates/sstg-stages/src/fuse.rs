@@ -10,6 +10,16 @@
 //!
 //! The Euclidean gates run on a uniform grid of r_o cells, so geodesic queries are made only for close
 //! pairs, and never for a pair already in one component (which cannot change the components).
+//!
+//! **Over time** (several surveys of a scene, `views.epoch`; ARCHITECTURE.md "Fusion over time" has the maths):
+//! the clusters are formed as above over every survey's candidates. A cluster's latest epoch E is the latest
+//! epoch of its members, and its representative the best member of epoch E (so a moved object's hypothesis
+//! stands where it was last seen). Each view of an epoch after E that has the representative's object estimate
+//! in frame within `time.max_range_m`, valid depth there no nearer than the estimate less `time.depth_margin_m`
+//! (a clear line of sight), and no `ok` candidate of the category within r_o of the estimate, is a miss;
+//! logit Q gains ln(1 − `time.detect_prob`) per miss, and a cluster with misses whose Q falls below
+//! `time.gone_below` is not retained (its rows and `cluster_evidence` keep its history). With one survey there
+//! is no later view, so the output is today's fusion byte for byte.
 
 use std::collections::{BTreeMap, HashMap};
 
@@ -17,8 +27,11 @@ use nalgebra::Point3;
 use sstg_core::fusion::noisy_or;
 use sstg_nav::{Location, NavMesh};
 use sstg_tables::candidates::CandidateRow;
+use sstg_tables::cluster_evidence::ClusterEvidenceRow;
 use sstg_tables::cluster_members::ClusterMemberRow;
 use sstg_tables::clusters::ClusterRow;
+use sstg_tables::frames::FrameRow;
+use sstg_tables::views::ViewRow;
 
 use crate::error::{Error, Result};
 use crate::navspace::NavSpace;
@@ -35,10 +48,12 @@ impl Stage for Fuse {
     type Error = Error;
     const NAME: &'static str = "fuse";
     /// 2: geodesics from the corner graph (exact where polyanya was not).
-    const VERSION: u32 = 2;
-    const ABOUT: &'static str =
-        "Candidates → clusters, cluster_members (H^F): r_o 1.2 m, r_h 1.0 m, r_g 3.0 m, support 2 or 0.92";
-    const OUTPUTS: &'static [Port] = &[Port::table::<ClusterRow>(), Port::table::<ClusterMemberRow>()];
+    /// 3: fusion over time (several surveys: misses, the latest epoch's representative, `cluster_evidence`).
+    const VERSION: u32 = 3;
+    const ABOUT: &'static str = "Candidates → clusters, cluster_members, cluster_evidence (H^F): r_o 1.2 m, r_h 1.0 m, \
+                                 r_g 3.0 m, support 2 or 0.92; over several surveys, later views' misses";
+    const OUTPUTS: &'static [Port] =
+        &[Port::table::<ClusterRow>(), Port::table::<ClusterMemberRow>(), Port::table::<ClusterEvidenceRow>()];
     const NAV: bool = true;
 
     fn check(p: &Params) -> Result<()> {
@@ -46,22 +61,43 @@ impl Stage for Fuse {
         bounded("fuse.vertical_tolerance_m", p.vertical_tolerance_m, (0.0, false), 100.0)?;
         bounded("fuse.max_stop_geodesic_m", p.max_stop_geodesic_m, (0.0, false), 1000.0)?;
         bounded("fuse.min_support", f64::from(p.min_support), (1.0, false), 1e6)?;
-        bounded("fuse.keep_single_confidence", p.keep_single_confidence, (0.0, false), 1.0)
+        bounded("fuse.keep_single_confidence", p.keep_single_confidence, (0.0, false), 1.0)?;
+        let t = &p.time;
+        bounded("fuse.time.detect_prob", t.detect_prob, (0.0, true), 0.999_999)?;
+        bounded("fuse.time.max_range_m", t.max_range_m, (0.0, true), 1000.0)?;
+        bounded("fuse.time.depth_margin_m", t.depth_margin_m, (0.0, false), 100.0)?;
+        bounded("fuse.time.gone_below", t.gone_below, (0.0, false), 1.0)
     }
 
     fn inputs(_: &Params) -> Result<Vec<Input>> {
-        Ok(vec![Input::table::<CandidateRow>()])
+        // The views (their epochs) and frames (their depth) are read only for a scene surveyed more than once.
+        Ok(vec![
+            Input::table::<CandidateRow>(),
+            Input::table::<ViewRow>().optional(),
+            Input::table::<FrameRow>().optional(),
+        ])
     }
 
     fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
         let candidates: Vec<CandidateRow> = ctx.read()?;
-        let o = run(&candidates, ctx.space()?, params)?;
+        let views: Vec<ViewRow> = ctx.read_optional()?;
+        let frames = ctx
+            .has(<FrameRow as sstg_tables::Table>::NAME)
+            .then(|| ctx.path(<FrameRow as sstg_tables::Table>::NAME))
+            .transpose()?;
+        let o = run_over_time(&candidates, &Surveys { views: &views, frames }, ctx.space()?, params)?;
         let mut r = Report::default();
         ctx.put(&mut r, &o.clusters)?;
         ctx.put(&mut r, &o.members)?;
+        ctx.put(&mut r, &o.evidence)?;
         let retained = o.clusters.iter().filter(|c| c.retained).count();
         r.figure("retained", retained);
         r.figure("geodesic_calls", o.geodesic_calls);
+        if o.gone > 0 || o.misses > 0 {
+            r.figure("misses", o.misses);
+            r.figure("gone", o.gone);
+            r.details.push(format!("over time: {} misses; {} hypotheses gone", o.misses, o.gone));
+        }
         r.summary = format!(
             "fuse: {} clusters ({retained} retained) from {} members; {} close pairs, {} geodesic queries",
             o.clusters.len(),
@@ -87,6 +123,29 @@ pub struct Params {
     pub min_support: u32,
     /// Clusters whose best confidence reaches this are retained whatever their support.
     pub keep_single_confidence: f64,
+    /// Fusion over time (scenes surveyed more than once).
+    pub time: TimeParams,
+}
+
+/// Fusion over time: what a later survey's view that should have seen a hypothesis, and did not, counts for.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TimeParams {
+    /// p_d: the chance a view with the object in frame, in range and in clear sight detects it; each miss adds
+    /// ln(1 − p_d) to logit Q.
+    pub detect_prob: f64,
+    /// Views look this far along their optical axis, metres.
+    pub max_range_m: f64,
+    /// Depth at the estimate's pixel no nearer than its distance less this is a clear line of sight, metres.
+    pub depth_margin_m: f64,
+    /// A hypothesis with misses after its latest sighting leaves H^F when its Q falls below this.
+    pub gone_below: f64,
+}
+
+impl Default for TimeParams {
+    fn default() -> Self {
+        Self { detect_prob: 0.5, max_range_m: 4.0, depth_margin_m: 0.3, gone_below: 0.5 }
+    }
 }
 
 impl Default for Params {
@@ -97,6 +156,7 @@ impl Default for Params {
             max_stop_geodesic_m: 3.0,
             min_support: 2,
             keep_single_confidence: 0.92,
+            time: TimeParams::default(),
         }
     }
 }
@@ -108,6 +168,12 @@ pub struct Output {
     pub clusters: Vec<ClusterRow>,
     /// `cluster_members`.
     pub members: Vec<ClusterMemberRow>,
+    /// `cluster_evidence`.
+    pub evidence: Vec<ClusterEvidenceRow>,
+    /// Misses counted (views of a later survey that should have seen a hypothesis).
+    pub misses: usize,
+    /// Hypotheses that left H^F on their misses.
+    pub gone: usize,
     /// Candidate pairs within the Euclidean gates.
     pub close_pairs: usize,
     /// Geodesic queries made.
@@ -132,22 +198,166 @@ impl UnionFind {
     }
 }
 
-/// Fuses every scene's `ok` candidates.
+/// The surveys behind the candidates: every view (with its epoch) and where their frames are.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Surveys<'a> {
+    /// `views` (empty: one survey).
+    pub views: &'a [ViewRow],
+    /// The directory holding `frames`, read for the depth of later surveys' views.
+    pub frames: Option<&'a std::path::Path>,
+}
+
+/// Fuses every scene's `ok` candidates, as of one survey.
 pub fn run(candidates: &[CandidateRow], space: &NavSpace, params: &Params) -> Result<Output> {
+    run_over_time(candidates, &Surveys::default(), space, params)
+}
+
+/// Fuses every scene's `ok` candidates over the scene's surveys (fusion over time where a scene has views of
+/// more than one epoch).
+pub fn run_over_time(
+    candidates: &[CandidateRow],
+    surveys: &Surveys<'_>,
+    space: &NavSpace,
+    params: &Params,
+) -> Result<Output> {
     use rayon::prelude::*;
     let mut scenes: Vec<&str> = candidates.iter().map(|c| c.scene_id.as_str()).collect();
     scenes.sort_unstable();
     scenes.dedup();
-    let per: Vec<Result<Output>> = scenes.par_iter().map(|s| scene(s, candidates, space, params)).collect();
+    let per: Vec<Result<Output>> = scenes
+        .par_iter()
+        .map(|s| {
+            let time = Time::of_scene(s, surveys)?;
+            scene(s, candidates, space, params, time.as_ref())
+        })
+        .collect();
     let mut out = Output::default();
     for o in per {
         let o = o?;
         out.clusters.extend(o.clusters);
         out.members.extend(o.members);
+        out.evidence.extend(o.evidence);
+        out.misses += o.misses;
+        out.gone += o.gone;
         out.close_pairs += o.close_pairs;
         out.geodesic_calls += o.geodesic_calls;
     }
     Ok(out)
+}
+
+/// A view of a later survey, with what a miss test needs.
+struct LaterView {
+    node_id: u32,
+    view_index: u32,
+    epoch: u32,
+    optical_from_map: nalgebra::Isometry3<f64>,
+    k: [f64; 4],
+    size: (u32, u32),
+    /// Depth in metres, row-major (empty when the frame is missing: the view then tells nothing).
+    depth: Vec<f32>,
+}
+
+/// A scene's surveys, when it has more than one.
+struct Time {
+    /// (node) → epoch.
+    epoch_of: HashMap<u32, u32>,
+    /// Views of epochs after the first, with their depth.
+    later: Vec<LaterView>,
+}
+
+impl Time {
+    /// `None` for a scene of one survey.
+    fn of_scene(scene: &str, surveys: &Surveys<'_>) -> Result<Option<Self>> {
+        let views: Vec<&ViewRow> = surveys.views.iter().filter(|v| v.scene_id == scene).collect();
+        let first = views.iter().map(|v| v.epoch).min().unwrap_or(1);
+        if views.iter().all(|v| v.epoch == first) {
+            return Ok(None);
+        }
+        let epoch_of = views.iter().map(|v| (v.node_id, v.epoch)).collect();
+        let mut depth_of: HashMap<(u32, u32), Vec<f32>> = HashMap::new();
+        if let Some(dir) = surveys.frames {
+            for f in sstg_tables::io::read_table::<FrameRow>(dir, Some(scene))? {
+                let later =
+                    views.iter().any(|v| v.node_id == f.node_id && v.view_index == f.view_index && v.epoch > first);
+                if later {
+                    let d = crate::ingest::depth_metres(&f).map_err(|problem| Error::BadTable {
+                        table: "frames",
+                        problem: format!("scene {scene}: {problem}"),
+                    })?;
+                    depth_of.insert((f.node_id, f.view_index), d);
+                }
+            }
+        }
+        let later = views
+            .iter()
+            .filter(|v| v.epoch > first)
+            .map(|v| {
+                let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    v.camera_qw,
+                    v.camera_qx,
+                    v.camera_qy,
+                    v.camera_qz,
+                ));
+                let map_from_optical = nalgebra::Isometry3::from_parts(
+                    nalgebra::Translation3::new(v.camera_x_m, v.camera_y_m, v.camera_z_m),
+                    q,
+                );
+                LaterView {
+                    node_id: v.node_id,
+                    view_index: v.view_index,
+                    epoch: v.epoch,
+                    optical_from_map: map_from_optical.inverse(),
+                    k: [v.fx, v.fy, v.cx, v.cy],
+                    size: (v.width, v.height),
+                    depth: depth_of.remove(&(v.node_id, v.view_index)).unwrap_or_default(),
+                }
+            })
+            .collect();
+        Ok(Some(Self { epoch_of, later }))
+    }
+
+    fn epoch(&self, node: u32) -> u32 {
+        self.epoch_of.get(&node).copied().unwrap_or(1)
+    }
+}
+
+/// Whether `view` should have seen an object at `x`: in frame within range, with valid depth around its pixel
+/// no nearer than its distance less the margin (a clear line of sight).
+fn should_see(view: &LaterView, x: &Point3<f64>, t: &TimeParams) -> bool {
+    let p = view.optical_from_map * x;
+    if p.z <= 0.1 || p.z > t.max_range_m || view.depth.is_empty() {
+        return false;
+    }
+    let [fx, fy, cx, cy] = view.k;
+    let (u, v) = ((fx * p.x / p.z + cx).round(), (fy * p.y / p.z + cy).round());
+    let (w, h) = (i64::from(view.size.0), i64::from(view.size.1));
+    if u < 0.0 || v < 0.0 || u as i64 >= w || v as i64 >= h {
+        return false;
+    }
+    // The median valid depth of the 5×5 pixels around it; fewer than half valid tells nothing.
+    let mut around: Vec<f32> = Vec::with_capacity(25);
+    for dv in -2..=2 {
+        for du in -2..=2 {
+            let (uu, vv) = (u as i64 + du, v as i64 + dv);
+            if uu < 0 || vv < 0 || uu >= w || vv >= h {
+                continue;
+            }
+            let d = view.depth[(vv * w + uu) as usize];
+            if d.is_finite() && d > 0.0 {
+                around.push(d);
+            }
+        }
+    }
+    if around.len() < 13 {
+        return false;
+    }
+    around.sort_by(f32::total_cmp);
+    f64::from(around[around.len() / 2]) >= p.z - t.depth_margin_m
+}
+
+fn logit(q: f64) -> f64 {
+    let q = q.clamp(1e-12, 1.0 - 1e-12);
+    (q / (1.0 - q)).ln()
 }
 
 struct Member<'a> {
@@ -162,7 +372,13 @@ fn locate(mesh: &NavMesh, p: &Point3<f64>) -> Option<Location> {
     mesh.locate(p).or_else(|| mesh.snap(p, 0.05))
 }
 
-fn scene(scene: &str, candidates: &[CandidateRow], space: &NavSpace, params: &Params) -> Result<Output> {
+fn scene(
+    scene: &str,
+    candidates: &[CandidateRow],
+    space: &NavSpace,
+    params: &Params,
+    time: Option<&Time>,
+) -> Result<Output> {
     let mut ok: Vec<&CandidateRow> =
         candidates.iter().filter(|c| c.scene_id == scene && c.status == sstg_tables::candidates::Status::Ok).collect();
     ok.sort_by_key(|c| c.candidate_id);
@@ -190,16 +406,55 @@ fn scene(scene: &str, candidates: &[CandidateRow], space: &NavSpace, params: &Pa
     for (category, members) in &by_category {
         let groups = components(members, &mesh, params, &mut out);
         for (cluster_id, group) in groups.iter().enumerate() {
-            let best = group
+            let epoch = |i: usize| time.map_or(1, |t| t.epoch(members[i].row.node_id));
+            // The representative: the best member of the latest survey that saw it (of the only one, today's).
+            let latest = group.iter().map(|&i| epoch(i)).max().unwrap_or(1);
+            let seen: Vec<usize> = group.iter().copied().filter(|&i| epoch(i) == latest).collect();
+            let best = seen
                 .iter()
                 .copied()
-                .fold(group[0], |b, i| if members[i].row.confidence > members[b].row.confidence { i } else { b });
-            let q = noisy_or(group.iter().map(|&i| (members[i].row.node_id, members[i].row.confidence)))?;
+                .fold(seen[0], |b, i| if members[i].row.confidence > members[b].row.confidence { i } else { b });
+            let mut q = noisy_or(group.iter().map(|&i| (members[i].row.node_id, members[i].row.confidence)))?;
             let mut sources: Vec<u32> = group.iter().map(|&i| members[i].row.node_id).collect();
             sources.sort_unstable();
             sources.dedup();
             let support = sources.len() as u32;
             let b = &members[best];
+            let mut epochs: BTreeMap<u32, (Vec<u32>, u32)> = BTreeMap::new();
+            for &i in group {
+                epochs.entry(epoch(i)).or_default().0.push(members[i].row.node_id);
+            }
+            if let Some(t) = time {
+                let misses = later_misses(t, &b.object, latest, members, params);
+                for (e, n) in misses {
+                    epochs.entry(e).or_default().1 = n;
+                }
+            }
+            let q_seen = q;
+            let mut gone = false;
+            let mut evidence = Vec::new();
+            for (e, (nodes, misses)) in &epochs {
+                if *misses > 0 {
+                    q = 1.0 / (1.0 + (-(logit(q) + f64::from(*misses) * (1.0 - params.time.detect_prob).ln())).exp());
+                    gone = q < params.time.gone_below;
+                    out.misses += *misses as usize;
+                }
+                let mut n = nodes.clone();
+                n.sort_unstable();
+                n.dedup();
+                evidence.push(ClusterEvidenceRow {
+                    scene_id: scene.to_owned(),
+                    category: (*category).to_owned(),
+                    cluster_id: cluster_id as u32,
+                    epoch: *e,
+                    state: if n.is_empty() { "missed" } else { "seen" }.to_owned(),
+                    support: n.len() as u32,
+                    misses: *misses,
+                    q_after: if *misses > 0 { q } else { q_seen },
+                });
+            }
+            out.gone += usize::from(gone);
+            out.evidence.extend(evidence);
             out.clusters.push(ClusterRow {
                 scene_id: scene.to_owned(),
                 category: (*category).to_owned(),
@@ -216,7 +471,7 @@ fn scene(scene: &str, candidates: &[CandidateRow], space: &NavSpace, params: &Pa
                 object_x_m: b.object.x,
                 object_y_m: b.object.y,
                 object_z_m: b.object.z,
-                retained: support >= params.min_support || b.row.confidence >= params.keep_single_confidence,
+                retained: !gone && (support >= params.min_support || b.row.confidence >= params.keep_single_confidence),
             });
             for &i in group {
                 out.members.push(ClusterMemberRow {
@@ -230,6 +485,32 @@ fn scene(scene: &str, candidates: &[CandidateRow], space: &NavSpace, params: &Pa
         }
     }
     Ok(out)
+}
+
+/// Misses per epoch after `latest`: the later views that should have seen an object at `x` and have no
+/// candidate of the category within r_o of it.
+fn later_misses(
+    t: &Time,
+    x: &Point3<f64>,
+    latest: u32,
+    same_category: &[Member<'_>],
+    params: &Params,
+) -> BTreeMap<u32, u32> {
+    let mut out = BTreeMap::new();
+    for v in t.later.iter().filter(|v| v.epoch > latest) {
+        if !should_see(v, x, &params.time) {
+            continue;
+        }
+        let detected = same_category.iter().any(|m| {
+            m.row.node_id == v.node_id
+                && m.row.view_index == v.view_index
+                && (m.object.x - x.x).hypot(m.object.y - x.y) <= params.cluster_radius_m
+        });
+        if !detected {
+            *out.entry(v.epoch).or_insert(0) += 1;
+        }
+    }
+    out
 }
 
 /// Connected components, each listed in member order, ordered by their first member.

@@ -36,7 +36,8 @@ impl Stage for Ground {
     type Error = Error;
     const NAME: &'static str = "ground";
     /// 2: geodesics from the corner graph (exact where polyanya was not).
-    const VERSION: u32 = 2;
+    /// 3: reads `views` schema 2 (survey epochs); output unchanged.
+    const VERSION: u32 = 3;
     const ABOUT: &'static str =
         "Detections → candidates (H^R): depth, back-projection, standoff 0.8 m, snap, reachability";
     const OUTPUTS: &'static [Port] = &[Port::table::<CandidateRow>()];

@@ -53,23 +53,51 @@ pub fn world_scenes(world: &Path) -> Result<Vec<(String, u32)>> {
     Ok(w.manifest.scenes.iter().enumerate().map(|(i, s)| (s.clone(), i as u32)).collect())
 }
 
-/// The scenes of a captures directory (`DIR/<scene>/` recordings) in sorted order, or the one recording
-/// `DIR` itself (named by its directory or file stem) — what `sstg world survey` writes and what a robot
-/// records.
-pub fn capture_scenes(dir: &Path) -> Result<Vec<(String, std::path::PathBuf)>> {
-    let is_recording =
-        |p: &Path| p.is_file() && p.extension().is_some_and(|e| e == "mcap") || p.join("metadata.yaml").exists();
+/// Whether `p` is one recording: a rosbag2 directory (with `metadata.yaml`) or an `.mcap` file.
+pub fn is_recording(p: &Path) -> bool {
+    p.is_file() && p.extension().is_some_and(|e| e == "mcap") || p.join("metadata.yaml").exists()
+}
+
+/// The recordings directly inside `dir`, sorted by name.
+fn recordings_in(dir: &Path) -> Result<Vec<std::path::PathBuf>> {
+    let mut out = Vec::new();
+    if !dir.is_dir() {
+        return Ok(out);
+    }
+    for e in std::fs::read_dir(dir).map_err(error::io("listing", dir))? {
+        let p = e.map_err(error::io("listing", dir))?.path();
+        if is_recording(&p) {
+            out.push(p);
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// The scenes of a captures directory in sorted order, each with its recordings (one per survey):
+/// `DIR/<scene>/` or `DIR/<scene>.mcap` (one survey), or `DIR/<scene>/<survey>/` (several surveys of the
+/// scene, each a rosbag2 directory or `.mcap`; ingest orders them by stamp). `DIR` itself may be the one
+/// recording (named by its directory or file stem) — what `sstg world survey` writes and what a robot records.
+///
+/// # Errors
+/// When `dir` cannot be listed or holds no recording.
+pub fn capture_scenes(dir: &Path) -> Result<Vec<(String, Vec<std::path::PathBuf>)>> {
+    let stem = |p: &Path| p.file_stem().and_then(|s| s.to_str()).unwrap_or("scene").to_owned();
     if is_recording(dir) {
-        let stem = dir.file_stem().and_then(|s| s.to_str()).unwrap_or("scene").to_owned();
-        return Ok(vec![(stem, dir.to_path_buf())]);
+        return Ok(vec![(stem(dir), vec![dir.to_path_buf()])]);
     }
     let mut out = Vec::new();
     let entries = std::fs::read_dir(dir).map_err(error::io("listing", dir))?;
     for e in entries {
         let p = e.map_err(error::io("listing", dir))?.path();
         if is_recording(&p) {
-            let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("scene").to_owned();
-            out.push((stem, p));
+            out.push((stem(&p), vec![p]));
+        } else if p.is_dir() {
+            let surveys = recordings_in(&p)?;
+            if !surveys.is_empty() {
+                let name = p.file_name().and_then(|s| s.to_str()).unwrap_or("scene").to_owned();
+                out.push((name, surveys));
+            }
         }
     }
     out.sort();
@@ -80,4 +108,28 @@ pub fn capture_scenes(dir: &Path) -> Result<Vec<(String, std::path::PathBuf)>> {
         )));
     }
     Ok(out)
+}
+
+/// The recordings of `scene` in a captures directory ([`capture_scenes`]'s layouts), sorted by name; `captures`
+/// itself when it is one recording.
+///
+/// # Errors
+/// When the directory cannot be listed or has no recording of `scene`.
+pub fn scene_recordings(captures: &Path, scene: &str) -> Result<Vec<std::path::PathBuf>> {
+    if is_recording(captures) {
+        return Ok(vec![captures.to_path_buf()]);
+    }
+    let one = captures.join(scene);
+    if is_recording(&one) {
+        return Ok(vec![one]);
+    }
+    let mcap = captures.join(format!("{scene}.mcap"));
+    if is_recording(&mcap) {
+        return Ok(vec![mcap]);
+    }
+    let several = recordings_in(&one)?;
+    if several.is_empty() {
+        return Err(Error::BadInput(format!("{}: no recording of scene {scene:?}", captures.display())));
+    }
+    Ok(several)
 }

@@ -173,8 +173,9 @@ impl NavSpace {
                 Ok(sstg_nav::build::load(path, &RasterParams::default())?.0)
             }
             NavSource::Capture(path) => {
-                let bag = if path.join(scene).exists() { path.join(scene) } else { path.clone() };
-                map_from_capture(&bag)
+                // A scene surveyed several times: the first survey's map (the one the later surveys localise in).
+                let bags = crate::scene_recordings(path, scene)?;
+                map_from_capture(&bags[0])
             }
         }
     }

@@ -44,7 +44,8 @@ impl Stage for Plan {
     const NAME: &'static str = "plan";
     /// 2: `visits.layer` and the `variants` vocabularies as enums; the variants' factors and lane.
     /// 3: geodesics from the corner graph (exact where polyanya was not).
-    const VERSION: u32 = 3;
+    /// 4: reads `views` schema 2 (survey epochs); output unchanged.
+    const VERSION: u32 = 4;
     const ABOUT: &'static str =
         "Episodes + maps → visits, variants: every policy of the paper (camera-node, raw, fused, Top-K, fusion-aware)";
     const OUTPUTS: &'static [Port] =

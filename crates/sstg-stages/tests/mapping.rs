@@ -3,31 +3,16 @@
 #![allow(clippy::unwrap_used)]
 #![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
-use std::collections::BTreeMap;
+mod common;
 use std::path::Path;
 
+use common::files;
 use sstg_stages::detect::sim::SimDetector;
 use sstg_stages::navspace::{NavSource, NavSpace};
 use sstg_stages::{detect, fuse, ground, ingest, topology};
 use sstg_tables::io::write_table;
 use sstg_world::survey::{SurveyParams, survey};
 use sstg_world::world::{Preset, World, generate_world};
-
-fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                out.insert(p.strip_prefix(dir).unwrap().display().to_string(), std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    out
-}
 
 /// Every mapping stage over `world` and its `captures`, tables written to `out`.
 fn map_world(world: &Path, captures: &Path, out: &Path) -> (topology::Output, ingest::Output, fuse::Output) {
@@ -42,7 +27,7 @@ fn map_world(world: &Path, captures: &Path, out: &Path) -> (topology::Output, in
         .collect();
     let ing = ingest::run(&caps, &space, &ingest::Params::default()).unwrap();
     let det_params = detect::Params::default();
-    let sim = SimDetector::new(&det_params.profile, det_params.seed, world, captures).unwrap();
+    let sim = SimDetector::new(&det_params.profile, det_params.seed, world, captures, None).unwrap();
     let det = detect::run(&ing.views, &sim, &det_params).unwrap();
     let inputs = ground::Inputs {
         nodes: &ing.nodes,

@@ -28,6 +28,7 @@ pub mod table;
 pub mod vocab;
 
 pub mod candidates;
+pub mod cluster_evidence;
 pub mod cluster_members;
 pub mod clusters;
 pub mod detections;
@@ -35,7 +36,9 @@ pub mod edges;
 pub mod episodes;
 pub mod frames;
 pub mod goals;
+pub mod map_costs;
 pub mod nodes;
+pub mod object_changes;
 pub mod outcomes;
 pub mod responses;
 pub mod scenes;
@@ -100,12 +103,15 @@ pub fn catalog() -> Vec<TableInfo> {
         info::<candidates::CandidateRow>(),
         info::<clusters::ClusterRow>(),
         info::<cluster_members::ClusterMemberRow>(),
+        info::<cluster_evidence::ClusterEvidenceRow>(),
         info::<episodes::EpisodeRow>(),
         info::<goals::GoalRow>(),
         info::<visits::VisitRow>(),
         info::<verdicts::VerdictRow>(),
         info::<outcomes::OutcomeRow>(),
         info::<variants::VariantRow>(),
+        info::<object_changes::ObjectChangeRow>(),
+        info::<map_costs::MapCostRow>(),
     ]
 }
 

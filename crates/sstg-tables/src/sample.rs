@@ -8,6 +8,7 @@
 use std::path::Path;
 
 use crate::candidates::CandidateRow;
+use crate::cluster_evidence::ClusterEvidenceRow;
 use crate::cluster_members::ClusterMemberRow;
 use crate::clusters::ClusterRow;
 use crate::detections::DetectionRow;
@@ -16,7 +17,9 @@ use crate::episodes::EpisodeRow;
 use crate::frames::FrameRow;
 use crate::goals::GoalRow;
 use crate::io::write_table;
+use crate::map_costs::MapCostRow;
 use crate::nodes::NodeRow;
+use crate::object_changes::ObjectChangeRow;
 use crate::outcomes::{Failure, OutcomeRow, Protocol};
 use crate::responses::ResponseRow;
 use crate::scenes::SceneRow;
@@ -48,6 +51,9 @@ pub struct SampleRun {
     pub verdicts: Vec<VerdictRow>,
     pub outcomes: Vec<OutcomeRow>,
     pub variants: Vec<VariantRow>,
+    pub cluster_evidence: Vec<ClusterEvidenceRow>,
+    pub object_changes: Vec<ObjectChangeRow>,
+    pub map_costs: Vec<MapCostRow>,
 }
 
 fn s(x: &str) -> String {
@@ -73,11 +79,25 @@ pub fn sample_run() -> SampleRun {
         verdicts: Vec::new(),
         outcomes: Vec::new(),
         variants: Vec::new(),
+        cluster_evidence: Vec::new(),
+        object_changes: Vec::new(),
+        map_costs: Vec::new(),
     };
     for (index, scene) in SCENES.iter().enumerate() {
         add_scene(&mut run, index as u32, scene);
     }
     run.variants = vec![variant("raw", Representation::Raw), variant("fused", Representation::Fused)];
+    // One survey: the map's only lane, nothing beyond it.
+    run.map_costs = vec![MapCostRow {
+        position: 0,
+        lane: s("main"),
+        resurvey: None,
+        surveys: 1,
+        views: run.views.len() as u32,
+        requests: run.responses.len() as u32,
+        views_new: 0,
+        requests_new: 0,
+    }];
     run
 }
 
@@ -172,6 +192,7 @@ fn add_scene(run: &mut SampleRun, index: u32, scene: &str) {
                 cy: 0.5,
                 hfov_deg: 90.0,
                 frame_id: s("camera_color_optical_frame"),
+                epoch: 1,
             });
             let depth_mm: Vec<u8> =
                 [2000u16, 2000, 1500, 1500, 2100, 2100, 0, 0].iter().flat_map(|d| d.to_le_bytes()).collect();
@@ -306,6 +327,26 @@ fn add_scene(run: &mut SampleRun, index: u32, scene: &str) {
         object_z_m: 1.25,
         retained: true,
     });
+    run.cluster_evidence.push(ClusterEvidenceRow {
+        scene_id: sc.clone(),
+        category: s("chair"),
+        cluster_id: 0,
+        epoch: 1,
+        state: s("seen"),
+        support: 2,
+        misses: 0,
+        q_after: 1.0 - 0.1 * 0.2,
+    });
+    run.object_changes.push(ObjectChangeRow {
+        scene_id: sc.clone(),
+        object_id: 9,
+        category: s("plant"),
+        change: s("moved"),
+        from_x_m: Some(5.0),
+        from_y_m: Some(1.0),
+        to_x_m: Some(3.0),
+        to_y_m: Some(2.0),
+    });
     for (object_id, vp) in [(7i64, Some(0u32)), (7, Some(1)), (9, None)] {
         run.goals.push(GoalRow {
             scene_id: sc.clone(),
@@ -424,6 +465,9 @@ fn write_run(dir: &Path, r: &SampleRun) -> crate::Result<()> {
     write_table(dir, &r.verdicts)?;
     write_table(dir, &r.outcomes)?;
     write_table(dir, &r.variants)?;
+    write_table(dir, &r.cluster_evidence)?;
+    write_table(dir, &r.object_changes)?;
+    write_table(dir, &r.map_costs)?;
     Ok(())
 }
 

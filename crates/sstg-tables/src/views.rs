@@ -1,8 +1,11 @@
 //! `views`: one camera view per row. Sorted by `scene_id, node_id, view_index`.
+//!
+//! A scene surveyed several times has each survey's views under its `epoch` (1, 2, … in stamp order); a later
+//! survey's nodes are numbered after the earlier surveys' (`node_id` stays unique in the scene).
 
 crate::define_table! {
     /// One camera view taken at a node: pose, intrinsics and stamp.
-    pub struct ViewRow => "views", version 1, made_by "ingest", partitioned true,
+    pub struct ViewRow => "views", version 2, made_by "ingest", partitioned true,
     key [scene_id, node_id, view_index],
     {
         /// Scene id.
@@ -53,5 +56,7 @@ crate::define_table! {
         hfov_deg: f64,
         /// Camera optical frame id of the images.
         frame_id: String,
+        /// The survey the view belongs to: 1 for the first (the only one of a single survey), 2 for the next.
+        epoch: u32,
     }
 }

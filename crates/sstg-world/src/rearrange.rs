@@ -282,6 +282,7 @@ pub fn rearrange_world(world: &World, p: &RearrangeParams, out: &Path) -> Result
     }
     std::fs::create_dir_all(partial.join("scenes")).map_err(io("creating", &partial))?;
     std::fs::create_dir_all(partial.join("content").join("changes")).map_err(io("creating", &partial))?;
+    std::fs::create_dir_all(partial.join("history")).map_err(io("creating", &partial))?;
     let per = episode_counts(world)?;
     let results: Vec<Result<(usize, Changes)>> = {
         use rayon::prelude::*;
@@ -293,6 +294,8 @@ pub fn rearrange_world(world: &World, p: &RearrangeParams, out: &Path) -> Result
             .map(|(i, id)| {
                 let original = world.house(id)?;
                 let (house, changes) = rearrange(&original, p);
+                // The houses earlier surveys saw, for the simulated detector of their views.
+                keep_history(world, id, &partial)?;
                 // Where the first survey stood, so a re-survey of the changed house visits the same places.
                 let positions = match world.survey_positions(id)? {
                     Some(p) => p,
@@ -327,12 +330,45 @@ pub fn rearrange_world(world: &World, p: &RearrangeParams, out: &Path) -> Result
         written += n;
         all.push(c);
     }
-    let manifest = WorldManifest { episodes: written, ..world.manifest.clone() };
+    let manifest = WorldManifest { episodes: written, epoch: world.manifest.epoch + 1, ..world.manifest.clone() };
     let text = serde_json::to_string_pretty(&manifest).map_err(|e| Error::BadInput(e.to_string()))?;
     sstg_core::fsx::write_atomic(&partial.join("world.json"), (text + "\n").as_bytes())
         .map_err(io("writing", &partial))?;
     sstg_core::fsx::replace_dir(&partial, out, &[]).map_err(io("renaming into place", out))?;
     Ok((World::open(out)?, all))
+}
+
+/// What `sstg world rearrange` changed in `scene` of `world` (`content/changes/<scene>.json`, the evaluator
+/// lane's); `None` for a scene of a world never rearranged.
+///
+/// # Errors
+/// When the file cannot be read or is not a changes record.
+pub fn read_changes(world: &World, scene: &str) -> Result<Option<Changes>> {
+    let path = world.dir.join("content").join("changes").join(format!("{scene}.json"));
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&path).map_err(io("reading", &path))?;
+    serde_json::from_str(&text).map(Some).map_err(|e| Error::BadFile {
+        path,
+        problem: format!("{e}; expected the changes `sstg world rearrange` writes"),
+    })
+}
+
+/// Copies `world`'s kept houses of `scene` and its current one (as of its epoch) into `out/history/`.
+fn keep_history(world: &World, scene: &str, out: &Path) -> Result<()> {
+    let into = |e: u32| out.join("history").join(format!("{scene}.epoch{e}.json"));
+    for e in 1..world.manifest.epoch {
+        let from = world.history_path(scene, e);
+        if from.exists() {
+            let bytes = std::fs::read(&from).map_err(io("reading", &from))?;
+            sstg_core::fsx::write_atomic(&into(e), &bytes).map_err(io("writing", &into(e)))?;
+        }
+    }
+    let from = world.dir.join("scenes").join(format!("{scene}.json"));
+    let bytes = std::fs::read(&from).map_err(io("reading", &from))?;
+    let to = into(world.manifest.epoch);
+    sstg_core::fsx::write_atomic(&to, &bytes).map_err(io("writing", &to))
 }
 
 /// Episodes per scene as the world was generated with (its preset's count spread over its scenes).

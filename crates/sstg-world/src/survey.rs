@@ -69,6 +69,32 @@ pub enum NodeSubset {
     Rooms(u64),
 }
 
+impl NodeSubset {
+    /// `all`, a fraction in (0, 1] (`0.25`; `1` is `all`) or `rooms:ID,ID,...` (room ids below 64).
+    ///
+    /// # Errors
+    /// What was expected, naming the text.
+    pub fn parse(text: &str) -> std::result::Result<Self, String> {
+        if text == "all" {
+            return Ok(Self::All);
+        }
+        if let Some(list) = text.strip_prefix("rooms:") {
+            let mut mask = 0u64;
+            for id in list.split(',') {
+                let k: u32 = id.trim().parse().ok().filter(|k| *k < 64).ok_or_else(|| {
+                    format!("{text}: room id {id:?} is not a number below 64 (sstg world info lists the rooms)")
+                })?;
+                mask |= 1 << k;
+            }
+            return Ok(Self::Rooms(mask));
+        }
+        match text.parse::<f64>() {
+            Ok(f) if f > 0.0 && f <= 1.0 => Ok(if f == 1.0 { Self::All } else { Self::Fraction(f) }),
+            _ => Err(format!("{text}: expected all, a fraction in (0, 1] such as 0.25, or rooms:ID,ID,...")),
+        }
+    }
+}
+
 /// Capture settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SurveyParams {
@@ -179,6 +205,13 @@ const EPOCH_DAYS: i64 = 30;
 /// The start of epoch `epoch`'s clock.
 fn epoch_start(epoch: u32) -> i64 {
     EPOCH_NS + i64::from(epoch.max(1) - 1) * EPOCH_DAYS * 86_400 * 1_000_000_000
+}
+
+/// The survey epoch whose clock a stamp falls in (1 before epoch 2's start): how the simulated detector knows
+/// which epoch's house a view shows.
+pub fn epoch_of_stamp(stamp_ns: i64) -> u32 {
+    let span = EPOCH_DAYS * 86_400 * 1_000_000_000;
+    u32::try_from((stamp_ns - EPOCH_NS).div_euclid(span) + 1).unwrap_or(1).max(1)
 }
 
 /// The stamp of node `n`'s `/survey/node` message: one node every 3 s from 1 s after the epoch's start.

@@ -60,6 +60,19 @@ pub struct WorldManifest {
     pub episodes: usize,
     /// House parameters.
     pub house: HouseParams,
+    /// The survey epoch from which these houses hold (1; a world made by `sstg world rearrange` from one at
+    /// epoch e holds from e + 1, and keeps the earlier houses in `history/`).
+    #[serde(default = "first_epoch", skip_serializing_if = "is_first_epoch")]
+    pub epoch: u32,
+}
+
+fn first_epoch() -> u32 {
+    1
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)] // serde's signature
+fn is_first_epoch(e: &u32) -> bool {
+    *e == 1
 }
 
 /// A loaded world.
@@ -134,7 +147,8 @@ pub fn generate_world(preset: Preset, scenes: Option<usize>, seed: u64, out: &Pa
     for r in results {
         written += r?;
     }
-    let manifest = WorldManifest { sstg_world: 1, preset, seed, scenes: ids, episodes: written, house: params };
+    let manifest =
+        WorldManifest { sstg_world: 1, preset, seed, scenes: ids, episodes: written, house: params, epoch: 1 };
     let text = serde_json::to_string_pretty(&manifest).map_err(|e| Error::BadInput(e.to_string()))?;
     sstg_core::fsx::write_atomic(&partial.join("world.json"), (text + "\n").as_bytes())
         .map_err(io("writing", &partial))?;
@@ -199,8 +213,60 @@ impl World {
     /// Loads one house.
     pub fn house(&self, scene: &str) -> Result<House> {
         self.scene_index(scene)?;
-        let path = self.dir.join("scenes").join(format!("{scene}.json"));
-        let text = std::fs::read_to_string(&path).map_err(io("reading", &path))?;
-        serde_json::from_str(&text).map_err(|e| Error::BadFile { path, problem: e.to_string() })
+        read_house(&self.dir.join("scenes").join(format!("{scene}.json")))
     }
+
+    /// Whether a survey of this world may be stamped as epoch `epoch`: from 1, and not before the epoch its
+    /// houses hold from (a changed world's survey shows the changed houses, so it is a later survey).
+    ///
+    /// # Errors
+    /// Why not, naming the epochs.
+    pub fn check_survey_epoch(&self, epoch: u32) -> std::result::Result<(), String> {
+        if epoch == 0 {
+            return Err("0: epochs count from 1 (the first survey)".into());
+        }
+        if epoch < self.manifest.epoch {
+            return Err(format!(
+                "{epoch}: {} is a changed world whose houses hold from epoch {}, so its surveys are epoch {} or later",
+                self.dir.display(),
+                self.manifest.epoch,
+                self.manifest.epoch
+            ));
+        }
+        Ok(())
+    }
+
+    /// Where the house of `scene` as it stood from epoch `epoch` is kept (`history/<scene>.epoch<e>.json`).
+    pub fn history_path(&self, scene: &str, epoch: u32) -> PathBuf {
+        self.dir.join("history").join(format!("{scene}.epoch{epoch}.json"))
+    }
+
+    /// The house of `scene` as it stood at survey epoch `epoch`: this world's own from [`WorldManifest::epoch`]
+    /// on, else the latest kept in `history/` that began at or before `epoch` (the simulator's record of what an
+    /// earlier survey saw; only the simulated detector reads it).
+    ///
+    /// # Errors
+    /// When no house of that epoch is kept, or it cannot be read.
+    pub fn house_at(&self, scene: &str, epoch: u32) -> Result<House> {
+        if epoch >= self.manifest.epoch {
+            return self.house(scene);
+        }
+        self.scene_index(scene)?;
+        for e in (1..=epoch).rev() {
+            let path = self.history_path(scene, e);
+            if path.exists() {
+                return read_house(&path);
+            }
+        }
+        Err(Error::BadInput(format!(
+            "{}: scene {scene} holds from epoch {}, and no house of epoch {epoch} is kept in history/",
+            self.dir.display(),
+            self.manifest.epoch
+        )))
+    }
+}
+
+fn read_house(path: &Path) -> Result<House> {
+    let text = std::fs::read_to_string(path).map_err(io("reading", path))?;
+    serde_json::from_str(&text).map_err(|e| Error::BadFile { path: path.to_path_buf(), problem: e.to_string() })
 }

@@ -483,7 +483,7 @@ fn mapping(world: &std::path::Path, capture: &std::path::Path, repeat: usize, mi
         let ing = ingest::run(&caps, &space, &ingest::Params::default())?;
         times[2].push(lap());
         let dp = detect::Params::default();
-        let sim = SimDetector::new(&dp.profile, dp.seed, world, capture)?;
+        let sim = SimDetector::new(&dp.profile, dp.seed, world, capture, None)?;
         let det = detect::run(&ing.views, &sim, &dp)?;
         times[3].push(lap());
         let inputs = ground::Inputs {

@@ -252,5 +252,9 @@ pub fn demo(args: &DemoArgs) -> Result<ExitCode> {
         secs = started.elapsed().as_secs_f64(),
         run = summary.run.display()
     );
+    println!(
+        "Map maintenance (the house changed, re-surveyed in part, the map updated over time; Table M1): \
+         sstg run pipelines/maintenance.toml (--set world.preset=minival for a one-minute run)"
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -53,9 +53,10 @@ pub enum WorldCommand {
         #[arg(long, default_value = "all")]
         nodes: String,
         /// The survey's epoch: 1 for the first; epoch e's clock starts (e − 1) × 30 days later. A changed world
-        /// (`sstg world rearrange`) is surveyed where the first survey stood.
-        #[arg(long, default_value_t = 1)]
-        epoch: u32,
+        /// (`sstg world rearrange`) is surveyed where the first survey stood, at its own epoch or later
+        /// [default: the world's epoch, 1 for a generated world, 2 once rearranged].
+        #[arg(long)]
+        epoch: Option<u32>,
         /// Only this scene.
         #[arg(long)]
         scene: Option<String>,
@@ -157,41 +158,18 @@ fn generate(preset: &str, scenes: Option<usize>, seed: u64, out: &Path) -> Resul
 }
 
 /// `sstg world survey`: every scene (or `scene`) of `world` into one rosbag2 directory each under `out`.
-/// `--nodes`: all, a fraction in (0, 1], or rooms:ID,ID,...
-fn node_subset(text: &str) -> Result<sstg_world::survey::NodeSubset> {
-    use sstg_world::survey::NodeSubset;
-    if text == "all" {
-        return Ok(NodeSubset::All);
-    }
-    if let Some(list) = text.strip_prefix("rooms:") {
-        let mut mask = 0u64;
-        for id in list.split(',') {
-            let k: u32 = id.trim().parse().ok().filter(|k| *k < 64).with_context(|| {
-                format!("--nodes {text}: room id {id:?} is not a number below 64 (sstg world info lists the rooms)")
-            })?;
-            mask |= 1 << k;
-        }
-        return Ok(NodeSubset::Rooms(mask));
-    }
-    match text.parse::<f64>() {
-        Ok(f) if f > 0.0 && f <= 1.0 => Ok(if f == 1.0 { NodeSubset::All } else { NodeSubset::Fraction(f) }),
-        _ => bail!("--nodes {text}: expected all, a fraction in (0, 1] such as 0.25, or rooms:ID,ID,..."),
-    }
-}
-
 fn survey_world(
     world: &Path,
     out: &Path,
     (fov, scale): (f64, f64),
     (depth, depth_model): (&str, &str),
     scene: Option<&str>,
-    (nodes, epoch): (&str, u32),
+    (nodes, epoch): (&str, Option<u32>),
 ) -> Result<ExitCode> {
     let world = World::open(world)?;
-    let subset = node_subset(nodes)?;
-    if epoch == 0 {
-        bail!("--epoch 0: epochs count from 1 (the first survey)");
-    }
+    let subset = sstg_world::survey::NodeSubset::parse(nodes).map_err(|e| anyhow::anyhow!("--nodes {e}"))?;
+    let epoch = epoch.unwrap_or(world.manifest.epoch);
+    world.check_survey_epoch(epoch).map_err(|e| anyhow::anyhow!("--epoch {e}"))?;
     let depth_32fc1 = match depth.to_ascii_uppercase().as_str() {
         "16UC1" => false,
         "32FC1" => true,

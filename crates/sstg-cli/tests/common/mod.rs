@@ -18,3 +18,13 @@ pub fn text(o: &Output) -> String {
 pub fn p(path: &Path) -> &str {
     path.to_str().unwrap()
 }
+
+/// Copies the directory tree `from` to `to`.
+pub fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap().path();
+        let dest = to.join(e.file_name().unwrap());
+        if e.is_dir() { copy_dir(&e, &dest) } else { std::fs::copy(&e, &dest).map(|_| ()).unwrap() }
+    }
+}

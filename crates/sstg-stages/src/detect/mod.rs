@@ -44,7 +44,9 @@ impl Stage for Detect {
     const NAME: &'static str = "detect";
     /// 2: the simulated detector's correlated errors and the gpt54/mimo/qwen3b profiles.
     /// 3: `responses` carries `prompt_tokens` and `completion_tokens`; the live `openai` backend.
-    const VERSION: u32 = 3;
+    /// 4: several surveys: the simulated detector answers each view with the house of its epoch, and keeps its
+    /// answers by content; one survey's output unchanged.
+    const VERSION: u32 = 4;
     const ABOUT: &'static str =
         "Views → responses, detections (backend sim, replay or openai; parser bbox-norm-or-1000-v2)";
     const OUTPUTS: &'static [Port] = &[Port::table::<ResponseRow>(), Port::table::<DetectionRow>()];
@@ -75,6 +77,7 @@ impl Stage for Detect {
                 params.seed,
                 ctx.path(paths::WORLD)?,
                 ctx.path(paths::CAPTURES)?,
+                ctx.answers.as_ref().map(|a| a.join("sim-answers")).as_deref(),
             )?),
             Backend::Replay => Box::new(replay::ReplayDetector::open(ctx.path(paths::REPLAY)?)?),
             Backend::Openai => Box::new(openai::OpenAiDetector::new(

@@ -1,6 +1,7 @@
 //! The simulated detector backend: the embedded world's detector over the capture's semantic images.
 
 use std::collections::BTreeMap;
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
@@ -17,7 +18,8 @@ use crate::error::{Error, Result};
 pub const SEMANTIC_TOPIC: &str = "/sim/semantic/image_raw";
 
 struct SceneData {
-    house: House,
+    /// Survey epoch → the house its views show ([`World::house_at`]), and its digest (part of answer keys).
+    houses: BTreeMap<u32, (House, String)>,
     /// stamp → (width, height, ids)
     semantic: BTreeMap<i64, (u32, u32, Vec<i32>)>,
 }
@@ -29,11 +31,15 @@ pub struct SimDetector {
     world: World,
     captures: PathBuf,
     scenes: Mutex<BTreeMap<String, std::sync::Arc<SceneData>>>,
+    /// Answers kept by content (the profile, seed, node, the house of its epoch and its semantic images), so a
+    /// map re-made with a later survey computes only the new nodes' answers, as a live backend pays only for them.
+    cache: Option<crate::chat::AnswerCache>,
+    counts: [std::sync::atomic::AtomicUsize; 2],
 }
 
 impl SimDetector {
-    /// A detector over `world` and its captures (`captures/<scene>/`).
-    pub fn new(profile: &str, seed: u64, world: &Path, captures: &Path) -> Result<Self> {
+    /// A detector over `world` and its captures (`captures/<scene>/`), keeping its answers in `answers`.
+    pub fn new(profile: &str, seed: u64, world: &Path, captures: &Path, answers: Option<&Path>) -> Result<Self> {
         let profile = Profile::parse_or_explain(profile, "detect.profile").map_err(Error::BadInput)?;
         Ok(Self {
             profile,
@@ -41,6 +47,8 @@ impl SimDetector {
             world: World::open(world)?,
             captures: captures.to_path_buf(),
             scenes: Mutex::new(BTreeMap::new()),
+            cache: answers.map(crate::chat::AnswerCache::new),
+            counts: Default::default(),
         })
     }
 
@@ -48,17 +56,18 @@ impl SimDetector {
         if let Some(s) = self.scenes.lock().ok().and_then(|m| m.get(scene).cloned()) {
             return Ok(s);
         }
-        let house = self.world.house(scene)?;
-        let bag = if self.captures.join(scene).exists() { self.captures.join(scene) } else { self.captures.clone() };
-        // Only the semantic images are kept as the recording is read.
+        // Only the semantic images are kept as each survey's recording is read.
         let mut images = Vec::new();
-        sstg_ros::read::read_recording_each(&bag, &mut |m| {
-            if m.topic == SEMANTIC_TOPIC {
-                images.push(m);
-            }
-        })?;
+        let bags = crate::scene_recordings(&self.captures, scene)?;
+        for bag in &bags {
+            sstg_ros::read::read_recording_each(bag, &mut |m| {
+                if m.topic == SEMANTIC_TOPIC {
+                    images.push((bag.clone(), m));
+                }
+            })?;
+        }
         let mut semantic = BTreeMap::new();
-        for m in &images {
+        for (bag, m) in &images {
             let img = Image::decode(&m.data)?;
             if img.encoding != "32SC1" || img.data.len() != 4 * (img.width * img.height) as usize {
                 return Err(Error::BadFile {
@@ -77,7 +86,17 @@ impl SimDetector {
             semantic.insert(img.header.stamp.to_ns(), (img.width, img.height, ids));
         }
         drop(images);
-        let data = std::sync::Arc::new(SceneData { house, semantic });
+        let mut houses = BTreeMap::new();
+        for stamp in semantic.keys() {
+            let epoch = sstg_world::survey::epoch_of_stamp(*stamp);
+            if let std::collections::btree_map::Entry::Vacant(slot) = houses.entry(epoch) {
+                slot.insert(digested(self.world.house_at(scene, epoch)?)?);
+            }
+        }
+        if houses.is_empty() {
+            houses.insert(1, digested(self.world.house(scene)?)?);
+        }
+        let data = std::sync::Arc::new(SceneData { houses, semantic });
         if let Ok(mut m) = self.scenes.lock() {
             m.insert(scene.to_owned(), data.clone());
         }
@@ -85,7 +104,22 @@ impl SimDetector {
     }
 }
 
+/// A house with the digest of its JSON.
+fn digested(house: House) -> Result<(House, String)> {
+    let text = serde_json::to_vec(&house).map_err(|e| Error::Internal(format!("house does not serialise: {e}")))?;
+    let digest = crate::verify::answers::sha256_hex(&text);
+    Ok((house, digest))
+}
+
 impl Detector for SimDetector {
+    fn notes(&self) -> Vec<String> {
+        let [computed, cached] = self.counts.each_ref().map(|c| c.load(std::sync::atomic::Ordering::Relaxed));
+        if self.cache.is_none() {
+            return Vec::new();
+        }
+        vec![format!("{computed} nodes answered by the simulated detector; {cached} from the answer cache")]
+    }
+
     fn release(&self, scene: &str) {
         if let Ok(mut m) = self.scenes.lock() {
             m.remove(scene);
@@ -114,7 +148,47 @@ impl Detector for SimDetector {
             };
             sem.push(SemanticView { width: *w, height: *h, ids });
         }
-        let raw = respond(self.profile, self.seed, &data.house, node_id, &sem);
+        // A node's views are one survey's: the house of their epoch is the one they show.
+        let epoch = views.first().map_or(1, |v| sstg_world::survey::epoch_of_stamp(v.stamp_ns));
+        let (house, house_digest) = data
+            .houses
+            .get(&epoch)
+            .or_else(|| data.houses.values().next_back())
+            .ok_or_else(|| Error::Internal(format!("scene {scene}: no house loaded for the simulated detector")))?;
+        let key = self.cache.as_ref().map(|_| {
+            let mut content =
+                format!("{}\u{1e}{}\u{1e}{scene}\u{1e}{node_id}\u{1e}{house_digest}", self.profile.name(), self.seed);
+            for v in &sem {
+                let bytes: Vec<u8> = v.ids.iter().flat_map(|i| i.to_le_bytes()).collect();
+                let _ =
+                    write!(content, "\u{1e}{}x{}:{}", v.width, v.height, crate::verify::answers::sha256_hex(&bytes));
+            }
+            crate::chat::AnswerCache::key(
+                "sim",
+                PROMPT_VERSION,
+                &crate::verify::answers::sha256_hex(content.as_bytes()),
+            )
+        });
+        let kept = match (&self.cache, &key) {
+            (Some(c), Some(k)) => c.get(k).and_then(|o| o.raw),
+            _ => None,
+        };
+        let raw = if let Some(raw) = kept {
+            self.counts[1].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            raw
+        } else {
+            let raw = respond(self.profile, self.seed, house, node_id, &sem);
+            self.counts[0].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            if let (Some(c), Some(k)) = (&self.cache, &key) {
+                let outcome = crate::chat::Outcome {
+                    raw: Some(raw.clone()),
+                    model: self.profile.model().into(),
+                    ..Default::default()
+                };
+                c.put(k, &outcome)?;
+            }
+            raw
+        };
         Ok(Answer {
             raw: Some(raw),
             error: None,

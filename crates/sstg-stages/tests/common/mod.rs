@@ -64,6 +64,7 @@ pub fn view(node: u32, index: u32, x: f64, y: f64, yaw_deg: f64, depth_m: f32) -
         cy: 3.5,
         hfov_deg: 90.0,
         frame_id: "camera_color_optical_frame".into(),
+        epoch: 1,
     };
     let depth: Vec<u8> = std::iter::repeat_n(depth_m.to_le_bytes(), (w * h) as usize).flatten().collect();
     let fr = FrameRow {
@@ -99,5 +100,32 @@ pub fn detection(node: u32, det: u32, view: i64, category: &str, confidence: f64
         x2: Some(u + 0.05),
         y2: Some(v + 0.05),
         scaled_from_1000: false,
+    }
+}
+
+/// Every file under `dir`, by its path relative to `dir`, with its bytes.
+pub fn files(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let mut out = std::collections::BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.insert(p.strip_prefix(dir).unwrap().display().to_string(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+/// Copies the directory tree `from` to `to`.
+pub fn copy_tree(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let p = e.unwrap().path();
+        let target = to.join(p.file_name().unwrap());
+        if p.is_dir() { copy_tree(&p, &target) } else { std::fs::copy(&p, &target).map(|_| ()).unwrap() }
     }
 }
