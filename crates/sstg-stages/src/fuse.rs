@@ -276,7 +276,7 @@ impl Time {
         let epoch_of = views.iter().map(|v| (v.node_id, v.epoch)).collect();
         let mut depth_of: HashMap<(u32, u32), Vec<f32>> = HashMap::new();
         if let Some(dir) = surveys.frames {
-            for f in sstg_tables::io::read_table::<FrameRow>(dir, Some(scene))? {
+            for f in sstg_tables::io::read_table_skipping::<FrameRow>(dir, Some(scene), &["rgb"])? {
                 let later =
                     views.iter().any(|v| v.node_id == f.node_id && v.view_index == f.view_index && v.epoch > first);
                 if later {

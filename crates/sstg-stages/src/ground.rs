@@ -131,7 +131,10 @@ impl<'a> Frames<'a> {
     fn of_scene(self, scene: &str) -> Result<std::borrow::Cow<'a, [FrameRow]>> {
         Ok(match self {
             Self::Rows(rows) => std::borrow::Cow::Borrowed(rows),
-            Self::Table(dir) => std::borrow::Cow::Owned(sstg_tables::io::read_table::<FrameRow>(dir, Some(scene))?),
+            // Grounding reads depth only: the colour pixels (most of the table's bytes) are not decoded.
+            Self::Table(dir) => {
+                std::borrow::Cow::Owned(sstg_tables::io::read_table_skipping::<FrameRow>(dir, Some(scene), &["rgb"])?)
+            }
         })
     }
 }

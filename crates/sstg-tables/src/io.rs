@@ -344,6 +344,13 @@ fn write_file<T: Table>(path: &Path, rows: &[T]) -> Result<()> {
 
 /// Reads table `T` from `dir`: every partition, or only `scene` when given. Rows come in key order.
 pub fn read_table<T: Table>(dir: &Path, scene: Option<&str>) -> Result<Vec<T>> {
+    read_table_skipping(dir, scene, &[])
+}
+
+/// [`read_table`] without decoding the binary columns named in `skip`: each comes back empty in every row. For
+/// readers that need only some of a wide table (the depth readers of `frames` skip the colour pixels, most of
+/// its bytes).
+pub fn read_table_skipping<T: Table>(dir: &Path, scene: Option<&str>, skip: &[&str]) -> Result<Vec<T>> {
     let root = table_path::<T>(dir);
     if !root.is_dir() {
         return Err(Error::Missing { table: T::NAME, path: root, maker: T::MADE_BY });
@@ -376,13 +383,13 @@ pub fn read_table<T: Table>(dir: &Path, scene: Option<&str>) -> Result<Vec<T>> {
         parts.sort();
         for (value, part_dir) in parts {
             for file in parquet_files(&part_dir)? {
-                rows.extend(read_file::<T>(&file, Some(&value))?);
+                rows.extend(read_file_skipping::<T>(&file, Some(&value), skip)?);
             }
         }
     } else {
         // A run directory may hold one part per stage that wrote the table (sstg-pipeline).
         for file in parquet_files(&root)? {
-            rows.extend(read_file::<T>(&file, None)?);
+            rows.extend(read_file_skipping::<T>(&file, None, skip)?);
         }
     }
     rows.sort_by(|a, b| a.partition().cmp(&b.partition()).then_with(|| a.cmp_key(b)));
@@ -391,6 +398,11 @@ pub fn read_table<T: Table>(dir: &Path, scene: Option<&str>) -> Result<Vec<T>> {
 
 /// Reads one Parquet file of table `T`, adding `scene_id` from the partition directory when given.
 pub fn read_file<T: Table>(path: &Path, scene: Option<&str>) -> Result<Vec<T>> {
+    read_file_skipping(path, scene, &[])
+}
+
+/// [`read_file`] without decoding the binary columns in `skip` (each read back empty).
+fn read_file_skipping<T: Table>(path: &Path, scene: Option<&str>, skip: &[&str]) -> Result<Vec<T>> {
     let parquet_err = |source| Error::Parquet { table: T::NAME, path: path.to_path_buf(), source };
     let file = File::open(path).map_err(|source| Error::Io {
         table: T::NAME,
@@ -409,10 +421,25 @@ pub fn read_file<T: Table>(path: &Path, scene: Option<&str>) -> Result<Vec<T>> {
             expected: T::VERSION,
         });
     }
+    let full = builder.schema().clone();
+    let skipped: Vec<usize> =
+        full.fields().iter().enumerate().filter(|(_, f)| skip.contains(&f.name().as_str())).map(|(i, _)| i).collect();
+    let builder = if skipped.is_empty() {
+        builder
+    } else {
+        let keep = (0..full.fields().len()).filter(|i| !skipped.contains(i));
+        let mask = parquet::arrow::ProjectionMask::roots(builder.parquet_schema(), keep);
+        builder.with_projection(mask)
+    };
     let reader = builder.build().map_err(parquet_err)?;
     let mut rows = Vec::new();
     for batch in reader {
         let batch = batch.map_err(|source| Error::Arrow { table: T::NAME, source })?;
+        let batch = if skipped.is_empty() {
+            batch
+        } else {
+            with_empty_columns(&batch, &full, &skipped).map_err(|source| Error::Arrow { table: T::NAME, source })?
+        };
         let batch = match scene {
             Some(value) if T::PARTITIONED && batch.column_by_name(PARTITION_COLUMN).is_none() => {
                 with_partition_column(&batch, value).map_err(|source| Error::Arrow { table: T::NAME, source })?
@@ -422,6 +449,39 @@ pub fn read_file<T: Table>(path: &Path, scene: Option<&str>) -> Result<Vec<T>> {
         rows.extend(T::from_batch(&batch, Some(path))?);
     }
     Ok(rows)
+}
+
+/// `batch` (read without the columns at `skipped` of `full`) with those columns back in place, every value empty.
+fn with_empty_columns(
+    batch: &RecordBatch,
+    full: &arrow::datatypes::SchemaRef,
+    skipped: &[usize],
+) -> Result<RecordBatch, arrow::error::ArrowError> {
+    use arrow::array::{ArrayRef, BinaryArray, LargeBinaryArray};
+    use arrow::datatypes::DataType;
+    let n = batch.num_rows();
+    let mut read = batch.columns().iter();
+    let mut columns: Vec<ArrayRef> = Vec::with_capacity(full.fields().len());
+    for (i, field) in full.fields().iter().enumerate() {
+        if skipped.contains(&i) {
+            let empty: ArrayRef = match field.data_type() {
+                DataType::Binary => std::sync::Arc::new(BinaryArray::from(vec![&[][..]; n])),
+                DataType::LargeBinary => std::sync::Arc::new(LargeBinaryArray::from(vec![&[][..]; n])),
+                other => {
+                    return Err(arrow::error::ArrowError::InvalidArgumentError(format!(
+                        "column {} is {other}; only binary columns can be skipped",
+                        field.name()
+                    )));
+                }
+            };
+            columns.push(empty);
+        } else {
+            columns.push(read.next().cloned().ok_or_else(|| {
+                arrow::error::ArrowError::InvalidArgumentError(format!("column {} was not read", field.name()))
+            })?);
+        }
+    }
+    RecordBatch::try_new(full.clone(), columns)
 }
 
 fn with_partition_column(batch: &RecordBatch, value: &str) -> Result<RecordBatch, arrow::error::ArrowError> {

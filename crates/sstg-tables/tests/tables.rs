@@ -127,6 +127,21 @@ fn reading_one_scene_reads_only_its_partition() {
 }
 
 #[test]
+fn a_skipped_binary_column_reads_back_empty_and_the_rest_unchanged() {
+    use sstg_tables::frames::FrameRow;
+    let dir = tempfile::tempdir().unwrap();
+    write_sample_run(dir.path()).unwrap();
+    let all: Vec<FrameRow> = read_table(dir.path(), Some("apt-0")).unwrap();
+    let depth_only: Vec<FrameRow> = sstg_tables::io::read_table_skipping(dir.path(), Some("apt-0"), &["rgb"]).unwrap();
+    assert!(!all.is_empty() && all.iter().all(|f| !f.rgb.is_empty()));
+    let blanked: Vec<FrameRow> = all.into_iter().map(|f| FrameRow { rgb: Vec::new(), ..f }).collect();
+    assert_eq!(depth_only, blanked);
+    // Only binary columns can be skipped.
+    let err = sstg_tables::io::read_table_skipping::<FrameRow>(dir.path(), None, &["rgb_width"]).unwrap_err();
+    assert!(err.to_string().contains("only binary columns"), "{err}");
+}
+
+#[test]
 fn a_missing_table_names_the_stage_that_makes_it() {
     let dir = tempfile::tempdir().unwrap();
     let err = read_table::<VariantRow>(dir.path(), None).unwrap_err();
