@@ -274,12 +274,12 @@ impl Time {
             return Ok(None);
         }
         let epoch_of = views.iter().map(|v| (v.node_id, v.epoch)).collect();
+        let later_views: std::collections::HashSet<(u32, u32)> =
+            views.iter().filter(|v| v.epoch > first).map(|v| (v.node_id, v.view_index)).collect();
         let mut depth_of: HashMap<(u32, u32), Vec<f32>> = HashMap::new();
         if let Some(dir) = surveys.frames {
             for f in sstg_tables::io::read_table_skipping::<FrameRow>(dir, Some(scene), &["rgb"])? {
-                let later =
-                    views.iter().any(|v| v.node_id == f.node_id && v.view_index == f.view_index && v.epoch > first);
-                if later {
+                if later_views.contains(&(f.node_id, f.view_index)) {
                     let d = crate::ingest::depth_metres(&f).map_err(|problem| Error::BadTable {
                         table: "frames",
                         problem: format!("scene {scene}: {problem}"),
