@@ -403,18 +403,32 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// it (root ignores them). `std::fs::copy` uses `copy_file_range`, which file systems with reflinks (btrfs,
 /// XFS, APFS through clonefile) turn into a copy-on-write clone, so there the copy costs no space.
 pub fn copy_tree(from: &Path, to: &Path) -> Result<()> {
+    tree(from, to, false).map(|_| ())
+}
+
+/// Hard-links the file or directory tree `from` to `to` (copying where the file system cannot link): for
+/// cache entries that hold other entries' files unchanged. Returns the files done.
+pub fn link_tree(from: &Path, to: &Path) -> Result<usize> {
+    tree(from, to, true)
+}
+
+fn tree(from: &Path, to: &Path, link: bool) -> Result<usize> {
+    if from.is_file() {
+        if let Some(parent) = to.parent() {
+            fs::create_dir_all(parent).map_err(io("creating", parent))?;
+        }
+        if !(link && fs::hard_link(from, to).is_ok()) {
+            fs::copy(from, to).map_err(io("copying", from))?;
+        }
+        return Ok(1);
+    }
     fs::create_dir_all(to).map_err(io("creating", to))?;
+    let mut n = 0;
     for e in fs::read_dir(from).map_err(io("listing", from))? {
         let e = e.map_err(io("listing", from))?;
-        let src = e.path();
-        let dst = to.join(e.file_name());
-        if src.is_dir() {
-            copy_tree(&src, &dst)?;
-        } else {
-            fs::copy(&src, &dst).map_err(io("copying", &src))?;
-        }
+        n += tree(&e.path(), &to.join(e.file_name()), link)?;
     }
-    Ok(())
+    Ok(n)
 }
 
 #[cfg(test)]

@@ -317,7 +317,7 @@ impl Stage for Gather {
             for (i, from) in recordings.iter().enumerate() {
                 let ext = if from.is_file() { ".mcap" } else { "" };
                 let to = out.join(scene).join(format!("survey-{:02}{ext}", i + 1));
-                linked += link_tree(from, &to)?;
+                linked += crate::cache::link_tree(from, &to)?;
             }
         }
         r.figure("scenes", surveys.len());
@@ -326,32 +326,6 @@ impl Stage for Gather {
             format!("gather: {} scenes, {} recordings", surveys.len(), surveys.values().map(Vec::len).sum::<usize>());
         Ok(r)
     }
-}
-
-/// Hard-links (or, across file systems, copies) the file or directory tree `from` to `to`; the files done.
-fn link_tree(from: &Path, to: &Path) -> Result<usize> {
-    if from.is_file() {
-        if let Some(parent) = to.parent() {
-            std::fs::create_dir_all(parent).map_err(io("creating", parent))?;
-        }
-        if std::fs::hard_link(from, to).is_err() {
-            std::fs::copy(from, to).map_err(io("copying", from))?;
-        }
-        return Ok(1);
-    }
-    std::fs::create_dir_all(to).map_err(io("creating", to))?;
-    let mut n = 0;
-    let mut entries: Vec<_> = std::fs::read_dir(from)
-        .map_err(io("listing", from))?
-        .map(|e| e.map(|e| e.path()))
-        .collect::<std::io::Result<_>>()
-        .map_err(io("listing", from))?;
-    entries.sort();
-    for p in entries {
-        let name = p.file_name().map(std::ffi::OsStr::to_os_string).unwrap_or_default();
-        n += link_tree(&p, &to.join(name))?;
-    }
-    Ok(n)
 }
 
 /// `costs`' parameters: the lanes of a maintenance study, in row order.
