@@ -192,7 +192,8 @@ impl Stage for Survey {
     const NAME: &'static str = "survey";
     /// 2: furniture of parts; the D435 depth camera.
     /// 3: views rasterised (`sstg_world::raster`), not ray cast.
-    const VERSION: u32 = 3;
+    /// 4: the faster rasteriser and depth camera (ziggurat noise from a per-view xoshiro stream), zstd level 1.
+    const VERSION: u32 = 4;
     const ABOUT: &'static str = "The survey of the embedded world: one rosbag2 capture per scene";
     const OUTPUTS: &'static [Port] = &[Port::Path(paths::CAPTURES)];
     const NAV: bool = false;

@@ -157,6 +157,7 @@ impl BagWriter {
         })?;
         let mcap = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            .compression_level(1)
             .compression_threads(0)
             .profile("ros2")
             .library("sstg-ros")

@@ -6,26 +6,26 @@
 //! 1. **Dark surfaces** (material [`Material::Dark`], e.g. a black TV screen) return nothing with probability
 //!    `dark_dropout`.
 //! 2. **Grazing surfaces** return nothing with probability `grazing_dropout · (1 − |cos θ|)^4`, θ the angle
-//!    between the ray and the surface normal.
+//!    between the ray and the surface normal (no draw below 1e-9).
 //! 3. **Occlusion band**: left of every depth step where a foreground surface begins (the reference imager sees
 //!    background the other imager cannot), `f · b · (1/z_fg − 1/z_bg)` native pixels, scaled to the image's
 //!    focal length and rounded stochastically, are invalid.
 //! 4. **Flying pixels**: a pixel beside a depth step (> `edge_jump_m` to a 4-neighbour) takes, with probability
 //!    `flying_pixels`, a value between the two sides.
-//! 5. **Range noise**: `z + σ(z)·N(0, 1)` with `σ(z) = z² · σ_d / (f · b)` (disparity error σ_d in native pixels,
+//! 5. **Range noise**: `z + σ(z)·N(0, 1)` (ziggurat draws, [`PixelRng::normal`]) with `σ(z) = z² · σ_d / (f · b)` (disparity error σ_d in native pixels,
 //!    focal length f in native pixels, baseline b).
 //! 6. **Range limits**: below `min_range_m` or beyond `max_range_m` there is no depth.
 //!
 //! Quantisation to 1 mm happens where 16UC1 is written ([`crate::render::View::depth_16uc1`]). Invalid pixels
-//! are NaN here and 0 in 16UC1. The draws come from one generator per view, seeded by the scene's seed and the
-//! view's stamp, so a capture is byte-identical for the same world. [`DepthModel::Ideal`] leaves depth exact,
+//! are NaN here and 0 in 16UC1. The draws come from one generator per view ([`PixelRng`]), seeded by the scene's
+//! seed and the view's stamp, so a capture is byte-identical for the same world. [`DepthModel::Ideal`] leaves depth exact,
 //! for tests that check geometry.
 
 use serde::{Deserialize, Serialize};
 
 use crate::house::Material;
 use crate::render::View;
-use crate::rng::Rng;
+use crate::rng::{PixelRng, Rng};
 
 /// The depth camera of a survey (`survey.depth_model`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -101,74 +101,106 @@ impl DepthModel {
     }
 }
 
-/// Applies `p` to `view`; see the module docs for the steps.
+/// Below this a pixel's grazing-dropout probability is taken as 0 and no draw is made for it (within about 6°
+/// of normal incidence): a change of at most 1e-9 per pixel in the chance it drops out, for one draw fewer.
+const NEGLIGIBLE: f64 = 1e-9;
+
+/// The depth of the 4-neighbour of pixel (x, y) (depth `z`) farthest from it in depth, if that is more than
+/// `jump` away (the first of left, right, up, down on a tie; neighbours with no depth are not steps).
+#[inline]
+fn farthest_step(ideal: &[f32], w: usize, h: usize, x: usize, y: usize, z: f64, jump: f64) -> Option<f64> {
+    let i = y * w + x;
+    let off = |j: usize| (f64::from(ideal[j]) - z).abs();
+    if x > 0 && x + 1 < w && y > 0 && y + 1 < h {
+        // Interior pixels, nearly all: one comparison when no neighbour is a step (NaN differences fail it).
+        let (l, r, u, d) = (off(i - 1), off(i + 1), off(i - w), off(i + w));
+        let most = l.max(r).max(u).max(d);
+        if most.is_nan() || most <= jump {
+            return None;
+        }
+        let j = if l == most {
+            i - 1
+        } else if r == most {
+            i + 1
+        } else if u == most {
+            i - w
+        } else {
+            i + w
+        };
+        return Some(f64::from(ideal[j]));
+    }
+    let mut far: Option<f64> = None;
+    let neighbours =
+        [(x > 0).then(|| i - 1), (x + 1 < w).then(|| i + 1), (y > 0).then(|| i - w), (y + 1 < h).then(|| i + w)];
+    for j in neighbours.into_iter().flatten() {
+        let zn = f64::from(ideal[j]);
+        if (zn - z).abs() > jump && far.is_none_or(|a| (zn - z).abs() > (a - z).abs()) {
+            far = Some(zn);
+        }
+    }
+    far
+}
+
+/// Applies `p` to `view`; see the module docs for the steps. One pass over the rows (the steps in order within
+/// each row), so a 640×640 view's arrays are read once rather than once per step.
 pub fn apply_stereo(p: &StereoParams, view: &mut View, image_focal_px: f64, rng: &mut Rng) {
+    let rng = &mut PixelRng::from_rng(rng);
     let (w, h) = (view.width as usize, view.height as usize);
     let ideal = std::mem::take(&mut view.depth_m);
     let fb = p.focal_px * p.baseline_m;
     let scale = image_focal_px / p.focal_px;
+    // σ(z) = z² · σ_d / (f b).
+    let sigma_per_z2 = p.subpixel_px / fb;
     let mut out = ideal.clone();
-    for i in 0..w * h {
-        let z = f64::from(ideal[i]);
-        if !z.is_finite() {
-            continue;
-        }
-        let dark = view.material.get(i) == Some(&Material::Dark);
-        let cos = f64::from(view.cos_incidence.get(i).copied().unwrap_or(1.0)).abs();
-        if (dark && rng.chance(p.dark_dropout)) || rng.chance(p.grazing_dropout * (1.0 - cos).powi(4)) {
-            out[i] = f32::NAN;
-        }
-    }
-    // Occlusion band, row by row: background pixels left of a foreground edge.
     for y in 0..h {
+        let row = y * w..(y + 1) * w;
+        // 1–2: dropouts on dark and grazing surfaces.
+        let cos = view.cos_incidence.get(row.clone()).unwrap_or(&[]);
+        let material = view.material.get(row.clone()).unwrap_or(&[]);
+        for (x, o) in out[row.clone()].iter_mut().enumerate() {
+            if !o.is_finite() {
+                continue;
+            }
+            if material.get(x) == Some(&Material::Dark) && rng.chance(p.dark_dropout) {
+                *o = f32::NAN;
+                continue;
+            }
+            let g = 1.0 - f64::from(cos.get(x).copied().unwrap_or(1.0)).abs();
+            let grazing = p.grazing_dropout * (g * g) * (g * g);
+            if grazing > NEGLIGIBLE && rng.chance(grazing) {
+                *o = f32::NAN;
+            }
+        }
+        // 3: the occlusion band, background pixels left of a foreground edge.
+        let z_row = &ideal[row.clone()];
         for x in 1..w {
-            let (zb, zf) = (f64::from(ideal[y * w + x - 1]), f64::from(ideal[y * w + x]));
+            let (zb, zf) = (f64::from(z_row[x - 1]), f64::from(z_row[x]));
             if !(zb.is_finite() && zf.is_finite()) || zb - zf <= p.edge_jump_m {
                 continue;
             }
             let band = fb * (1.0 / zf - 1.0 / zb) * scale;
             let whole = band.floor();
-            let width = whole as usize + usize::from(rng.chance(band - whole));
-            for k in 0..width.min(x) {
-                out[y * w + x - 1 - k] = f32::NAN;
-            }
+            let width = (whole as usize + usize::from(rng.chance(band - whole))).min(x);
+            out[row.start + x - width..row.start + x].fill(f32::NAN);
         }
-    }
-    // Flying pixels beside depth steps.
-    for y in 0..h {
+        // 4–6: flying pixels beside depth steps (the farthest-off 4-neighbour beyond the edge jump, if any), then
+        // range noise and the range limits.
         for x in 0..w {
-            let i = y * w + x;
-            let z = f64::from(ideal[i]);
-            if !z.is_finite() || !out[i].is_finite() {
+            let i = row.start + x;
+            if !out[i].is_finite() {
                 continue;
             }
-            let neighbours = [
-                (x > 0).then(|| i - 1),
-                (x + 1 < w).then(|| i + 1),
-                (y > 0).then(|| i - w),
-                (y + 1 < h).then(|| i + w),
-            ];
-            let far = neighbours
-                .iter()
-                .flatten()
-                .map(|&j| f64::from(ideal[j]))
-                .filter(|zn| zn.is_finite() && (zn - z).abs() > p.edge_jump_m)
-                .reduce(|a, zn| if (zn - z).abs() > (a - z).abs() { zn } else { a });
+            let mut z = f64::from(ideal[i]);
+            let far = farthest_step(&ideal, w, h, x, y, z, p.edge_jump_m);
             if let Some(zn) = far
                 && rng.chance(p.flying_pixels)
             {
                 let t = rng.f64();
-                out[i] = (z + t * (zn - z)) as f32;
+                z = f64::from((z + t * (zn - z)) as f32);
             }
+            let noisy = z + z * z * sigma_per_z2 * rng.normal();
+            out[i] = if (p.min_range_m..=p.max_range_m).contains(&noisy) { noisy as f32 } else { f32::NAN };
         }
-    }
-    for d in &mut out {
-        let z = f64::from(*d);
-        if !z.is_finite() {
-            continue;
-        }
-        let noisy = z + p.sigma_m(z) * rng.normal();
-        *d = if (p.min_range_m..=p.max_range_m).contains(&noisy) { noisy as f32 } else { f32::NAN };
     }
     view.depth_m = out;
 }

@@ -1,17 +1,17 @@
 //! A z-buffer rasteriser over the scene's boxes: how views are rendered.
 //!
 //! Every part of the world is an axis-aligned box, so what a pixel sees is the nearest of at most three
-//! camera-facing rectangles per box. Each rectangle is clipped to the near plane and projected; the rows of its
-//! projection, each widened to the pixel band it touches, bound the pixels it can cover. Each of those pixels is
-//! then tested exactly, as a ray cast would be: the ray through the pixel centre meets the face's plane at z-depth
-//! `t` (the ray is scaled so its optical z is 1), inside the rectangle, nearer than what the pixel holds and within
-//! [`MAX_RANGE_M`] along the ray. So depth is the ray caster's to floating point, and ids differ from it only
-//! where two faces tie at a shared edge (`tests/render.rs` compares the two on whole surveys).
+//! camera-facing rectangles per box. Each rectangle is clipped to the near plane and projected onto the plane
+//! of ray slopes (optical x/z, y/z), where the rays of the pixel centres lie on a grid ([`Lens`]). For each row
+//! of rays the polygon covers, its edges give the exact interval of covered ray slopes, hence the columns; along
+//! it the inverse depth of a plane is affine in the ray's x slope (`1/z = α + β·rx`), so each covered pixel costs
+//! one multiply-add and a comparison against the inverse-depth buffer, with no division. Depth is the reciprocal
+//! taken once per pixel at the end; it agrees with the ray caster's to floating point, and ids differ from it
+//! only where two faces tie at a shared edge (`tests/render.rs` compares the two on whole surveys).
 //!
 //! Boxes are culled against the view frustum (bounding spheres) before their faces are set up. A camera inside a
 //! box sees that box at depth 0 everywhere, as a solid ray cast does.
 
-use nalgebra::Vector3;
 use sstg_core::camera::CameraModel;
 use sstg_core::frames::Pose;
 
@@ -19,63 +19,112 @@ use crate::house::Material;
 use crate::render::{MAX_RANGE_M, View};
 use crate::scene::Scene;
 
-/// Faces nearer than this (metres of optical z) are clipped away for the spans; the exact per-pixel test decides.
+/// Faces nearer than this (metres of optical z) are clipped away.
 const NEAR_M: f64 = 1e-4;
 
-/// No face at a pixel.
+/// No face at a pixel (every other value indexes the view's [`Slot`]s).
 const EMPTY: u32 = u32::MAX;
 
-/// The camera of one view: its centre, the map-frame images of the optical axes, and the pixel rays.
-struct Eye {
-    o: [f64; 3],
-    /// Columns of map ← optical: `axes[0]` = x (right), `axes[1]` = y (down), `axes[2]` = z (forward).
-    axes: [[f64; 3]; 3],
+/// The pixel rays of a camera, computed once and shared by every view it renders (a survey renders thousands).
+#[derive(Debug, Clone)]
+pub struct Lens {
+    width: usize,
+    height: usize,
     fx: f64,
     fy: f64,
     cx: f64,
     cy: f64,
-    /// Optical-frame ray x of each column, y of each row (the ray is `(rx, ry, 1)`).
+    /// Optical-frame ray x of each column, y of each row (the ray of pixel (x, y) is `(rx[x], ry[y], 1)`).
     rx: Vec<f64>,
     ry: Vec<f64>,
+    /// `rx²`, per column.
+    rx2: Vec<f64>,
+    /// `1 / |(rx, ry, 1)|`, per pixel, row-major.
+    inv_norm: Vec<f64>,
+}
+
+impl Lens {
+    /// The rays of `camera`: the same rays the ray caster casts ([`CameraModel::ray`] through each pixel centre).
+    pub fn new(camera: &CameraModel) -> Self {
+        let rx: Vec<f64> = (0..camera.width)
+            .map(|x| {
+                let (u, v) = camera.pixel_to_normalized(f64::from(x), 0.0);
+                camera.ray(u, v).x
+            })
+            .collect();
+        let ry: Vec<f64> = (0..camera.height)
+            .map(|y| {
+                let (u, v) = camera.pixel_to_normalized(0.0, f64::from(y));
+                camera.ray(u, v).y
+            })
+            .collect();
+        let rx2: Vec<f64> = rx.iter().map(|x| x * x).collect();
+        let inv_norm = ry.iter().flat_map(|y| rx2.iter().map(move |x2| 1.0 / (x2 + y * y + 1.0).sqrt())).collect();
+        Self {
+            width: camera.width as usize,
+            height: camera.height as usize,
+            fx: camera.fx,
+            fy: camera.fy,
+            cx: camera.cx,
+            cy: camera.cy,
+            rx,
+            ry,
+            rx2,
+            inv_norm,
+        }
+    }
+
+    /// The first index of the increasing `slopes` at or after `s` (`slopes.len()` if none), starting from the
+    /// pinhole guess `c + f·s`.
+    fn first_at_or_after(slopes: &[f64], s: f64, c: f64, f: f64) -> usize {
+        let n = slopes.len();
+        // The guess need not be exact (the steps below settle it); `as` saturates and takes NaN to 0.
+        let mut i = ((c + f * s) as usize).min(n);
+        while i > 0 && slopes[i - 1] >= s {
+            i -= 1;
+        }
+        while i < n && slopes[i] < s {
+            i += 1;
+        }
+        i
+    }
+
+    /// The index range of the increasing `slopes` within `[lo, hi]` (empty when none are).
+    fn within(slopes: &[f64], lo: f64, hi: f64, c: f64, f: f64) -> std::ops::Range<usize> {
+        let start = Self::first_at_or_after(slopes, lo, c, f);
+        let mut end = Self::first_at_or_after(slopes, hi, c, f);
+        if end < slopes.len() && slopes[end] == hi {
+            end += 1;
+        }
+        start..end.max(start)
+    }
+}
+
+/// The camera of one view: its centre and the map-frame images of the optical axes.
+struct Eye<'a> {
+    lens: &'a Lens,
+    o: [f64; 3],
+    /// Columns of map ← optical: `axes[0]` = x (right), `axes[1]` = y (down), `axes[2]` = z (forward).
+    axes: [[f64; 3]; 3],
 }
 
 fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-impl Eye {
-    fn new(camera: &CameraModel, map_from_camera: &Pose) -> Self {
+impl<'a> Eye<'a> {
+    fn new(lens: &'a Lens, map_from_camera: &Pose) -> Self {
         let r = map_from_camera.rotation.to_rotation_matrix();
         let m = r.matrix();
         let axes = std::array::from_fn(|j| [m[(0, j)], m[(1, j)], m[(2, j)]]);
         let t = map_from_camera.translation.vector;
-        // The same rays the ray caster casts: CameraModel::ray through each pixel centre.
-        let rx = (0..camera.width)
-            .map(|x| {
-                let (u, v) = camera.pixel_to_normalized(f64::from(x), 0.0);
-                camera.ray(u, v).x
-            })
-            .collect();
-        let ry = (0..camera.height)
-            .map(|y| {
-                let (u, v) = camera.pixel_to_normalized(0.0, f64::from(y));
-                camera.ray(u, v).y
-            })
-            .collect();
-        Self { o: [t.x, t.y, t.z], axes, fx: camera.fx, fy: camera.fy, cx: camera.cx, cy: camera.cy, rx, ry }
+        Self { lens, o: [t.x, t.y, t.z], axes }
     }
 
     /// A map point in the optical frame.
     fn to_optical(&self, p: &[f64; 3]) -> [f64; 3] {
         let d = [p[0] - self.o[0], p[1] - self.o[1], p[2] - self.o[2]];
         [dot(&self.axes[0], &d), dot(&self.axes[1], &d), dot(&self.axes[2], &d)]
-    }
-
-    /// The map-frame direction through row `y`'s centre at column ray x = 0: add `rx · axes[0]` for a pixel.
-    fn row_base(&self, y: usize) -> [f64; 3] {
-        let (a, b) = (&self.axes[1], &self.axes[2]);
-        let ry = self.ry[y];
-        [ry * a[0] + b[0], ry * a[1] + b[1], ry * a[2] + b[2]]
     }
 
     /// Whether a sphere lies wholly outside the view (behind, beyond the range, or beside the frustum).
@@ -88,9 +137,8 @@ impl Eye {
             // The frustum's side planes s = lo·z and s = hi·z, as signed distances.
             (s - hi * z) / hi.hypot(1.0) > radius || (lo * z - s) / lo.hypot(1.0) > radius
         };
-        let (x_lo, x_hi) = (self.rx[0], self.rx[self.rx.len() - 1]);
-        let (y_lo, y_hi) = (self.ry[0], self.ry[self.ry.len() - 1]);
-        outside(x, x_lo, x_hi) || outside(y, y_lo, y_hi)
+        let l = self.lens;
+        outside(x, l.rx[0], l.rx[l.rx.len() - 1]) || outside(y, l.ry[0], l.ry[l.ry.len() - 1])
     }
 }
 
@@ -124,16 +172,32 @@ impl Poly {
     }
 }
 
+/// The z-buffer of one view: inverse z-depth (0 = nothing) and the face slot of each pixel.
+struct Buffers {
+    inv_z: Vec<f64>,
+    face: Vec<u32>,
+}
+
 /// Renders the view of `camera` at `map_from_camera` (ROS optical frame) by rasterising the scene's boxes.
 pub fn rasterise(scene: &Scene, camera: &CameraModel, map_from_camera: &Pose) -> View {
-    let eye = Eye::new(camera, map_from_camera);
-    let (w, h) = (camera.width as usize, camera.height as usize);
-    let mut zbuf = vec![f64::INFINITY; w * h];
-    let mut face = vec![EMPTY; w * h];
-    let rows: Vec<[f64; 3]> = (0..h).map(|y| eye.row_base(y)).collect();
+    rasterise_with(scene, &Lens::new(camera), map_from_camera)
+}
+
+/// [`rasterise`] with the camera's rays already computed.
+pub fn rasterise_with(scene: &Scene, lens: &Lens, map_from_camera: &Pose) -> View {
+    let eye = Eye::new(lens, map_from_camera);
+    let n = lens.width * lens.height;
+    let mut buf = Buffers { inv_z: vec![0.0; n], face: vec![EMPTY; n] };
+    // The light, from above and behind the camera, in the map frame; a face's shade depends on its axis only.
+    let light: [f64; 3] = std::array::from_fn(|a| -0.6 * eye.axes[1][a] - 0.8 * eye.axes[2][a]);
+    let norm = dot(&light, &light).sqrt();
+    let shades: [f64; 3] = std::array::from_fn(|a| 0.55 + 0.45 * (light[a] / norm).abs());
+    let shaded = |colour: [u8; 3], s: f64| colour.map(|c| (f64::from(c) * s).round().min(255.0) as u8);
+    let mut slots: Vec<Slot> = Vec::new();
     let mut inside = None;
     for i in 0..scene.part_count() {
-        let [lo, hi] = scene.part(i).aabb;
+        let part = scene.part(i);
+        let [lo, hi] = part.aabb;
         if (0..3).all(|a| lo[a] <= eye.o[a] && eye.o[a] <= hi[a]) {
             inside.get_or_insert(i);
             continue;
@@ -148,21 +212,31 @@ pub fn rasterise(scene: &Scene, camera: &CameraModel, map_from_camera: &Pose) ->
                 let plane = if side == 1 { hi[a] } else { lo[a] };
                 let facing = if side == 1 { eye.o[a] > plane } else { eye.o[a] < plane };
                 if facing {
-                    let f = Face { a, plane, lo, hi, id: (i * 6 + a * 2 + side) as u32 };
-                    f.draw(&eye, &rows, &mut zbuf, &mut face, w, h);
+                    let slot = slots.len() as u32;
+                    slots.push(Slot {
+                        object_id: part.object_id as i32,
+                        material: part.material,
+                        rgb: shaded(part.colour, shades[a]),
+                        c: [eye.axes[0][a], eye.axes[1][a], eye.axes[2][a]],
+                    });
+                    Face { a, plane, lo, hi, slot }.draw(&eye, &mut buf);
                 }
             }
         }
     }
     if let Some(i) = inside {
-        zbuf.fill(0.0);
-        face.fill((i * 6) as u32 | INSIDE);
+        let part = scene.part(i);
+        buf.inv_z.fill(f64::INFINITY);
+        buf.face.fill(slots.len() as u32);
+        slots.push(Slot {
+            object_id: part.object_id as i32,
+            material: part.material,
+            rgb: shaded(part.colour, 0.55),
+            c: [0.0; 3],
+        });
     }
-    shade(scene, &eye, camera, &rows, &zbuf, &face)
+    shade(&eye, &buf, &slots)
 }
-
-/// Marks the face code of a camera inside a box (no normal; the ray caster's solid hit at 0).
-const INSIDE: u32 = 1 << 31;
 
 /// One camera-facing rectangle of a box: the plane `x[a] = plane`, bounded by the box on the other two axes.
 struct Face {
@@ -170,11 +244,22 @@ struct Face {
     plane: f64,
     lo: [f64; 3],
     hi: [f64; 3],
-    id: u32,
+    /// The face's index in the view's [`Slot`]s.
+    slot: u32,
+}
+
+/// What shading needs of a drawn face: its part's id, material and shaded colour, and the map-frame axis of its
+/// normal as the coefficients of the ray's component along it (`c·(rx, ry, 1)`); all-zero inside a box.
+#[derive(Debug, Clone, Copy)]
+struct Slot {
+    object_id: i32,
+    material: Material,
+    rgb: [u8; 3],
+    c: [f64; 3],
 }
 
 impl Face {
-    fn draw(&self, eye: &Eye, rows: &[[f64; 3]], zbuf: &mut [f64], face: &mut [u32], w: usize, h: usize) {
+    fn draw(&self, eye: &Eye<'_>, buf: &mut Buffers) {
         let (a, b, e) = (self.a, (self.a + 1) % 3, (self.a + 2) % 3);
         let corner = |sb: usize, se: usize| {
             let mut p = [0.0; 3];
@@ -187,69 +272,77 @@ impl Face {
         if poly.n < 3 {
             return;
         }
-        let mut px = [[0.0f64; 2]; 8];
-        let (mut ymin, mut ymax) = (f64::INFINITY, f64::NEG_INFINITY);
+        // The polygon on the plane of ray slopes, and its edges as x = x0 + (y − y0)·dxdy over [ylo, yhi].
+        let mut q = [[0.0f64; 2]; 8];
+        let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
         for (k, v) in poly.v[..poly.n].iter().enumerate() {
-            px[k] = [eye.cx + eye.fx * v[0] / v[2], eye.cy + eye.fy * v[1] / v[2]];
-            ymin = ymin.min(px[k][1]);
-            ymax = ymax.max(px[k][1]);
+            q[k] = [v[0] / v[2], v[1] / v[2]];
+            smin = smin.min(q[k][1]);
+            smax = smax.max(q[k][1]);
         }
-        let px = &px[..poly.n];
-        // Row y's band is [y − ½, y + ½]; a row whose band meets [ymin, ymax] may hold covered pixel centres.
-        let y0 = (ymin - 0.5).ceil().max(0.0);
-        let y1 = (ymax + 0.5).floor().min(h as f64 - 1.0);
-        if y0.is_nan() || y1.is_nan() || y0 > y1 {
-            return;
+        let mut edges = [Edge::default(); 8];
+        for k in 0..poly.n {
+            let (p, r) = (q[k], q[(k + 1) % poly.n]);
+            let (lo, hi) = if p[1] <= r[1] { (p, r) } else { (r, p) };
+            let dxdy = if hi[1] > lo[1] { (hi[0] - lo[0]) / (hi[1] - lo[1]) } else { 0.0 };
+            edges[k] = Edge { ylo: lo[1], yhi: hi[1], x0: lo[0], y0: lo[1], dxdy, x1: hi[0] };
         }
+        let edges = &edges[..poly.n];
+        let lens = eye.lens;
+        let rows = Lens::within(&lens.ry, smin, smax, lens.cy, lens.fy);
+        // Inverse depth of the plane along the ray (rx, ry, 1): (A0·rx + A1·ry + A2) / (plane − o[a]).
+        let k = 1.0 / (self.plane - eye.o[a]);
+        let (a0, a1, a2) = (eye.axes[0][a] * k, eye.axes[1][a] * k, eye.axes[2][a] * k);
         let range2 = MAX_RANGE_M * MAX_RANGE_M;
-        let ax0 = &eye.axes[0];
-        for (y, base) in rows.iter().enumerate().take(y1 as usize + 1).skip(y0 as usize) {
-            let Some((xl, xr)) = band_span(px, y as f64 - 0.5, y as f64 + 0.5) else { continue };
-            let x0 = xl.floor().max(0.0);
-            let x1 = xr.ceil().min(w as f64 - 1.0);
-            if x0.is_nan() || x1.is_nan() || x0 > x1 {
-                continue;
-            }
+        let w = lens.width;
+        for y in rows {
+            let ry = lens.ry[y];
+            let Some((sl, sr)) = row_span(edges, ry) else { continue };
+            let cols = Lens::within(&lens.rx, sl, sr, lens.cx, lens.fx);
+            let base = a1 * ry + a2;
+            let rr = ry * ry + 1.0;
             let row = y * w;
-            for x in x0 as usize..=x1 as usize {
-                let rx = eye.rx[x];
-                let d = [base[0] + rx * ax0[0], base[1] + rx * ax0[1], base[2] + rx * ax0[2]];
-                let t = (self.plane - eye.o[a]) / d[a];
-                let i = row + x;
-                // NaN (a ray along the plane) fails every comparison and is skipped.
-                if !(t > 0.0 && t < zbuf[i]) {
-                    continue;
+            let span = row + cols.start..row + cols.end;
+            let held = buf.inv_z[span.clone()].iter_mut().zip(&mut buf.face[span]);
+            for ((held_inv, held_face), (rx, rx2)) in held.zip(lens.rx[cols.clone()].iter().zip(&lens.rx2[cols])) {
+                let inv = base + a0 * rx;
+                // Nearer than what the pixel holds (inverse depth 0 = nothing; NaN fails), and within the range
+                // along the ray: t²·|r|² ≤ R², with t = 1 / inv.
+                if inv > *held_inv && rr + rx2 <= range2 * inv * inv {
+                    *held_inv = inv;
+                    *held_face = self.slot;
                 }
-                let (pb, pe) = (eye.o[b] + t * d[b], eye.o[e] + t * d[e]);
-                if pb < self.lo[b] || pb > self.hi[b] || pe < self.lo[e] || pe > self.hi[e] {
-                    continue;
-                }
-                if t * t * dot(&d, &d) > range2 {
-                    continue;
-                }
-                zbuf[i] = t;
-                face[i] = self.id;
             }
         }
     }
 }
 
-/// The x extent of the polygon `px` (pixel coordinates, convex) within the horizontal band `[yl, yh]`.
-fn band_span(px: &[[f64; 2]], yl: f64, yh: f64) -> Option<(f64, f64)> {
+/// One edge of a projected polygon, from its lower end (`y0` = `ylo`) to its upper.
+#[derive(Debug, Clone, Copy, Default)]
+struct Edge {
+    ylo: f64,
+    yhi: f64,
+    x0: f64,
+    y0: f64,
+    dxdy: f64,
+    /// x at `yhi`.
+    x1: f64,
+}
+
+/// The x extent of a convex polygon (its `edges`, ray slopes) on the line y = `s` (`None` when it misses it).
+fn row_span(edges: &[Edge], s: f64) -> Option<(f64, f64)> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    let mut take = |x: f64| {
+    for e in edges {
+        if s < e.ylo || s > e.yhi {
+            continue;
+        }
+        // A horizontal edge on the line contributes both ends.
+        let x = if e.yhi == e.ylo { e.x0 } else { e.x0 + (s - e.y0) * e.dxdy };
         lo = lo.min(x);
         hi = hi.max(x);
-    };
-    for (k, p) in px.iter().enumerate() {
-        if (yl..=yh).contains(&p[1]) {
-            take(p[0]);
-        }
-        let q = px[(k + 1) % px.len()];
-        for line in [yl, yh] {
-            if (p[1] < line) != (q[1] < line) {
-                take(p[0] + (line - p[1]) / (q[1] - p[1]) * (q[0] - p[0]));
-            }
+        if e.yhi == e.ylo {
+            lo = lo.min(e.x1);
+            hi = hi.max(e.x1);
         }
     }
     (lo <= hi).then_some((lo, hi))
@@ -257,40 +350,39 @@ fn band_span(px: &[[f64; 2]], yl: f64, yh: f64) -> Option<(f64, f64)> {
 
 /// The view from the z-buffer: depth, flat colour with the ray caster's Lambertian shading, ids, materials and
 /// incidence, exactly as [`crate::render::render_raycast`] forms them from a hit.
-fn shade(scene: &Scene, eye: &Eye, camera: &CameraModel, rows: &[[f64; 3]], zbuf: &[f64], face: &[u32]) -> View {
-    let (w, h) = (camera.width as usize, camera.height as usize);
-    let forward = Vector3::from(eye.axes[2]);
-    let light = (-Vector3::from(eye.axes[1]) * 0.6 - forward * 0.8).normalize();
-    let mut view = View::with_capacity(camera);
-    for (y, base) in rows.iter().enumerate().take(h) {
-        for x in 0..w {
-            let i = y * w + x;
-            let code = face[i];
-            if code == EMPTY {
-                view.depth_m.push(f32::NAN);
-                view.rgb.extend([0, 0, 0]);
-                view.semantic.push(0);
-                view.material.push(Material::Matte);
-                view.cos_incidence.push(1.0);
-                continue;
-            }
-            let part = scene.part(((code & !INSIDE) / 6) as usize);
-            // The unit normal's one non-zero component, and that component of the unit ray.
-            let (normal_light, cos) = if code & INSIDE != 0 {
-                (0.0, 0.0)
-            } else {
-                let a = ((code % 6) / 2) as usize;
-                let rx = eye.rx[x];
-                let ax0 = &eye.axes[0];
-                let d = [base[0] + rx * ax0[0], base[1] + rx * ax0[1], base[2] + rx * ax0[2]];
-                (light[a].abs(), d[a].abs() / dot(&d, &d).sqrt())
-            };
-            view.depth_m.push(zbuf[i] as f32);
-            let s = 0.55 + 0.45 * normal_light;
-            view.rgb.extend(part.colour.map(|c| (f64::from(c) * s).round().min(255.0) as u8));
-            view.semantic.push(part.object_id as i32);
-            view.material.push(part.material);
-            view.cos_incidence.push(cos as f32);
+fn shade(eye: &Eye<'_>, buf: &Buffers, slots: &[Slot]) -> View {
+    let lens = eye.lens;
+    let (w, h) = (lens.width, lens.height);
+    let n = w * h;
+    let mut view = View {
+        width: w as u32,
+        height: h as u32,
+        depth_m: vec![f32::NAN; n],
+        rgb: vec![0; 3 * n],
+        semantic: vec![0; n],
+        material: vec![Material::Matte; n],
+        cos_incidence: vec![1.0; n],
+    };
+    for (d, inv) in view.depth_m.iter_mut().zip(&buf.inv_z) {
+        if *inv > 0.0 {
+            *d = (1.0 / inv) as f32;
+        }
+    }
+    for y in 0..h {
+        let ry = lens.ry[y];
+        let row = y * w..(y + 1) * w;
+        let pixels = buf.face[row.clone()].iter().zip(&lens.rx).zip(&lens.inv_norm[row.clone()]);
+        let out = view.semantic[row.clone()]
+            .iter_mut()
+            .zip(&mut view.material[row.clone()])
+            .zip(&mut view.cos_incidence[row.clone()])
+            .zip(view.rgb[3 * row.start..3 * row.end].chunks_exact_mut(3));
+        for (((&code, rx), inv_norm), (((semantic, material), cos), rgb)) in pixels.zip(out) {
+            let Some(slot) = slots.get(code as usize) else { continue };
+            *semantic = slot.object_id;
+            *material = slot.material;
+            *cos = ((slot.c[0] * rx + slot.c[1] * ry + slot.c[2]).abs() * inv_norm) as f32;
+            rgb.copy_from_slice(&slot.rgb);
         }
     }
     view

@@ -13,6 +13,7 @@ use sstg_core::camera::CameraModel;
 use sstg_core::frames::Pose;
 
 use crate::house::Material;
+pub use crate::raster::Lens;
 use crate::scene::Scene;
 
 /// Farthest depth returned, metres (beyond it a pixel has no depth).
@@ -54,13 +55,13 @@ impl View {
 
     /// Depth as 16UC1 millimetres, little-endian bytes (0 = no return).
     pub fn depth_16uc1(&self) -> Vec<u8> {
-        self.depth_m
-            .iter()
-            .flat_map(|d| {
-                let mm = if d.is_finite() { (f64::from(*d) * 1000.0).round().clamp(0.0, 65535.0) as u16 } else { 0 };
-                mm.to_le_bytes()
-            })
-            .collect()
+        let mut out = Vec::with_capacity(2 * self.depth_m.len());
+        for d in &self.depth_m {
+            // Rounded to the nearest millimetre (`as` saturates to [0, 65535]); no return is 0.
+            let mm = if d.is_finite() { (f64::from(*d) * 1000.0 + 0.5) as u16 } else { 0 };
+            out.extend_from_slice(&mm.to_le_bytes());
+        }
+        out
     }
 
     /// Depth as 32FC1 metres, little-endian bytes (NaN = no return).
@@ -77,6 +78,11 @@ impl View {
 /// Renders the view of `camera` at `map_from_camera` (ROS optical frame), on the calling thread.
 pub fn render(scene: &Scene, camera: &CameraModel, map_from_camera: &Pose) -> View {
     crate::raster::rasterise(scene, camera, map_from_camera)
+}
+
+/// [`render`] with the camera's pixel rays computed once ([`Lens::new`]), for many views of one camera.
+pub fn render_with(scene: &Scene, lens: &Lens, map_from_camera: &Pose) -> View {
+    crate::raster::rasterise_with(scene, lens, map_from_camera)
 }
 
 /// The same view by casting one ray per pixel (parallel over rows): the reference for [`render`].

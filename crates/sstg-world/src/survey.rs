@@ -21,7 +21,7 @@ use sstg_ros::msg::{
 use crate::depth::DepthModel;
 use crate::error::Result;
 use crate::house::House;
-use crate::render::{View, render};
+use crate::render::{Lens, View, render_with};
 use crate::rng::Rng;
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -199,6 +199,9 @@ struct Shot {
     semantic: Image,
 }
 
+/// Nodes whose views render together (32 views: both cores stay busy while a batch is written).
+const BATCH_NODES: usize = 8;
+
 /// Days between the starts of successive epochs' clocks.
 const EPOCH_DAYS: i64 = 30;
 
@@ -289,70 +292,72 @@ pub fn survey_at(
         },
     )?;
     let k = camera.k();
-    // A node's four views render in parallel while the previous node's messages are written, so the bag's
-    // bytes (written in node and stamp order) do not depend on the thread count.
-    let shoot = |n: usize| -> Vec<Shot> {
+    let lens = Lens::new(&camera);
+    // The views of a batch of nodes render in parallel while the previous batch's messages are written, so the
+    // bag's bytes (written in node and stamp order) do not depend on the thread count.
+    let shoot = |n: usize, v: u32| -> Shot {
         let p = points[n];
-        let base_t = node_stamp(t0, n);
-        (0..4u32)
-            .into_par_iter()
-            .map(|v| {
-                let stamp = base_t + 100_000_000 + i64::from(v) * 500_000_000;
-                let base = pose_from_xyz_yaw(p.x, p.y, p.z, f64::from(v) * std::f64::consts::FRAC_PI_2);
-                let mut view = render(&scene, &camera, &map_from_camera(&base, crate::episodes::CAMERA_HEIGHT_M));
-                let mut noise = Rng::new(house.seed, &format!("depth/{}/{stamp}", house.scene_id));
-                params.depth_model.apply(&mut view, k[0], &mut noise);
-                let depth = if params.depth_32fc1 {
-                    image(stamp, &view, "32FC1", 4, view.depth_32fc1())
-                } else {
-                    image(stamp, &view, "16UC1", 2, view.depth_16uc1())
-                };
-                let semantic = image(stamp, &view, "32SC1", 4, view.semantic_32sc1());
-                let rgb_bytes = std::mem::take(&mut view.rgb);
-                let rgb = image(stamp, &view, "rgb8", 3, rgb_bytes);
-                Shot { stamp, rotation: base.rotation, rgb, depth, semantic }
-            })
-            .collect()
+        let stamp = node_stamp(t0, n) + 100_000_000 + i64::from(v) * 500_000_000;
+        let base = pose_from_xyz_yaw(p.x, p.y, p.z, f64::from(v) * std::f64::consts::FRAC_PI_2);
+        let mut view = render_with(&scene, &lens, &map_from_camera(&base, crate::episodes::CAMERA_HEIGHT_M));
+        let mut noise = Rng::new(house.seed, &format!("depth/{}/{stamp}", house.scene_id));
+        params.depth_model.apply(&mut view, k[0], &mut noise);
+        let depth = if params.depth_32fc1 {
+            image(stamp, &view, "32FC1", 4, view.depth_32fc1())
+        } else {
+            image(stamp, &view, "16UC1", 2, view.depth_16uc1())
+        };
+        let semantic = image(stamp, &view, "32SC1", 4, view.semantic_32sc1());
+        let rgb_bytes = std::mem::take(&mut view.rgb);
+        let rgb = image(stamp, &view, "rgb8", 3, rgb_bytes);
+        Shot { stamp, rotation: base.rotation, rgb, depth, semantic }
     };
-    let mut write_node = |n: usize, shots: Vec<Shot>| -> Result<()> {
-        let p = points[n];
-        let base_t = node_stamp(t0, n);
-        bag.write(
-            t_node,
-            base_t,
-            &PoseStamped {
-                header: Header::new(Time::from_ns(base_t), frames::MAP),
-                pose: Pose { position: Point { x: p.x, y: p.y, z: p.z }, orientation: Quaternion::default() },
-            },
-        )?;
-        for s in shots {
-            let stamp = s.stamp;
+    let shoot_batch = |nodes: std::ops::Range<usize>| -> Vec<Shot> {
+        let views: Vec<(usize, u32)> = nodes.flat_map(|n| (0..4u32).map(move |v| (n, v))).collect();
+        views.into_par_iter().map(|(n, v)| shoot(n, v)).collect()
+    };
+    let mut write_batch = |nodes: std::ops::Range<usize>, shots: Vec<Shot>| -> Result<()> {
+        let mut shots = shots.into_iter();
+        for n in nodes {
+            let p = points[n];
+            let base_t = node_stamp(t0, n);
             bag.write(
-                t_tf,
-                stamp,
-                &TfMessage { transforms: vec![tf(stamp, frames::MAP, frames::BASE, [p.x, p.y, p.z], &s.rotation)] },
+                t_node,
+                base_t,
+                &PoseStamped {
+                    header: Header::new(Time::from_ns(base_t), frames::MAP),
+                    pose: Pose { position: Point { x: p.x, y: p.y, z: p.z }, orientation: Quaternion::default() },
+                },
             )?;
-            bag.write(t_rgb, stamp, &s.rgb)?;
-            bag.write(t_depth, stamp, &s.depth)?;
-            bag.write(t_info, stamp, &camera_info(&camera, stamp))?;
-            bag.write(t_sem, stamp, &s.semantic)?;
+            for s in shots.by_ref().take(4) {
+                let stamp = s.stamp;
+                bag.write(
+                    t_tf,
+                    stamp,
+                    &TfMessage { transforms: vec![tf(stamp, frames::MAP, frames::BASE, [p.x, p.y, p.z], &s.rotation)] },
+                )?;
+                bag.write(t_rgb, stamp, &s.rgb)?;
+                bag.write(t_depth, stamp, &s.depth)?;
+                bag.write(t_info, stamp, &camera_info(&camera, stamp))?;
+                bag.write(t_sem, stamp, &s.semantic)?;
+            }
         }
         Ok(())
     };
-    let mut pending: Option<(usize, Vec<Shot>)> = None;
-    for n in 0..points.len() {
+    let mut pending: Option<(std::ops::Range<usize>, Vec<Shot>)> = None;
+    let mut start = 0;
+    while start < points.len() {
+        let batch = start..(start + BATCH_NODES).min(points.len());
+        start = batch.end;
         let (shots, written) = match pending.take() {
-            Some((m, prev)) => {
-                let (shots, written) = rayon::join(|| shoot(n), || write_node(m, prev));
-                (shots, written)
-            }
-            None => (shoot(n), Ok(())),
+            Some((prev, prev_shots)) => rayon::join(|| shoot_batch(batch.clone()), || write_batch(prev, prev_shots)),
+            None => (shoot_batch(batch.clone()), Ok(())),
         };
         written?;
-        pending = Some((n, shots));
+        pending = Some((batch, shots));
     }
-    if let Some((m, prev)) = pending {
-        write_node(m, prev)?;
+    if let Some((prev, prev_shots)) = pending {
+        write_batch(prev, prev_shots)?;
     }
     let views = 4 * points.len();
     let messages = bag.message_count();

@@ -65,10 +65,11 @@ fn the_rasteriser_matches_the_ray_caster_on_survey_views() {
         let scene = Scene::new(&house);
         let mesh = house.floor_plan().build(&sstg_nav::build::floorplan::FloorPlanParams::default()).unwrap();
         let topo = build_topology(&mesh, &TopologyParams { seed: 20_260_719 + k as u64, ..Default::default() });
-        // Both presets: 120° square and 90° wide, at a quarter of the paper's resolution.
-        for (hfov, scale) in [(120.0, 0.25), (90.0, 0.25)] {
+        // Both presets: 120° square and 90° wide, at a quarter of the paper's resolution on eight nodes, and at
+        // the paper's 640×640 on one.
+        for (hfov, scale, nodes) in [(120.0, 0.25, 8), (90.0, 0.25, 8), (120.0, 1.0, 1)] {
             let camera = camera_for(hfov, scale).unwrap();
-            for node in topo.nodes.iter().step_by(3).take(8) {
+            for node in topo.nodes.iter().step_by(3).take(nodes) {
                 for v in 0..4 {
                     let yaw = f64::from(v) * std::f64::consts::FRAC_PI_2 + 0.3 * f64::from(k as u32);
                     let p = node.point;
