@@ -428,6 +428,9 @@ impl TablesParams {
     }
 }
 
+/// The directory of the stage cache that keeps bootstrap intervals between runs.
+pub const INTERVALS_DIR: &str = "intervals";
+
 /// Renders the paper tables of the run being assembled.
 pub struct Tables;
 
@@ -464,11 +467,16 @@ impl Stage for Tables {
                 (style, f.as_str())
             })
             .collect();
-        let (written, skipped) = rt.block_on(async {
+        // Bootstrap intervals are kept beside the cache entries, so a re-run after one parameter changed redraws
+        // only those whose rows changed (`sstg_sql::functions::keep_intervals_in`).
+        sstg_sql::functions::keep_intervals_in(ctx.answers.as_ref().map(|root| root.join(INTERVALS_DIR)));
+        let rendered = rt.block_on(async {
             let session = sstg_sql::Session::open_run(run)?;
             let names: Vec<&str> = p.sql.keys().map(String::as_str).collect();
             Ok::<_, Error>(sstg_sql::paper_tables::write_all(&session, &out, &styles, &names).await?)
-        })?;
+        });
+        sstg_sql::functions::keep_intervals_in(None);
+        let (written, skipped) = rendered?;
         let mut r = Report::default();
         r.figure("files", written);
         r.figure("skipped", skipped);

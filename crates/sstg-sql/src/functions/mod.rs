@@ -16,6 +16,7 @@
 
 mod args;
 mod bootstrap;
+pub use bootstrap::keep_intervals_in;
 pub mod bootstrap_hi;
 pub mod bootstrap_lo;
 mod counts;
