@@ -108,6 +108,15 @@ fn entry_files(dir: &Path) -> Result<BTreeMap<String, PathBuf>> {
         .collect())
 }
 
+/// Whether the file at `path` has the length and CRC-32 of `check` (false when it cannot be read).
+pub fn holds(path: &Path, check: &FileCheck) -> bool {
+    if fs::metadata(path).map(|m| m.len()).ok() != Some(check.bytes) {
+        return false;
+    }
+    let mut buf = vec![0u8; 1 << 20];
+    crc_of(path, &mut buf).is_ok_and(|(bytes, crc32)| bytes == check.bytes && crc32 == check.crc32)
+}
+
 /// Length and CRC-32 of a file, read through `buf`.
 fn crc_of(path: &Path, buf: &mut [u8]) -> Result<(u64, u32)> {
     let mut h = crc32fast::Hasher::new();

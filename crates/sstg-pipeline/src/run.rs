@@ -593,8 +593,9 @@ fn assemble(runner: &Runner<'_>, dag: &Dag, staging: &Path, out: &Path) -> Resul
     for (table, nodes) in &dag.exposed {
         for (part, id) in nodes.iter().enumerate() {
             let Some(d) = runner.done.get(id) else { continue };
-            let from = runner.cache.entry_dir(&d.stage, &d.key).join(table);
-            copy_parts(&from, &staging.join(table), part)?;
+            let entry = runner.cache.entry_dir(&d.stage, &d.key);
+            let parts = Parts { checks: &d.manifest.files, previous: &out.join(table), part };
+            parts.copy(&entry.join(table), &staging.join(table), Path::new(table))?;
         }
     }
     let world = match &dag.world {
@@ -639,21 +640,41 @@ fn assemble(runner: &Runner<'_>, dag: &Dag, staging: &Path, out: &Path) -> Resul
     Ok(())
 }
 
-/// Copies `from/<partition>/part-0.parquet` as `to/<partition>/part-<part>.parquet` (copies, not links: see
-/// [`copy_tree`]).
-fn copy_parts(from: &Path, to: &Path, part: usize) -> Result<()> {
-    fs::create_dir_all(to).map_err(io("creating", to))?;
-    for e in fs::read_dir(from).map_err(io("listing", from))? {
-        let e = e.map_err(io("listing", from))?;
-        let src = e.path();
-        if src.is_dir() {
-            copy_parts(&src, &to.join(e.file_name()), part)?;
-        } else if src.extension().is_some_and(|x| x == "parquet") {
-            let dst = to.join(format!("part-{part}.parquet"));
-            fs::copy(&src, &dst).map_err(io("copying", &src))?;
+/// One exposed part of a table being assembled: its cache entry's file checks, and where the run being replaced
+/// holds the table.
+struct Parts<'a> {
+    checks: &'a BTreeMap<String, crate::cache::FileCheck>,
+    previous: &'a Path,
+    part: usize,
+}
+
+impl Parts<'_> {
+    /// Copies `from/<partition>/part-0.parquet` as `to/<partition>/part-<part>.parquet` (`rel`: `from` within the
+    /// entry). Copies, not links to the cache (see [`copy_tree`]); but where the run being replaced already holds
+    /// the file with the length and CRC-32 the entry's manifest records, that file is hard-linked instead: it is
+    /// a copy the cache does not share, the old run is removed when the new one takes its place, and checking it
+    /// only reads it (a re-run after one parameter changed no longer copies the 571 MB `frames` of `full`).
+    fn copy(&self, from: &Path, to: &Path, rel: &Path) -> Result<()> {
+        fs::create_dir_all(to).map_err(io("creating", to))?;
+        for e in fs::read_dir(from).map_err(io("listing", from))? {
+            let e = e.map_err(io("listing", from))?;
+            let src = e.path();
+            if src.is_dir() {
+                self.copy(&src, &to.join(e.file_name()), &rel.join(e.file_name()))?;
+            } else if src.extension().is_some_and(|x| x == "parquet") {
+                let name = format!("part-{}.parquet", self.part);
+                let dst = to.join(&name);
+                let key = rel.join(e.file_name()).to_string_lossy().replace('\\', "/");
+                let inside = rel.strip_prefix(rel.iter().next().unwrap_or_default()).unwrap_or(rel);
+                let old = self.previous.join(inside).join(&name);
+                let reusable = self.checks.get(&key).is_some_and(|check| crate::cache::holds(&old, check));
+                if !(reusable && fs::hard_link(&old, &dst).is_ok()) {
+                    fs::copy(&src, &dst).map_err(io("copying", &src))?;
+                }
+            }
         }
+        Ok(())
     }
-    Ok(())
 }
 
 /// A non-empty directory without `run.lock` is somebody else's: a run never replaces it.

@@ -214,6 +214,38 @@ fn a_file_changed_in_a_run_never_reaches_the_cache_and_a_damaged_entry_is_rebuil
     assert!(go(&p, &cache, &out, &[]).ran().contains(&"ground"));
 }
 
+/// A re-run takes the tables it did not change from the run it replaces (hard links to the old run's copies,
+/// never to the cache) when they still hold the cache entry's bytes; a file changed in the run, even keeping its
+/// length, is copied again from the cache.
+#[cfg(unix)]
+#[test]
+fn a_rerun_links_unchanged_tables_from_the_run_it_replaces_and_recopies_changed_ones() {
+    use std::os::unix::fs::MetadataExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let (cache, out) = (tmp.path().join("c"), tmp.path().join("r"));
+    let p = quick();
+    go(&p, &cache, &out, &[]);
+    let before = files(&out);
+    let ino = |path: &Path| std::fs::metadata(path).unwrap().ino();
+    let (kept, changed) = (first_parquet(&out.join("candidates")), first_parquet(&out.join("views")));
+    let kept_ino = ino(&kept);
+    let mut bytes = std::fs::read(&changed).unwrap();
+    let middle = bytes.len() / 2;
+    bytes[middle] ^= 0xff;
+    sstg_core::fsx::write_atomic(&changed, &bytes).unwrap();
+    let changed_ino = ino(&changed);
+
+    let again = go(&p, &cache, &out, &[]);
+    assert!(again.ran().is_empty(), "ran {:?}", again.ran());
+    assert_eq!(files(&out), before, "the run holds the cache's bytes again");
+    assert_eq!(ino(&kept), kept_ino, "an unchanged table is linked from the run it replaces");
+    assert_ne!(ino(&changed), changed_ino, "a changed file is copied from the cache");
+    let lock = run::RunLock::read(&out).unwrap().unwrap();
+    let ground = lock.stages.iter().find(|s| s.id == "ground").unwrap();
+    let cached = first_parquet(&cache.join("ground").join(&ground.key).join("candidates"));
+    assert_ne!(ino(&cached), ino(&kept), "a run never shares a file with the cache");
+}
+
 #[test]
 fn the_run_directory_stays_locked_while_what_follows_a_run_is_written() {
     let tmp = tempfile::tempdir().unwrap();
