@@ -110,25 +110,6 @@ const NEGLIGIBLE: f64 = 1e-9;
 #[inline]
 fn farthest_step(ideal: &[f32], w: usize, h: usize, x: usize, y: usize, z: f64, jump: f64) -> Option<f64> {
     let i = y * w + x;
-    let off = |j: usize| (f64::from(ideal[j]) - z).abs();
-    if x > 0 && x + 1 < w && y > 0 && y + 1 < h {
-        // Interior pixels, nearly all: one comparison when no neighbour is a step (NaN differences fail it).
-        let (l, r, u, d) = (off(i - 1), off(i + 1), off(i - w), off(i + w));
-        let most = l.max(r).max(u).max(d);
-        if most.is_nan() || most <= jump {
-            return None;
-        }
-        let j = if l == most {
-            i - 1
-        } else if r == most {
-            i + 1
-        } else if u == most {
-            i - w
-        } else {
-            i + w
-        };
-        return Some(f64::from(ideal[j]));
-    }
     let mut far: Option<f64> = None;
     let neighbours =
         [(x > 0).then(|| i - 1), (x + 1 < w).then(|| i + 1), (y > 0).then(|| i - w), (y + 1 < h).then(|| i + w)];
