@@ -211,9 +211,7 @@ impl Stage for Survey {
         let out = ctx.out.join(paths::CAPTURES);
         std::fs::create_dir_all(&out).map_err(io("creating", &out))?;
         ctx.progress.length(world.manifest.scenes.len() as u64);
-        let (mut nodes, mut views, mut unreachable) = (0, 0, 0);
-        for id in &world.manifest.scenes {
-            ctx.progress.message(id);
+        let survey_one = |id: &String| -> Result<sstg_world::survey::SurveyReport> {
             let params = sstg_world::survey::SurveyParams {
                 hfov_deg: p.fov_deg,
                 scale: p.scale,
@@ -226,10 +224,20 @@ impl Stage for Survey {
             let positions = world.survey_positions(id)?;
             let report =
                 sstg_world::survey::survey_at(&world.house(id)?, &out.join(id), &params, positions.as_deref())?;
-            nodes += report.nodes;
-            views += report.views;
-            unreachable += report.unreachable;
             ctx.progress.step();
+            Ok(report)
+        };
+        // Two scenes at a time: one scene's set-up (its navmesh, topology and scene) and its last batch's writing
+        // overlap the other's rendering. Never more than two, so at most two scenes' views are held.
+        let (mut nodes, mut views, mut unreachable) = (0, 0, 0);
+        for pair in world.manifest.scenes.chunks(2) {
+            ctx.progress.message(&pair.join(", "));
+            let (a, b) = rayon::join(|| survey_one(&pair[0]), || pair.get(1).map(survey_one).transpose());
+            for report in std::iter::once(a?).chain(b?) {
+                nodes += report.nodes;
+                views += report.views;
+                unreachable += report.unreachable;
+            }
         }
         let mut r = Report::default();
         r.figure("nodes", nodes);
