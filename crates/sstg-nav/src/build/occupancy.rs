@@ -253,7 +253,12 @@ fn read_pgm(path: &Path, bytes: &[u8]) -> Result<GreyImage> {
         let values: Vec<usize> = text
             .split_ascii_whitespace()
             .take(n)
-            .map(|t| t.parse().map_err(|_| bad_file(path, format!("P2 PGM value {t:?} is not a number"))))
+            .enumerate()
+            .map(|(k, t)| match t.parse::<usize>() {
+                Ok(v) if v <= maxval => Ok(v),
+                Ok(_) => Err(bad_file(path, format!("P2 PGM value {t} of pixel {k} is above maxval {maxval}"))),
+                Err(_) => Err(bad_file(path, format!("P2 PGM value {t:?} is not a number"))),
+            })
             .collect::<Result<_>>()?;
         if values.len() < n {
             return Err(bad_file(
@@ -343,6 +348,18 @@ mod tests {
         let p = dir.join(name);
         std::fs::write(&p, bytes).unwrap();
         p
+    }
+
+    /// A P2 value above maxval (here one whose × 255 overflowed, found by the fuzz test) is refused with the
+    /// pixel and the bound, not a panic.
+    #[test]
+    fn a_p2_value_above_maxval_is_refused() {
+        let path = std::path::Path::new("m.pgm");
+        let e = parse_image(path, b"P2 2 1 255 7 18446744073709551615").unwrap_err().to_string();
+        assert!(e.contains("m.pgm") && e.contains("pixel 1") && e.contains("above maxval 255"), "{e}");
+        let e = parse_image(path, b"P2 1 1 100 101").unwrap_err().to_string();
+        assert!(e.contains("above maxval 100"), "{e}");
+        assert_eq!(parse_image(path, b"P2 2 1 100 0 100").unwrap().shades, vec![0, 255]);
     }
 
     fn pgm(width: usize, height: usize, pixel: impl Fn(usize, usize) -> u8) -> Vec<u8> {
