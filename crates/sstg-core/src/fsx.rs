@@ -9,6 +9,8 @@
 //! - [`replace_dir`]: a directory built elsewhere (a `.partial` sibling) replaces the destination; the old one
 //!   is moved aside first, so the destination is always the old or the new, never a mix.
 //! - [`create_inside_partial`]: a file created inside a directory that is itself renamed into place whole.
+//! - [`read_tree`]: the other way, every file under a directory with its bytes, to compare two outputs byte for
+//!   byte (the determinism tests).
 
 #![allow(clippy::disallowed_methods)]
 
@@ -136,6 +138,24 @@ impl Drop for OutputDir {
             let _ = fs::remove_dir_all(top);
         }
     }
+}
+
+/// Every file under `dir`, by its path relative to `dir` (`/`-separated), with its bytes.
+pub fn read_tree(dir: &Path) -> io::Result<std::collections::BTreeMap<String, Vec<u8>>> {
+    let mut out = std::collections::BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in fs::read_dir(&d)? {
+            let p = e?.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).unwrap_or(&p).to_string_lossy().replace('\\', "/");
+                out.insert(rel, fs::read(&p)?);
+            }
+        }
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

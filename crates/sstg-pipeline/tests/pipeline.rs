@@ -52,21 +52,8 @@ fn go(p: &Pipeline, cache: &Path, out: &Path, settings: &[&str]) -> run::Summary
 
 /// Every file of a run except `navspace.json` (it names the run's own absolute path) and `report.md` (timings).
 fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
-        for e in std::fs::read_dir(dir).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                walk(root, &p, out);
-            } else {
-                let rel = p.strip_prefix(root).unwrap().to_string_lossy().into_owned();
-                if rel != "navspace.json" && rel != "report.md" {
-                    out.insert(rel, std::fs::read(&p).unwrap());
-                }
-            }
-        }
-    }
-    let mut out = BTreeMap::new();
-    walk(dir, dir, &mut out);
+    let mut out = sstg_core::fsx::read_tree(dir).unwrap();
+    out.retain(|rel, _| rel != "navspace.json" && rel != "report.md");
     out
 }
 

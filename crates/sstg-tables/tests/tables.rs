@@ -10,19 +10,7 @@ use sstg_tables::sample::{sample_run, write_sample_run};
 use sstg_tables::{Error, Table, catalog, nodes::NodeRow, variants::VariantRow};
 
 fn files_under(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                out.insert(p.strip_prefix(dir).unwrap().display().to_string(), std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    out
+    sstg_core::fsx::read_tree(dir).unwrap()
 }
 
 fn round_trip<T: Table>(rows: &[T]) {

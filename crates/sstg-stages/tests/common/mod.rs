@@ -105,19 +105,7 @@ pub fn detection(node: u32, det: u32, view: i64, category: &str, confidence: f64
 
 /// Every file under `dir`, by its path relative to `dir`, with its bytes.
 pub fn files(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>> {
-    let mut out = std::collections::BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                out.insert(p.strip_prefix(dir).unwrap().display().to_string(), std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    out
+    sstg_core::fsx::read_tree(dir).unwrap()
 }
 
 /// Copies the directory tree `from` to `to`.
