@@ -1,6 +1,6 @@
 //! # sstg-world
 //!
-//! The embedded world: procedural houses ([`house`]), their scenes ([`scene`], parry3d boxes), views rasterised from them ([`raster`]) and
+//! The embedded world: procedural houses ([`house`]), their scenes ([`scene`], boxes under a bounding volume hierarchy), views rasterised from them ([`raster`]) and
 //! rendering ([`render`]) through a depth-camera model ([`depth`]), navigable space through `sstg-nav`, ObjectNav episodes and evaluator-only goals in
 //! Habitat's format ([`episodes`]), the survey capture as a ROS 2 bag ([`survey`]), and the simulated detector
 //! ([`detector`]) and arrival verifier ([`verifier`]).

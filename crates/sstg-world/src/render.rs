@@ -1,5 +1,5 @@
 //! RGB-D and semantic views: [`render`] rasterises the scene's boxes ([`crate::raster`]); [`render_raycast`] casts
-//! a ray per pixel through parry3d's BVH, in parallel over rows, and is kept as the reference the rasteriser is
+//! a ray per pixel through the scene's box hierarchy, in parallel over rows, and is kept as the reference the rasteriser is
 //! checked against (`tests/render.rs`) and for `sstg bench render`.
 //!
 //! Depth is z-depth along the optical axis (what RGB-D cameras and Habitat report), quantised to millimetres
