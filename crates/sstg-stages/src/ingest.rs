@@ -1356,12 +1356,8 @@ fn depth_image(img: &Image) -> Result<Depth, String> {
 pub fn depth_metres(frame: &FrameRow) -> Result<Vec<f32>, String> {
     let n = frame.depth_width as usize * frame.depth_height as usize;
     match frame.depth_encoding.as_str() {
-        "16UC1" if frame.depth.len() == 2 * n => {
-            Ok(frame.depth.chunks_exact(2).map(|b| f32::from(u16::from_le_bytes([b[0], b[1]])) / 1000.0).collect())
-        }
-        "32FC1" if frame.depth.len() == 4 * n => {
-            Ok(frame.depth.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect())
-        }
+        "16UC1" if frame.depth.len() == 2 * n => Ok(sstg_ros::msg::pixels::u16_le_over(&frame.depth, 1000.0)),
+        "32FC1" if frame.depth.len() == 4 * n => Ok(sstg_ros::msg::pixels::f32_le(&frame.depth)),
         other => Err(format!(
             "frame node {} view {}: depth {other} with {} bytes for {}x{}",
             frame.node_id,

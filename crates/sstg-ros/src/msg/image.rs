@@ -49,3 +49,35 @@ impl Message for Image {
         })
     }
 }
+
+/// Pixel decoders for `Image` payloads. A survey's images are tens of millions of pixels, so these live here,
+/// in a crate the dev profile optimises (`Cargo.toml`), rather than as iterator chains in each caller.
+pub mod pixels {
+    /// Little-endian u16 values (16UC1, mono16) divided by `divisor` (1000 turns millimetres into metres); a
+    /// trailing odd byte is ignored.
+    pub fn u16_le_over(data: &[u8], divisor: f32) -> Vec<f32> {
+        data.chunks_exact(2).map(|b| f32::from(u16::from_le_bytes([b[0], b[1]])) / divisor).collect()
+    }
+
+    /// Little-endian f32 values (32FC1); trailing bytes short of a value are ignored.
+    pub fn f32_le(data: &[u8]) -> Vec<f32> {
+        data.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect()
+    }
+
+    /// Little-endian i32 values (32SC1); trailing bytes short of a value are ignored.
+    pub fn i32_le(data: &[u8]) -> Vec<i32> {
+        data.chunks_exact(4).map(|b| i32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect()
+    }
+
+    #[cfg(test)]
+    mod tests {
+        use super::*;
+
+        #[test]
+        fn values_decode_little_endian() {
+            assert_eq!(u16_le_over(&[0xe8, 0x03, 0x01, 0x00, 0xff], 1000.0), vec![1.0, 0.001]);
+            assert_eq!(f32_le(&[0, 0, 0x80, 0x3f, 9]), vec![1.0]);
+            assert_eq!(i32_le(&[0xff, 0xff, 0xff, 0xff, 7, 0, 0, 0]), vec![-1, 7]);
+        }
+    }
+}

@@ -27,7 +27,7 @@ pub use color_rgba::ColorRgba;
 pub use compressed_image::CompressedImage;
 pub use duration::Duration;
 pub use header::Header;
-pub use image::Image;
+pub use image::{Image, pixels};
 pub use map_meta_data::MapMetaData;
 pub use marker::{Marker, MarkerArray, MeshFile, UvCoordinate};
 pub use occupancy_grid::OccupancyGrid;

@@ -20,8 +20,8 @@ pub const SEMANTIC_TOPIC: &str = "/sim/semantic/image_raw";
 struct SceneData {
     /// Survey epoch → the house its views show ([`World::house_at`]), and its digest (part of answer keys).
     houses: BTreeMap<u32, (House, String)>,
-    /// stamp → (width, height, ids)
-    semantic: BTreeMap<i64, (u32, u32, Vec<i32>)>,
+    /// stamp → (width, height, ids, SHA-256 of the image's bytes: part of answer keys)
+    semantic: BTreeMap<i64, (u32, u32, Vec<i32>, String)>,
 }
 
 /// The world's detector. Scenes are loaded on first use.
@@ -82,8 +82,9 @@ impl SimDetector {
                     ),
                 });
             }
-            let ids = img.data.chunks_exact(4).map(|b| i32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
-            semantic.insert(img.header.stamp.to_ns(), (img.width, img.height, ids));
+            let ids = sstg_ros::msg::pixels::i32_le(&img.data);
+            let digest = crate::verify::answers::sha256_hex(&img.data);
+            semantic.insert(img.header.stamp.to_ns(), (img.width, img.height, ids, digest));
         }
         drop(images);
         let mut houses = BTreeMap::new();
@@ -130,7 +131,7 @@ impl Detector for SimDetector {
         let data = self.scene(scene)?;
         let mut sem = Vec::new();
         for v in views {
-            let Some((w, h, ids)) = data.semantic.get(&v.stamp_ns) else {
+            let Some((w, h, ids, digest)) = data.semantic.get(&v.stamp_ns) else {
                 return Ok(Answer {
                     raw: None,
                     error: Some(format!(
@@ -146,7 +147,7 @@ impl Detector for SimDetector {
                     completion_tokens: None,
                 });
             };
-            sem.push(SemanticView { width: *w, height: *h, ids });
+            sem.push((SemanticView { width: *w, height: *h, ids }, digest));
         }
         // A node's views are one survey's: the house of their epoch is the one they show.
         let epoch = views.first().map_or(1, |v| sstg_world::survey::epoch_of_stamp(v.stamp_ns));
@@ -158,10 +159,9 @@ impl Detector for SimDetector {
         let key = self.cache.as_ref().map(|_| {
             let mut content =
                 format!("{}\u{1e}{}\u{1e}{scene}\u{1e}{node_id}\u{1e}{house_digest}", self.profile.name(), self.seed);
-            for v in &sem {
-                let bytes: Vec<u8> = v.ids.iter().flat_map(|i| i.to_le_bytes()).collect();
-                let _ =
-                    write!(content, "\u{1e}{}x{}:{}", v.width, v.height, crate::verify::answers::sha256_hex(&bytes));
+            // The ids' little-endian bytes are the image's own bytes, so their digest was taken as it was read.
+            for (v, digest) in &sem {
+                let _ = write!(content, "\u{1e}{}x{}:{digest}", v.width, v.height);
             }
             crate::chat::AnswerCache::key(
                 "sim",
@@ -177,7 +177,8 @@ impl Detector for SimDetector {
             self.counts[1].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             raw
         } else {
-            let raw = respond(self.profile, self.seed, house, node_id, &sem);
+            let views: Vec<SemanticView<'_>> = sem.iter().map(|(v, _)| *v).collect();
+            let raw = respond(self.profile, self.seed, house, node_id, &views);
             self.counts[0].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             if let (Some(c), Some(k)) = (&self.cache, &key) {
                 let outcome = crate::chat::Outcome {
