@@ -11,27 +11,41 @@ cd "$(dirname "$0")/.."
 step() { printf '\n==> %s\n' "$*"; }
 started=$(date +%s)
 
+# The interop tests' Python environment (tests/.venv from tests/interop/requirements.txt) is set up in the
+# background while Rust compiles: it is mostly downloading and unpacking, which the build does not wait on.
+venv=tests/.venv
+setup_venv() {
+    if [[ ! -x "$venv/bin/python" ]]; then
+        python3 -m venv "$venv"
+    fi
+    local stamp="$venv/.requirements"
+    if ! cmp -s tests/interop/requirements.txt "$stamp" 2>/dev/null; then
+        "$venv/bin/pip" install --quiet --disable-pip-version-check -r tests/interop/requirements.txt
+        cp tests/interop/requirements.txt "$stamp"
+    fi
+}
+mkdir -p target
+setup_venv >target/venv.log 2>&1 &
+venv_job=$!
+
 if [[ -z "${SSTG_SKIP_LINT:-}" ]]; then
     step "cargo fmt --check"
     cargo fmt --all -- --check
-    # Clippy lints while the test build compiles: clippy-driver wraps rustc for the workspace's crates (what
-    # `cargo clippy` does, in check mode), so the dependencies are compiled once, for the tests and the demo,
-    # instead of a second time for a check build. Warnings are errors. Every target the lints should see is
-    # built below (libraries, binaries, unit and integration tests; the workspace has no benches or examples).
-    export RUSTC_WORKSPACE_WRAPPER="$(rustc --print sysroot)/bin/clippy-driver"
-    export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
-    if [[ ! -x "$RUSTC_WORKSPACE_WRAPPER" ]]; then
-        RUSTC_WORKSPACE_WRAPPER="$(command -v clippy-driver || true)"
-    fi
-    if [[ -z "$RUSTC_WORKSPACE_WRAPPER" ]]; then
+    # Clippy lints as the test build compiles: .cargo/config.toml makes tests/lint-wrapper (clippy-driver, which
+    # compiles as rustc does and lints too) the compiler of the workspace's own crates in every build, so the
+    # crates `cargo run -- demo` compiled are the ones the tests use, and nothing is compiled twice. Every target
+    # the lints should see is built below (libraries, binaries, unit and integration tests; the workspace has no
+    # benches or examples). The wrapper falls back to rustc without a clippy-driver; the lints are required here.
+    sysroot_driver="$(rustc --print sysroot)/bin/clippy-driver"
+    if [[ ! -x "$sysroot_driver" ]] && ! command -v clippy-driver >/dev/null; then
         echo "clippy-driver not found: install it with 'rustup component add clippy'" >&2
         exit 1
     fi
     step "build with clippy's lints (warnings are errors)"
     mkdir -p target
     cargo test --workspace --locked --no-run 2>&1 | tee target/lint.log
-    # CLIPPY_ARGS is clippy's own channel to its driver; should a toolchain stop honouring it, a lint would only
-    # warn, so any warning the build prints (cargo replays cached ones) fails here too.
+    # A lint is a warning (as in any build); here any warning the build prints fails. Cargo replays the warnings
+    # of crates it did not recompile (the demo's build compiled most of them), so none is missed.
     if grep -q '^warning' target/lint.log; then
         echo "the build printed warnings (above); they are errors" >&2
         exit 1
@@ -56,14 +70,10 @@ export SSTG_BIN="$PWD/target/debug/sstg"
 if [[ ! -x "$SSTG_BIN" ]]; then
     cargo build --locked -p sstg-cli
 fi
-venv=tests/.venv
-if [[ ! -x "$venv/bin/python" ]]; then
-    python3 -m venv "$venv"
-fi
-stamp="$venv/.requirements"
-if ! cmp -s tests/interop/requirements.txt "$stamp" 2>/dev/null; then
-    "$venv/bin/pip" install --quiet --disable-pip-version-check -r tests/interop/requirements.txt
-    cp tests/interop/requirements.txt "$stamp"
+if ! wait "$venv_job"; then
+    cat target/venv.log >&2
+    echo "setting up the Python environment in $venv failed (pip's output above)" >&2
+    exit 1
 fi
 "$venv/bin/python" -m pytest -q tests/interop
 
