@@ -20,7 +20,7 @@ pub const SEMANTIC_TOPIC: &str = "/sim/semantic/image_raw";
 struct SceneData {
     /// Survey epoch → the house its views show ([`World::house_at`]), and its digest (part of answer keys).
     houses: BTreeMap<u32, (House, String)>,
-    /// stamp → (width, height, ids, SHA-256 of the image's bytes: part of answer keys)
+    /// stamp → (width, height, ids, SHA-256 of the image's bytes: part of answer keys, empty without a cache)
     semantic: BTreeMap<i64, (u32, u32, Vec<i32>, String)>,
 }
 
@@ -83,7 +83,8 @@ impl SimDetector {
                 });
             }
             let ids = sstg_ros::msg::pixels::i32_le(&img.data);
-            let digest = crate::verify::answers::sha256_hex(&img.data);
+            // Taken only when answers are kept (the key is built only then).
+            let digest = self.cache.as_ref().map(|_| crate::verify::answers::sha256_hex(&img.data)).unwrap_or_default();
             semantic.insert(img.header.stamp.to_ns(), (img.width, img.height, ids, digest));
         }
         drop(images);
