@@ -93,6 +93,13 @@ impl Stage for Evaluate {
             })
             .collect();
         let goals = Goals::new(&goal_rows, |s| space.mesh(s).ok());
+        // Goal distances computed by earlier runs on the same goals and navigable space (a re-fusion's STOP poses
+        // are mostly its candidates'): read back, and the new ones kept.
+        let nav_digest = ctx.digests.get("world").or_else(|| ctx.digests.get("nav")).map(String::as_str);
+        let kept =
+            crate::dtg_store::path(ctx.answers.as_deref(), ctx.digests.get("goals").map(String::as_str), nav_digest);
+        let had = kept.as_deref().map(crate::dtg_store::read).unwrap_or_default();
+        goals.remember(had.iter().cloned());
         let mut o = run(&episodes, &goals, &visits, &verdicts, &plan_variants, space)?;
         if params.studies {
             let nodes: Vec<NodeRow> = ctx.read()?;
@@ -102,6 +109,12 @@ impl Stage for Evaluate {
         }
         ctx.put(&mut r, &o.outcomes)?;
         ctx.put(&mut r, &o.variants)?;
+        if let Some(path) = &kept
+            && let Err(e) = crate::dtg_store::write(path, &had, &goals.known())
+        {
+            // Keeping them is an optimisation: said, and the stage goes on.
+            r.notes.push(format!("{}: keeping the goal distances: {e}", path.display()));
+        }
         r.figure("goal_distance_queries", goals.queries());
         r.summary = format!(
             "evaluate: {} outcome rows for {} variants over {} episodes ({} goal-distance queries)",

@@ -62,7 +62,7 @@ pub fn densify(points: &[Point3<f64>], spacing_m: f64) -> Vec<Point3<f64>> {
 }
 
 /// (scene, category, position bits): what a goal distance is cached by.
-type DtgKey = (String, String, [u64; 3]);
+pub type DtgKey = (String, String, [u64; 3]);
 
 /// Goal viewpoints per (scene, category), located on the navmesh, with a DTG cache.
 pub struct Goals<'a> {
@@ -139,6 +139,22 @@ impl<'a> Goals<'a> {
     /// DTG computations made (cache misses).
     pub fn queries(&self) -> usize {
         self.queries.lock().map_or(0, |q| *q)
+    }
+
+    /// Every goal distance known so far (computed, or given by [`Self::remember`]), sorted.
+    pub fn known(&self) -> Vec<(DtgKey, Option<f64>)> {
+        let mut all: Vec<(DtgKey, Option<f64>)> =
+            self.cache.lock().map(|c| c.iter().map(|(k, v)| (k.clone(), *v)).collect()).unwrap_or_default();
+        all.sort_by(|a, b| a.0.cmp(&b.0));
+        all
+    }
+
+    /// Goal distances computed before on the same goals and navigable space ([`crate::dtg_store`]), served as
+    /// if computed now (they are the computed values, to the bit).
+    pub fn remember(&self, known: impl IntoIterator<Item = (DtgKey, Option<f64>)>) {
+        if let Ok(mut c) = self.cache.lock() {
+            c.extend(known);
+        }
     }
 }
 

@@ -109,12 +109,29 @@ fn entry_files(dir: &Path) -> Result<BTreeMap<String, PathBuf>> {
 }
 
 /// Whether the file at `path` has the length and CRC-32 of `check` (false when it cannot be read).
+/// A file whose length matches and whose modification time is the one recorded is taken as unchanged without
+/// reading it (as [`Cache::lookup`] trusts an entry's own files); run directories' copies carry their entry's
+/// time ([`stamp_like`]).
 pub fn holds(path: &Path, check: &FileCheck) -> bool {
     if fs::metadata(path).map(|m| m.len()).ok() != Some(check.bytes) {
         return false;
     }
+    if check.mtime_ns.is_some() && mtime_ns(path) == check.mtime_ns {
+        return true;
+    }
     let mut buf = vec![0u8; 1 << 20];
     crc_of(path, &mut buf).is_ok_and(|(bytes, crc32)| bytes == check.bytes && crc32 == check.crc32)
+}
+
+/// Gives the file at `path` (a copy of an entry's file) the modification time `check` recorded for the entry's,
+/// so [`holds`] can later tell it unchanged without reading it. Best effort: a file system that keeps no such
+/// times only makes [`holds`] read the file.
+pub fn stamp_like(path: &Path, check: &FileCheck) {
+    let Some(ns) = check.mtime_ns.and_then(|ns| u64::try_from(ns).ok()) else { return };
+    let time = std::time::UNIX_EPOCH + std::time::Duration::from_nanos(ns);
+    if let Ok(f) = File::options().write(true).open(path) {
+        let _ = f.set_modified(time);
+    }
 }
 
 /// Length and CRC-32 of a file, read through `buf`.

@@ -134,6 +134,11 @@ pub const EFFECTS: [(&str, VariantAtK, VariantAtK); 3] = [
     ("residual recovery: fusion-aware Top-3 S@3 over fused S@1", ("fusion_aware_top3_sep2", 3), ("fused", 1)),
 ];
 
+/// Whether the statistics report `variant`: those the paper gives an SR for, and those of the paired effects.
+fn reported(variant: &str) -> bool {
+    PAPER_SR.iter().any(|(v, _, _)| *v == variant) || EFFECTS.iter().any(|(_, a, b)| a.0 == variant || b.0 == variant)
+}
+
 /// What a run's perception measured.
 #[derive(Debug, Clone, Default)]
 pub struct Perception {
@@ -147,7 +152,8 @@ pub struct Perception {
     pub no_depth: usize,
     /// Retained clusters.
     pub fused: usize,
-    /// SR per (variant, k), protocol `paper`, with episodes.
+    /// SR per (variant, k) of the variants reported (the paper's Tables 4, 6 and S5 rows, and the paired
+    /// effects'), protocol `paper`, with episodes.
     pub sr: BTreeMap<(String, u32), (usize, usize)>,
     /// Per category: successes and episodes of camera node, raw, fused (k = 1).
     pub per_category: BTreeMap<String, [(usize, usize); 3]>,
@@ -170,13 +176,14 @@ impl Perception {
             fused: clusters.iter().filter(|c| c.retained).count(),
             ..Self::default()
         };
-        // A scene at a time: the studies' outcomes (most of the table) are skipped without being held.
-        let mut outcomes: Vec<OutcomeRow> = Vec::new();
-        for scene in sstg_tables::io::partitions::<OutcomeRow>(run)? {
-            let mut rows: Vec<OutcomeRow> = read_table(run, Some(&scene))?;
-            rows.retain(|o| o.protocol == sstg_tables::outcomes::Protocol::Paper && !o.variant.contains('/'));
-            outcomes.extend(rows);
-        }
+        // Only the rows of the variants reported are decoded: the others (the studies', most of the table's two
+        // million rows) are dropped by the reader on their variant name alone.
+        let mut outcomes: Vec<OutcomeRow> = if sstg_tables::io::table_path::<OutcomeRow>(run).is_dir() {
+            sstg_tables::io::read_table_where(run, None, "variant", reported)?
+        } else {
+            Vec::new()
+        };
+        outcomes.retain(|o| o.protocol == sstg_tables::outcomes::Protocol::Paper);
         for o in &outcomes {
             let e = p.sr.entry((o.variant.clone(), o.k)).or_default();
             e.0 += usize::from(o.success);

@@ -32,6 +32,11 @@ pub const RUN_LOCK: &str = "run.lock";
 /// Directories the CLI renders into a run after it is assembled, carried over from the run being replaced.
 pub const CARRIED_OVER: &[&str] = &["figures", "example"];
 
+/// The directory of the stage cache that keeps built navmeshes between runs ([`NavSpace::with_store`]).
+///
+/// [`NavSpace::with_store`]: sstg_stages::navspace::NavSpace::with_store
+pub const NAVMESH_DIR: &str = "navmesh";
+
 /// The file in a carried-over directory that names the `tables` key it was drawn from.
 pub const TABLES_KEY: &str = ".tables-key";
 
@@ -195,7 +200,8 @@ impl Runner<'_> {
         if let Some(i) = self.spaces.iter().position(|s| s.source() == &source) {
             return Some(i);
         }
-        self.spaces.push(sstg_stages::navspace::NavSpace::new(source));
+        let store = self.cache.root().join(NAVMESH_DIR);
+        self.spaces.push(sstg_stages::navspace::NavSpace::new(source).with_store(&store));
         Some(self.spaces.len() - 1)
     }
 
@@ -203,12 +209,7 @@ impl Runner<'_> {
         if let Some(d) = self.external.get(path) {
             return Ok(d.clone());
         }
-        let d = digest_path(path).map_err(|e| match e {
-            Error::Corrupt { path, .. } => {
-                Error::Spec(format!("{}: no such file or directory (named by the pipeline file)", path.display()))
-            }
-            other => other,
-        })?;
+        let d = input_digest(path)?;
         self.external.insert(path.to_path_buf(), d.clone());
         Ok(d)
     }
@@ -319,6 +320,12 @@ impl Runner<'_> {
             progress: &progress,
         };
         let (result, peak) = crate::memory::measure(|| stage.run(&node.params, &ctx));
+        if let Some(space) = space.map(|i| &self.spaces[i]) {
+            // Keeping meshes is an optimisation: a failure to write one is said, and the run goes on.
+            if let Err(e) = space.persist() {
+                eprintln!("{}: keeping the navmeshes built: {e}", node.id);
+            }
+        }
         let report = match result {
             Ok(r) => r.to_json(),
             Err(e) => {
@@ -418,6 +425,28 @@ pub fn rows_line(report: &BTreeMap<String, Value>) -> String {
     let rows: Vec<String> =
         report.iter().filter_map(|(k, v)| Some(format!("{} {}", k.strip_prefix("rows.")?, v))).collect();
     if rows.is_empty() { String::new() } else { format!("; rows: {}", rows.join(", ")) }
+}
+
+/// The digest of a file or directory the pipeline file names. A map_server YAML is read with the image it names,
+/// so both are its input: a new image (the same YAML) is new work.
+pub fn input_digest(path: &Path) -> Result<String> {
+    let named = |e| match e {
+        Error::Corrupt { path, .. } => {
+            Error::Spec(format!("{}: no such file or directory (named by the pipeline file)", path.display()))
+        }
+        other => other,
+    };
+    let d = digest_path(path).map_err(named)?;
+    let files = if path.is_file() { sstg_nav::build::files_read(path).unwrap_or_default() } else { Vec::new() };
+    if files.len() < 2 {
+        return Ok(d);
+    }
+    let mut all = d;
+    for f in &files[1..] {
+        all.push(' ');
+        all.push_str(&digest_path(f).map_err(named)?);
+    }
+    Ok(crate::cache::hex(&<sha2::Sha256 as sha2::Digest>::digest(all.as_bytes())))
 }
 
 /// The run directory's lock, held while a run writes it.
@@ -653,7 +682,8 @@ impl Parts<'_> {
     /// entry). Copies, not links to the cache (see [`copy_tree`]); but where the run being replaced already holds
     /// the file with the length and CRC-32 the entry's manifest records, that file is hard-linked instead: it is
     /// a copy the cache does not share, the old run is removed when the new one takes its place, and checking it
-    /// only reads it (a re-run after one parameter changed no longer copies the 571 MB `frames` of `full`).
+    /// only reads it (a re-run after one parameter changed no longer copies the 571 MB `frames` of `full`). A copy
+    /// carries its entry file's modification time, so the check reads only files whose time has changed.
     fn copy(&self, from: &Path, to: &Path, rel: &Path) -> Result<()> {
         fs::create_dir_all(to).map_err(io("creating", to))?;
         for e in fs::read_dir(from).map_err(io("listing", from))? {
@@ -667,9 +697,15 @@ impl Parts<'_> {
                 let key = rel.join(e.file_name()).to_string_lossy().replace('\\', "/");
                 let inside = rel.strip_prefix(rel.iter().next().unwrap_or_default()).unwrap_or(rel);
                 let old = self.previous.join(inside).join(&name);
-                let reusable = self.checks.get(&key).is_some_and(|check| crate::cache::holds(&old, check));
-                if !(reusable && fs::hard_link(&old, &dst).is_ok()) {
+                let check = self.checks.get(&key);
+                let reusable = check.is_some_and(|check| crate::cache::holds(&old, check));
+                let linked = reusable && fs::hard_link(&old, &dst).is_ok();
+                if !linked {
                     fs::copy(&src, &dst).map_err(io("copying", &src))?;
+                }
+                if let Some(check) = check {
+                    // A copy, or the old run's copy checked just now: either carries the entry's time from here on.
+                    crate::cache::stamp_like(&dst, check);
                 }
             }
         }

@@ -337,3 +337,25 @@ fn a_maintenance_study_folds_a_resurvey_into_the_first_surveys_map() {
     assert!(costs[1].views_new > 0 && costs[1].views_new < costs[2].views_new);
     assert_eq!(costs[1].views, costs[0].views + costs[1].views_new);
 }
+
+/// A map file named by a pipeline is its YAML and the image the YAML names: a new image under the same YAML is a
+/// new input (a stage reading the map runs again), the same bytes the same digest.
+#[test]
+fn a_map_yaml_digest_covers_its_image() {
+    let dir = tempfile::tempdir().unwrap();
+    let yaml = dir.path().join("m.yaml");
+    std::fs::write(
+        &yaml,
+        "image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
+    )
+    .unwrap();
+    std::fs::write(dir.path().join("m.pgm"), b"P5\n2 1\n255\n\xfe\xfe").unwrap();
+    let first = sstg_pipeline::run::input_digest(&yaml).unwrap();
+    assert_eq!(sstg_pipeline::run::input_digest(&yaml).unwrap(), first);
+    std::fs::write(dir.path().join("m.pgm"), b"P5\n2 1\n255\n\xfe\x00").unwrap();
+    assert_ne!(sstg_pipeline::run::input_digest(&yaml).unwrap(), first, "the image changed");
+    // A file that is not a map is its own bytes, as before.
+    let other = dir.path().join("notes.txt");
+    std::fs::write(&other, "x").unwrap();
+    assert!(sstg_pipeline::run::input_digest(&other).is_ok());
+}

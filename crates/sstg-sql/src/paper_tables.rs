@@ -92,8 +92,11 @@ pub async fn write_all(
             None => runnable.push(t),
         }
     }
-    // The queries run at once (DataFusion interleaves them on the runtime's threads); the files are written in
-    // the paper's order.
+    // Every table a query reads is read once, into memory (only the columns the queries use); the queries then
+    // run at once (DataFusion interleaves them on the runtime's threads); the files are written in the paper's
+    // order.
+    let sql: Vec<&str> = runnable.iter().map(|t| t.sql).collect();
+    session.hold_in_memory(&sql).await?;
     let mut set = tokio::task::JoinSet::new();
     for (i, t) in runnable.iter().enumerate() {
         let (session, t) = (session.clone(), t.clone());

@@ -99,6 +99,71 @@ impl Session {
         Ok(names)
     }
 
+    /// Reads the registered tables that `queries` read into memory once, only the columns they use, so the
+    /// queries that follow share one read of the files instead of each opening and decoding them again (the paper
+    /// tables are fifteen queries, twelve of them over the same two million `outcomes` rows). Each partition holds
+    /// its files' rows in their order, as a scan of the files would read them. Tables no query reads, and tables
+    /// not registered from the run, are left as they are.
+    ///
+    /// # Errors
+    /// When a query does not plan or a table's files cannot be read.
+    pub async fn hold_in_memory(&self, queries: &[&str]) -> Result<()> {
+        use datafusion::common::tree_node::TreeNodeRecursion;
+        use datafusion::logical_expr::LogicalPlan;
+        // Table → the columns any query reads (None: all of them).
+        let mut used: std::collections::BTreeMap<String, Option<std::collections::BTreeSet<String>>> =
+            std::collections::BTreeMap::new();
+        for q in queries {
+            let plan = self.ctx.state().create_logical_plan(q).await?;
+            let plan = self.ctx.state().optimize(&plan)?;
+            plan.apply_with_subqueries(|node| {
+                if let LogicalPlan::TableScan(scan) = node {
+                    let name = scan.table_name.table().to_owned();
+                    let schema = scan.source.schema();
+                    let mut columns: std::collections::BTreeSet<String> = match &scan.projection {
+                        Some(p) => p.iter().map(|i| schema.field(*i).name().clone()).collect(),
+                        None => schema.fields().iter().map(|f| f.name().clone()).collect(),
+                    };
+                    // A filter the provider applies itself (a partition column's) names columns the projection
+                    // may leave out.
+                    for f in &scan.filters {
+                        columns.extend(f.column_refs().into_iter().map(|c| c.name.clone()));
+                    }
+                    let entry = used.entry(name).or_insert_with(|| Some(std::collections::BTreeSet::new()));
+                    if let Some(set) = entry {
+                        set.extend(columns);
+                    }
+                }
+                Ok(TreeNodeRecursion::Continue)
+            })?;
+        }
+        for (name, columns) in used {
+            if !self.tables.iter().any(|t| t.name == name) {
+                continue;
+            }
+            let df = self.ctx.table(name.as_str()).await?;
+            let df = match &columns {
+                // In the table's order, so `SELECT *` over the held table lists them as the files do.
+                Some(cols) => {
+                    let ordered: Vec<String> =
+                        df.schema().fields().iter().map(|f| f.name().clone()).filter(|n| cols.contains(n)).collect();
+                    let refs: Vec<&str> = ordered.iter().map(String::as_str).collect();
+                    df.select_columns(&refs)?
+                }
+                None => df,
+            };
+            let schema: SchemaRef = Arc::new(df.schema().as_arrow().clone());
+            let mut parts = df.collect_partitioned().await?;
+            if parts.is_empty() {
+                parts.push(Vec::new());
+            }
+            let table = datafusion::datasource::MemTable::try_new(schema, parts)?;
+            self.ctx.deregister_table(name.as_str())?;
+            self.ctx.register_table(name.as_str(), Arc::new(table))?;
+        }
+        Ok(())
+    }
+
     /// The tables registered so far, by name.
     pub fn tables(&self) -> &[TableSummary] {
         &self.tables

@@ -24,3 +24,29 @@ async fn counting_tables_match_the_sample_by_hand() {
     assert_eq!(rows[0][0], "Single fused target (no recovery)");
     assert!(grid(&session, &table("s10_arrival")).await.unwrap().1.is_empty());
 }
+
+/// The paper tables from tables held in memory (what the tables stage does) are the tables from the files, on
+/// the sample run and on the richer fixture the SQL tests use; and a held table has only the columns the
+/// queries read.
+#[tokio::test]
+async fn tables_held_in_memory_render_as_from_the_files() {
+    for fixture in [sstg_tables::sample::write_sample_run, sstg_tables::sample::write_tables_fixture] {
+        let dir = tempfile::tempdir().unwrap();
+        fixture(dir.path()).unwrap();
+        let files = Session::open_run(dir.path()).unwrap();
+        let held = Session::open_run(dir.path()).unwrap();
+        let have: Vec<String> = files.tables().iter().map(|t| t.name.clone()).collect();
+        let runnable: Vec<_> =
+            all().into_iter().filter(|t| sstg_sql::paper_tables::missing_inputs(t, &have).is_none()).collect();
+        assert!(runnable.len() >= 3, "{have:?}");
+        let sql: Vec<&str> = runnable.iter().map(|t| t.sql).collect();
+        held.hold_in_memory(&sql).await.unwrap();
+        for t in &runnable {
+            assert_eq!(grid(&files, t).await.unwrap(), grid(&held, t).await.unwrap(), "{}", t.name);
+        }
+        if have.iter().any(|t| t == "outcomes") && runnable.iter().any(|t| t.needs.iter().any(|n| n == "outcomes")) {
+            let schema = held.context().table("outcomes").await.unwrap().schema().as_arrow().clone();
+            assert!(schema.fields().len() < 19, "{schema:?}");
+        }
+    }
+}

@@ -26,10 +26,14 @@ pub struct CameraNode {
 }
 
 /// The baseline over `nodes`, from the kept (`ok`) detections of `backend` (empty: all).
-pub fn baseline(nodes: &[NodeRow], detections: &[DetectionRow], backend: &str) -> Vec<CameraNode> {
+pub fn baseline<'a>(
+    nodes: &[NodeRow],
+    detections: impl IntoIterator<Item = &'a DetectionRow>,
+    backend: &str,
+) -> Vec<CameraNode> {
     let mut per: BTreeMap<(&str, u32), Vec<(&str, f64)>> = BTreeMap::new();
     let mut dets: Vec<&DetectionRow> = detections
-        .iter()
+        .into_iter()
         .filter(|d| d.status == sstg_tables::detections::Status::Ok && (backend.is_empty() || d.backend == backend))
         .collect();
     dets.sort_by_key(|d| (d.scene_id.as_str(), d.node_id, d.det_index));

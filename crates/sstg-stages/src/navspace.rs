@@ -103,17 +103,47 @@ fn bad_spec(s: &str) -> Error {
     ))
 }
 
-/// Navmeshes per scene, built once each.
+/// Navmeshes per scene, built once each, and kept on disk between processes when given a store.
 #[derive(Debug)]
 pub struct NavSpace {
     source: NavSource,
     meshes: Mutex<BTreeMap<String, Arc<NavMesh>>>,
+    store: Option<Store>,
+}
+
+/// Where built navmeshes are kept ([`NavSpace::with_store`]): `DIR/<key>.navmesh`, the key a SHA-256 of what the
+/// mesh is built from (the scene's floor plan file, or the map and its image), the builders' version and the
+/// byte layout's.
+#[derive(Debug)]
+struct Store {
+    dir: PathBuf,
+    /// Scene → its key and whether the kept file holds the corner graph (`None`: nothing kept yet).
+    kept: Mutex<BTreeMap<String, (String, Option<bool>)>>,
+}
+
+/// What [`NavSpace::persist`] did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Persisted {
+    /// Meshes written (new, or now with their corner graph).
+    pub written: usize,
+    /// Bytes written.
+    pub bytes: u64,
 }
 
 impl NavSpace {
     /// A lazily built navigable space.
     pub fn new(source: NavSource) -> Self {
-        Self { source, meshes: Mutex::new(BTreeMap::new()) }
+        Self { source, meshes: Mutex::new(BTreeMap::new()), store: None }
+    }
+
+    /// The same space, reading built meshes from `dir` and keeping them there ([`Self::persist`]), so a process
+    /// that needs a scene's mesh again reads it instead of building it (36 floor plans and their corner graphs
+    /// are most of a re-fusion's time). A world's floor plans and map files are kept; a capture's `/map` is read
+    /// from its recording each time (reading the recording is most of that work).
+    #[must_use]
+    pub fn with_store(mut self, dir: &Path) -> Self {
+        self.store = Some(Store { dir: dir.to_path_buf(), kept: Mutex::new(BTreeMap::new()) });
+        self
     }
 
     /// A space with one prebuilt mesh (tests, and callers that already hold a mesh).
@@ -153,11 +183,91 @@ impl NavSpace {
         if let Some(m) = self.meshes.lock().ok().and_then(|m| m.get(scene).cloned()) {
             return Ok(m);
         }
-        let mesh = Arc::new(self.build(scene)?);
+        let mesh = Arc::new(match self.kept(scene)? {
+            Some(mesh) => mesh,
+            None => self.build(scene)?,
+        });
         if let Ok(mut m) = self.meshes.lock() {
             m.insert(scene.to_owned(), mesh.clone());
         }
         Ok(mesh)
+    }
+
+    /// The key `scene`'s mesh is kept under: a digest of what it is built from (`None`: not kept).
+    fn store_key(&self, scene: &str) -> Result<Option<String>> {
+        let mut material =
+            format!("sstg navmesh format {} build {}\0", sstg_nav::mesh::STORE_FORMAT, sstg_nav::mesh::BUILD_VERSION)
+                .into_bytes();
+        let mut feed = |what: String, path: &Path| -> Result<()> {
+            let bytes = std::fs::read(path).map_err(io("reading", path))?;
+            material.extend_from_slice(format!("{what} {}\0", bytes.len()).as_bytes());
+            material.extend_from_slice(&bytes);
+            Ok(())
+        };
+        match &self.source {
+            NavSource::World(dir) => {
+                let plan = sstg_world::world::World::open(dir)?.house_path(scene)?;
+                feed(format!("world floor plan {:?}", FloorPlanParams::default()), &plan)?;
+            }
+            NavSource::Map(path) if path.as_os_str() != "<in memory>" => {
+                for f in sstg_nav::build::files_read(path)? {
+                    feed(format!("map {:?}", RasterParams::default()), &f)?;
+                }
+            }
+            _ => return Ok(None),
+        }
+        Ok(Some(crate::verify::answers::sha256_hex(&material)))
+    }
+
+    /// `scene`'s mesh from the store, when one is kept whole; a kept file that does not read back is said and
+    /// rebuilt (and written again by [`Self::persist`]).
+    fn kept(&self, scene: &str) -> Result<Option<NavMesh>> {
+        let Some(store) = &self.store else { return Ok(None) };
+        let Some(key) = self.store_key(scene)? else { return Ok(None) };
+        let path = store.dir.join(format!("{key}.navmesh"));
+        let found = match std::fs::read(&path) {
+            Ok(bytes) => match NavMesh::from_bytes(&bytes) {
+                Ok(mesh) => Some(mesh),
+                Err(e) => {
+                    eprintln!("{}: {e}; building scene {scene}'s navmesh again", path.display());
+                    None
+                }
+            },
+            Err(_) => None,
+        };
+        let state = found.as_ref().map(NavMesh::corner_graph_built);
+        if let Ok(mut kept) = store.kept.lock() {
+            kept.insert(scene.to_owned(), (key, state));
+        }
+        Ok(found)
+    }
+
+    /// Writes every mesh built in this process, or completed since it was read (its corner graph built), to the
+    /// store. Nothing without a store.
+    ///
+    /// # Errors
+    /// When a file cannot be written (it names the file).
+    pub fn persist(&self) -> Result<Persisted> {
+        let Some(store) = &self.store else { return Ok(Persisted::default()) };
+        let meshes: Vec<(String, Arc<NavMesh>)> =
+            self.meshes.lock().map(|m| m.iter().map(|(k, v)| (k.clone(), v.clone())).collect()).unwrap_or_default();
+        let mut done = Persisted::default();
+        for (scene, mesh) in meshes {
+            let Some((key, state)) = store.kept.lock().ok().and_then(|k| k.get(&scene).cloned()) else { continue };
+            let complete = mesh.corner_graph_built();
+            if state.is_some_and(|with_corners| with_corners || !complete) {
+                continue;
+            }
+            std::fs::create_dir_all(&store.dir).map_err(io("creating", &store.dir))?;
+            let bytes = mesh.to_bytes();
+            crate::write_atomic(&store.dir.join(format!("{key}.navmesh")), &bytes)?;
+            done.written += 1;
+            done.bytes += bytes.len() as u64;
+            if let Ok(mut kept) = store.kept.lock() {
+                kept.insert(scene, (key, Some(complete)));
+            }
+        }
+        Ok(done)
     }
 
     fn build(&self, scene: &str) -> Result<NavMesh> {

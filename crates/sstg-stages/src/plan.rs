@@ -492,7 +492,10 @@ fn scene_data<'a>(scene: &'a str, inputs: &Inputs<'a>, space: &NavSpace) -> Resu
     let nodes: Vec<&NodeRow> = inputs.nodes.iter().filter(|n| n.scene_id == scene).collect();
     let owned: Vec<NodeRow> = nodes.iter().map(|n| (*n).clone()).collect();
     let mut camera: BTreeMap<&str, Vec<Candidate>> = BTreeMap::new();
-    for cn in crate::camera_node::baseline(&owned, inputs.detections, "") {
+    // Only this scene's detections: the baseline keys them by (scene, node), so the others would be sorted and
+    // dropped once per scene.
+    let detections = inputs.detections.iter().filter(|d| d.scene_id == scene);
+    for cn in crate::camera_node::baseline(&owned, detections, "") {
         for (cat, score) in &cn.scores {
             let Some(&key) = sstg_core::categories::CATEGORIES.iter().find(|c| **c == cat.as_str()) else { continue };
             camera.entry(key).or_default().push(Candidate {

@@ -351,6 +351,28 @@ pub fn read_table<T: Table>(dir: &Path, scene: Option<&str>) -> Result<Vec<T>> {
 /// readers that need only some of a wide table (the depth readers of `frames` skip the colour pixels, most of
 /// its bytes).
 pub fn read_table_skipping<T: Table>(dir: &Path, scene: Option<&str>, skip: &[&str]) -> Result<Vec<T>> {
+    read_table_with(dir, scene, skip, None)
+}
+
+/// [`read_table`] of only the rows whose string column `column` passes `keep`: that column is decoded for every
+/// row and the others only for the rows kept (Parquet's row filter), so a reader of a few rows of a large table
+/// (the main lane's outcomes among the studies' two million) pays for those rows.
+///
+/// # Errors
+/// As [`read_table`]; also when `column` is not a string column of the files.
+pub fn read_table_where<T: Table>(
+    dir: &Path,
+    scene: Option<&str>,
+    column: &'static str,
+    keep: fn(&str) -> bool,
+) -> Result<Vec<T>> {
+    read_table_with(dir, scene, &[], Some((column, keep)))
+}
+
+/// A string column and the values of it to keep.
+type Keep = (&'static str, fn(&str) -> bool);
+
+fn read_table_with<T: Table>(dir: &Path, scene: Option<&str>, skip: &[&str], keep: Option<Keep>) -> Result<Vec<T>> {
     let root = table_path::<T>(dir);
     if !root.is_dir() {
         return Err(Error::Missing { table: T::NAME, path: root, maker: T::MADE_BY });
@@ -383,13 +405,13 @@ pub fn read_table_skipping<T: Table>(dir: &Path, scene: Option<&str>, skip: &[&s
         parts.sort();
         for (value, part_dir) in parts {
             for file in parquet_files(&part_dir)? {
-                rows.extend(read_file_skipping::<T>(&file, Some(&value), skip)?);
+                rows.extend(read_file_with::<T>(&file, Some(&value), skip, keep)?);
             }
         }
     } else {
         // A run directory may hold one part per stage that wrote the table (sstg-pipeline).
         for file in parquet_files(&root)? {
-            rows.extend(read_file_skipping::<T>(&file, None, skip)?);
+            rows.extend(read_file_with::<T>(&file, None, skip, keep)?);
         }
     }
     rows.sort_by(|a, b| a.partition().cmp(&b.partition()).then_with(|| a.cmp_key(b)));
@@ -398,11 +420,12 @@ pub fn read_table_skipping<T: Table>(dir: &Path, scene: Option<&str>, skip: &[&s
 
 /// Reads one Parquet file of table `T`, adding `scene_id` from the partition directory when given.
 pub fn read_file<T: Table>(path: &Path, scene: Option<&str>) -> Result<Vec<T>> {
-    read_file_skipping(path, scene, &[])
+    read_file_with(path, scene, &[], None)
 }
 
-/// [`read_file`] without decoding the binary columns in `skip` (each read back empty).
-fn read_file_skipping<T: Table>(path: &Path, scene: Option<&str>, skip: &[&str]) -> Result<Vec<T>> {
+/// [`read_file`] without decoding the binary columns in `skip` (each read back empty), and of only the rows
+/// `keep` keeps.
+fn read_file_with<T: Table>(path: &Path, scene: Option<&str>, skip: &[&str], keep: Option<Keep>) -> Result<Vec<T>> {
     let parquet_err = |source| Error::Parquet { table: T::NAME, path: path.to_path_buf(), source };
     let file = File::open(path).map_err(|source| Error::Io {
         table: T::NAME,
@@ -430,6 +453,33 @@ fn read_file_skipping<T: Table>(path: &Path, scene: Option<&str>, skip: &[&str])
         let keep = (0..full.fields().len()).filter(|i| !skipped.contains(i));
         let mask = parquet::arrow::ProjectionMask::roots(builder.parquet_schema(), keep);
         builder.with_projection(mask)
+    };
+    let builder = match keep {
+        None => builder,
+        Some((column, keep)) => {
+            let Some(index) = full.fields().iter().position(|f| f.name() == column) else {
+                return Err(Error::Column {
+                    table: T::NAME,
+                    column,
+                    problem: "not in the file, so rows cannot be selected by it".into(),
+                    path: Some(path.to_path_buf()),
+                });
+            };
+            let mask = parquet::arrow::ProjectionMask::roots(builder.parquet_schema(), [index]);
+            let name = column.to_owned();
+            let predicate = parquet::arrow::arrow_reader::ArrowPredicateFn::new(mask, move |batch: RecordBatch| {
+                use arrow::array::{Array as _, AsArray as _};
+                let values = batch.column(0);
+                let strings = values.as_string_opt::<i32>().ok_or_else(|| {
+                    arrow::error::ArrowError::InvalidArgumentError(format!(
+                        "column {name} is {}, not a string column",
+                        values.data_type()
+                    ))
+                })?;
+                Ok(strings.iter().map(|v| Some(v.is_some_and(keep))).collect())
+            });
+            builder.with_row_filter(parquet::arrow::arrow_reader::RowFilter::new(vec![Box::new(predicate)]))
+        }
     };
     let reader = builder.build().map_err(parquet_err)?;
     let mut rows = Vec::new();

@@ -212,8 +212,16 @@ impl World {
 
     /// Loads one house.
     pub fn house(&self, scene: &str) -> Result<House> {
+        read_house(&self.house_path(scene)?)
+    }
+
+    /// The file [`Self::house`] reads: `scenes/<scene>.json`.
+    ///
+    /// # Errors
+    /// When the world has no such scene.
+    pub fn house_path(&self, scene: &str) -> Result<PathBuf> {
         self.scene_index(scene)?;
-        read_house(&self.dir.join("scenes").join(format!("{scene}.json")))
+        Ok(self.dir.join("scenes").join(format!("{scene}.json")))
     }
 
     /// Whether a survey of this world may be stamped as epoch `epoch`: from 1, and not before the epoch its

@@ -68,7 +68,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         return explain(&p, &opts);
     }
     // Figures and the report are drawn while the run directory is still locked.
-    let (summary, outputs) = run::run_then(&p, &opts, |s| finish(&p, s, false))?;
+    let (summary, outputs) = run::run_then(&p, &opts, |s| finish(&p, s, &opts.cache, false))?;
     let outputs = outputs?;
     print_summary(&summary, &outputs);
     Ok(ExitCode::SUCCESS)
@@ -95,7 +95,7 @@ fn explain(p: &Pipeline, opts: &Options) -> Result<ExitCode> {
 }
 
 /// Figures, the example bag (demo) and the report; returns the outputs worth a link.
-fn finish(p: &Pipeline, summary: &Summary, example: bool) -> Result<Vec<(String, PathBuf)>> {
+fn finish(p: &Pipeline, summary: &Summary, cache: &Path, example: bool) -> Result<Vec<(String, PathBuf)>> {
     let run_dir = &summary.run;
     let mut outputs = Vec::new();
     let mut phases = Vec::new();
@@ -112,7 +112,9 @@ fn finish(p: &Pipeline, summary: &Summary, example: bool) -> Result<Vec<(String,
             }
             let dest = run_dir.join("figures");
             let drawn = (|| -> Result<_> {
-                let (drawn, phase) = run::Phase::measure("figures", || crate::figures::render(run_dir, &tmp, None));
+                let (drawn, phase) = run::Phase::measure("figures", || {
+                    crate::figures::render(run_dir, &tmp, None, Some(&cache.join(run::NAVMESH_DIR)))
+                });
                 phases.push(phase);
                 let drawn = drawn?;
                 sstg_core::fsx::write_atomic(&tmp.join(run::TABLES_KEY), summary.tables_key.as_bytes())?;
@@ -222,7 +224,7 @@ pub fn demo(args: &DemoArgs) -> Result<ExitCode> {
         args.cache.display()
     );
     let opts = Options { cache: args.cache.clone(), out: args.out.clone(), settings, progress: !args.quiet };
-    let (summary, outputs) = run::run_then(&p, &opts, |s| finish(&p, s, true))?;
+    let (summary, outputs) = run::run_then(&p, &opts, |s| finish(&p, s, &opts.cache, true))?;
     let outputs = outputs?;
     print_summary(&summary, &outputs);
     for t in ["table4_ablation", "table6_topk"] {

@@ -211,20 +211,21 @@ fn lines(title: &str, xlabel: &str, ylabel: &str, series: &[(String, Vec<(f64, f
 }
 
 pub fn run(args: &FiguresArgs) -> Result<ExitCode> {
-    let r = render(&args.run, &args.out, args.nav.as_deref())?;
+    let r = render(&args.run, &args.out, args.nav.as_deref(), None)?;
     println!("wrote {} figures ({}) as PNG and SVG to {}", r.written.len(), r.written.join(", "), args.out.display());
     Ok(ExitCode::SUCCESS)
 }
 
-/// Draws every figure the run's tables allow into `out`; returns their names.
-pub fn render(run: &Path, out: &Path, nav: Option<&str>) -> Result<Rendered> {
+/// Draws every figure the run's tables allow into `out`; returns their names. The semantic maps' navmeshes are
+/// read from `store` when it keeps them (a pipeline's cache, `NAVMESH_DIR`), and kept there when built.
+pub fn render(run: &Path, out: &Path, nav: Option<&str>, store: Option<&Path>) -> Result<Rendered> {
     let created = sstg_core::fsx::OutputDir::create(out).with_context(|| format!("creating {}", out.display()))?;
-    let rendered = render_into(run, out, nav)?;
+    let rendered = render_into(run, out, nav, store)?;
     created.keep();
     Ok(rendered)
 }
 
-fn render_into(run: &Path, out: &Path, nav: Option<&str>) -> Result<Rendered> {
+fn render_into(run: &Path, out: &Path, nav: Option<&str>, store: Option<&Path>) -> Result<Rendered> {
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     let mut r = Rendered::default();
     rt.block_on(async {
@@ -280,7 +281,10 @@ fn render_into(run: &Path, out: &Path, nav: Option<&str>) -> Result<Rendered> {
     if have_maps {
         let source = NavSource::given_or_recorded(nav, run)?;
         if let Some(source) = source {
-            let space = NavSpace::new(source);
+            let space = match store {
+                Some(dir) => NavSpace::new(source).with_store(dir),
+                None => NavSpace::new(source),
+            };
             let cands: Vec<sstg_tables::candidates::CandidateRow> = read_table(run, None)?;
             let mut scenes: Vec<&str> = cands.iter().map(|c| c.scene_id.as_str()).collect();
             scenes.sort_unstable();
@@ -292,6 +296,9 @@ fn render_into(run: &Path, out: &Path, nav: Option<&str>) -> Result<Rendered> {
                 maps.push(m);
             }
             r.written.push("map_<scene>");
+            if let Err(e) = space.persist() {
+                eprintln!("note: keeping the navmeshes built for the maps: {e}");
+            }
             if maps.len() > 1 {
                 r.save(maps::overview(&maps), &out.join("maps_overview"))?;
                 r.written.push("maps_overview");
@@ -333,7 +340,7 @@ mod tests {
     fn every_chart_of_the_fixture_keeps_its_layout() {
         let dir = tempfile::tempdir().unwrap();
         sstg_tables::sample::write_tables_fixture(&dir.path().join("run")).unwrap();
-        let r = render(&dir.path().join("run"), &dir.path().join("figures"), None).unwrap();
+        let r = render(&dir.path().join("run"), &dir.path().join("figures"), None, None).unwrap();
         assert!(r.written.len() >= 4, "{:?}", r.written);
         assert!(r.problems.is_empty(), "{:?}", r.problems);
     }

@@ -14,7 +14,7 @@ pub mod habitat;
 pub mod occupancy;
 pub mod raster;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::error::{Result, bad_file};
 use crate::mesh::NavMesh;
@@ -64,5 +64,20 @@ pub fn load(path: &Path, params: &raster::RasterParams) -> Result<(NavMesh, Sour
             Ok((mesh, Source::Habitat(report)))
         }
         _ => Err(bad_file(path, "expected a ROS map_server map (.yaml) or a Habitat navmesh (.navmesh)")),
+    }
+}
+
+/// The files [`load`] reads for `path`: a map_server YAML and the image it names, a `.navmesh` alone, nothing for
+/// a builtin. What a map is made of, so a digest of it (a cache key) changes when the image does.
+///
+/// # Errors
+/// When a YAML cannot be read or parsed (it names the file).
+pub fn files_read(path: &Path) -> Result<Vec<PathBuf>> {
+    if path.to_string_lossy().starts_with("builtin:") {
+        return Ok(Vec::new());
+    }
+    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("yaml" | "yml") => Ok(vec![path.to_path_buf(), occupancy::read_yaml(path)?.image]),
+        _ => Ok(vec![path.to_path_buf()]),
     }
 }

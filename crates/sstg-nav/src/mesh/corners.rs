@@ -21,8 +21,10 @@ use std::sync::{Arc, Mutex};
 
 use super::Location;
 use super::layer::Layer;
+use super::store::{Reader, Writer, damaged};
 use super::visibility::{NONE, Plane, SLACK_M, dist, orient};
 use crate::Connector;
+use crate::error::Result;
 
 /// The largest graph whose all-pairs table is kept (8,192 nodes: 512 MiB of distances). A mesh with more
 /// nodes answers through the path engine.
@@ -133,6 +135,101 @@ impl CornerGraph {
         Some(graph)
     }
 
+    /// Writes what [`Self::read`] needs beside the layers (the kept navmesh, `store.rs`).
+    pub(super) fn write(&self, w: &mut Writer) {
+        w.len(self.nodes.len());
+        for n in &self.nodes {
+            w.len(n.layer);
+            w.u32(n.vertex);
+            w.f64(n.point[0]);
+            w.f64(n.point[1]);
+            match n.tangent {
+                Some((prev, next)) => {
+                    w.u8(1);
+                    for c in prev.iter().chain(&next) {
+                        w.f64(*c);
+                    }
+                }
+                None => w.u8(0),
+            }
+        }
+        for rows in [&self.node_of, &self.ends_on] {
+            w.len(rows.len());
+            for row in rows {
+                w.u32s(row);
+            }
+        }
+        w.f64s(&self.table);
+        for list in &self.adjacency {
+            w.len(list.len());
+            for (j, d) in list {
+                w.u32(*j);
+                w.f64(*d);
+            }
+        }
+        // Not the build time: the bytes are a function of the mesh alone (a read-back graph reports 0 s).
+        w.len(self.edges);
+    }
+
+    /// The graph [`Self::write`] wrote for `layers`, its planes derived again from them; every index checked.
+    pub(super) fn read(r: &mut Reader<'_>, layers: &[Layer]) -> Result<Self> {
+        let planes: Vec<Plane> = layers.iter().map(|l| Plane::new(&l.vertices, &l.triangles)).collect();
+        let n = r.len(29)?;
+        if n > MAX_CORNER_NODES {
+            return Err(damaged(format!("{n} corner nodes (at most {MAX_CORNER_NODES} are kept)")));
+        }
+        let mut nodes = Vec::with_capacity(n);
+        for _ in 0..n {
+            let layer = r.index(planes.len(), "corner layer")?;
+            let vertex = r.u32()?;
+            if vertex != NONE && vertex as usize >= planes[layer].points.len() {
+                return Err(damaged(format!("corner vertex {vertex} is out of range")));
+            }
+            let point = [r.f64()?, r.f64()?];
+            let tangent = match r.u8()? {
+                0 => None,
+                _ => Some(([r.f64()?, r.f64()?], [r.f64()?, r.f64()?])),
+            };
+            nodes.push(Node { layer, vertex, point, tangent });
+        }
+        let mut per_layer = || -> Result<Vec<Vec<u32>>> {
+            r.len_of(8, planes.len(), "corner rows per layer")?;
+            let rows = (0..planes.len()).map(|_| r.u32s()).collect::<Result<Vec<_>>>()?;
+            if rows.iter().flatten().any(|i| *i != NONE && *i as usize >= n) {
+                return Err(damaged("a corner node index is out of range"));
+            }
+            Ok(rows)
+        };
+        let node_of = per_layer()?;
+        let ends_on = per_layer()?;
+        if node_of.iter().zip(&planes).any(|(row, p)| row.len() != p.points.len()) {
+            return Err(damaged("a layer's corner index does not cover its vertices"));
+        }
+        if ends_on.iter().flatten().any(|i| *i == NONE) {
+            return Err(damaged("a connector end names no node"));
+        }
+        let table = r.f64s()?;
+        if table.len() != n * n {
+            return Err(damaged(format!("an all-pairs table of {} for {n} nodes", table.len())));
+        }
+        let mut adjacency = Vec::with_capacity(n);
+        for _ in 0..n {
+            let m = r.len(12)?;
+            let list = (0..m)
+                .map(|_| {
+                    let j = r.u32()?;
+                    if j as usize >= n {
+                        return Err(damaged(format!("corner edge to node {j} of {n}")));
+                    }
+                    Ok((j, r.f64()?))
+                })
+                .collect::<Result<Vec<_>>>()?;
+            adjacency.push(list);
+        }
+        let edges = r.u64()? as usize;
+        Ok(Self { planes, nodes, node_of, ends_on, table, adjacency, edges, build_s: 0.0, sights: Mutex::default() })
+    }
+
     /// Edges: visible, tangent node pairs on each layer, and the connectors.
     fn adjacency(&self, layers: &[Layer], connectors: &[Connector], ends: &[Location]) -> Vec<Vec<(u32, f64)>> {
         let n = self.nodes.len();
@@ -188,7 +285,7 @@ impl CornerGraph {
         self.edges
     }
 
-    /// Seconds the graph took to build (visibility, then all-pairs distances).
+    /// Seconds the graph took to build (visibility, then all-pairs distances); 0 for one read back from bytes.
     pub fn build_seconds(&self) -> f64 {
         self.build_s
     }
@@ -321,15 +418,24 @@ impl CornerGraph {
     /// The field of a set of sources: the geodesic from the nearest source to every node.
     pub(super) fn field(&self, layers: &[Layer], sources: &[Location]) -> Vec<f64> {
         let n = self.nodes.len();
-        let mut to = vec![f64::INFINITY; n];
+        // The nearest source's distance to each corner first, so each corner's row is read once however many
+        // sources see it: rounding is monotonic, so min over sources of (da + d) is (min da) + d to the bit.
+        let mut via_corner = vec![f64::INFINITY; n];
         for a in sources {
             for &(i, da) in self.sight(&layers[a.layer], a).iter() {
-                let row = &self.table[i as usize * n..(i as usize + 1) * n];
-                for (slot, &d) in to.iter_mut().zip(row) {
-                    let via = da + d;
-                    if via < *slot {
-                        *slot = via;
-                    }
+                let slot = &mut via_corner[i as usize];
+                if da < *slot {
+                    *slot = da;
+                }
+            }
+        }
+        let mut to = vec![f64::INFINITY; n];
+        for (i, &da) in via_corner.iter().enumerate().filter(|(_, da)| da.is_finite()) {
+            let row = &self.table[i * n..(i + 1) * n];
+            for (slot, &d) in to.iter_mut().zip(row) {
+                let via = da + d;
+                if via < *slot {
+                    *slot = via;
                 }
             }
         }

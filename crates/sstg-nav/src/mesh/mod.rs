@@ -11,6 +11,7 @@ mod grid;
 mod islands;
 mod layer;
 mod sample;
+mod store;
 mod visibility;
 
 pub use corners::{CornerGraph, MAX_CORNER_NODES};
@@ -18,6 +19,7 @@ pub use fold::SEAM_SPACING_M;
 use fold::split_overlapping;
 pub use islands::Island;
 pub use layer::Layer;
+pub use store::{BUILD_VERSION, FORMAT as STORE_FORMAT};
 
 /// How far above or below a layer's surface a query point may be and still be "on" it, metres.
 pub const DEFAULT_VERTICAL_TOLERANCE_M: f64 = 1.0;
