@@ -210,7 +210,11 @@ impl NavSpace {
                 feed(format!("world floor plan {:?}", FloorPlanParams::default()), &plan)?;
             }
             NavSource::Map(path) if path.as_os_str() != "<in memory>" => {
-                for f in sstg_nav::build::files_read(path)? {
+                let files = sstg_nav::build::files_read(path)?;
+                if files.is_empty() {
+                    return Ok(None); // a builtin example plan: small, and built from no file
+                }
+                for f in files {
                     feed(format!("map {:?}", RasterParams::default()), &f)?;
                 }
             }

@@ -98,3 +98,17 @@ fn a_second_process_reads_the_mesh_the_first_built() {
     assert_eq!(again.persist().unwrap().written, 1);
     assert!(sstg_nav::NavMesh::from_bytes(&std::fs::read(&latest).unwrap()).is_ok());
 }
+
+/// The builtin example plans are built from no file, so nothing could tell them apart in a key: they are not kept.
+#[test]
+fn builtin_plans_are_not_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = dir.path().join("navmesh");
+    for name in ["builtin:apartment", "builtin:apartment2"] {
+        let space = NavSpace::new(NavSource::Map(name.into())).with_store(&store);
+        let mesh = space.mesh("scene").unwrap();
+        assert!(mesh.area_m2() > 0.0);
+        assert_eq!(space.persist().unwrap(), Persisted::default(), "{name}");
+    }
+    assert!(kept_files(&store).is_empty());
+}
