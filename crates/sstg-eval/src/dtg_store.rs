@@ -28,11 +28,7 @@ pub fn path(root: Option<&Path>, goals_digest: Option<&str>, nav_digest: Option<
         sstg_nav::mesh::STORE_FORMAT,
         sstg_nav::mesh::BUILD_VERSION
     );
-    let key = <sha2::Sha256 as sha2::Digest>::digest(material.as_bytes()).iter().fold(String::new(), |mut s, b| {
-        let _ = write!(s, "{b:02x}");
-        s
-    });
-    Some(root.join(DIR).join(format!("{key}.tsv")))
+    Some(root.join(DIR).join(format!("{}.tsv", sstg_stages::sha256_hex(material.as_bytes()))))
 }
 
 /// The distances kept at `path` (none when there is no such file). A line that does not read back whole is
