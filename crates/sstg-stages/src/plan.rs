@@ -81,7 +81,13 @@ impl Stage for Plan {
         let (episodes, nodes, edges, detections, candidates) =
             (ctx.read()?, ctx.read()?, ctx.read()?, ctx.read()?, ctx.read()?);
         let clusters = ctx.read_optional()?;
-        let views: Vec<sstg_tables::views::ViewRow> = ctx.read()?;
+        // The field of view is the first view's (`fov_of`): only the first scene's views are read.
+        let views_dir = ctx.path(<sstg_tables::views::ViewRow as sstg_tables::Table>::NAME)?;
+        let views: Vec<sstg_tables::views::ViewRow> =
+            match sstg_tables::io::partitions::<sstg_tables::views::ViewRow>(views_dir)?.first() {
+                Some(first) => sstg_tables::io::read_table(views_dir, Some(first))?,
+                None => ctx.read()?,
+            };
         let inputs = Inputs {
             episodes: &episodes,
             nodes: &nodes,

@@ -23,6 +23,7 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::basic::{Compression, ZstdLevel};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
+use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::table::{META_SCHEMA_VERSION, META_TABLE, PARTITION_COLUMN, Table};
@@ -69,13 +70,17 @@ pub fn write_table<T: Table>(dir: &Path, rows: &[T]) -> Result<()> {
     check_unique(&sorted)?;
     let mut writer = TableWriter::<T>::begin(dir)?;
     if T::PARTITIONED {
+        let mut parts = Vec::new();
         let mut start = 0;
         while start < sorted.len() {
             let scene = sorted[start].partition().unwrap_or_default();
             let end = start + sorted[start..].iter().take_while(|r| r.partition() == Some(scene)).count();
-            writer.write_sorted(scene, &sorted[start..end])?;
+            parts.push((writer.claim_dir(scene)?, &sorted[start..end]));
             start = end;
         }
+        // The files are independent: encoded (and synced) in parallel; the first error in scene order wins.
+        let written: Vec<Result<()>> = parts.par_iter().map(|(dir, rows)| write_sorted_file::<T>(dir, rows)).collect();
+        written.into_iter().collect::<Result<()>>()?;
     } else {
         let all: Vec<T> = sorted.iter().map(|r| (*r).clone()).collect();
         writer.write_whole(&all)?;
@@ -153,11 +158,16 @@ impl<T: Table> TableWriter<T> {
     }
 
     fn write_sorted(&mut self, scene: &str, sorted: &[&T]) -> Result<()> {
+        let part_dir = self.claim_dir(scene)?;
+        write_sorted_file::<T>(&part_dir, sorted)
+    }
+
+    /// Claims `scene` and creates its partition directory.
+    fn claim_dir(&mut self, scene: &str) -> Result<PathBuf> {
         self.claim(scene)?;
         let part_dir = self.tmp.join(format!("{PARTITION_COLUMN}={scene}"));
         fs::create_dir_all(&part_dir).map_err(table_io::<T>("creating", &part_dir))?;
-        let part: Vec<T> = sorted.iter().map(|r| (*r).clone()).collect();
-        write_file::<T>(&part_dir.join(PART_FILE), &part)
+        Ok(part_dir)
     }
 
     /// Opens scene `scene`'s partition to be written a batch of rows at a time ([`PartitionStream`]), so a stage
@@ -325,6 +335,12 @@ fn file_batch<T: Table>(rows: &[T], path: &Path) -> Result<RecordBatch> {
     RecordBatch::try_new(file_schema, columns).map_err(|source| Error::Arrow { table: T::NAME, source })
 }
 
+/// Writes the partition file of `sorted` (one scene's rows in key order) in `part_dir`.
+fn write_sorted_file<T: Table>(part_dir: &Path, sorted: &[&T]) -> Result<()> {
+    let part: Vec<T> = sorted.iter().map(|r| (*r).clone()).collect();
+    write_file::<T>(&part_dir.join(PART_FILE), &part)
+}
+
 /// Encodes `rows` (already sorted, one partition) as one Parquet file at `path`.
 fn write_file<T: Table>(path: &Path, rows: &[T]) -> Result<()> {
     let batch = file_batch::<T>(rows, path)?;
@@ -390,7 +406,7 @@ fn read_table_with<T: Table>(dir: &Path, scene: Option<&str>, skip: &[&str], kee
         files.sort();
         Ok(files)
     };
-    let mut rows = Vec::new();
+    let mut files: Vec<(Option<String>, PathBuf)> = Vec::new();
     if T::PARTITIONED {
         let mut parts: Vec<(String, PathBuf)> = Vec::new();
         for entry in fs::read_dir(&root).map_err(io("listing", &root))? {
@@ -405,14 +421,19 @@ fn read_table_with<T: Table>(dir: &Path, scene: Option<&str>, skip: &[&str], kee
         parts.sort();
         for (value, part_dir) in parts {
             for file in parquet_files(&part_dir)? {
-                rows.extend(read_file_with::<T>(&file, Some(&value), skip, keep)?);
+                files.push((Some(value.clone()), file));
             }
         }
     } else {
         // A run directory may hold one part per stage that wrote the table (sstg-pipeline).
-        for file in parquet_files(&root)? {
-            rows.extend(read_file_with::<T>(&file, None, skip, keep)?);
-        }
+        files.extend(parquet_files(&root)?.into_iter().map(|f| (None, f)));
+    }
+    // The files are decoded in parallel and joined in path order; the first error in that order wins.
+    let per: Vec<Result<Vec<T>>> =
+        files.par_iter().map(|(scene, file)| read_file_with::<T>(file, scene.as_deref(), skip, keep)).collect();
+    let mut rows = Vec::new();
+    for part in per {
+        rows.extend(part?);
     }
     rows.sort_by(|a, b| a.partition().cmp(&b.partition()).then_with(|| a.cmp_key(b)));
     Ok(rows)

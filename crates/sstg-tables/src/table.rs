@@ -36,7 +36,7 @@ pub struct ColumnDoc {
 /// A table that stages exchange: its schema, typed rows, key and sort order.
 ///
 /// Implemented by `define_table!`; every table module in this crate has one.
-pub trait Table: Sized + Clone + std::fmt::Debug + PartialEq {
+pub trait Table: Sized + Clone + std::fmt::Debug + PartialEq + Send + Sync {
     /// Directory and SQL name, e.g. `"nodes"`.
     const NAME: &'static str;
     /// Schema version, written into every file; bump it when a column changes meaning or type.
