@@ -228,16 +228,34 @@ impl Stage for Survey {
             Ok(report)
         };
         // Two scenes at a time: one scene's set-up (its navmesh, topology and scene) and its last batch's writing
-        // overlap the other's rendering. Never more than two, so at most two scenes' views are held.
-        let (mut nodes, mut views, mut unreachable) = (0, 0, 0);
-        for pair in world.manifest.scenes.chunks(2) {
-            ctx.progress.message(&pair.join(", "));
-            let (a, b) = rayon::join(|| survey_one(&pair[0]), || pair.get(1).map(survey_one).transpose());
-            for report in std::iter::once(a?).chain(b?) {
-                nodes += report.nodes;
-                views += report.views;
-                unreachable += report.unreachable;
+        // overlap the other's rendering. Never more than two, so at most two scenes' views are held. Each of the
+        // two workers takes the next scene as soon as its own is done (no wait for the slower of a pair); the
+        // first failure in scene order is reported, and no scene is started after a failure.
+        let scenes = &world.manifest.scenes;
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let failed = std::sync::atomic::AtomicBool::new(false);
+        let reports: std::sync::Mutex<Vec<Option<Result<sstg_world::survey::SurveyReport>>>> =
+            std::sync::Mutex::new((0..scenes.len()).map(|_| None).collect());
+        let worker = || {
+            use std::sync::atomic::Ordering::SeqCst;
+            while !failed.load(SeqCst) {
+                let i = next.fetch_add(1, SeqCst);
+                let Some(id) = scenes.get(i) else { break };
+                ctx.progress.message(id);
+                let report = survey_one(id);
+                failed.fetch_or(report.is_err(), SeqCst);
+                reports.lock().unwrap_or_else(std::sync::PoisonError::into_inner)[i] = Some(report);
             }
+        };
+        rayon::join(worker, worker);
+        // A worker's panic has already been raised again by `join`; the lock is never left poisoned here.
+        let reports = reports.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let (mut nodes, mut views, mut unreachable) = (0, 0, 0);
+        for report in reports.into_iter().flatten() {
+            let report = report?;
+            nodes += report.nodes;
+            views += report.views;
+            unreachable += report.unreachable;
         }
         let mut r = Report::default();
         r.figure("nodes", nodes);

@@ -53,9 +53,7 @@ pub fn bootstrap_mean_ci(values: &[f64], seed: u64, n_boot: usize) -> Result<Int
     let mut row = vec![0.0; n];
     let mut means: Vec<f64> = (0..n_boot)
         .map(|_| {
-            for slot in &mut row {
-                *slot = values[rng.integer_below(n as u64) as usize];
-            }
+            rng.resample(values, &mut row);
             mean(&row)
         })
         .collect();

@@ -117,6 +117,7 @@ impl Pcg64 {
     }
 
     /// The next 64-bit output.
+    #[inline]
     pub fn next_u64(&mut self) -> u64 {
         self.step();
         let s = self.state;
@@ -163,6 +164,48 @@ impl Pcg64 {
             }
         }
         m >> 32
+    }
+}
+
+impl Pcg64 {
+    /// `out[i] = values[integer_below(values.len())]` for each slot in turn: the draws of `choice(values,
+    /// out.len())`.
+    pub fn resample(&mut self, values: &[f64], out: &mut [f64]) {
+        self.each_below(values.len() as u64, out.len(), |i, k| out[i] = values[k as usize]);
+    }
+
+    /// `put(i, integer_below(n))` for `i` in `0..count`: the same draws as that loop, with the bound's
+    /// constants computed once and the 32-bit buffer kept in a register (half the time of the loop).
+    #[inline]
+    fn each_below(&mut self, n: u64, count: usize, mut put: impl FnMut(usize, u64)) {
+        if n <= 1 || n > u64::from(u32::MAX) {
+            for i in 0..count {
+                put(i, self.integer_below(n));
+            }
+            return;
+        }
+        // As `integer_below`: a draw is kept when its low word is at least (2³² − n) mod n (only a low word
+        // below n can fall short, and that threshold is below n).
+        let bound = n as u32;
+        let threshold = (u32::MAX - (bound - 1)) % bound;
+        let mut buffered = self.buffered_u32.take();
+        for i in 0..count {
+            let m = loop {
+                let r = if let Some(high) = buffered.take() {
+                    high
+                } else {
+                    let word = self.next_u64();
+                    buffered = Some((word >> 32) as u32);
+                    word as u32
+                };
+                let m = u64::from(r) * u64::from(bound);
+                if m as u32 >= threshold {
+                    break m;
+                }
+            };
+            put(i, m >> 32);
+        }
+        self.buffered_u32 = buffered;
     }
 }
 
@@ -218,6 +261,30 @@ pub fn quantile_sorted(sorted: &[f64], q: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The bulk draws are the one-at-a-time draws, rejections included (n = 3·10⁹ rejects about 30 % of low
+    /// words), and leave the generator where the loop leaves it (its 32-bit buffer too).
+    #[test]
+    fn bulk_draws_equal_one_at_a_time() {
+        for (seed, n, count) in
+            [(0, 1, 5), (1, 2, 9), (2, 3, 1000), (3, 1000, 10_001), (4, 3_000_000_000, 5000), (5, 1 << 32, 77)]
+        {
+            let (mut one, mut bulk) = (Pcg64::from_seed(seed), Pcg64::from_seed(seed));
+            // Start both with a half-used 64-bit word.
+            let _ = (one.next_u32(), bulk.next_u32());
+            let want: Vec<u64> = (0..count).map(|_| one.integer_below(n)).collect();
+            let mut got = vec![0; count];
+            bulk.each_below(n, count, |i, k| got[i] = k);
+            assert_eq!(got, want, "n {n}");
+            assert_eq!(bulk.next_u32(), one.next_u32(), "n {n}: the generators part");
+        }
+        let values = [0.5, 1.5, 2.5];
+        let (mut one, mut bulk) = (Pcg64::from_seed(9), Pcg64::from_seed(9));
+        let want: Vec<f64> = (0..50).map(|_| values[one.integer_below(3) as usize]).collect();
+        let mut got = vec![0.0; 50];
+        bulk.resample(&values, &mut got);
+        assert_eq!(got, want);
+    }
 
     /// REFERENCE.md §7 golden: `default_rng(0).choice([10, 20, 30], (2, 3))` = `[[30, 20, 20], [10, 10, 10]]`.
     #[test]
