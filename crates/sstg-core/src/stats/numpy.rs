@@ -165,9 +165,7 @@ impl Pcg64 {
         }
         m >> 32
     }
-}
 
-impl Pcg64 {
     /// `out[i] = values[integer_below(values.len())]` for each slot in turn: the draws of `choice(values,
     /// out.len())`.
     pub fn resample(&mut self, values: &[f64], out: &mut [f64]) {
