@@ -7,10 +7,24 @@ pub fn episode_key(scene_id: &str, category: &str, episode_id: &str) -> String {
     format!("{scene_id}_{category}_{episode_id}")
 }
 
+/// Lower-case hex of `bytes` (a digest as a file name or cache key).
+pub fn hex(bytes: &[u8]) -> String {
+    use std::fmt::Write as _;
+    bytes.iter().fold(String::with_capacity(bytes.len() * 2), |mut s, b| {
+        let _ = write!(s, "{b:02x}");
+        s
+    })
+}
+
 #[cfg(test)]
 mod tests {
     #[test]
     fn episode_key_joins_scene_category_and_id() {
         assert_eq!(super::episode_key("TEEsavR23oF", "chair", "4"), "TEEsavR23oF_chair_4");
+    }
+
+    #[test]
+    fn hex_is_two_lower_case_digits_a_byte() {
+        assert_eq!(super::hex(&[0x00, 0x0a, 0xff]), "000aff");
     }
 }

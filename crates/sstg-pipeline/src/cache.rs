@@ -235,14 +235,7 @@ pub fn canonical(v: &Value) -> String {
     sort(v).to_string()
 }
 
-/// Lower-case hex.
-pub fn hex(bytes: &[u8]) -> String {
-    use std::fmt::Write as _;
-    bytes.iter().fold(String::with_capacity(bytes.len() * 2), |mut s, b| {
-        let _ = write!(s, "{b:02x}");
-        s
-    })
-}
+pub use sstg_core::ids::hex;
 
 /// SHA-256 of a file or of every file under a directory (relative path, length and bytes, in path order;
 /// hidden temporary files are skipped).

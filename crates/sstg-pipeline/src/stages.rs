@@ -442,7 +442,7 @@ pub struct TablesParams {
 impl TablesParams {
     /// The paper tables in `formats`.
     pub fn new(formats: &[String]) -> Self {
-        let sql = sstg_sql::paper_tables::all().iter().map(|t| (t.name.to_owned(), t.sql.to_owned())).collect();
+        let sql = sstg_sql::paper_tables::all().into_iter().map(|t| (t.name, t.sql)).collect();
         Self { formats: formats.to_vec(), sql }
     }
 
@@ -457,6 +457,16 @@ impl TablesParams {
 /// The directory of the stage cache that keeps bootstrap intervals between runs.
 pub const INTERVALS_DIR: &str = "intervals";
 
+/// The directory of the stage cache that keeps each paper table's query result between runs.
+pub const QUERIES_DIR: &str = "tables-queries";
+
+/// The digest of the exposed table `table` from its parts' digests (`<table>#0`, `<table>#1`, …, in part order);
+/// `None` when it has no part among `digests`.
+fn table_digest(digests: &BTreeMap<String, String>, table: &str) -> Option<String> {
+    let parts: Vec<&str> = (0..).map_while(|i| digests.get(&format!("{table}#{i}")).map(String::as_str)).collect();
+    (!parts.is_empty()).then(|| parts.join(" "))
+}
+
 /// Renders the paper tables of the run being assembled.
 pub struct Tables;
 
@@ -464,7 +474,8 @@ impl Stage for Tables {
     type Params = TablesParams;
     type Error = Error;
     const NAME: &'static str = "tables";
-    const VERSION: u32 = 1;
+    // 2: runs `sql` as given (was: the embedded query of the same name), reports the queries run and kept.
+    const VERSION: u32 = 2;
     const ABOUT: &'static str = "The paper tables of the run (md, tex, csv)";
     const OUTPUTS: &'static [Port] = &[Port::Path(paths::TABLES)];
     const NAV: bool = false;
@@ -496,16 +507,26 @@ impl Stage for Tables {
         // Bootstrap intervals are kept beside the cache entries, so a re-run after one parameter changed redraws
         // only those whose rows changed (`sstg_sql::functions::keep_intervals_in`).
         sstg_sql::functions::keep_intervals_in(ctx.answers.as_ref().map(|root| root.join(INTERVALS_DIR)));
+        // Each query's result is kept too, keyed by its text and the digests of the tables it reads (every part
+        // of an exposed table is one of this stage's inputs, `<table>#<part>`), so a run in which one query or
+        // one table changed runs only the queries that see the change.
+        let tables: Vec<sstg_sql::paper_tables::PaperTable> =
+            p.sql.iter().map(|(name, sql)| sstg_sql::paper_tables::PaperTable::parse(name, sql)).collect();
+        let digest = |table: &str| table_digest(&ctx.digests, table);
+        let dir = ctx.answers.as_ref().map(|root| root.join(QUERIES_DIR));
+        let kept = dir.as_deref().map(|dir| sstg_sql::paper_tables::Kept { dir, digest: &digest });
         let rendered = rt.block_on(async {
             let session = sstg_sql::Session::open_run(run)?;
-            let names: Vec<&str> = p.sql.keys().map(String::as_str).collect();
-            Ok::<_, Error>(sstg_sql::paper_tables::write_all(&session, &out, &styles, &names).await?)
+            Ok::<_, Error>(sstg_sql::paper_tables::write_all(&session, &out, &styles, &tables, kept.as_ref()).await?)
         });
         sstg_sql::functions::keep_intervals_in(None);
-        let (written, skipped) = rendered?;
+        let done = rendered?;
+        let written = done.files;
         let mut r = Report::default();
         r.figure("files", written);
-        r.figure("skipped", skipped);
+        r.figure("skipped", done.skipped);
+        r.figure("queries_run", done.ran);
+        r.figure("queries_kept", done.kept);
         r.summary = format!("tables: {written} files");
         Ok(r)
     }

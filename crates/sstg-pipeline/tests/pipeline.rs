@@ -102,6 +102,17 @@ fn a_fuse_change_reruns_exactly_fuse_and_below_and_equals_a_clean_run() {
     let hits = verify.report["candidates_from_answer_cache"].as_u64().unwrap();
     let asked = verify.report["candidates_verified"].as_u64().unwrap();
     assert!(hits > 0, "no candidate was answered from the per-candidate cache (asked {asked})");
+    // Of the paper tables' queries, those over the topology alone (untouched by fuse) are kept, not run again.
+    let queries = |s: &run::Summary, k: &str| s.stages.iter().find(|s| s.id == "tables").unwrap().report[k].as_u64();
+    assert_eq!(queries(&first, "queries_kept"), Some(0));
+    assert!(queries(&refused, "queries_kept").unwrap() >= 1, "{:?}", queries(&refused, "queries_kept"));
+    assert!(queries(&refused, "queries_run").unwrap() >= 1);
+    // Another format runs the tables stage and no query.
+    let formats = ["outputs.tables=[\"md\", \"csv\", \"tex\"]"];
+    let tex = go(&pipeline(&formats), &cache, &tmp.path().join("r1"), &formats);
+    assert_eq!(ran(&tex), ["tables"]);
+    assert_eq!(queries(&tex, "queries_run"), Some(0));
+    assert!(tmp.path().join("r1/tables/table4_ablation.tex").is_file());
 
     // A clean run with that value, in a cache of its own, gives the same bytes.
     let clean = go(&changed, &tmp.path().join("clean-cache"), &tmp.path().join("r3"), &setting);

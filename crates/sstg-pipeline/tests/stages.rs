@@ -53,10 +53,7 @@ fn fingerprints() -> BTreeMap<&'static str, (u32, String)> {
                 "params": shape(&defaults), "inputs": inputs, "outputs": outputs, "nav": s.nav(),
             })
             .to_string();
-            let digest = Sha256::digest(text.as_bytes()).iter().fold(String::new(), |mut s, b| {
-                let _ = write!(s, "{b:02x}");
-                s
-            });
+            let digest = sstg_core::ids::hex(&Sha256::digest(text.as_bytes()));
             (s.name(), (s.version(), digest[..16].to_owned()))
         })
         .collect()
@@ -157,4 +154,99 @@ fn parameters_are_checked_where_they_are_made() {
     let p = sstg_pipeline::spec::Pipeline::parse(text).unwrap();
     let e = sstg_pipeline::dag::build(&p).unwrap_err().to_string();
     assert!(e.contains("stage ground") && e.contains("standoff_m = NaN"), "{e}");
+}
+
+/// The tables stage over a run, with the digests the runner would give it (`<table>#0` for each table), keeping
+/// its query results in `cache`: its report and the files it wrote.
+fn render_tables(
+    params: &sstg_pipeline::stages::TablesParams,
+    run: &std::path::Path,
+    digests: &BTreeMap<String, String>,
+    cache: &std::path::Path,
+    out: &std::path::Path,
+) -> (BTreeMap<String, Value>, BTreeMap<String, Vec<u8>>) {
+    use sstg_stages::stage::{Ctx, Quiet, Stage, paths};
+    let _ = std::fs::remove_dir_all(out);
+    std::fs::create_dir_all(out).unwrap();
+    let ctx = Ctx {
+        out,
+        inputs: BTreeMap::from([(paths::RUN.to_owned(), run.to_path_buf())]),
+        digests: digests.clone(),
+        nav: None,
+        answers: Some(cache.to_path_buf()),
+        scene: None,
+        progress: &Quiet,
+    };
+    let report = sstg_pipeline::stages::Tables::run(params, &ctx).unwrap().to_json();
+    (report, sstg_core::fsx::read_tree(out).unwrap())
+}
+
+/// The tables stage runs only the queries that see a change: none on the same inputs, one when one query's text
+/// changes, those that read a table when that table changes; and the files are those of running every query.
+#[test]
+fn the_tables_stage_runs_only_the_queries_that_see_a_change() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    sstg_tables::sample::write_tables_fixture(&run).unwrap();
+    let have: Vec<String> = std::fs::read_dir(&run)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| sstg_tables::lookup(n).is_some())
+        .collect();
+    let mut digests: BTreeMap<String, String> = have.iter().map(|t| (format!("{t}#0"), format!("{t}-1"))).collect();
+    let runnable: Vec<_> = sstg_sql::paper_tables::all()
+        .into_iter()
+        .filter(|t| sstg_sql::paper_tables::missing_inputs(t, &have).is_none())
+        .collect();
+    assert!(runnable.len() >= 5 && runnable.iter().any(|t| t.name == "s3_topology"), "{have:?}");
+    let figure = |r: &BTreeMap<String, Value>, k: &str| r[k].as_u64().unwrap() as usize;
+    let params = sstg_pipeline::stages::TablesParams::new(&["md".to_owned(), "csv".to_owned()]);
+    let (cache, out) = (tmp.path().join("cache"), tmp.path().join("out"));
+
+    let (first, all_run) = render_tables(&params, &run, &digests, &cache, &out);
+    assert_eq!((figure(&first, "queries_run"), figure(&first, "queries_kept")), (runnable.len(), 0));
+    // The same inputs: nothing runs, the same bytes.
+    let (again, files) = render_tables(&params, &run, &digests, &cache, &out);
+    assert_eq!((figure(&again, "queries_run"), figure(&again, "queries_kept")), (0, runnable.len()));
+    assert_eq!(files, all_run);
+    // Another format: nothing runs.
+    let tex = sstg_pipeline::stages::TablesParams::new(&["tex".to_owned()]);
+    let (formats, files) = render_tables(&tex, &run, &digests, &cache, &out);
+    assert_eq!(figure(&formats, "queries_run"), 0);
+    assert!(files.contains_key("tables/table4_ablation.tex"), "{:?}", files.keys());
+
+    // One query edited: it alone runs, and says what the edit says.
+    let mut edited = params.clone();
+    let sql = edited.sql.get_mut("s3_topology").unwrap();
+    *sql = sql.replace("\"Edges\"", "\"Links\"");
+    let (one, files) = render_tables(&edited, &run, &digests, &cache, &out);
+    assert_eq!(figure(&one, "queries_run"), 1);
+    let differ: Vec<&String> = files.iter().filter(|(k, v)| all_run.get(*k) != Some(v)).map(|(k, _)| k).collect();
+    assert_eq!(differ, ["tables/s3_topology.csv", "tables/s3_topology.md"]);
+    assert!(String::from_utf8_lossy(&files["tables/s3_topology.md"]).contains("| Split / scene | Nodes | Links |"));
+
+    // One table changed: exactly the queries that read it run.
+    digests.insert("nodes#0".into(), "nodes-2".into());
+    let (nodes, files) = render_tables(&params, &run, &digests, &cache, &out);
+    let reading = runnable.iter().filter(|t| t.needs.iter().any(|n| n == "nodes")).count();
+    assert!(reading >= 2);
+    assert_eq!(figure(&nodes, "queries_run"), reading);
+    assert_eq!(files, all_run);
+
+    // Kept results that do not read back are run again, not trusted and not an error.
+    let mut kept = Vec::new();
+    let mut stack = vec![cache.join(sstg_pipeline::stages::QUERIES_DIR)];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() { stack.push(p) } else { kept.push(p) }
+        }
+    }
+    assert!(kept.len() >= runnable.len() + 1 + reading, "{kept:?}");
+    for p in &kept {
+        std::fs::write(p, b"[[\"half").unwrap();
+    }
+    let (broken, files) = render_tables(&params, &run, &digests, &cache, &out);
+    assert_eq!(figure(&broken, "queries_run"), runnable.len());
+    assert_eq!(files, all_run);
 }

@@ -15,7 +15,7 @@ use crate::session::Session;
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct PaperTable {
     /// Short name (the file stem), e.g. `table6_topk`.
-    pub name: &'static str,
+    pub name: String,
     /// The caption.
     pub title: String,
     /// Which protocol and measures it uses.
@@ -23,7 +23,21 @@ pub struct PaperTable {
     /// The run tables it reads.
     pub needs: Vec<String>,
     /// The query.
-    pub sql: &'static str,
+    pub sql: String,
+}
+
+impl PaperTable {
+    /// The table `name` whose query is `sql`, its caption and inputs read from the `-- title:`, `-- protocol:` and
+    /// `-- needs:` lines.
+    pub fn parse(name: &str, sql: &str) -> Self {
+        Self {
+            name: name.to_owned(),
+            title: header(sql, "title"),
+            protocol: header(sql, "protocol"),
+            needs: header(sql, "needs").split(',').map(|s| s.trim().to_owned()).filter(|s| !s.is_empty()).collect(),
+            sql: sql.to_owned(),
+        }
+    }
 }
 
 const FILES: &[(&str, &str)] = &[
@@ -50,16 +64,7 @@ fn header(sql: &str, key: &str) -> String {
 
 /// Every paper table, in the paper's order.
 pub fn all() -> Vec<PaperTable> {
-    FILES
-        .iter()
-        .map(|(name, sql)| PaperTable {
-            name,
-            title: header(sql, "title"),
-            protocol: header(sql, "protocol"),
-            needs: header(sql, "needs").split(',').map(|s| s.trim().to_owned()).filter(|s| !s.is_empty()).collect(),
-            sql,
-        })
-        .collect()
+    FILES.iter().map(|(name, sql)| PaperTable::parse(name, sql)).collect()
 }
 
 /// Why `table` cannot be made from the tables `have`: e.g. "s10_arrival: the run has no verdicts (made by
@@ -74,38 +79,126 @@ pub fn missing_inputs(table: &PaperTable, have: &[String]) -> Option<String> {
     (!missing.is_empty()).then(|| format!("{}: the run has no {}", table.name, missing.join(", ")))
 }
 
-/// Renders every paper table named in `names` that the session's run can make into `dir/<name>.<ext>` for each
-/// `(style, ext)` (each query runs once; each file is written through a temporary file and a rename). Returns
-/// how many files were written and why the other tables were skipped.
+/// What [`write_all`] did.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Written {
+    /// Files written.
+    pub files: usize,
+    /// Why each table not rendered was skipped.
+    pub skipped: Vec<String>,
+    /// Queries run.
+    pub ran: usize,
+    /// Queries whose result was kept from an earlier run on the same inputs.
+    pub kept: usize,
+}
+
+/// Where each query's result is kept between runs, and what a table's content is: the pipeline's tables stage
+/// keeps them in its cache (`CACHE/tables-queries`), so a run in which one query's text or one of its tables
+/// changed runs that query alone, and a run that only asks for another format runs none.
+pub struct Kept<'a> {
+    /// The directory the results are kept in.
+    pub dir: &'a std::path::Path,
+    /// A table's content digest, when it is known; a query that reads a table without one is always run.
+    pub digest: &'a (dyn Fn(&str) -> Option<String> + Sync),
+}
+
+/// Bumped whenever a kept result could differ from what the query gives today for the same text and inputs
+/// (the cell formatting, or the statistics functions the queries call).
+const KEPT_FORMAT: &str = "sstg paper table grid 1";
+
+impl Kept<'_> {
+    /// The name `table`'s result is kept under: the SHA-256 of its name, its query and the digest of every table
+    /// the query reads (from its plan, not its `-- needs:` line, so a query that reads a table it does not
+    /// declare is still keyed by it); `None` when a table it reads has no digest.
+    async fn name(&self, session: &Session, table: &PaperTable) -> Result<Option<String>> {
+        use sha2::Digest as _;
+        let mut h = sha2::Sha256::new();
+        for part in [KEPT_FORMAT, &table.name, &table.sql] {
+            h.update(part.as_bytes());
+            h.update([0]);
+        }
+        for read in session.columns_read(&table.sql).await?.keys() {
+            let Some(digest) = (self.digest)(read) else { return Ok(None) };
+            for part in [read, &digest] {
+                h.update(part.as_bytes());
+                h.update([0]);
+            }
+        }
+        Ok(Some(sstg_core::ids::hex(&h.finalize())))
+    }
+
+    fn path(&self, name: &str) -> std::path::PathBuf {
+        self.dir.join(&name[..2]).join(format!("{name}.json"))
+    }
+
+    /// The grid kept under `name`, if one reads back whole (a file that does not is run again and rewritten).
+    fn get(&self, name: &str) -> Option<Grid> {
+        let bytes = std::fs::read(self.path(name)).ok()?;
+        let grid: Grid = serde_json::from_slice(&bytes).ok()?;
+        grid.1.iter().all(|r| r.len() == grid.0.len()).then_some(grid)
+    }
+
+    /// Keeps `grid` under `name` (atomically; a failure is said, and only means the query runs again next time).
+    fn put(&self, name: &str, grid: &Grid) {
+        let path = self.path(name);
+        let kept = serde_json::to_vec(grid).map_err(std::io::Error::other).and_then(|bytes| {
+            std::fs::create_dir_all(path.parent().unwrap_or(self.dir))?;
+            sstg_core::fsx::write_atomic(&path, &bytes)
+        });
+        if let Err(e) = kept {
+            eprintln!("tables: keeping a query's result in {}: {e}", path.display());
+        }
+    }
+}
+
+/// Renders every table of `tables` that the session's run can make into `dir/<name>.<ext>` for each
+/// `(style, ext)` (each query runs at most once; each file is written through a temporary file and a rename).
+/// With `kept`, a query whose text and inputs are those of an earlier run is not run again.
 pub async fn write_all(
     session: &Session,
     dir: &std::path::Path,
     styles: &[(Style, &str)],
-    names: &[&str],
-) -> Result<(usize, Vec<String>)> {
+    tables: &[PaperTable],
+    kept: Option<&Kept<'_>>,
+) -> Result<Written> {
     let have: Vec<String> = session.tables().iter().map(|t| t.name.clone()).collect();
-    let (mut written, mut skipped) = (0, Vec::new());
+    let mut done = Written::default();
     let mut runnable = Vec::new();
-    for t in all().into_iter().filter(|t| names.contains(&t.name)) {
-        match missing_inputs(&t, &have) {
-            Some(why) => skipped.push(why),
+    for t in tables {
+        match missing_inputs(t, &have) {
+            Some(why) => done.skipped.push(why),
             None => runnable.push(t),
         }
     }
-    // Every table a query reads is read once, into memory (only the columns the queries use); the queries then
-    // run at once (DataFusion interleaves them on the runtime's threads); the files are written in the paper's
-    // order.
-    let sql: Vec<&str> = runnable.iter().map(|t| t.sql).collect();
+    // Each table's kept result, or the name to keep it under once it has run.
+    let mut grids: Vec<Option<Grid>> = vec![None; runnable.len()];
+    let mut names: Vec<Option<String>> = vec![None; runnable.len()];
+    if let Some(kept) = kept {
+        for (i, t) in runnable.iter().enumerate() {
+            names[i] = kept.name(session, t).await?;
+            grids[i] = names[i].as_deref().and_then(|n| kept.get(n));
+        }
+    }
+    done.kept = grids.iter().flatten().count();
+    // Every table a query to run reads is read once, into memory (only the columns the queries use); the queries
+    // then run at once (DataFusion interleaves them on the runtime's threads); the files are written in the
+    // paper's order.
+    let to_run: Vec<usize> = (0..runnable.len()).filter(|i| grids[*i].is_none()).collect();
+    let sql: Vec<&str> = to_run.iter().map(|i| runnable[*i].sql.as_str()).collect();
     session.hold_in_memory(&sql).await?;
     let mut set = tokio::task::JoinSet::new();
-    for (i, t) in runnable.iter().enumerate() {
-        let (session, t) = (session.clone(), t.clone());
+    for &i in &to_run {
+        let (session, t) = (session.clone(), runnable[i].clone());
         set.spawn(async move { (i, grid(&session, &t).await) });
     }
-    let mut grids: Vec<Option<Grid>> = vec![None; runnable.len()];
-    while let Some(done) = set.join_next().await {
-        let (i, g) = done.map_err(|e| datafusion::error::DataFusionError::External(Box::new(e)))?;
-        grids[i] = Some(g?);
+    while let Some(finished) = set.join_next().await {
+        let (i, g) = finished.map_err(|e| datafusion::error::DataFusionError::External(Box::new(e)))?;
+        let g = g?;
+        if let (Some(kept), Some(name)) = (kept, &names[i]) {
+            kept.put(name, &g);
+        }
+        grids[i] = Some(g);
+        done.ran += 1;
     }
     for (t, grid) in runnable.iter().zip(grids) {
         let Some(grid) = grid else { continue };
@@ -114,10 +207,10 @@ pub async fn write_all(
             let path = dir.join(format!("{}.{ext}", t.name));
             sstg_core::fsx::write_atomic(&path, text.as_bytes())
                 .map_err(|source| crate::error::Error::Io { path: path.clone(), source })?;
-            written += 1;
+            done.files += 1;
         }
     }
-    Ok((written, skipped))
+    Ok(done)
 }
 
 /// Output formats.
@@ -136,7 +229,7 @@ pub type Grid = (Vec<String>, Vec<Vec<String>>);
 
 /// Runs `table` on `session`.
 pub async fn grid(session: &Session, table: &PaperTable) -> Result<Grid> {
-    let (schema, batches) = session.sql_with_schema(table.sql).await?;
+    let (schema, batches) = session.sql_with_schema(&table.sql).await?;
     let head = schema.fields().iter().map(|f| f.name().clone()).collect();
     Ok((head, cells(&batches)))
 }

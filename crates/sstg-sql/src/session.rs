@@ -23,6 +23,9 @@ pub struct TableSummary {
     pub description: Option<&'static str>,
 }
 
+/// Table → the columns a query reads from it (`None`: all of them).
+pub type Columns = std::collections::BTreeMap<String, Option<std::collections::BTreeSet<String>>>;
+
 /// A SQL session with the `sstg` functions and, optionally, a run's tables. A clone shares the registered
 /// tables (DataFusion's context is reference-counted), so queries can run concurrently.
 #[derive(Clone)]
@@ -109,6 +112,39 @@ impl Session {
         Ok(names)
     }
 
+    /// The tables `query` reads, each with the columns it reads from it (planned and optimised, not run).
+    ///
+    /// # Errors
+    /// When the query does not plan.
+    pub async fn columns_read(&self, query: &str) -> Result<Columns> {
+        use datafusion::common::tree_node::TreeNodeRecursion;
+        use datafusion::logical_expr::LogicalPlan;
+        let mut used = Columns::new();
+        let plan = self.ctx.state().create_logical_plan(query).await?;
+        let plan = self.ctx.state().optimize(&plan)?;
+        plan.apply_with_subqueries(|node| {
+            if let LogicalPlan::TableScan(scan) = node {
+                let name = scan.table_name.table().to_owned();
+                let schema = scan.source.schema();
+                let mut columns: std::collections::BTreeSet<String> = match &scan.projection {
+                    Some(p) => p.iter().map(|i| schema.field(*i).name().clone()).collect(),
+                    None => schema.fields().iter().map(|f| f.name().clone()).collect(),
+                };
+                // A filter the provider applies itself (a partition column's) names columns the projection may
+                // leave out.
+                for f in &scan.filters {
+                    columns.extend(f.column_refs().into_iter().map(|c| c.name.clone()));
+                }
+                let entry = used.entry(name).or_insert_with(|| Some(std::collections::BTreeSet::new()));
+                if let Some(set) = entry {
+                    set.extend(columns);
+                }
+            }
+            Ok(TreeNodeRecursion::Continue)
+        })?;
+        Ok(used)
+    }
+
     /// Reads the registered tables that `queries` read into memory once, only the columns they use, so the
     /// queries that follow share one read of the files instead of each opening and decoding them again (the paper
     /// tables are fifteen queries, twelve of them over the same two million `outcomes` rows). Each partition holds
@@ -118,34 +154,15 @@ impl Session {
     /// # Errors
     /// When a query does not plan or a table's files cannot be read.
     pub async fn hold_in_memory(&self, queries: &[&str]) -> Result<()> {
-        use datafusion::common::tree_node::TreeNodeRecursion;
-        use datafusion::logical_expr::LogicalPlan;
-        // Table → the columns any query reads (None: all of them).
-        let mut used: std::collections::BTreeMap<String, Option<std::collections::BTreeSet<String>>> =
-            std::collections::BTreeMap::new();
+        let mut used = Columns::new();
         for q in queries {
-            let plan = self.ctx.state().create_logical_plan(q).await?;
-            let plan = self.ctx.state().optimize(&plan)?;
-            plan.apply_with_subqueries(|node| {
-                if let LogicalPlan::TableScan(scan) = node {
-                    let name = scan.table_name.table().to_owned();
-                    let schema = scan.source.schema();
-                    let mut columns: std::collections::BTreeSet<String> = match &scan.projection {
-                        Some(p) => p.iter().map(|i| schema.field(*i).name().clone()).collect(),
-                        None => schema.fields().iter().map(|f| f.name().clone()).collect(),
-                    };
-                    // A filter the provider applies itself (a partition column's) names columns the projection
-                    // may leave out.
-                    for f in &scan.filters {
-                        columns.extend(f.column_refs().into_iter().map(|c| c.name.clone()));
-                    }
-                    let entry = used.entry(name).or_insert_with(|| Some(std::collections::BTreeSet::new()));
-                    if let Some(set) = entry {
-                        set.extend(columns);
-                    }
+            for (name, columns) in self.columns_read(q).await? {
+                match (used.entry(name).or_insert_with(|| Some(std::collections::BTreeSet::new())), columns) {
+                    (Some(set), Some(columns)) => set.extend(columns),
+                    (entry, None) => *entry = None,
+                    (None, Some(_)) => {}
                 }
-                Ok(TreeNodeRecursion::Continue)
-            })?;
+            }
         }
         for (name, columns) in used {
             if !self.tables.iter().any(|t| t.name == name) {

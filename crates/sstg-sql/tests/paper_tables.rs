@@ -39,7 +39,7 @@ async fn tables_held_in_memory_render_as_from_the_files() {
         let runnable: Vec<_> =
             all().into_iter().filter(|t| sstg_sql::paper_tables::missing_inputs(t, &have).is_none()).collect();
         assert!(runnable.len() >= 3, "{have:?}");
-        let sql: Vec<&str> = runnable.iter().map(|t| t.sql).collect();
+        let sql: Vec<&str> = runnable.iter().map(|t| t.sql.as_str()).collect();
         held.hold_in_memory(&sql).await.unwrap();
         for t in &runnable {
             assert_eq!(grid(&files, t).await.unwrap(), grid(&held, t).await.unwrap(), "{}", t.name);

@@ -47,7 +47,7 @@ impl sqllogictest::AsyncDB for SltDb {
         let file = table
             .filter(|_| self.paper)
             .and_then(|name| sstg_sql::paper_tables::all().into_iter().find(|t| t.name == name));
-        let sql = file.as_ref().map_or(sql, |t| t.sql);
+        let sql = file.as_ref().map_or(sql, |t| t.sql.as_str());
         let (schema, batches) = self.session.sql_with_schema(sql).await?;
         if schema.fields().is_empty() {
             return Ok(DBOutput::StatementComplete(0));

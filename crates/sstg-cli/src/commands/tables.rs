@@ -48,10 +48,10 @@ pub fn run(args: &TablesArgs) -> Result<ExitCode> {
     }
     let chosen: Vec<_> = match &args.only {
         Some(name) => {
-            let t = all.iter().find(|t| t.name == name).with_context(|| {
+            let t = all.iter().find(|t| t.name == *name).with_context(|| {
                 format!(
                     "no table {name:?}; the tables are {}",
-                    all.iter().map(|t| t.name).collect::<Vec<_>>().join(", ")
+                    all.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", ")
                 )
             })?;
             vec![t.clone()]

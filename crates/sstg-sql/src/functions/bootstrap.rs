@@ -287,11 +287,7 @@ fn stored_name(seed: u64, n_boot: usize, values: &[f64]) -> String {
     for v in values {
         h.update(v.to_bits().to_le_bytes());
     }
-    h.finalize().iter().fold(String::with_capacity(64), |mut hex, b| {
-        use std::fmt::Write as _;
-        let _ = write!(hex, "{b:02x}");
-        hex
-    })
+    sstg_core::ids::hex(&h.finalize())
 }
 
 /// The interval stored under `name` in `dir`, if one reads back whole.

@@ -126,11 +126,7 @@ impl OpenAiDetector {
             content.push(json!({"type": "text", "text": label}));
             content.push(self.client.image_part(mime, &bytes));
         }
-        let hex = digest.finalize().iter().fold(String::new(), |mut s, b| {
-            use std::fmt::Write as _;
-            let _ = write!(s, "{b:02x}");
-            s
-        });
+        let hex = sstg_core::ids::hex(&digest.finalize());
         Ok((content, hex))
     }
 

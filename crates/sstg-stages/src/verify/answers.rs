@@ -19,11 +19,7 @@ use crate::write_atomic;
 
 /// Lower-case hex of the SHA-256 of `bytes` (the answer caches' and stores' file names).
 pub fn sha256_hex(bytes: &[u8]) -> String {
-    use std::fmt::Write as _;
-    Sha256::digest(bytes).iter().fold(String::with_capacity(64), |mut s, b| {
-        let _ = write!(s, "{b:02x}");
-        s
-    })
+    sstg_core::ids::hex(&Sha256::digest(bytes))
 }
 
 /// A stored answer.

@@ -108,11 +108,7 @@ impl Verifier for OpenAiVerifier {
             content.push(json!({"type": "text", "text": label}));
             content.push(self.client.image_part("image/jpeg", &jpeg));
         }
-        let hex = digest.finalize().iter().fold(String::new(), |mut s, b| {
-            use std::fmt::Write as _;
-            let _ = write!(s, "{b:02x}");
-            s
-        });
+        let hex = sstg_core::ids::hex(&digest.finalize());
         let key = AnswerCache::key(&self.endpoint, &self.version, &hex);
         let outcome = if let Some(o) = self.cache.as_ref().and_then(|c| c.get(&key)) {
             o
