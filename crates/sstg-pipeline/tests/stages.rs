@@ -1,6 +1,7 @@
 //! The stage registry against what is committed: a stage whose parameter schema, inputs, outputs or output
 //! table schemas change must change its `VERSION` too, or cached entries built by the old code would be served
-//! for the new one. And only the evaluator lane declares ground truth as an input.
+//! for the new one. And only the evaluator lane declares ground truth as an input. And the tables stage runs only
+//! the queries that see a change.
 //!
 //! `stage_fingerprints.txt` holds one line per stage: `name version fingerprint`. After a deliberate change
 //! (with the version bumped), record it with `SSTG_BLESS=1 cargo test -p sstg-pipeline --test stages`.
@@ -233,6 +234,24 @@ fn the_tables_stage_runs_only_the_queries_that_see_a_change() {
     assert_eq!(figure(&nodes, "queries_run"), reading);
     assert_eq!(files, all_run);
 
+    // A query is keyed by the tables its plan reads, not by its `-- needs:` line: one that reads `clusters`
+    // without declaring it runs again when `clusters` changes.
+    let mut undeclared = params.clone();
+    let sql = undeclared.sql.get_mut("s3_topology").unwrap();
+    *sql = sql.replace(
+        "FROM nodes GROUP BY",
+        "FROM nodes WHERE scene_id NOT IN (SELECT scene_id FROM clusters WHERE cluster_id < 0) GROUP BY",
+    );
+    assert_eq!(figure(&render_tables(&undeclared, &run, &digests, &cache, &out).0, "queries_run"), 1);
+    digests.insert("clusters#0".into(), "clusters-2".into());
+    let (clusters, files) = render_tables(&undeclared, &run, &digests, &cache, &out);
+    let declaring = runnable.iter().filter(|t| t.needs.iter().any(|n| n == "clusters")).count();
+    assert!(
+        declaring >= 1 && !runnable.iter().any(|t| t.name == "s3_topology" && t.needs.contains(&"clusters".into()))
+    );
+    assert_eq!(figure(&clusters, "queries_run"), declaring + 1);
+    assert_eq!(files, all_run);
+
     // Kept results that do not read back are run again, not trusted and not an error.
     let mut kept = Vec::new();
     let mut stack = vec![cache.join(sstg_pipeline::stages::QUERIES_DIR)];
@@ -242,7 +261,7 @@ fn the_tables_stage_runs_only_the_queries_that_see_a_change() {
             if p.is_dir() { stack.push(p) } else { kept.push(p) }
         }
     }
-    assert!(kept.len() >= runnable.len() + 1 + reading, "{kept:?}");
+    assert!(kept.len() >= runnable.len() + 1 + reading + 2 + declaring, "{kept:?}");
     for p in &kept {
         std::fs::write(p, b"[[\"half").unwrap();
     }

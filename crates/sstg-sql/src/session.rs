@@ -23,8 +23,8 @@ pub struct TableSummary {
     pub description: Option<&'static str>,
 }
 
-/// Table → the columns a query reads from it (`None`: all of them).
-pub type Columns = std::collections::BTreeMap<String, Option<std::collections::BTreeSet<String>>>;
+/// Table → the columns a query reads from it.
+pub type Columns = std::collections::BTreeMap<String, std::collections::BTreeSet<String>>;
 
 /// A SQL session with the `sstg` functions and, optionally, a run's tables. A clone shares the registered
 /// tables (DataFusion's context is reference-counted), so queries can run concurrently.
@@ -135,10 +135,7 @@ impl Session {
                 for f in &scan.filters {
                     columns.extend(f.column_refs().into_iter().map(|c| c.name.clone()));
                 }
-                let entry = used.entry(name).or_insert_with(|| Some(std::collections::BTreeSet::new()));
-                if let Some(set) = entry {
-                    set.extend(columns);
-                }
+                used.entry(name).or_default().extend(columns);
             }
             Ok(TreeNodeRecursion::Continue)
         })?;
@@ -157,11 +154,7 @@ impl Session {
         let mut used = Columns::new();
         for q in queries {
             for (name, columns) in self.columns_read(q).await? {
-                match (used.entry(name).or_insert_with(|| Some(std::collections::BTreeSet::new())), columns) {
-                    (Some(set), Some(columns)) => set.extend(columns),
-                    (entry, None) => *entry = None,
-                    (None, Some(_)) => {}
-                }
+                used.entry(name).or_default().extend(columns);
             }
         }
         for (name, columns) in used {
@@ -169,16 +162,11 @@ impl Session {
                 continue;
             }
             let df = self.ctx.table(name.as_str()).await?;
-            let df = match &columns {
-                // In the table's order, so `SELECT *` over the held table lists them as the files do.
-                Some(cols) => {
-                    let ordered: Vec<String> =
-                        df.schema().fields().iter().map(|f| f.name().clone()).filter(|n| cols.contains(n)).collect();
-                    let refs: Vec<&str> = ordered.iter().map(String::as_str).collect();
-                    df.select_columns(&refs)?
-                }
-                None => df,
-            };
+            // In the table's order, so `SELECT *` over the held table lists them as the files do.
+            let ordered: Vec<String> =
+                df.schema().fields().iter().map(|f| f.name().clone()).filter(|n| columns.contains(n)).collect();
+            let refs: Vec<&str> = ordered.iter().map(String::as_str).collect();
+            let df = df.select_columns(&refs)?;
             let schema: SchemaRef = Arc::new(df.schema().as_arrow().clone());
             let mut parts = df.collect_partitioned().await?;
             if parts.is_empty() {
