@@ -105,18 +105,18 @@ impl DepthModel {
 /// of normal incidence): a change of at most 1e-9 per pixel in the chance it drops out, for one draw fewer.
 const NEGLIGIBLE: f64 = 1e-9;
 
-/// The depth of the 4-neighbour of pixel (x, y) (depth `z`) farthest from it in depth, if that is more than
-/// `jump` away (the first of left, right, up, down on a tie; neighbours with no depth are not steps).
+/// The depth of the neighbour among `neighbours` (left, right, up, down; NaN where the image ends or has no
+/// depth) farthest from depth `z`, if that is more than `jump` away (the first on a tie; a NaN is never a step).
+/// Straight-line code over four values, no index arithmetic: it runs for every valid pixel of every view.
 #[inline]
-fn farthest_step(ideal: &[f32], w: usize, h: usize, x: usize, y: usize, z: f64, jump: f64) -> Option<f64> {
-    let i = y * w + x;
+fn farthest_step(neighbours: [f32; 4], z: f64, jump: f64) -> Option<f64> {
     let mut far: Option<f64> = None;
-    let neighbours =
-        [(x > 0).then(|| i - 1), (x + 1 < w).then(|| i + 1), (y > 0).then(|| i - w), (y + 1 < h).then(|| i + w)];
-    for j in neighbours.into_iter().flatten() {
-        let zn = f64::from(ideal[j]);
-        if (zn - z).abs() > jump && far.is_none_or(|a| (zn - z).abs() > (a - z).abs()) {
-            far = Some(zn);
+    let mut off = 0.0;
+    for zn in neighbours {
+        let zn = f64::from(zn);
+        let d = (zn - z).abs();
+        if d > jump && (far.is_none() || d > off) {
+            (far, off) = (Some(zn), d);
         }
     }
     far
@@ -166,13 +166,21 @@ pub fn apply_stereo(p: &StereoParams, view: &mut View, image_focal_px: f64, rng:
         }
         // 4–6: flying pixels beside depth steps (the farthest-off 4-neighbour beyond the edge jump, if any), then
         // range noise and the range limits.
+        let up = y.checked_sub(1).map(|u| &ideal[u * w..(u + 1) * w]);
+        let down = (y + 1 < h).then(|| &ideal[row.end..row.end + w]);
         for x in 0..w {
             let i = row.start + x;
             if !out[i].is_finite() {
                 continue;
             }
-            let mut z = f64::from(ideal[i]);
-            let far = farthest_step(&ideal, w, h, x, y, z, p.edge_jump_m);
+            let mut z = f64::from(z_row[x]);
+            let neighbours = [
+                if x > 0 { z_row[x - 1] } else { f32::NAN },
+                z_row.get(x + 1).copied().unwrap_or(f32::NAN),
+                up.map_or(f32::NAN, |r| r[x]),
+                down.map_or(f32::NAN, |r| r[x]),
+            ];
+            let far = farthest_step(neighbours, z, p.edge_jump_m);
             if let Some(zn) = far
                 && rng.chance(p.flying_pixels)
             {
