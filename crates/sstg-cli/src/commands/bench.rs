@@ -221,7 +221,8 @@ fn perception(
 ///
 /// The pipeline of `preset` runs through the cache first (cold when the cache is empty); its stages' build times
 /// and peak memory come from their manifests. Then one `fuse.*` parameter is changed to a value never used before
-/// and the pipeline runs again (re-fusion: fuse and what depends on it); a few scenes are surveyed at the paper's
+/// and the pipeline runs again (re-fusion: fuse and what depends on it), then once more asking for its tables in
+/// Markdown alone (the tables stage with every query's result kept); a few scenes are surveyed at the paper's
 /// 640×640 into a temporary directory and the time scaled to every scene by node count; and long geodesics are
 /// timed on a real SLAM map.
 fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usize, pairs: usize) -> Result<ExitCode> {
@@ -239,13 +240,13 @@ fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usi
     let survey_s = stage("survey").map_or(f64::NAN, |s| s.built_seconds);
     let nodes_total = stage("topology").and_then(|s| s.report.get("rows.nodes")).and_then(serde_json::Value::as_u64);
 
-    eprintln!("2/4 re-fusion: fuse.cluster_radius_m changed");
+    eprintln!("2/4 re-fusion: fuse.cluster_radius_m changed; then its tables in Markdown alone");
     // A radius no run has used (to the microsecond of the clock), so fuse and what depends on it really run.
     let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
     let radius = format!("fuse.cluster_radius_m={:.6}", 1.5 + f64::from(nanos % 999_983 + 1) * 1e-8);
     let mut changed = p.clone();
     changed.set(&radius)?;
-    let second = run(&changed, &Options { settings: vec![radius.clone()], progress: false, ..opts })?;
+    let second = run(&changed, &Options { settings: vec![radius.clone()], progress: false, ..opts.clone() })?;
     let split: Vec<String> = second
         .stages
         .iter()
@@ -253,6 +254,17 @@ fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usi
         .map(|s| format!("{} {:.2}", s.id, s.seconds))
         .chain(second.phases.iter().map(|ph| format!("{} {:.2}", ph.name, ph.seconds)))
         .collect();
+    // The re-fused run's tables in Markdown alone: the tables stage runs (a new key) and, every query's result
+    // being kept from the re-fusion, runs no query.
+    let mut markdown = changed.clone();
+    let only_md = "outputs.tables=[\"md\"]";
+    markdown.set(only_md)?;
+    let third =
+        run(&markdown, &Options { settings: vec![radius.clone(), only_md.to_owned()], progress: false, ..opts })?;
+    let tables = third.stages.iter().find(|s| s.id == "tables");
+    let queries = |k: &str| tables.and_then(|s| s.report.get(k)).and_then(serde_json::Value::as_u64).unwrap_or(0);
+    let formats_s = tables.map_or(f64::NAN, |s| s.seconds);
+    let (queries_run, queries_kept) = (queries("queries_run"), queries("queries_kept"));
 
     eprintln!("3/4 the survey at 640×640 on {sample} scene(s)");
     let world_dir = first.run.join("world");
@@ -310,6 +322,10 @@ fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usi
     );
     println!("| {preset}: re-fusion after {radius}, pipeline | {:.2} s | < 2 s (full) |", second.seconds);
     println!("| … of which | {} | – |", split.join(", "));
+    println!(
+        "| {preset}: those tables in Markdown alone (the tables stage; queries run of {}) | {formats_s:.2} s ({queries_run} run) | – |",
+        queries_run + queries_kept
+    );
     match geodesic {
         Some((us, n)) => {
             println!("| long geodesic (≥ 10 m, {n} pairs) on {}, median | {us:.1} µs | ≤ 100 µs |", map.display());
