@@ -108,23 +108,26 @@ const KEPT_FORMAT: &str = "sstg paper table grid 1";
 
 impl Kept<'_> {
     /// The name `table`'s result is kept under: the SHA-256 of its name, its query and the digest of every table
-    /// the query reads (from its plan, not its `-- needs:` line, so a query that reads a table it does not
-    /// declare is still keyed by it); `None` when a table it reads has no digest.
-    async fn name(&self, session: &Session, table: &PaperTable) -> Result<Option<String>> {
+    /// the query reads (`reads`, from its plan, not its `-- needs:` line, so a query that reads a table it does
+    /// not declare is still keyed by it); `None` when a table it reads has no digest.
+    fn name(
+        table: &PaperTable,
+        reads: &crate::session::Columns,
+        digest: &dyn Fn(&str) -> Option<String>,
+    ) -> Option<String> {
         use sha2::Digest as _;
         let mut h = sha2::Sha256::new();
         for part in [KEPT_FORMAT, &table.name, &table.sql] {
             h.update(part.as_bytes());
             h.update([0]);
         }
-        for read in session.columns_read(&table.sql).await?.keys() {
-            let Some(digest) = (self.digest)(read) else { return Ok(None) };
-            for part in [read, &digest] {
+        for read in reads.keys() {
+            for part in [read, &digest(read)?] {
                 h.update(part.as_bytes());
                 h.update([0]);
             }
         }
-        Ok(Some(sstg_core::ids::hex(&h.finalize())))
+        Some(sstg_core::ids::hex(&h.finalize()))
     }
 
     fn path(&self, name: &str) -> std::path::PathBuf {
@@ -170,22 +173,31 @@ pub async fn write_all(
             None => runnable.push(t),
         }
     }
-    // Each table's kept result, or the name to keep it under once it has run.
+    // What each query reads (planned once), and its kept result or the name to keep it under once it has run.
+    let mut reads = Vec::with_capacity(runnable.len());
+    for t in &runnable {
+        reads.push(session.columns_read(&t.sql).await?);
+    }
     let mut grids: Vec<Option<Grid>> = vec![None; runnable.len()];
     let mut names: Vec<Option<String>> = vec![None; runnable.len()];
     if let Some(kept) = kept {
         for (i, t) in runnable.iter().enumerate() {
-            names[i] = kept.name(session, t).await?;
+            names[i] = Kept::name(t, &reads[i], kept.digest);
             grids[i] = names[i].as_deref().and_then(|n| kept.get(n));
         }
     }
     done.kept = grids.iter().flatten().count();
-    // Every table a query to run reads is read once, into memory (only the columns the queries use); the queries
-    // then run at once (DataFusion interleaves them on the runtime's threads); the files are written in the
-    // paper's order.
+    // Every table a query to run reads is read once, into memory (only the columns those queries use); the
+    // queries then run at once (DataFusion interleaves them on the runtime's threads); the files are written in
+    // the paper's order.
     let to_run: Vec<usize> = (0..runnable.len()).filter(|i| grids[*i].is_none()).collect();
-    let sql: Vec<&str> = to_run.iter().map(|i| runnable[*i].sql.as_str()).collect();
-    session.hold_in_memory(&sql).await?;
+    let mut used = crate::session::Columns::new();
+    for &i in &to_run {
+        for (table, columns) in &reads[i] {
+            used.entry(table.clone()).or_default().extend(columns.iter().cloned());
+        }
+    }
+    session.hold_columns(&used).await?;
     let mut set = tokio::task::JoinSet::new();
     for &i in &to_run {
         let (session, t) = (session.clone(), runnable[i].clone());

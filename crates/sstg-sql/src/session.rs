@@ -157,8 +157,16 @@ impl Session {
                 used.entry(name).or_default().extend(columns);
             }
         }
+        self.hold_columns(&used).await
+    }
+
+    /// [`Self::hold_in_memory`] for columns already known (from [`Self::columns_read`]).
+    ///
+    /// # Errors
+    /// When a table's files cannot be read.
+    pub async fn hold_columns(&self, used: &Columns) -> Result<()> {
         for (name, columns) in used {
-            if !self.tables.iter().any(|t| t.name == name) {
+            if !self.tables.iter().any(|t| t.name == *name) {
                 continue;
             }
             let df = self.ctx.table(name.as_str()).await?;
