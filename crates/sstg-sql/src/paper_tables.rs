@@ -110,11 +110,7 @@ impl Kept<'_> {
     /// The name `table`'s result is kept under: the SHA-256 of its name, its query and the digest of every table
     /// the query reads (`reads`, from its plan, not its `-- needs:` line, so a query that reads a table it does
     /// not declare is still keyed by it); `None` when a table it reads has no digest.
-    fn name(
-        table: &PaperTable,
-        reads: &crate::session::Columns,
-        digest: &dyn Fn(&str) -> Option<String>,
-    ) -> Option<String> {
+    fn name(&self, table: &PaperTable, reads: &crate::session::Columns) -> Option<String> {
         use sha2::Digest as _;
         let mut h = sha2::Sha256::new();
         for part in [KEPT_FORMAT, &table.name, &table.sql] {
@@ -122,7 +118,7 @@ impl Kept<'_> {
             h.update([0]);
         }
         for read in reads.keys() {
-            for part in [read, &digest(read)?] {
+            for part in [read, &(self.digest)(read)?] {
                 h.update(part.as_bytes());
                 h.update([0]);
             }
@@ -182,7 +178,7 @@ pub async fn write_all(
     let mut names: Vec<Option<String>> = vec![None; runnable.len()];
     if let Some(kept) = kept {
         for (i, t) in runnable.iter().enumerate() {
-            names[i] = Kept::name(t, &reads[i], kept.digest);
+            names[i] = kept.name(t, &reads[i]);
             grids[i] = names[i].as_deref().and_then(|n| kept.get(n));
         }
     }
