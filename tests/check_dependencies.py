@@ -5,6 +5,9 @@ and `cargo tree`.
 * A crate may depend only on crates above it in the layer list (no cycles, no upward edges).
 * Heavy or application-only dependencies stay where ARCHITECTURE.md allows them, transitively.
 * Ground truth stays in the evaluator lane: no mapping or planning crate reaches sstg-eval.
+* Sibling crates (the `siblings` groups) do not depend on each other, even though the layer list would allow it.
+* No source file is over the size caps (`[size]`), unless it is listed with a reason.
+* The project stands alone: no tracked file reads the reference folder beside a developer's checkout.
 Exits non-zero with one line per violation.
 """
 
@@ -49,6 +52,57 @@ def boundary_problems() -> list:
     return problems
 
 
+SIBLINGS = RULES.get("siblings", [])
+SIZE = RULES.get("size", {})
+
+
+def tracked_files() -> list:
+    out = subprocess.run(["git", "ls-files", "-z"], check=True, capture_output=True, text=True).stdout
+    return [f for f in out.split("\0") if f]
+
+
+def size_problems(files: list) -> list:
+    """Source files over the caps of `[size]`, unless `[size.allowed]` names them with a reason."""
+    import pathlib
+    problems = []
+    max_lines, max_bytes = SIZE.get("max_lines", 1000), SIZE.get("max_bytes", 60_000)
+    allowed = SIZE.get("allowed", {})
+    for rel in files:
+        if not rel.endswith(".rs"):
+            continue
+        path = pathlib.Path(rel)
+        if not path.exists():
+            continue
+        data = path.read_bytes()
+        lines = data.count(b"\n")
+        if (lines > max_lines or len(data) > max_bytes) and rel not in allowed:
+            problems.append(f"{rel}: {lines} lines, {len(data)} bytes (caps: {max_lines} lines, {max_bytes} bytes); "
+                            "split it by concern, or list it under [size.allowed] with a reason")
+    for rel in allowed:
+        if not pathlib.Path(rel).exists():
+            problems.append(f"[size.allowed] names {rel}, which does not exist (remove the line)")
+    return problems
+
+
+def standalone_problems(files: list) -> list:
+    """Tracked files that read the reference folder beside a developer's checkout: a fresh clone has none."""
+    import pathlib
+    needle = "../" + "shared"  # split, so this file does not name it
+    problems = []
+    for rel in files:
+        path = pathlib.Path(rel)
+        if not path.is_file():
+            continue
+        try:
+            text = path.read_text()
+        except UnicodeDecodeError:
+            continue
+        for n, line in enumerate(text.splitlines(), 1):
+            if needle in line:
+                problems.append(f"{rel}:{n} reads {needle} (copy what it needs into the repository, with its licence)")
+    return problems
+
+
 def main() -> int:
     meta = json.loads(subprocess.run(
         ["cargo", "metadata", "--format-version", "1", "--no-deps", "--locked"],
@@ -63,6 +117,9 @@ def main() -> int:
             if dep["name"] in LAYERS and dep.get("kind") in (None, "normal"):
                 if LAYERS.index(dep["name"]) >= LAYERS.index(name):
                     problems.append(f"{name} depends on {dep['name']}, which is not above it in the layer list")
+                for group in SIBLINGS:
+                    if name in group and dep["name"] in group:
+                        problems.append(f"{name} depends on {dep['name']}: siblings {group} must not depend on each other")
     for name in members:
         tree = subprocess.run(
             ["cargo", "tree", "-p", name, "-e", "normal", "--prefix", "none", "--format", "{p}", "--locked"],
@@ -72,6 +129,9 @@ def main() -> int:
             if external in reached and name not in allowed:
                 problems.append(f"{name} reaches {external} (allowed only in {', '.join(sorted(allowed))})")
     problems.extend(boundary_problems())
+    files = tracked_files()
+    problems.extend(size_problems(files))
+    problems.extend(standalone_problems(files))
     for p in problems:
         print(f"dependency rule violated: {p}")
     if not problems:

@@ -14,7 +14,7 @@ fn text(o: &Output) -> (String, String) {
 }
 
 fn willow() -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/maps/willow/willow.yaml").display().to_string()
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/maps/willow/willow.yaml").display().to_string()
 }
 
 #[test]

@@ -12,7 +12,7 @@ use sstg_nav::build::raster::RasterParams;
 use sstg_nav::{Location, NavMesh};
 
 fn willow() -> NavMesh {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/maps/willow/willow.yaml");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/maps/willow/willow.yaml");
     sstg_nav::build::occupancy::build_from_yaml(&path, &RasterParams::default()).unwrap().0
 }
 
@@ -199,7 +199,7 @@ impl BruteForce {
 /// equals it on every pair (the path engine, polyanya, is reported, not asserted: it is not always optimal).
 #[test]
 fn corner_graph_equals_a_brute_force_visibility_graph_on_willow_crops() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/maps/willow/willow.yaml");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/maps/willow/willow.yaml");
     let (yaml, grid) = sstg_nav::build::occupancy::read_map(&path).unwrap();
     let cells = (12.0 / grid.resolution_m) as usize;
     let (mut checked, mut engine_longer) = (0, 0);

@@ -185,7 +185,7 @@ fn random_pairs_match_a_brute_force_visibility_graph() {
 }
 
 fn willow() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/maps/willow/willow.yaml")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/maps/willow/willow.yaml")
 }
 
 /// The real SLAM map: it builds, and exact geodesics are never longer than a 16-connected grid Dijkstra

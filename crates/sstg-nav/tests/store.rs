@@ -17,7 +17,7 @@ use sstg_nav::mesh::{BUILD_VERSION, STORE_FORMAT};
 const FINGERPRINTS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/store_fingerprints.txt");
 
 fn willow() -> std::path::PathBuf {
-    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/maps/willow/willow.yaml")
+    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/maps/willow/willow.yaml")
 }
 
 fn meshes() -> Vec<(&'static str, NavMesh)> {

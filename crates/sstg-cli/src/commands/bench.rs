@@ -86,7 +86,7 @@ pub enum BenchCommand {
         #[arg(long)]
         out: Option<PathBuf>,
         /// The map the geodesics are timed on.
-        #[arg(long, default_value = "../shared/data/maps/willow/willow.yaml")]
+        #[arg(long, default_value = "data/maps/willow/willow.yaml")]
         map: PathBuf,
         /// Scenes surveyed at 640×640.
         #[arg(long, default_value_t = 2)]
