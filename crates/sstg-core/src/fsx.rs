@@ -9,6 +9,8 @@
 //! - [`replace_dir`]: a directory built elsewhere (a `.partial` sibling) replaces the destination; the old one
 //!   is moved aside first, so the destination is always the old or the new, never a mix.
 //! - [`create_inside_partial`]: a file created inside a directory that is itself renamed into place whole.
+//! - [`copy_tree`] and [`link_tree`]: every file under a directory copied (or hard-linked, where the file
+//!   system allows) to the same place under another.
 //! - [`read_tree`]: the other way, every file under a directory with its bytes, to compare two outputs byte for
 //!   byte (the determinism tests).
 
@@ -140,7 +142,52 @@ impl Drop for OutputDir {
     }
 }
 
-/// Every file under `dir`, by its path relative to `dir` (`/`-separated), with its bytes.
+/// Copies every file under `from` to the same place under `to` (`std::fs::copy`, which file systems with
+/// reflinks turn into a copy-on-write clone). Returns the files done. Errors name the path.
+///
+/// # Errors
+/// When a directory cannot be created or listed, or a file cannot be copied.
+pub fn copy_tree(from: &Path, to: &Path) -> io::Result<usize> {
+    tree(from, to, false)
+}
+
+/// Hard-links the file or directory tree `from` to `to`, copying where the file system cannot link: for outputs
+/// that hold other outputs' files unchanged. Returns the files done. Errors name the path.
+///
+/// # Errors
+/// When a directory cannot be created or listed, or a file can be neither linked nor copied.
+pub fn link_tree(from: &Path, to: &Path) -> io::Result<usize> {
+    tree(from, to, true)
+}
+
+fn tree(from: &Path, to: &Path, link: bool) -> io::Result<usize> {
+    let named = |action: &str, path: &Path| {
+        let path = path.display().to_string();
+        let action = action.to_owned();
+        move |e: io::Error| io::Error::new(e.kind(), format!("{action} {path}: {e}"))
+    };
+    if from.is_file() {
+        if let Some(parent) = to.parent() {
+            std::fs::create_dir_all(parent).map_err(named("creating", parent))?;
+        }
+        if !(link && std::fs::hard_link(from, to).is_ok()) {
+            std::fs::copy(from, to).map_err(named("copying", from))?;
+        }
+        return Ok(1);
+    }
+    std::fs::create_dir_all(to).map_err(named("creating", to))?;
+    let mut n = 0;
+    for e in std::fs::read_dir(from).map_err(named("listing", from))? {
+        let e = e.map_err(named("listing", from))?;
+        n += tree(&e.path(), &to.join(e.file_name()), link)?;
+    }
+    Ok(n)
+}
+
+/// Every file under `dir` with its bytes, keyed by its path relative to `dir` (`/`-separated).
+///
+/// # Errors
+/// When a directory cannot be listed or a file cannot be read.
 pub fn read_tree(dir: &Path) -> io::Result<std::collections::BTreeMap<String, Vec<u8>>> {
     let mut out = std::collections::BTreeMap::new();
     let mut stack = vec![dir.to_path_buf()];

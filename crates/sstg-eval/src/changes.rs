@@ -6,7 +6,7 @@ use sstg_world::world::World;
 
 use crate::episodes::NoParams;
 use crate::error::{Error, Result};
-use sstg_stages::stage::{Ctx, Input, Port, Report, Stage, paths};
+use sstg_stage_api::{Ctx, Input, Port, Report, Stage, paths};
 
 /// The stage.
 pub struct Changes;
@@ -22,7 +22,7 @@ impl Stage for Changes {
     const NAV: bool = false;
     const EVALUATOR: bool = true;
 
-    fn inputs(_: &NoParams) -> sstg_stages::Result<Vec<Input>> {
+    fn inputs(_: &NoParams) -> Result<Vec<Input>> {
         Ok(vec![Input::path(paths::WORLD)])
     }
 

@@ -11,7 +11,7 @@ use sstg_world::episodes::read_content;
 use sstg_world::world::World;
 
 use crate::error::{Error, Result};
-use sstg_stages::stage::{Ctx, Input, Port, Report, Stage, paths};
+use sstg_stage_api::{Ctx, Input, Port, Report, Stage, paths};
 
 /// Stage name.
 pub const NAME: &str = <Episodes as Stage>::NAME;
@@ -19,10 +19,7 @@ pub const NAME: &str = <Episodes as Stage>::NAME;
 /// The stage.
 pub struct Episodes;
 
-/// A stage without parameters.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct NoParams {}
+pub use sstg_stage_api::NoParams;
 
 impl Stage for Episodes {
     type Params = NoParams;
@@ -34,7 +31,7 @@ impl Stage for Episodes {
     const NAV: bool = false;
     const EVALUATOR: bool = true;
 
-    fn inputs(_: &NoParams) -> sstg_stages::Result<Vec<Input>> {
+    fn inputs(_: &NoParams) -> Result<Vec<Input>> {
         Ok(vec![Input::path(paths::WORLD)])
     }
 

@@ -14,5 +14,12 @@ pub enum Error {
     Stages(#[from] sstg_stages::Error),
 }
 
+impl From<sstg_stage_api::Error> for Error {
+    /// Through sstg-stages' error, which keeps the contract's variants.
+    fn from(e: sstg_stage_api::Error) -> Self {
+        Self::Stages(e.into())
+    }
+}
+
 /// `Result` with [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -18,7 +18,7 @@ use sstg_tables::visits::VisitRow;
 
 use crate::error::{Error, Result};
 use crate::metrics::{Goals, HABITAT, PAPER, Protocol, spl};
-use sstg_stages::stage::{Ctx, Input, Port, Report, Stage};
+use sstg_stage_api::{Ctx, Input, Port, Report, Stage};
 use sstg_tables::goals::GoalRow;
 use sstg_tables::nodes::NodeRow;
 
@@ -58,11 +58,11 @@ impl Stage for Evaluate {
     const NAV: bool = true;
     const EVALUATOR: bool = true;
 
-    fn check(p: &Params) -> sstg_stages::Result<()> {
-        p.study.check()
+    fn check(p: &Params) -> Result<()> {
+        Ok(p.study.check()?)
     }
 
-    fn inputs(params: &Params) -> sstg_stages::Result<Vec<Input>> {
+    fn inputs(params: &Params) -> Result<Vec<Input>> {
         let mut v = vec![
             Input::table::<EpisodeRow>(),
             Input::table::<GoalRow>(),
@@ -77,7 +77,7 @@ impl Stage for Evaluate {
     }
 
     fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
-        let space = ctx.space()?;
+        let space = ctx.nav::<sstg_stages::navspace::NavSpace>()?;
         let (episodes, goal_rows, visits): (Vec<EpisodeRow>, Vec<GoalRow>, Vec<VisitRow>) =
             (ctx.read()?, ctx.read()?, ctx.read()?);
         let mut r = Report::default();

@@ -10,6 +10,7 @@
 //! Nothing in the mapping or planning lane may depend on this crate (`tests/check_dependencies.py`).
 
 pub mod changes;
+pub mod costs;
 pub mod dtg_store;
 pub mod episodes;
 mod error;

@@ -36,7 +36,7 @@ fn poisoned() -> Error {
 use crate::evaluate::{Score, missing, row};
 use crate::metrics::{Goals, HABITAT, PAPER};
 use crate::pyrandom::PyRandom;
-use sstg_stages::stage::{Ctx, Input, Port, Report, Stage};
+use sstg_stage_api::{Ctx, Input, Port, Report, Stage};
 
 /// The stage: the studies alone (a pipeline's `studies`; `sstg stage evaluate` runs them with the evaluation).
 pub struct Studies;
@@ -53,16 +53,16 @@ impl Stage for Studies {
     const NAV: bool = true;
     const EVALUATOR: bool = true;
 
-    fn check(p: &Params) -> sstg_stages::Result<()> {
-        p.check()
+    fn check(p: &Params) -> Result<()> {
+        Ok(p.check()?)
     }
 
-    fn inputs(_: &Params) -> sstg_stages::Result<Vec<Input>> {
+    fn inputs(_: &Params) -> Result<Vec<Input>> {
         Ok(vec![Input::table::<EpisodeRow>(), Input::table::<GoalRow>(), Input::table::<NodeRow>()])
     }
 
     fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
-        let space = ctx.space()?;
+        let space = ctx.nav::<sstg_stages::navspace::NavSpace>()?;
         let (episodes, goal_rows, nodes): (Vec<EpisodeRow>, Vec<GoalRow>, Vec<NodeRow>) =
             (ctx.read()?, ctx.read()?, ctx.read()?);
         let goals = Goals::new(&goal_rows, |s| space.mesh(s).ok());
@@ -126,7 +126,7 @@ impl Params {
     /// # Errors
     /// The first parameter out of bounds, named.
     pub fn check(&self) -> sstg_stages::Result<()> {
-        use sstg_stages::stage::bounded;
+        use sstg_stage_api::bounded;
         for &f in &self.density_fractions {
             bounded("study.density_fractions", f, (0.0, true), 1.0)?;
         }
@@ -140,7 +140,7 @@ impl Params {
             }
         }
         bounded("study.seeds", f64::from(self.seeds), (0.0, false), 10_000.0)?;
-        bounded("study.label_radius_m", self.label_radius_m, (0.0, true), 100.0)
+        Ok(bounded("study.label_radius_m", self.label_radius_m, (0.0, true), 100.0)?)
     }
 }
 

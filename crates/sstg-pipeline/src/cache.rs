@@ -196,7 +196,7 @@ pub struct KeyInputs<'a> {
     /// The declared outputs, each table with its schema version: a stage that gains an output, or whose table
     /// changes schema, gets new keys without anyone bumping a version.
     #[serde(skip)]
-    pub outputs: &'a [sstg_stages::stage::Port],
+    pub outputs: &'a [sstg_stage_api::Port],
 }
 
 impl KeyInputs<'_> {
@@ -206,10 +206,11 @@ impl KeyInputs<'_> {
             .outputs
             .iter()
             .map(|o| match o {
-                sstg_stages::stage::Port::Table { name, schema_version } => {
+                sstg_stage_api::Port::Table { name, schema_version } => {
                     serde_json::json!({ "table": name, "schema_version": schema_version })
                 }
-                sstg_stages::stage::Port::Path(name) => serde_json::json!({ "path": name }),
+                sstg_stage_api::Port::Path(name) => serde_json::json!({ "path": name }),
+                sstg_stage_api::Port::Family(pattern) => serde_json::json!({ "family": pattern }),
             })
             .collect();
         let canonical = canonical(&serde_json::json!({
@@ -422,39 +423,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// it (root ignores them). `std::fs::copy` uses `copy_file_range`, which file systems with reflinks (btrfs,
 /// XFS, APFS through clonefile) turn into a copy-on-write clone, so there the copy costs no space.
 pub fn copy_tree(from: &Path, to: &Path) -> Result<()> {
-    tree(from, to, false).map(|_| ())
-}
-
-/// Hard-links the file or directory tree `from` to `to` (copying where the file system cannot link): for
-/// cache entries that hold other entries' files unchanged. Returns the files done.
-pub fn link_tree(from: &Path, to: &Path) -> Result<usize> {
-    tree(from, to, true)
-}
-
-fn tree(from: &Path, to: &Path, link: bool) -> Result<usize> {
-    if from.is_file() {
-        if let Some(parent) = to.parent() {
-            fs::create_dir_all(parent).map_err(io("creating", parent))?;
-        }
-        if !(link && fs::hard_link(from, to).is_ok()) {
-            fs::copy(from, to).map_err(io("copying", from))?;
-        }
-        return Ok(1);
-    }
-    fs::create_dir_all(to).map_err(io("creating", to))?;
-    let mut n = 0;
-    for e in fs::read_dir(from).map_err(io("listing", from))? {
-        let e = e.map_err(io("listing", from))?;
-        n += tree(&e.path(), &to.join(e.file_name()), link)?;
-    }
-    Ok(n)
+    sstg_core::fsx::copy_tree(from, to).map(|_| ()).map_err(io("copying", from))
 }
 
 #[cfg(test)]
 #[allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 mod tests {
     use super::*;
-    use sstg_stages::stage::Port;
+    use sstg_stage_api::Port;
 
     #[test]
     fn keys_ignore_map_order_and_change_with_any_part() {

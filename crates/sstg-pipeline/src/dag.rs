@@ -12,7 +12,7 @@ use std::path::PathBuf;
 
 use serde_json::Value;
 use sstg_eval::{episodes::Episodes, evaluate::Evaluate, studies::Studies};
-use sstg_stages::stage::{Port, Stage, paths};
+use sstg_stage_api::{Port, Stage, paths};
 use sstg_stages::{detect::Detect, fuse::Fuse, ground::Ground, ingest::Ingest, plan, topology::Topology, verify};
 
 use crate::error::{Error, Result};
@@ -81,7 +81,7 @@ struct Space {
 /// topology's, as the survey's nodes are the ones the views belong to).
 #[derive(Debug, Clone)]
 struct Lane {
-    provides: BTreeMap<&'static str, Src>,
+    provides: BTreeMap<String, Src>,
     space: Space,
 }
 
@@ -90,8 +90,8 @@ impl Lane {
         Self { provides: BTreeMap::new(), space }
     }
 
-    fn with(mut self, port: &'static str, src: Src) -> Self {
-        self.provides.insert(port, src);
+    fn with(mut self, port: &str, src: Src) -> Self {
+        self.provides.insert(port.to_owned(), src);
         self
     }
 }
@@ -119,7 +119,13 @@ impl Dag {
         if !self.has(id) {
             S::check(params).map_err(|e| Error::Spec(format!("stage {id}: {e}")))?;
             let mut inputs: Vec<(String, Src)> = Vec::new();
-            for input in S::inputs(params)? {
+            for input in S::inputs(params).map_err(|e| Error::Spec(format!("stage {id}: {e}")))? {
+                if let Port::Family(_) = input.port {
+                    // Every input the lane provides under a matching name (`views@stale`, `nodes#0`).
+                    let matching = lane.provides.iter().filter(|(name, _)| input.port.matches(name));
+                    inputs.extend(matching.map(|(name, src)| (name.clone(), src.clone())));
+                    continue;
+                }
                 let name = input.port.name();
                 match lane.provides.get(name) {
                     Some(src) => inputs.push((name.to_owned(), src.clone())),
@@ -138,7 +144,7 @@ impl Dag {
             self.nodes.push(Node { id: id.to_owned(), stage: S::NAME, params: to_json(S::NAME, params)?, inputs, nav });
         }
         for o in S::OUTPUTS {
-            lane.provides.insert(o.name(), out(id, o.name()));
+            lane.provides.insert(o.name().to_owned(), out(id, o.name()));
         }
         Ok(id.to_owned())
     }
@@ -185,7 +191,7 @@ fn mapping(
     (detect, fuse): (&sstg_stages::detect::Params, &sstg_stages::fuse::Params),
 ) -> Result<()> {
     if let Some(f) = &p.replay.detect {
-        lane.provides.insert(paths::REPLAY, Src::Path(f.clone()));
+        lane.provides.insert(paths::REPLAY.to_owned(), Src::Path(f.clone()));
     }
     dag.add::<Detect>(&format!("{prefix}detect"), detect, lane)?;
     lane.provides.remove(paths::REPLAY);
@@ -235,7 +241,7 @@ pub fn build(p: &Pipeline) -> Result<Dag> {
     };
     let mut lane = Lane::new(main_space(p, world.as_ref(), &captures)?).with(paths::CAPTURES, captures);
     if let Some(w) = &world {
-        lane.provides.insert(paths::WORLD, w.clone());
+        lane.provides.insert(paths::WORLD.to_owned(), w.clone());
     }
     let topology = dag.add::<Topology>("topology", &p.topology, &mut lane)?;
     let ingest = dag.add::<Ingest>("ingest", &p.ingest, &mut lane)?;
@@ -267,7 +273,7 @@ pub fn build(p: &Pipeline) -> Result<Dag> {
         let mut branch = lane.clone();
         // The fused lane ranks the same residual candidates the raw lane measured (fusion-aware backups).
         if let Some(g) = &raw_geodesics {
-            branch.provides.insert(paths::GEODESICS, Src::clone(g));
+            branch.provides.insert(paths::GEODESICS.to_owned(), Src::clone(g));
         }
         let plan_id = dag.add::<plan::Plan>(
             &format!("plan.{name}"),
@@ -281,7 +287,7 @@ pub fn build(p: &Pipeline) -> Result<Dag> {
         let verify_variants: Vec<String> = p.verify.variants.iter().filter(|v| names.contains(v)).cloned().collect();
         if !verify_variants.is_empty() {
             if let Some(f) = &p.replay.verify {
-                branch.provides.insert(paths::REPLAY, Src::Path(f.clone()));
+                branch.provides.insert(paths::REPLAY.to_owned(), Src::Path(f.clone()));
             }
             let params = verify::Params { variants: verify_variants, ..p.verify.clone() };
             let id = dag.add::<verify::Verify>(&format!("verify.{name}"), &params, &mut branch)?;
@@ -378,7 +384,7 @@ fn maintenance(p: &Pipeline, m: &MaintenanceSection) -> Result<Dag> {
             full = Some(again.clone());
         }
         let mut lane = nowhere().with(EARLIER, first.clone()).with(paths::CAPTURES, again);
-        let gathered = dag.add::<Gather>(&format!("gather.{f:?}"), &crate::stages::NoParams {}, &mut lane)?;
+        let gathered = dag.add::<Gather>(&format!("gather.{f:?}"), &sstg_stage_api::NoParams {}, &mut lane)?;
         lanes.push((
             CostLane { lane: format!("updated-{f:?}"), resurvey: Some(f), reuses_first: true },
             out(&gathered, paths::CAPTURES),
@@ -414,28 +420,24 @@ fn maintenance(p: &Pipeline, m: &MaintenanceSection) -> Result<Dag> {
         ));
     }
     let params = CostsParams { lanes: lanes.iter().map(|(c, _)| c.clone()).collect() };
-    let costs = dag.add::<Costs>("costs", &params, &mut nowhere())?;
-    if let Some(n) = dag.nodes.iter_mut().find(|n| n.id == costs) {
-        n.inputs.extend(cost_inputs);
-    }
+    let mut costs_lane = nowhere();
+    costs_lane.provides.extend(cost_inputs);
+    let costs = dag.add::<Costs>("costs", &params, &mut costs_lane)?;
     dag.expose_all::<Costs>(&costs);
     finish(dag, p)
 }
 
 fn finish(mut dag: Dag, p: &Pipeline) -> Result<Dag> {
     let mut lane = Lane::new(Space { kind: NavKind::World, inputs: Vec::new() }).with(paths::RUN, Src::Run);
+    // The tables read the run directory; every part of every table it shows is an input too (`<table>#<part>`,
+    // the family the stage declares), so the key changes with them.
+    for (table, nodes) in &dag.exposed {
+        for (i, n) in nodes.iter().enumerate() {
+            lane.provides.insert(format!("{table}#{i}"), Src::Out(n.clone(), table));
+        }
+    }
     let tables = TablesParams::new(&p.outputs.tables);
     let tables = if p.maintenance.is_some() { tables.only(&["m1_"]) } else { tables };
     dag.add::<Tables>("tables", &tables, &mut lane)?;
-    // The tables read the run directory; the exposed outputs are inputs too, so the key changes with them.
-    let mut more = Vec::new();
-    for (table, nodes) in &dag.exposed {
-        for (i, n) in nodes.iter().enumerate() {
-            more.push((format!("{table}#{i}"), Src::Out(n.clone(), table)));
-        }
-    }
-    if let Some(t) = dag.nodes.last_mut() {
-        t.inputs.extend(more);
-    }
     Ok(dag)
 }

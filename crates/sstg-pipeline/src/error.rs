@@ -52,6 +52,24 @@ pub enum Error {
     /// SQL (the paper tables).
     #[error(transparent)]
     Sql(#[from] sstg_sql::Error),
+    /// A stage's own error, through the stage contract.
+    #[error(transparent)]
+    Other(Box<dyn std::error::Error + Send + Sync>),
+}
+
+impl From<sstg_stage_api::Error> for Error {
+    /// A parameter or setting error is the pipeline's `Spec` (the same message); a stage's own error keeps its
+    /// message.
+    fn from(e: sstg_stage_api::Error) -> Self {
+        use sstg_stage_api::Error as E;
+        match e {
+            E::BadInput(m) => Self::Spec(m),
+            E::Internal(m) => Self::Internal(m),
+            E::Io { action, path, source } => Self::Io { action, path, source },
+            E::Tables(t) => Self::Tables(t),
+            E::Stage(other) => Self::Other(other),
+        }
+    }
 }
 
 /// `Result` with [`Error`].

@@ -24,7 +24,7 @@ use crate::dag::{Dag, NavKind, Node, Src};
 use crate::error::{Error, Result, io};
 use crate::spec::{self, Pipeline};
 use crate::stages;
-use sstg_stages::stage::{Ctx, Port};
+use sstg_stage_api::{Ctx, Port};
 
 /// The record of a run, `RUN/run.lock`.
 pub const RUN_LOCK: &str = "run.lock";
@@ -274,7 +274,7 @@ impl Runner<'_> {
         let n = self.dag.nodes.len();
         let bar = bar(self.progress, &format!("[{}/{n}] {}", index + 1, node.id));
         let mut cached = self.cache.lookup(stage, &key)?;
-        if cached.as_ref().is_some_and(|m| m.report.get(sstg_stages::stage::INCOMPLETE) == Some(&Value::Bool(true))) {
+        if cached.as_ref().is_some_and(|m| m.report.get(sstg_stage_api::INCOMPLETE) == Some(&Value::Bool(true))) {
             // Live requests failed last time: run it again (answers already received come from the answer cache).
             eprintln!("{}: the cached run has failed live requests; running it again", node.id);
             self.cache.discard(stage, &key)?;
@@ -314,7 +314,7 @@ impl Runner<'_> {
             out: &building.dir,
             inputs: inputs.iter().map(|(k, (p, _))| (k.clone(), p.clone())).collect(),
             digests: digests.clone(),
-            nav: space.map(|i| &self.spaces[i]),
+            nav: space.map(|i| -> &(dyn std::any::Any + Sync) { &self.spaces[i] }),
             answers: Some(self.cache.root().to_path_buf()),
             scene: None,
             progress: &progress,
@@ -330,7 +330,7 @@ impl Runner<'_> {
             Ok(r) => r.to_json(),
             Err(e) => {
                 building.abandon();
-                return Err(Error::Stage { stage: node.id.clone(), source: Box::new(e) });
+                return Err(Error::Stage { stage: node.id.clone(), source: Box::new(e.into()) });
             }
         };
         if std::env::var(ABORT_IN_STAGE).is_ok_and(|v| v == node.id) {
@@ -394,7 +394,7 @@ impl Runner<'_> {
 /// A stage's progress on a bar.
 struct Bar(indicatif::ProgressBar);
 
-impl sstg_stages::stage::Progress for Bar {
+impl sstg_stage_api::Progress for Bar {
     fn message(&self, text: &str) {
         self.0.set_message(text.to_owned());
     }
@@ -574,7 +574,7 @@ fn run_locked(pipeline: &Pipeline, opts: &Options, dag: &Dag, staging: &Path) ->
     let mut stages = Vec::new();
     let mut phases = Vec::new();
     for (i, node) in dag.nodes.iter().enumerate() {
-        if node.stage == <stages::Tables as sstg_stages::stage::Stage>::NAME {
+        if node.stage == <stages::Tables as sstg_stage_api::Stage>::NAME {
             let (r, phase) =
                 Phase::measure("assemble the run's tables", || assemble(&runner, dag, &staging, &opts.out));
             r?;
@@ -786,7 +786,7 @@ pub fn explain(pipeline: &Pipeline, opts: &Options) -> Result<Vec<Plan>> {
         let (params, digests, key) = Runner::key(node, &inputs)?;
         let stage = stages::get(node.stage)?;
         let found = runner.cache.lookup(stage.name(), &key)?;
-        if found.as_ref().is_some_and(|m| m.report.get(sstg_stages::stage::INCOMPLETE) == Some(&Value::Bool(true))) {
+        if found.as_ref().is_some_and(|m| m.report.get(sstg_stage_api::INCOMPLETE) == Some(&Value::Bool(true))) {
             plans.push(Plan {
                 id: node.id.clone(),
                 runs: true,

@@ -8,9 +8,13 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
-use sstg_stages::{detect, fuse, ground, ingest, params, plan, topology, verify};
+use sstg_stage_api::params;
+use sstg_stages::{detect, fuse, ground, ingest, plan, topology, verify};
 
 use crate::error::{Error, Result, io};
+pub use sstg_world::rearrange::RearrangeSection;
+pub use sstg_world::survey::SurveySection;
+pub use sstg_world::world::WorldSection;
 
 /// A pipeline file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -105,20 +109,6 @@ impl Default for MaintenanceSection {
     }
 }
 
-/// The `rearrange` stage's parameters (the part of `[maintenance]` that changes the world).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RearrangeSection {
-    /// The draws' seed.
-    pub seed: u64,
-    /// Fraction of benchmark objects moved.
-    pub moved: f64,
-    /// Fraction removed.
-    pub removed: f64,
-    /// Fraction added.
-    pub added: f64,
-}
-
 impl MaintenanceSection {
     /// What the `rearrange` stage needs.
     pub fn rearrange(&self) -> RearrangeSection {
@@ -151,71 +141,6 @@ impl MaintenanceSection {
             return Err(Error::Spec("maintenance.variants: name at least one plan variant".into()));
         }
         policies(&self.variants).map(|_| ())
-    }
-}
-
-/// `[world]`: generate the embedded world, or use one on disk.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct WorldSection {
-    /// `minival` (2 scenes, 30 episodes) or `full` (36 scenes, 1,000 episodes).
-    pub preset: String,
-    /// Number of scenes (default: the preset's).
-    pub scenes: Option<usize>,
-    /// Generator seed.
-    pub seed: u64,
-    /// An existing world directory (`sstg world generate`) instead of generating one; relative to the
-    /// pipeline file.
-    pub dir: Option<PathBuf>,
-}
-
-impl Default for WorldSection {
-    fn default() -> Self {
-        Self { preset: "minival".into(), scenes: None, seed: 0, dir: None }
-    }
-}
-
-/// `[survey]`: the camera that surveys the embedded world.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SurveySection {
-    /// Horizontal field of view, degrees: 90 (640×360) or 120 (640×640).
-    pub fov_deg: f64,
-    /// Resolution scale of the 640-pixel presets.
-    pub scale: f64,
-    /// Depth encoding: `16UC1` (millimetres) or `32FC1` (metres).
-    pub depth: String,
-    /// Depth camera: `d435` (a RealSense D435-like sensor: noise σ ∝ z², dropouts on dark screens, at grazing
-    /// angles, below 0.28 m and beyond 8 m, occlusion bands and flying pixels at edges) or `ideal`.
-    pub depth_model: sstg_world::depth::DepthModel,
-    /// Which survey positions to visit: `all`, a fraction such as `0.25`, or `rooms:ID,ID,...`.
-    #[serde(skip_serializing_if = "is_all")]
-    pub nodes: String,
-    /// The survey's epoch (0: the world's own, 1 for a generated world); epoch e's clock starts (e − 1) × 30
-    /// days after epoch 1's.
-    #[serde(skip_serializing_if = "is_zero")]
-    pub epoch: u32,
-}
-
-fn is_all(s: &str) -> bool {
-    s == "all"
-}
-
-#[allow(clippy::trivially_copy_pass_by_ref)] // serde's signature
-fn is_zero(e: &u32) -> bool {
-    *e == 0
-}
-
-impl Default for SurveySection {
-    fn default() -> Self {
-        Self {
-            fov_deg: 120.0,
-            scale: 0.25,
-            depth: "16UC1".into(),
-            depth_model: sstg_world::depth::DepthModel::D435,
-            nodes: "all".into(),
-            epoch: 0,
-        }
     }
 }
 

@@ -14,7 +14,7 @@ use std::fmt::Write as _;
 use serde_json::Value;
 use sha2::{Digest, Sha256};
 use sstg_pipeline::stages::STAGES;
-use sstg_stages::stage::Port;
+use sstg_stage_api::Port;
 
 const FILE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/stage_fingerprints.txt");
 
@@ -35,6 +35,7 @@ fn port(p: &Port) -> String {
     match p {
         Port::Table { name, schema_version } => format!("table {name} v{schema_version}"),
         Port::Path(name) => format!("path {name}"),
+        Port::Family(pattern) => format!("family {pattern}"),
     }
 }
 
@@ -166,7 +167,7 @@ fn render_tables(
     cache: &std::path::Path,
     out: &std::path::Path,
 ) -> (BTreeMap<String, Value>, BTreeMap<String, Vec<u8>>) {
-    use sstg_stages::stage::{Ctx, Quiet, Stage, paths};
+    use sstg_stage_api::{Ctx, Quiet, Stage, paths};
     let _ = std::fs::remove_dir_all(out);
     std::fs::create_dir_all(out).unwrap();
     let ctx = Ctx {

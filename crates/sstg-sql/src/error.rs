@@ -36,6 +36,9 @@ pub enum Error {
     /// DataFusion rejected or failed the query (its message points at the SQL).
     #[error(transparent)]
     DataFusion(#[from] datafusion::error::DataFusionError),
+    /// The stage contract: a parameter, an input the runner did not give, a directory.
+    #[error(transparent)]
+    Stage(#[from] sstg_stage_api::Error),
 }
 
 /// `Result` with [`Error`].

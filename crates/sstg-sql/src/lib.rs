@@ -25,6 +25,7 @@ mod error;
 pub mod functions;
 pub mod paper_tables;
 mod session;
+pub mod tables_stage;
 
 pub use error::{Error, Result};
 pub use session::{Session, TableSummary};

@@ -53,6 +53,23 @@ pub enum Error {
     /// A geometry or statistics value was rejected.
     #[error(transparent)]
     Core(#[from] sstg_core::Error),
+    /// Another stage's error, passed through the stage contract.
+    #[error(transparent)]
+    Stage(Box<dyn std::error::Error + Send + Sync>),
+}
+
+impl From<sstg_stage_api::Error> for Error {
+    /// The contract's errors keep their meaning: the same variant where there is one.
+    fn from(e: sstg_stage_api::Error) -> Self {
+        use sstg_stage_api::Error as E;
+        match e {
+            E::Io { action, path, source } => Self::Io { action, path, source },
+            E::BadInput(m) => Self::BadInput(m),
+            E::Internal(m) => Self::Internal(m),
+            E::Tables(t) => Self::Tables(t),
+            E::Stage(other) => Self::Stage(other),
+        }
+    }
 }
 
 /// `Result` with [`Error`].

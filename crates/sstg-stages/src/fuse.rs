@@ -35,7 +35,7 @@ use sstg_tables::views::ViewRow;
 
 use crate::error::{Error, Result};
 use crate::navspace::NavSpace;
-use crate::stage::{Ctx, Input, Port, Report, Stage, bounded};
+use sstg_stage_api::{Ctx, Input, Port, Report, Stage, bounded};
 
 /// Stage name.
 pub const NAME: &str = <Fuse as Stage>::NAME;
@@ -66,7 +66,7 @@ impl Stage for Fuse {
         bounded("fuse.time.detect_prob", t.detect_prob, (0.0, true), 0.999_999)?;
         bounded("fuse.time.max_range_m", t.max_range_m, (0.0, true), 1000.0)?;
         bounded("fuse.time.depth_margin_m", t.depth_margin_m, (0.0, false), 100.0)?;
-        bounded("fuse.time.gone_below", t.gone_below, (0.0, false), 1.0)
+        Ok(bounded("fuse.time.gone_below", t.gone_below, (0.0, false), 1.0)?)
     }
 
     fn inputs(_: &Params) -> Result<Vec<Input>> {
@@ -85,7 +85,7 @@ impl Stage for Fuse {
             .has(<FrameRow as sstg_tables::Table>::NAME)
             .then(|| ctx.path(<FrameRow as sstg_tables::Table>::NAME))
             .transpose()?;
-        let o = run_over_time(&candidates, &Surveys { views: &views, frames }, ctx.space()?, params)?;
+        let o = run_over_time(&candidates, &Surveys { views: &views, frames }, ctx.nav::<NavSpace>()?, params)?;
         let mut r = Report::default();
         ctx.put(&mut r, &o.clusters)?;
         ctx.put(&mut r, &o.members)?;

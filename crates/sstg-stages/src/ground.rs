@@ -23,7 +23,7 @@ use sstg_tables::views::ViewRow;
 
 use crate::error::{Error, Result};
 use crate::navspace::NavSpace;
-use crate::stage::{Ctx, Input, Port, Report, Stage, bounded};
+use sstg_stage_api::{Ctx, Input, Port, Report, Stage, bounded};
 
 /// Stage name.
 pub const NAME: &str = <Ground as Stage>::NAME;
@@ -47,7 +47,7 @@ impl Stage for Ground {
         bounded("ground.standoff_m", p.standoff_m, (0.0, true), 10.0)?;
         bounded("ground.min_direction_m", p.min_direction_m, (0.0, false), 10.0)?;
         bounded("ground.max_depth_m", p.max_depth_m, (0.0, true), 100.0)?;
-        bounded("ground.snap_max_m", p.snap_max_m, (0.0, false), 10.0)
+        Ok(bounded("ground.snap_max_m", p.snap_max_m, (0.0, false), 10.0)?)
     }
 
     fn inputs(_: &Params) -> Result<Vec<Input>> {
@@ -64,7 +64,7 @@ impl Stage for Ground {
         // Depth is read one scene at a time, inside each scene's work: the survey's frames are never all in memory.
         let frames = Frames::Table(ctx.path(FrameRow::NAME)?);
         let inputs = Inputs { nodes: &nodes, views: &views, frames, detections: &detections };
-        let o = run(&inputs, ctx.space()?, params)?;
+        let o = run(&inputs, ctx.nav::<NavSpace>()?, params)?;
         let mut r = Report::default();
         ctx.put(&mut r, &o.candidates)?;
         r.count("candidates", &o.statuses);

@@ -28,8 +28,8 @@ use sstg_tables::views::ViewRow;
 
 use crate::error::{Error, Result};
 use crate::navspace::NavSpace;
-use crate::stage::{Ctx, Input, Port, Report as StageReport, Stage, bounded, paths};
 use crate::trajectory::{NodeSource, Sample, TrajectoryParams};
+use sstg_stage_api::{Ctx, Input, Port, Report as StageReport, Stage, bounded, paths};
 
 /// Stage name.
 pub const NAME: &str = <Ingest as Stage>::NAME;
@@ -60,7 +60,7 @@ impl Stage for Ingest {
         bounded("ingest.trajectory.spacing_m", t.spacing_m, (0.0, true), 1e3)?;
         bounded("ingest.trajectory.stop_radius_m", t.stop_radius_m, (0.0, false), 1e3)?;
         bounded("ingest.trajectory.turn_deg", t.turn_deg, (0.0, false), 36_000.0)?;
-        bounded("ingest.trajectory.yaw_tolerance_deg", t.yaw_tolerance_deg, (0.0, false), 45.0)
+        Ok(bounded("ingest.trajectory.yaw_tolerance_deg", t.yaw_tolerance_deg, (0.0, false), 45.0)?)
     }
 
     fn inputs(_: &Params) -> Result<Vec<Input>> {
@@ -88,7 +88,7 @@ impl Stage for Ingest {
         ctx.progress.message(&format!("reading {} recordings", captures.len()));
         let writer = std::sync::Mutex::new(sstg_tables::io::TableWriter::<FrameRow>::begin(ctx.out)?);
         let frame_rows = std::sync::atomic::AtomicUsize::new(0);
-        let o = run_streaming(&captures, ctx.space()?, params, &|scene| {
+        let o = run_streaming(&captures, ctx.nav::<NavSpace>()?, params, &|scene| {
             let part = writer.lock().map_err(|_| poisoned())?.stream_partition(scene)?;
             Ok(Box::new(Partition { part, rows: &frame_rows }) as Box<dyn FrameSink>)
         })?;

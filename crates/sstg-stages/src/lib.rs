@@ -8,7 +8,7 @@
 //! into categories, [`route_graph`] exports the topology for Nav2's Route Server. REFERENCE.md §1–§10 say what
 //! the authors' code does; the stages reproduce it and make the paper's reading a parameter where they differ.
 //!
-//! Every stage is defined once, beside its `run` function, as an `impl` [`stage::Stage`]: its name, a
+//! Every stage is defined once, beside its `run` function, as an `impl` [`sstg_stage_api::Stage`]: its name, a
 //! `VERSION` (bumped when its semantics change, so cached outputs are not reused), `Params` (serde, the
 //! paper's values as defaults, unknown keys rejected), its declared inputs and outputs, and its report.
 //! Rows that cannot be used are kept with their reason (`status` columns), never dropped silently.
@@ -19,6 +19,7 @@
 //!
 //! Its dependency rules are ARCHITECTURE.md's `dependency-rules` block (checked by `tests/check_dependencies.py`).
 
+pub mod backend;
 pub mod camera_node;
 pub mod capture_check;
 pub mod chat;
@@ -26,14 +27,13 @@ pub mod detect;
 mod error;
 pub mod execute;
 pub mod fuse;
+pub mod gather;
 pub mod ground;
 pub mod ingest;
 pub mod navspace;
-pub mod params;
 pub mod plan;
 pub mod request;
 pub mod route_graph;
-pub mod stage;
 pub mod topology;
 pub mod trajectory;
 pub mod verify;

@@ -27,7 +27,7 @@ use sstg_tables::visits::VisitRow;
 
 use crate::error::{Error, Result};
 use crate::navspace::NavSpace;
-use crate::stage::{Ctx, Input, Port, Report, Stage, bounded, paths};
+use sstg_stage_api::{Ctx, Input, Port, Report, Stage, bounded, paths};
 
 /// Stage name.
 pub const NAME: &str = <Plan as Stage>::NAME;
@@ -104,7 +104,7 @@ impl Stage for Plan {
         } else {
             None
         };
-        let o = run_with(&inputs, ctx.space()?, params, known.as_ref())?;
+        let o = run_with(&inputs, ctx.nav::<NavSpace>()?, params, known.as_ref())?;
         let mut r = Report::default();
         ctx.put(&mut r, &o.visits)?;
         ctx.put(&mut r, &o.variants)?;

@@ -10,7 +10,7 @@ use sstg_tables::nodes::NodeRow;
 
 use crate::error::Result;
 use crate::navspace::NavSpace;
-use crate::stage::{Ctx, Input, Port, Report, Stage, bounded};
+use sstg_stage_api::{Ctx, Input, Port, Report, Stage, bounded};
 
 /// Stage name.
 pub const NAME: &str = <Topology as Stage>::NAME;
@@ -35,7 +35,7 @@ impl Stage for Topology {
         bounded("topology.max_edge_geodesic_m", p.max_edge_geodesic_m, (0.0, true), 1000.0)?;
         bounded("topology.pool_size", p.pool_size as f64, (1.0, false), 10_000_000.0)?;
         bounded("topology.max_nodes", p.max_nodes as f64, (1.0, false), 10_000_000.0)?;
-        bounded("topology.neighbors", p.neighbors as f64, (1.0, false), 1000.0)
+        Ok(bounded("topology.neighbors", p.neighbors as f64, (1.0, false), 1000.0)?)
     }
 
     fn inputs(_: &Params) -> Result<Vec<Input>> {
@@ -43,7 +43,7 @@ impl Stage for Topology {
     }
 
     fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
-        let space = ctx.space()?;
+        let space = ctx.nav::<NavSpace>()?;
         let scenes = space.scenes(ctx.scene.as_deref())?;
         let o = run(&scenes, space, params)?;
         let mut r = Report::default();

@@ -53,7 +53,7 @@ fn detect(
     chat: &ChatParams,
     cache: &std::path::Path,
 ) -> sstg_stages::detect::Output {
-    let params = Params { backend: sstg_stages::stage::Backend::Openai, openai: chat.clone(), ..Params::default() };
+    let params = Params { backend: sstg_stages::backend::Backend::Openai, openai: chat.clone(), ..Params::default() };
     let detector = OpenAiDetector::new(chat, &params.prompt, dir, Some(cache)).unwrap();
     run(views, &detector, &params).unwrap()
 }

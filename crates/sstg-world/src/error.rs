@@ -35,6 +35,9 @@ pub enum Error {
     /// A camera or geometry value was rejected.
     #[error(transparent)]
     Core(#[from] sstg_core::Error),
+    /// The stage contract: a parameter, an input the runner did not give, a table.
+    #[error(transparent)]
+    Stage(#[from] sstg_stage_api::Error),
 }
 
 /// `Result` with [`Error`].

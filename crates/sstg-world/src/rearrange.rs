@@ -28,6 +28,7 @@ use crate::error::{Error, Result, io};
 use crate::house::{Aabb, House, Object, StructureKind, parts_of};
 use crate::rng::Rng;
 use crate::world::{World, WorldManifest};
+use sstg_stage_api::{Ctx, Input, Kind, Port, Report, Stage, paths};
 
 /// How much changes (`sstg world rearrange`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -417,5 +418,59 @@ mod tests {
         let max_old = house.objects.iter().map(|o| o.id).max().unwrap_or(0);
         assert!(ch.added.iter().all(|(id, _)| *id > max_old));
         assert_eq!(rearrange(&house, &p), (h, ch));
+    }
+}
+
+/// The `rearrange` stage's parameters (the part of `[maintenance]` that changes the world).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RearrangeSection {
+    /// The draws' seed.
+    pub seed: u64,
+    /// Fraction of benchmark objects moved.
+    pub moved: f64,
+    /// Fraction removed.
+    pub removed: f64,
+    /// Fraction added.
+    pub added: f64,
+}
+
+/// The changed world (`sstg world rearrange`): objects moved, removed and added.
+pub struct Rearrange;
+
+impl Stage for Rearrange {
+    type Params = RearrangeSection;
+    type Error = Error;
+    const NAME: &'static str = "rearrange";
+    const VERSION: u32 = 1;
+    const ABOUT: &'static str = "The changed world: the same houses with objects moved, removed and added";
+    const OUTPUTS: &'static [Port] = &[Port::Path(paths::WORLD)];
+    const NAV: bool = false;
+    const KIND: Kind = Kind::Command("sstg world rearrange");
+
+    fn inputs(_: &RearrangeSection) -> Result<Vec<Input>> {
+        Ok(vec![Input::path(paths::WORLD)])
+    }
+
+    fn run(p: &RearrangeSection, ctx: &Ctx<'_>) -> Result<Report> {
+        let world = crate::world::World::open(ctx.path(paths::WORLD)?)?;
+        ctx.progress.message("rearranging the world");
+        let params =
+            crate::rearrange::RearrangeParams { seed: p.seed, moved: p.moved, removed: p.removed, added: p.added };
+        let (w, changes) = crate::rearrange::rearrange_world(&world, &params, &ctx.out.join(paths::WORLD))?;
+        let mut r = Report::default();
+        let count = |f: fn(&crate::rearrange::Changes) -> usize| changes.iter().map(f).sum::<usize>();
+        r.figure("moved", count(|c| c.moved.len()));
+        r.figure("removed", count(|c| c.removed.len()));
+        r.figure("added", count(|c| c.added.len()));
+        r.figure("episodes", w.manifest.episodes);
+        r.summary = format!(
+            "rearrange: {} moved, {} removed, {} added; {} episodes",
+            count(|c| c.moved.len()),
+            count(|c| c.removed.len()),
+            count(|c| c.added.len()),
+            w.manifest.episodes
+        );
+        Ok(r)
     }
 }

@@ -19,12 +19,14 @@ use sstg_ros::msg::{
 };
 
 use crate::depth::DepthModel;
-use crate::error::Result;
+use crate::error::{Error, Result, io};
 use crate::house::House;
 use crate::render::{Lens, View, render_with};
 use crate::rng::Rng;
 use crate::scene::Scene;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use sstg_stage_api::{Ctx, Input, Kind, Port, Report, Stage, paths};
 
 /// Topic names of the capture convention.
 pub mod topics {
@@ -414,5 +416,134 @@ fn pick(house: &House, points: Vec<nalgebra::Point3<f64>>, params: &SurveyParams
                 })
             })
             .collect(),
+    }
+}
+
+/// `[survey]`: the camera that surveys the embedded world.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SurveySection {
+    /// Horizontal field of view, degrees: 90 (640×360) or 120 (640×640).
+    pub fov_deg: f64,
+    /// Resolution scale of the 640-pixel presets.
+    pub scale: f64,
+    /// Depth encoding: `16UC1` (millimetres) or `32FC1` (metres).
+    pub depth: String,
+    /// Depth camera: `d435` (a RealSense D435-like sensor: noise σ ∝ z², dropouts on dark screens, at grazing
+    /// angles, below 0.28 m and beyond 8 m, occlusion bands and flying pixels at edges) or `ideal`.
+    pub depth_model: DepthModel,
+    /// Which survey positions to visit: `all`, a fraction such as `0.25`, or `rooms:ID,ID,...`.
+    #[serde(skip_serializing_if = "is_all")]
+    pub nodes: String,
+    /// The survey's epoch (0: the world's own, 1 for a generated world); epoch e's clock starts (e − 1) × 30
+    /// days after epoch 1's.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub epoch: u32,
+}
+
+fn is_all(s: &str) -> bool {
+    s == "all"
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)] // serde's signature
+fn is_zero(e: &u32) -> bool {
+    *e == 0
+}
+
+impl Default for SurveySection {
+    fn default() -> Self {
+        Self {
+            fov_deg: 120.0,
+            scale: 0.25,
+            depth: "16UC1".into(),
+            depth_model: DepthModel::D435,
+            nodes: "all".into(),
+            epoch: 0,
+        }
+    }
+}
+
+/// Surveys the embedded world into rosbag2 captures.
+pub struct Survey;
+
+impl Stage for Survey {
+    type Params = SurveySection;
+    type Error = Error;
+    const NAME: &'static str = "survey";
+    /// 2: furniture of parts; the D435 depth camera.
+    /// 3: views rasterised (`sstg_world::raster`), not ray cast.
+    /// 4: the faster rasteriser and depth camera (ziggurat noise from a per-view xoshiro stream), zstd level 1.
+    const VERSION: u32 = 4;
+    const ABOUT: &'static str = "The survey of the embedded world: one rosbag2 capture per scene";
+    const OUTPUTS: &'static [Port] = &[Port::Path(paths::CAPTURES)];
+    const NAV: bool = false;
+    const KIND: Kind = Kind::Command("sstg world survey");
+
+    fn inputs(_: &SurveySection) -> Result<Vec<Input>> {
+        Ok(vec![Input::path(paths::WORLD)])
+    }
+
+    fn run(p: &SurveySection, ctx: &Ctx<'_>) -> Result<Report> {
+        let world = crate::world::World::open(ctx.path(paths::WORLD)?)?;
+        let subset =
+            crate::survey::NodeSubset::parse(&p.nodes).map_err(|e| Error::BadInput(format!("survey.nodes {e}")))?;
+        let epoch = if p.epoch == 0 { world.manifest.epoch } else { p.epoch };
+        world.check_survey_epoch(epoch).map_err(|e| Error::BadInput(format!("survey.epoch {e}")))?;
+        let out = ctx.out.join(paths::CAPTURES);
+        std::fs::create_dir_all(&out).map_err(io("creating", &out))?;
+        ctx.progress.length(world.manifest.scenes.len() as u64);
+        let survey_one = |id: &String| -> Result<crate::survey::SurveyReport> {
+            let params = crate::survey::SurveyParams {
+                hfov_deg: p.fov_deg,
+                scale: p.scale,
+                depth_32fc1: p.depth == "32FC1",
+                scene_index: world.scene_index(id)? as u64,
+                depth_model: p.depth_model,
+                epoch,
+                nodes: subset,
+            };
+            let positions = world.survey_positions(id)?;
+            let report = crate::survey::survey_at(&world.house(id)?, &out.join(id), &params, positions.as_deref())?;
+            ctx.progress.step();
+            Ok(report)
+        };
+        // Two scenes at a time: one scene's set-up (its navmesh, topology and scene) and its last batch's writing
+        // overlap the other's rendering. Never more than two, so at most two scenes' views are held. Each of the
+        // two workers takes the next scene as soon as its own is done (no wait for the slower of a pair); the
+        // first failure in scene order is reported, and no scene is started after a failure.
+        let scenes = &world.manifest.scenes;
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let failed = std::sync::atomic::AtomicBool::new(false);
+        let reports: std::sync::Mutex<Vec<Option<Result<crate::survey::SurveyReport>>>> =
+            std::sync::Mutex::new((0..scenes.len()).map(|_| None).collect());
+        let worker = || {
+            use std::sync::atomic::Ordering::SeqCst;
+            while !failed.load(SeqCst) {
+                let i = next.fetch_add(1, SeqCst);
+                let Some(id) = scenes.get(i) else { break };
+                ctx.progress.message(id);
+                let report = survey_one(id);
+                failed.fetch_or(report.is_err(), SeqCst);
+                reports.lock().unwrap_or_else(std::sync::PoisonError::into_inner)[i] = Some(report);
+            }
+        };
+        rayon::join(worker, worker);
+        // A worker's panic has already been raised again by `join`; the lock is never left poisoned here.
+        let reports = reports.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let (mut nodes, mut views, mut unreachable) = (0, 0, 0);
+        for report in reports.into_iter().flatten() {
+            let report = report?;
+            nodes += report.nodes;
+            views += report.views;
+            unreachable += report.unreachable;
+        }
+        let mut r = Report::default();
+        r.figure("nodes", nodes);
+        r.figure("views", views);
+        if unreachable > 0 {
+            r.figure("unreachable", unreachable);
+        }
+        r.summary = format!("survey (epoch {epoch}): {nodes} nodes, {views} views");
+        Ok(r)
     }
 }

@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::episodes::{EpisodeParams, make_episodes, write_content};
 use crate::error::{Error, Result, io};
 use crate::house::{House, HouseParams, generate};
+use sstg_stage_api::{Ctx, Input, Kind, Port, Report, Stage, paths};
 
 /// A preset: how many scenes and episodes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -277,4 +278,56 @@ impl World {
 fn read_house(path: &Path) -> Result<House> {
     let text = std::fs::read_to_string(path).map_err(io("reading", path))?;
     serde_json::from_str(&text).map_err(|e| Error::BadFile { path: path.to_path_buf(), problem: e.to_string() })
+}
+
+/// `[world]`: generate the embedded world, or use one on disk.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldSection {
+    /// `minival` (2 scenes, 30 episodes) or `full` (36 scenes, 1,000 episodes).
+    pub preset: String,
+    /// Number of scenes (default: the preset's).
+    pub scenes: Option<usize>,
+    /// Generator seed.
+    pub seed: u64,
+    /// An existing world directory (`sstg world generate`) instead of generating one; relative to the
+    /// pipeline file.
+    pub dir: Option<PathBuf>,
+}
+
+impl Default for WorldSection {
+    fn default() -> Self {
+        Self { preset: "minival".into(), scenes: None, seed: 0, dir: None }
+    }
+}
+
+/// Generates the embedded world.
+pub struct GenerateWorld;
+
+impl Stage for GenerateWorld {
+    type Params = WorldSection;
+    type Error = Error;
+    const NAME: &'static str = "world";
+    /// 2: furniture of parts.
+    /// 3: geodesics from the corner graph (exact where polyanya was not).
+    const VERSION: u32 = 3;
+    const ABOUT: &'static str = "The embedded world: houses, their navmeshes and ObjectNav content";
+    const OUTPUTS: &'static [Port] = &[Port::Path(paths::WORLD)];
+    const NAV: bool = false;
+    const KIND: Kind = Kind::Command("sstg world generate");
+
+    fn inputs(_: &WorldSection) -> Result<Vec<Input>> {
+        Ok(Vec::new())
+    }
+
+    fn run(p: &WorldSection, ctx: &Ctx<'_>) -> Result<Report> {
+        let preset = crate::world::Preset::parse(&p.preset)?;
+        ctx.progress.message(&format!("generating the {} world", p.preset));
+        let w = crate::world::generate_world(preset, p.scenes, p.seed, &ctx.out.join(paths::WORLD))?;
+        let mut r = Report::default();
+        r.figure("scenes", w.manifest.scenes.len());
+        r.figure("episodes", w.manifest.episodes);
+        r.summary = format!("world: {} scenes, {} episodes", w.manifest.scenes.len(), w.manifest.episodes);
+        Ok(r)
+    }
 }

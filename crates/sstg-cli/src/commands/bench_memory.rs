@@ -17,7 +17,7 @@ use sstg_ros::msg::{
     CameraInfo, Header, Image, MapMetaData, OccupancyGrid, Point, Pose, PoseStamped, Quaternion, TfMessage, Time,
     TransformStamped,
 };
-use sstg_stages::stage::{Ctx, Quiet, paths};
+use sstg_stage_api::{Ctx, Quiet, paths};
 
 const T0: i64 = 1_767_225_600_000_000_000;
 const SIDE: u32 = 640;

@@ -5,9 +5,9 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
+use sstg_stage_api::params;
 use sstg_stages::capture_check::{self, Check};
 use sstg_stages::navspace::{NavSource, NavSpace};
-use sstg_stages::params;
 
 #[derive(Debug, Subcommand)]
 pub enum CaptureCommand {

@@ -12,10 +12,11 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use clap::builder::{PossibleValue, PossibleValuesParser};
 use sstg_core::fsx::OutputDir;
-use sstg_pipeline::stages::{self, AnyStage};
+use sstg_pipeline::stages;
+use sstg_stage_api::AnyStage;
+use sstg_stage_api::params;
+use sstg_stage_api::{Ctx, Port, Quiet, paths};
 use sstg_stages::navspace::{NavSource, NavSpace};
-use sstg_stages::params;
-use sstg_stages::stage::{Ctx, Port, Quiet, paths};
 
 fn stage_names() -> PossibleValuesParser {
     PossibleValuesParser::new(stages::standalone().map(|s| PossibleValue::new(s.name()).help(s.about())))
@@ -143,6 +144,8 @@ pub fn run(args: &StageArgs) -> Result<ExitCode> {
                 Err(_) if i.optional => {}
                 Err(e) => return Err(e),
             },
+            // A family gathers inputs that a pipeline's lanes name (`views@<lane>`); alone there are none.
+            Port::Family(_) => {}
         }
     }
     let source = if stage.nav() {
@@ -158,7 +161,7 @@ pub fn run(args: &StageArgs) -> Result<ExitCode> {
         out: &out,
         inputs,
         digests: std::collections::BTreeMap::new(),
-        nav: space.as_ref(),
+        nav: space.as_ref().map(|s| -> &(dyn std::any::Any + Sync) { s }),
         answers: None,
         scene: args.scene.clone(),
         progress: &Quiet,

@@ -26,9 +26,10 @@ use sstg_tables::detections::DetectionRow;
 use sstg_tables::responses::{ResponseRow, Status as ResponseStatus};
 use sstg_tables::views::ViewRow;
 
+use crate::backend::Backend;
 use crate::error::{Error, Result};
-use crate::stage::{Backend, Ctx, Input, Port, Report, Stage, paths};
 use parser::{Item, PARSER_VERSION};
+use sstg_stage_api::{Ctx, Input, Port, Report, Stage, paths};
 
 /// Stage name.
 pub const NAME: &str = <Detect as Stage>::NAME;

@@ -23,9 +23,10 @@ use sstg_tables::responses::Status;
 use sstg_tables::verdicts::{DecisionRule, Geometry, VerdictRow};
 use sstg_tables::visits::VisitRow;
 
+use crate::backend::Backend;
 use crate::detect::json::{Value, loads};
 use crate::error::{Error, Result, io};
-use crate::stage::{Backend, Ctx, Input, Port, Report, Stage, bounded, paths};
+use sstg_stage_api::{Ctx, Input, Port, Report, Stage, bounded, paths};
 
 pub mod answers;
 
@@ -57,7 +58,7 @@ impl Stage for Verify {
             p.openai.check("verify.openai")?;
             openai::prompt(&p.prompt)?;
         }
-        bounded("verify.scale", p.scale, (0.0, true), 1.0)
+        Ok(bounded("verify.scale", p.scale, (0.0, true), 1.0)?)
     }
 
     fn inputs(params: &Params) -> Result<Vec<Input>> {

@@ -10,6 +10,7 @@
 //!
 //! Adding a stage is its module (with its `impl Stage`) and one line in the registry.
 
+use std::any::Any;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -20,7 +21,6 @@ use sstg_tables::Table;
 use sstg_tables::io::{read_table, write_table};
 
 use crate::error::{Error, Result};
-use crate::navspace::NavSpace;
 
 /// Inputs that are files or directories rather than tables.
 pub mod paths {
@@ -50,6 +50,9 @@ pub enum Port {
     },
     /// A file or directory (see [`paths`]).
     Path(&'static str),
+    /// Every input whose name matches a pattern, `*` standing for any run of characters (`views@*`: each lane's
+    /// views; `*#*`: every part of every table the run shows). The runner gives each match under its own name.
+    Family(&'static str),
 }
 
 impl Port {
@@ -61,7 +64,15 @@ impl Port {
     /// Its name: the table's, or the path's.
     pub const fn name(&self) -> &'static str {
         match self {
-            Self::Table { name, .. } | Self::Path(name) => name,
+            Self::Table { name, .. } | Self::Path(name) | Self::Family(name) => name,
+        }
+    }
+
+    /// Whether input `name` is one this port stands for: its own name, or a match of its family's pattern.
+    pub fn matches(&self, name: &str) -> bool {
+        match self {
+            Self::Family(pattern) => glob(pattern, name),
+            other => other.name() == name,
         }
     }
 
@@ -89,6 +100,11 @@ impl Input {
     /// A file or directory, required.
     pub const fn path(name: &'static str) -> Self {
         Self { port: Port::Path(name), optional: false }
+    }
+
+    /// Every input matching `pattern` ([`Port::Family`]); none is no error.
+    pub const fn family(pattern: &'static str) -> Self {
+        Self { port: Port::Family(pattern), optional: true }
     }
 
     /// The same input, optional.
@@ -122,8 +138,10 @@ pub struct Ctx<'a> {
     pub inputs: BTreeMap<String, PathBuf>,
     /// Input name → content digest, when the runner knows it (the pipeline does; `sstg stage` does not).
     pub digests: BTreeMap<String, String>,
-    /// The navigable space, for stages that declare [`Stage::NAV`].
-    pub nav: Option<&'a NavSpace>,
+    /// The navigable space, for stages that declare [`Stage::NAV`]. It is held opaque here: the navigable space
+    /// is built from the embedded world's floor plans, recordings and map files, which live in crates above this
+    /// one; a stage asks for the type it expects with [`Ctx::nav`].
+    pub nav: Option<&'a (dyn Any + Sync)>,
     /// Root of the answer caches kept across runs (`verify-answers/`, `chat-answers/`), when the runner keeps
     /// them (the pipeline: its cache directory).
     pub answers: Option<PathBuf>,
@@ -150,12 +168,16 @@ impl Ctx<'_> {
         self.inputs.contains_key(name)
     }
 
-    /// The navigable space.
+    /// The navigable space, as the type `T` the stage expects (sstg-stages' `NavSpace`).
     ///
     /// # Errors
-    /// [`Error::Internal`] when the runner did not build it for a stage that declared it.
-    pub fn space(&self) -> Result<&NavSpace> {
-        self.nav.ok_or_else(|| Error::Internal("the stage was given no navigable space".into()))
+    /// [`Error::Internal`] when the runner did not build it for a stage that declared it, or built another type.
+    pub fn nav<T: Any>(&self) -> Result<&T> {
+        let space = self.nav.ok_or_else(|| Error::Internal("the stage was given no navigable space".into()))?;
+        let any: &dyn Any = space;
+        any.downcast_ref::<T>().ok_or_else(|| {
+            Error::Internal(format!("the navigable space given is not a {}", std::any::type_name::<T>()))
+        })
     }
 
     /// The rows of input table `T`.
@@ -259,6 +281,22 @@ impl Report {
     }
 }
 
+/// The parameters of a stage that has none (an empty section; any key is refused).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoParams {}
+
+/// Who runs a stage besides a pipeline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// A method stage a person also runs alone: `sstg stage NAME`, its tables read from `--in`.
+    Stage,
+    /// A stage with a command of its own, which runs it through the same registry (`world generate`).
+    Command(&'static str),
+    /// Only a pipeline runs it: it joins the outputs of several lanes (`gather`, `costs`).
+    Pipeline,
+}
+
 /// A stage: written once, beside its `run` function.
 pub trait Stage: 'static {
     /// Parameters: serde, documented, the paper's values as defaults, unknown keys refused.
@@ -278,13 +316,15 @@ pub trait Stage: 'static {
     const NAV: bool;
     /// Whether it belongs to the evaluator lane (the only stages that may read ground truth).
     const EVALUATOR: bool = false;
+    /// Who runs it besides a pipeline.
+    const KIND: Kind = Kind::Stage;
 
     /// Whether the parameters are usable: finite and within their documented bounds. Called wherever
     /// parameters are made (`sstg stage --set`, pipeline files, `--set` on a pipeline) before anything runs.
     ///
     /// # Errors
     /// [`Error::BadInput`] naming the parameter, its value and its bounds.
-    fn check(_params: &Self::Params) -> Result<()> {
+    fn check(_params: &Self::Params) -> Result<(), Self::Error> {
         Ok(())
     }
 
@@ -292,53 +332,13 @@ pub trait Stage: 'static {
     ///
     /// # Errors
     /// When the parameters name a backend or mode that does not exist.
-    fn inputs(params: &Self::Params) -> Result<Vec<Input>>;
+    fn inputs(params: &Self::Params) -> Result<Vec<Input>, Self::Error>;
 
     /// Runs the stage into `ctx.out`.
     ///
     /// # Errors
     /// When an input cannot be read or the stage cannot produce its outputs.
     fn run(params: &Self::Params, ctx: &Ctx<'_>) -> Result<Report, Self::Error>;
-}
-
-/// A detector or verifier backend.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Backend {
-    /// The embedded world's simulated model.
-    #[default]
-    Sim,
-    /// Recorded answers (JSON Lines).
-    Replay,
-    /// A live chat-completions endpoint ([`crate::chat`]).
-    Openai,
-}
-
-impl Backend {
-    /// The name in parameter files.
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            Self::Sim => "sim",
-            Self::Replay => "replay",
-            Self::Openai => "openai",
-        }
-    }
-
-    /// What the backend reads besides the stage's tables: the world (and, for detection, the captures'
-    /// semantic images), or the recorded answers.
-    pub fn inputs(self, sim: &[&'static str]) -> Vec<Input> {
-        match self {
-            Self::Sim => sim.iter().map(|p| Input::path(p)).collect(),
-            Self::Replay => vec![Input::path(paths::REPLAY)],
-            Self::Openai => Vec::new(),
-        }
-    }
-}
-
-impl std::fmt::Display for Backend {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.pad(self.as_str())
-    }
 }
 
 /// Checks a parameter against its bounds: finite, and `lo ≤ value ≤ hi` (`lo_open`: `lo < value`).
@@ -354,4 +354,36 @@ pub fn bounded(name: &str, value: f64, (lo, lo_open): (f64, bool), hi: f64) -> R
         "{name} = {value}: expected a number in {}{lo}, {hi}]",
         if lo_open { "(" } else { "[" }
     )))
+}
+
+/// Whether `name` matches `pattern`, each `*` in it standing for any run of characters (possibly empty).
+fn glob(pattern: &str, name: &str) -> bool {
+    let mut parts = pattern.split('*');
+    let Some(first) = parts.next() else { return pattern == name };
+    let Some(mut rest) = name.strip_prefix(first) else { return false };
+    let parts: Vec<&str> = parts.collect();
+    let Some((last, middle)) = parts.split_last() else { return rest.is_empty() };
+    for part in middle {
+        match rest.find(part) {
+            Some(at) => rest = &rest[at + part.len()..],
+            None => return false,
+        }
+    }
+    rest.len() >= last.len() && rest.ends_with(last)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_family_matches_its_pattern_only() {
+        let views = Port::Family("views@*");
+        assert!(views.matches("views@stale") && views.matches("views@updated-0.25"));
+        assert!(!views.matches("views") && !views.matches("responses@stale"));
+        let parts = Port::Family("*#*");
+        assert!(parts.matches("nodes#0") && parts.matches("outcomes#12"));
+        assert!(!parts.matches("nodes") && !parts.matches("run"));
+        assert!(Port::Path("run").matches("run") && !Port::Path("run").matches("runs"));
+    }
 }
