@@ -13,8 +13,8 @@ import tempfile
 
 HEADER = """# Measurements
 
-Every section of this page is written by the script that measured it, with the commit and the date of the run;
-nothing here is typed by hand. The machine is small and shared (2 cores): read the figures as medians and ratios,
+Every section of this page is written by the script that measured it, with the commit and the date of the run,
+except the last one, which holds what earlier sessions typed by hand before the rule and says so. The machine is small and shared (2 cores): read the figures as medians and ratios,
 and expect 1.2–2× swings between runs at different hours.
 """
 

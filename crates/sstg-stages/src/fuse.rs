@@ -11,7 +11,7 @@
 //! The Euclidean gates run on a uniform grid of r_o cells, so geodesic queries are made only for close
 //! pairs, and never for a pair already in one component (which cannot change the components).
 //!
-//! **Over time** (several surveys of a scene, `views.epoch`; ARCHITECTURE.md "Fusion over time" has the maths):
+//! **Over time** (several surveys of a scene, `views.epoch`; docs/design/maintenance.md "Fusion over time" has the maths):
 //! the clusters are formed as above over every survey's candidates. A cluster's latest epoch E is the latest
 //! epoch of its members, and its representative the best member of epoch E (so a moved object's hypothesis
 //! stands where it was last seen). Each view of an epoch after E that has the representative's object estimate
