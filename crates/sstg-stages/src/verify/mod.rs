@@ -12,7 +12,6 @@
 //! estimate rounded to 10 µm, source node, view and box), however many variants and rules visit it.
 
 use std::collections::BTreeMap;
-use std::path::Path;
 use std::sync::Arc;
 
 use nalgebra::Point3;
@@ -25,10 +24,15 @@ use sstg_tables::visits::VisitRow;
 
 use crate::backend::Backend;
 use crate::detect::json::{Value, loads};
-use crate::error::{Error, Result, io};
+use crate::error::{Error, Result};
 use sstg_stage_api::{Ctx, Input, Port, Report, Stage, bounded, paths};
 
 pub mod answers;
+mod replay;
+mod sim;
+
+pub use replay::ReplayVerifier;
+pub use sim::SimVerifier;
 
 pub mod openai;
 
@@ -375,109 +379,6 @@ impl Verifier for SharedVerifier {
 
     fn verify(&self, request: &Request) -> Result<Response> {
         self.0.verify(request)
-    }
-}
-
-/// The world's simulated verifier.
-pub struct SimVerifier {
-    profile: sstg_world::detector::Profile,
-    seed: u64,
-    scale: f64,
-    world: sstg_world::world::World,
-    scenes: std::sync::Mutex<BTreeMap<String, Arc<(sstg_world::house::House, sstg_world::scene::Scene)>>>,
-}
-
-impl SimVerifier {
-    /// Over the world in `dir`.
-    pub fn new(profile: &str, seed: u64, scale: f64, dir: &Path) -> Result<Self> {
-        let profile =
-            sstg_world::detector::Profile::parse_or_explain(profile, "verify.profile").map_err(Error::BadInput)?;
-        Ok(Self {
-            profile,
-            seed,
-            scale,
-            world: sstg_world::world::World::open(dir)?,
-            scenes: std::sync::Mutex::default(),
-        })
-    }
-
-    fn scene(&self, id: &str) -> Result<Arc<(sstg_world::house::House, sstg_world::scene::Scene)>> {
-        if let Some(s) = self.scenes.lock().ok().and_then(|m| m.get(id).cloned()) {
-            return Ok(s);
-        }
-        let house = self.world.house(id)?;
-        let scene = sstg_world::scene::Scene::new(&house);
-        let data = Arc::new((house, scene));
-        if let Ok(mut m) = self.scenes.lock() {
-            m.insert(id.to_owned(), data.clone());
-        }
-        Ok(data)
-    }
-}
-
-impl Verifier for SimVerifier {
-    fn name(&self) -> String {
-        format!("sim-{}", self.profile.model().trim_start_matches("sim-"))
-    }
-
-    fn verify(&self, r: &Request) -> Result<Response> {
-        let data = self.scene(&r.scene_id)?;
-        let a = sstg_world::verifier::verify(
-            self.profile,
-            self.seed,
-            &data.0,
-            &data.1,
-            &r.stop,
-            &r.object,
-            &r.category,
-            self.scale,
-        )?;
-        Ok(Response { status: Status::Ok, raw: Some(a.raw), depth: Depth::Views(a.width, a.height, a.depth_m) })
-    }
-}
-
-/// Recorded verifier answers, JSON Lines: `{"signature": "...", "raw": "...", "depth_m": 1.2}` (`depth_m`
-/// optional: the median depth over the box's central half, if it was measured).
-///
-/// To bring a real verifier's answers, run the stage once with an empty file: every verdict is `missing` and
-/// carries the signature to answer (`SELECT DISTINCT signature FROM verdicts WHERE status = 'missing'`);
-/// answer those and run it again.
-pub struct ReplayVerifier {
-    answers: BTreeMap<String, (Option<String>, Option<f64>)>,
-}
-
-impl ReplayVerifier {
-    /// Reads `path`; a bad line is an error naming it.
-    pub fn open(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(io("reading", path))?;
-        let mut answers = BTreeMap::new();
-        for (i, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-            let bad =
-                |what: &str| Error::BadFile { path: path.to_path_buf(), problem: format!("line {}: {what}", i + 1) };
-            let v: serde_json::Value = serde_json::from_str(line).map_err(|_| bad("not JSON"))?;
-            let sig =
-                v.get("signature").and_then(|s| s.as_str()).ok_or_else(|| bad("expected \"signature\" as a string"))?;
-            let raw = v.get("raw").and_then(|s| s.as_str()).map(str::to_owned);
-            answers.insert(sig.to_owned(), (raw, v.get("depth_m").and_then(serde_json::Value::as_f64)));
-        }
-        Ok(Self { answers })
-    }
-}
-
-impl Verifier for ReplayVerifier {
-    fn name(&self) -> String {
-        "replay".into()
-    }
-
-    fn verify(&self, r: &Request) -> Result<Response> {
-        Ok(match self.answers.get(&r.signature) {
-            Some((raw, depth)) => Response {
-                status: if raw.is_some() { Status::Ok } else { Status::RequestError },
-                raw: raw.clone(),
-                depth: Depth::Measured(*depth),
-            },
-            None => Response { status: Status::Missing, raw: None, depth: Depth::Measured(None) },
-        })
     }
 }
 

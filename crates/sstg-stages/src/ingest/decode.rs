@@ -1,0 +1,178 @@
+//! Decoding the images: colour (raw and compressed), depth (16UC1, 32FC1), stamps, and the nearest by stamp.
+
+use std::collections::BTreeMap;
+
+use sstg_ros::msg::{CompressedImage, Image, Message};
+use sstg_ros::read::RawMessage;
+use sstg_tables::frames::FrameRow;
+
+use crate::error::Result;
+
+pub(super) struct Colour {
+    pub(super) stamp: i64,
+    pub(super) frame_id: String,
+    pub(super) width: u32,
+    pub(super) height: u32,
+    pub(super) encoding: String,
+    pub(super) data: Vec<u8>,
+    pub(super) topic: String,
+    /// Its position among the messages of its topic with the same header stamp (0 for the first).
+    pub(super) occurrence: usize,
+}
+
+pub(super) struct Depth {
+    pub(super) width: u32,
+    pub(super) height: u32,
+    pub(super) encoding: String,
+    pub(super) data: Vec<u8>,
+    /// Its position among the usable depth images with the same stamp (the last one is kept).
+    pub(super) occurrence: usize,
+}
+
+/// Keyed by stamp; the nearest within `tol`.
+pub(super) fn nearest<T>(map: &BTreeMap<i64, T>, stamp: i64, tol: i64) -> Option<&T> {
+    nearest_entry(map, stamp, tol).map(|(_, v)| v)
+}
+
+/// Keyed by stamp; the nearest within `tol`, with its stamp.
+pub(super) fn nearest_entry<T>(map: &BTreeMap<i64, T>, stamp: i64, tol: i64) -> Option<(i64, &T)> {
+    let before = map.range(..=stamp).next_back();
+    let after = map.range(stamp..).next();
+    [before, after]
+        .into_iter()
+        .flatten()
+        .filter(|(s, _)| (**s - stamp).abs() <= tol)
+        .min_by_key(|(s, _)| (**s - stamp).abs())
+        .map(|(s, v)| (*s, v))
+}
+
+pub(super) fn stamp_text(ns: i64) -> String {
+    format!("{}.{:09} s", ns.div_euclid(1_000_000_000), ns.rem_euclid(1_000_000_000))
+}
+
+/// The header stamp of a colour message, or its receive time when it does not decode.
+pub(super) fn header_stamp(m: &RawMessage, compressed: bool) -> i64 {
+    let stamp = if compressed {
+        CompressedImage::decode(&m.data).map(|c| c.header.stamp.to_ns()).ok()
+    } else {
+        Image::decode(&m.data).map(|c| c.header.stamp.to_ns()).ok()
+    };
+    stamp.unwrap_or(m.log_time_ns as i64)
+}
+
+pub(super) fn raw_colour(img: Image, topic: &str) -> Result<Colour, String> {
+    let at = stamp_text(img.header.stamp.to_ns());
+    let (w, h) = (img.width as usize, img.height as usize);
+    if !matches!(img.encoding.as_str(), "rgb8" | "bgr8") {
+        return Err(format!("{topic} at {at}: encoding {:?}; expected rgb8 or bgr8", img.encoding));
+    }
+    if w == 0 || h == 0 || (img.step as usize) < 3 * w || img.data.len() < img.step as usize * h {
+        return Err(format!(
+            "{topic} at {at}: {}x{} step {} with {} bytes; expected at least step x height bytes and step >= 3 x width",
+            img.width,
+            img.height,
+            img.step,
+            img.data.len()
+        ));
+    }
+    let mut data = Vec::with_capacity(3 * w * h);
+    for row in 0..h {
+        let line = &img.data[row * img.step as usize..row * img.step as usize + 3 * w];
+        if img.encoding == "bgr8" {
+            for px in line.chunks_exact(3) {
+                data.extend_from_slice(&[px[2], px[1], px[0]]);
+            }
+        } else {
+            data.extend_from_slice(line);
+        }
+    }
+    Ok(Colour {
+        stamp: img.header.stamp.to_ns(),
+        frame_id: img.header.frame_id,
+        width: img.width,
+        height: img.height,
+        encoding: "rgb8".into(),
+        data,
+        topic: topic.to_owned(),
+        occurrence: 0,
+    })
+}
+
+pub(super) fn compressed_colour(img: &CompressedImage, topic: &str) -> Result<Colour, String> {
+    let at = stamp_text(img.header.stamp.to_ns());
+    let format = img.format.to_ascii_lowercase();
+    let (encoding, size) = if format.contains("jpeg") || format.contains("jpg") {
+        let mut d = jpeg_decoder::Decoder::new(img.data.as_slice());
+        d.decode().map_err(|e| format!("{topic} at {at}: the JPEG does not decode: {e}"))?;
+        let info = d.info().ok_or_else(|| format!("{topic} at {at}: the JPEG has no header"))?;
+        ("jpeg", (u32::from(info.width), u32::from(info.height)))
+    } else if format.contains("png") {
+        let decoder = png::Decoder::new(std::io::Cursor::new(img.data.as_slice()));
+        let mut reader = decoder.read_info().map_err(|e| format!("{topic} at {at}: the PNG does not decode: {e}"))?;
+        let mut buf = vec![0; reader.output_buffer_size().unwrap_or(0)];
+        let frame =
+            reader.next_frame(&mut buf).map_err(|e| format!("{topic} at {at}: the PNG does not decode: {e}"))?;
+        ("png", (frame.width, frame.height))
+    } else {
+        return Err(format!("{topic} at {at}: format {:?}; expected jpeg or png", img.format));
+    };
+    Ok(Colour {
+        stamp: img.header.stamp.to_ns(),
+        frame_id: img.header.frame_id.clone(),
+        width: size.0,
+        height: size.1,
+        encoding: encoding.into(),
+        data: img.data.clone(),
+        topic: topic.to_owned(),
+        occurrence: 0,
+    })
+}
+
+/// Depth as little-endian 16UC1 or 32FC1 rows without padding, or what is wrong with it.
+pub(super) fn depth_image(img: &Image) -> Result<Depth, String> {
+    let bpp = match img.encoding.as_str() {
+        "16UC1" | "mono16" => 2,
+        "32FC1" => 4,
+        other => return Err(format!("encoding {other:?}; expected 16UC1 (millimetres) or 32FC1 (metres)")),
+    };
+    let (w, h, step) = (img.width as usize, img.height as usize, img.step as usize);
+    if w == 0 || h == 0 || step < bpp * w || img.data.len() < step * h {
+        return Err(format!(
+            "{}x{} step {} with {} bytes; expected at least step x height bytes and step >= {bpp} x width",
+            img.width,
+            img.height,
+            img.step,
+            img.data.len()
+        ));
+    }
+    let mut data = Vec::with_capacity(bpp * w * h);
+    for row in 0..h {
+        let line = &img.data[row * step..row * step + bpp * w];
+        if img.is_bigendian != 0 {
+            for px in line.chunks_exact(bpp) {
+                data.extend(px.iter().rev());
+            }
+        } else {
+            data.extend_from_slice(line);
+        }
+    }
+    let encoding = if bpp == 2 { "16UC1" } else { "32FC1" };
+    Ok(Depth { width: img.width, height: img.height, encoding: encoding.into(), data, occurrence: 0 })
+}
+
+/// The depth of a frame in metres (16UC1 millimetres converted; 0 and NaN stay invalid).
+pub fn depth_metres(frame: &FrameRow) -> Result<Vec<f32>, String> {
+    let n = frame.depth_width as usize * frame.depth_height as usize;
+    match frame.depth_encoding.as_str() {
+        "16UC1" if frame.depth.len() == 2 * n => Ok(sstg_ros::msg::pixels::u16_le_over(&frame.depth, 1000.0)),
+        "32FC1" if frame.depth.len() == 4 * n => Ok(sstg_ros::msg::pixels::f32_le(&frame.depth)),
+        other => Err(format!(
+            "frame node {} view {}: depth {other} with {} bytes for {}x{}",
+            frame.node_id,
+            frame.view_index,
+            frame.depth.len(),
+            frame.depth_width,
+            frame.depth_height
+        )),
+    }
+}
