@@ -312,6 +312,7 @@ impl Runner<'_> {
         let progress = Bar(bar.clone());
         let ctx = Ctx {
             out: &building.dir,
+            outputs: std::collections::BTreeMap::new(),
             inputs: inputs.iter().map(|(k, (p, _))| (k.clone(), p.clone())).collect(),
             digests: digests.clone(),
             nav: space.map(|i| -> &(dyn std::any::Any + Sync) { &self.spaces[i] }),

@@ -172,6 +172,7 @@ fn render_tables(
     std::fs::create_dir_all(out).unwrap();
     let ctx = Ctx {
         out,
+        outputs: BTreeMap::new(),
         inputs: BTreeMap::from([(paths::RUN.to_owned(), run.to_path_buf())]),
         digests: digests.clone(),
         nav: None,

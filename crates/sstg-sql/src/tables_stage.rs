@@ -69,7 +69,7 @@ impl Stage for Tables {
 
     fn run(p: &TablesParams, ctx: &Ctx<'_>) -> Result<Report> {
         let run = ctx.path(paths::RUN)?;
-        let out = ctx.out.join(paths::TABLES);
+        let out = ctx.output(paths::TABLES);
         std::fs::create_dir_all(&out).map_err(io("creating", &out))?;
         let rt = tokio::runtime::Builder::new_multi_thread()
             .enable_all()
@@ -107,6 +107,7 @@ impl Stage for Tables {
         let written = done.files;
         let mut r = Report::default();
         r.figure("files", written);
+        r.notes.extend(done.skipped.iter().map(|why| format!("skipped {why}")));
         r.figure("skipped", done.skipped);
         r.figure("queries_run", done.ran);
         r.figure("queries_kept", done.kept);

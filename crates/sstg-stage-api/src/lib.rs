@@ -39,15 +39,7 @@
 //! }
 //!
 //! let dir = std::env::temp_dir();
-//! let ctx = Ctx {
-//!     out: &dir,
-//!     inputs: Default::default(),
-//!     digests: Default::default(),
-//!     nav: None,
-//!     answers: None,
-//!     scene: None,
-//!     progress: &Quiet,
-//! };
+//! let ctx = Ctx::new(&dir, &Quiet);
 //! let stage: &dyn sstg_stage_api::AnyStage = &sstg_stage_api::entry::<Count>();
 //! let report = stage.run(&stage.defaults(), &ctx).unwrap();
 //! assert_eq!(report.figures["items"], 0);

@@ -132,8 +132,12 @@ impl Progress for Quiet {}
 
 /// What a stage gets: where to write, where each input is, the navigable space.
 pub struct Ctx<'a> {
-    /// The directory the stage writes into (tables as `<table>/`, paths as `<name>`).
+    /// The directory the stage writes into (tables as `<table>/`, paths as `<name>` unless [`Ctx::outputs`] places
+    /// them elsewhere).
     pub out: &'a Path,
+    /// Path output name → where to write it instead of `out/<name>` (a command's `--out DIR` is the world or the
+    /// captures directory itself). Empty in a pipeline.
+    pub outputs: BTreeMap<String, PathBuf>,
     /// Input name → path: for a table, the directory that holds it; else the file or directory itself.
     pub inputs: BTreeMap<String, PathBuf>,
     /// Input name → content digest, when the runner knows it (the pipeline does; `sstg stage` does not).
@@ -151,7 +155,27 @@ pub struct Ctx<'a> {
     pub progress: &'a dyn Progress,
 }
 
-impl Ctx<'_> {
+impl<'a> Ctx<'a> {
+    /// A context writing into `out` with nothing given yet: the runner fills in the inputs, the navigable space and
+    /// the rest (`Ctx { inputs, ..Ctx::new(out, progress) }`).
+    pub fn new(out: &'a Path, progress: &'a dyn Progress) -> Self {
+        Self {
+            out,
+            outputs: BTreeMap::new(),
+            inputs: BTreeMap::new(),
+            digests: BTreeMap::new(),
+            nav: None,
+            answers: None,
+            scene: None,
+            progress,
+        }
+    }
+
+    /// Where to write path output `name`: `out/<name>`, or where [`Ctx::outputs`] places it.
+    pub fn output(&self, name: &str) -> PathBuf {
+        self.outputs.get(name).cloned().unwrap_or_else(|| self.out.join(name))
+    }
+
     /// The path of input `name`.
     ///
     /// # Errors

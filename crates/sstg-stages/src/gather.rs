@@ -28,7 +28,7 @@ impl Stage for Gather {
     }
 
     fn run(_: &NoParams, ctx: &Ctx<'_>) -> Result<Report> {
-        let out = ctx.out.join(paths::CAPTURES);
+        let out = ctx.output(paths::CAPTURES);
         let mut surveys: BTreeMap<String, Vec<std::path::PathBuf>> = BTreeMap::new();
         for input in [EARLIER, paths::CAPTURES] {
             for (scene, recordings) in crate::capture_scenes(ctx.path(input)?)? {

@@ -78,9 +78,14 @@ impl Stage for Plan {
     }
 
     fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
-        let (episodes, nodes, edges, detections, candidates) =
-            (ctx.read()?, ctx.read()?, ctx.read()?, ctx.read()?, ctx.read()?);
-        let clusters = ctx.read_optional()?;
+        let episodes: Vec<EpisodeRow> = ctx.read()?;
+        let map = Map {
+            nodes: ctx.read()?,
+            edges: ctx.read()?,
+            detections: ctx.read()?,
+            candidates: ctx.read()?,
+            clusters: ctx.read_optional()?,
+        };
         // The field of view is the first view's (`fov_of`): only the first scene's views are read.
         let views_dir = ctx.path(<sstg_tables::views::ViewRow as sstg_tables::Table>::NAME)?;
         let views: Vec<sstg_tables::views::ViewRow> =
@@ -88,15 +93,7 @@ impl Stage for Plan {
                 Some(first) => sstg_tables::io::read_table(views_dir, Some(first))?,
                 None => ctx.read()?,
             };
-        let inputs = Inputs {
-            episodes: &episodes,
-            nodes: &nodes,
-            edges: &edges,
-            detections: &detections,
-            candidates: &candidates,
-            clusters: &clusters,
-            fov_deg: fov_of(&views),
-        };
+        let inputs = map.inputs(&episodes, fov_of(&views));
         let known = if ctx.has(paths::GEODESICS) {
             let path = ctx.path(paths::GEODESICS)?.join(GEODESICS_FILE);
             let bytes = std::fs::read(&path).map_err(crate::error::io("reading", &path))?;
@@ -108,7 +105,7 @@ impl Stage for Plan {
         let mut r = Report::default();
         ctx.put(&mut r, &o.visits)?;
         ctx.put(&mut r, &o.variants)?;
-        let dir = ctx.out.join(paths::GEODESICS);
+        let dir = ctx.output(paths::GEODESICS);
         std::fs::create_dir_all(&dir).map_err(crate::error::io("creating", &dir))?;
         crate::write_atomic(&dir.join(GEODESICS_FILE), &o.geodesics.to_bytes())?;
         r.figure("geodesic_calls", o.geodesic_calls);
@@ -204,6 +201,70 @@ pub struct Inputs<'a> {
     pub clusters: &'a [ClusterRow],
     /// Camera horizontal FoV, degrees, for `variants`.
     pub fov_deg: Option<f64>,
+}
+
+/// The map a plan reads, owned: what a stage reads from its inputs and a request (`sstg nav`) from one scene of a
+/// run. [`Map::inputs`] is the one way to make [`Inputs`] from it.
+#[derive(Debug, Clone, Default)]
+pub struct Map {
+    /// `nodes`.
+    pub nodes: Vec<NodeRow>,
+    /// `edges` (empty for a run from a robot's bag without them: only the graph-distance reading uses them).
+    pub edges: Vec<EdgeRow>,
+    /// `detections`.
+    pub detections: Vec<DetectionRow>,
+    /// `candidates` (H^R).
+    pub candidates: Vec<CandidateRow>,
+    /// `clusters` (H^F).
+    pub clusters: Vec<ClusterRow>,
+}
+
+impl Map {
+    /// Scene `scene`'s map in the run directory `run` (every table in one directory, as a run shows them).
+    ///
+    /// # Errors
+    /// [`Error::BadInput`] for a scene the run does not have (naming the ones it has), or a table that cannot be
+    /// read (`edges` may be missing).
+    pub fn read(run: &std::path::Path, scene: &str) -> Result<Self> {
+        use sstg_tables::io::read_table;
+        let nodes: Vec<NodeRow> = read_table(run, Some(scene))?;
+        if nodes.is_empty() {
+            let all: Vec<NodeRow> = read_table(run, None)?;
+            let mut scenes: Vec<&str> = all.iter().map(|n| n.scene_id.as_str()).collect();
+            scenes.sort_unstable();
+            scenes.dedup();
+            return Err(Error::BadInput(format!(
+                "no scene {scene:?} in {}; its scenes are {}",
+                run.display(),
+                scenes.join(", ")
+            )));
+        }
+        let edges = match read_table(run, Some(scene)) {
+            Ok(e) => e,
+            Err(sstg_tables::Error::Missing { .. }) => Vec::new(),
+            Err(e) => return Err(e.into()),
+        };
+        Ok(Self {
+            nodes,
+            edges,
+            detections: read_table(run, Some(scene))?,
+            candidates: read_table(run, Some(scene))?,
+            clusters: read_table(run, Some(scene))?,
+        })
+    }
+
+    /// What [`run`] reads: these tables, the episodes to plan and the camera's field of view.
+    pub fn inputs<'a>(&'a self, episodes: &'a [EpisodeRow], fov_deg: Option<f64>) -> Inputs<'a> {
+        Inputs {
+            episodes,
+            nodes: &self.nodes,
+            edges: &self.edges,
+            detections: &self.detections,
+            candidates: &self.candidates,
+            clusters: &self.clusters,
+            fov_deg,
+        }
+    }
 }
 
 /// Tables and counts.

@@ -457,7 +457,7 @@ impl Stage for Rearrange {
         ctx.progress.message("rearranging the world");
         let params =
             crate::rearrange::RearrangeParams { seed: p.seed, moved: p.moved, removed: p.removed, added: p.added };
-        let (w, changes) = crate::rearrange::rearrange_world(&world, &params, &ctx.out.join(paths::WORLD))?;
+        let (w, changes) = crate::rearrange::rearrange_world(&world, &params, &ctx.output(paths::WORLD))?;
         let mut r = Report::default();
         let count = |f: fn(&crate::rearrange::Changes) -> usize| changes.iter().map(f).sum::<usize>();
         r.figure("moved", count(|c| c.moved.len()));

@@ -419,6 +419,14 @@ fn pick(house: &House, points: Vec<nalgebra::Point3<f64>>, params: &SurveyParams
     }
 }
 
+/// One scene's survey and the seconds it took.
+type Surveyed = (SurveyReport, f64);
+
+/// The bytes of the files directly inside a recording directory (0 when it cannot be listed).
+pub fn recording_bytes(dir: &Path) -> u64 {
+    std::fs::read_dir(dir).map_or(0, |entries| entries.filter_map(|e| e.ok()?.metadata().ok()).map(|m| m.len()).sum())
+}
+
 /// `[survey]`: the camera that surveys the embedded world.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -479,6 +487,23 @@ impl Stage for Survey {
     const NAV: bool = false;
     const KIND: Kind = Kind::Command("sstg world survey");
 
+    fn check(p: &SurveySection) -> Result<()> {
+        if !(p.fov_deg == 90.0 || p.fov_deg == 120.0) {
+            return Err(Error::BadInput(format!(
+                "survey.fov_deg = {}: the paper's cameras are 90 (640×360) and 120 (640×640)",
+                p.fov_deg
+            )));
+        }
+        if !(p.scale > 0.0 && p.scale <= 1.0) {
+            return Err(Error::BadInput(format!("survey.scale = {}: expected a value in (0, 1]", p.scale)));
+        }
+        if !matches!(p.depth.as_str(), "16UC1" | "32FC1") {
+            return Err(Error::BadInput(format!("survey.depth = {:?}: expected 16UC1 or 32FC1", p.depth)));
+        }
+        NodeSubset::parse(&p.nodes).map_err(|e| Error::BadInput(format!("survey.nodes {e}")))?;
+        Ok(())
+    }
+
     fn inputs(_: &SurveySection) -> Result<Vec<Input>> {
         Ok(vec![Input::path(paths::WORLD)])
     }
@@ -489,10 +514,19 @@ impl Stage for Survey {
             crate::survey::NodeSubset::parse(&p.nodes).map_err(|e| Error::BadInput(format!("survey.nodes {e}")))?;
         let epoch = if p.epoch == 0 { world.manifest.epoch } else { p.epoch };
         world.check_survey_epoch(epoch).map_err(|e| Error::BadInput(format!("survey.epoch {e}")))?;
-        let out = ctx.out.join(paths::CAPTURES);
+        // Every scene, or the one a command names (`sstg world survey --scene ID`).
+        let scenes: Vec<String> = match &ctx.scene {
+            Some(s) => {
+                world.scene_index(s)?;
+                vec![s.clone()]
+            }
+            None => world.manifest.scenes.clone(),
+        };
+        let out = ctx.output(paths::CAPTURES);
         std::fs::create_dir_all(&out).map_err(io("creating", &out))?;
-        ctx.progress.length(world.manifest.scenes.len() as u64);
-        let survey_one = |id: &String| -> Result<crate::survey::SurveyReport> {
+        ctx.progress.length(scenes.len() as u64);
+        let survey_one = |id: &String| -> Result<Surveyed> {
+            let started = std::time::Instant::now();
             let params = crate::survey::SurveyParams {
                 hfov_deg: p.fov_deg,
                 scale: p.scale,
@@ -505,16 +539,15 @@ impl Stage for Survey {
             let positions = world.survey_positions(id)?;
             let report = crate::survey::survey_at(&world.house(id)?, &out.join(id), &params, positions.as_deref())?;
             ctx.progress.step();
-            Ok(report)
+            Ok((report, started.elapsed().as_secs_f64()))
         };
         // Two scenes at a time: one scene's set-up (its navmesh, topology and scene) and its last batch's writing
         // overlap the other's rendering. Never more than two, so at most two scenes' views are held. Each of the
         // two workers takes the next scene as soon as its own is done (no wait for the slower of a pair); the
         // first failure in scene order is reported, and no scene is started after a failure.
-        let scenes = &world.manifest.scenes;
         let next = std::sync::atomic::AtomicUsize::new(0);
         let failed = std::sync::atomic::AtomicBool::new(false);
-        let reports: std::sync::Mutex<Vec<Option<Result<crate::survey::SurveyReport>>>> =
+        let reports: std::sync::Mutex<Vec<Option<Result<Surveyed>>>> =
             std::sync::Mutex::new((0..scenes.len()).map(|_| None).collect());
         let worker = || {
             use std::sync::atomic::Ordering::SeqCst;
@@ -531,13 +564,31 @@ impl Stage for Survey {
         // A worker's panic has already been raised again by `join`; the lock is never left poisoned here.
         let reports = reports.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
         let (mut nodes, mut views, mut unreachable) = (0, 0, 0);
-        for report in reports.into_iter().flatten() {
-            let report = report?;
+        let mut r = Report::default();
+        for (i, (id, report)) in scenes.iter().zip(reports).enumerate() {
+            let Some(report) = report else { continue };
+            let (report, seconds) = report?;
+            if report.unreachable > 0 {
+                r.notes.push(format!(
+                    "{id}: {} of the first survey's positions are no longer navigable (furniture moved there) and \
+                     are left out",
+                    report.unreachable
+                ));
+            }
+            let bytes = crate::survey::recording_bytes(&out.join(id));
+            r.details.push(format!(
+                "[{}/{}] {id}: {} nodes, {} views, {} messages, {:.1} MB, {seconds:.1} s",
+                i + 1,
+                scenes.len(),
+                report.nodes,
+                report.views,
+                report.messages,
+                bytes as f64 / 1e6
+            ));
             nodes += report.nodes;
             views += report.views;
             unreachable += report.unreachable;
         }
-        let mut r = Report::default();
         r.figure("nodes", nodes);
         r.figure("views", views);
         if unreachable > 0 {

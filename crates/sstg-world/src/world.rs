@@ -323,7 +323,7 @@ impl Stage for GenerateWorld {
     fn run(p: &WorldSection, ctx: &Ctx<'_>) -> Result<Report> {
         let preset = crate::world::Preset::parse(&p.preset)?;
         ctx.progress.message(&format!("generating the {} world", p.preset));
-        let w = crate::world::generate_world(preset, p.scenes, p.seed, &ctx.out.join(paths::WORLD))?;
+        let w = crate::world::generate_world(preset, p.scenes, p.seed, &ctx.output(paths::WORLD))?;
         let mut r = Report::default();
         r.figure("scenes", w.manifest.scenes.len());
         r.figure("episodes", w.manifest.episodes);

@@ -6,15 +6,13 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::Subcommand;
-use sstg_stages::detect::sim::SimDetector;
 use sstg_stages::navspace::{NavSource, NavSpace};
-use sstg_stages::{detect, fuse, ground, ingest, topology};
 
 #[derive(Debug, Subcommand)]
 pub enum BenchCommand {
-    /// Every mapping stage on the embedded world (navmesh, topology, ingest, detect with the sim backend,
-    /// ground, fuse, and writing the tables), run REPEAT times in process; prints the median of each and
-    /// what it produced, including the geodesic queries fuse made.
+    /// Every mapping stage on the embedded world, as a pipeline runs them (through the registry, each writing
+    /// its tables; the navmeshes built once and shared): navmesh, topology, ingest, detect with the sim backend,
+    /// ground, fuse. REPEAT times in process; prints the median of each and each stage's report.
     Mapping {
         /// The world (`sstg world generate`).
         #[arg(long)]
@@ -29,8 +27,9 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 2)]
         min_support: u32,
     },
-    /// plan (every paper variant), verify (sim, the default variants and rules), evaluate and the studies, on a
-    /// run whose mapping tables and episodes exist; REPEAT times, medians.
+    /// The planning lane as a pipeline runs it (through the registry): corner graphs, fuse, plan (every paper
+    /// variant), verify (sim, the default variants and rules), evaluate and the studies, on a run whose mapping
+    /// tables and episodes exist (read from links, never changed); REPEAT times, medians.
     Planning {
         /// A run directory with nodes, edges, detections, candidates, clusters, episodes and goals.
         #[arg(long)]
@@ -351,95 +350,79 @@ pub fn run(cmd: &BenchCommand) -> Result<ExitCode> {
     }
 }
 
+/// Runs the registry's stage `name` (its defaults with `settings`) on `given`, writing into `out`, and returns its
+/// report and the seconds it took: what a pipeline's runner does for that stage.
+fn timed_stage(
+    name: &str,
+    settings: &[(&str, &str)],
+    given: &crate::commands::stage::Given,
+    out: &Path,
+) -> Result<(sstg_stage_api::Report, f64)> {
+    let stage = sstg_pipeline::stages::get(name)?;
+    let settings: Vec<(String, String)> = settings.iter().map(|(k, v)| ((*k).to_owned(), (*v).to_owned())).collect();
+    let params = stage.configure(None, &settings)?;
+    let t = Instant::now();
+    let report = crate::commands::stage::execute(stage, &params, given, out, std::collections::BTreeMap::new())
+        .with_context(|| format!("stage {name}"))?;
+    Ok((report, t.elapsed().as_secs_f64()))
+}
+
+/// A stage's report in one line: its summary, then its figures.
+fn report_line(name: &str, r: &sstg_stage_api::Report) -> String {
+    let figures: Vec<String> = r.figures.iter().map(|(k, v)| format!("{k} {v}")).collect();
+    let _ = name;
+    format!("{}{}{}", r.summary, if figures.is_empty() { "" } else { "; " }, figures.join(", "))
+}
+
 fn planning(run: &std::path::Path, world: &std::path::Path, repeat: usize) -> Result<ExitCode> {
-    use sstg_tables::io::read_table;
     let repeat = repeat.max(1);
-    let episodes = read_table(run, None)?;
-    let nodes = read_table(run, None)?;
-    let edges = read_table(run, None)?;
-    let detections = read_table(run, None)?;
-    let candidates: Vec<sstg_tables::candidates::CandidateRow> = read_table(run, None)?;
-    let clusters = read_table(run, None)?;
-    let goal_rows: Vec<sstg_tables::goals::GoalRow> = read_table(run, None)?;
+    // The stages of the pipeline's planning lane, through the registry, on a scratch directory holding links to the
+    // run's tables (each stage then reads what the one before it wrote, as in a pipeline).
+    let stages: [(&str, &[(&str, &str)]); 5] =
+        [("fuse", &[]), ("plan", &[]), ("verify", &[]), ("evaluate", &[("studies", "false")]), ("studies", &[])];
     let names = ["corner graphs", "fuse", "plan", "verify", "evaluate", "studies"];
     let mut times: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
     let mut summary = Vec::new();
+    let scratch = tempfile::Builder::new().prefix("sstg-bench-").tempdir().context("creating a scratch directory")?;
     for rep in 0..repeat {
-        let space = NavSpace::new(NavSource::World(world.to_path_buf()));
-        let scenes: Vec<&str> = {
-            let mut s: Vec<&str> = candidates.iter().map(|c| c.scene_id.as_str()).collect();
-            s.sort_unstable();
-            s.dedup();
-            s
-        };
+        let dir = scratch.path().join(format!("rep{rep}"));
+        for entry in std::fs::read_dir(run).with_context(|| format!("listing {}", run.display()))? {
+            let entry = entry?;
+            if entry.path().is_dir() && !entry.file_name().to_string_lossy().starts_with('.') {
+                sstg_core::fsx::link_tree(&entry.path(), &dir.join(entry.file_name()))?;
+            }
+        }
+        let space = std::sync::Arc::new(NavSpace::new(NavSource::World(world.to_path_buf())));
         let mut meshes = Vec::new();
-        for s in &scenes {
-            meshes.push(space.mesh(s)?);
+        for (s, _) in sstg_stages::world_scenes(world)? {
+            meshes.push(space.mesh(&s)?);
         }
         let t = Instant::now();
         for m in &meshes {
             m.corner_graph();
         }
         times[0].push(t.elapsed().as_secs_f64());
-        let t = Instant::now();
-        let fused = sstg_stages::fuse::run(&candidates, &space, &sstg_stages::fuse::Params::default())?;
-        times[1].push(t.elapsed().as_secs_f64());
-        let t = Instant::now();
-        let inputs = sstg_stages::plan::Inputs {
-            episodes: &episodes,
-            nodes: &nodes,
-            edges: &edges,
-            detections: &detections,
-            candidates: &candidates,
-            clusters: &clusters,
-            fov_deg: None,
+        let given = crate::commands::stage::Given {
+            input: dir.clone(),
+            world: Some(world.to_path_buf()),
+            space: Some(space.clone()),
+            ..Default::default()
         };
-        let plan = sstg_stages::plan::run(&inputs, &space, &sstg_stages::plan::Params::default())?;
-        times[2].push(t.elapsed().as_secs_f64());
-        let t = Instant::now();
-        let vp = sstg_stages::verify::Params::default();
-        let verifier = sstg_stages::verify::SimVerifier::new(&vp.profile, vp.seed, vp.scale, world)?;
-        let verdicts = sstg_stages::verify::run(&plan.visits, &candidates, &verifier, &vp)?;
-        times[3].push(t.elapsed().as_secs_f64());
-        let t = Instant::now();
-        let goals = sstg_eval::metrics::Goals::new(&goal_rows, |s| space.mesh(s).ok());
-        let ev = sstg_eval::evaluate::run(&episodes, &goals, &plan.visits, &verdicts.verdicts, &plan.variants, &space)?;
-        times[4].push(t.elapsed().as_secs_f64());
-        let dtg_queries = goals.queries();
-        let t = Instant::now();
-        let st = sstg_eval::studies::run(
-            &episodes,
-            &goal_rows,
-            &goals,
-            &nodes,
-            &space,
-            &sstg_eval::studies::Params::default(),
-        )?;
-        times[5].push(t.elapsed().as_secs_f64());
+        let mut lines = vec![format!(
+            "corner graphs: {} nodes, {} edges over {} scenes",
+            meshes.iter().filter_map(|m| m.corner_graph()).map(sstg_nav::CornerGraph::nodes).sum::<usize>(),
+            meshes.iter().filter_map(|m| m.corner_graph()).map(sstg_nav::CornerGraph::edges).sum::<usize>(),
+            meshes.len()
+        )];
+        for (i, (name, settings)) in stages.iter().enumerate() {
+            let (report, seconds) = timed_stage(name, settings, &given, &dir)?;
+            times[i + 1].push(seconds);
+            lines.push(report_line(name, &report));
+        }
+        std::fs::remove_dir_all(&dir).ok();
         eprintln!("repetition {}/{repeat} done", rep + 1);
         if rep == 0 {
-            summary = vec![
-                format!(
-                    "episodes {}, variants planned {}, visits {}",
-                    episodes.len(),
-                    plan.variants.len(),
-                    plan.visits.len()
-                ),
-                format!(
-                    "corner graphs: {} nodes, {} edges over {} scenes",
-                    meshes.iter().filter_map(|m| m.corner_graph()).map(sstg_nav::CornerGraph::nodes).sum::<usize>(),
-                    meshes.iter().filter_map(|m| m.corner_graph()).map(sstg_nav::CornerGraph::edges).sum::<usize>(),
-                    meshes.len()
-                ),
-                format!("fuse: {} clusters, {} geodesic queries", fused.clusters.len(), fused.geodesic_calls),
-                format!("plan: {} geodesic queries", plan.geodesic_calls),
-                format!(
-                    "verify: {} candidates rendered and answered, {} visits reused an answer",
-                    verdicts.requests, verdicts.reused
-                ),
-                format!("evaluate: {} outcome rows, {dtg_queries} goal-distance queries", ev.outcomes.len()),
-                format!("studies: {} outcome rows, {} variants", st.outcomes.len(), st.variants.len()),
-            ];
+            summary = lines;
         }
     }
     for line in &summary {
@@ -460,8 +443,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 fn mapping(world: &std::path::Path, capture: &std::path::Path, repeat: usize, min_support: u32) -> Result<ExitCode> {
     let repeat = repeat.max(1);
     let scenes = sstg_stages::world_scenes(world)?;
-    let paths: Vec<PathBuf> = scenes.iter().map(|(s, _)| capture.join(s)).collect();
-    for p in &paths {
+    for (s, _) in &scenes {
+        let p = capture.join(s);
         if !p.exists() {
             anyhow::bail!(
                 "{} is missing: survey the world first (sstg world survey --world {} --out {})",
@@ -471,91 +454,47 @@ fn mapping(world: &std::path::Path, capture: &std::path::Path, repeat: usize, mi
             );
         }
     }
-    let names = ["navmesh", "topology", "ingest", "detect", "ground", "fuse", "write tables"];
+    // The pipeline's mapping lane, stage by stage through the registry (each reads the tables of the ones before
+    // it and writes its own, as in a pipeline), sharing one navigable space as the pipeline's runner does.
+    let min_support = min_support.to_string();
+    let stages: [(&str, Vec<(&str, &str)>); 5] = [
+        ("topology", vec![]),
+        ("ingest", vec![]),
+        ("detect", vec![]),
+        ("ground", vec![]),
+        ("fuse", vec![("min_support", min_support.as_str())]),
+    ];
+    let names = ["navmesh", "topology", "ingest", "detect", "ground", "fuse"];
     let mut times: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
     let mut summary = Vec::new();
-    let out = tempdir()?;
+    let scratch = tempfile::Builder::new().prefix("sstg-bench-").tempdir().context("creating a scratch directory")?;
     for rep in 0..repeat {
-        let mut lap = {
-            let mut t = Instant::now();
-            move || {
-                let s = t.elapsed().as_secs_f64();
-                t = Instant::now();
-                s
-            }
-        };
-        let space = NavSpace::new(NavSource::World(world.to_path_buf()));
+        let t = Instant::now();
+        let space = std::sync::Arc::new(NavSpace::new(NavSource::World(world.to_path_buf())));
         for (s, _) in &scenes {
             space.mesh(s)?;
         }
-        times[0].push(lap());
-        let topo = topology::run(&scenes, &space, &topology::Params::default())?;
-        times[1].push(lap());
-        let caps: Vec<ingest::Capture<'_>> = scenes
-            .iter()
-            .zip(&paths)
-            .map(|((s, i), p)| ingest::Capture { scene_id: s, scene_index: *i, path: p })
-            .collect();
-        let ing = ingest::run(&caps, &space, &ingest::Params::default())?;
-        times[2].push(lap());
-        let dp = detect::Params::default();
-        let sim = SimDetector::new(&dp.profile, dp.seed, world, capture, None)?;
-        let det = detect::run(&ing.views, &sim, &dp)?;
-        times[3].push(lap());
-        let inputs = ground::Inputs {
-            nodes: &ing.nodes,
-            views: &ing.views,
-            frames: ground::Frames::Rows(&ing.frames),
-            detections: &det.detections,
+        times[0].push(t.elapsed().as_secs_f64());
+        let dir = scratch.path().join(format!("rep{rep}"));
+        let given = crate::commands::stage::Given {
+            input: dir.clone(),
+            world: Some(world.to_path_buf()),
+            capture: Some(capture.to_path_buf()),
+            space: Some(space.clone()),
+            ..Default::default()
         };
-        let gr = ground::run(&inputs, &space, &ground::Params::default())?;
-        times[4].push(lap());
-        let fu = fuse::run(&gr.candidates, &space, &fuse::Params { min_support, ..fuse::Params::default() })?;
-        times[5].push(lap());
-        let dir = out.join(format!("rep{rep}"));
-        sstg_tables::io::write_table(&dir, &topo.edges)?;
-        sstg_tables::io::write_table(&dir, &ing.scenes)?;
-        sstg_tables::io::write_table(&dir, &ing.nodes)?;
-        sstg_tables::io::write_table(&dir, &ing.views)?;
-        sstg_tables::io::write_table(&dir, &ing.frames)?;
-        sstg_tables::io::write_table(&dir, &det.responses)?;
-        sstg_tables::io::write_table(&dir, &det.detections)?;
-        sstg_tables::io::write_table(&dir, &gr.candidates)?;
-        sstg_tables::io::write_table(&dir, &fu.clusters)?;
-        sstg_tables::io::write_table(&dir, &fu.members)?;
-        times[6].push(lap());
+        let mut lines = vec![format!("scenes {}", scenes.len())];
+        for (i, (name, settings)) in stages.iter().enumerate() {
+            let (report, seconds) = timed_stage(name, settings, &given, &dir)?;
+            times[i + 1].push(seconds);
+            lines.push(report_line(name, &report));
+        }
         std::fs::remove_dir_all(&dir).ok();
         eprintln!("repetition {}/{repeat} done", rep + 1);
         if rep == 0 {
-            let kept = det.statuses.get("ok").copied().unwrap_or(0);
-            let items: usize = det.statuses.values().sum();
-            let completed = det.response_statuses.get("ok").copied().unwrap_or(0);
-            let valid = gr.statuses.get("ok").copied().unwrap_or(0);
-            let retained = fu.clusters.iter().filter(|c| c.retained).count();
-            summary = vec![
-                format!(
-                    "scenes {}, nodes {}, edges {}, views {}",
-                    scenes.len(),
-                    ing.nodes.len(),
-                    topo.edges.len(),
-                    ing.views.len()
-                ),
-                format!(
-                    "requests {}, completed {completed} (responses: {})",
-                    det.responses.len(),
-                    fmt_counts(&det.response_statuses)
-                ),
-                format!("raw detection items {items}, parsed detections {kept} (items: {})", fmt_counts(&det.statuses)),
-                format!("valid depth candidates {valid} (candidates: {})", fmt_counts(&gr.statuses)),
-                format!(
-                    "fused candidates {retained} retained of {} clusters (min_support {min_support})",
-                    fu.clusters.len()
-                ),
-                format!("fuse: {} close pairs, {} geodesic queries", fu.close_pairs, fu.geodesic_calls),
-            ];
+            summary = lines;
         }
     }
-    std::fs::remove_dir_all(&out).ok();
     for line in &summary {
         println!("{line}");
     }
@@ -568,10 +507,6 @@ fn mapping(world: &std::path::Path, capture: &std::path::Path, repeat: usize, mi
     }
     println!("{:<14} {total:>8.3}", "total");
     Ok(ExitCode::SUCCESS)
-}
-
-fn fmt_counts(m: &std::collections::BTreeMap<String, usize>) -> String {
-    m.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", ")
 }
 
 fn tempdir() -> Result<PathBuf> {

@@ -155,6 +155,7 @@ pub fn run(gb: f64, dir: &Path) -> Result<ExitCode> {
     let space = sstg_stages::navspace::NavSpace::new(sstg_stages::navspace::NavSource::Capture(capture.clone()));
     let ctx = Ctx {
         out: &out,
+        outputs: std::collections::BTreeMap::new(),
         inputs: std::iter::once((paths::CAPTURES.to_owned(), capture.clone())).collect(),
         digests: std::collections::BTreeMap::new(),
         nav: Some(&space),

@@ -13,10 +13,8 @@ use sstg_stages::plan::{self, Policy};
 use sstg_stages::request::{Synonyms, resolve};
 use sstg_tables::candidates::{CandidateRow, Status as CandidateStatus};
 use sstg_tables::clusters::ClusterRow;
-use sstg_tables::detections::DetectionRow;
 use sstg_tables::episodes::EpisodeRow;
 use sstg_tables::io::read_table;
-use sstg_tables::nodes::NodeRow;
 use sstg_tables::variants::{Distance, Representation};
 use sstg_tables::visits::VisitRow;
 
@@ -140,41 +138,6 @@ fn check_new(bag: Option<&PathBuf>) -> Result<()> {
     Ok(())
 }
 
-/// The map of one scene of a run, as a request reads it.
-struct SceneMap {
-    candidates: Vec<CandidateRow>,
-    clusters: Vec<ClusterRow>,
-    nodes: Vec<NodeRow>,
-    edges: Vec<sstg_tables::edges::EdgeRow>,
-    detections: Vec<DetectionRow>,
-}
-
-impl SceneMap {
-    fn read(run: &Path, scene: &str) -> Result<Self> {
-        let nodes: Vec<NodeRow> = read_table(run, Some(scene))?;
-        if nodes.is_empty() {
-            let all: Vec<NodeRow> = read_table(run, None)?;
-            let mut scenes: Vec<&str> = all.iter().map(|n| n.scene_id.as_str()).collect();
-            scenes.sort_unstable();
-            scenes.dedup();
-            bail!("no scene {scene:?} in {}; its scenes are {}", run.display(), scenes.join(", "));
-        }
-        // Edges serve only the graph-distance reading; a run from a robot bag may have none.
-        let edges = match read_table(run, Some(scene)) {
-            Ok(e) => e,
-            Err(sstg_tables::Error::Missing { .. }) => Vec::new(),
-            Err(e) => return Err(e.into()),
-        };
-        Ok(Self {
-            candidates: read_table(run, Some(scene))?,
-            clusters: read_table(run, Some(scene))?,
-            nodes,
-            edges,
-            detections: read_table(run, Some(scene))?,
-        })
-    }
-}
-
 /// The plan's visits for one request, as a table for people.
 fn print_visits(visits: &[VisitRow]) {
     println!("rank  layer  category    score  support  leg m  total m  STOP x, y, z (yaw°)");
@@ -199,8 +162,9 @@ fn print_visits(visits: &[VisitRow]) {
 pub fn nav(args: &NavArgs) -> Result<ExitCode> {
     check_new(args.bag.as_ref())?;
     let run = &args.run;
-    let SceneMap { candidates, clusters, nodes, edges, detections } = SceneMap::read(run, &args.scene)?;
-    let mut known: Vec<String> = detections
+    let map = plan::Map::read(run, &args.scene)?;
+    let mut known: Vec<String> = map
+        .detections
         .iter()
         .filter(|d| d.status == sstg_tables::detections::Status::Ok)
         .filter_map(|d| d.category.clone())
@@ -259,15 +223,7 @@ pub fn nav(args: &NavArgs) -> Result<ExitCode> {
         distance: Distance::Geodesic,
         verify: false,
     };
-    let inputs = plan::Inputs {
-        episodes: std::slice::from_ref(&episode),
-        nodes: &nodes,
-        edges: &edges,
-        detections: &detections,
-        candidates: &candidates,
-        clusters: &clusters,
-        fov_deg: None,
-    };
+    let inputs = map.inputs(std::slice::from_ref(&episode), None);
     let planned = plan::run(&inputs, &space, &plan::Params { policies: vec![policy], ..plan::Params::default() })?;
     if planned.visits.is_empty() {
         bail!(
@@ -275,7 +231,7 @@ pub fn nav(args: &NavArgs) -> Result<ExitCode> {
             args.scene,
             on.point.x,
             on.point.y,
-            candidates.iter().filter(|c| c.category == category && c.status == CandidateStatus::Ok).count()
+            map.candidates.iter().filter(|c| c.category == category && c.status == CandidateStatus::Ok).count()
         );
     }
     println!(
@@ -284,7 +240,7 @@ pub fn nav(args: &NavArgs) -> Result<ExitCode> {
     );
     print_visits(&planned.visits);
     let refs: Vec<&VisitRow> = planned.visits.iter().collect();
-    let legs = execute::legs(&refs, &candidates, &clusters, &[], &mesh, &on.point);
+    let legs = execute::legs(&refs, &map.candidates, &map.clusters, &[], &mesh, &on.point);
     let ep = Episode { key: "request".into(), request: args.request.clone(), category, start: on.point, legs };
     if let Some(png) = &args.render {
         let fig = crate::figures::maps::request(&mesh, &ep, representation.as_str(), 40.0);

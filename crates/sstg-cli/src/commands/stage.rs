@@ -74,17 +74,127 @@ fn configure(stage: &dyn AnyStage, args: &StageArgs) -> Result<serde_json::Value
     Ok(stage.configure(None, &settings)?)
 }
 
-fn nav_source(args: &StageArgs, input: &Path) -> Result<Option<NavSource>> {
-    if let Some(spec) = &args.nav {
-        return Ok(Some(NavSource::parse(spec)?));
+/// What a command gives a stage besides its parameters: the directory of its input tables, the files and
+/// directories of its flags, the navigable space and the scene id. `sstg stage` and every command that runs a
+/// method (`sstg world generate|survey|rearrange`, `sstg tables`) build the stage's context from it
+/// ([`execute`]), so each runs exactly what a pipeline runs.
+#[derive(Debug, Clone, Default)]
+pub struct Given {
+    /// Directory with the input tables.
+    pub input: PathBuf,
+    /// `--world DIR`.
+    pub world: Option<PathBuf>,
+    /// `--capture PATH`.
+    pub capture: Option<PathBuf>,
+    /// `--responses FILE.jsonl`.
+    pub responses: Option<PathBuf>,
+    /// `--run DIR` (the tables stage).
+    pub run: Option<PathBuf>,
+    /// `--nav world:DIR|map:FILE|capture:PATH`.
+    pub nav: Option<String>,
+    /// `--scene ID`.
+    pub scene: Option<String>,
+    /// A navigable space already built, shared by several stages as a pipeline's runner shares it (`sstg bench`);
+    /// without it each stage builds its own from the source the flags name.
+    pub space: Option<std::sync::Arc<NavSpace>>,
+}
+
+impl Given {
+    fn from_args(args: &StageArgs, input: PathBuf) -> Self {
+        Self {
+            input,
+            world: args.world.clone(),
+            capture: args.capture.clone(),
+            responses: args.responses.clone(),
+            run: None,
+            nav: args.nav.clone(),
+            scene: args.scene.clone(),
+            space: None,
+        }
     }
-    if let Some(w) = &args.world {
-        return Ok(Some(NavSource::World(w.clone())));
+
+    fn nav_source(&self) -> Result<Option<NavSource>> {
+        if let Some(spec) = &self.nav {
+            return Ok(Some(NavSource::parse(spec)?));
+        }
+        if let Some(w) = &self.world {
+            return Ok(Some(NavSource::World(w.clone())));
+        }
+        if let Some(recorded) = NavSource::recorded(&self.input)? {
+            return Ok(Some(recorded));
+        }
+        Ok(self.capture.clone().map(NavSource::Capture))
     }
-    if let Some(recorded) = NavSource::recorded(input)? {
-        return Ok(Some(recorded));
+
+    /// The flag that gives path input `port`, and what it is for.
+    fn path(&self, stage: &str, port: &str) -> Result<Option<&PathBuf>> {
+        let (given, flag, what) = match port {
+            paths::WORLD => (&self.world, "--world DIR", "the embedded world (the sim backend's objects and views)"),
+            paths::CAPTURES => (&self.capture, "--capture PATH", "the survey captures"),
+            paths::REPLAY => (&self.responses, "--responses FILE.jsonl", "the recorded answers of the replay backend"),
+            paths::RUN => (&self.run, "--run DIR", "a run directory"),
+            _ => return Ok(None),
+        };
+        match given {
+            Some(p) => Ok(Some(p)),
+            None => bail!("{stage} reads {what}: give {flag}"),
+        }
     }
-    Ok(args.capture.clone().map(NavSource::Capture))
+}
+
+/// Runs `stage` with `params` on what `given` holds, writing into `out` (path outputs where `outputs` places
+/// them), and records the navigable space it used beside its tables.
+pub fn execute(
+    stage: &dyn AnyStage,
+    params: &serde_json::Value,
+    given: &Given,
+    out: &Path,
+    outputs: std::collections::BTreeMap<String, PathBuf>,
+) -> Result<sstg_stage_api::Report> {
+    let mut inputs = std::collections::BTreeMap::new();
+    for i in stage.inputs(params)? {
+        match i.port {
+            Port::Table { name, .. } => {
+                // A missing required table is named (with the stage that makes it) when the stage reads it.
+                if !i.optional || given.input.join(name).is_dir() {
+                    inputs.insert(name.to_owned(), given.input.clone());
+                }
+            }
+            Port::Path(name) => match given.path(stage.name(), name) {
+                Ok(Some(p)) => {
+                    inputs.insert(name.to_owned(), p.clone());
+                }
+                Ok(None) => {}
+                // An optional path that was not given is simply left out.
+                Err(_) if i.optional => {}
+                Err(e) => return Err(e),
+            },
+            // A family gathers inputs that a pipeline's lanes name (`views@<lane>`); alone there are none.
+            Port::Family(_) => {}
+        }
+    }
+    let source = if stage.nav() {
+        Some(given.nav_source()?.context(
+            "this stage needs the navigable space: give --world DIR or --nav world:DIR|map:FILE|capture:PATH \
+             (or run ingest or topology into the same directory first, which records it)",
+        )?)
+    } else {
+        None
+    };
+    let built = if given.space.is_some() { None } else { source.clone().map(NavSpace::new) };
+    let space = given.space.as_deref().or(built.as_ref()).filter(|_| stage.nav());
+    let ctx = Ctx {
+        inputs,
+        outputs,
+        nav: space.map(|s| -> &(dyn std::any::Any + Sync) { s }),
+        scene: given.scene.clone(),
+        ..Ctx::new(out, &Quiet)
+    };
+    let report = stage.run(params, &ctx)?;
+    if let Some(s) = &source {
+        s.record(out)?;
+    }
+    Ok(report)
 }
 
 fn dirs(args: &StageArgs) -> Result<(PathBuf, PathBuf, OutputDir)> {
@@ -92,20 +202,6 @@ fn dirs(args: &StageArgs) -> Result<(PathBuf, PathBuf, OutputDir)> {
     let input = args.input.clone().unwrap_or_else(|| out.clone());
     let created = OutputDir::create(&out).with_context(|| format!("creating {}", out.display()))?;
     Ok((input, out, created))
-}
-
-/// The flag that gives path input `port`, and what it is for.
-fn path_flag<'a>(args: &'a StageArgs, stage: &str, port: &str) -> Result<Option<&'a PathBuf>> {
-    let (given, flag, what) = match port {
-        paths::WORLD => (&args.world, "--world DIR", "the embedded world (the sim backend's objects and views)"),
-        paths::CAPTURES => (&args.capture, "--capture PATH", "the survey captures"),
-        paths::REPLAY => (&args.responses, "--responses FILE.jsonl", "the recorded answers of the replay backend"),
-        _ => return Ok(None),
-    };
-    match given {
-        Some(p) => Ok(Some(p)),
-        None => bail!("{stage} reads {what}: give {flag}"),
-    }
 }
 
 pub fn run(args: &StageArgs) -> Result<ExitCode> {
@@ -126,50 +222,8 @@ pub fn run(args: &StageArgs) -> Result<ExitCode> {
         bail!("--export-replay is for the detect stage (its responses); {} has none", stage.name());
     }
     let (input, out, created) = dirs(args)?;
-    let mut inputs = std::collections::BTreeMap::new();
-    for i in stage.inputs(&params)? {
-        match i.port {
-            Port::Table { name, .. } => {
-                // A missing required table is named (with the stage that makes it) when the stage reads it.
-                if !i.optional || input.join(name).is_dir() {
-                    inputs.insert(name.to_owned(), input.clone());
-                }
-            }
-            Port::Path(name) => match path_flag(args, stage.name(), name) {
-                Ok(Some(p)) => {
-                    inputs.insert(name.to_owned(), p.clone());
-                }
-                Ok(None) => {}
-                // An optional path that was not given is simply left out.
-                Err(_) if i.optional => {}
-                Err(e) => return Err(e),
-            },
-            // A family gathers inputs that a pipeline's lanes name (`views@<lane>`); alone there are none.
-            Port::Family(_) => {}
-        }
-    }
-    let source = if stage.nav() {
-        Some(nav_source(args, &input)?.context(
-            "this stage needs the navigable space: give --world DIR or --nav world:DIR|map:FILE|capture:PATH \
-             (or run ingest or topology into the same directory first, which records it)",
-        )?)
-    } else {
-        None
-    };
-    let space = source.clone().map(NavSpace::new);
-    let ctx = Ctx {
-        out: &out,
-        inputs,
-        digests: std::collections::BTreeMap::new(),
-        nav: space.as_ref().map(|s| -> &(dyn std::any::Any + Sync) { s }),
-        answers: None,
-        scene: args.scene.clone(),
-        progress: &Quiet,
-    };
-    let report = stage.run(&params, &ctx)?;
-    if let Some(s) = &source {
-        s.record(&out)?;
-    }
+    let given = Given::from_args(args, input);
+    let report = execute(stage, &params, &given, &out, std::collections::BTreeMap::new())?;
     for line in &report.details {
         eprintln!("{line}");
     }

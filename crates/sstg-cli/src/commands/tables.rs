@@ -5,8 +5,8 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use sstg_sql::Session;
-use sstg_sql::paper_tables::{self, Style};
+use sstg_sql::paper_tables;
+use sstg_stage_api::paths;
 
 /// Output formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -58,46 +58,50 @@ pub fn run(args: &TablesArgs) -> Result<ExitCode> {
         }
         None => all.clone(),
     };
-    let (style, ext) = match args.format {
-        TableFormat::Md => (Style::Markdown, "md"),
-        TableFormat::Tex => (Style::Latex, "tex"),
-        TableFormat::Csv => (Style::Csv, "csv"),
+    let ext = match args.format {
+        TableFormat::Md => "md",
+        TableFormat::Tex => "tex",
+        TableFormat::Csv => "csv",
     };
-    let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build().context("starting the async runtime")?;
-    rt.block_on(async {
-        let session = Session::open_run(&args.run).with_context(|| format!("opening run {}", args.run.display()))?;
-        let have: Vec<String> = session.tables().iter().map(|t| t.name.clone()).collect();
-        let mut written = 0;
-        let mut skipped = Vec::new();
-        if let Some(dir) = &args.out {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    // The pipeline's `tables` stage, through the registry: the chosen queries in the chosen format, written to
+    // --out or to a scratch directory that is then printed.
+    let stage = sstg_pipeline::stages::get("tables")?;
+    let mut params = stage.defaults();
+    if let Some(fields) = params.as_object_mut() {
+        fields.insert("formats".into(), serde_json::json!([ext]));
+        let sql: serde_json::Map<String, serde_json::Value> =
+            chosen.iter().map(|t| (t.name.clone(), t.sql.clone().into())).collect();
+        fields.insert("sql".into(), sql.into());
+    }
+    let params = stage.configure(Some(&params), &[])?;
+    let scratch = tempfile::tempdir().context("creating a scratch directory")?;
+    let dir = args.out.clone().unwrap_or_else(|| scratch.path().join("tables"));
+    let given = crate::commands::stage::Given { run: Some(args.run.clone()), ..Default::default() };
+    let outputs = std::collections::BTreeMap::from([(paths::TABLES.to_owned(), dir.clone())]);
+    let report = crate::commands::stage::execute(stage, &params, &given, scratch.path(), outputs)
+        .with_context(|| format!("rendering the tables of run {}", args.run.display()))?;
+    if args.only.is_some()
+        && let Some(why) = report.notes.first()
+    {
+        bail!("{}; run those stages first", why.trim_start_matches("skipped "));
+    }
+    let mut written = 0;
+    for t in &chosen {
+        let path = dir.join(format!("{}.{ext}", t.name));
+        if !path.exists() {
+            continue;
         }
-        for t in &chosen {
-            if let Some(why) = paper_tables::missing_inputs(t, &have) {
-                if args.only.is_some() {
-                    bail!("{why}; run those stages first");
-                }
-                skipped.push(why);
-                continue;
-            }
-            let grid = paper_tables::grid(&session, t).await.with_context(|| format!("table {}", t.name))?;
-            let text = paper_tables::render(t, &grid, style);
-            match &args.out {
-                Some(dir) => {
-                    let path = dir.join(format!("{}.{ext}", t.name));
-                    sstg_core::fsx::write_atomic(&path, text.as_bytes())
-                        .with_context(|| format!("writing {}", path.display()))?;
-                }
-                None => println!("{text}"),
-            }
-            written += 1;
+        if args.out.is_none() {
+            let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+            println!("{text}");
         }
-        for s in &skipped {
-            eprintln!("skipped {s}");
-        }
-        if let Some(dir) = &args.out {
-            eprintln!("wrote {written} tables to {}", dir.display());
-        }
-        Ok(ExitCode::SUCCESS)
-    })
+        written += 1;
+    }
+    for n in &report.notes {
+        eprintln!("{n}");
+    }
+    if let Some(dir) = &args.out {
+        eprintln!("wrote {written} tables to {}", dir.display());
+    }
+    Ok(ExitCode::SUCCESS)
 }

@@ -7,8 +7,8 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use sstg_nav::topology::{TopologyParams, build_topology};
-use sstg_world::survey::SurveyParams;
-use sstg_world::world::{Preset, World, generate_world};
+use sstg_stage_api::paths;
+use sstg_world::world::{Preset, World};
 
 #[derive(Debug, Subcommand)]
 pub enum WorldCommand {
@@ -122,42 +122,73 @@ pub fn run(cmd: &WorldCommand) -> Result<ExitCode> {
         }
         WorldCommand::Info { world } => info(world),
         WorldCommand::Rearrange { world, seed, moved, removed, added, out } => {
-            let w = sstg_world::world::World::open(world)?;
-            let p =
-                sstg_world::rearrange::RearrangeParams { seed: *seed, moved: *moved, removed: *removed, added: *added };
-            let (w2, changes) = sstg_world::rearrange::rearrange_world(&w, &p, out)?;
-            let sum = |f: fn(&sstg_world::rearrange::Changes) -> usize| changes.iter().map(f).sum::<usize>();
-            println!(
-                "{}: {} scenes, {} episodes; {} objects moved, {} removed, {} added (content/changes/ names them)",
-                out.display(),
-                w2.manifest.scenes.len(),
-                w2.manifest.episodes,
-                sum(|c| c.moved.len()),
-                sum(|c| c.removed.len()),
-                sum(|c| c.added.len())
-            );
-            Ok(ExitCode::SUCCESS)
+            rearrange(world, *seed, (*moved, *removed, *added), out)
         }
         WorldCommand::Render { world, scene, out, floor, px_per_m } => render(world, scene, out, *floor, *px_per_m),
     }
 }
 
+/// Runs the registry's stage `name` as a pipeline would, its parameters its defaults with `set` applied (each a
+/// JSON value, so a text such as `0.25` stays text where the parameter is text), its path output `port` written
+/// to `out` itself.
+fn run_stage(
+    name: &str,
+    set: &[(&str, serde_json::Value)],
+    given: &crate::commands::stage::Given,
+    (port, out): (&str, &Path),
+) -> Result<sstg_stage_api::Report> {
+    let stage = sstg_pipeline::stages::get(name)?;
+    let mut params = stage.defaults();
+    for (key, value) in set {
+        if let Some(fields) = params.as_object_mut() {
+            fields.insert((*key).to_owned(), value.clone());
+        }
+    }
+    let params = stage.configure(Some(&params), &[])?;
+    // The stage's own files (none for these) go beside nowhere: its one output is placed at `out`.
+    // The stage's context writes nothing but its one output, which is placed at `out`; the scratch directory is
+    // removed whatever happens.
+    let scratch = tempfile::Builder::new().prefix("sstg-stage-").tempdir().context("creating a scratch directory")?;
+    let outputs = std::collections::BTreeMap::from([(port.to_owned(), out.to_path_buf())]);
+    crate::commands::stage::execute(stage, &params, given, scratch.path(), outputs)
+}
+
 fn generate(preset: &str, scenes: Option<usize>, seed: u64, out: &Path) -> Result<ExitCode> {
-    let preset = Preset::parse(preset)?;
+    Preset::parse(preset)?;
     let started = Instant::now();
-    let world = generate_world(preset, scenes, seed, out)
+    let set = [("preset", preset.into()), ("scenes", scenes.into()), ("seed", seed.into())];
+    let report = run_stage("world", &set, &crate::commands::stage::Given::default(), (paths::WORLD, out))
         .with_context(|| format!("generating a world in {}", out.display()))?;
     println!(
         "wrote {} scenes and {} episodes to {} in {:.1} s",
-        world.manifest.scenes.len(),
-        world.manifest.episodes,
+        report.figures.get("scenes").cloned().unwrap_or_default(),
+        report.figures.get("episodes").cloned().unwrap_or_default(),
         out.display(),
         started.elapsed().as_secs_f64()
     );
     Ok(ExitCode::SUCCESS)
 }
 
-/// `sstg world survey`: every scene (or `scene`) of `world` into one rosbag2 directory each under `out`.
+fn rearrange(world: &Path, seed: u64, (moved, removed, added): (f64, f64, f64), out: &Path) -> Result<ExitCode> {
+    let given = crate::commands::stage::Given { world: Some(world.to_path_buf()), ..Default::default() };
+    let set = [("seed", seed.into()), ("moved", moved.into()), ("removed", removed.into()), ("added", added.into())];
+    let report = run_stage("rearrange", &set, &given, (paths::WORLD, out))?;
+    let w2 = World::open(out)?;
+    let figure = |k: &str| report.figures.get(k).cloned().unwrap_or_default();
+    println!(
+        "{}: {} scenes, {} episodes; {} objects moved, {} removed, {} added (content/changes/ names them)",
+        out.display(),
+        w2.manifest.scenes.len(),
+        w2.manifest.episodes,
+        figure("moved"),
+        figure("removed"),
+        figure("added")
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `sstg world survey`: every scene (or `scene`) of `world` into one rosbag2 directory each under `out`, by the
+/// pipeline's `survey` stage.
 fn survey_world(
     world: &Path,
     out: &Path,
@@ -166,79 +197,62 @@ fn survey_world(
     scene: Option<&str>,
     (nodes, epoch): (&str, Option<u32>),
 ) -> Result<ExitCode> {
-    let world = World::open(world)?;
-    let subset = sstg_world::survey::NodeSubset::parse(nodes).map_err(|e| anyhow::anyhow!("--nodes {e}"))?;
-    let epoch = epoch.unwrap_or(world.manifest.epoch);
-    world.check_survey_epoch(epoch).map_err(|e| anyhow::anyhow!("--epoch {e}"))?;
-    let depth_32fc1 = match depth.to_ascii_uppercase().as_str() {
-        "16UC1" => false,
-        "32FC1" => true,
-        other => bail!("--depth {other}: expected 16UC1 or 32FC1"),
-    };
     let Some(depth_model) = sstg_world::depth::DepthModel::parse(depth_model) else {
         bail!("--depth-model {depth_model}: expected d435 or ideal");
     };
-    if !(fov == 90.0 || fov == 120.0) {
-        bail!("--fov {fov}: the paper's cameras are 90 (640×360) and 120 (640×640)");
+    let depth = depth.to_ascii_uppercase();
+    // The stage's epoch 0 means the world's own; a user who asks for epoch 0 is told epochs count from 1.
+    if epoch == Some(0) {
+        bail!("--epoch 0: epochs count from 1 (the first survey)");
     }
-    if !(scale > 0.0 && scale <= 1.0) {
-        bail!("--scale {scale}: expected a value in (0, 1]");
-    }
-    let scenes: Vec<String> = match scene {
-        Some(s) => {
-            world.scene_index(s)?;
-            vec![s.to_owned()]
-        }
-        None => world.manifest.scenes.clone(),
+    let set = [
+        ("fov_deg", fov.into()),
+        ("scale", scale.into()),
+        ("depth", depth.into()),
+        ("depth_model", serde_json::to_value(depth_model)?),
+        ("nodes", nodes.into()),
+        ("epoch", epoch.unwrap_or(0).into()),
+    ];
+    let given = crate::commands::stage::Given {
+        world: Some(world.to_path_buf()),
+        scene: scene.map(str::to_owned),
+        ..Default::default()
     };
     // A survey that fails removes the directory it created (a scene half-surveyed is no capture).
     let created = sstg_core::fsx::OutputDir::create(out).with_context(|| format!("creating {}", out.display()))?;
     let started = Instant::now();
-    let (mut nodes, mut views, mut bytes) = (0, 0, 0u64);
-    for (i, id) in scenes.iter().enumerate() {
-        let house = world.house(id)?;
-        let params = SurveyParams {
-            hfov_deg: fov,
-            scale,
-            depth_32fc1,
-            scene_index: world.scene_index(id)? as u64,
-            depth_model,
-            epoch,
-            nodes: subset,
-        };
-        let dir = out.join(id);
-        let t = Instant::now();
-        let positions = world.survey_positions(id)?;
-        let report = sstg_world::survey::survey_at(&house, &dir, &params, positions.as_deref())
-            .with_context(|| format!("surveying {id}"))?;
-        if report.unreachable > 0 {
-            eprintln!(
-                "{id}: {} of the first survey's positions are no longer navigable (furniture moved there) and are left out",
-                report.unreachable
-            );
-        }
-        let size: u64 = std::fs::read_dir(&dir)?.filter_map(|e| e.ok()?.metadata().ok()).map(|m| m.len()).sum();
-        eprintln!(
-            "[{}/{}] {id}: {} nodes, {} views, {} messages, {:.1} MB, {:.1} s",
-            i + 1,
-            scenes.len(),
-            report.nodes,
-            report.views,
-            report.messages,
-            size as f64 / 1e6,
-            t.elapsed().as_secs_f64()
-        );
-        nodes += report.nodes;
-        views += report.views;
-        bytes += size;
+    // The stage names its parameters as a pipeline file does; here they are this command's flags.
+    let flags = [
+        ("survey.fov_deg =", "--fov"),
+        ("survey.scale =", "--scale"),
+        ("survey.depth =", "--depth"),
+        ("survey.nodes", "--nodes"),
+        ("survey.epoch", "--epoch"),
+    ];
+    let report = run_stage("survey", &set, &given, (paths::CAPTURES, out)).map_err(|e| {
+        let text = flags.iter().fold(format!("{e:#}"), |text, (key, flag)| text.replace(key, flag));
+        anyhow::anyhow!(text)
+    })?;
+    for n in &report.notes {
+        eprintln!("{n}");
+    }
+    for line in &report.details {
+        eprintln!("{line}");
     }
     created.keep();
     let secs = started.elapsed().as_secs_f64();
+    let views = report.figures.get("views").and_then(serde_json::Value::as_u64).unwrap_or(0);
+    let nodes = report.figures.get("nodes").and_then(serde_json::Value::as_u64).unwrap_or(0);
     let camera = sstg_world::survey::camera_for(fov, scale)?;
     let rays = views as f64 * f64::from(camera.width * camera.height);
+    let surveyed = report.details.len(); // one line a scene
+    let bytes: u64 = std::fs::read_dir(out)?
+        .filter_map(std::result::Result::ok)
+        .map(|e| sstg_world::survey::recording_bytes(&e.path()))
+        .sum();
     println!(
-        "surveyed {} scenes: {nodes} nodes, {views} views of {}x{}, {:.1} MB in {:.1} s ({:.2} M pixels/s with {} threads)",
-        scenes.len(),
+        "surveyed {surveyed} scenes: {nodes} nodes, {views} views of {}x{}, {:.1} MB in {:.1} s ({:.2} M pixels/s with \
+         {} threads)",
         camera.width,
         camera.height,
         bytes as f64 / 1e6,
