@@ -1,7 +1,7 @@
 //! **changes** → `object_changes`: what a changed world (`sstg world rearrange`) moved, removed and added, from
 //! its `content/changes/<scene>.json` (the evaluator lane: it names objects). A world never rearranged has none.
 
-use sstg_tables::object_changes::ObjectChangeRow;
+use sstg_tables::object_changes::{Change, ObjectChangeRow};
 use sstg_world::world::World;
 
 use crate::episodes::NoParams;
@@ -32,7 +32,7 @@ impl Stage for Changes {
         ctx.put(&mut r, &rows)?;
         let mut counts = std::collections::BTreeMap::new();
         for row in &rows {
-            *counts.entry(row.change.clone()).or_insert(0) += 1;
+            *counts.entry(row.change.as_str().to_owned()).or_insert(0) += 1;
         }
         r.count("object_changes", &counts);
         r.summary = format!("changes: {}", r.counts_line("object_changes"));
@@ -48,11 +48,11 @@ pub fn from_world(world: &World) -> Result<Vec<ObjectChangeRow>> {
     let mut rows = Vec::new();
     for scene in &world.manifest.scenes {
         let Some(c) = sstg_world::rearrange::read_changes(world, scene)? else { continue };
-        let row = |id: u32, category: &str, change: &str| ObjectChangeRow {
+        let row = |id: u32, category: &str, change: Change| ObjectChangeRow {
             scene_id: scene.clone(),
             object_id: id,
             category: category.to_owned(),
-            change: change.to_owned(),
+            change,
             from_x_m: None,
             from_y_m: None,
             to_x_m: None,
@@ -64,11 +64,11 @@ pub fn from_world(world: &World) -> Result<Vec<ObjectChangeRow>> {
                 from_y_m: Some(from[1]),
                 to_x_m: Some(to[0]),
                 to_y_m: Some(to[1]),
-                ..row(*id, category, "moved")
+                ..row(*id, category, Change::Moved)
             });
         }
-        rows.extend(c.removed.iter().map(|(id, category)| row(*id, category, "removed")));
-        rows.extend(c.added.iter().map(|(id, category)| row(*id, category, "added")));
+        rows.extend(c.removed.iter().map(|(id, category)| row(*id, category, Change::Removed)));
+        rows.extend(c.added.iter().map(|(id, category)| row(*id, category, Change::Added)));
     }
     rows.sort_by(|a, b| (&a.scene_id, a.object_id).cmp(&(&b.scene_id, b.object_id)));
     Ok(rows)

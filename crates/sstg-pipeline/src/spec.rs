@@ -205,14 +205,15 @@ pub struct Control {
 #[serde(deny_unknown_fields, default)]
 pub struct Outputs {
     /// Formats of the paper tables in `RUN/tables/`: `md`, `tex`, `csv`.
-    pub tables: Vec<String>,
+    pub tables: Vec<sstg_sql::paper_tables::Format>,
     /// Render the figures into `RUN/figures/`.
     pub figures: bool,
 }
 
 impl Default for Outputs {
     fn default() -> Self {
-        Self { tables: vec!["md".into(), "tex".into(), "csv".into()], figures: true }
+        use sstg_sql::paper_tables::Format;
+        Self { tables: vec![Format::Md, Format::Tex, Format::Csv], figures: true }
     }
 }
 
@@ -303,9 +304,6 @@ impl Pipeline {
             }
             _ => {}
         }
-        for w in [&self.world, &self.controls_world].into_iter().flatten() {
-            sstg_world::world::Preset::parse(&w.preset)?;
-        }
         for fov in std::iter::once(self.survey.fov_deg).chain(self.controls.iter().filter_map(|c| c.fov_deg)) {
             if fov != 90.0 && fov != 120.0 {
                 return Err(Error::Spec(format!(
@@ -318,9 +316,6 @@ impl Pipeline {
         }
         sstg_world::survey::NodeSubset::parse(&self.survey.nodes)
             .map_err(|e| Error::Spec(format!("survey.nodes {e}")))?;
-        if !matches!(self.survey.depth.as_str(), "16UC1" | "32FC1") {
-            return Err(Error::Spec(format!("survey.depth {:?}: expected 16UC1 or 32FC1", self.survey.depth)));
-        }
         let planned = policies(&self.plan.variants)?;
         for v in &self.verify.variants {
             if !planned.iter().any(|p| &p.name == v) {
@@ -352,11 +347,6 @@ impl Pipeline {
             }
             if !self.controls.is_empty() {
                 return Err(Error::Spec("[maintenance] runs its own lanes; it cannot run with [[control]]".into()));
-            }
-        }
-        for f in &self.outputs.tables {
-            if !matches!(f.as_str(), "md" | "tex" | "csv") {
-                return Err(Error::Spec(format!("outputs.tables: {f:?}; the formats are md, tex and csv")));
             }
         }
         Ok(())

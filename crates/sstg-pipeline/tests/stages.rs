@@ -203,7 +203,10 @@ fn the_tables_stage_runs_only_the_queries_that_see_a_change() {
         .collect();
     assert!(runnable.len() >= 5 && runnable.iter().any(|t| t.name == "s3_topology"), "{have:?}");
     let figure = |r: &BTreeMap<String, Value>, k: &str| r[k].as_u64().unwrap() as usize;
-    let params = sstg_pipeline::stages::TablesParams::new(&["md".to_owned(), "csv".to_owned()]);
+    let params = sstg_pipeline::stages::TablesParams::new(&[
+        sstg_sql::paper_tables::Format::Md,
+        sstg_sql::paper_tables::Format::Csv,
+    ]);
     let (cache, out) = (tmp.path().join("cache"), tmp.path().join("out"));
 
     let (first, all_run) = render_tables(&params, &run, &digests, &cache, &out);
@@ -213,7 +216,7 @@ fn the_tables_stage_runs_only_the_queries_that_see_a_change() {
     assert_eq!((figure(&again, "queries_run"), figure(&again, "queries_kept")), (0, runnable.len()));
     assert_eq!(files, all_run);
     // Another format: nothing runs.
-    let tex = sstg_pipeline::stages::TablesParams::new(&["tex".to_owned()]);
+    let tex = sstg_pipeline::stages::TablesParams::new(&[sstg_sql::paper_tables::Format::Tex]);
     let (formats, files) = render_tables(&tex, &run, &digests, &cache, &out);
     assert_eq!(figure(&formats, "queries_run"), 0);
     assert!(files.contains_key("tables/table4_ablation.tex"), "{:?}", files.keys());

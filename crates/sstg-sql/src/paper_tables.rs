@@ -221,6 +221,29 @@ pub async fn write_all(
     Ok(done)
 }
 
+sstg_tables::vocabulary_enum! {
+    /// A format the paper tables are written in (`outputs.tables`, `sstg tables --format`).
+    pub enum Format {
+        /// Markdown (terminal and reports).
+        Md = "md",
+        /// LaTeX with booktabs, like the paper.
+        Tex = "tex",
+        /// CSV with a header row.
+        Csv = "csv",
+    }
+}
+
+impl Format {
+    /// How it is rendered.
+    pub fn style(self) -> Style {
+        match self {
+            Self::Md => Style::Markdown,
+            Self::Tex => Style::Latex,
+            Self::Csv => Style::Csv,
+        }
+    }
+}
+
 /// Output formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Style {

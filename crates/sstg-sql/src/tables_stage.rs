@@ -12,15 +12,15 @@ use crate::error::{Error, Result};
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TablesParams {
-    /// `md`, `tex`, `csv`.
-    pub formats: Vec<String>,
+    /// The formats to write.
+    pub formats: Vec<crate::paper_tables::Format>,
     /// Table name → its SQL.
     pub sql: BTreeMap<String, String>,
 }
 
 impl TablesParams {
     /// The paper tables in `formats`.
-    pub fn new(formats: &[String]) -> Self {
+    pub fn new(formats: &[crate::paper_tables::Format]) -> Self {
         let sql = crate::paper_tables::all().into_iter().map(|t| (t.name, t.sql)).collect();
         Self { formats: formats.to_vec(), sql }
     }
@@ -75,18 +75,8 @@ impl Stage for Tables {
             .enable_all()
             .build()
             .map_err(io("starting the async runtime", Path::new(".")))?;
-        let styles: Vec<(crate::paper_tables::Style, &str)> = p
-            .formats
-            .iter()
-            .map(|f| {
-                let style = match f.as_str() {
-                    "tex" => crate::paper_tables::Style::Latex,
-                    "csv" => crate::paper_tables::Style::Csv,
-                    _ => crate::paper_tables::Style::Markdown,
-                };
-                (style, f.as_str())
-            })
-            .collect();
+        let styles: Vec<(crate::paper_tables::Style, &str)> =
+            p.formats.iter().map(|f| (f.style(), f.as_str())).collect();
         // Bootstrap intervals are kept beside the cache entries, so a re-run after one parameter changed redraws
         // only those whose rows changed (`crate::functions::keep_intervals_in`).
         crate::functions::keep_intervals_in(ctx.answers.as_ref().map(|root| root.join(INTERVALS_DIR)));

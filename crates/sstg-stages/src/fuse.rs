@@ -27,7 +27,7 @@ use nalgebra::Point3;
 use sstg_core::fusion::noisy_or;
 use sstg_nav::{Location, NavMesh};
 use sstg_tables::candidates::CandidateRow;
-use sstg_tables::cluster_evidence::ClusterEvidenceRow;
+use sstg_tables::cluster_evidence::{ClusterEvidenceRow, State};
 use sstg_tables::cluster_members::ClusterMemberRow;
 use sstg_tables::clusters::ClusterRow;
 use sstg_tables::frames::FrameRow;
@@ -447,7 +447,7 @@ fn scene(
                     category: (*category).to_owned(),
                     cluster_id: cluster_id as u32,
                     epoch: *e,
-                    state: if n.is_empty() { "missed" } else { "seen" }.to_owned(),
+                    state: if n.is_empty() { State::Missed } else { State::Seen },
                     support: n.len() as u32,
                     misses: *misses,
                     q_after: if *misses > 0 { q } else { q_seen },

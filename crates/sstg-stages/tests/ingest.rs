@@ -195,10 +195,10 @@ fn a_healthy_capture_becomes_nodes_views_and_frames() {
     // bgr8 is stored as rgb8; depth keeps its encoding.
     let f = out.frames.iter().find(|f| f.node_id == 1 && f.view_index == 1).unwrap();
     let sent = noise(f.stamp_ns as u64, (3 * W * H) as usize);
-    assert_eq!(f.rgb_encoding, "rgb8");
+    assert_eq!(f.rgb_encoding.as_str(), "rgb8");
     assert_eq!(&f.rgb[..3], &[sent[2], sent[1], sent[0]]);
     let f32_frame = out.frames.iter().find(|f| f.node_id == 1 && f.view_index == 2).unwrap();
-    assert_eq!(f32_frame.depth_encoding, "32FC1");
+    assert_eq!(f32_frame.depth_encoding.as_str(), "32FC1");
     assert_eq!(sstg_stages::ingest::depth_metres(f32_frame).unwrap()[0], 2.5);
     let mm = out.frames.iter().find(|f| f.node_id == 0 && f.view_index == 0).unwrap();
     assert_eq!(sstg_stages::ingest::depth_metres(mm).unwrap()[0], 2.5);

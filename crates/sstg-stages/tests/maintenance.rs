@@ -127,11 +127,10 @@ fn a_changed_house_resurveyed_is_one_map_over_time() {
         .iter()
         .filter(|c| {
             !c.retained
-                && both
-                    .fuse
-                    .evidence
-                    .iter()
-                    .any(|e| (&e.category, e.cluster_id) == (&c.category, c.cluster_id) && e.state == "missed")
+                && both.fuse.evidence.iter().any(|e| {
+                    (&e.category, e.cluster_id) == (&c.category, c.cluster_id)
+                        && e.state == sstg_tables::cluster_evidence::State::Missed
+                })
         })
         .collect();
     assert!(!gone.is_empty(), "no hypothesis left H^F");

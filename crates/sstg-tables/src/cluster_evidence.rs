@@ -7,6 +7,16 @@
 //! cluster. A hypothesis whose latest evidence is a miss that brings its Q below `fuse.time.gone_below` is not
 //! retained in `clusters`; its rows here keep its history.
 
+crate::vocabulary! {
+    /// What one survey said about a hypothesis.
+    pub enum State {
+        /// Members from that epoch's views.
+        Seen = "seen",
+        /// Views of a later epoch looked where it stood and did not see it.
+        Missed = "missed",
+    }
+}
+
 crate::define_table! {
     /// One survey's evidence about one fused hypothesis.
     pub struct ClusterEvidenceRow => "cluster_evidence", version 1, made_by "fuse", partitioned true,
@@ -21,7 +31,7 @@ crate::define_table! {
         /// Survey epoch (`views.epoch`).
         epoch: u32,
         /// `seen` or `missed`.
-        state: String,
+        state: State,
         /// Distinct source nodes of this epoch among the members (0 when missed).
         support: u32,
         /// Views of this epoch that should have seen it and did not (0 when seen: misses count only after the

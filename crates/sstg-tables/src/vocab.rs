@@ -23,9 +23,10 @@ pub fn unknown(what: &str, value: &str, values: &[&str]) -> String {
     format!("{what} {value:?} is not one of {}", values.iter().map(|v| format!("`{v}`")).collect::<Vec<_>>().join(", "))
 }
 
-/// Defines a vocabulary enum: `pub enum Status { /// doc  Ok = "ok", … }`.
+/// Defines a vocabulary enum outside a table (a parameter, a backend, an output format): the enum, serde, `Display`,
+/// `FromStr` and [`Vocabulary`], one string per value. [`vocabulary!`](crate::vocabulary) adds the column type.
 #[macro_export]
-macro_rules! vocabulary {
+macro_rules! vocabulary_enum {
     (
         $(#[doc = $doc:literal])*
         pub enum $name:ident {
@@ -80,6 +81,30 @@ macro_rules! vocabulary {
                 <Self as $crate::vocab::Vocabulary>::parse(s).ok_or_else(|| {
                     $crate::vocab::unknown(stringify!($name), s, <Self as $crate::vocab::Vocabulary>::VALUES)
                 })
+            }
+        }
+    };
+}
+
+/// Defines a vocabulary enum: `pub enum Status { /// doc  Ok = "ok", … }`.
+#[macro_export]
+macro_rules! vocabulary {
+    (
+        $(#[doc = $doc:literal])*
+        pub enum $name:ident {
+            $(
+                $(#[doc = $vdoc:literal])*
+                $variant:ident = $value:literal
+            ),+ $(,)?
+        }
+    ) => {
+        $crate::vocabulary_enum! {
+            $(#[doc = $doc])*
+            pub enum $name {
+                $(
+                    $(#[doc = $vdoc])*
+                    $variant = $value
+                ),+
             }
         }
 

@@ -14,6 +14,52 @@ fn quoted(text: &str) -> Vec<&str> {
     text.split('`').skip(1).step_by(2).collect()
 }
 
+/// Columns named like a vocabulary that stay free text, each with its reason.
+const FREE_TEXT: &[(&str, &str)] = &[
+    (
+        "nodes.source",
+        "its description names `survey` and `target_view` while ingest writes `survey_capture`; the enum comes with \
+         the next `nodes` version (the description is in every file's metadata)",
+    ),
+    (
+        "scenes.source",
+        "its description names `synthetic`, `robot_bag` and `habitat` while ingest writes `sstg_world`, `map_file` \
+         and `robot_capture`; the enum comes with the next `scenes` version (the description is in every file's \
+         metadata)",
+    ),
+];
+
+/// Whether a column's name says it holds one of a few values.
+fn named_like_a_vocabulary(column: &str) -> bool {
+    matches!(column, "state" | "change" | "source" | "status" | "kind" | "mode" | "backend_kind")
+        || column.ends_with("_encoding")
+        || column.ends_with("_status")
+}
+
+#[test]
+fn a_column_named_like_a_vocabulary_is_one_unless_listed_with_a_reason() {
+    let mut free = Vec::new();
+    for t in catalog() {
+        for c in &t.columns {
+            let name = format!("{}.{}", t.name, c.name);
+            if named_like_a_vocabulary(c.name) && c.values.is_none() {
+                assert!(
+                    FREE_TEXT.iter().any(|(n, _)| *n == name),
+                    "{name} is free text but named like a vocabulary: make it a `vocabulary!` enum, or list it in \
+                     FREE_TEXT with the reason"
+                );
+                free.push(name);
+            }
+        }
+    }
+    for (name, reason) in FREE_TEXT {
+        assert!(
+            !reason.is_empty() && free.contains(&(*name).to_owned()),
+            "{name}: listed but not free text (remove it)"
+        );
+    }
+}
+
 #[test]
 fn descriptions_name_only_values_the_enum_has() {
     let mut vocabulary_columns = Vec::new();
@@ -49,6 +95,10 @@ fn descriptions_name_only_values_the_enum_has() {
         "variants.recovery",
         "variants.distance",
         "variants.decision_rule",
+        "cluster_evidence.state",
+        "object_changes.change",
+        "frames.rgb_encoding",
+        "frames.depth_encoding",
     ];
     let mut got = vocabulary_columns.clone();
     got.sort();

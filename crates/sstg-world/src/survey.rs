@@ -27,6 +27,7 @@ use crate::scene::Scene;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sstg_stage_api::{Ctx, Input, Kind, Port, Report, Stage, paths};
+use sstg_tables::frames::DepthEncoding;
 
 /// Topic names of the capture convention.
 pub mod topics {
@@ -436,7 +437,7 @@ pub struct SurveySection {
     /// Resolution scale of the 640-pixel presets.
     pub scale: f64,
     /// Depth encoding: `16UC1` (millimetres) or `32FC1` (metres).
-    pub depth: String,
+    pub depth: DepthEncoding,
     /// Depth camera: `d435` (a RealSense D435-like sensor: noise σ ∝ z², dropouts on dark screens, at grazing
     /// angles, below 0.28 m and beyond 8 m, occlusion bands and flying pixels at edges) or `ideal`.
     pub depth_model: DepthModel,
@@ -463,7 +464,7 @@ impl Default for SurveySection {
         Self {
             fov_deg: 120.0,
             scale: 0.25,
-            depth: "16UC1".into(),
+            depth: DepthEncoding::Mm16,
             depth_model: DepthModel::D435,
             nodes: "all".into(),
             epoch: 0,
@@ -497,9 +498,6 @@ impl Stage for Survey {
         if !(p.scale > 0.0 && p.scale <= 1.0) {
             return Err(Error::BadInput(format!("survey.scale = {}: expected a value in (0, 1]", p.scale)));
         }
-        if !matches!(p.depth.as_str(), "16UC1" | "32FC1") {
-            return Err(Error::BadInput(format!("survey.depth = {:?}: expected 16UC1 or 32FC1", p.depth)));
-        }
         NodeSubset::parse(&p.nodes).map_err(|e| Error::BadInput(format!("survey.nodes {e}")))?;
         Ok(())
     }
@@ -530,7 +528,7 @@ impl Stage for Survey {
             let params = crate::survey::SurveyParams {
                 hfov_deg: p.fov_deg,
                 scale: p.scale,
-                depth_32fc1: p.depth == "32FC1",
+                depth_32fc1: p.depth == DepthEncoding::M32,
                 scene_index: world.scene_index(id)? as u64,
                 depth_model: p.depth_model,
                 epoch,

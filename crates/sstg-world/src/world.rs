@@ -36,6 +36,14 @@ impl Preset {
         }
     }
 
+    /// Its name in parameter files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Minival => "minival",
+            Self::Full => "full",
+        }
+    }
+
     /// (scenes, episodes).
     pub fn size(self) -> (usize, usize) {
         match self {
@@ -285,7 +293,7 @@ fn read_house(path: &Path) -> Result<House> {
 #[serde(deny_unknown_fields, default)]
 pub struct WorldSection {
     /// `minival` (2 scenes, 30 episodes) or `full` (36 scenes, 1,000 episodes).
-    pub preset: String,
+    pub preset: Preset,
     /// Number of scenes (default: the preset's).
     pub scenes: Option<usize>,
     /// Generator seed.
@@ -297,7 +305,7 @@ pub struct WorldSection {
 
 impl Default for WorldSection {
     fn default() -> Self {
-        Self { preset: "minival".into(), scenes: None, seed: 0, dir: None }
+        Self { preset: Preset::Minival, scenes: None, seed: 0, dir: None }
     }
 }
 
@@ -321,9 +329,8 @@ impl Stage for GenerateWorld {
     }
 
     fn run(p: &WorldSection, ctx: &Ctx<'_>) -> Result<Report> {
-        let preset = crate::world::Preset::parse(&p.preset)?;
-        ctx.progress.message(&format!("generating the {} world", p.preset));
-        let w = crate::world::generate_world(preset, p.scenes, p.seed, &ctx.output(paths::WORLD))?;
+        ctx.progress.message(&format!("generating the {} world", p.preset.as_str()));
+        let w = crate::world::generate_world(p.preset, p.scenes, p.seed, &ctx.output(paths::WORLD))?;
         let mut r = Report::default();
         r.figure("scenes", w.manifest.scenes.len());
         r.figure("episodes", w.manifest.episodes);

@@ -4,19 +4,15 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
-use clap::{Args, ValueEnum};
-use sstg_sql::paper_tables;
+use clap::Args;
+use clap::builder::TypedValueParser as _;
+use sstg_sql::paper_tables::{self, Format};
 use sstg_stage_api::paths;
+use sstg_tables::vocab::Vocabulary;
 
-/// Output formats.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum TableFormat {
-    /// Markdown (terminal and reports).
-    Md,
-    /// LaTeX with booktabs, like the paper.
-    Tex,
-    /// CSV.
-    Csv,
+/// The formats `--format` takes: the paper tables' own vocabulary (`outputs.tables` in a pipeline file).
+fn formats() -> impl clap::builder::TypedValueParser<Value = Format> {
+    clap::builder::PossibleValuesParser::new(<Format as Vocabulary>::VALUES).try_map(|s| s.parse::<Format>())
 }
 
 #[derive(Debug, Args)]
@@ -25,8 +21,8 @@ pub struct TablesArgs {
     #[arg(long)]
     pub run: PathBuf,
     /// Output format.
-    #[arg(long, value_enum, default_value = "md")]
-    pub format: TableFormat,
+    #[arg(long, default_value = "md", value_parser = formats())]
+    pub format: Format,
     /// Write one file per table into this directory instead of printing.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -58,11 +54,7 @@ pub fn run(args: &TablesArgs) -> Result<ExitCode> {
         }
         None => all.clone(),
     };
-    let ext = match args.format {
-        TableFormat::Md => "md",
-        TableFormat::Tex => "tex",
-        TableFormat::Csv => "csv",
-    };
+    let ext = args.format.as_str();
     // The pipeline's `tables` stage, through the registry: the chosen queries in the chosen format, written to
     // --out or to a scratch directory that is then printed.
     let stage = sstg_pipeline::stages::get("tables")?;

@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 
 use sstg_ros::msg::{CompressedImage, Image, Message};
 use sstg_ros::read::RawMessage;
-use sstg_tables::frames::FrameRow;
+use sstg_tables::frames::{DepthEncoding, FrameRow, RgbEncoding};
 
 use crate::error::Result;
 
@@ -13,7 +13,7 @@ pub(super) struct Colour {
     pub(super) frame_id: String,
     pub(super) width: u32,
     pub(super) height: u32,
-    pub(super) encoding: String,
+    pub(super) encoding: RgbEncoding,
     pub(super) data: Vec<u8>,
     pub(super) topic: String,
     /// Its position among the messages of its topic with the same header stamp (0 for the first).
@@ -23,7 +23,7 @@ pub(super) struct Colour {
 pub(super) struct Depth {
     pub(super) width: u32,
     pub(super) height: u32,
-    pub(super) encoding: String,
+    pub(super) encoding: DepthEncoding,
     pub(super) data: Vec<u8>,
     /// Its position among the usable depth images with the same stamp (the last one is kept).
     pub(super) occurrence: usize,
@@ -91,7 +91,7 @@ pub(super) fn raw_colour(img: Image, topic: &str) -> Result<Colour, String> {
         frame_id: img.header.frame_id,
         width: img.width,
         height: img.height,
-        encoding: "rgb8".into(),
+        encoding: RgbEncoding::Rgb8,
         data,
         topic: topic.to_owned(),
         occurrence: 0,
@@ -105,14 +105,14 @@ pub(super) fn compressed_colour(img: &CompressedImage, topic: &str) -> Result<Co
         let mut d = jpeg_decoder::Decoder::new(img.data.as_slice());
         d.decode().map_err(|e| format!("{topic} at {at}: the JPEG does not decode: {e}"))?;
         let info = d.info().ok_or_else(|| format!("{topic} at {at}: the JPEG has no header"))?;
-        ("jpeg", (u32::from(info.width), u32::from(info.height)))
+        (RgbEncoding::Jpeg, (u32::from(info.width), u32::from(info.height)))
     } else if format.contains("png") {
         let decoder = png::Decoder::new(std::io::Cursor::new(img.data.as_slice()));
         let mut reader = decoder.read_info().map_err(|e| format!("{topic} at {at}: the PNG does not decode: {e}"))?;
         let mut buf = vec![0; reader.output_buffer_size().unwrap_or(0)];
         let frame =
             reader.next_frame(&mut buf).map_err(|e| format!("{topic} at {at}: the PNG does not decode: {e}"))?;
-        ("png", (frame.width, frame.height))
+        (RgbEncoding::Png, (frame.width, frame.height))
     } else {
         return Err(format!("{topic} at {at}: format {:?}; expected jpeg or png", img.format));
     };
@@ -121,7 +121,7 @@ pub(super) fn compressed_colour(img: &CompressedImage, topic: &str) -> Result<Co
         frame_id: img.header.frame_id.clone(),
         width: size.0,
         height: size.1,
-        encoding: encoding.into(),
+        encoding,
         data: img.data.clone(),
         topic: topic.to_owned(),
         occurrence: 0,
@@ -156,16 +156,18 @@ pub(super) fn depth_image(img: &Image) -> Result<Depth, String> {
             data.extend_from_slice(line);
         }
     }
-    let encoding = if bpp == 2 { "16UC1" } else { "32FC1" };
-    Ok(Depth { width: img.width, height: img.height, encoding: encoding.into(), data, occurrence: 0 })
+    let encoding = if bpp == 2 { DepthEncoding::Mm16 } else { DepthEncoding::M32 };
+    Ok(Depth { width: img.width, height: img.height, encoding, data, occurrence: 0 })
 }
 
 /// The depth of a frame in metres (16UC1 millimetres converted; 0 and NaN stay invalid).
 pub fn depth_metres(frame: &FrameRow) -> Result<Vec<f32>, String> {
     let n = frame.depth_width as usize * frame.depth_height as usize;
-    match frame.depth_encoding.as_str() {
-        "16UC1" if frame.depth.len() == 2 * n => Ok(sstg_ros::msg::pixels::u16_le_over(&frame.depth, 1000.0)),
-        "32FC1" if frame.depth.len() == 4 * n => Ok(sstg_ros::msg::pixels::f32_le(&frame.depth)),
+    match frame.depth_encoding {
+        DepthEncoding::Mm16 if frame.depth.len() == 2 * n => {
+            Ok(sstg_ros::msg::pixels::u16_le_over(&frame.depth, 1000.0))
+        }
+        DepthEncoding::M32 if frame.depth.len() == 4 * n => Ok(sstg_ros::msg::pixels::f32_le(&frame.depth)),
         other => Err(format!(
             "frame node {} view {}: depth {other} with {} bytes for {}x{}",
             frame.node_id,
