@@ -71,7 +71,7 @@ fn a_run_killed_mid_stage_completes_on_the_next_start_with_the_same_results() {
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
-    assert!(ground.iter().all(|n| n.starts_with(".tmp-")), "only a temporary entry: {ground:?}");
+    assert!(ground.iter().all(|n| n.starts_with('.') && n.contains(".staging-")), "only a staging entry: {ground:?}");
 
     let explain = sstg(&["run", f, "--out", r, "--cache", c, "--explain"], &[]);
     assert!(explain.status.success(), "{}", text(&explain));

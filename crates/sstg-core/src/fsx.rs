@@ -8,7 +8,8 @@
 //!   half a file; power loss is not guarded against).
 //! - [`replace_dir`]: a directory built elsewhere (a `.partial` sibling) replaces the destination; the old one
 //!   is moved aside first, so the destination is always the old or the new, never a mix.
-//! - [`create_inside_partial`]: a file created inside a directory that is itself renamed into place whole.
+//! - [`Staging`]: a directory built beside its destination and swapped into place whole (files inside it are
+//!   created with [`Staging::file`]); dropped unfinished, it leaves nothing. [`discard_dir`] removes a directory.
 //! - [`copy_tree`] and [`link_tree`]: every file under a directory copied (or hard-linked, where the file
 //!   system allows) to the same place under another.
 //! - [`read_tree`]: the other way, every file under a directory with its bytes, to compare two outputs byte for
@@ -82,22 +83,144 @@ pub fn replace_dir(built: &Path, dest: &Path, keep: &[&str]) -> io::Result<()> {
     fs::remove_dir_all(&old)
 }
 
-/// Renames `from` to `to`, for an entry that is complete at `from` and may not exist at `to` yet (a cache
-/// entry committed under its key).
+/// A directory built beside its destination and swapped into place whole, so a reader sees the old directory
+/// or the new one, never half of one, and a failure leaves nothing behind.
 ///
-/// # Errors
-/// The I/O error.
-pub fn rename_into_place(from: &Path, to: &Path) -> io::Result<()> {
-    fs::rename(from, to)
+/// [`Staging::beside`] creates `.<name>.staging-<pid>-<n>` next to the destination (unique to the process and the
+/// call, so two writers never share one) and first removes what processes no longer running left there: their
+/// staging directories and the old copies [`replace_dir`] moves aside (`.<name>.old-<pid>-<n>`), as a SIGKILL
+/// leaves them. Files are written inside with [`Staging::file`]; [`Staging::commit`] replaces the destination
+/// ([`replace_dir`]), [`Staging::commit_new`] renames into a destination that must not exist yet (a cache entry
+/// committed under its key). Dropped uncommitted, it removes the staging directory and what was written into it.
+#[derive(Debug)]
+#[must_use = "commit() it, or it is removed when dropped"]
+pub struct Staging {
+    dir: PathBuf,
+    dest: PathBuf,
+    done: bool,
 }
 
-/// Creates `path` for writing, where `path` lies inside a directory that is renamed into place whole when it
-/// is complete (a recording, a table's partition directory).
+impl Staging {
+    /// A new, empty staging directory beside `dest` (whose parent is created if needed).
+    ///
+    /// # Errors
+    /// When the directory cannot be created.
+    pub fn beside(dest: &Path) -> io::Result<Self> {
+        let name = dest.file_name().and_then(|n| n.to_str()).unwrap_or("dir");
+        let parent = dest.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        fs::create_dir_all(parent)?;
+        remove_leftovers(parent, name);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let dir = parent.join(format!(".{name}.staging-{}-{n}", std::process::id()));
+        fs::create_dir_all(&dir)?;
+        Ok(Self { dir, dest: dest.to_path_buf(), done: false })
+    }
+
+    /// The staging directory.
+    pub fn path(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Where it goes.
+    pub fn dest(&self) -> &Path {
+        &self.dest
+    }
+
+    /// Creates file `path` for writing, `path` inside the staging directory (its parents are created).
+    ///
+    /// # Errors
+    /// [`io::ErrorKind::InvalidInput`] for a path outside the staging directory; else the I/O error.
+    pub fn file(&self, path: &Path) -> io::Result<File> {
+        if !path.starts_with(&self.dir) {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!("{} is not inside the staging directory {}", path.display(), self.dir.display()),
+            ));
+        }
+        if let Some(parent) = path.parent() {
+            fs::create_dir_all(parent)?;
+        }
+        File::create(path)
+    }
+
+    /// Replaces the destination with the staging directory ([`replace_dir`]; `keep` as there).
+    ///
+    /// # Errors
+    /// The I/O error; the destination is then the old directory or the new one, and the staging directory is
+    /// removed.
+    pub fn commit(mut self, keep: &[&str]) -> io::Result<()> {
+        self.done = true;
+        let result = replace_dir(&self.dir, &self.dest, keep);
+        if result.is_err() {
+            let _ = fs::remove_dir_all(&self.dir);
+        }
+        result
+    }
+
+    /// Renames the staging directory to the destination, which must not exist (another writer's complete copy
+    /// of the same content is kept, and this one removed).
+    ///
+    /// # Errors
+    /// [`io::ErrorKind::AlreadyExists`] when the destination exists; else the I/O error. Either way the staging
+    /// directory is removed.
+    pub fn commit_new(mut self) -> io::Result<()> {
+        self.done = true;
+        let result = if self.dest.exists() {
+            Err(io::Error::new(io::ErrorKind::AlreadyExists, format!("{} exists", self.dest.display())))
+        } else {
+            fs::rename(&self.dir, &self.dest)
+        };
+        if result.is_err() {
+            let _ = fs::remove_dir_all(&self.dir);
+        }
+        result
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = fs::remove_dir_all(&self.dir);
+        }
+    }
+}
+
+/// Removes, in `parent`, the staging directories and old copies of `name` that processes no longer running left
+/// (a process killed between building and swapping). Where processes cannot be looked up (no `/proc`), nothing.
+fn remove_leftovers(parent: &Path, name: &str) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let Ok(entries) = fs::read_dir(parent) else { return };
+    let own = std::process::id();
+    for e in entries.flatten() {
+        let file = e.file_name();
+        let Some(file) = file.to_str() else { continue };
+        let Some(rest) = [".staging-", ".old-"].iter().find_map(|kind| file.strip_prefix(&format!(".{name}{kind}")))
+        else {
+            continue;
+        };
+        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<u32>().ok()) else { continue };
+        if pid != own && !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = fs::remove_dir_all(e.path());
+        }
+    }
+}
+
+/// Removes directory `path` and everything in it, renaming it aside first (`.<name>.old-<pid>-<n>`) so a reader
+/// never sees half of it; a directory that does not exist is no error.
 ///
 /// # Errors
-/// The I/O error.
-pub fn create_inside_partial(path: &Path) -> io::Result<File> {
-    File::create(path)
+/// The I/O error of the rename or the removal.
+pub fn discard_dir(path: &Path) -> io::Result<()> {
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("dir");
+    let aside =
+        path.with_file_name(format!(".{name}.old-{}-{}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed)));
+    match fs::rename(path, &aside) {
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(e),
+        Ok(()) => fs::remove_dir_all(&aside),
+    }
 }
 
 /// A command's output directory, created if needed. Until [`OutputDir::keep`] is called, dropping it (a
@@ -208,6 +331,54 @@ pub fn read_tree(dir: &Path) -> io::Result<std::collections::BTreeMap<String, Ve
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> =
+            fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn a_staging_directory_replaces_its_destination_or_leaves_nothing() {
+        let root = std::env::temp_dir().join(format!("sstg-staging-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&root);
+        let dest = root.join("table");
+        // Committed: the destination is the new directory, nothing else is left.
+        let s = Staging::beside(&dest).unwrap();
+        let mut f = s.file(&s.path().join("part/a.txt")).unwrap();
+        f.write_all(b"one").unwrap();
+        drop(f);
+        assert!(s.file(&root.join("elsewhere.txt")).is_err(), "a file outside the staging directory is refused");
+        s.commit(&[]).unwrap();
+        assert_eq!(fs::read(dest.join("part/a.txt")).unwrap(), b"one");
+        assert_eq!(names(&root), ["table"]);
+        // Dropped uncommitted: the old destination stays, the staging directory goes.
+        let s = Staging::beside(&dest).unwrap();
+        fs::write(s.path().join("b.txt"), "half").unwrap();
+        drop(s);
+        assert_eq!(names(&root), ["table"]);
+        assert!(dest.join("part/a.txt").exists());
+        // commit_new refuses a destination that exists, and removes itself.
+        let s = Staging::beside(&dest).unwrap();
+        assert_eq!(s.commit_new().unwrap_err().kind(), io::ErrorKind::AlreadyExists);
+        assert_eq!(names(&root), ["table"]);
+        // What a killed process left (its staging directory, an old copy) goes with the next staging directory;
+        // this process's own and other names stay.
+        for leftover in [".table.staging-4000000000-3", ".table.old-4000000000-0", ".tablex.staging-4000000000-0"] {
+            fs::create_dir_all(root.join(leftover)).unwrap();
+        }
+        let s = Staging::beside(&dest).unwrap();
+        let own = s.path().file_name().unwrap().to_string_lossy().into_owned();
+        let mut want = vec![".tablex.staging-4000000000-0".to_owned(), own, "table".to_owned()];
+        want.sort();
+        assert_eq!(names(&root), want);
+        drop(s);
+        discard_dir(&dest).unwrap();
+        discard_dir(&dest).unwrap(); // gone already: no error
+        assert_eq!(names(&root), [".tablex.staging-4000000000-0"]);
+        fs::remove_dir_all(&root).unwrap();
+    }
 
     #[test]
     fn a_failed_write_leaves_the_old_file_and_no_temporary() {

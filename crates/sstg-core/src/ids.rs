@@ -16,6 +16,35 @@ pub fn hex(bytes: &[u8]) -> String {
     })
 }
 
+/// The SHA-256 of `bytes`, in lower-case hex: the one content key every cache and store of sstg names files by.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    let mut h = Sha256::new();
+    h.update(bytes);
+    h.hex()
+}
+
+/// SHA-256 over several parts fed in order ([`sha256_hex`] for one).
+#[derive(Debug, Clone, Default)]
+pub struct Sha256(sha2::Sha256);
+
+impl Sha256 {
+    /// An empty digest.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Feeds `bytes`.
+    pub fn update(&mut self, bytes: impl AsRef<[u8]>) -> &mut Self {
+        sha2::Digest::update(&mut self.0, bytes.as_ref());
+        self
+    }
+
+    /// The digest in lower-case hex.
+    pub fn hex(self) -> String {
+        hex(&sha2::Digest::finalize(self.0))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

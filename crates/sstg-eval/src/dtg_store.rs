@@ -28,7 +28,7 @@ pub fn path(root: Option<&Path>, goals_digest: Option<&str>, nav_digest: Option<
         sstg_nav::mesh::STORE_FORMAT,
         sstg_nav::mesh::BUILD_VERSION
     );
-    Some(root.join(DIR).join(format!("{}.tsv", sstg_stages::sha256_hex(material.as_bytes()))))
+    Some(root.join(DIR).join(format!("{}.tsv", sstg_core::ids::sha256_hex(material.as_bytes()))))
 }
 
 /// The distances kept at `path` (none when there is no such file). A line that does not read back whole is

@@ -19,7 +19,6 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
-use sha2::{Digest, Sha256};
 
 use crate::error::{Error, Result, io};
 
@@ -217,7 +216,7 @@ impl KeyInputs<'_> {
             "stage": self.stage, "version": self.version, "params": self.params, "inputs": self.inputs,
             "outputs": outputs,
         }));
-        hex(&Sha256::digest(canonical.as_bytes()))[..32].to_owned()
+        sstg_core::ids::sha256_hex(canonical.as_bytes())[..32].to_owned()
     }
 }
 
@@ -250,16 +249,18 @@ pub fn digest_path(path: &Path) -> Result<String> {
         return Err(Error::Corrupt { path: path.to_path_buf(), problem: "expected a file or a directory".into() });
     }
     files.sort();
-    let mut h = Sha256::new();
+    let mut h = sstg_core::ids::Sha256::new();
     let mut buf = vec![0u8; 1 << 20];
     for (rel, abs) in files {
         let meta = fs::metadata(&abs).map_err(io("reading", &abs))?;
         h.update(rel.to_string_lossy().as_bytes());
         h.update([0]);
         h.update(meta.len().to_le_bytes());
-        stream(&abs, &mut buf, |b| h.update(b))?;
+        stream(&abs, &mut buf, |b| {
+            h.update(b);
+        })?;
     }
-    Ok(hex(&h.finalize()))
+    Ok(h.hex())
 }
 
 /// Feeds the bytes of `path` to `take` through `buf`; returns how many there were.
@@ -302,9 +303,8 @@ pub struct Cache {
 /// An entry being built: write outputs into [`Building::dir`], then [`Building::commit`].
 #[derive(Debug)]
 pub struct Building {
-    /// The temporary directory.
-    pub dir: PathBuf,
-    final_dir: PathBuf,
+    /// The entry being built, beside its final place (`.<key>.staging-<pid>-<n>`).
+    staging: sstg_core::fsx::Staging,
     _lock: File,
 }
 
@@ -346,9 +346,7 @@ impl Cache {
                 "warning: cache entry {} is damaged ({problem}); it is removed and the stage runs again",
                 dir.display()
             );
-            let aside = self.root.join(stage).join(format!(".damaged-{key}-{}", std::process::id()));
-            sstg_core::fsx::rename_into_place(&dir, &aside).map_err(io("setting aside", &dir))?;
-            fs::remove_dir_all(&aside).map_err(io("removing", &aside))?;
+            sstg_core::fsx::discard_dir(&dir).map_err(io("removing", &dir))?;
             return Ok(None);
         }
         Ok(Some(m))
@@ -358,9 +356,7 @@ impl Cache {
     /// disturbed), so the stage runs again.
     pub fn discard(&self, stage: &str, key: &str) -> Result<()> {
         let dir = self.entry_dir(stage, key);
-        let aside = self.root.join(stage).join(format!(".discarded-{key}-{}", std::process::id()));
-        sstg_core::fsx::rename_into_place(&dir, &aside).map_err(io("setting aside", &dir))?;
-        fs::remove_dir_all(&aside).map_err(io("removing", &aside))
+        sstg_core::fsx::discard_dir(&dir).map_err(io("removing", &dir))
     }
 
     /// Takes the build lock of `key` (waiting for another process that holds it). Returns `Ok(None)` when the
@@ -379,35 +375,34 @@ impl Cache {
         if self.lookup(stage, key)?.is_some() {
             return Ok(None);
         }
-        let stage_dir = self.root.join(stage);
-        fs::create_dir_all(&stage_dir).map_err(io("creating", &stage_dir))?;
-        // Left by a run that was killed while building this key: we hold the lock, so nobody is writing them.
-        let stale = format!(".tmp-{key}-");
-        for e in fs::read_dir(&stage_dir).map_err(io("listing", &stage_dir))?.flatten() {
-            if e.file_name().to_string_lossy().starts_with(&stale) {
-                fs::remove_dir_all(e.path()).map_err(io("removing stale temporary entry", &e.path()))?;
-            }
-        }
-        let dir = stage_dir.join(format!("{stale}{}", std::process::id()));
-        fs::create_dir_all(&dir).map_err(io("creating", &dir))?;
-        Ok(Some(Building { dir, final_dir: self.entry_dir(stage, key), _lock: lock }))
+        // A run killed while building this key left its staging directory; `beside` removes it (we hold the lock,
+        // so nobody is writing it).
+        let final_dir = self.entry_dir(stage, key);
+        let staging = sstg_core::fsx::Staging::beside(&final_dir).map_err(io("creating", &final_dir))?;
+        Ok(Some(Building { staging, _lock: lock }))
     }
 }
 
 impl Building {
+    /// The directory the stage writes into.
+    pub fn dir(&self) -> &Path {
+        self.staging.path()
+    }
+
     /// Records every file's size and CRC-32 in the manifest, writes it and renames the entry into place.
     pub fn commit(self, mut manifest: Manifest) -> Result<Manifest> {
-        manifest.files = file_checks(&self.dir)?;
+        manifest.files = file_checks(self.dir())?;
         let text = serde_json::to_string_pretty(&manifest).map_err(|e| Error::Spec(e.to_string()))?;
-        let path = self.dir.join(MANIFEST);
+        let path = self.dir().join(MANIFEST);
         sstg_core::fsx::write_atomic(&path, format!("{text}\n").as_bytes()).map_err(io("writing", &path))?;
-        sstg_core::fsx::rename_into_place(&self.dir, &self.final_dir).map_err(io("renaming into place", &self.dir))?;
+        let dest = self.staging.dest().to_path_buf();
+        self.staging.commit_new().map_err(io("renaming into place", &dest))?;
         Ok(manifest)
     }
 
-    /// Removes the temporary directory (a failed stage).
+    /// Removes the entry being built (a failed stage).
     pub fn abandon(self) {
-        let _ = fs::remove_dir_all(&self.dir);
+        drop(self.staging);
     }
 }
 
@@ -474,8 +469,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let cache = Cache::new(dir.path());
         let b = cache.begin("fuse", "k2").unwrap().unwrap();
-        fs::create_dir_all(b.dir.join("clusters")).unwrap();
-        fs::write(b.dir.join("clusters").join("part-0.parquet"), b"abcdef").unwrap();
+        fs::create_dir_all(b.dir().join("clusters")).unwrap();
+        fs::write(b.dir().join("clusters").join("part-0.parquet"), b"abcdef").unwrap();
         let m = b.commit(empty_manifest("k2")).unwrap();
         assert!(m.files.values().all(|f| f.mtime_ns.is_some()), "{:?}", m.files);
         let file = cache.entry_dir("fuse", "k2").join("clusters").join("part-0.parquet");
@@ -490,12 +485,17 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let cache = Cache::new(dir.path());
         let b = cache.begin("fuse", "k1").unwrap().unwrap();
-        fs::write(b.dir.join("x"), "half").unwrap();
+        fs::write(b.dir().join("x"), "half").unwrap();
         assert!(cache.lookup("fuse", "k1").unwrap().is_none(), "a building entry is not trusted");
-        drop(b); // killed: the temporary directory stays behind, the lock is released
+        drop(b); // failed: the guard removes what it wrote, and the lock is released
+        assert_eq!(fs::read_dir(dir.path().join("fuse")).unwrap().count(), 0, "a failed build leaves nothing");
+        // A process killed while building leaves its staging directory (no guard ran); the next build removes it.
+        let killed = dir.path().join("fuse").join(".k1.staging-4000000000-0");
+        fs::create_dir_all(killed.join("clusters")).unwrap();
         let b = cache.begin("fuse", "k1").unwrap().unwrap();
+        assert!(!killed.exists(), "a dead process's staging directory was removed");
         let leftovers = fs::read_dir(dir.path().join("fuse")).unwrap().count();
-        assert_eq!(leftovers, 1, "the stale temporary directory was removed");
+        assert_eq!(leftovers, 1, "only this build's staging directory");
         let m = b.commit(empty_manifest("k1")).unwrap();
         assert_eq!(cache.lookup("fuse", "k1").unwrap(), Some(m));
         assert!(cache.begin("fuse", "k1").unwrap().is_none(), "a complete entry is not rebuilt");

@@ -311,7 +311,7 @@ impl Runner<'_> {
         let stage = stages::get(node.stage)?;
         let progress = Bar(bar.clone());
         let ctx = Ctx {
-            out: &building.dir,
+            out: building.dir(),
             outputs: std::collections::BTreeMap::new(),
             inputs: inputs.iter().map(|(k, (p, _))| (k.clone(), p.clone())).collect(),
             digests: digests.clone(),
@@ -340,7 +340,7 @@ impl Runner<'_> {
         }
         let mut outputs = BTreeMap::new();
         for o in stage.outputs().iter().map(Port::name) {
-            let path = building.dir.join(o);
+            let path = building.dir().join(o);
             let digest = digest_path(&path)?;
             let rows = report.get(&format!("rows.{o}")).and_then(Value::as_u64);
             outputs.insert(o.to_owned(), Artifact { digest, rows });
@@ -447,7 +447,7 @@ pub fn input_digest(path: &Path) -> Result<String> {
         all.push(' ');
         all.push_str(&digest_path(f).map_err(named)?);
     }
-    Ok(crate::cache::hex(&<sha2::Sha256 as sha2::Digest>::digest(all.as_bytes())))
+    Ok(sstg_core::ids::sha256_hex(all.as_bytes()))
 }
 
 /// The run directory's lock, held while a run writes it.
@@ -481,24 +481,12 @@ pub fn run_then<T>(pipeline: &Pipeline, opts: &Options, then: impl FnOnce(&Summa
     let dag = crate::dag::build(pipeline)?;
     let _guard = lock_run(&opts.out)?;
     refuse_foreign(&opts.out)?;
-    let parent = opts.out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = opts.out.file_name().map_or_else(|| "run".into(), |n| n.to_string_lossy().into_owned());
-    let staging = parent.join(format!(".{name}.staging"));
-    if staging.exists() {
-        fs::remove_dir_all(&staging).map_err(io("removing an unfinished run", &staging))?;
-    }
-    match run_locked(pipeline, opts, &dag, &staging) {
-        Ok(summary) => {
-            let after = then(&summary);
-            Ok((summary, after))
-        }
-        Err(e) => {
-            if staging.exists() {
-                let _ = fs::remove_dir_all(&staging);
-            }
-            Err(e)
-        }
-    }
+    // The run is assembled beside `out` and swapped into place whole; a failed run's staging directory is
+    // removed by its guard, and one a killed run left is removed here (`Staging::beside`).
+    let staging = sstg_core::fsx::Staging::beside(&opts.out).map_err(io("creating", &opts.out))?;
+    let summary = run_locked(pipeline, opts, &dag, staging)?;
+    let after = then(&summary);
+    Ok((summary, after))
 }
 
 /// `path` made absolute against the current directory, with `.` and `..` resolved by name (the longest
@@ -560,9 +548,9 @@ pub fn check_places(opts: &Options) -> Result<()> {
 }
 
 /// The body of a run, with the run directory locked: stages, then the staging directory swapped into place.
-fn run_locked(pipeline: &Pipeline, opts: &Options, dag: &Dag, staging: &Path) -> Result<Summary> {
+fn run_locked(pipeline: &Pipeline, opts: &Options, dag: &Dag, guard: sstg_core::fsx::Staging) -> Result<Summary> {
     let started = Instant::now();
-    let staging = staging.to_path_buf();
+    let staging = guard.path().to_path_buf();
     let mut runner = Runner {
         cache: Cache::new(&opts.cache),
         dag,
@@ -612,7 +600,7 @@ fn run_locked(pipeline: &Pipeline, opts: &Options, dag: &Dag, staging: &Path) ->
     };
     let text = serde_json::to_string_pretty(&lock).map_err(|e| Error::Spec(e.to_string()))?;
     write_atomic(&staging.join(RUN_LOCK), format!("{text}\n").as_bytes())?;
-    swap(&staging, &opts.out)?;
+    swap(guard, &opts.out)?;
     let tables_key = runner.done.get("tables").map(|d| d.key.clone()).unwrap_or_default();
     Ok(Summary { run: opts.out.clone(), tables_key, stages, phases, seconds: started.elapsed().as_secs_f64() })
 }
@@ -727,13 +715,13 @@ fn refuse_foreign(out: &Path) -> Result<()> {
 }
 
 /// Moves the finished run into place: the old one aside first, so `out` is always one whole run.
-fn swap(staging: &Path, out: &Path) -> Result<()> {
+fn swap(staging: sstg_core::fsx::Staging, out: &Path) -> Result<()> {
     if out.exists() {
         refuse_foreign(out)?;
     }
     // What the CLI draws after a run (figures, the demo's example) is carried over for it to reuse when the
     // tables it was drawn from are unchanged (it checks `TABLES_KEY` inside).
-    sstg_core::fsx::replace_dir(staging, out, CARRIED_OVER).map_err(io("renaming into place", staging))?;
+    staging.commit(CARRIED_OVER).map_err(io("renaming into place", out))?;
     Ok(())
 }
 

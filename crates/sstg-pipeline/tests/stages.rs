@@ -12,7 +12,6 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use serde_json::Value;
-use sha2::{Digest, Sha256};
 use sstg_pipeline::stages::STAGES;
 use sstg_stage_api::Port;
 
@@ -55,7 +54,7 @@ fn fingerprints() -> BTreeMap<&'static str, (u32, String)> {
                 "params": shape(&defaults), "inputs": inputs, "outputs": outputs, "nav": s.nav(),
             })
             .to_string();
-            let digest = sstg_core::ids::hex(&Sha256::digest(text.as_bytes()));
+            let digest = sstg_core::ids::sha256_hex(text.as_bytes());
             (s.name(), (s.version(), digest[..16].to_owned()))
         })
         .collect()

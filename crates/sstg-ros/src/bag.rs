@@ -5,8 +5,8 @@
 //! MCAP channel's `offered_qos_profiles`; chunks are zstd-compressed (message compression is not supported for
 //! MCAP); the `rosbag2` metadata record carries `ROS_DISTRO` and `serialized_metadata`.
 //!
-//! The bag is written into `<dir>.partial/` and renamed to `<dir>` by [`BagWriter::finish`], so a crash never
-//! leaves a directory that looks like a complete bag. Output is deterministic: single-threaded zstd, no clock.
+//! The bag is written into a staging directory beside `<dir>` ([`sstg_core::fsx::Staging`]) and swapped into
+//! place by [`BagWriter::finish`], so a crash never leaves a directory that looks like a complete bag. Output is deterministic: single-threaded zstd, no clock.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -72,9 +72,10 @@ struct Topic {
 /// Writes one rosbag2 directory.
 pub struct BagWriter {
     dir: PathBuf,
-    partial: PathBuf,
     file_name: String,
     mcap: mcap::Writer<BufWriter<File>>,
+    /// Declared after the MCAP writer, so an abandoned bag's file is closed before its directory goes.
+    staging: sstg_core::fsx::Staging,
     topics: Vec<Topic>,
     schemas: BTreeMap<&'static str, u16>,
     start_ns: Option<i64>,
@@ -135,26 +136,15 @@ impl BagWriter {
             .filter(|n| !n.is_empty())
             .ok_or_else(|| bag_err("needs a directory name".into()))?
             .to_owned();
-        let partial = dir.with_file_name(format!("{name}.partial"));
-        if partial.exists() {
-            std::fs::remove_dir_all(&partial).map_err(|source| Error::Io {
-                action: "removing",
-                path: partial.clone(),
-                source,
-            })?;
-        }
-        std::fs::create_dir_all(&partial).map_err(|source| Error::Io {
+        let staging = sstg_core::fsx::Staging::beside(dir).map_err(|source| Error::Io {
             action: "creating",
-            path: partial.clone(),
+            path: dir.to_path_buf(),
             source,
         })?;
         let file_name = format!("{name}_0.mcap");
-        let path = partial.join(&file_name);
-        let file = sstg_core::fsx::create_inside_partial(&path).map_err(|source| Error::Io {
-            action: "creating",
-            path: path.clone(),
-            source,
-        })?;
+        let path = staging.path().join(&file_name);
+        let file =
+            staging.file(&path).map_err(|source| Error::Io { action: "creating", path: path.clone(), source })?;
         let mcap = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(1)
@@ -165,9 +155,9 @@ impl BagWriter {
             .map_err(|source| Error::Mcap { path: path.clone(), source })?;
         Ok(Self {
             dir: dir.to_path_buf(),
-            partial,
             file_name,
             mcap,
+            staging,
             topics: Vec::new(),
             schemas: BTreeMap::new(),
             start_ns: None,
@@ -178,7 +168,7 @@ impl BagWriter {
     }
 
     fn mcap_path(&self) -> PathBuf {
-        self.partial.join(&self.file_name)
+        self.staging.path().join(&self.file_name)
     }
 
     /// Declares a topic of message type `M`.
@@ -227,7 +217,7 @@ impl BagWriter {
         })?;
         let header =
             mcap::records::MessageHeader { channel_id: t.channel, sequence: 0, log_time: stamp, publish_time: stamp };
-        let path = self.partial.join(&self.file_name);
+        let path = self.staging.path().join(&self.file_name);
         self.mcap.write_to_known_channel(&header, &msg.encode()).map_err(|source| Error::Mcap { path, source })?;
         t.count += 1;
         self.count += 1;
@@ -274,9 +264,7 @@ impl BagWriter {
 
     /// Gives up: removes the partial bag, leaving nothing behind (an existing bag at the target stays).
     pub fn abandon(self) {
-        let partial = self.partial.clone();
         drop(self);
-        let _ = std::fs::remove_dir_all(partial);
     }
 
     /// Finishes the MCAP file, writes `metadata.yaml` and renames the bag into place.
@@ -292,7 +280,7 @@ impl BagWriter {
         };
         self.mcap.write_metadata(&record).map_err(|source| Error::Mcap { path: path.clone(), source })?;
         self.mcap.finish().map_err(|source| Error::Mcap { path: path.clone(), source })?;
-        let meta = self.partial.join("metadata.yaml");
+        let meta = self.staging.path().join("metadata.yaml");
         sstg_core::fsx::write_atomic(&meta, yaml.as_bytes()).map_err(|source| Error::Io {
             action: "writing",
             path: meta,
@@ -301,17 +289,19 @@ impl BagWriter {
         let topics: Vec<(&str, &str)> = self.topics.iter().map(|t| (t.name.as_str(), t.type_name)).collect();
         let layout = crate::foxglove::layout(&topics);
         let text = serde_json::to_string_pretty(&layout).unwrap_or_default() + "\n";
-        let file = self.partial.join(crate::foxglove::LAYOUT_FILE);
+        let file = self.staging.path().join(crate::foxglove::LAYOUT_FILE);
         sstg_core::fsx::write_atomic(&file, text.as_bytes()).map_err(|source| Error::Io {
             action: "writing",
             path: file,
             source,
         })?;
-        sstg_core::fsx::replace_dir(&self.partial, &self.dir, &[]).map_err(|source| Error::Io {
+        let dir = self.dir.clone();
+        drop(self.mcap);
+        self.staging.commit(&[]).map_err(|source| Error::Io {
             action: "renaming into place",
-            path: self.dir.clone(),
+            path: dir.clone(),
             source,
         })?;
-        Ok(self.dir.clone())
+        Ok(dir)
     }
 }

@@ -111,8 +111,7 @@ impl Kept<'_> {
     /// the query reads (`reads`, from its plan, not its `-- needs:` line, so a query that reads a table it does
     /// not declare is still keyed by it); `None` when a table it reads has no digest.
     fn name(&self, table: &PaperTable, reads: &crate::session::Columns) -> Option<String> {
-        use sha2::Digest as _;
-        let mut h = sha2::Sha256::new();
+        let mut h = sstg_core::ids::Sha256::new();
         for part in [KEPT_FORMAT, &table.name, &table.sql] {
             h.update(part.as_bytes());
             h.update([0]);
@@ -123,7 +122,7 @@ impl Kept<'_> {
                 h.update([0]);
             }
         }
-        Some(sstg_core::ids::hex(&h.finalize()))
+        Some(h.hex())
     }
 
     fn path(&self, name: &str) -> std::path::PathBuf {

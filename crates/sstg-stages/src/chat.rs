@@ -385,7 +385,7 @@ impl AnswerCache {
 
     /// The key of a request: the endpoint and model, the prompt version and the digest of the content.
     pub fn key(endpoint: &str, prompt_version: &str, content_digest: &str) -> String {
-        crate::verify::answers::sha256_hex(format!("{endpoint}\u{1e}{prompt_version}\u{1e}{content_digest}").as_bytes())
+        sstg_core::ids::sha256_hex(format!("{endpoint}\u{1e}{prompt_version}\u{1e}{content_digest}").as_bytes())
     }
 
     fn path(&self, key: &str) -> PathBuf {

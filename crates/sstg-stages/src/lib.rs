@@ -39,7 +39,6 @@ pub mod trajectory;
 pub mod verify;
 
 pub use error::{Error, Result};
-pub use verify::answers::sha256_hex;
 
 use std::path::Path;
 

@@ -220,7 +220,7 @@ impl NavSpace {
             }
             _ => return Ok(None),
         }
-        Ok(Some(crate::verify::answers::sha256_hex(&material)))
+        Ok(Some(sstg_core::ids::sha256_hex(&material)))
     }
 
     /// `scene`'s mesh from the store, when one is kept whole; a kept file that does not read back is said and

@@ -79,7 +79,8 @@ pub fn write_table<T: Table>(dir: &Path, rows: &[T]) -> Result<()> {
             start = end;
         }
         // The files are independent: encoded (and synced) in parallel; the first error in scene order wins.
-        let written: Vec<Result<()>> = parts.par_iter().map(|(dir, rows)| write_sorted_file::<T>(dir, rows)).collect();
+        let written: Vec<Result<()>> =
+            parts.par_iter().map(|(dir, rows)| write_sorted_file::<T>(&writer.staging, dir, rows)).collect();
         written.into_iter().collect::<Result<()>>()?;
     } else {
         let all: Vec<T> = sorted.iter().map(|r| (*r).clone()).collect();
@@ -101,10 +102,8 @@ fn check_unique<T: Table>(sorted: &[&T]) -> Result<()> {
 /// [`write_table`] writes for the same rows.
 #[derive(Debug)]
 pub struct TableWriter<T: Table> {
-    tmp: PathBuf,
-    dest: PathBuf,
+    staging: sstg_core::fsx::Staging,
     written: std::collections::BTreeSet<String>,
-    done: bool,
     table: std::marker::PhantomData<T>,
 }
 
@@ -112,12 +111,8 @@ impl<T: Table> TableWriter<T> {
     /// Starts table `T` under `dir`.
     pub fn begin(dir: &Path) -> Result<Self> {
         let dest = table_path::<T>(dir);
-        let tmp = dir.join(format!(".{}.tmp-{}", T::NAME, std::process::id()));
-        if tmp.exists() {
-            fs::remove_dir_all(&tmp).map_err(table_io::<T>("removing stale temporary directory", &tmp))?;
-        }
-        fs::create_dir_all(&tmp).map_err(table_io::<T>("creating", &tmp))?;
-        Ok(Self { tmp, dest, written: std::collections::BTreeSet::new(), done: false, table: std::marker::PhantomData })
+        let staging = sstg_core::fsx::Staging::beside(&dest).map_err(table_io::<T>("creating", &dest))?;
+        Ok(Self { staging, written: std::collections::BTreeSet::new(), table: std::marker::PhantomData })
     }
 
     /// Writes scene `scene`'s partition from `rows` (all of that scene; any order). A scene written twice, a
@@ -159,13 +154,13 @@ impl<T: Table> TableWriter<T> {
 
     fn write_sorted(&mut self, scene: &str, sorted: &[&T]) -> Result<()> {
         let part_dir = self.claim_dir(scene)?;
-        write_sorted_file::<T>(&part_dir, sorted)
+        write_sorted_file::<T>(&self.staging, &part_dir, sorted)
     }
 
     /// Claims `scene` and creates its partition directory.
     fn claim_dir(&mut self, scene: &str) -> Result<PathBuf> {
         self.claim(scene)?;
-        let part_dir = self.tmp.join(format!("{PARTITION_COLUMN}={scene}"));
+        let part_dir = self.staging.path().join(format!("{PARTITION_COLUMN}={scene}"));
         fs::create_dir_all(&part_dir).map_err(table_io::<T>("creating", &part_dir))?;
         Ok(part_dir)
     }
@@ -175,36 +170,23 @@ impl<T: Table> TableWriter<T> {
     /// now; the stream can be written from another thread while this writer starts other partitions.
     pub fn stream_partition(&mut self, scene: &str) -> Result<PartitionStream<T>> {
         self.claim(scene)?;
-        let dir = self.tmp.join(format!("{PARTITION_COLUMN}={scene}"));
+        let dir = self.staging.path().join(format!("{PARTITION_COLUMN}={scene}"));
         fs::create_dir_all(&dir).map_err(table_io::<T>("creating", &dir))?;
         let path = dir.join(PART_FILE);
-        let file = sstg_core::fsx::create_inside_partial(&path).map_err(table_io::<T>("creating", &path))?;
+        let file = self.staging.file(&path).map_err(table_io::<T>("creating", &path))?;
         let writer = ArrowWriter::try_new(file, T::file_schema(), Some(writer_properties::<T>()?))
             .map_err(|source| Error::Parquet { table: T::NAME, path: path.clone(), source })?;
         Ok(PartitionStream { scene: scene.to_owned(), dir, path, writer: Some(writer), last: None, rows: 0 })
     }
 
     fn write_whole(&mut self, sorted: &[T]) -> Result<()> {
-        write_file::<T>(&self.tmp.join(PART_FILE), sorted)
+        write_file::<T>(&self.staging, &self.staging.path().join(PART_FILE), sorted)
     }
 
     /// Swaps the table into place: `dest` is always either the old copy or the new one, never half.
-    pub fn finish(mut self) -> Result<()> {
-        self.done = true;
-        let result = sstg_core::fsx::replace_dir(&self.tmp, &self.dest, &[])
-            .map_err(table_io::<T>("renaming into place", &self.tmp));
-        if result.is_err() {
-            let _ = fs::remove_dir_all(&self.tmp);
-        }
-        result
-    }
-}
-
-impl<T: Table> Drop for TableWriter<T> {
-    fn drop(&mut self) {
-        if !self.done {
-            let _ = fs::remove_dir_all(&self.tmp);
-        }
+    pub fn finish(self) -> Result<()> {
+        let dest = self.staging.dest().to_path_buf();
+        self.staging.commit(&[]).map_err(table_io::<T>("renaming into place", &dest))
     }
 }
 
@@ -336,17 +318,17 @@ fn file_batch<T: Table>(rows: &[T], path: &Path) -> Result<RecordBatch> {
 }
 
 /// Writes the partition file of `sorted` (one scene's rows in key order) in `part_dir`.
-fn write_sorted_file<T: Table>(part_dir: &Path, sorted: &[&T]) -> Result<()> {
+fn write_sorted_file<T: Table>(staging: &sstg_core::fsx::Staging, part_dir: &Path, sorted: &[&T]) -> Result<()> {
     let part: Vec<T> = sorted.iter().map(|r| (*r).clone()).collect();
-    write_file::<T>(&part_dir.join(PART_FILE), &part)
+    write_file::<T>(staging, &part_dir.join(PART_FILE), &part)
 }
 
 /// Encodes `rows` (already sorted, one partition) as one Parquet file at `path`.
-fn write_file<T: Table>(path: &Path, rows: &[T]) -> Result<()> {
+fn write_file<T: Table>(staging: &sstg_core::fsx::Staging, path: &Path, rows: &[T]) -> Result<()> {
     let batch = file_batch::<T>(rows, path)?;
     let file_schema = T::file_schema();
     let parquet_err = |source| Error::Parquet { table: T::NAME, path: path.to_path_buf(), source };
-    let file = sstg_core::fsx::create_inside_partial(path).map_err(|source| Error::Io {
+    let file = staging.file(path).map_err(|source| Error::Io {
         table: T::NAME,
         action: "creating",
         path: path.to_path_buf(),

@@ -276,11 +276,9 @@ pub fn rearrange_world(world: &World, p: &RearrangeParams, out: &Path) -> Result
     if out.exists() {
         return Err(Error::BadInput(format!("{} exists; give a new directory for the changed world", out.display())));
     }
-    let name = out.file_name().and_then(|n| n.to_str()).unwrap_or("world");
-    let partial = out.with_file_name(format!("{name}.partial"));
-    if partial.exists() {
-        std::fs::remove_dir_all(&partial).map_err(io("removing", &partial))?;
-    }
+    // Built beside `out` and swapped into place whole; a failure leaves nothing (the staging guard removes it).
+    let staging = sstg_core::fsx::Staging::beside(out).map_err(io("creating", out))?;
+    let partial = staging.path().to_path_buf();
     std::fs::create_dir_all(partial.join("scenes")).map_err(io("creating", &partial))?;
     std::fs::create_dir_all(partial.join("content").join("changes")).map_err(io("creating", &partial))?;
     std::fs::create_dir_all(partial.join("history")).map_err(io("creating", &partial))?;
@@ -335,7 +333,7 @@ pub fn rearrange_world(world: &World, p: &RearrangeParams, out: &Path) -> Result
     let text = serde_json::to_string_pretty(&manifest).map_err(|e| Error::BadInput(e.to_string()))?;
     sstg_core::fsx::write_atomic(&partial.join("world.json"), (text + "\n").as_bytes())
         .map_err(io("writing", &partial))?;
-    sstg_core::fsx::replace_dir(&partial, out, &[]).map_err(io("renaming into place", out))?;
+    staging.commit(&[]).map_err(io("renaming into place", out))?;
     Ok((World::open(out)?, all))
 }
 

@@ -106,24 +106,17 @@ fn finish(p: &Pipeline, summary: &Summary, cache: &Path, example: bool) -> Resul
             eprintln!("{:<28} up to date", "figures");
         } else {
             let started = Instant::now();
-            let tmp = run_dir.join(".figures.partial");
-            if tmp.exists() {
-                std::fs::remove_dir_all(&tmp).with_context(|| format!("removing {}", tmp.display()))?;
-            }
             let dest = run_dir.join("figures");
-            let drawn = (|| -> Result<_> {
-                let (drawn, phase) = run::Phase::measure("figures", || {
-                    crate::figures::render(run_dir, &tmp, None, Some(&cache.join(run::NAVMESH_DIR)))
-                });
-                phases.push(phase);
-                let drawn = drawn?;
-                sstg_core::fsx::write_atomic(&tmp.join(run::TABLES_KEY), summary.tables_key.as_bytes())?;
-                sstg_core::fsx::replace_dir(&tmp, &dest, &[]).with_context(|| format!("writing {}", dest.display()))?;
-                Ok(drawn)
-            })();
-            let drawn = drawn.inspect_err(|_| {
-                let _ = std::fs::remove_dir_all(&tmp); // nothing half-drawn is left
-            })?;
+            // Drawn beside `figures/` and swapped in whole; nothing half-drawn is left (the guard removes it).
+            let staging =
+                sstg_core::fsx::Staging::beside(&dest).with_context(|| format!("creating {}", dest.display()))?;
+            let (drawn, phase) = run::Phase::measure("figures", || {
+                crate::figures::render(run_dir, staging.path(), None, Some(&cache.join(run::NAVMESH_DIR)))
+            });
+            phases.push(phase);
+            let drawn = drawn?;
+            sstg_core::fsx::write_atomic(&staging.path().join(run::TABLES_KEY), summary.tables_key.as_bytes())?;
+            staging.commit(&[]).with_context(|| format!("writing {}", dest.display()))?;
             if !drawn.problems.is_empty() {
                 eprintln!("note: {} figure layout problems (listed above)", drawn.problems.len());
             }
@@ -131,7 +124,7 @@ fn finish(p: &Pipeline, summary: &Summary, cache: &Path, example: bool) -> Resul
         }
         outputs.push(("figures (PNG and SVG)".to_owned(), PathBuf::from("figures")));
     } else if run_dir.join("figures").exists() {
-        std::fs::remove_dir_all(run_dir.join("figures"))?;
+        sstg_core::fsx::discard_dir(&run_dir.join("figures"))?;
     }
     if example {
         let (made, phase) = run::Phase::measure("example request", || example_request(run_dir, &summary.tables_key));

@@ -278,8 +278,7 @@ pub fn keep_intervals_in(dir: Option<std::path::PathBuf>) {
 const RESAMPLER: &str = "sstg bootstrap_mean_ci 1 (numpy default_rng choice, pairwise mean, percentile)";
 
 fn stored_name(seed: u64, n_boot: usize, values: &[f64]) -> String {
-    use sha2::Digest;
-    let mut h = sha2::Sha256::new();
+    let mut h = sstg_core::ids::Sha256::new();
     h.update(RESAMPLER.as_bytes());
     h.update(seed.to_le_bytes());
     h.update((n_boot as u64).to_le_bytes());
@@ -287,7 +286,7 @@ fn stored_name(seed: u64, n_boot: usize, values: &[f64]) -> String {
     for v in values {
         h.update(v.to_bits().to_le_bytes());
     }
-    sstg_core::ids::hex(&h.finalize())
+    h.hex()
 }
 
 /// The interval stored under `name` in `dir`, if one reads back whole.

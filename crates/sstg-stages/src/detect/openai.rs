@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use serde_json::{Value, json};
-use sha2::{Digest, Sha256};
+use sstg_core::ids::Sha256;
 use sstg_tables::frames::FrameRow;
 use sstg_tables::io::read_table;
 use sstg_tables::responses::Status;
@@ -126,7 +126,7 @@ impl OpenAiDetector {
             content.push(json!({"type": "text", "text": label}));
             content.push(self.client.image_part(mime, &bytes));
         }
-        let hex = sstg_core::ids::hex(&digest.finalize());
+        let hex = digest.hex();
         Ok((content, hex))
     }
 

@@ -84,7 +84,7 @@ impl SimDetector {
             }
             let ids = sstg_ros::msg::pixels::i32_le(&img.data);
             // Taken only when answers are kept (the key is built only then).
-            let digest = self.cache.as_ref().map(|_| crate::verify::answers::sha256_hex(&img.data)).unwrap_or_default();
+            let digest = self.cache.as_ref().map(|_| sstg_core::ids::sha256_hex(&img.data)).unwrap_or_default();
             semantic.insert(img.header.stamp.to_ns(), (img.width, img.height, ids, digest));
         }
         drop(images);
@@ -109,7 +109,7 @@ impl SimDetector {
 /// A house with the digest of its JSON.
 fn digested(house: House) -> Result<(House, String)> {
     let text = serde_json::to_vec(&house).map_err(|e| Error::Internal(format!("house does not serialise: {e}")))?;
-    let digest = crate::verify::answers::sha256_hex(&text);
+    let digest = sstg_core::ids::sha256_hex(&text);
     Ok((house, digest))
 }
 
@@ -164,11 +164,7 @@ impl Detector for SimDetector {
             for (v, digest) in &sem {
                 let _ = write!(content, "\u{1e}{}x{}:{digest}", v.width, v.height);
             }
-            crate::chat::AnswerCache::key(
-                "sim",
-                PROMPT_VERSION,
-                &crate::verify::answers::sha256_hex(content.as_bytes()),
-            )
+            crate::chat::AnswerCache::key("sim", PROMPT_VERSION, &sstg_core::ids::sha256_hex(content.as_bytes()))
         });
         let kept = match (&self.cache, &key) {
             (Some(c), Some(k)) => c.get(k).and_then(|o| o.raw),

@@ -12,15 +12,10 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
+use sstg_core::ids::sha256_hex;
 
 use crate::verify::{self, Depth, Request, Response, Verifier};
 use crate::write_atomic;
-
-/// Lower-case hex of the SHA-256 of `bytes` (the answer caches' and stores' file names).
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    sstg_core::ids::hex(&Sha256::digest(bytes))
-}
 
 /// A stored answer.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -13,7 +13,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use serde_json::json;
-use sha2::{Digest, Sha256};
+use sstg_core::ids::Sha256;
 use sstg_tables::responses::Status;
 
 use super::{Depth, Request, Response, Verifier};
@@ -108,7 +108,7 @@ impl Verifier for OpenAiVerifier {
             content.push(json!({"type": "text", "text": label}));
             content.push(self.client.image_part("image/jpeg", &jpeg));
         }
-        let hex = sstg_core::ids::hex(&digest.finalize());
+        let hex = digest.hex();
         let key = AnswerCache::key(&self.endpoint, &self.version, &hex);
         let outcome = if let Some(o) = self.cache.as_ref().and_then(|c| c.get(&key)) {
             o
