@@ -24,6 +24,36 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 static COUNTER: AtomicU64 = AtomicU64::new(0);
 
+/// A filesystem operation that failed: what was being done, on which path, and why. Every crate's error holds it
+/// as its `Io` variant (`Io(#[from] FileError)`), so one `?` after [`io`] names the action and the path anywhere.
+#[derive(Debug)]
+pub struct FileError {
+    /// What was being done (`reading`, `creating`, …).
+    pub action: &'static str,
+    /// The path.
+    pub path: PathBuf,
+    /// The underlying error.
+    pub source: io::Error,
+}
+
+impl std::fmt::Display for FileError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} {}: {}", self.action, self.path.display(), self.source)
+    }
+}
+
+impl std::error::Error for FileError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.source)
+    }
+}
+
+/// A closure for `map_err` that names the action and the path: `fs::read(p).map_err(io("reading", p))?`.
+pub fn io(action: &'static str, path: &Path) -> impl FnOnce(io::Error) -> FileError {
+    let path = path.to_path_buf();
+    move |source| FileError { action, path, source }
+}
+
 /// A temporary name beside `path`, unique to this process and call.
 pub fn partial_beside(path: &Path) -> PathBuf {
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("file");

@@ -12,15 +12,8 @@ pub enum Error {
     #[error("internal error (a bug in sstg, please report it): {0}")]
     Internal(String),
     /// A file or directory could not be read or written.
-    #[error("{action} {path}: {source}")]
-    Io {
-        /// What was being done.
-        action: &'static str,
-        /// The path.
-        path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] sstg_core::fsx::FileError),
     /// A stage failed; `stage` is its id in the pipeline (e.g. `fuse` or `control.qwen3b_fov90.detect`).
     #[error("stage {stage}: {source}")]
     Stage {
@@ -65,7 +58,7 @@ impl From<sstg_stage_api::Error> for Error {
         match e {
             E::BadInput(m) => Self::Spec(m),
             E::Internal(m) => Self::Internal(m),
-            E::Io { action, path, source } => Self::Io { action, path, source },
+            E::Io(f) => Self::Io(f),
             E::Tables(t) => Self::Tables(t),
             E::Stage(other) => Self::Other(other),
         }
@@ -77,6 +70,6 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// A closure for `map_err` that names the action and the path.
 pub(crate) fn io(action: &'static str, path: &Path) -> impl FnOnce(std::io::Error) -> Error {
-    let path = path.to_path_buf();
-    move |source| Error::Io { action, path, source }
+    let named = sstg_core::fsx::io(action, path);
+    move |source| Error::Io(named(source))
 }

@@ -518,7 +518,9 @@ mod seeds {
             let out = w.finish()?;
             let files = sstg_ros::read::storage_files(&out)?;
             let file = files.first().cloned().unwrap_or_default();
-            std::fs::read(&file).map_err(|source| sstg_ros::Error::Io { action: "reading", path: file, source })
+            std::fs::read(&file).map_err(|source| {
+                sstg_ros::Error::Io(sstg_core::fsx::FileError { action: "reading", path: file, source })
+            })
         })();
         let _ = std::fs::remove_dir_all(&dir);
         match bytes {

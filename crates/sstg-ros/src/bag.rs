@@ -136,15 +136,14 @@ impl BagWriter {
             .filter(|n| !n.is_empty())
             .ok_or_else(|| bag_err("needs a directory name".into()))?
             .to_owned();
-        let staging = sstg_core::fsx::Staging::beside(dir).map_err(|source| Error::Io {
-            action: "creating",
-            path: dir.to_path_buf(),
-            source,
+        let staging = sstg_core::fsx::Staging::beside(dir).map_err(|source| {
+            Error::Io(sstg_core::fsx::FileError { action: "creating", path: dir.to_path_buf(), source })
         })?;
         let file_name = format!("{name}_0.mcap");
         let path = staging.path().join(&file_name);
-        let file =
-            staging.file(&path).map_err(|source| Error::Io { action: "creating", path: path.clone(), source })?;
+        let file = staging.file(&path).map_err(|source| {
+            Error::Io(sstg_core::fsx::FileError { action: "creating", path: path.clone(), source })
+        })?;
         let mcap = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(1)
@@ -281,26 +280,18 @@ impl BagWriter {
         self.mcap.write_metadata(&record).map_err(|source| Error::Mcap { path: path.clone(), source })?;
         self.mcap.finish().map_err(|source| Error::Mcap { path: path.clone(), source })?;
         let meta = self.staging.path().join("metadata.yaml");
-        sstg_core::fsx::write_atomic(&meta, yaml.as_bytes()).map_err(|source| Error::Io {
-            action: "writing",
-            path: meta,
-            source,
-        })?;
+        sstg_core::fsx::write_atomic(&meta, yaml.as_bytes())
+            .map_err(|source| Error::Io(sstg_core::fsx::FileError { action: "writing", path: meta, source }))?;
         let topics: Vec<(&str, &str)> = self.topics.iter().map(|t| (t.name.as_str(), t.type_name)).collect();
         let layout = crate::foxglove::layout(&topics);
         let text = serde_json::to_string_pretty(&layout).unwrap_or_default() + "\n";
         let file = self.staging.path().join(crate::foxglove::LAYOUT_FILE);
-        sstg_core::fsx::write_atomic(&file, text.as_bytes()).map_err(|source| Error::Io {
-            action: "writing",
-            path: file,
-            source,
-        })?;
+        sstg_core::fsx::write_atomic(&file, text.as_bytes())
+            .map_err(|source| Error::Io(sstg_core::fsx::FileError { action: "writing", path: file, source }))?;
         let dir = self.dir.clone();
         drop(self.mcap);
-        self.staging.commit(&[]).map_err(|source| Error::Io {
-            action: "renaming into place",
-            path: dir.clone(),
-            source,
+        self.staging.commit(&[]).map_err(|source| {
+            Error::Io(sstg_core::fsx::FileError { action: "renaming into place", path: dir.clone(), source })
         })?;
         Ok(dir)
     }

@@ -24,15 +24,8 @@ pub enum Error {
         source: mcap::McapError,
     },
     /// A filesystem operation failed.
-    #[error("{action} {path}: {source}")]
-    Io {
-        /// What was being done.
-        action: &'static str,
-        /// The path.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] sstg_core::fsx::FileError),
     /// The bag cannot be written as asked.
     #[error("bag {path}: {problem}")]
     Bag {

@@ -32,7 +32,9 @@ pub fn storage_files(path: &Path) -> Result<Vec<PathBuf>> {
     if !meta.exists() {
         // A directory without metadata: every .mcap in it, sorted (what `ros2 bag reindex` would find).
         let mut files: Vec<PathBuf> = std::fs::read_dir(path)
-            .map_err(|source| Error::Io { action: "listing", path: path.to_path_buf(), source })?
+            .map_err(|source| {
+                Error::Io(sstg_core::fsx::FileError { action: "listing", path: path.to_path_buf(), source })
+            })?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
             .collect();
@@ -45,8 +47,8 @@ pub fn storage_files(path: &Path) -> Result<Vec<PathBuf>> {
         }
         return Ok(files);
     }
-    let text =
-        std::fs::read_to_string(&meta).map_err(|source| Error::Io { action: "reading", path: meta.clone(), source })?;
+    let text = std::fs::read_to_string(&meta)
+        .map_err(|source| Error::Io(sstg_core::fsx::FileError { action: "reading", path: meta.clone(), source }))?;
     let docs = yaml_rust2::YamlLoader::load_from_str(&text)
         .map_err(|e| Error::Bag { path: meta.clone(), problem: format!("not YAML: {e}") })?;
     let info = docs.first().map(|d| &d["rosbag2_bagfile_information"]);
@@ -142,10 +144,12 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
 pub fn read_recording_each(path: &Path, on_message: &mut dyn FnMut(RawMessage)) -> Result<Recording> {
     let mut rec = Recording::default();
     for file in storage_files(path)? {
-        let opened =
-            std::fs::File::open(&file).map_err(|source| Error::Io { action: "reading", path: file.clone(), source })?;
-        let len =
-            opened.metadata().map_err(|source| Error::Io { action: "reading", path: file.clone(), source })?.len();
+        let opened = std::fs::File::open(&file)
+            .map_err(|source| Error::Io(sstg_core::fsx::FileError { action: "reading", path: file.clone(), source }))?;
+        let len = opened
+            .metadata()
+            .map_err(|source| Error::Io(sstg_core::fsx::FileError { action: "reading", path: file.clone(), source }))?
+            .len();
         read_file(&file, std::io::BufReader::new(opened), len, &mut rec, on_message)?;
     }
     Ok(rec)
@@ -217,10 +221,8 @@ fn read_file(
                 let left = usize::try_from(len.saturating_sub(fed)).unwrap_or(usize::MAX);
                 let n = need.min(left);
                 let buf = reader.insert(n);
-                let got = read_full(&mut source, buf).map_err(|source| Error::Io {
-                    action: "reading",
-                    path: file.to_path_buf(),
-                    source,
+                let got = read_full(&mut source, buf).map_err(|source| {
+                    Error::Io(sstg_core::fsx::FileError { action: "reading", path: file.to_path_buf(), source })
                 })?;
                 reader.notify_read(got);
                 fed += got as u64;

@@ -1,21 +1,12 @@
 //! The error of the stage contract: what the context, the parameters and a type-erased stage can fail with.
 
-use std::path::PathBuf;
-
 /// What the contract itself can fail with. Each method crate's error converts from it (`From<Error>`), variant
 /// by variant where they mean the same, so a stage's `?` keeps the message it had.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A filesystem operation failed.
-    #[error("{action} {path}: {source}")]
-    Io {
-        /// What was being done.
-        action: &'static str,
-        /// The path.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] sstg_core::fsx::FileError),
     /// A parameter, setting or request that cannot be served (it names the key, the value and what is valid).
     #[error("{0}")]
     BadInput(String),
@@ -35,6 +26,6 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// A closure for `map_err` that names the action and the path.
 pub fn io(action: &'static str, path: &std::path::Path) -> impl FnOnce(std::io::Error) -> Error {
-    let path = path.to_path_buf();
-    move |source| Error::Io { action, path, source }
+    let named = sstg_core::fsx::io(action, path);
+    move |source| Error::Io(named(source))
 }

@@ -7,15 +7,8 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A filesystem operation failed.
-    #[error("{action} {path}: {source}")]
-    Io {
-        /// What was being done.
-        action: &'static str,
-        /// The path.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] sstg_core::fsx::FileError),
     /// An input file is malformed (the file, where, and what was expected).
     #[error("{path}: {problem}")]
     BadFile {
@@ -63,7 +56,7 @@ impl From<sstg_stage_api::Error> for Error {
     fn from(e: sstg_stage_api::Error) -> Self {
         use sstg_stage_api::Error as E;
         match e {
-            E::Io { action, path, source } => Self::Io { action, path, source },
+            E::Io(f) => Self::Io(f),
             E::BadInput(m) => Self::BadInput(m),
             E::Internal(m) => Self::Internal(m),
             E::Tables(t) => Self::Tables(t),
@@ -76,6 +69,6 @@ impl From<sstg_stage_api::Error> for Error {
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 pub(crate) fn io(action: &'static str, path: &std::path::Path) -> impl FnOnce(std::io::Error) -> Error {
-    let path = path.to_path_buf();
-    move |source| Error::Io { action, path, source }
+    let named = sstg_core::fsx::io(action, path);
+    move |source| Error::Io(named(source))
 }

@@ -174,7 +174,7 @@ impl World {
                     dir.display()
                 ))
             } else {
-                Error::Io { action: "reading", path: path.clone(), source }
+                Error::Io(sstg_core::fsx::FileError { action: "reading", path: path.clone(), source })
             }
         })?;
         let manifest: WorldManifest =
