@@ -331,7 +331,7 @@ fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usi
         }
         None => println!("| long geodesic | {} not found | ≤ 100 µs |", map.display()),
     }
-    println!("| a fresh clone's two README commands | tests/fresh_clone.sh (README) | ≤ 12 min |");
+    println!("| a fresh clone's two README commands | tests/fresh_clone.sh (docs/measurements.md) | ≤ 12 min |");
     Ok(ExitCode::SUCCESS)
 }
 
