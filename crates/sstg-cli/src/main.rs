@@ -4,7 +4,6 @@
 //! library error is reported once, here, with its context chain.
 
 mod commands;
-mod figures;
 mod output;
 
 use std::process::ExitCode;
@@ -101,7 +100,7 @@ enum Command {
     Tables(commands::tables::TablesArgs),
     /// The paper's figures from a run, as PNG and SVG: semantic maps per scene, results with intervals,
     /// per category, density and corruption.
-    Figures(figures::FiguresArgs),
+    Figures(commands::figures::FiguresArgs),
     /// Answer a request from a run: the ranked reachable STOP poses, printed, drawn or written as a Nav2 bag.
     ///
     /// Examples:
@@ -137,7 +136,7 @@ fn main() -> ExitCode {
         Command::Bench(cmd) => commands::bench::run(&cmd),
         Command::Nav(args) => commands::nav::nav(&args),
         Command::Tables(args) => commands::tables::run(&args),
-        Command::Figures(args) => figures::run(&args),
+        Command::Figures(args) => commands::figures::run(&args),
         Command::Execute(args) => commands::nav::execute(&args),
         Command::Export(cmd) => commands::nav::export(&cmd),
     };

@@ -18,7 +18,7 @@ use sstg_stages::{detect::Detect, fuse::Fuse, ground::Ground, ingest::Ingest, pl
 use crate::error::{Error, Result};
 use crate::spec::{MaintenanceSection, Pipeline, SurveySection, WorldSection};
 use crate::stages::{
-    CostLane, Costs, CostsParams, EARLIER, Gather, Rearrange, Survey, Tables, TablesParams, World, to_json,
+    CostLane, Costs, CostsParams, EARLIER, Figures, Gather, Rearrange, Survey, Tables, TablesParams, World, to_json,
 };
 
 /// Where an input comes from.
@@ -439,5 +439,14 @@ fn finish(mut dag: Dag, p: &Pipeline) -> Result<Dag> {
     let tables = TablesParams::new(&p.outputs.tables);
     let tables = if p.maintenance.is_some() { tables.only(&["m1_"]) } else { tables };
     dag.add::<Tables>("tables", &tables, &mut lane)?;
+    // The figures are drawn from the evaluator's outcomes and the maps; a run without outcomes has none to draw.
+    // The maps are drawn over the world's navigable space.
+    if p.outputs.figures
+        && dag.exposed.iter().any(|(t, _)| *t == "outcomes")
+        && let Some(world) = dag.world.clone()
+    {
+        lane.space = Space { kind: NavKind::World, inputs: vec![(paths::WORLD, world)] };
+        dag.add::<Figures>("figures", &sstg_stage_api::NoParams {}, &mut lane)?;
+    }
     Ok(dag)
 }

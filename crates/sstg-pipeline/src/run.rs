@@ -30,12 +30,12 @@ use sstg_stage_api::{Ctx, Port};
 pub const RUN_LOCK: &str = "run.lock";
 
 /// Directories the CLI renders into a run after it is assembled, carried over from the run being replaced.
-pub const CARRIED_OVER: &[&str] = &["figures", "example"];
+pub const CARRIED_OVER: &[&str] = &["example"];
 
 /// The directory of the stage cache that keeps built navmeshes between runs ([`NavSpace::with_store`]).
 ///
 /// [`NavSpace::with_store`]: sstg_stages::navspace::NavSpace::with_store
-pub const NAVMESH_DIR: &str = "navmesh";
+pub const NAVMESH_DIR: &str = sstg_stage_api::paths::NAVMESH_STORE;
 
 /// The file in a carried-over directory that names the `tables` key it was drawn from.
 pub const TABLES_KEY: &str = ".tables-key";
@@ -572,9 +572,13 @@ fn run_locked(pipeline: &Pipeline, opts: &Options, dag: &Dag, guard: sstg_core::
         stages.push(runner.step(i, node)?);
     }
     // The rendered tables, then the record, then the swap.
-    let tables = runner.done.get("tables").map(|d| runner.cache.entry_dir(&d.stage, &d.key).join("tables"));
-    if let Some(t) = tables {
-        copy_tree(&t, &staging.join("tables"))?;
+    for dir in [sstg_stage_api::paths::TABLES, sstg_stage_api::paths::FIGURES] {
+        if let Some(d) = runner.done.get(dir) {
+            let drawn = runner.cache.entry_dir(&d.stage, &d.key).join(dir);
+            if drawn.is_dir() {
+                copy_tree(&drawn, &staging.join(dir))?;
+            }
+        }
     }
     let lock = RunLock {
         pipeline: pipeline.name.clone(),
@@ -719,8 +723,8 @@ fn swap(staging: sstg_core::fsx::Staging, out: &Path) -> Result<()> {
     if out.exists() {
         refuse_foreign(out)?;
     }
-    // What the CLI draws after a run (figures, the demo's example) is carried over for it to reuse when the
-    // tables it was drawn from are unchanged (it checks `TABLES_KEY` inside).
+    // What the CLI draws after a run (the demo's example) is carried over for it to reuse when the tables it
+    // was drawn from are unchanged (it checks `TABLES_KEY` inside).
     staging.commit(CARRIED_OVER).map_err(io("renaming into place", out))?;
     Ok(())
 }

@@ -34,6 +34,10 @@ pub mod paths {
     pub const GEODESICS: &str = "geodesics";
     /// The rendered paper tables.
     pub const TABLES: &str = "tables";
+    /// The drawn figures (PNG and SVG).
+    pub const FIGURES: &str = "figures";
+    /// The directory of the cache (the answer caches' root, [`super::Ctx::answers`]) that keeps built navmeshes.
+    pub const NAVMESH_STORE: &str = "navmesh";
     /// The run directory being assembled (read by the `tables` stage).
     pub const RUN: &str = "run";
 }

@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod bench_memory;
 pub mod capture;
+pub mod figures;
 pub mod map;
 pub mod nav;
 pub mod run;

@@ -243,7 +243,7 @@ pub fn nav(args: &NavArgs) -> Result<ExitCode> {
     let legs = execute::legs(&refs, &map.candidates, &map.clusters, &[], &mesh, &on.point);
     let ep = Episode { key: "request".into(), request: args.request.clone(), category, start: on.point, legs };
     if let Some(png) = &args.render {
-        let fig = crate::figures::maps::request(&mesh, &ep, representation.as_str(), 40.0);
+        let fig = sstg_figures::maps::request(&mesh, &ep, representation.as_str(), 40.0);
         let (w, h) = fig.size();
         fig.save(&png.with_extension(""))?;
         println!("wrote {} and its .svg ({w}x{h} px)", png.with_extension("png").display());

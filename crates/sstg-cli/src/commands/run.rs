@@ -68,7 +68,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         return explain(&p, &opts);
     }
     // Figures and the report are drawn while the run directory is still locked.
-    let (summary, outputs) = run::run_then(&p, &opts, |s| finish(&p, s, &opts.cache, false))?;
+    let (summary, outputs) = run::run_then(&p, &opts, |s| finish(s, false))?;
     let outputs = outputs?;
     print_summary(&summary, &outputs);
     Ok(ExitCode::SUCCESS)
@@ -94,37 +94,14 @@ fn explain(p: &Pipeline, opts: &Options) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Figures, the example bag (demo) and the report; returns the outputs worth a link.
-fn finish(p: &Pipeline, summary: &Summary, cache: &Path, example: bool) -> Result<Vec<(String, PathBuf)>> {
+/// The example bag (demo) and the report; returns the outputs worth a link.
+fn finish(summary: &Summary, example: bool) -> Result<Vec<(String, PathBuf)>> {
     let run_dir = &summary.run;
     let mut outputs = Vec::new();
     let mut phases = Vec::new();
-    let key_file = |dir: &str| run_dir.join(dir).join(run::TABLES_KEY);
-    let up_to_date = |dir: &str| std::fs::read_to_string(key_file(dir)).is_ok_and(|k| k.trim() == summary.tables_key);
-    if p.outputs.figures && run_dir.join("outcomes").is_dir() {
-        if up_to_date("figures") {
-            eprintln!("{:<28} up to date", "figures");
-        } else {
-            let started = Instant::now();
-            let dest = run_dir.join("figures");
-            // Drawn beside `figures/` and swapped in whole; nothing half-drawn is left (the guard removes it).
-            let staging =
-                sstg_core::fsx::Staging::beside(&dest).with_context(|| format!("creating {}", dest.display()))?;
-            let (drawn, phase) = run::Phase::measure("figures", || {
-                crate::figures::render(run_dir, staging.path(), None, Some(&cache.join(run::NAVMESH_DIR)))
-            });
-            phases.push(phase);
-            let drawn = drawn?;
-            sstg_core::fsx::write_atomic(&staging.path().join(run::TABLES_KEY), summary.tables_key.as_bytes())?;
-            staging.commit(&[]).with_context(|| format!("writing {}", dest.display()))?;
-            if !drawn.problems.is_empty() {
-                eprintln!("note: {} figure layout problems (listed above)", drawn.problems.len());
-            }
-            eprintln!("{:<28} drawn in {:.2} s", "figures", started.elapsed().as_secs_f64());
-        }
+    // The figures are a stage of the pipeline (`figures`), drawn into the run with its tables.
+    if run_dir.join(sstg_stage_api::paths::FIGURES).is_dir() {
         outputs.push(("figures (PNG and SVG)".to_owned(), PathBuf::from("figures")));
-    } else if run_dir.join("figures").exists() {
-        sstg_core::fsx::discard_dir(&run_dir.join("figures"))?;
     }
     if example {
         let (made, phase) = run::Phase::measure("example request", || example_request(run_dir, &summary.tables_key));
@@ -217,7 +194,7 @@ pub fn demo(args: &DemoArgs) -> Result<ExitCode> {
         args.cache.display()
     );
     let opts = Options { cache: args.cache.clone(), out: args.out.clone(), settings, progress: !args.quiet };
-    let (summary, outputs) = run::run_then(&p, &opts, |s| finish(&p, s, &opts.cache, true))?;
+    let (summary, outputs) = run::run_then(&p, &opts, |s| finish(s, true))?;
     let outputs = outputs?;
     print_summary(&summary, &outputs);
     for t in ["table4_ablation", "table6_topk"] {

@@ -97,6 +97,9 @@ pub struct Given {
     /// A navigable space already built, shared by several stages as a pipeline's runner shares it (`sstg bench`);
     /// without it each stage builds its own from the source the flags name.
     pub space: Option<std::sync::Arc<NavSpace>>,
+    /// Run a stage that uses the navigable space without one when none is given or recorded (the figures then
+    /// draw their charts and no maps) instead of refusing.
+    pub space_optional: bool,
 }
 
 impl Given {
@@ -110,6 +113,7 @@ impl Given {
             nav: args.nav.clone(),
             scene: args.scene.clone(),
             space: None,
+            space_optional: false,
         }
     }
 
@@ -173,7 +177,9 @@ pub fn execute(
             Port::Family(_) => {}
         }
     }
-    let source = if stage.nav() {
+    let source = if stage.nav() && given.space_optional {
+        given.nav_source()?
+    } else if stage.nav() {
         Some(given.nav_source()?.context(
             "this stage needs the navigable space: give --world DIR or --nav world:DIR|map:FILE|capture:PATH \
              (or run ingest or topology into the same directory first, which records it)",

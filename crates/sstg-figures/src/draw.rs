@@ -8,11 +8,11 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::sync::OnceLock;
 
+use crate::Result;
 use ab_glyph::{Font as _, FontRef, PxScale, ScaleFont as _};
-use anyhow::{Context, Result};
 
 /// The embedded typeface.
-const FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans-subset.ttf");
+const FONT_BYTES: &[u8] = include_bytes!("../assets/DejaVuSans-subset.ttf");
 
 fn font() -> Option<&'static FontRef<'static>> {
     static FONT: OnceLock<Option<FontRef<'static>>> = OnceLock::new();
@@ -240,10 +240,8 @@ impl Figure {
     pub fn save(mut self, stem: &Path) -> Result<()> {
         self.svg.push_str("</svg>\n");
         let svg = stem.with_extension("svg");
-        sstg_core::fsx::write_atomic(&svg, self.svg.as_bytes())
-            .with_context(|| format!("writing {}", svg.display()))?;
-        sstg_nav::render::write_png(&stem.with_extension("png"), self.width, self.height, &self.px)
-            .with_context(|| format!("writing {}", stem.with_extension("png").display()))?;
+        sstg_core::fsx::write_atomic(&svg, self.svg.as_bytes()).map_err(sstg_core::fsx::io("writing", &svg))?;
+        sstg_nav::render::write_png(&stem.with_extension("png"), self.width, self.height, &self.px)?;
         Ok(())
     }
 }

@@ -1,34 +1,27 @@
-//! `sstg figures`: the paper's figures from a run (PNG and SVG): top-down semantic maps per scene (raw
+//! # sstg-figures
+//!
+//! The paper's figures from a run (PNG and SVG): top-down semantic maps per scene (raw
 //! candidates and fused clusters over the navmesh, by category), the full-results bar chart with Wilson
 //! intervals, the per-category chart, and the density and corruption plots. The chart data are the paper
 //! tables' own queries (`pipelines/tables/`), so a figure and its table never disagree.
 
+//!
+//! The `figures` stage ([`stage::Figures`]) draws them in a pipeline, cached like any stage and keyed by the tables
+//! they are drawn from; `sstg figures --run R --out DIR` runs it alone.
+
 pub mod draw;
+mod error;
 pub mod maps;
+pub mod stage;
 
-use std::path::{Path, PathBuf};
-use std::process::ExitCode;
+use std::path::Path;
 
-use anyhow::{Context, Result};
-use clap::Args;
 use draw::{Anchor, Figure, Rgb};
+pub use error::{Error, Result};
 use sstg_sql::Session;
 use sstg_sql::paper_tables::{self, Grid};
 use sstg_stages::navspace::{NavSource, NavSpace};
 use sstg_tables::io::read_table;
-
-#[derive(Debug, Args)]
-pub struct FiguresArgs {
-    /// The run directory.
-    #[arg(long)]
-    pub run: PathBuf,
-    /// Output directory (one .png and one .svg per figure).
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Navigable space for the semantic maps (default: what the run recorded).
-    #[arg(long)]
-    pub nav: Option<String>,
-}
 
 const INK: Rgb = [30, 30, 30];
 const GRID: Rgb = [220, 220, 220];
@@ -73,7 +66,10 @@ fn interval(s: &str) -> Option<(f64, f64)> {
 }
 
 async fn table(session: &Session, name: &str) -> Result<Option<Grid>> {
-    let t = paper_tables::all().into_iter().find(|t| t.name == name).context("unknown paper table")?;
+    let t = paper_tables::all()
+        .into_iter()
+        .find(|t| t.name == name)
+        .ok_or_else(|| Error::Internal(format!("no paper table {name:?}")))?;
     let have: Vec<String> = session.tables().iter().map(|t| t.name.clone()).collect();
     if t.needs.iter().any(|n| !have.contains(n)) {
         return Ok(None);
@@ -210,26 +206,38 @@ fn lines(title: &str, xlabel: &str, ylabel: &str, series: &[(String, Vec<(f64, f
     fig
 }
 
-pub fn run(args: &FiguresArgs) -> Result<ExitCode> {
-    let r = render(&args.run, &args.out, args.nav.as_deref(), None)?;
-    println!("wrote {} figures ({}) as PNG and SVG to {}", r.written.len(), r.written.join(", "), args.out.display());
-    Ok(ExitCode::SUCCESS)
-}
-
 /// Draws every figure the run's tables allow into `out`; returns their names. The semantic maps' navmeshes are
 /// read from `store` when it keeps them (a pipeline's cache, `NAVMESH_DIR`), and kept there when built.
 pub fn render(run: &Path, out: &Path, nav: Option<&str>, store: Option<&Path>) -> Result<Rendered> {
-    let created = sstg_core::fsx::OutputDir::create(out).with_context(|| format!("creating {}", out.display()))?;
-    let rendered = render_into(run, out, nav, store)?;
+    let space = NavSource::given_or_recorded(nav, run)?.map(|source| match store {
+        Some(dir) => NavSpace::new(source).with_store(dir),
+        None => NavSpace::new(source),
+    });
+    let rendered = render_with(run, out, space.as_ref())?;
+    if let Some(space) = &space
+        && let Err(e) = space.persist()
+    {
+        eprintln!("note: keeping the navmeshes built for the maps: {e}");
+    }
+    Ok(rendered)
+}
+
+/// Draws every figure the run's tables allow into `out`, the semantic maps over `space` (none without it).
+pub fn render_with(run: &Path, out: &Path, space: Option<&NavSpace>) -> Result<Rendered> {
+    let created = sstg_core::fsx::OutputDir::create(out).map_err(sstg_core::fsx::io("creating", out))?;
+    let rendered = render_into(run, out, space)?;
     created.keep();
     Ok(rendered)
 }
 
-fn render_into(run: &Path, out: &Path, nav: Option<&str>, store: Option<&Path>) -> Result<Rendered> {
-    let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+fn render_into(run: &Path, out: &Path, space: Option<&NavSpace>) -> Result<Rendered> {
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(sstg_core::fsx::io("starting the async runtime", Path::new(".")))?;
     let mut r = Rendered::default();
     rt.block_on(async {
-        let session = Session::open_run(run).with_context(|| format!("opening run {}", run.display()))?;
+        let session = Session::open_run(run)?;
         if let Some((_, rows)) = table(&session, "s5_independent").await? {
             let items: Vec<Bar> = rows
                 .iter()
@@ -275,36 +283,26 @@ fn render_into(run: &Path, out: &Path, nav: Option<&str>, store: Option<&Path>) 
             r.save(fig, &out.join("corruption"))?;
             r.written.push("corruption");
         }
-        Ok::<_, anyhow::Error>(())
+        Ok::<_, Error>(())
     })?;
     let have_maps = run.join("candidates").is_dir();
     if have_maps {
-        let source = NavSource::given_or_recorded(nav, run)?;
-        if let Some(source) = source {
-            let space = match store {
-                Some(dir) => NavSpace::new(source).with_store(dir),
-                None => NavSpace::new(source),
-            };
+        if let Some(space) = space {
             let cands: Vec<sstg_tables::candidates::CandidateRow> = read_table(run, None)?;
             let mut scenes: Vec<&str> = cands.iter().map(|c| c.scene_id.as_str()).collect();
             scenes.sort_unstable();
             scenes.dedup();
             let mut maps = Vec::new();
             for scene in &scenes {
-                let m = maps::SceneMap::read(run, scene, &space)?;
+                let m = maps::SceneMap::read(run, scene, space)?;
                 r.save(m.figure(40.0), &out.join(format!("map_{scene}")))?;
                 maps.push(m);
             }
             r.written.push("map_<scene>");
-            if let Err(e) = space.persist() {
-                eprintln!("note: keeping the navmeshes built for the maps: {e}");
-            }
             if maps.len() > 1 {
                 r.save(maps::overview(&maps), &out.join("maps_overview"))?;
                 r.written.push("maps_overview");
             }
-        } else {
-            eprintln!("note: no navigable space recorded in the run (give --nav): semantic maps skipped");
         }
     }
     Ok(r)

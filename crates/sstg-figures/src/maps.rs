@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use anyhow::Result;
+use crate::Result;
 use nalgebra::Point3;
 use sstg_nav::NavMesh;
 use sstg_stages::execute::Episode;
