@@ -286,23 +286,21 @@ fn render_into(run: &Path, out: &Path, space: Option<&NavSpace>) -> Result<Rende
         Ok::<_, Error>(())
     })?;
     let have_maps = run.join("candidates").is_dir();
-    if have_maps {
-        if let Some(space) = space {
-            let cands: Vec<sstg_tables::candidates::CandidateRow> = read_table(run, None)?;
-            let mut scenes: Vec<&str> = cands.iter().map(|c| c.scene_id.as_str()).collect();
-            scenes.sort_unstable();
-            scenes.dedup();
-            let mut maps = Vec::new();
-            for scene in &scenes {
-                let m = maps::SceneMap::read(run, scene, space)?;
-                r.save(m.figure(40.0), &out.join(format!("map_{scene}")))?;
-                maps.push(m);
-            }
-            r.written.push("map_<scene>");
-            if maps.len() > 1 {
-                r.save(maps::overview(&maps), &out.join("maps_overview"))?;
-                r.written.push("maps_overview");
-            }
+    if have_maps && let Some(space) = space {
+        let cands: Vec<sstg_tables::candidates::CandidateRow> = read_table(run, None)?;
+        let mut scenes: Vec<&str> = cands.iter().map(|c| c.scene_id.as_str()).collect();
+        scenes.sort_unstable();
+        scenes.dedup();
+        let mut maps = Vec::new();
+        for scene in &scenes {
+            let m = maps::SceneMap::read(run, scene, space)?;
+            r.save(m.figure(40.0), &out.join(format!("map_{scene}")))?;
+            maps.push(m);
+        }
+        r.written.push("map_<scene>");
+        if maps.len() > 1 {
+            r.save(maps::overview(&maps), &out.join("maps_overview"))?;
+            r.written.push("maps_overview");
         }
     }
     Ok(r)
