@@ -5,6 +5,7 @@ and `cargo tree`.
 * A crate may depend only on crates above it in the layer list (no cycles, no upward edges).
 * Heavy or application-only dependencies stay where ARCHITECTURE.md allows them, transitively.
 * Ground truth stays in the evaluator lane: no mapping or planning crate reaches sstg-eval.
+* The runner (`runner`) implements no stage.
 * Sibling crates (the `siblings` groups) do not depend on each other, even though the layer list would allow it.
 * No source file is over the size caps (`[size]`), unless it is listed with a reason.
 * The project stands alone: no tracked file reads the reference folder beside a developer's checkout.
@@ -54,6 +55,21 @@ def boundary_problems() -> list:
 
 SIBLINGS = RULES.get("siblings", [])
 SIZE = RULES.get("size", {})
+
+
+def runner_problems() -> list:
+    """The runner (`[runner]` crates) resolves, keys, caches and runs stages; it implements none."""
+    import pathlib
+    problems = []
+    repo = pathlib.Path(__file__).resolve().parent.parent
+    for rel in RULES.get("runner", []):
+        for path in sorted((repo / rel).rglob("*.rs")):
+            for n, line in enumerate(path.read_text().splitlines(), 1):
+                code = line.split("//")[0]
+                if "impl Stage for" in code or "Stage for" in code and "impl" in code and "AnyStage" not in code:
+                    problems.append(f"{path.relative_to(repo)}:{n} implements a stage; stages live beside their "
+                                    "methods (ARCHITECTURE.md), the runner only runs them")
+    return problems
 
 
 def tracked_files() -> list:
@@ -129,6 +145,7 @@ def main() -> int:
             if external in reached and name not in allowed:
                 problems.append(f"{name} reaches {external} (allowed only in {', '.join(sorted(allowed))})")
     problems.extend(boundary_problems())
+    problems.extend(runner_problems())
     files = tracked_files()
     problems.extend(size_problems(files))
     problems.extend(standalone_problems(files))
