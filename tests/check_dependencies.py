@@ -13,6 +13,7 @@ Exits non-zero with one line per violation.
 """
 
 import json
+import re
 import subprocess
 import sys
 
@@ -66,7 +67,7 @@ def runner_problems() -> list:
         for path in sorted((repo / rel).rglob("*.rs")):
             for n, line in enumerate(path.read_text().splitlines(), 1):
                 code = line.split("//")[0]
-                if "impl Stage for" in code or "Stage for" in code and "impl" in code and "AnyStage" not in code:
+                if re.search(r"\bimpl\b.*\b(sstg_stage_api::)?Stage for\b", code):
                     problems.append(f"{path.relative_to(repo)}:{n} implements a stage; stages live beside their "
                                     "methods (ARCHITECTURE.md), the runner only runs them")
     return problems

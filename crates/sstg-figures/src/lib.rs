@@ -20,7 +20,7 @@ use draw::{Anchor, Figure, Rgb};
 pub use error::{Error, Result};
 use sstg_sql::Session;
 use sstg_sql::paper_tables::{self, Grid};
-use sstg_stages::navspace::{NavSource, NavSpace};
+use sstg_stages::navspace::NavSpace;
 use sstg_tables::io::read_table;
 
 const INK: Rgb = [30, 30, 30];
@@ -206,23 +206,9 @@ fn lines(title: &str, xlabel: &str, ylabel: &str, series: &[(String, Vec<(f64, f
     fig
 }
 
-/// Draws every figure the run's tables allow into `out`; returns their names. The semantic maps' navmeshes are
-/// read from `store` when it keeps them (a pipeline's cache, `NAVMESH_DIR`), and kept there when built.
-pub fn render(run: &Path, out: &Path, nav: Option<&str>, store: Option<&Path>) -> Result<Rendered> {
-    let space = NavSource::given_or_recorded(nav, run)?.map(|source| match store {
-        Some(dir) => NavSpace::new(source).with_store(dir),
-        None => NavSpace::new(source),
-    });
-    let rendered = render_with(run, out, space.as_ref())?;
-    if let Some(space) = &space
-        && let Err(e) = space.persist()
-    {
-        eprintln!("note: keeping the navmeshes built for the maps: {e}");
-    }
-    Ok(rendered)
-}
-
-/// Draws every figure the run's tables allow into `out`, the semantic maps over `space` (none without it).
+/// Draws every figure the run's tables allow into `out`, the semantic maps over `space` (none without it); returns
+/// their names and layout problems. The `figures` stage calls it with the pipeline's navigable space, whose store
+/// keeps the navmeshes it builds.
 pub fn render_with(run: &Path, out: &Path, space: Option<&NavSpace>) -> Result<Rendered> {
     let created = sstg_core::fsx::OutputDir::create(out).map_err(sstg_core::fsx::io("creating", out))?;
     let rendered = render_into(run, out, space)?;
@@ -336,7 +322,7 @@ mod tests {
     fn every_chart_of_the_fixture_keeps_its_layout() {
         let dir = tempfile::tempdir().unwrap();
         sstg_tables::sample::write_tables_fixture(&dir.path().join("run")).unwrap();
-        let r = render(&dir.path().join("run"), &dir.path().join("figures"), None, None).unwrap();
+        let r = render_with(&dir.path().join("run"), &dir.path().join("figures"), None).unwrap();
         assert!(r.written.len() >= 4, "{:?}", r.written);
         assert!(r.problems.is_empty(), "{:?}", r.problems);
     }

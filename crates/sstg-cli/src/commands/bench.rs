@@ -367,10 +367,9 @@ fn timed_stage(
     Ok((report, t.elapsed().as_secs_f64()))
 }
 
-/// A stage's report in one line: its summary, then its figures.
-fn report_line(name: &str, r: &sstg_stage_api::Report) -> String {
+/// A stage's report in one line: its summary (which names the stage), then its figures.
+fn report_line(r: &sstg_stage_api::Report) -> String {
     let figures: Vec<String> = r.figures.iter().map(|(k, v)| format!("{k} {v}")).collect();
-    let _ = name;
     format!("{}{}{}", r.summary, if figures.is_empty() { "" } else { "; " }, figures.join(", "))
 }
 
@@ -417,7 +416,7 @@ fn planning(run: &std::path::Path, world: &std::path::Path, repeat: usize) -> Re
         for (i, (name, settings)) in stages.iter().enumerate() {
             let (report, seconds) = timed_stage(name, settings, &given, &dir)?;
             times[i + 1].push(seconds);
-            lines.push(report_line(name, &report));
+            lines.push(report_line(&report));
         }
         std::fs::remove_dir_all(&dir).ok();
         eprintln!("repetition {}/{repeat} done", rep + 1);
@@ -487,7 +486,7 @@ fn mapping(world: &std::path::Path, capture: &std::path::Path, repeat: usize, mi
         for (i, (name, settings)) in stages.iter().enumerate() {
             let (report, seconds) = timed_stage(name, settings, &given, &dir)?;
             times[i + 1].push(seconds);
-            lines.push(report_line(name, &report));
+            lines.push(report_line(&report));
         }
         std::fs::remove_dir_all(&dir).ok();
         eprintln!("repetition {}/{repeat} done", rep + 1);

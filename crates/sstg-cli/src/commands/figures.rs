@@ -21,9 +21,6 @@ pub struct FiguresArgs {
 }
 
 pub fn run(args: &FiguresArgs) -> Result<ExitCode> {
-    let stage = sstg_pipeline::stages::get("figures")?;
-    let params = stage.configure(None, &[])?;
-    let scratch = tempfile::Builder::new().prefix("sstg-stage-").tempdir().context("creating a scratch directory")?;
     // The maps' navigable space: --nav, else what the run recorded.
     let given = crate::commands::stage::Given {
         input: args.run.clone(),
@@ -32,8 +29,7 @@ pub fn run(args: &FiguresArgs) -> Result<ExitCode> {
         space_optional: true,
         ..Default::default()
     };
-    let outputs = std::collections::BTreeMap::from([(paths::FIGURES.to_owned(), args.out.clone())]);
-    let report = crate::commands::stage::execute(stage, &params, &given, scratch.path(), outputs)
+    let report = crate::commands::stage::run_into("figures", &[], &given, (paths::FIGURES, &args.out))
         .with_context(|| format!("drawing the figures of run {}", args.run.display()))?;
     for n in &report.notes {
         eprintln!("note: {n}");

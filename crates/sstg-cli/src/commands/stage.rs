@@ -187,8 +187,9 @@ pub fn execute(
     } else {
         None
     };
-    let built = if given.space.is_some() { None } else { source.clone().map(NavSpace::new) };
-    let space = given.space.as_deref().or(built.as_ref()).filter(|_| stage.nav());
+    // The space given (shared by several stages), else one built from the source; none for a stage without it.
+    let built = if given.space.is_none() { source.clone().map(NavSpace::new) } else { None };
+    let space = if stage.nav() { given.space.as_deref().or(built.as_ref()) } else { None };
     let ctx = Ctx {
         inputs,
         outputs,
@@ -201,6 +202,29 @@ pub fn execute(
         s.record(out)?;
     }
     Ok(report)
+}
+
+/// Runs the registry's stage `name` as a pipeline would, for a command whose `--out DIR` is the stage's one path
+/// output `port` itself (`sstg world generate --out`, `sstg figures --out`): its parameters are its defaults with
+/// `set` applied (typed JSON values, so a text such as `0.25` stays text where the parameter is text), and nothing
+/// but that output is kept.
+pub fn run_into(
+    name: &str,
+    set: &[(&str, serde_json::Value)],
+    given: &Given,
+    (port, out): (&str, &Path),
+) -> Result<sstg_stage_api::Report> {
+    let stage = stages::get(name)?;
+    let mut params = stage.defaults();
+    if let Some(fields) = params.as_object_mut() {
+        for (key, value) in set {
+            fields.insert((*key).to_owned(), value.clone());
+        }
+    }
+    let params = stage.configure(Some(&params), &[])?;
+    let scratch = tempfile::Builder::new().prefix("sstg-stage-").tempdir().context("creating a scratch directory")?;
+    let outputs = std::collections::BTreeMap::from([(port.to_owned(), out.to_path_buf())]);
+    execute(stage, &params, given, scratch.path(), outputs)
 }
 
 fn dirs(args: &StageArgs) -> Result<(PathBuf, PathBuf, OutputDir)> {

@@ -57,20 +57,13 @@ pub fn run(args: &TablesArgs) -> Result<ExitCode> {
     let ext = args.format.as_str();
     // The pipeline's `tables` stage, through the registry: the chosen queries in the chosen format, written to
     // --out or to a scratch directory that is then printed.
-    let stage = sstg_pipeline::stages::get("tables")?;
-    let mut params = stage.defaults();
-    if let Some(fields) = params.as_object_mut() {
-        fields.insert("formats".into(), serde_json::json!([ext]));
-        let sql: serde_json::Map<String, serde_json::Value> =
-            chosen.iter().map(|t| (t.name.clone(), t.sql.clone().into())).collect();
-        fields.insert("sql".into(), sql.into());
-    }
-    let params = stage.configure(Some(&params), &[])?;
-    let scratch = tempfile::tempdir().context("creating a scratch directory")?;
-    let dir = args.out.clone().unwrap_or_else(|| scratch.path().join("tables"));
+    let sql: serde_json::Map<String, serde_json::Value> =
+        chosen.iter().map(|t| (t.name.clone(), t.sql.clone().into())).collect();
+    let set = [("formats", serde_json::json!([ext])), ("sql", sql.into())];
+    let printed = tempfile::tempdir().context("creating a scratch directory")?;
+    let dir = args.out.clone().unwrap_or_else(|| printed.path().join("tables"));
     let given = crate::commands::stage::Given { run: Some(args.run.clone()), ..Default::default() };
-    let outputs = std::collections::BTreeMap::from([(paths::TABLES.to_owned(), dir.clone())]);
-    let report = crate::commands::stage::execute(stage, &params, &given, scratch.path(), outputs)
+    let report = crate::commands::stage::run_into("tables", &set, &given, (paths::TABLES, &dir))
         .with_context(|| format!("rendering the tables of run {}", args.run.display()))?;
     if args.only.is_some()
         && let Some(why) = report.notes.first()

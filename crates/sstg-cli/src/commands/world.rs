@@ -128,37 +128,13 @@ pub fn run(cmd: &WorldCommand) -> Result<ExitCode> {
     }
 }
 
-/// Runs the registry's stage `name` as a pipeline would, its parameters its defaults with `set` applied (each a
-/// JSON value, so a text such as `0.25` stays text where the parameter is text), its path output `port` written
-/// to `out` itself.
-fn run_stage(
-    name: &str,
-    set: &[(&str, serde_json::Value)],
-    given: &crate::commands::stage::Given,
-    (port, out): (&str, &Path),
-) -> Result<sstg_stage_api::Report> {
-    let stage = sstg_pipeline::stages::get(name)?;
-    let mut params = stage.defaults();
-    for (key, value) in set {
-        if let Some(fields) = params.as_object_mut() {
-            fields.insert((*key).to_owned(), value.clone());
-        }
-    }
-    let params = stage.configure(Some(&params), &[])?;
-    // The stage's own files (none for these) go beside nowhere: its one output is placed at `out`.
-    // The stage's context writes nothing but its one output, which is placed at `out`; the scratch directory is
-    // removed whatever happens.
-    let scratch = tempfile::Builder::new().prefix("sstg-stage-").tempdir().context("creating a scratch directory")?;
-    let outputs = std::collections::BTreeMap::from([(port.to_owned(), out.to_path_buf())]);
-    crate::commands::stage::execute(stage, &params, given, scratch.path(), outputs)
-}
-
 fn generate(preset: &str, scenes: Option<usize>, seed: u64, out: &Path) -> Result<ExitCode> {
     Preset::parse(preset)?;
     let started = Instant::now();
     let set = [("preset", preset.into()), ("scenes", scenes.into()), ("seed", seed.into())];
-    let report = run_stage("world", &set, &crate::commands::stage::Given::default(), (paths::WORLD, out))
-        .with_context(|| format!("generating a world in {}", out.display()))?;
+    let report =
+        crate::commands::stage::run_into("world", &set, &crate::commands::stage::Given::default(), (paths::WORLD, out))
+            .with_context(|| format!("generating a world in {}", out.display()))?;
     println!(
         "wrote {} scenes and {} episodes to {} in {:.1} s",
         report.figures.get("scenes").cloned().unwrap_or_default(),
@@ -172,7 +148,7 @@ fn generate(preset: &str, scenes: Option<usize>, seed: u64, out: &Path) -> Resul
 fn rearrange(world: &Path, seed: u64, (moved, removed, added): (f64, f64, f64), out: &Path) -> Result<ExitCode> {
     let given = crate::commands::stage::Given { world: Some(world.to_path_buf()), ..Default::default() };
     let set = [("seed", seed.into()), ("moved", moved.into()), ("removed", removed.into()), ("added", added.into())];
-    let report = run_stage("rearrange", &set, &given, (paths::WORLD, out))?;
+    let report = crate::commands::stage::run_into("rearrange", &set, &given, (paths::WORLD, out))?;
     let w2 = World::open(out)?;
     let figure = |k: &str| report.figures.get(k).cloned().unwrap_or_default();
     println!(
@@ -229,7 +205,7 @@ fn survey_world(
         ("survey.nodes", "--nodes"),
         ("survey.epoch", "--epoch"),
     ];
-    let report = run_stage("survey", &set, &given, (paths::CAPTURES, out)).map_err(|e| {
+    let report = crate::commands::stage::run_into("survey", &set, &given, (paths::CAPTURES, out)).map_err(|e| {
         let text = flags.iter().fold(format!("{e:#}"), |text, (key, flag)| text.replace(key, flag));
         anyhow::anyhow!(text)
     })?;
