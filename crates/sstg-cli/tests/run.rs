@@ -150,3 +150,51 @@ fn a_pipeline_over_recorded_bags_with_replayed_answers_maps_and_renders_what_it_
     let said = text(&o);
     assert!(said.contains("detect") && said.contains("input replay changed"), "{said}");
 }
+
+/// The status `sstg run` printed for stage `id` (`ran` or `cached`).
+fn status<'a>(out: &'a str, id: &str) -> Option<&'a str> {
+    out.lines().find_map(|l| {
+        let mut words = l.split_whitespace();
+        (words.next() == Some(id)).then(|| words.next()).flatten()
+    })
+}
+
+#[test]
+fn the_example_request_is_a_stage_answered_again_exactly_when_a_table_changed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("small.toml");
+    std::fs::write(&file, SMALL).unwrap();
+    let (cache, out) = (tmp.path().join("cache"), tmp.path().join("run"));
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", file.to_str().unwrap(), "--cache", cache.to_str().unwrap()];
+        args.extend(["--out", out.to_str().unwrap(), "-q", "--set", "outputs.example=true"]);
+        args.extend(extra);
+        let o = sstg(&args, &[]);
+        assert!(o.status.success(), "{}", text(&o));
+        text(&o)
+    };
+    let first = run(&[]);
+    assert_eq!(status(&first, "example"), Some("ran"), "{first}");
+    let bag = out.join("example/nav_bag");
+    assert!(bag.join("metadata.yaml").is_file() && out.join("example/request.png").is_file(), "{first}");
+    assert!(first.contains("Nav2 bag for \"find the"), "the run links the bag it answered: {first}");
+    let bytes = std::fs::read(bag.join("metadata.yaml")).unwrap();
+
+    let again = run(&[]);
+    assert_eq!(status(&again, "example"), Some("cached"), "{again}");
+    assert_eq!(std::fs::read(bag.join("metadata.yaml")).unwrap(), bytes, "the cached answer is the same bag");
+
+    // A change to the map (fusion's support) changes the tables the example is answered from.
+    let changed = run(&["--set", "fuse.min_support=2"]);
+    assert_eq!(status(&changed, "fuse"), Some("ran"), "{changed}");
+    assert_eq!(status(&changed, "example"), Some("ran"), "{changed}");
+
+    // Without `outputs.example` a run has no example, and none is left from the run it replaced.
+    let o = sstg(
+        &["run", file.to_str().unwrap(), "--cache", cache.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q"],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(status(&text(&o), "example"), None);
+    assert!(!out.join("example").exists(), "a run shows only what its own stages made");
+}

@@ -91,12 +91,11 @@ pub fn write_atomic_with(path: &Path, fill: impl FnOnce(&mut BufWriter<File>) ->
 }
 
 /// Replaces directory `dest` with `built` (a directory on the same file system, normally a hidden sibling).
-/// An existing `dest` is moved aside to `.<name>.old-<pid>-<n>` first and removed after; `keep` names entries
-/// of the old directory to carry over into the new one when the new one lacks them.
+/// An existing `dest` is moved aside to `.<name>.old-<pid>-<n>` first and removed after.
 ///
 /// # Errors
 /// The I/O error; `dest` is then either the old directory or the new one.
-pub fn replace_dir(built: &Path, dest: &Path, keep: &[&str]) -> io::Result<()> {
+pub fn replace_dir(built: &Path, dest: &Path) -> io::Result<()> {
     if !dest.exists() {
         return fs::rename(built, dest);
     }
@@ -104,11 +103,6 @@ pub fn replace_dir(built: &Path, dest: &Path, keep: &[&str]) -> io::Result<()> {
     let old =
         dest.with_file_name(format!(".{name}.old-{}-{}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed)));
     fs::rename(dest, &old)?;
-    for k in keep {
-        if old.join(k).exists() && !built.join(k).exists() {
-            fs::rename(old.join(k), built.join(k))?;
-        }
-    }
     fs::rename(built, dest)?;
     fs::remove_dir_all(&old)
 }
@@ -173,14 +167,14 @@ impl Staging {
         File::create(path)
     }
 
-    /// Replaces the destination with the staging directory ([`replace_dir`]; `keep` as there).
+    /// Replaces the destination with the staging directory ([`replace_dir`]).
     ///
     /// # Errors
     /// The I/O error; the destination is then the old directory or the new one, and the staging directory is
     /// removed.
-    pub fn commit(mut self, keep: &[&str]) -> io::Result<()> {
+    pub fn commit(mut self) -> io::Result<()> {
         self.done = true;
-        let result = replace_dir(&self.dir, &self.dest, keep);
+        let result = replace_dir(&self.dir, &self.dest);
         if result.is_err() {
             let _ = fs::remove_dir_all(&self.dir);
         }
@@ -380,7 +374,7 @@ mod tests {
         f.write_all(b"one").unwrap();
         drop(f);
         assert!(s.file(&root.join("elsewhere.txt")).is_err(), "a file outside the staging directory is refused");
-        s.commit(&[]).unwrap();
+        s.commit().unwrap();
         assert_eq!(fs::read(dest.join("part/a.txt")).unwrap(), b"one");
         assert_eq!(names(&root), ["table"]);
         // Dropped uncommitted: the old destination stays, the staging directory goes.
@@ -430,12 +424,12 @@ mod tests {
         fs::create_dir_all(&built).unwrap();
         write_atomic(&built.join("x"), b"1").unwrap();
         let d = dir.join("d");
-        replace_dir(&built, &d, &[]).unwrap();
+        replace_dir(&built, &d).unwrap();
         fs::create_dir_all(&built).unwrap();
         write_atomic(&built.join("y"), b"2").unwrap();
         fs::create_dir_all(d.join("figures")).unwrap();
-        replace_dir(&built, &d, &["figures"]).unwrap();
-        assert!(d.join("y").exists() && d.join("figures").is_dir() && !d.join("x").exists());
+        replace_dir(&built, &d).unwrap();
+        assert!(d.join("y").exists() && !d.join("figures").exists() && !d.join("x").exists(), "the new one, whole");
         fs::remove_dir_all(&dir).unwrap();
     }
 

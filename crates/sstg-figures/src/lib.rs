@@ -7,10 +7,12 @@
 
 //!
 //! The `figures` stage ([`stage::Figures`]) draws them in a pipeline, cached like any stage and keyed by the tables
-//! they are drawn from; `sstg figures --run R --out DIR` runs it alone.
+//! they are drawn from; `sstg figures --run R --out DIR` runs it alone. The `example` stage ([`example::Example`])
+//! answers the demo's example request from the run, as a Nav2 bag and its picture.
 
 pub mod draw;
 mod error;
+pub mod example;
 pub mod maps;
 pub mod stage;
 

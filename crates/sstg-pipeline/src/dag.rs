@@ -18,7 +18,8 @@ use sstg_stages::{detect::Detect, fuse::Fuse, ground::Ground, ingest::Ingest, pl
 use crate::error::{Error, Result};
 use crate::spec::{MaintenanceSection, Pipeline, SurveySection, WorldSection};
 use crate::stages::{
-    CostLane, Costs, CostsParams, EARLIER, Figures, Gather, Rearrange, Survey, Tables, TablesParams, World, to_json,
+    CostLane, Costs, CostsParams, EARLIER, Example, Figures, Gather, Rearrange, Survey, Tables, TablesParams, World,
+    to_json,
 };
 
 /// Where an input comes from.
@@ -447,6 +448,14 @@ fn finish(mut dag: Dag, p: &Pipeline) -> Result<Dag> {
     {
         lane.space = Space { kind: NavKind::World, inputs: vec![(paths::WORLD, world)] };
         dag.add::<Figures>("figures", &sstg_stage_api::NoParams {}, &mut lane)?;
+    }
+    // The example request is answered from the run's maps and episodes, over the world's navigable space.
+    if p.outputs.example
+        && dag.exposed.iter().any(|(t, _)| *t == "episodes")
+        && let Some(world) = dag.world.clone()
+    {
+        lane.space = Space { kind: NavKind::World, inputs: vec![(paths::WORLD, world)] };
+        dag.add::<Example>("example", &sstg_stage_api::NoParams {}, &mut lane)?;
     }
     Ok(dag)
 }

@@ -29,16 +29,10 @@ use sstg_stage_api::{Ctx, Port};
 /// The record of a run, `RUN/run.lock`.
 pub const RUN_LOCK: &str = "run.lock";
 
-/// Directories the CLI renders into a run after it is assembled, carried over from the run being replaced.
-pub const CARRIED_OVER: &[&str] = &["example"];
-
 /// The directory of the stage cache that keeps built navmeshes between runs ([`NavSpace::with_store`]).
 ///
 /// [`NavSpace::with_store`]: sstg_stages::navspace::NavSpace::with_store
 pub const NAVMESH_DIR: &str = sstg_stage_api::paths::NAVMESH_STORE;
-
-/// The file in a carried-over directory that names the `tables` key it was drawn from.
-pub const TABLES_KEY: &str = ".tables-key";
 
 /// An environment variable for tests: the id of a stage during which the process aborts, after the stage has
 /// written its outputs into its temporary entry and before that entry is committed (as a kill would).
@@ -139,8 +133,6 @@ pub struct StageResult {
 pub struct Summary {
     /// The run directory.
     pub run: PathBuf,
-    /// The key of its `tables` stage: the digest of every table the run shows.
-    pub tables_key: String,
     /// Every stage.
     pub stages: Vec<StageResult>,
     /// The work around the stages (assembling the run directory), timed and measured like a stage.
@@ -572,7 +564,7 @@ fn run_locked(pipeline: &Pipeline, opts: &Options, dag: &Dag, guard: sstg_core::
         stages.push(runner.step(i, node)?);
     }
     // The rendered tables, then the record, then the swap.
-    for dir in [sstg_stage_api::paths::TABLES, sstg_stage_api::paths::FIGURES] {
+    for dir in [sstg_stage_api::paths::TABLES, sstg_stage_api::paths::FIGURES, sstg_stage_api::paths::EXAMPLE] {
         if let Some(d) = runner.done.get(dir) {
             let drawn = runner.cache.entry_dir(&d.stage, &d.key).join(dir);
             if drawn.is_dir() {
@@ -605,8 +597,7 @@ fn run_locked(pipeline: &Pipeline, opts: &Options, dag: &Dag, guard: sstg_core::
     let text = serde_json::to_string_pretty(&lock).map_err(|e| Error::Spec(e.to_string()))?;
     write_atomic(&staging.join(RUN_LOCK), format!("{text}\n").as_bytes())?;
     swap(guard, &opts.out)?;
-    let tables_key = runner.done.get("tables").map(|d| d.key.clone()).unwrap_or_default();
-    Ok(Summary { run: opts.out.clone(), tables_key, stages, phases, seconds: started.elapsed().as_secs_f64() })
+    Ok(Summary { run: opts.out.clone(), stages, phases, seconds: started.elapsed().as_secs_f64() })
 }
 
 /// Links the exposed tables (and the world) into the staging directory.
@@ -723,9 +714,7 @@ fn swap(staging: sstg_core::fsx::Staging, out: &Path) -> Result<()> {
     if out.exists() {
         refuse_foreign(out)?;
     }
-    // What the CLI draws after a run (the demo's example) is carried over for it to reuse when the tables it
-    // was drawn from are unchanged (it checks `TABLES_KEY` inside).
-    staging.commit(CARRIED_OVER).map_err(io("renaming into place", out))?;
+    staging.commit().map_err(io("renaming into place", out))?;
     Ok(())
 }
 

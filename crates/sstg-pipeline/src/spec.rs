@@ -208,12 +208,15 @@ pub struct Outputs {
     pub tables: Vec<sstg_sql::paper_tables::Format>,
     /// Render the figures into `RUN/figures/`.
     pub figures: bool,
+    /// Answer the first episode's request from the run into `RUN/example/` (a Nav2 bag and its picture; the
+    /// demo sets it).
+    pub example: bool,
 }
 
 impl Default for Outputs {
     fn default() -> Self {
         use sstg_sql::paper_tables::Format;
-        Self { tables: vec![Format::Md, Format::Tex, Format::Csv], figures: true }
+        Self { tables: vec![Format::Md, Format::Tex, Format::Csv], figures: true, example: false }
     }
 }
 

@@ -1,14 +1,15 @@
 //! The registry: every stage a pipeline or a command can run, in pipeline order. Each is defined once, beside
 //! its method, as an `impl Stage` (`sstg-stage-api`): the world, survey and rearrange stages in `sstg-world`,
 //! the mapping and planning stages and `gather` in `sstg-stages`, the evaluator's stages and `costs` in
-//! `sstg-eval`, the paper tables in `sstg-sql`, the figures in `sstg-figures`. This crate implements none; it resolves, keys, caches and runs
-//! them.
+//! `sstg-eval`, the paper tables in `sstg-sql`, the figures and the example request in `sstg-figures`. This crate
+//! implements none; it resolves, keys, caches and runs them.
 //!
 //! Adding a stage: write its module with an `impl Stage`, and add one line to [`STAGES`].
 
 use sstg_stage_api::{AnyStage, Kind, entry};
 
 pub use sstg_eval::costs::{CostLane, Costs, CostsParams};
+pub use sstg_figures::example::Example;
 pub use sstg_figures::stage::Figures;
 pub use sstg_sql::tables_stage::{INTERVALS_DIR, QUERIES_DIR, Tables, TablesParams};
 pub use sstg_stage_api::NoParams;
@@ -40,6 +41,7 @@ pub static STAGES: &[&dyn AnyStage] = &[
     &entry::<Costs>(),
     &entry::<Tables>(),
     &entry::<Figures>(),
+    &entry::<Example>(),
 ];
 
 /// The stage `name`.

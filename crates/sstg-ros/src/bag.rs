@@ -290,7 +290,7 @@ impl BagWriter {
             .map_err(|source| Error::Io(sstg_core::fsx::FileError { action: "writing", path: file, source }))?;
         let dir = self.dir.clone();
         drop(self.mcap);
-        self.staging.commit(&[]).map_err(|source| {
+        self.staging.commit().map_err(|source| {
             Error::Io(sstg_core::fsx::FileError { action: "renaming into place", path: dir.clone(), source })
         })?;
         Ok(dir)

@@ -36,6 +36,8 @@ pub mod paths {
     pub const TABLES: &str = "tables";
     /// The drawn figures (PNG and SVG).
     pub const FIGURES: &str = "figures";
+    /// The demo's example request: a Nav2 bag and its picture.
+    pub const EXAMPLE: &str = "example";
     /// The directory of the cache (the answer caches' root, [`super::Ctx::answers`]) that keeps built navmeshes.
     pub const NAVMESH_STORE: &str = "navmesh";
     /// The run directory being assembled (read by the `tables` stage).

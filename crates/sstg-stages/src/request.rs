@@ -3,8 +3,20 @@
 //! shape); a label that the map's detections use matches directly, so the map stays open-vocabulary.
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use nalgebra::Point3;
+use sstg_nav::NavMesh;
+use sstg_tables::candidates::Status as CandidateStatus;
+use sstg_tables::detections::Status as DetectionStatus;
+use sstg_tables::episodes::EpisodeRow;
+use sstg_tables::variants::{Distance, Representation};
+use sstg_tables::visits::VisitRow;
 
 use crate::error::{Error, Result};
+use crate::execute::{self, Episode};
+use crate::navspace::NavSpace;
+use crate::plan::{self, Map, Policy};
 
 /// The embedded phrase table.
 pub const SYNONYMS_CSV: &str = include_str!("../../../schemas/synonyms.csv");
@@ -106,6 +118,108 @@ pub fn resolve(request: &str, known: &[String], synonyms: &Synonyms) -> Result<S
         if known.is_empty() { "no categories".to_owned() } else { known.join(", ") },
         near.join(", ")
     )))
+}
+
+/// A request to answer from a map: what `sstg nav` is asked, and what the demo's example asks.
+#[derive(Debug, Clone)]
+pub struct Request<'a> {
+    /// The scene.
+    pub scene: &'a str,
+    /// Where the robot stands (snapped onto the navmesh within 0.5 m) and its yaw, map frame.
+    pub start: (Point3<f64>, f64),
+    /// The words, e.g. "find the sofa".
+    pub text: &'a str,
+    /// Which map answers it.
+    pub representation: Representation,
+    /// Visits to plan (K ≥ 1).
+    pub k: u32,
+    /// Smallest distance between two visits' STOP poses, metres (used by the layers that keep several).
+    pub separation_m: f64,
+    /// The phrase table.
+    pub synonyms: &'a Synonyms,
+}
+
+/// The answer: the category the words name, the ranked visits and the legs between them.
+#[derive(Debug, Clone)]
+pub struct Answer {
+    /// The category resolved from the words.
+    pub category: String,
+    /// The start, snapped onto the navmesh.
+    pub start: Point3<f64>,
+    /// The ranked visits.
+    pub visits: Vec<VisitRow>,
+    /// The request with its legs (what a Nav2 bag or a picture shows).
+    pub episode: Episode,
+    /// The scene's navmesh.
+    pub mesh: Arc<NavMesh>,
+}
+
+/// Answers `request` from `map` over `space`: the words to a category the map knows, the start onto the navmesh,
+/// Algorithm 1's visits under the chosen map, and the legs between them.
+///
+/// # Errors
+/// [`Error::BadInput`] for words no category matches, a start off the navmesh, K = 0, or no reachable object of
+/// the category; the navigable space's errors.
+pub fn answer(map: &Map, space: &NavSpace, request: &Request<'_>) -> Result<Answer> {
+    let mut known: Vec<String> =
+        map.detections.iter().filter(|d| d.status == DetectionStatus::Ok).filter_map(|d| d.category.clone()).collect();
+    known.sort();
+    known.dedup();
+    let category = resolve(request.text, &known, request.synonyms)?;
+    let (start, yaw) = request.start;
+    let mesh = space.mesh(request.scene)?;
+    let Some(on) = mesh.snap(&start, 0.5) else {
+        return Err(Error::BadInput(format!(
+            "start ({:.2}, {:.2}, {:.2}) is off the navmesh of {} (nothing navigable within 0.5 m); pick a free spot \
+             (sstg map render shows them)",
+            start.x, start.y, start.z, request.scene
+        )));
+    };
+    if request.k == 0 {
+        return Err(Error::BadInput("K (--k) must be at least 1".into()));
+    }
+    let representation = request.representation;
+    let episode = EpisodeRow {
+        scene_id: request.scene.to_owned(),
+        episode_key: "request".into(),
+        episode_id: "0".into(),
+        category: category.clone(),
+        start_x_m: on.point.x,
+        start_y_m: on.point.y,
+        start_z_m: on.point.z,
+        start_yaw_rad: yaw,
+        optimal_m: 0.0,
+    };
+    let keeps_several = matches!(representation, Representation::FusionAware | Representation::Raw);
+    let policy = Policy {
+        name: "request".into(),
+        representation,
+        k_max: request.k,
+        separation_m: if keeps_several { request.separation_m } else { 0.0 },
+        distance: Distance::Geodesic,
+        verify: false,
+    };
+    let inputs = map.inputs(std::slice::from_ref(&episode), None);
+    let planned = plan::run(&inputs, space, &plan::Params { policies: vec![policy], ..plan::Params::default() })?;
+    if planned.visits.is_empty() {
+        let grounded =
+            map.candidates.iter().filter(|c| c.category == category && c.status == CandidateStatus::Ok).count();
+        return Err(Error::BadInput(format!(
+            "no {category} in {} is reachable from ({:.2}, {:.2}) with the {representation} map (the map has \
+             {grounded} grounded {category} candidates)",
+            request.scene, on.point.x, on.point.y
+        )));
+    }
+    let refs: Vec<&VisitRow> = planned.visits.iter().collect();
+    let legs = execute::legs(&refs, &map.candidates, &map.clusters, &[], &mesh, &on.point);
+    let episode = Episode {
+        key: "request".into(),
+        request: request.text.to_owned(),
+        category: category.clone(),
+        start: on.point,
+        legs,
+    };
+    Ok(Answer { category, start: on.point, visits: planned.visits, episode, mesh })
 }
 
 #[cfg(test)]

@@ -186,7 +186,7 @@ impl<T: Table> TableWriter<T> {
     /// Swaps the table into place: `dest` is always either the old copy or the new one, never half.
     pub fn finish(self) -> Result<()> {
         let dest = self.staging.dest().to_path_buf();
-        self.staging.commit(&[]).map_err(table_io::<T>("renaming into place", &dest))
+        self.staging.commit().map_err(table_io::<T>("renaming into place", &dest))
     }
 }
 

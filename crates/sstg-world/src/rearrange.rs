@@ -333,7 +333,7 @@ pub fn rearrange_world(world: &World, p: &RearrangeParams, out: &Path) -> Result
     let text = serde_json::to_string_pretty(&manifest).map_err(|e| Error::BadInput(e.to_string()))?;
     sstg_core::fsx::write_atomic(&partial.join("world.json"), (text + "\n").as_bytes())
         .map_err(io("writing", &partial))?;
-    staging.commit(&[]).map_err(io("renaming into place", out))?;
+    staging.commit().map_err(io("renaming into place", out))?;
     Ok((World::open(out)?, all))
 }
 

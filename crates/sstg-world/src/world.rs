@@ -159,7 +159,7 @@ pub fn generate_world(preset: Preset, scenes: Option<usize>, seed: u64, out: &Pa
     let text = serde_json::to_string_pretty(&manifest).map_err(|e| Error::BadInput(e.to_string()))?;
     sstg_core::fsx::write_atomic(&partial.join("world.json"), (text + "\n").as_bytes())
         .map_err(io("writing", &partial))?;
-    staging.commit(&[]).map_err(io("renaming into place", out))?;
+    staging.commit().map_err(io("renaming into place", out))?;
     World::open(out)
 }
 

@@ -9,13 +9,13 @@ use clap::{Args, Subcommand, ValueEnum};
 use nalgebra::Point3;
 use sstg_stages::execute::{self, Episode};
 use sstg_stages::navspace::{NavSource, NavSpace};
-use sstg_stages::plan::{self, Policy};
-use sstg_stages::request::{Synonyms, resolve};
-use sstg_tables::candidates::{CandidateRow, Status as CandidateStatus};
+use sstg_stages::plan;
+use sstg_stages::request::{self, Request, Synonyms};
+use sstg_tables::candidates::CandidateRow;
 use sstg_tables::clusters::ClusterRow;
 use sstg_tables::episodes::EpisodeRow;
 use sstg_tables::io::read_table;
-use sstg_tables::variants::{Distance, Representation};
+use sstg_tables::variants::Representation;
 use sstg_tables::visits::VisitRow;
 
 /// Which map answers the request.
@@ -159,18 +159,21 @@ fn print_visits(visits: &[VisitRow]) {
     }
 }
 
+impl PolicyName {
+    fn representation(self) -> Representation {
+        match self {
+            Self::FusionAware => Representation::FusionAware,
+            Self::Fused => Representation::Fused,
+            Self::Raw => Representation::Raw,
+            Self::CameraNode => Representation::CameraNode,
+        }
+    }
+}
+
 pub fn nav(args: &NavArgs) -> Result<ExitCode> {
     check_new(args.bag.as_ref())?;
     let run = &args.run;
     let map = plan::Map::read(run, &args.scene)?;
-    let mut known: Vec<String> = map
-        .detections
-        .iter()
-        .filter(|d| d.status == sstg_tables::detections::Status::Ok)
-        .filter_map(|d| d.category.clone())
-        .collect();
-    known.sort();
-    known.dedup();
     let synonyms = match &args.synonyms {
         Some(p) => Synonyms::parse(
             &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
@@ -178,78 +181,36 @@ pub fn nav(args: &NavArgs) -> Result<ExitCode> {
         )?,
         None => Synonyms::builtin(),
     };
-    let category = resolve(&args.request, &known, &synonyms)?;
-    let (start, yaw) = parse_start(&args.start)?;
     let space = space(run, args.nav.as_ref())?;
-    let mesh = space.mesh(&args.scene)?;
-    let Some(on) = mesh.snap(&start, 0.5) else {
-        bail!(
-            "start ({:.2}, {:.2}, {:.2}) is off the navmesh of {} (nothing navigable within 0.5 m); pick a free spot (sstg map render shows them)",
-            start.x,
-            start.y,
-            start.z,
-            args.scene
-        );
-    };
-    if args.k == 0 {
-        bail!("--k must be at least 1");
-    }
-    let representation = match args.policy {
-        PolicyName::FusionAware => Representation::FusionAware,
-        PolicyName::Fused => Representation::Fused,
-        PolicyName::Raw => Representation::Raw,
-        PolicyName::CameraNode => Representation::CameraNode,
-    };
-    let episode = EpisodeRow {
-        scene_id: args.scene.clone(),
-        episode_key: "request".into(),
-        episode_id: "0".into(),
-        category: category.clone(),
-        start_x_m: on.point.x,
-        start_y_m: on.point.y,
-        start_z_m: on.point.z,
-        start_yaw_rad: yaw,
-        optimal_m: 0.0,
-    };
-    let policy = Policy {
-        name: "request".into(),
+    let representation = args.policy.representation();
+    let request = Request {
+        scene: &args.scene,
+        start: parse_start(&args.start)?,
+        text: &args.request,
         representation,
-        k_max: args.k,
-        separation_m: if matches!(representation, Representation::FusionAware | Representation::Raw) {
-            args.separation
-        } else {
-            0.0
-        },
-        distance: Distance::Geodesic,
-        verify: false,
+        k: args.k,
+        separation_m: args.separation,
+        synonyms: &synonyms,
     };
-    let inputs = map.inputs(std::slice::from_ref(&episode), None);
-    let planned = plan::run(&inputs, &space, &plan::Params { policies: vec![policy], ..plan::Params::default() })?;
-    if planned.visits.is_empty() {
-        bail!(
-            "no {category} in {} is reachable from ({:.2}, {:.2}) with the {representation} map (the map has {} grounded {category} candidates)",
-            args.scene,
-            on.point.x,
-            on.point.y,
-            map.candidates.iter().filter(|c| c.category == category && c.status == CandidateStatus::Ok).count()
-        );
-    }
+    let answer = request::answer(&map, &space, &request)?;
     println!(
-        "\"{}\" -> {category} in {} from ({:.2}, {:.2}), {representation}, K = {}",
-        args.request, args.scene, on.point.x, on.point.y, args.k
+        "\"{}\" -> {} in {} from ({:.2}, {:.2}), {representation}, K = {}",
+        args.request, answer.category, args.scene, answer.start.x, answer.start.y, args.k
     );
-    print_visits(&planned.visits);
-    let refs: Vec<&VisitRow> = planned.visits.iter().collect();
-    let legs = execute::legs(&refs, &map.candidates, &map.clusters, &[], &mesh, &on.point);
-    let ep = Episode { key: "request".into(), request: args.request.clone(), category, start: on.point, legs };
+    print_visits(&answer.visits);
     if let Some(png) = &args.render {
-        let fig = sstg_figures::maps::request(&mesh, &ep, representation.as_str(), 40.0);
+        let fig = sstg_figures::maps::request(&answer.mesh, &answer.episode, representation.as_str(), 40.0);
         let (w, h) = fig.size();
         fig.save(&png.with_extension(""))?;
         println!("wrote {} and its .svg ({w}x{h} px)", png.with_extension("png").display());
     }
     if let Some(bag) = &args.bag {
-        let s = execute::write_bag_on(bag, std::slice::from_ref(&ep), Some(&mesh), &execute::Params::default())?;
+        let s = execute::write_bag_on(
+            bag,
+            std::slice::from_ref(&answer.episode),
+            Some(&answer.mesh),
+            &execute::Params::default(),
+        )?;
         println!(
             "wrote {}: {} goals, {} messages over {:.1} s",
             bag.display(),

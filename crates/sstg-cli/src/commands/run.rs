@@ -1,16 +1,15 @@
 //! `sstg run PIPELINE.toml` and `sstg demo`: a whole pipeline through the stage cache, then the run's tables,
-//! figures, an example Nav2 bag and `report.md`.
+//! figures, the example Nav2 bag (the `example` stage) and `report.md`.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::Args;
+use sstg_figures::example;
 use sstg_pipeline::run::{self, Options, Status, Summary};
 use sstg_pipeline::spec::Pipeline;
-use sstg_tables::episodes::EpisodeRow;
-use sstg_tables::io::read_table;
 
 /// The pipeline `sstg demo` runs, embedded so the binary works from any directory.
 const PAPER_TOML: &str = include_str!("../../../../pipelines/paper.toml");
@@ -68,7 +67,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         return explain(&p, &opts);
     }
     // Figures and the report are drawn while the run directory is still locked.
-    let (summary, outputs) = run::run_then(&p, &opts, |s| finish(s, false))?;
+    let (summary, outputs) = run::run_then(&p, &opts, finish)?;
     let outputs = outputs?;
     print_summary(&summary, &outputs);
     Ok(ExitCode::SUCCESS)
@@ -94,67 +93,29 @@ fn explain(p: &Pipeline, opts: &Options) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The example bag (demo) and the report; returns the outputs worth a link.
-fn finish(summary: &Summary, example: bool) -> Result<Vec<(String, PathBuf)>> {
+/// The report; returns the outputs worth a link.
+fn finish(summary: &Summary) -> Result<Vec<(String, PathBuf)>> {
+    use sstg_stage_api::paths;
     let run_dir = &summary.run;
     let mut outputs = Vec::new();
-    let mut phases = Vec::new();
-    // The figures are a stage of the pipeline (`figures`), drawn into the run with its tables.
-    if run_dir.join(sstg_stage_api::paths::FIGURES).is_dir() {
-        outputs.push(("figures (PNG and SVG)".to_owned(), PathBuf::from("figures")));
+    // The figures and the example request are stages of the pipeline, drawn into the run with its tables.
+    if run_dir.join(paths::FIGURES).is_dir() {
+        outputs.push(("figures (PNG and SVG)".to_owned(), PathBuf::from(paths::FIGURES)));
     }
-    if example {
-        let (made, phase) = run::Phase::measure("example request", || example_request(run_dir, &summary.tables_key));
-        phases.push(phase);
-        match made {
-            Ok(Some(what)) => {
-                outputs.push((format!("Nav2 bag for {what}"), PathBuf::from("example/nav_bag")));
-                outputs.push(("its picture".to_owned(), PathBuf::from("example/request.png")));
-            }
-            Ok(None) => eprintln!("no episode to make an example request from"),
-            Err(e) => {
-                let _ = std::fs::remove_dir_all(run_dir.join("example")); // nothing half-written is left
-                eprintln!("the example request failed (the run itself is complete): {e:#}");
-            }
-        }
+    let example = Path::new(paths::EXAMPLE);
+    if run_dir.join(example).join(example::BAG).is_dir() {
+        let what = summary
+            .stages
+            .iter()
+            .find(|s| s.id == paths::EXAMPLE)
+            .and_then(|s| s.report.get(example::REQUEST)?.as_str())
+            .unwrap_or("the example request");
+        outputs.push((format!("Nav2 bag for {what}"), example.join(example::BAG)));
+        outputs.push(("its picture".to_owned(), example.join(format!("{}.png", example::PICTURE))));
     }
-    let mut with_phases = summary.clone();
-    with_phases.phases.extend(phases);
-    let report = sstg_pipeline::report::write(&with_phases, &outputs)?;
+    let report = sstg_pipeline::report::write(summary, &outputs)?;
     outputs.push(("report".to_owned(), report.strip_prefix(run_dir).unwrap_or(&report).to_path_buf()));
     Ok(outputs)
-}
-
-/// Answers the first episode's request from the run, as a user would with `sstg nav`: a Nav2 bag and a picture.
-fn example_request(run_dir: &Path, tables_key: &str) -> Result<Option<String>> {
-    let episodes: Vec<EpisodeRow> = read_table(run_dir, None)?;
-    let Some(e) = episodes.first() else { return Ok(None) };
-    let dir = run_dir.join("example");
-    let request = format!("find the {}", e.category.replace('_', " "));
-    let what = format!("\"{request}\" in {} (episode {})", e.scene_id, e.episode_key);
-    if std::fs::read_to_string(dir.join(run::TABLES_KEY)).is_ok_and(|k| k.trim() == tables_key) {
-        return Ok(Some(what));
-    }
-    if dir.exists() {
-        std::fs::remove_dir_all(&dir).with_context(|| format!("removing {}", dir.display()))?;
-    }
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let args = super::nav::NavArgs {
-        run: run_dir.to_path_buf(),
-        scene: e.scene_id.clone(),
-        start: format!("{},{},{},{}", e.start_x_m, e.start_y_m, e.start_z_m, e.start_yaw_rad),
-        request: request.clone(),
-        policy: super::nav::PolicyName::FusionAware,
-        k: 3,
-        separation: 2.0,
-        bag: Some(dir.join("nav_bag")),
-        render: Some(dir.join("request.png")),
-        nav: None,
-        synonyms: None,
-    };
-    super::nav::nav(&args)?;
-    sstg_core::fsx::write_atomic(&dir.join(run::TABLES_KEY), tables_key.as_bytes())?;
-    Ok(Some(what))
 }
 
 fn print_summary(summary: &Summary, outputs: &[(String, PathBuf)]) {
@@ -182,6 +143,7 @@ pub fn demo(args: &DemoArgs) -> Result<ExitCode> {
     let started = Instant::now();
     let mut p = Pipeline::parse(PAPER_TOML)?;
     p.name = "demo".into();
+    p.outputs.example = true;
     let settings = vec![format!("world.preset={}", args.preset)];
     apply_settings(&mut p, &settings)?;
     if args.out.exists() && !args.out.join(run::RUN_LOCK).is_file() && args.out.read_dir()?.next().is_some() {
@@ -194,7 +156,7 @@ pub fn demo(args: &DemoArgs) -> Result<ExitCode> {
         args.cache.display()
     );
     let opts = Options { cache: args.cache.clone(), out: args.out.clone(), settings, progress: !args.quiet };
-    let (summary, outputs) = run::run_then(&p, &opts, |s| finish(s, true))?;
+    let (summary, outputs) = run::run_then(&p, &opts, finish)?;
     let outputs = outputs?;
     print_summary(&summary, &outputs);
     for t in ["table4_ablation", "table6_topk"] {
