@@ -12,6 +12,7 @@
 //! * [`stats`]: Wilson intervals, exact McNemar, bootstrap CIs with NumPy's generator, bit for bit.
 //! * [`tf`]: a transform buffer (frame tree, interpolation at a stamp), as ROS tf2 keeps one.
 //! * [`categories`] and [`ids`]: the benchmark categories and the episode key.
+//! * [`store`]: the side caches' one layout (content key, `<hh>/` shards, a version salt, atomic writes).
 //!
 //! Its dependency rules are ARCHITECTURE.md's `dependency-rules` block (checked by `tests/check_dependencies.py`).
 //!
@@ -44,6 +45,7 @@ pub mod geometry;
 pub mod ids;
 pub mod ranking;
 pub mod stats;
+pub mod store;
 pub mod tf;
 
 pub use error::{Error, Result};

@@ -1,8 +1,8 @@
 //! Goal distances kept between runs: the evaluator's DTG of a STOP pose (the geodesic to the nearest goal
 //! viewpoint of its category) depends only on the goals, the navigable space and the pose, and a re-fusion
-//! visits mostly the same poses as the run before it (a cluster's STOP is one of its candidates'). Kept in the
-//! stage cache under `dtg/<key>.tsv`, the key a SHA-256 of the goals' and the navigable space's digests and the
-//! code's versions; each line `scene, category, x, y, z, distance` with the coordinates and distance as the
+//! visits mostly the same poses as the run before it (a cluster's STOP is one of its candidates'). Kept in a side
+//! cache of the stage cache (`sstg_core::store`, `dtg/<hh>/<key>.tsv`), the key a SHA-256 of the goals' and the
+//! navigable space's digests salted with the code's versions; each line `scene, category, x, y, z, distance` with the coordinates and distance as the
 //! bits of their doubles (`-` for unreachable), so what is read back is what was computed.
 //!
 //! Evaluator lane only: these are distances to goals, so only `sstg-eval` reads or writes them.
@@ -23,12 +23,13 @@ const VERSION: u32 = 1;
 /// knows both digests (the pipeline does; `sstg stage` does not).
 pub fn path(root: Option<&Path>, goals_digest: Option<&str>, nav_digest: Option<&str>) -> Option<PathBuf> {
     let (root, goals, nav) = (root?, goals_digest?, nav_digest?);
-    let material = format!(
-        "sstg goal distances {VERSION} navmesh {} {}\0goals {goals}\0nav {nav}",
+    let salt = format!(
+        "sstg goal distances {VERSION} navmesh {} {}",
         sstg_nav::mesh::STORE_FORMAT,
         sstg_nav::mesh::BUILD_VERSION
     );
-    Some(root.join(DIR).join(format!("{}.tsv", sstg_core::ids::sha256_hex(material.as_bytes()))))
+    let store = sstg_core::store::Store::new(root, DIR, salt, "tsv");
+    Some(store.path(&store.key(&["goals", goals, "nav", nav])))
 }
 
 /// The distances kept at `path` (none when there is no such file). A line that does not read back whole is

@@ -93,58 +93,50 @@ pub struct Written {
 }
 
 /// Where each query's result is kept between runs, and what a table's content is: the pipeline's tables stage
-/// keeps them in its cache (`CACHE/tables-queries`), so a run in which one query's text or one of its tables
-/// changed runs that query alone, and a run that only asks for another format runs none.
+/// keeps them in a side cache of its cache (`sstg_core::store`, `CACHE/tables-queries`), so a run in which one
+/// query's text or one of its tables changed runs that query alone, and a run that only asks for another format
+/// runs none.
 pub struct Kept<'a> {
-    /// The directory the results are kept in.
-    pub dir: &'a std::path::Path,
+    /// The results kept ([`Kept::store`] makes one in a directory).
+    pub store: sstg_core::store::Store,
     /// A table's content digest, when it is known; a query that reads a table without one is always run.
     pub digest: &'a (dyn Fn(&str) -> Option<String> + Sync),
 }
 
 /// Bumped whenever a kept result could differ from what the query gives today for the same text and inputs
 /// (the cell formatting, or the statistics functions the queries call).
-const KEPT_FORMAT: &str = "sstg paper table grid 1";
+const KEPT_FORMAT: &str = "sstg paper table grid 2";
 
 impl Kept<'_> {
-    /// The name `table`'s result is kept under: the SHA-256 of its name, its query and the digest of every table
-    /// the query reads (`reads`, from its plan, not its `-- needs:` line, so a query that reads a table it does
-    /// not declare is still keyed by it); `None` when a table it reads has no digest.
-    fn name(&self, table: &PaperTable, reads: &crate::session::Columns) -> Option<String> {
-        let mut h = sstg_core::ids::Sha256::new();
-        for part in [KEPT_FORMAT, &table.name, &table.sql] {
-            h.update(part.as_bytes());
-            h.update([0]);
-        }
-        for read in reads.keys() {
-            for part in [read, &(self.digest)(read)?] {
-                h.update(part.as_bytes());
-                h.update([0]);
-            }
-        }
-        Some(h.hex())
+    /// The store of query results in `dir`.
+    pub fn store(dir: &std::path::Path) -> sstg_core::store::Store {
+        sstg_core::store::Store::at(dir, KEPT_FORMAT, "json")
     }
 
-    fn path(&self, name: &str) -> std::path::PathBuf {
-        self.dir.join(&name[..2]).join(format!("{name}.json"))
+    /// The name `table`'s result is kept under: the key of its name, its query and the name and digest of every
+    /// table the query reads (`reads`, from its plan, not its `-- needs:` line, so a query that reads a table it
+    /// does not declare is still keyed by it); `None` when a table it reads has no digest.
+    fn name(&self, table: &PaperTable, reads: &crate::session::Columns) -> Option<String> {
+        let mut parts = vec![table.name.clone(), table.sql.clone()];
+        for read in reads.keys() {
+            parts.push(read.clone());
+            parts.push((self.digest)(read)?);
+        }
+        Some(self.store.key(&parts))
     }
 
     /// The grid kept under `name`, if one reads back whole (a file that does not is run again and rewritten).
     fn get(&self, name: &str) -> Option<Grid> {
-        let bytes = std::fs::read(self.path(name)).ok()?;
-        let grid: Grid = serde_json::from_slice(&bytes).ok()?;
+        let grid: Grid = serde_json::from_slice(&self.store.get(name)?).ok()?;
         grid.1.iter().all(|r| r.len() == grid.0.len()).then_some(grid)
     }
 
     /// Keeps `grid` under `name` (atomically; a failure is said, and only means the query runs again next time).
     fn put(&self, name: &str, grid: &Grid) {
-        let path = self.path(name);
-        let kept = serde_json::to_vec(grid).map_err(std::io::Error::other).and_then(|bytes| {
-            std::fs::create_dir_all(path.parent().unwrap_or(self.dir))?;
-            sstg_core::fsx::write_atomic(&path, &bytes)
-        });
+        let kept =
+            serde_json::to_vec(grid).map_err(std::io::Error::other).and_then(|bytes| self.store.put(name, &bytes));
         if let Err(e) = kept {
-            eprintln!("tables: keeping a query's result in {}: {e}", path.display());
+            eprintln!("tables: keeping a query's result in {}: {e}", self.store.path(name).display());
         }
     }
 }

@@ -87,7 +87,9 @@ impl Stage for Tables {
             p.sql.iter().map(|(name, sql)| crate::paper_tables::PaperTable::parse(name, sql)).collect();
         let digest = |table: &str| table_digest(&ctx.digests, table);
         let dir = ctx.answers.as_ref().map(|root| root.join(QUERIES_DIR));
-        let kept = dir.as_deref().map(|dir| crate::paper_tables::Kept { dir, digest: &digest });
+        let kept = dir
+            .as_deref()
+            .map(|dir| crate::paper_tables::Kept { store: crate::paper_tables::Kept::store(dir), digest: &digest });
         let rendered = rt.block_on(async {
             let session = crate::Session::open_run(run)?;
             crate::paper_tables::write_all(&session, &out, &styles, &tables, kept.as_ref()).await

@@ -11,17 +11,18 @@
 //!   request counts against `budget` (0: none). A request that still fails (retries spent, another 4xx, a body
 //!   that is not a chat completion, the budget spent) returns [`Outcome`] with its error: the caller records it
 //!   as a failed response and the run goes on.
-//! * **The answer cache** ([`AnswerCache`]) keeps each successful answer in `DIR/<hh>/<key>.json`, written
-//!   atomically as soon as it arrives, keyed by the model, the prompt version and the digest of the request's
+//! * **The answer cache** ([`AnswerCache`]) keeps each successful answer in a side cache (`sstg_core::store`,
+//!   `DIR/<hh>/<key>.json`), written atomically as soon as it arrives, keyed by the model, the prompt version and the digest of the request's
 //!   content (text and image bytes). A re-run asks only for what it has no answer for, so a killed run resumes
 //!   where it stopped and a finished one costs nothing.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
+use sstg_core::store::Store;
 
 use crate::error::{Error, Result};
 
@@ -364,11 +365,14 @@ pub fn base64(bytes: &[u8]) -> String {
     s
 }
 
-/// Successful answers kept across runs, one file each.
+/// Successful answers kept across runs, one file each (a [`Store`] side cache).
 #[derive(Debug, Clone)]
 pub struct AnswerCache {
-    dir: PathBuf,
+    store: Store,
 }
+
+/// The salt of the answers' keys: bumped whenever a kept answer could stand for another request.
+const ANSWERS_SALT: &str = "sstg chat answers 2";
 
 /// A kept answer.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -380,22 +384,17 @@ struct Kept {
 impl AnswerCache {
     /// A cache in `dir` (made when the first answer is kept).
     pub fn new(dir: &Path) -> Self {
-        Self { dir: dir.to_path_buf() }
+        Self { store: Store::at(dir, ANSWERS_SALT, "json") }
     }
 
     /// The key of a request: the endpoint and model, the prompt version and the digest of the content.
     pub fn key(endpoint: &str, prompt_version: &str, content_digest: &str) -> String {
-        sstg_core::ids::sha256_hex(format!("{endpoint}\u{1e}{prompt_version}\u{1e}{content_digest}").as_bytes())
-    }
-
-    fn path(&self, key: &str) -> PathBuf {
-        self.dir.join(&key[..2]).join(format!("{}.json", &key[2..]))
+        sstg_core::store::key(ANSWERS_SALT, &[endpoint, prompt_version, content_digest])
     }
 
     /// The answer kept for `key`, if any (a damaged file is no answer).
     pub fn get(&self, key: &str) -> Option<Outcome> {
-        let text = std::fs::read_to_string(self.path(key)).ok()?;
-        let k: Kept = serde_json::from_str(&text).ok()?;
+        let k: Kept = serde_json::from_slice(&self.store.get(key)?).ok()?;
         (k.key == key && k.outcome.raw.is_some()).then_some(Outcome { cached: true, ..k.outcome })
     }
 
@@ -404,13 +403,10 @@ impl AnswerCache {
         if outcome.raw.is_none() {
             return Ok(());
         }
-        let path = self.path(key);
-        if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent).map_err(crate::error::io("creating", parent))?;
-        }
         let text = serde_json::to_string(&Kept { key: key.to_owned(), outcome: outcome.clone() })
             .map_err(|e| Error::Internal(e.to_string()))?;
-        crate::write_atomic(&path, text.as_bytes())
+        self.store.put(key, text.as_bytes()).map_err(crate::error::io("writing", &self.store.path(key)))?;
+        Ok(())
     }
 }
 

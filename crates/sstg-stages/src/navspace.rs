@@ -116,7 +116,7 @@ pub struct NavSpace {
 /// byte layout's.
 #[derive(Debug)]
 struct Store {
-    dir: PathBuf,
+    files: sstg_core::store::Store,
     /// Scene → its key and whether the kept file holds the corner graph (`None`: nothing kept yet).
     kept: Mutex<BTreeMap<String, (String, Option<bool>)>>,
 }
@@ -142,7 +142,10 @@ impl NavSpace {
     /// from its recording each time (reading the recording is most of that work).
     #[must_use]
     pub fn with_store(mut self, dir: &Path) -> Self {
-        self.store = Some(Store { dir: dir.to_path_buf(), kept: Mutex::new(BTreeMap::new()) });
+        let salt =
+            format!("sstg navmesh format {} build {}", sstg_nav::mesh::STORE_FORMAT, sstg_nav::mesh::BUILD_VERSION);
+        let files = sstg_core::store::Store::at(dir, salt, "navmesh");
+        self.store = Some(Store { files, kept: Mutex::new(BTreeMap::new()) });
         self
     }
 
@@ -193,11 +196,9 @@ impl NavSpace {
         Ok(mesh)
     }
 
-    /// The key `scene`'s mesh is kept under: a digest of what it is built from (`None`: not kept).
-    fn store_key(&self, scene: &str) -> Result<Option<String>> {
-        let mut material =
-            format!("sstg navmesh format {} build {}\0", sstg_nav::mesh::STORE_FORMAT, sstg_nav::mesh::BUILD_VERSION)
-                .into_bytes();
+    /// The key `scene`'s mesh is kept under in `store`: a digest of what it is built from (`None`: not kept).
+    fn store_key(&self, store: &Store, scene: &str) -> Result<Option<String>> {
+        let mut material = Vec::new();
         let mut feed = |what: String, path: &Path| -> Result<()> {
             let bytes = std::fs::read(path).map_err(io("reading", path))?;
             material.extend_from_slice(format!("{what} {}\0", bytes.len()).as_bytes());
@@ -220,24 +221,23 @@ impl NavSpace {
             }
             _ => return Ok(None),
         }
-        Ok(Some(sstg_core::ids::sha256_hex(&material)))
+        Ok(Some(store.files.key(&[material])))
     }
 
     /// `scene`'s mesh from the store, when one is kept whole; a kept file that does not read back is said and
     /// rebuilt (and written again by [`Self::persist`]).
     fn kept(&self, scene: &str) -> Result<Option<NavMesh>> {
         let Some(store) = &self.store else { return Ok(None) };
-        let Some(key) = self.store_key(scene)? else { return Ok(None) };
-        let path = store.dir.join(format!("{key}.navmesh"));
-        let found = match std::fs::read(&path) {
-            Ok(bytes) => match NavMesh::from_bytes(&bytes) {
+        let Some(key) = self.store_key(store, scene)? else { return Ok(None) };
+        let found = match store.files.get(&key) {
+            Some(bytes) => match NavMesh::from_bytes(&bytes) {
                 Ok(mesh) => Some(mesh),
                 Err(e) => {
-                    eprintln!("{}: {e}; building scene {scene}'s navmesh again", path.display());
+                    eprintln!("{}: {e}; building scene {scene}'s navmesh again", store.files.path(&key).display());
                     None
                 }
             },
-            Err(_) => None,
+            None => None,
         };
         let state = found.as_ref().map(NavMesh::corner_graph_built);
         if let Ok(mut kept) = store.kept.lock() {
@@ -262,9 +262,8 @@ impl NavSpace {
             if state.is_some_and(|with_corners| with_corners || !complete) {
                 continue;
             }
-            std::fs::create_dir_all(&store.dir).map_err(io("creating", &store.dir))?;
             let bytes = mesh.to_bytes();
-            crate::write_atomic(&store.dir.join(format!("{key}.navmesh")), &bytes)?;
+            store.files.put(&key, &bytes).map_err(io("writing", &store.files.path(&key)))?;
             done.written += 1;
             done.bytes += bytes.len() as u64;
             if let Ok(mut kept) = store.kept.lock() {

@@ -29,15 +29,18 @@ fn write_map(dir: &Path, pillar_x: usize) -> std::path::PathBuf {
     yaml
 }
 
+/// The kept meshes: `<hh>/<key>.navmesh` files in the store's shards.
 fn kept_files(store: &Path) -> Vec<std::path::PathBuf> {
-    let mut files: Vec<_> = std::fs::read_dir(store).map_or_else(
-        |_| Vec::new(),
-        |d| {
-            d.filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|x| x == "navmesh"))
-                .collect()
-        },
-    );
+    let list = |d: &Path| {
+        std::fs::read_dir(d)
+            .map_or_else(|_| Vec::new(), |d| d.filter_map(|e| e.ok().map(|e| e.path())).collect::<Vec<_>>())
+    };
+    let mut files: Vec<_> = list(store)
+        .into_iter()
+        .filter(|shard| shard.is_dir())
+        .flat_map(|shard| list(&shard))
+        .filter(|p| p.extension().is_some_and(|x| x == "navmesh"))
+        .collect();
     files.sort();
     files
 }

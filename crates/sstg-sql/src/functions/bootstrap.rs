@@ -15,6 +15,7 @@ use datafusion::common::{Result, ScalarValue, exec_err};
 use datafusion::logical_expr::function::{AccumulatorArgs, StateFieldsArgs};
 use datafusion::logical_expr::{Accumulator, AggregateUDFImpl, Documentation, Signature, TypeSignature, Volatility};
 use sstg_core::stats::Interval;
+use sstg_core::store::Store;
 
 /// Which bound an aggregate returns.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
@@ -259,51 +260,41 @@ static INTERVALS: std::sync::LazyLock<std::sync::Mutex<std::collections::HashMap
 const MAX_REMEMBERED: usize = 256;
 
 /// Where intervals are kept between processes (`None`: this process only). See [`keep_intervals_in`].
-static STORE: std::sync::RwLock<Option<std::path::PathBuf>> = std::sync::RwLock::new(None);
+static STORE: std::sync::RwLock<Option<Store>> = std::sync::RwLock::new(None);
 
-/// Keeps every bootstrap interval computed from now on in `dir` (`None`: in this process only), one small file
-/// per interval named by the SHA-256 of what it is computed from (the resampler's version, seed, resample
-/// count and the values' bits in resampling order), and serves it from there the next time: the pipeline's
-/// tables stage points this at the stage cache, so a table re-rendered after one parameter changed redraws
-/// only the intervals whose rows changed (10,000 resamples of 1,000 episodes is 10⁷ draws each). The stored
-/// bounds are the computed ones to the bit; a file that does not read back as two bounds is ignored and
-/// rewritten.
+/// Keeps every bootstrap interval computed from now on in `dir` (`None`: in this process only), a side cache
+/// (`sstg_core::store`) with one small file per interval keyed by what it is computed from (the resampler's
+/// version as the salt, the seed, the resample count and the values' bits in resampling order), and serves it
+/// from there the next time: the pipeline's tables stage points this at the stage cache, so a table re-rendered
+/// after one parameter changed redraws only the intervals whose rows changed (10,000 resamples of 1,000 episodes
+/// is 10⁷ draws each). The stored bounds are the computed ones to the bit; a file that does not read back as two
+/// bounds is ignored and rewritten.
 pub fn keep_intervals_in(dir: Option<std::path::PathBuf>) {
     if let Ok(mut store) = STORE.write() {
-        *store = dir;
+        *store = dir.map(|d| Store::at(&d, RESAMPLER, "ci"));
     }
 }
 
 /// Bumped whenever [`sstg_core::stats::bootstrap_mean_ci`] could give another interval for the same inputs.
 const RESAMPLER: &str = "sstg bootstrap_mean_ci 1 (numpy default_rng choice, pairwise mean, percentile)";
 
-fn stored_name(seed: u64, n_boot: usize, values: &[f64]) -> String {
-    let mut h = sstg_core::ids::Sha256::new();
-    h.update(RESAMPLER.as_bytes());
-    h.update(seed.to_le_bytes());
-    h.update((n_boot as u64).to_le_bytes());
-    h.update((values.len() as u64).to_le_bytes());
-    for v in values {
-        h.update(v.to_bits().to_le_bytes());
-    }
-    h.hex()
+fn stored_name(store: &Store, seed: u64, n_boot: usize, values: &[f64]) -> String {
+    let bits: Vec<u8> = values.iter().flat_map(|v| v.to_bits().to_le_bytes()).collect();
+    store.key(&[seed.to_le_bytes().as_slice(), &(n_boot as u64).to_le_bytes(), &bits])
 }
 
-/// The interval stored under `name` in `dir`, if one reads back whole.
-fn read_stored(dir: &std::path::Path, name: &str) -> Option<Interval> {
-    let text = std::fs::read_to_string(dir.join(&name[..2]).join(name)).ok()?;
+/// The interval stored under `name`, if one reads back whole.
+fn read_stored(store: &Store, name: &str) -> Option<Interval> {
+    let text = String::from_utf8(store.get(name)?).ok()?;
     let mut bounds = text.split_whitespace().map(|w| u64::from_str_radix(w, 16).ok().map(f64::from_bits));
     let (lo, hi) = (bounds.next()??, bounds.next()??);
     (bounds.next().is_none() && lo.is_finite() && hi.is_finite() && lo <= hi).then_some(Interval { lo, hi })
 }
 
 /// Stores `ci` under `name` (atomically; a failure only means it is computed again next time).
-fn store(dir: &std::path::Path, name: &str, ci: Interval) {
-    let sub = dir.join(&name[..2]);
-    if std::fs::create_dir_all(&sub).is_ok() {
-        let text = format!("{:016x} {:016x}\n", ci.lo.to_bits(), ci.hi.to_bits());
-        let _ = sstg_core::fsx::write_atomic(&sub.join(name), text.as_bytes());
-    }
+fn store(store: &Store, name: &str, ci: Interval) {
+    let text = format!("{:016x} {:016x}\n", ci.lo.to_bits(), ci.hi.to_bits());
+    let _ = store.put(name, text.as_bytes());
 }
 
 /// [`sstg_core::stats::bootstrap_mean_ci`], remembered in this process and, when [`keep_intervals_in`] names a
@@ -314,13 +305,13 @@ fn interval(values: &[f64], seed: u64, n_boot: usize) -> sstg_core::Result<Inter
         return Ok(ci);
     }
     let dir = STORE.read().ok().and_then(|d| d.clone());
-    let name = dir.as_ref().map(|_| stored_name(seed, n_boot, values));
-    let stored = dir.as_deref().zip(name.as_deref()).and_then(|(d, n)| read_stored(d, n));
+    let name = dir.as_ref().map(|d| stored_name(d, seed, n_boot, values));
+    let stored = dir.as_ref().zip(name.as_deref()).and_then(|(d, n)| read_stored(d, n));
     let ci = if let Some(ci) = stored {
         ci
     } else {
         let ci = sstg_core::stats::bootstrap_mean_ci(values, seed, n_boot)?;
-        if let (Some(d), Some(n)) = (dir.as_deref(), name.as_deref()) {
+        if let (Some(d), Some(n)) = (dir.as_ref(), name.as_deref()) {
             store(d, n, ci);
         }
         ci
@@ -344,19 +335,19 @@ mod tests {
     #[test]
     fn kept_intervals_read_back_exactly_and_damaged_ones_are_recomputed() {
         let dir = tempfile::tempdir().unwrap();
+        let kept = Store::at(dir.path(), RESAMPLER, "ci");
         let values = [0.1, 0.5, 0.9, 0.0, 1.0];
         let want = sstg_core::stats::bootstrap_mean_ci(&values, 0, 10_000).unwrap();
-        let name = stored_name(0, 10_000, &values);
-        store(dir.path(), &name, want);
-        let got = read_stored(dir.path(), &name).unwrap();
+        let name = stored_name(&kept, 0, 10_000, &values);
+        store(&kept, &name, want);
+        let got = read_stored(&kept, &name).unwrap();
         assert_eq!((got.lo.to_bits(), got.hi.to_bits()), (want.lo.to_bits(), want.hi.to_bits()));
-        assert_ne!(name, stored_name(1, 10_000, &values));
-        assert_ne!(name, stored_name(0, 9_999, &values));
-        assert_ne!(name, stored_name(0, 10_000, &values[..4]));
-        let file = dir.path().join(&name[..2]).join(&name);
+        assert_ne!(name, stored_name(&kept, 1, 10_000, &values));
+        assert_ne!(name, stored_name(&kept, 0, 9_999, &values));
+        assert_ne!(name, stored_name(&kept, 0, 10_000, &values[..4]));
         for damaged in ["", "3fc1 ", "zz 3ff0000000000000", "3ff0000000000000 3fe0000000000000", "1 2 3"] {
-            sstg_core::fsx::write_atomic(&file, damaged.as_bytes()).unwrap();
-            assert!(read_stored(dir.path(), &name).is_none(), "{damaged:?} was read as an interval");
+            kept.put(&name, damaged.as_bytes()).unwrap();
+            assert!(read_stored(&kept, &name).is_none(), "{damaged:?} was read as an interval");
         }
     }
 }

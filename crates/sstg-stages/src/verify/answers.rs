@@ -1,21 +1,27 @@
 //! The per-candidate verification cache: one answer per candidate signature, kept across runs.
 //!
 //! The verify stage re-runs whenever its visits change (a re-fusion moves some STOP poses), but most of the
-//! candidates it looks at are the same ones as before. [`CachedVerifier`] answers those from
-//! `CACHE/verify-answers/<verifier key>/<hh>/<signature hash>.json`, where the verifier key hashes the backend,
-//! its parameters and the digest of what it looks at (the world, or the recorded answers). Only candidates
+//! candidates it looks at are the same ones as before. [`CachedVerifier`] answers those from a side cache
+//! (`sstg_core::store`, `CACHE/verify-answers/<hh>/<key>.json`) keyed by the verifier key and the candidate's
+//! signature; the verifier key hashes the backend, its parameters and the digest of what it looks at (the world,
+//! or the recorded answers). Only candidates
 //! whose signature (scene, category, STOP and object to 10 µm, source view and box) is new are verified. An
 //! answer is stored reduced to the one depth the decision rules read ([`verify::measured`]), so a cached answer
 //! gives the same verdict bytes as a fresh one (tested by the pipeline's cache test).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use serde::{Deserialize, Serialize};
-use sstg_core::ids::sha256_hex;
+use sstg_core::store::Store;
 
 use crate::verify::{self, Depth, Request, Response, Verifier};
-use crate::write_atomic;
+
+/// The directory of the stage cache that keeps the answers.
+pub const DIR: &str = "verify-answers";
+
+/// Bumped whenever a kept answer could stand for another verification.
+const SALT: &str = "sstg verify answers 2";
 
 /// A stored answer.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -29,15 +35,22 @@ struct Stored {
 /// A verifier that asks `inner` only about candidates it has not seen.
 pub struct CachedVerifier<'a> {
     inner: &'a dyn Verifier,
-    dir: PathBuf,
+    store: Store,
+    verifier: String,
     hits: AtomicUsize,
     misses: AtomicUsize,
 }
 
 impl<'a> CachedVerifier<'a> {
-    /// Answers kept in `dir` (one directory per verifier key).
-    pub fn new(inner: &'a dyn Verifier, dir: &Path) -> Self {
-        Self { inner, dir: dir.to_path_buf(), hits: AtomicUsize::new(0), misses: AtomicUsize::new(0) }
+    /// Answers of the verifier named by `verifier` (a digest of what decides its answers), kept under `root`.
+    pub fn new(inner: &'a dyn Verifier, root: &Path, verifier: &str) -> Self {
+        Self {
+            inner,
+            store: Store::new(root, DIR, SALT, "json"),
+            verifier: verifier.to_owned(),
+            hits: AtomicUsize::new(0),
+            misses: AtomicUsize::new(0),
+        }
     }
 
     /// Candidates answered from the cache.
@@ -50,15 +63,14 @@ impl<'a> CachedVerifier<'a> {
         self.misses.load(Ordering::Relaxed)
     }
 
-    fn path(&self, signature: &str) -> PathBuf {
-        let h = sha256_hex(signature.as_bytes());
-        self.dir.join(&h[..2]).join(format!("{}.json", &h[2..34]))
+    fn key(&self, signature: &str) -> String {
+        self.store.key(&[self.verifier.as_str(), signature])
     }
 
     fn load(&self, request: &Request) -> Option<Response> {
-        let text = std::fs::read_to_string(self.path(&request.signature)).ok()?;
+        let bytes = self.store.get(&self.key(&request.signature))?;
         // A damaged or foreign file is not an answer: ask again (and overwrite it).
-        let s: Stored = serde_json::from_str(&text).ok()?;
+        let s: Stored = serde_json::from_slice(&bytes).ok()?;
         (s.signature == request.signature).then_some(Response {
             status: s.status,
             raw: s.raw,
@@ -84,13 +96,9 @@ impl Verifier for CachedVerifier<'_> {
         };
         let stored =
             Stored { signature: request.signature.clone(), status: fresh.status, raw: fresh.raw.clone(), depth_m };
-        let path = self.path(&request.signature);
         // The cache is an optimisation: an answer that cannot be stored is still returned.
-        if let Some(parent) = path.parent()
-            && std::fs::create_dir_all(parent).is_ok()
-            && let Ok(text) = serde_json::to_string(&stored)
-        {
-            let _ = write_atomic(&path, text.as_bytes());
+        if let Ok(text) = serde_json::to_string(&stored) {
+            let _ = self.store.put(&self.key(&request.signature), text.as_bytes());
         }
         Ok(fresh)
     }

@@ -111,8 +111,7 @@ impl Stage for Verify {
                     key["endpoint"] = serde_json::json!(params.openai.answer_key());
                     key["prompt"] = serde_json::json!(params.prompt);
                 }
-                let key = sstg_core::ids::sha256_hex(key.to_string().as_bytes());
-                Some(answers::CachedVerifier::new(inner.as_ref(), &root.join("verify-answers").join(&key[..32])))
+                Some(answers::CachedVerifier::new(inner.as_ref(), root, &key.to_string()))
             }
             _ => None,
         };
