@@ -47,7 +47,7 @@ impl Stage for Changes {
 pub fn from_world(world: &World) -> Result<Vec<ObjectChangeRow>> {
     let mut rows = Vec::new();
     for scene in &world.manifest.scenes {
-        let Some(c) = sstg_world::rearrange::read_changes(world, scene)? else { continue };
+        let Some(c) = sstg_episodes::rearrange::read_changes(world, scene)? else { continue };
         let row = |id: u32, category: &str, change: Change| ObjectChangeRow {
             scene_id: scene.clone(),
             object_id: id,

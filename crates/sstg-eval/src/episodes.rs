@@ -5,9 +5,9 @@
 use std::path::Path;
 
 use sstg_core::ids::episode_key;
+use sstg_episodes::content::read_content;
 use sstg_tables::episodes::EpisodeRow;
 use sstg_tables::goals::GoalRow;
-use sstg_world::episodes::read_content;
 use sstg_world::world::World;
 
 use crate::error::{Error, Result};

@@ -6,11 +6,12 @@
 
 use std::path::Path;
 
+use sstg_episodes::world::generate_world;
 use sstg_stages::detect::{self, sim::SimDetector};
 use sstg_stages::navspace::{NavSource, NavSpace};
 use sstg_stages::{fuse, ground, ingest, plan, verify};
 use sstg_tables::io::write_table;
-use sstg_world::world::{Preset, generate_world};
+use sstg_world::world::Preset;
 
 fn bytes(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut out = Vec::new();

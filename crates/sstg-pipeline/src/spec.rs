@@ -12,9 +12,9 @@ use sstg_stage_api::params;
 use sstg_stages::{detect, fuse, ground, ingest, plan, topology, verify};
 
 use crate::error::{Error, Result, io};
-pub use sstg_world::rearrange::RearrangeSection;
+pub use sstg_episodes::rearrange::RearrangeSection;
+pub use sstg_episodes::world::WorldSection;
 pub use sstg_world::survey::SurveySection;
-pub use sstg_world::world::WorldSection;
 
 /// A pipeline file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

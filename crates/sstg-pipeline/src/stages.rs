@@ -8,6 +8,8 @@
 
 use sstg_stage_api::{AnyStage, Kind, entry};
 
+pub use sstg_episodes::rearrange::Rearrange;
+pub use sstg_episodes::world::GenerateWorld as World;
 pub use sstg_eval::costs::{CostLane, Costs, CostsParams};
 pub use sstg_figures::example::Example;
 pub use sstg_figures::stage::Figures;
@@ -15,9 +17,7 @@ pub use sstg_sql::tables_stage::{INTERVALS_DIR, QUERIES_DIR, Tables, TablesParam
 pub use sstg_stage_api::NoParams;
 pub use sstg_stage_api::to_json;
 pub use sstg_stages::gather::{EARLIER, Gather};
-pub use sstg_world::rearrange::Rearrange;
 pub use sstg_world::survey::Survey;
-pub use sstg_world::world::GenerateWorld as World;
 
 use crate::error::{Error, Result};
 

@@ -9,13 +9,14 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use common::{copy_tree, files};
+use sstg_episodes::rearrange::{RearrangeParams, rearrange_world};
+use sstg_episodes::world::generate_world;
 use sstg_stages::detect::sim::SimDetector;
 use sstg_stages::navspace::{NavSource, NavSpace};
 use sstg_stages::{detect, fuse, ground, ingest};
 use sstg_tables::io::write_table;
-use sstg_world::rearrange::{RearrangeParams, rearrange_world};
 use sstg_world::survey::{NodeSubset, SurveyParams, survey_at};
-use sstg_world::world::{Preset, World, generate_world};
+use sstg_world::world::{Preset, World};
 
 /// Surveys `scene` of `world` at `epoch` (where the first survey stood, for a changed world) into `out/<scene>`.
 fn survey_of(world: &World, scene: &str, epoch: u32, nodes: NodeSubset, out: &Path) -> PathBuf {

@@ -7,12 +7,13 @@ mod common;
 use std::path::Path;
 
 use common::files;
+use sstg_episodes::world::generate_world;
 use sstg_stages::detect::sim::SimDetector;
 use sstg_stages::navspace::{NavSource, NavSpace};
 use sstg_stages::{detect, fuse, ground, ingest, topology};
 use sstg_tables::io::write_table;
 use sstg_world::survey::{SurveyParams, survey};
-use sstg_world::world::{Preset, World, generate_world};
+use sstg_world::world::{Preset, World};
 
 /// Every mapping stage over `world` and its `captures`, tables written to `out`.
 fn map_world(world: &Path, captures: &Path, out: &Path) -> (topology::Output, ingest::Output, fuse::Output) {

@@ -784,7 +784,7 @@ impl Builder {
 }
 
 /// The side of `a` nearest to a wall of the room `rect`.
-pub(crate) fn nearest_wall(a: &Aabb, rect: &[f64; 4]) -> Side {
+pub fn nearest_wall(a: &Aabb, rect: &[f64; 4]) -> Side {
     let gaps = [
         (a.min[0] - rect[0], Side::MinX),
         (rect[2] - a.max[0], Side::MaxX),

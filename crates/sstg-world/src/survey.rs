@@ -269,7 +269,7 @@ pub fn survey_at(
         t0,
         &TfMessage {
             transforms: vec![
-                tf(t0, frames::BASE, frames::CAMERA, [0.0, 0.0, crate::episodes::CAMERA_HEIGHT_M], &identity),
+                tf(t0, frames::BASE, frames::CAMERA, [0.0, 0.0, sstg_core::geometry::CAMERA_HEIGHT_M], &identity),
                 tf(t0, frames::CAMERA, frames::OPTICAL, [0.0, 0.0, 0.0], &base_from_optical()),
             ],
         },
@@ -302,7 +302,7 @@ pub fn survey_at(
         let p = points[n];
         let stamp = node_stamp(t0, n) + 100_000_000 + i64::from(v) * 500_000_000;
         let base = pose_from_xyz_yaw(p.x, p.y, p.z, f64::from(v) * std::f64::consts::FRAC_PI_2);
-        let mut view = render_with(&scene, &lens, &map_from_camera(&base, crate::episodes::CAMERA_HEIGHT_M));
+        let mut view = render_with(&scene, &lens, &map_from_camera(&base, sstg_core::geometry::CAMERA_HEIGHT_M));
         let mut noise = Rng::new(house.seed, &format!("depth/{}/{stamp}", house.scene_id));
         params.depth_model.apply(&mut view, k[0], &mut noise);
         let depth = if params.depth_32fc1 {

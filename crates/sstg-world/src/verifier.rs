@@ -41,7 +41,7 @@ pub fn arrival_views(
     let views = (0..4usize)
         .map(|v| {
             let base = pose_from_xyz_yaw(stop.x, stop.y, stop.z, yaw0 + v as f64 * std::f64::consts::FRAC_PI_2);
-            render(scene, &camera, &map_from_camera(&base, crate::episodes::CAMERA_HEIGHT_M))
+            render(scene, &camera, &map_from_camera(&base, sstg_core::geometry::CAMERA_HEIGHT_M))
         })
         .collect();
     Ok((camera, views))

@@ -266,7 +266,7 @@ fn info(world: &Path) -> Result<ExitCode> {
                 let mesh = house.floor_plan().build(&sstg_nav::build::floorplan::FloorPlanParams::default())?;
                 let topo = build_topology(&mesh, &TopologyParams { seed: 20_260_719 + i as u64, ..Default::default() });
                 let content =
-                    sstg_world::episodes::read_content(&world.dir.join("content").join(format!("{id}.json.gz")))?;
+                    sstg_episodes::content::read_content(&world.dir.join("content").join(format!("{id}.json.gz")))?;
                 let mut by_cat = std::collections::BTreeMap::<&str, usize>::new();
                 for o in house.goal_objects() {
                     *by_cat.entry(o.category.as_str()).or_default() += 1;

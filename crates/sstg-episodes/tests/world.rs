@@ -1,12 +1,14 @@
-//! The embedded world: determinism, episode and viewpoint rules, the capture, the detector and verifier.
+//! The embedded world as generated: determinism, episode and viewpoint rules, the capture, the detector and
+//! verifier.
 #![allow(clippy::unwrap_used)]
 #![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use sstg_world::episodes::read_content;
-use sstg_world::world::{Preset, World, generate_world};
+use sstg_episodes::content::read_content;
+use sstg_episodes::world::generate_world;
+use sstg_world::world::{Preset, World};
 
 fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     sstg_core::fsx::read_tree(dir).unwrap()

@@ -23,12 +23,14 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::episodes::{EpisodeParams, make_episodes, write_content};
-use crate::error::{Error, Result, io};
-use crate::house::{Aabb, House, Object, StructureKind, parts_of};
-use crate::rng::Rng;
-use crate::world::{World, WorldManifest};
 use sstg_stage_api::{Ctx, Input, Kind, Port, Report, Stage, paths};
+use sstg_world::house::{Aabb, House, Object, StructureKind, parts_of};
+use sstg_world::rng::Rng;
+use sstg_world::world::{World, WorldManifest};
+use sstg_world::{Error, Result};
+
+use crate::content::{EpisodeParams, make_episodes, write_content};
+use crate::io;
 
 /// How much changes (`sstg world rearrange`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -132,7 +134,7 @@ fn free_spot(
     rng: &mut Rng,
 ) -> Option<[f64; 2]> {
     let r = h.rooms[room].rect;
-    let inset = crate::house::WALL_THICKNESS_M / 2.0 + 0.05;
+    let inset = sstg_world::house::WALL_THICKNESS_M / 2.0 + 0.05;
     let (x0, y0, x1, y1) = (r[0] + inset, r[1] + inset, r[2] - inset - size[0], r[3] - inset - size[1]);
     if x1 <= x0 || y1 <= y0 {
         return None;
@@ -248,7 +250,7 @@ pub fn rearrange(house: &House, p: &RearrangeParams) -> (House, Changes) {
         let size = [t.aabb.max[0] - t.aabb.min[0], t.aabb.max[1] - t.aabb.min[1]];
         let Some(at) = free_spot(&h, room, size, t.aabb.min[2], &[], None, &mut rng) else { continue };
         let aabb = Aabb::new([at[0], at[1], t.aabb.min[2]], [at[0] + size[0], at[1] + size[1], t.aabb.max[2]]);
-        let back = crate::house::nearest_wall(&aabb, &h.rooms[room].rect);
+        let back = sstg_world::house::nearest_wall(&aabb, &h.rooms[room].rect);
         let mut parts_rng = Rng::new(p.seed, &format!("rearrange/{}/parts/{next_id}", house.scene_id));
         let mut parts = parts_of(&t.category, &aabb, back, t.colour, &mut parts_rng);
         parts.retain(|q| q.aabb.min.iter().zip(&q.aabb.max).all(|(a, b)| b > a));
@@ -298,7 +300,7 @@ pub fn rearrange_world(world: &World, p: &RearrangeParams, out: &Path) -> Result
                 // Where the first survey stood, so a re-survey of the changed house visits the same places.
                 let positions = match world.survey_positions(id)? {
                     Some(p) => p,
-                    None => crate::survey::survey_positions(&original, i as u64)?,
+                    None => sstg_world::survey::survey_positions(&original, i as u64)?,
                 };
                 // As IEEE-754 bit patterns: decimal text need not read back to the same double.
                 let points: Vec<[u64; 3]> =
@@ -388,7 +390,7 @@ mod tests {
     /// with them; removed ones gone; added ones new ids; the same draws give the same house.
     #[test]
     fn a_house_changes_as_asked_and_reproducibly() {
-        let house = crate::house::generate("00800-sstg0", 7, &crate::house::HouseParams::default());
+        let house = sstg_world::house::generate("00800-sstg0", 7, &sstg_world::house::HouseParams::default());
         let p = RearrangeParams { seed: 3, moved: 0.2, removed: 0.1, added: 0.1 };
         let (h, ch) = rearrange(&house, &p);
         assert_eq!(
@@ -451,7 +453,7 @@ impl Stage for Rearrange {
     }
 
     fn run(p: &RearrangeSection, ctx: &Ctx<'_>) -> Result<Report> {
-        let world = crate::world::World::open(ctx.path(paths::WORLD)?)?;
+        let world = World::open(ctx.path(paths::WORLD)?)?;
         ctx.progress.message("rearranging the world");
         let params =
             crate::rearrange::RearrangeParams { seed: p.seed, moved: p.moved, removed: p.removed, added: p.added };

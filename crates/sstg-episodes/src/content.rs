@@ -1,6 +1,7 @@
 //! ObjectNav episodes and goals in Habitat's format (`content/<scene>.json.gz`, HABITAT.md §D.1), written and
 //! read in Habitat coordinates and converted to the map frame at this boundary. These files are the
-//! evaluator lane: nothing in mapping or planning reads them.
+//! evaluator lane: nothing in mapping or planning reads them, and no crate that maps or plans depends on this
+//! one (ARCHITECTURE.md's `[reach]` rule).
 //!
 //! * Goal viewpoints: navigable points on a 0.2 m grid within 1 m (plan view) of the object's box from which a
 //!   ray at camera height (1.25 m) reaches the object; `iou` is the fraction of five points on the object
@@ -17,13 +18,13 @@ use serde_json::{Value, json};
 use sstg_core::frames::habitat;
 use sstg_nav::{Location, NavMesh};
 
-use crate::error::{Error, Result, io};
-use crate::house::{House, Object};
-use crate::rng::Rng;
-use crate::scene::Scene;
+use sstg_core::geometry::CAMERA_HEIGHT_M;
+use sstg_world::house::{House, Object};
+use sstg_world::rng::Rng;
+use sstg_world::scene::Scene;
+use sstg_world::{Error, Result};
 
-/// Camera height above the base, metres.
-pub const CAMERA_HEIGHT_M: f64 = 1.25;
+use crate::io;
 
 /// One goal viewpoint (map frame).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -121,7 +122,7 @@ pub fn visible_fraction(scene: &Scene, o: &Object, eye: &Point3<f64>) -> f64 {
         ]
     } else {
         let mut parts = o.parts.clone();
-        let volume = |a: &crate::house::Aabb| (0..3).map(|i| a.max[i] - a.min[i]).product::<f64>();
+        let volume = |a: &sstg_world::house::Aabb| (0..3).map(|i| a.max[i] - a.min[i]).product::<f64>();
         parts.sort_by(|a, b| volume(&b.aabb).total_cmp(&volume(&a.aabb)));
         parts.iter().take(5).map(|p| p.aabb.centre()).collect()
     };
@@ -137,8 +138,11 @@ pub fn visible_fraction(scene: &Scene, o: &Object, eye: &Point3<f64>) -> f64 {
 }
 
 fn viewpoints(scene: &Scene, mesh: &NavMesh, o: &Object) -> Vec<Viewpoint> {
-    let floor_z =
-        if o.aabb.min[2] >= crate::house::UPPER_FLOOR_Z_M - 0.5 { crate::house::UPPER_FLOOR_Z_M } else { 0.0 };
+    let floor_z = if o.aabb.min[2] >= sstg_world::house::UPPER_FLOOR_Z_M - 0.5 {
+        sstg_world::house::UPPER_FLOOR_Z_M
+    } else {
+        0.0
+    };
     let step = 0.2;
     let mut out = Vec::new();
     let (x0, y0) = ((o.aabb.min[0] - 1.0) / step, (o.aabb.min[1] - 1.0) / step);
