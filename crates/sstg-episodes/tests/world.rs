@@ -237,47 +237,6 @@ fn furniture_is_made_of_parts_inside_its_footprint() {
     assert!(black > 0 && black < screens.len(), "{black} of {} screens are black", screens.len());
 }
 
-/// A model's consistent errors are traits of the instance: the same label for an instance in every view of
-/// every node that reports it, and the verifier sees the same label.
-#[test]
-fn an_instances_mislabel_is_the_same_in_every_view_and_node() {
-    use sstg_world::detector::{Profile, perceived_label, respond, traits};
-    // Find a mislabelled instance over a few houses.
-    let mut found = None;
-    'search: for seed in 0..40 {
-        let house = sstg_world::house::generate("s", seed, &sstg_world::house::HouseParams::default());
-        for o in &house.objects {
-            let t = traits(Profile::Qwen3b, &house, o);
-            if !t.missed && t.label.as_ref().is_some_and(|l| l != &o.category) {
-                found = Some((house.clone(), o.clone(), t.label.unwrap()));
-                break 'search;
-            }
-        }
-    }
-    let (house, object, label) = found.expect("some instance is mislabelled by qwen3b");
-    assert_eq!(perceived_label(Profile::Qwen3b, &house, &object).as_deref(), Some(label.as_str()));
-    // A view full of the object, seen from several nodes: every answer that reports it uses the same label,
-    // apart from one-off confusions, which are rare.
-    let ids = vec![object.id as i32; 64 * 64];
-    let views = [sstg_world::detector::SemanticView { width: 64, height: 64, ids: &ids }; 4];
-    let (mut same, mut other) = (0, 0);
-    for node in 0..50 {
-        let raw = respond(Profile::Qwen3b, 7, &house, node, &views);
-        let cleaned = raw.trim().trim_start_matches("```json").trim_end_matches("```").trim().to_owned();
-        let Ok(json) = serde_json::from_str::<serde_json::Value>(&cleaned) else { continue };
-        for d in json["detections"].as_array().unwrap() {
-            if d["category"] == label.as_str() {
-                same += 1;
-            } else {
-                other += 1;
-            }
-        }
-    }
-    assert!(same >= 100, "{same} reports with the instance's label");
-    assert!(other * 5 < same, "{other} reports with another label vs {same}");
-    assert_eq!(traits(Profile::Qwen3b, &house, &object), traits(Profile::Qwen3b, &house, &object));
-}
-
 /// Every house of the `full` split: the corner graph (which answers every geodesic on these flat floor plans)
 /// equals the path engine, polyanya, within 1e-6 relative on random pairs, across floors and stairs too.
 #[test]

@@ -3,8 +3,10 @@
 //!
 //! [`DepthModel::D435`] applies, in this order, to every pixel of a view:
 //!
-//! 1. **Dark surfaces** (material [`Material::Dark`], e.g. a black TV screen) return nothing with probability
-//!    `dark_dropout`.
+//! 1. **Dark surfaces** (material [`Material::Dark`], e.g. a black TV screen) return nothing, over the whole
+//!    surface at once: real holes are contiguous, not speckles a 7×7 patch could see through. In a share
+//!    `dark_return` of views a surface is lit or textured enough (a reflection, the picture on a screen) to
+//!    return depth over all of it.
 //! 2. **Grazing surfaces** return nothing with probability `grazing_dropout · (1 − |cos θ|)^4`, θ the angle
 //!    between the ray and the surface normal (no draw below 1e-9).
 //! 3. **Occlusion band**: left of every depth step where a foreground surface begins (the reference imager sees
@@ -51,8 +53,8 @@ pub struct StereoParams {
     pub min_range_m: f64,
     /// Farthest valid depth, metres.
     pub max_range_m: f64,
-    /// Probability a dark or specular pixel returns nothing.
-    pub dark_dropout: f64,
+    /// Probability that a dark surface returns depth in one view (over all of it: holes are contiguous).
+    pub dark_return: f64,
     /// Dropout at grazing incidence (scaled by (1 − |cos θ|)^4).
     pub grazing_dropout: f64,
     /// A depth step larger than this between 4-neighbours is an edge, metres.
@@ -61,15 +63,17 @@ pub struct StereoParams {
     pub flying_pixels: f64,
 }
 
-/// The D435-like camera: b = 50 mm, f = 383 px, σ_d = 0.05 px (≈ 2.6 mm at 1 m, 1.0 cm at 2 m, 4.2 cm at 4 m),
-/// 0.28–8 m, 99 % dropout on black screens.
+/// The D435-like camera: b = 50 mm, f = 383 px (PERCEPTION.md §3), σ_d = 0.075 px, the middle of the published
+/// 0.05–0.1 px (≈ 3.9 mm at 1 m, 1.6 cm at 2 m, 6.3 cm at 4 m; Intel's bound is 2 % at 2 m), 0.28–8 m; a black
+/// screen returns depth in 10 % of views (free: no figure pins it; the valid-depth fraction of Table S4 is the
+/// check).
 pub const D435: StereoParams = StereoParams {
     baseline_m: 0.05,
     focal_px: 383.0,
-    subpixel_px: 0.05,
+    subpixel_px: 0.075,
     min_range_m: 0.28,
     max_range_m: 8.0,
-    dark_dropout: 0.99,
+    dark_return: 0.1,
     grazing_dropout: 0.6,
     edge_jump_m: 0.1,
     flying_pixels: 0.3,
@@ -133,18 +137,25 @@ pub fn apply_stereo(p: &StereoParams, view: &mut View, image_focal_px: f64, rng:
     // σ(z) = z² · σ_d / (f b).
     let sigma_per_z2 = p.subpixel_px / fb;
     let mut out = ideal.clone();
+    // Whether each dark surface (by object id) returns depth in this view, drawn when it is first met.
+    let mut dark_returns: std::collections::BTreeMap<i32, bool> = std::collections::BTreeMap::new();
     for y in 0..h {
         let row = y * w..(y + 1) * w;
         // 1–2: dropouts on dark and grazing surfaces.
         let cos = view.cos_incidence.get(row.clone()).unwrap_or(&[]);
         let material = view.material.get(row.clone()).unwrap_or(&[]);
+        let ids = view.semantic.get(row.clone()).unwrap_or(&[]);
         for (x, o) in out[row.clone()].iter_mut().enumerate() {
             if !o.is_finite() {
                 continue;
             }
-            if material.get(x) == Some(&Material::Dark) && rng.chance(p.dark_dropout) {
-                *o = f32::NAN;
-                continue;
+            if material.get(x) == Some(&Material::Dark) {
+                let id = ids.get(x).copied().unwrap_or(0);
+                let returns = *dark_returns.entry(id).or_insert_with(|| rng.chance(p.dark_return));
+                if !returns {
+                    *o = f32::NAN;
+                    continue;
+                }
             }
             let g = 1.0 - f64::from(cos.get(x).copied().unwrap_or(1.0)).abs();
             let grazing = p.grazing_dropout * (g * g) * (g * g);
@@ -247,11 +258,18 @@ mod tests {
             assert!(row[60..90].iter().all(|d| d.is_finite()));
             assert!(row[151..190].iter().all(|d| d.is_finite()), "no band on the right side of the box");
         }
-        let mut screen = flat(50, 50, 2.0);
-        screen.material = vec![Material::Dark; 2500];
-        DepthModel::D435.apply(&mut screen, 100.0, &mut Rng::new(1, "tv"));
-        let valid = screen.depth_m.iter().filter(|d| d.is_finite()).count();
-        assert!(valid < 2500 / 5, "{valid} of 2500 screen pixels have depth");
+        // A black screen has no depth over all of it, or (lit, in about a tenth of views) depth over all of it.
+        let mut returned = 0;
+        for view in 0..200 {
+            let mut screen = flat(50, 50, 2.0);
+            screen.material = vec![Material::Dark; 2500];
+            screen.semantic = vec![7; 2500];
+            DepthModel::D435.apply(&mut screen, 100.0, &mut Rng::new(view, "tv"));
+            let valid = screen.depth_m.iter().filter(|d| d.is_finite()).count();
+            assert!(valid == 0 || valid > 2400, "view {view}: {valid} of 2500 screen pixels have depth");
+            returned += usize::from(valid > 0);
+        }
+        assert!((8..=35).contains(&returned), "{returned} of 200 views of a black screen returned depth");
         for z in [0.1_f32, 12.0] {
             let mut v = flat(10, 10, z);
             DepthModel::D435.apply(&mut v, 10.0, &mut Rng::new(1, "range"));

@@ -1,44 +1,66 @@
 //! The simulated detector: per node, raw text in the paper's response format
 //! (`{"detections":[{"view_index", "category", "bbox_norm", "confidence"}]}`), from the semantic images.
 //!
-//! Its errors are correlated the way a real vision-language model's are (PERCEPTION.md §4). Each model draws,
-//! once per object instance, latent [`Traits`]: whether it misses this instance from everywhere, a label it
-//! consistently gives it instead of the true one (an armchair called a sofa, a cabinet called a TV), and a box
-//! bias (shifted, oversized, or drawn around the object together with its nearest neighbour). Per view, on top,
-//! come the detection draw (rising with the visible pixel fraction), box jitter, scattered confidences (some
-//! under the 0.6 cut, and wrong labels as confident as right ones), occasional one-off confusions and labels
-//! outside the vocabulary, boxes on a 0–1000 scale, ```json fences and truncated JSON. The simulated verifier
-//! ([`crate::verifier`]) reads the same traits, so a consistently mislabelled object is confirmed on arrival.
+//! Its errors arise from mechanisms a real vision-language model has (PERCEPTION.md §4–5), not from switches:
+//!
+//! * **Propensities, not switches.** Each model draws, once per object instance, latent [`Traits`]: how often a
+//!   view misses the instance, a consistent other label and how often a view shows it (an armchair called a
+//!   sofa, a cabinet called a TV, one sofa always called "couch", which the strict parser drops), and a box bias
+//!   (shifted, oversized, or drawn around the object together with its nearest neighbour). An instance with an
+//!   error trait errs in a fraction of views drawn from Beta(2, 1): some errors are consistent, some are
+//!   view-specific, and fusion sees the mixture.
+//! * **What the model sees is pixels.** The chance of a detection rises with the object's visible pixels in the
+//!   image the model is sent (640 wide, as the paper's requests), not with its share of the image: a wider view
+//!   shows each object smaller but shows more objects.
+//! * Per view, on top: box jitter, scattered confidences (some under the 0.6 cut, and wrong labels as confident
+//!   as right ones), one-off confusions from a confusion table and words outside the vocabulary, one-off
+//!   hallucinations on distractors by what they look like, boxes on a 0–1000 scale, ```json fences and truncated
+//!   JSON. The simulated verifier ([`crate::verifier`]) shares the label most views give
+//!   ([`Traits::usual_label`]), so a consistently mislabelled object is confirmed on arrival.
 //!
 //! Traits are a property of the model and the instance: they are keyed by profile, scene and object id, not by
 //! the run's seed (the seed moves the per-view draws only).
 //!
-//! Profiles stand in for the paper's detectors and are calibrated on detection-level statistics only (Table S4:
-//! items per request, valid-depth fraction, fused/valid ratio; Table S6: per-category difficulty), never on
-//! SR or SPL. The old `strong`, `mid` and `weak` profiles are gone; their names are refused with the new ones.
+//! **Calibration, honestly.** One number per profile is fitted to a detection-level figure: the visible pixels
+//! at half detection, to Table S4's items per request. The category ordering of the miss rates follows Table S6
+//! (TV/monitor hardest). Everything else below is free: set by judgement within what PERCEPTION.md describes,
+//! with no figure of the paper to pin it, and `sstg bench perception --sensitivity` shows what each decides.
+//! Success rates are never a target.
 //!
-//! | profile | stands in for | half-detection at visible fraction | max p | jitter | confidence | trait scale | per-view confusion | one-off false positives on a distractor | malformed |
-//! |---|---|---|---|---|---|---|---|---|---|
-//! | `gpt54` | GPT-5.4 | 0.6 % | 0.93 | 4 % | 0.88 ± 0.06 | 1.0 | 2 % | 2 % | 0.2 % |
-//! | `mimo` | MiMo-v2.5 | 0.9 % | 0.90 | 6 % | 0.82 ± 0.08 | 1.5 | 5 % | 5 % | 1 % |
-//! | `qwen3b` | Qwen2.5-VL-3B | 1.2 % | 0.85 | 15 % | 0.74 ± 0.10 | 3.5 | 10 % | 80 % | 3 % |
+//! | parameter | `gpt54` | `mimo` | `qwen3b` | source |
+//! |---|---|---|---|---|
+//! | request width (pixels the model sees) | 640 | 640 | 640 | paper, Table S4 sensor column |
+//! | visible pixels at half detection | 2,458 | 3,686 | 4,915 | fitted: Table S4 items per request |
+//! | max detection probability | 0.93 | 0.90 | 0.85 | free |
+//! | box jitter (of the box) | 4 % | 6 % | 15 % | free |
+//! | confidence | 0.88 ± 0.06 | 0.82 ± 0.08 | 0.74 ± 0.10 | PERCEPTION.md §4 (wrong labels at 0.8–0.95); spreads free |
+//! | trait scale (multiplies every trait rate, capped at 0.9) | 1.0 | 1.5 | 3.5 | free |
+//! | one-off confusion per detection | 2 % | 5 % | 10 % | free |
+//! | … of which outside the vocabulary | 2 % | 4 % | 8 % | free |
+//! | one-off hallucination on a distractor (at ≥ 8,192 visible pixels) | 2 % | 5 % | 80 % | free |
+//! | 0–1000 box scale per answer | 10 % | 30 % | 50 % | PERCEPTION.md §4 (the format); rate free |
+//! | truncated answer | 0.2 % | 1 % | 3 % | PERCEPTION.md §4 (the format); rate free |
+//! | propensity of an error trait | Beta(2, 1) | Beta(2, 1) | Beta(2, 1) | free |
 //!
-//! A one-off confusion is a label outside the vocabulary ("couch", "tv", "armchair"; the strict parser rejects
-//! it) with probability out-of-vocabulary / confusion (2 %/2 % for `gpt54`, 4 %/5 % for `mimo`, 8 %/10 % for
-//! `qwen3b`), and otherwise another benchmark label.
-//!
-//! Trait rates at scale 1.0 (multiplied by the profile's trait scale, capped at 0.9): missed from everywhere —
-//! tv_monitor 15 %, plant 12 %, toilet 6 %, sofa 6 %, chair 4 %, bed 3 %; consistent mislabels — armchair → sofa
-//! 12 %, bed → sofa 4 %, sofa → bed 8 %, dining chair → sofa 1 %, toilet → chair 2 %; consistent hallucinations —
-//! cabinet → tv_monitor 12 %, shelf → tv_monitor 10 %, stand → tv_monitor 6 %, table → chair 6 %, counter → bed
-//! 1 %; box bias — centre shift σ 10 % of the box, size factor e^{N(0, 0.12)}, merged with the nearest neighbour
-//! 15 % (shift and size spread scale with the square root of the trait scale).
+//! Trait rates at scale 1.0 (all free, their ordering from Table S6 and PERCEPTION.md §1): hard to see (misses
+//! in a Beta(2, 1) share of views) — tv_monitor 15 %, plant 12 %, toilet 6 %, sofa 6 %, chair 4 %, bed 3 %;
+//! consistent mislabels — armchair → sofa 12 %, bed → sofa 4 %, sofa → bed 8 %, dining chair → sofa 1 %, toilet
+//! → chair 2 %; consistent hallucinations — cabinet → tv_monitor 12 %, shelf → tv_monitor 10 %, stand →
+//! tv_monitor 6 %, table → chair 6 %, counter → bed 1 %; its own word outside the vocabulary 3 %; box bias —
+//! centre shift σ 10 % of the box, size factor e^{N(0, 0.12)}, merged with the nearest neighbour 15 % (shift and
+//! size spread scale with the square root of the trait scale).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use crate::house::{House, Object};
 use crate::rng::Rng;
+
+/// The version of the simulated model: part of every key its answers are kept under. Bumped whenever the same
+/// capture could give another answer.
+/// 2: errors as propensities (a share of views), detection from visible pixels at the request's resolution,
+/// confusion and hallucination tables, words of its own outside the vocabulary.
+pub const MODEL_VERSION: u32 = 2;
 
 /// A detector profile.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -53,7 +75,7 @@ pub enum Profile {
 }
 
 struct Knobs {
-    half_fraction: f64,
+    half_px: f64,
     max_p: f64,
     jitter: f64,
     conf_mean: f64,
@@ -123,7 +145,7 @@ impl Profile {
     fn knobs(self) -> Knobs {
         match self {
             Self::Gpt54 => Knobs {
-                half_fraction: 0.006,
+                half_px: 2458.0,
                 max_p: 0.93,
                 jitter: 0.04,
                 conf_mean: 0.88,
@@ -136,7 +158,7 @@ impl Profile {
                 trait_scale: 1.0,
             },
             Self::Mimo => Knobs {
-                half_fraction: 0.009,
+                half_px: 3686.0,
                 max_p: 0.90,
                 jitter: 0.06,
                 conf_mean: 0.82,
@@ -149,7 +171,7 @@ impl Profile {
                 trait_scale: 1.5,
             },
             Self::Qwen3b => Knobs {
-                half_fraction: 0.012,
+                half_px: 4915.0,
                 max_p: 0.85,
                 jitter: 0.15,
                 conf_mean: 0.74,
@@ -165,20 +187,101 @@ impl Profile {
     }
 }
 
-/// What one model believes about one object instance, the same from every view and node.
+/// What one model believes about one object instance, drawn once: its propensities to err, the same for every
+/// view and node, while each view draws whether an error shows.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Traits {
-    /// The model never reports this instance.
-    pub missed: bool,
-    /// The label it gives the instance: the true category, a consistent mislabel, a consistent hallucination
-    /// (a distractor given a benchmark label), or `None` for a distractor it leaves alone.
+    /// The chance that a view misses this instance (0 for most; an instance hard for the model misses in most
+    /// views, some in every one).
+    pub miss: f64,
+    /// The label it gives the instance when no other label shows: the true category, or `None` for a distractor
+    /// it leaves alone.
     pub label: Option<String>,
+    /// A consistent other label (a mislabel, a hallucination on a distractor, or a word outside the vocabulary
+    /// for this instance) and the chance that a view shows it.
+    pub other: Option<(String, f64)>,
     /// Box centre shift, fractions of the box's width and height.
     pub shift: [f64; 2],
     /// Box size factor.
     pub size: f64,
     /// Draws the box around this object and its nearest visible neighbour.
     pub merge: bool,
+}
+
+impl Traits {
+    /// The label most views give: what the arrival verifier, which looks once, shares with the detector (`None`
+    /// when most views miss the instance or leave it alone).
+    pub fn usual_label(&self) -> Option<String> {
+        if self.miss > 0.5 {
+            return None;
+        }
+        match &self.other {
+            Some((other, q)) if *q > 0.5 => Some(other.clone()),
+            _ => self.label.clone(),
+        }
+    }
+}
+
+/// The propensity of an instance that has an error trait: the chance that a view shows the error, drawn once
+/// from Beta(`PROPENSITY_A`, 1) (mean 2/3: most such instances err in most views, a third of them in fewer than
+/// half). Free: no detection-level figure of the paper pins it (see the sensitivity study).
+const PROPENSITY_A: f64 = 2.0;
+
+fn propensity(rng: &mut Rng) -> f64 {
+    rng.f64().powf(1.0 / PROPENSITY_A)
+}
+
+/// Words outside the benchmark vocabulary a model uses for a category ("couch" for a sofa): the strict parser
+/// rejects them (PERCEPTION.md §4).
+fn synonyms(category: &str) -> &'static [&'static str] {
+    match category {
+        "sofa" => &["couch", "loveseat"],
+        "tv_monitor" => &["tv", "monitor", "television"],
+        "plant" => &["potted plant", "houseplant"],
+        "bed" => &["daybed", "mattress"],
+        "toilet" => &["toilet seat"],
+        "chair" => &["armchair", "stool"],
+        _ => &[],
+    }
+}
+
+/// The benchmark labels a one-off confusion of a benchmark object gives, with weights. Chairs and screens are
+/// confused with words outside the vocabulary only ("armchair", "tv"): chairs are the most numerous objects, and
+/// a one-off chair → sofa rate would flood the sofa category (the consistent armchair → sofa trait models the
+/// real confusion).
+fn confusions(category: &str) -> &'static [(&'static str, f64)] {
+    match category {
+        "sofa" => &[("bed", 0.6), ("chair", 0.4)],
+        "bed" => &[("sofa", 1.0)],
+        "toilet" => &[("chair", 1.0)],
+        "plant" => &[("chair", 0.5), ("tv_monitor", 0.5)],
+        _ => &[],
+    }
+}
+
+/// The benchmark labels a one-off hallucination on a distractor gives, with weights: what the distractor looks
+/// like (a cabinet or shelf is a dark rectangle, a table is seen with chairs), not a uniform draw.
+fn hallucinations(category: &str) -> &'static [(&'static str, f64)] {
+    match category {
+        "cabinet" => &[("tv_monitor", 0.6), ("bed", 0.2), ("chair", 0.2)],
+        "shelf" => &[("tv_monitor", 0.6), ("plant", 0.4)],
+        "stand" => &[("tv_monitor", 0.7), ("plant", 0.3)],
+        "table" => &[("chair", 0.6), ("bed", 0.2), ("sofa", 0.2)],
+        "counter" => &[("toilet", 0.4), ("bed", 0.3), ("chair", 0.3)],
+        _ => &[("chair", 0.4), ("plant", 0.3), ("tv_monitor", 0.3)],
+    }
+}
+
+fn weighted<'a>(rng: &mut Rng, table: &[(&'a str, f64)]) -> Option<&'a str> {
+    let total: f64 = table.iter().map(|(_, w)| w).sum();
+    let mut x = rng.f64() * total;
+    for (label, w) in table {
+        if x < *w {
+            return Some(label);
+        }
+        x -= w;
+    }
+    table.last().map(|(l, _)| *l)
 }
 
 fn is_armchair(o: &Object) -> bool {
@@ -211,27 +314,32 @@ pub fn traits(profile: Profile, house: &House, object: &Object) -> Traits {
         "counter" => ("bed", 0.01),
         _ => ("", 0.0),
     };
-    let missed = rng.chance(p(miss));
+    let miss = if rng.chance(p(miss)) { propensity(&mut rng) } else { 0.0 };
     let swapped = rng.chance(p(rate));
     let benchmark = sstg_core::categories::is_benchmark_category(&object.category);
-    let label = if swapped {
-        Some(other.to_owned())
-    } else if benchmark {
-        Some(object.category.clone())
+    let label = benchmark.then(|| object.category.clone());
+    let synonym = synonyms(&object.category);
+    let other = if swapped {
+        Some((other.to_owned(), propensity(&mut rng)))
+    } else if !synonym.is_empty() && rng.chance(p(SYNONYM_RATE)) {
+        Some((synonym[rng.index(synonym.len())].to_owned(), propensity(&mut rng)))
     } else {
         None
     };
     let shift = [0.10 * s.sqrt() * rng.normal(), 0.10 * s.sqrt() * rng.normal()];
     let size = (0.12 * s.sqrt() * rng.normal()).exp();
     let merge = rng.chance(p(0.15));
-    Traits { missed, label, shift, size, merge }
+    Traits { miss, label, other, shift, size, merge }
 }
+
+/// The rate, at trait scale 1, at which a model has its own word outside the vocabulary for an instance (one
+/// sofa it always calls a couch). Free.
+const SYNONYM_RATE: f64 = 0.03;
 
 /// The label `profile` reports for `object`, or `None` when it never reports it (a miss, or a distractor it
 /// leaves alone): what the verifier shares with the detector.
 pub fn perceived_label(profile: Profile, house: &House, object: &Object) -> Option<String> {
-    let t = traits(profile, house, object);
-    if t.missed { None } else { t.label }
+    traits(profile, house, object).usual_label()
 }
 
 /// One view's semantic image.
@@ -266,32 +374,24 @@ fn objects_in(view: &SemanticView<'_>) -> BTreeMap<i32, Seen> {
     out
 }
 
-/// A one-off confusion: another benchmark label, or one outside the vocabulary the strict parser rejects.
-fn confuse(category: &str, out_of_vocabulary: bool) -> String {
-    if out_of_vocabulary {
-        return match category {
-            "sofa" => "couch",
-            "tv_monitor" => "tv",
-            "plant" => "potted plant",
-            "bed" => "daybed",
-            "toilet" => "toilet seat",
-            _ => "armchair",
-        }
-        .to_owned();
+/// A one-off confusion of a benchmark object: a word outside the vocabulary (the strict parser rejects it), or
+/// a benchmark label from its confusion table.
+fn confuse(rng: &mut Rng, category: &str, out_of_vocabulary: bool) -> Option<String> {
+    let words = synonyms(category);
+    let table = confusions(category);
+    if out_of_vocabulary || table.is_empty() {
+        return (!words.is_empty()).then(|| words[rng.index(words.len())].to_owned());
     }
-    // Chairs and screens are confused with words outside the vocabulary ("armchair", "tv"), not with a
-    // benchmark label: chairs are the most numerous objects, and a one-off chair → sofa rate would flood the
-    // sofa category (the consistent armchair → sofa trait models the real confusion).
-    match category {
-        "sofa" => "bed",
-        "bed" => "sofa",
-        "chair" => "armchair",
-        "tv_monitor" => "tv",
-        "toilet" => "chair",
-        _ => "plant",
-    }
-    .to_owned()
+    weighted(rng, table).map(str::to_owned)
 }
+
+/// The width of the image a model is sent, pixels: the paper's requests are 640 wide (640×360 at 90°, 640×640 at
+/// 120°; Table S4's sensor column), whatever resolution the simulation renders at.
+pub const REQUEST_WIDTH_PX: f64 = 640.0;
+
+/// The visible pixels at which a one-off hallucination on a distractor reaches its full rate (2 % of a 640×640
+/// request). Free.
+const FALSE_POSITIVE_FULL_PX: f64 = 8192.0;
 
 fn fmt_box(b: [f64; 4], scale_1000: bool) -> String {
     if scale_1000 {
@@ -352,13 +452,15 @@ pub fn respond(profile: Profile, seed: u64, house: &House, node_id: u32, views: 
     let mut traits_of: BTreeMap<u32, Traits> = BTreeMap::new();
     let mut items = Vec::new();
     for (v, view) in views.iter().enumerate() {
-        let total = f64::from(view.width * view.height);
         let (w, h) = (f64::from(view.width), f64::from(view.height));
+        // What the model sees of an object is its pixels in the image it is sent, not its share of the image: a
+        // wide view shows each object smaller but shows more of them.
+        let request_scale = (REQUEST_WIDTH_PX / w).powi(2);
         let seen = objects_in(view);
         for (&id, s) in &seen {
             let Some(object) = object_of.get(&(id as u32)) else { continue };
             let t = traits_of.entry(id as u32).or_insert_with(|| traits(profile, house, object)).clone();
-            let fraction = s.pixels as f64 / total;
+            let px = s.pixels as f64 * request_scale;
             let b = biased_box(&t, id, &seen, w, h);
             let (bw, bh) = (b[2] - b[0], b[3] - b[1]);
             let j = |rng: &mut Rng, s: f64| rng.normal() * k.jitter * s;
@@ -367,25 +469,33 @@ pub fn respond(profile: Profile, seed: u64, house: &House, node_id: u32, views: 
             // Mostly clipped to the image like a model would, but sometimes slightly outside: the parser rejects those.
             let clip = rng.chance(0.95);
             let b = jittered.map(|x| if clip { x.clamp(0.0, 1.0) } else { x });
-            let p = k.max_p / (1.0 + (k.half_fraction / fraction.max(1e-9)).powi(2));
+            let p = k.max_p / (1.0 + (k.half_px / px.max(1e-9)).powi(2));
             let detect = rng.chance(p);
-            match (&t.label, t.missed) {
-                (Some(label), false) if detect => {
-                    let truth = &object.category;
-                    let one_off = rng.chance(k.confusion);
-                    let label = if one_off {
-                        confuse(truth, rng.chance(k.out_of_vocabulary / k.confusion))
+            // Each view draws whether the instance's errors show.
+            let missed = rng.chance(t.miss);
+            let shown = match &t.other {
+                Some((other, q)) if rng.chance(*q) => Some(other.clone()),
+                _ => t.label.clone(),
+            };
+            if missed {
+                continue;
+            }
+            match shown {
+                Some(label) if detect => {
+                    let label = if rng.chance(k.confusion) {
+                        let out_of_vocabulary = rng.chance(k.out_of_vocabulary / k.confusion);
+                        confuse(&mut rng, &object.category, out_of_vocabulary).unwrap_or(label)
                     } else {
-                        label.clone()
+                        label
                     };
                     let conf = (k.conf_mean + k.conf_sd * rng.normal() - 0.1 * (1.0 - p)).clamp(0.3, 0.99);
                     items.push((v, label, b, conf));
                 }
-                (None, false) if rng.chance(k.false_positive * (fraction * 50.0).min(1.0)) => {
-                    // A one-off hallucination on a distractor.
-                    let label = ["chair", "tv_monitor", "sofa", "bed", "plant", "toilet"][rng.index(6)].to_owned();
+                None if rng.chance(k.false_positive * (px / FALSE_POSITIVE_FULL_PX).min(1.0)) => {
+                    // A one-off hallucination on a distractor, as it looks.
+                    let Some(label) = weighted(&mut rng, hallucinations(&object.category)) else { continue };
                     let conf = (k.conf_mean - 0.1 + k.conf_sd * rng.normal()).clamp(0.3, 0.95);
-                    items.push((v, label, b, conf));
+                    items.push((v, label.to_owned(), b, conf));
                 }
                 _ => {}
             }

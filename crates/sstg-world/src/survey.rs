@@ -482,7 +482,8 @@ impl Stage for Survey {
     /// 2: furniture of parts; the D435 depth camera.
     /// 3: views rasterised (`sstg_world::raster`), not ray cast.
     /// 4: the faster rasteriser and depth camera (ziggurat noise from a per-view xoshiro stream), zstd level 1.
-    const VERSION: u32 = 4;
+    /// 5: the depth camera's holes on black screens are whole surfaces; σ_d 0.075 px (the middle of the D435's).
+    const VERSION: u32 = 5;
     const ABOUT: &'static str = "The survey of the embedded world: one rosbag2 capture per scene";
     const OUTPUTS: &'static [Port] = &[Port::Path(paths::CAPTURES)];
     const NAV: bool = false;

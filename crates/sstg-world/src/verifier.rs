@@ -9,6 +9,7 @@
 use nalgebra::Point3;
 use sstg_core::frames::{map_from_camera, pose_from_xyz_yaw, yaw_toward};
 
+use crate::depth::DepthModel;
 use crate::detector::{Profile, perceived_label};
 use crate::house::House;
 use crate::render::{View, render};
@@ -29,7 +30,9 @@ pub struct Arrival {
 }
 
 /// The four arrival views at `stop` (view 0 facing `object_estimate`, then turned 90° at a time) with the
-/// verifier's 640×640, 120° camera at `scale`, 1.25 m up: what the simulated and the live verifiers look at.
+/// verifier's 640×640, 120° camera at `scale`, 1.25 m up, their depth through the survey's depth camera
+/// ([`DepthModel::D435`]: holes on black screens, noise, edges), its draws keyed by the pose: what the simulated
+/// and the live verifiers look at.
 pub fn arrival_views(
     scene: &Scene,
     stop: &Point3<f64>,
@@ -41,7 +44,10 @@ pub fn arrival_views(
     let views = (0..4usize)
         .map(|v| {
             let base = pose_from_xyz_yaw(stop.x, stop.y, stop.z, yaw0 + v as f64 * std::f64::consts::FRAC_PI_2);
-            render(scene, &camera, &map_from_camera(&base, sstg_core::geometry::CAMERA_HEIGHT_M))
+            let mut view = render(scene, &camera, &map_from_camera(&base, sstg_core::geometry::CAMERA_HEIGHT_M));
+            let key = format!("arrival depth/{:x}/{:x}/{:x}/{v}", stop.x.to_bits(), stop.y.to_bits(), stop.z.to_bits());
+            DepthModel::D435.apply(&mut view, camera.k()[0], &mut Rng::new(0, &key));
+            view
         })
         .collect();
     Ok((camera, views))

@@ -47,7 +47,8 @@ impl Stage for Detect {
     /// 3: `responses` carries `prompt_tokens` and `completion_tokens`; the live `openai` backend.
     /// 4: several surveys: the simulated detector answers each view with the house of its epoch, and keeps its
     /// answers by content; one survey's output unchanged.
-    const VERSION: u32 = 4;
+    /// 5: the simulated detector's errors arise from mechanisms (`sstg_world::detector::MODEL_VERSION` 2).
+    const VERSION: u32 = 5;
     const ABOUT: &'static str =
         "Views → responses, detections (backend sim, replay or openai; parser bbox-norm-or-1000-v2)";
     const OUTPUTS: &'static [Port] = &[Port::table::<ResponseRow>(), Port::table::<DetectionRow>()];

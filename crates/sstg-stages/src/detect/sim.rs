@@ -164,7 +164,8 @@ impl Detector for SimDetector {
             for (v, digest) in &sem {
                 let _ = write!(content, "\u{1e}{}x{}:{digest}", v.width, v.height);
             }
-            crate::chat::AnswerCache::key("sim", PROMPT_VERSION, &sstg_core::ids::sha256_hex(content.as_bytes()))
+            let model = format!("sim model {}", sstg_world::detector::MODEL_VERSION);
+            crate::chat::AnswerCache::key(&model, PROMPT_VERSION, &sstg_core::ids::sha256_hex(content.as_bytes()))
         });
         let kept = match (&self.cache, &key) {
             (Some(c), Some(k)) => c.get(k).and_then(|o| o.raw),

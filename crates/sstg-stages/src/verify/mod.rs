@@ -51,7 +51,9 @@ impl Stage for Verify {
     /// 2: the simulated verifier shares the detector's traits.
     /// 3: the simulated verifier's arrival views are rasterised.
     /// 4: the live `openai` backend (its endpoint and prompt parameters); sim and replay verdicts unchanged.
-    const VERSION: u32 = 4;
+    /// 5: the simulated verifier shares the label most of the detector's views give; its arrival views' depth
+    /// goes through the depth camera.
+    const VERSION: u32 = 5;
     const ABOUT: &'static str =
         "Visits → verdicts: arrival verification (sim or replay) under strict_dual_geometry, rgbd_only, visible_depth";
     const OUTPUTS: &'static [Port] = &[Port::table::<VerdictRow>()];
