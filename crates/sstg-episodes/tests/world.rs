@@ -139,7 +139,13 @@ fn the_detector_answers_in_the_papers_format_and_is_seeded() {
             .collect();
         let views: Vec<_> = renders
             .iter()
-            .map(|r| sstg_world::detector::SemanticView { width: r.width, height: r.height, ids: &r.semantic })
+            .map(|r| sstg_world::detector::SemanticView {
+                width: r.width,
+                height: r.height,
+                ids: &r.semantic,
+                hfov_deg: 120.0,
+                map_from_camera: None,
+            })
             .collect();
         let raw = sstg_world::detector::respond(sstg_world::detector::Profile::Gpt54, 9, &house, node as u32, &views);
         assert_eq!(

@@ -12,6 +12,10 @@
 //! * **What the model sees is pixels.** The chance of a detection rises with the object's visible pixels in the
 //!   image the model is sent (640 wide, as the paper's requests), not with its share of the image: a wider view
 //!   shows each object smaller but shows more objects.
+//! * **Localisation from the view.** Box jitter grows off axis, more for a weaker model; a detection may carry
+//!   the wrong view index or a box on its neighbour.
+//! * **Phantoms.** A model sees objects that are not there, anchored in a room (a toilet in a bathroom corner,
+//!   a plant in a hallway), so several views and nodes may report one, each with its propensity.
 //! * Per view, on top: box jitter, scattered confidences (some under the 0.6 cut, and wrong labels as confident
 //!   as right ones), one-off confusions from a confusion table and words outside the vocabulary, one-off
 //!   hallucinations on distractors by what they look like, boxes on a 0–1000 scale, ```json fences and truncated
@@ -30,7 +34,7 @@
 //! | parameter | `gpt54` | `mimo` | `qwen3b` | source |
 //! |---|---|---|---|---|
 //! | request width (pixels the model sees) | 640 | 640 | 640 | paper, Table S4 sensor column |
-//! | visible pixels at half detection | 2,458 | 3,686 | 4,915 | fitted: Table S4 items per request |
+//! | visible pixels at half detection | 2,458 | 3,686 | 1,000 | fitted: Table S4 items per request (`gpt54` full at 120°, `mimo` minival at 90°); `qwen3b` with its phantom rate to the qwen/gpt items ratio at 90° (one figure for two knobs) |
 //! | max detection probability | 0.93 | 0.90 | 0.85 | free |
 //! | box jitter (of the box) | 4 % | 6 % | 15 % | free |
 //! | confidence | 0.88 ± 0.06 | 0.82 ± 0.08 | 0.74 ± 0.10 | PERCEPTION.md §4 (wrong labels at 0.8–0.95); spreads free |
@@ -41,6 +45,10 @@
 //! | 0–1000 box scale per answer | 10 % | 30 % | 50 % | PERCEPTION.md §4 (the format); rate free |
 //! | truncated answer | 0.2 % | 1 % | 3 % | PERCEPTION.md §4 (the format); rate free |
 //! | propensity of an error trait | Beta(2, 1) | Beta(2, 1) | Beta(2, 1) | free |
+//! | box jitter gain off axis (× trait scale × (angle / 45°)²) | 0.5 | 0.5 | 0.5 | free |
+//! | detection on the wrong view (× trait scale) | 1 % | 1.5 % | 3.5 % | free |
+//! | box on the nearest other object (× trait scale) | 2 % | 3 % | 7 % | free |
+//! | phantoms per room (seen from inside the room, Beta(2, 1) propensity) | 0.05 | 0.1 | 2.0 | free; `qwen3b`'s fitted with its half-detection pixels |
 //!
 //! Trait rates at scale 1.0 (all free, their ordering from Table S6 and PERCEPTION.md §1): hard to see (misses
 //! in a Beta(2, 1) share of views) — tv_monitor 15 %, plant 12 %, toilet 6 %, sofa 6 %, chair 4 %, bed 3 %;
@@ -60,7 +68,9 @@ use crate::rng::Rng;
 /// capture could give another answer.
 /// 2: errors as propensities (a share of views), detection from visible pixels at the request's resolution,
 /// confusion and hallucination tables, words of its own outside the vocabulary.
-pub const MODEL_VERSION: u32 = 2;
+/// 3: box error off axis, detections on the wrong view and boxes on a neighbour.
+/// 4: phantoms, anchored in rooms.
+pub const MODEL_VERSION: u32 = 4;
 
 /// A detector profile.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -86,6 +96,7 @@ struct Knobs {
     scale_1000: f64,
     malformed: f64,
     trait_scale: f64,
+    phantoms_per_room: f64,
 }
 
 /// The profile names, for error messages.
@@ -156,6 +167,7 @@ impl Profile {
                 scale_1000: 0.1,
                 malformed: 0.002,
                 trait_scale: 1.0,
+                phantoms_per_room: 0.05,
             },
             Self::Mimo => Knobs {
                 half_px: 3686.0,
@@ -169,9 +181,10 @@ impl Profile {
                 scale_1000: 0.3,
                 malformed: 0.01,
                 trait_scale: 1.5,
+                phantoms_per_room: 0.1,
             },
             Self::Qwen3b => Knobs {
-                half_px: 4915.0,
+                half_px: 1000.0,
                 max_p: 0.85,
                 jitter: 0.15,
                 conf_mean: 0.74,
@@ -182,6 +195,7 @@ impl Profile {
                 scale_1000: 0.5,
                 malformed: 0.03,
                 trait_scale: 3.5,
+                phantoms_per_room: PHANTOMS_QWEN3B,
             },
         }
     }
@@ -351,7 +365,34 @@ pub struct SemanticView<'a> {
     pub height: u32,
     /// Object id per pixel (0 = structure).
     pub ids: &'a [i32],
+    /// Horizontal field of view, degrees (square pixels): how far off the optical axis a box lies.
+    pub hfov_deg: f64,
+    /// Where the camera was (map from its optical frame: z forward, x right, y down), when known: what places a
+    /// phantom in the image.
+    pub map_from_camera: Option<nalgebra::Isometry3<f64>>,
 }
+
+impl SemanticView<'_> {
+    /// The angle between the optical axis and the ray through the normalised image point (`u`, `v`), degrees.
+    pub fn off_axis_deg(&self, u: f64, v: f64) -> f64 {
+        let t = (self.hfov_deg.to_radians() / 2.0).tan();
+        let aspect = f64::from(self.height) / f64::from(self.width.max(1));
+        let (tx, ty) = ((2.0 * u - 1.0) * t, (2.0 * v - 1.0) * aspect * t);
+        tx.hypot(ty).atan().to_degrees()
+    }
+}
+
+/// How much a box's error grows off axis: the jitter is multiplied by 1 + `OFF_AXIS_GAIN` · (trait scale) ·
+/// (angle off axis / 45°)², so a weak model's boxes near the edge of a wide image are worst (PERCEPTION.md §5:
+/// "localisation errors grow with distortion at wide fields of view and with model weakness"). Free.
+const OFF_AXIS_GAIN: f64 = 0.5;
+
+/// The chance, at trait scale 1, that a detection is reported on another view index than the one it is in (the
+/// right object, the wrong direction). Free.
+const WRONG_VIEW: f64 = 0.01;
+
+/// The chance, at trait scale 1, that a detection's box is drawn on the nearest other object in the view. Free.
+const NEIGHBOUR_BOX: f64 = 0.02;
 
 struct Seen {
     pixels: usize,
@@ -417,6 +458,35 @@ fn tight(seen: &Seen, w: f64, h: f64) -> [f64; 4] {
     ]
 }
 
+/// The share of the pixels inside the normalised box `b` that show an object (what hides a phantom there).
+fn covered_share(view: &SemanticView<'_>, b: &[f64; 4]) -> f64 {
+    let (w, h) = (view.width as usize, view.height as usize);
+    let x0 = ((b[0] * w as f64) as usize).min(w);
+    let x1 = ((b[2] * w as f64).ceil() as usize).min(w);
+    let y0 = ((b[1] * h as f64) as usize).min(h);
+    let y1 = ((b[3] * h as f64).ceil() as usize).min(h);
+    let (mut objects, mut all) = (0usize, 0usize);
+    for y in y0..y1 {
+        for x in x0..x1 {
+            all += 1;
+            objects += usize::from(view.ids.get(y * w + x).is_some_and(|id| *id > 0));
+        }
+    }
+    if all == 0 { 1.0 } else { objects as f64 / all as f64 }
+}
+
+/// The tight box of the object nearest to `id` in the view (by box centre), if another is there.
+fn neighbour_box(id: i32, seen: &BTreeMap<i32, Seen>, w: f64, h: f64) -> Option<[f64; 4]> {
+    let own = tight(&seen[&id], w, h);
+    let c = [f64::midpoint(own[0], own[2]), f64::midpoint(own[1], own[3])];
+    seen.iter()
+        .filter(|(other, _)| **other != id)
+        .map(|(_, s)| tight(s, w, h))
+        .map(|o| ((f64::midpoint(o[0], o[2]) - c[0]).hypot(f64::midpoint(o[1], o[3]) - c[1]), o))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, o)| o)
+}
+
 /// The box the model draws around `id` in one view: the visible extent, around its nearest neighbour too when
 /// the instance's traits say so, shifted and scaled by the instance's bias.
 fn biased_box(t: &Traits, id: i32, seen: &BTreeMap<i32, Seen>, w: f64, h: f64) -> [f64; 4] {
@@ -439,6 +509,109 @@ fn biased_box(t: &Traits, id: i32, seen: &BTreeMap<i32, Seen>, w: f64, h: f64) -
     [c[0] - bw / 2.0, c[1] - bh / 2.0, c[0] + bw / 2.0, c[1] + bh / 2.0]
 }
 
+/// Phantoms per room of `qwen3b`: fitted to the paper's qwen/gpt items ratio at 90° (Table S4, 3.14 / 2.20 on
+/// minival), the one detection-level figure that speaks to how much a weak model reports that is not there.
+const PHANTOMS_QWEN3B: f64 = 2.0;
+
+/// An object a model sees where there is none (PERCEPTION.md §5: objects in empty rooms and hallways, context
+/// hallucinations such as a toilet in a bathroom corner): anchored in the world, so several views and nodes of its
+/// room may report it, each with the phantom's propensity.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Phantom {
+    /// The room it is seen in.
+    pub room: usize,
+    /// The label the model gives it.
+    pub category: &'static str,
+    /// Its box, map frame, metres.
+    pub min: [f64; 3],
+    /// Its box, map frame, metres.
+    pub max: [f64; 3],
+    /// The chance that a view of it shows it (Beta(2, 1)).
+    pub propensity: f64,
+}
+
+/// What a model hallucinates in a room of each kind, with weights, and each label's size (footprint x, y and
+/// height, metres) and height above the floor.
+fn phantom_kinds(kind: crate::house::RoomKind) -> &'static [(&'static str, f64)] {
+    use crate::house::RoomKind;
+    match kind {
+        RoomKind::Bathroom => &[("toilet", 0.6), ("plant", 0.4)],
+        RoomKind::Living => &[("tv_monitor", 0.4), ("sofa", 0.3), ("plant", 0.3)],
+        RoomKind::Bedroom => &[("bed", 0.4), ("tv_monitor", 0.3), ("chair", 0.3)],
+        RoomKind::Kitchen => &[("chair", 0.6), ("plant", 0.4)],
+        RoomKind::Office => &[("tv_monitor", 0.5), ("chair", 0.5)],
+        RoomKind::Hallway => &[("plant", 0.6), ("chair", 0.4)],
+    }
+}
+
+fn phantom_size(category: &str) -> ([f64; 3], f64) {
+    match category {
+        "toilet" => ([0.4, 0.6, 0.75], 0.0),
+        "sofa" => ([1.8, 0.8, 0.8], 0.0),
+        "bed" => ([1.6, 2.0, 0.5], 0.0),
+        "chair" => ([0.5, 0.5, 0.9], 0.0),
+        "tv_monitor" => ([0.9, 0.12, 0.55], 0.8),
+        _ => ([0.4, 0.4, 0.9], 0.0),
+    }
+}
+
+/// The phantoms of `profile` in `house`: a property of the model and the house, like [`traits`].
+pub fn phantoms(profile: Profile, house: &House) -> Vec<Phantom> {
+    let rate = profile.knobs().phantoms_per_room;
+    let mut rng = Rng::new(0, &format!("phantoms/{}/{}", profile.name(), house.scene_id));
+    let mut out = Vec::new();
+    for room in &house.rooms {
+        let n = rate.floor() as usize + usize::from(rng.chance(rate.fract()));
+        for _ in 0..n {
+            let Some(category) = weighted(&mut rng, phantom_kinds(room.kind)) else { continue };
+            let (size, lift) = phantom_size(category);
+            let r = room.rect;
+            let inset = 0.4 + size[0].max(size[1]) / 2.0;
+            if r[2] - r[0] <= 2.0 * inset || r[3] - r[1] <= 2.0 * inset {
+                continue;
+            }
+            let (x, y) = (rng.range(r[0] + inset, r[2] - inset), rng.range(r[1] + inset, r[3] - inset));
+            let z = crate::house::UPPER_FLOOR_Z_M * room.floor as f64 + lift;
+            out.push(Phantom {
+                room: room.id,
+                category,
+                min: [x - size[0] / 2.0, y - size[1] / 2.0, z],
+                max: [x + size[0] / 2.0, y + size[1] / 2.0, z + size[2]],
+                propensity: propensity(&mut rng),
+            });
+        }
+    }
+    out
+}
+
+/// The normalised box of `phantom` in a view from `camera` (its optical frame in the map), and its area in the
+/// view's pixels; `None` when it is not in front of the camera or mostly outside the image.
+fn project(phantom: &Phantom, camera: &nalgebra::Isometry3<f64>, view: &SemanticView<'_>) -> Option<([f64; 4], f64)> {
+    let (w, h) = (f64::from(view.width), f64::from(view.height));
+    let f = w / (2.0 * (view.hfov_deg.to_radians() / 2.0).tan());
+    let inverse = camera.inverse();
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for corner in 0..8 {
+        let p = nalgebra::Point3::new(
+            if corner & 1 == 0 { phantom.min[0] } else { phantom.max[0] },
+            if corner & 2 == 0 { phantom.min[1] } else { phantom.max[1] },
+            if corner & 4 == 0 { phantom.min[2] } else { phantom.max[2] },
+        );
+        let c = inverse * p;
+        if c.z < 0.3 {
+            return None;
+        }
+        let (u, v) = (f * c.x / c.z + w / 2.0, f * c.y / c.z + h / 2.0);
+        lo = [lo[0].min(u), lo[1].min(v)];
+        hi = [hi[0].max(u), hi[1].max(v)];
+    }
+    let area = (hi[0] - lo[0]) * (hi[1] - lo[1]);
+    let clipped = [lo[0].max(0.0), lo[1].max(0.0), hi[0].min(w), hi[1].min(h)];
+    let inside = (clipped[2] - clipped[0]).max(0.0) * (clipped[3] - clipped[1]).max(0.0);
+    (area > 0.0 && inside >= 0.5 * area)
+        .then(|| ([clipped[0] / w, clipped[1] / h, clipped[2] / w, clipped[3] / h], inside))
+}
+
 /// The simulated detector's raw answer for the four views of one node.
 ///
 /// Deterministic in (`profile`, `seed`, scene, node): the same capture gives the same text.
@@ -450,6 +623,8 @@ pub fn respond(profile: Profile, seed: u64, house: &House, node_id: u32, views: 
     );
     let object_of: BTreeMap<u32, &Object> = house.objects.iter().map(|o| (o.id, o)).collect();
     let mut traits_of: BTreeMap<u32, Traits> = BTreeMap::new();
+    let phantoms_of =
+        if views.iter().any(|v| v.map_from_camera.is_some()) { phantoms(profile, house) } else { Vec::new() };
     let mut items = Vec::new();
     for (v, view) in views.iter().enumerate() {
         let (w, h) = (f64::from(view.width), f64::from(view.height));
@@ -463,12 +638,22 @@ pub fn respond(profile: Profile, seed: u64, house: &House, node_id: u32, views: 
             let px = s.pixels as f64 * request_scale;
             let b = biased_box(&t, id, &seen, w, h);
             let (bw, bh) = (b[2] - b[0], b[3] - b[1]);
-            let j = |rng: &mut Rng, s: f64| rng.normal() * k.jitter * s;
+            let off_axis = view.off_axis_deg(f64::midpoint(b[0], b[2]), f64::midpoint(b[1], b[3])) / 45.0;
+            let jitter = k.jitter * (1.0 + OFF_AXIS_GAIN * k.trait_scale * off_axis * off_axis);
+            let j = |rng: &mut Rng, s: f64| rng.normal() * jitter * s;
             let jittered =
                 [b[0] + j(&mut rng, bw), b[1] + j(&mut rng, bh), b[2] + j(&mut rng, bw), b[3] + j(&mut rng, bh)];
             // Mostly clipped to the image like a model would, but sometimes slightly outside: the parser rejects those.
             let clip = rng.chance(0.95);
             let b = jittered.map(|x| if clip { x.clamp(0.0, 1.0) } else { x });
+            // The right object on the wrong view, or the box on its neighbour.
+            let reported_view = if views.len() > 1 && rng.chance(WRONG_VIEW * k.trait_scale) {
+                (v + 1 + rng.index(views.len() - 1)) % views.len()
+            } else {
+                v
+            };
+            let b =
+                if rng.chance(NEIGHBOUR_BOX * k.trait_scale) { neighbour_box(id, &seen, w, h).unwrap_or(b) } else { b };
             let p = k.max_p / (1.0 + (k.half_px / px.max(1e-9)).powi(2));
             let detect = rng.chance(p);
             // Each view draws whether the instance's errors show.
@@ -489,7 +674,7 @@ pub fn respond(profile: Profile, seed: u64, house: &House, node_id: u32, views: 
                         label
                     };
                     let conf = (k.conf_mean + k.conf_sd * rng.normal() - 0.1 * (1.0 - p)).clamp(0.3, 0.99);
-                    items.push((v, label, b, conf));
+                    items.push((reported_view, label, b, conf));
                 }
                 None if rng.chance(k.false_positive * (px / FALSE_POSITIVE_FULL_PX).min(1.0)) => {
                     // A one-off hallucination on a distractor, as it looks.
@@ -498,6 +683,31 @@ pub fn respond(profile: Profile, seed: u64, house: &House, node_id: u32, views: 
                     items.push((v, label.to_owned(), b, conf));
                 }
                 _ => {}
+            }
+        }
+        // What it sees that is not there: the phantoms of the room the camera stands in, where no object hides
+        // them.
+        let Some(camera) = &view.map_from_camera else { continue };
+        let at = camera.translation.vector;
+        let here = house.rooms.iter().find(|r| {
+            (r.rect[0]..r.rect[2]).contains(&at.x)
+                && (r.rect[1]..r.rect[3]).contains(&at.y)
+                && (at.z - crate::house::UPPER_FLOOR_Z_M * r.floor as f64 - 1.25).abs() < 1.0
+        });
+        let Some(room) = here else { continue };
+        for phantom in phantoms_of.iter().filter(|p| p.room == room.id) {
+            let Some((b, inside)) = project(phantom, camera, view) else { continue };
+            let covered = covered_share(view, &b);
+            let px = inside * (1.0 - covered) * request_scale;
+            let p = k.max_p / (1.0 + (k.half_px / px.max(1e-9)).powi(2));
+            if covered < 0.5 && rng.chance(phantom.propensity) && rng.chance(p) {
+                let (bw, bh) = (b[2] - b[0], b[3] - b[1]);
+                let j = |rng: &mut Rng, s: f64| rng.normal() * k.jitter * s;
+                let b =
+                    [b[0] + j(&mut rng, bw), b[1] + j(&mut rng, bh), b[2] + j(&mut rng, bw), b[3] + j(&mut rng, bh)]
+                        .map(|x| x.clamp(0.0, 1.0));
+                let conf = (k.conf_mean - 0.05 + k.conf_sd * rng.normal()).clamp(0.3, 0.95);
+                items.push((v, phantom.category.to_owned(), b, conf));
             }
         }
     }

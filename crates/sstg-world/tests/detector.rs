@@ -40,7 +40,7 @@ fn a_partial_trait_shows_in_a_share_of_views_close_to_its_propensity() {
     }
     let (house, object, label, q) = found.expect("some instance has a partial mislabel or synonym");
     let ids = vec![object.id as i32; 64 * 64];
-    let views = [SemanticView { width: 64, height: 64, ids: &ids }; 4];
+    let views = [SemanticView { width: 64, height: 64, ids: &ids, hfov_deg: 90.0, map_from_camera: None }; 4];
     let (mut other, mut reported) = (0usize, 0usize);
     for node in 0..400 {
         for (_, l) in parsed(&respond(Profile::Gpt54, 3, &house, node, &views)) {
@@ -73,8 +73,16 @@ fn items(house: &House, hfov: f64, height: u32, scale: f64, profile: Profile) ->
                 sstg_world::render::render(&scene, &camera, &map_from_camera(&base, CAMERA_HEIGHT_M))
             })
             .collect();
-        let views: Vec<SemanticView<'_>> =
-            rendered.iter().map(|r| SemanticView { width: r.width, height: r.height, ids: &r.semantic }).collect();
+        let views: Vec<SemanticView<'_>> = rendered
+            .iter()
+            .map(|r| SemanticView {
+                width: r.width,
+                height: r.height,
+                ids: &r.semantic,
+                hfov_deg: hfov,
+                map_from_camera: None,
+            })
+            .collect();
         n += parsed(&respond(profile, 1, house, node as u32, &views)).len();
     }
     n
@@ -93,4 +101,44 @@ fn a_wide_view_returns_more_items_than_a_narrow_one_from_the_same_places() {
         assert!(narrow > 50, "{profile:?}: {narrow} items at 90°");
         assert!(wide as f64 > 1.1 * narrow as f64, "{profile:?}: {wide} items at 120° against {narrow} at 90°");
     }
+}
+
+#[test]
+fn boxes_off_axis_in_a_wide_view_err_more_than_on_axis() {
+    let house = generate("00800-sstg0", 0, &HouseParams::default());
+    let object = house.objects.iter().find(|o| o.category == "bed").unwrap();
+    let t = traits(Profile::Mimo, &house, object);
+    assert!(t.miss < 0.5, "pick a bed mimo sees");
+    // A 20×20-pixel block of the bed in a 160×160, 120° view: at the centre, then in a corner.
+    let error = |x0: usize, y0: usize| -> f64 {
+        let mut ids = vec![0i32; 160 * 160];
+        for y in y0..y0 + 20 {
+            for x in x0..x0 + 20 {
+                ids[y * 160 + x] = object.id as i32;
+            }
+        }
+        let views = [SemanticView { width: 160, height: 160, ids: &ids, hfov_deg: 120.0, map_from_camera: None }];
+        let mut centres = Vec::new();
+        for node in 0..300 {
+            let raw = respond(Profile::Mimo, 5, &house, node, &views);
+            let cleaned = raw.trim().trim_start_matches("```json").trim_end_matches("```").trim().to_owned();
+            let Ok(json) = serde_json::from_str::<serde_json::Value>(&cleaned) else { continue };
+            for d in json["detections"].as_array().unwrap() {
+                let b: Vec<f64> = d["bbox_norm"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+                let scale = if b.iter().any(|x| *x > 1.5) { 1000.0 } else { 1.0 };
+                if b.iter().all(|x| (0.0..=scale).contains(x)) {
+                    centres.push([(b[0] + b[2]) / (2.0 * scale), (b[1] + b[3]) / (2.0 * scale)]);
+                }
+            }
+        }
+        assert!(centres.len() > 100, "{} detections", centres.len());
+        // The spread of the box centre over views (the instance's own bias is the same in every view).
+        let n = centres.len() as f64;
+        let mean = [0, 1].map(|a| centres.iter().map(|c| c[a]).sum::<f64>() / n);
+        let var: f64 = centres.iter().map(|c| (c[0] - mean[0]).powi(2) + (c[1] - mean[1]).powi(2)).sum::<f64>() / n;
+        var.sqrt()
+    };
+    // The corner block's centre is about 59° off axis, the centre block's on it.
+    let (centre, corner) = (error(70, 70), error(16, 16));
+    assert!(corner > 1.5 * centre, "box centre spread {corner:.4} in the corner against {centre:.4} at the centre");
 }

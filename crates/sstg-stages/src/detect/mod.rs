@@ -48,7 +48,10 @@ impl Stage for Detect {
     /// 4: several surveys: the simulated detector answers each view with the house of its epoch, and keeps its
     /// answers by content; one survey's output unchanged.
     /// 5: the simulated detector's errors arise from mechanisms (`sstg_world::detector::MODEL_VERSION` 2).
-    const VERSION: u32 = 5;
+    /// 6: … and its localisation from the view (`MODEL_VERSION` 3).
+    /// 7: … and phantoms in rooms (`MODEL_VERSION` 4). Every bump of the simulated model's version
+    /// bumps this one (a test checks the two move together).
+    const VERSION: u32 = 7;
     const ABOUT: &'static str =
         "Views → responses, detections (backend sim, replay or openai; parser bbox-norm-or-1000-v2)";
     const OUTPUTS: &'static [Port] = &[Port::table::<ResponseRow>(), Port::table::<DetectionRow>()];
@@ -324,4 +327,18 @@ pub fn run(views: &[ViewRow], detector: &dyn Detector, params: &Params) -> Resul
         out.responses.push(row);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    /// The stage cache keys a stage by its version, not by the simulated model's code: a new model version
+    /// without a new stage version would serve the old model's answers from the cache.
+    #[test]
+    fn the_stage_version_moves_with_the_simulated_models() {
+        assert_eq!(
+            (super::VERSION, sstg_world::detector::MODEL_VERSION),
+            (7, 4),
+            "sstg_world::detector::MODEL_VERSION changed: bump Detect::VERSION too, then write both here"
+        );
+    }
 }

@@ -148,7 +148,20 @@ impl Detector for SimDetector {
                     completion_tokens: None,
                 });
             };
-            sem.push((SemanticView { width: *w, height: *h, ids }, digest));
+            let hfov_deg = 2.0 * (f64::from(*w) / (2.0 * v.fx)).atan().to_degrees();
+            let map_from_camera = nalgebra::Isometry3::from_parts(
+                nalgebra::Translation3::new(v.camera_x_m, v.camera_y_m, v.camera_z_m),
+                nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    v.camera_qw,
+                    v.camera_qx,
+                    v.camera_qy,
+                    v.camera_qz,
+                )),
+            );
+            sem.push((
+                SemanticView { width: *w, height: *h, ids, hfov_deg, map_from_camera: Some(map_from_camera) },
+                digest,
+            ));
         }
         // A node's views are one survey's: the house of their epoch is the one they show.
         let epoch = views.first().map_or(1, |v| sstg_world::survey::epoch_of_stamp(v.stamp_ns));
@@ -162,7 +175,7 @@ impl Detector for SimDetector {
                 format!("{}\u{1e}{}\u{1e}{scene}\u{1e}{node_id}\u{1e}{house_digest}", self.profile.name(), self.seed);
             // The ids' little-endian bytes are the image's own bytes, so their digest was taken as it was read.
             for (v, digest) in &sem {
-                let _ = write!(content, "\u{1e}{}x{}:{digest}", v.width, v.height);
+                let _ = write!(content, "\u{1e}{}x{}@{:x}:{digest}", v.width, v.height, v.hfov_deg.to_bits());
             }
             let model = format!("sim model {}", sstg_world::detector::MODEL_VERSION);
             crate::chat::AnswerCache::key(&model, PROMPT_VERSION, &sstg_core::ids::sha256_hex(content.as_bytes()))
