@@ -1,4 +1,4 @@
-//! Perception against the paper: the detection-level statistics the embedded world is calibrated on (Table S4:
+//! Perception against the paper: the detection-level statistics the embedded world is checked against (Table S4:
 //! items per request, valid-depth fraction, fused/valid ratio; Table S6: per-category difficulty), measured on a
 //! run and printed beside the paper's published values, and the outcome checks that say whether the benchmark
 //! saturates (SR per variant, the grounding and recovery gains with exact McNemar p).

@@ -49,9 +49,10 @@ pub fn write(summary: &Summary, outputs: &[(String, PathBuf)]) -> Result<PathBuf
     if let Ok(perception) = crate::perception::Perception::measure(run) {
         let _ = writeln!(
             md,
-            "## Perception against the paper\n\nThe embedded world's detector and depth camera are calibrated on these \
-             detection-level figures (the paper's Table S4 and S6, labelled); outcomes are measured, never tuned. \
-             `sstg bench perception` measures them on any preset and profile.\n\n{}",
+            "## Perception against the paper\n\nEach simulated model has one number fitted to a detection-level figure \
+             below (Table S4's items per request); the category ordering of its misses follows Table S6, and its \
+             other parameters are free, each listed with its source in ARCHITECTURE.md. Outcomes are measured, never \
+             tuned. `sstg bench perception` measures these figures on any preset and profile.\n\n{}",
             perception.markdown(crate::perception::Perception::paper_row_of_run(run))
         );
     }

@@ -142,3 +142,19 @@ fn boxes_off_axis_in_a_wide_view_err_more_than_on_axis() {
     let (centre, corner) = (error(70, 70), error(16, 16));
     assert!(corner > 1.5 * centre, "box centre spread {corner:.4} in the corner against {centre:.4} at the centre");
 }
+
+/// ARCHITECTURE.md carries the detector's parameter table; it must be the module doc's, row for row.
+#[test]
+fn the_parameter_table_in_architecture_is_the_detectors() {
+    let rows = |text: &str, prefix: &str| -> Vec<String> {
+        text.lines().filter_map(|l| l.strip_prefix(prefix)).filter(|l| l.starts_with('|')).map(str::to_owned).collect()
+    };
+    let module = rows(include_str!("../src/detector.rs"), "//! ");
+    let architecture: Vec<String> = rows(include_str!("../../../ARCHITECTURE.md"), "")
+        .into_iter()
+        .skip_while(|l| !l.starts_with("| parameter | `gpt54`"))
+        .take(module.len())
+        .collect();
+    assert!(module.len() > 10, "{} rows in the module doc's table", module.len());
+    assert_eq!(architecture, module, "copy the table of crates/sstg-world/src/detector.rs into ARCHITECTURE.md");
+}

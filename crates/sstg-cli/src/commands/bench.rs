@@ -43,7 +43,7 @@ pub enum BenchCommand {
     },
     /// Perception against the paper: runs the main lane of PRESET (pipelines/minival.toml or full.toml, through
     /// the stage cache, studies off) with the simulated detector and verifier PROFILE and camera FOV, then prints
-    /// the detection-level statistics the world is calibrated on (Table S4: items per request, valid-depth
+    /// the detection-level statistics the world is checked against (Table S4: items per request, valid-depth
     /// fraction, fused/valid ratio) beside the paper's row, SR per category (Table S6), SR per variant and the
     /// grounding, fusion and recovery gains with exact McNemar p. `--run DIR` measures an existing run instead.
     Perception {
