@@ -44,6 +44,7 @@ const FILES: &[(&str, &str)] = &[
     ("table3_coverage", include_str!("../../../pipelines/tables/table3_coverage.sql")),
     ("table4_ablation", include_str!("../../../pipelines/tables/table4_ablation.sql")),
     ("table5_controls", include_str!("../../../pipelines/tables/table5_controls.sql")),
+    ("table5_controls_ci", include_str!("../../../pipelines/tables/table5_controls_ci.sql")),
     ("table6_topk", include_str!("../../../pipelines/tables/table6_topk.sql")),
     ("s2_target_view", include_str!("../../../pipelines/tables/s2_target_view.sql")),
     ("s3_topology", include_str!("../../../pipelines/tables/s3_topology.sql")),

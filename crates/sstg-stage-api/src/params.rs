@@ -46,24 +46,33 @@ pub fn apply<P: Serialize + DeserializeOwned>(stage: &str, params: &P, settings:
     let mut root = serde_json::to_value(params).map_err(|e| Error::BadInput(format!("{stage} parameters: {e}")))?;
     for (key, raw) in settings {
         let valid = || listing(params).iter().map(|(k, v)| format!("{k} (now {v})")).collect::<Vec<_>>().join(", ");
+        let no_parameter =
+            || Error::BadInput(format!("{stage} has no parameter {key:?}; its parameters are: {}", valid()));
+        // A key the parameters leave out while it has its default (`survey.epoch`, `survey.pose_noise.*`) is
+        // still a key: it is added, and the parameters' own check (unknown fields are refused) decides.
+        let mut added = false;
         let mut slot = &mut root;
         for part in key.split('.') {
             slot = match slot {
-                Value::Object(map) if map.contains_key(part) => {
+                Value::Object(map) => {
+                    if !map.contains_key(part) {
+                        map.insert(part.to_owned(), Value::Object(serde_json::Map::new()));
+                        added = true;
+                    }
                     map.get_mut(part).ok_or_else(|| unreachable_key(key))?
                 }
-                _ => {
-                    return Err(Error::BadInput(format!(
-                        "{stage} has no parameter {key:?}; its parameters are: {}",
-                        valid()
-                    )));
-                }
+                _ => return Err(no_parameter()),
             };
         }
         let value = serde_json::from_str::<Value>(raw).unwrap_or_else(|_| Value::String(raw.clone()));
         *slot = value;
-        serde_json::from_value::<P>(root.clone())
-            .map_err(|e| Error::BadInput(format!("{stage}.{key} = {raw}: {e}; its parameters are: {}", valid())))?;
+        serde_json::from_value::<P>(root.clone()).map_err(|e| {
+            if added && e.to_string().contains("unknown field") {
+                no_parameter()
+            } else {
+                Error::BadInput(format!("{stage}.{key} = {raw}: {e}; its parameters are: {}", valid()))
+            }
+        })?;
     }
     serde_json::from_value(root).map_err(|e| Error::BadInput(format!("{stage} parameters: {e}")))
 }

@@ -115,6 +115,76 @@ pub struct SurveyParams {
     pub epoch: u32,
     /// Which survey positions it visits.
     pub nodes: NodeSubset,
+    /// What the robot's SLAM does to the poses it records (off: exact poses, the paper's protocol).
+    pub pose_noise: PoseNoise,
+}
+
+/// `survey.pose_noise`: the error a robot's SLAM leaves in the poses it records (PERCEPTION.md §5: 0.1–0.5 m
+/// over a survey, loop-closure jumps). The views are rendered where the robot truly stood; the recorded node
+/// poses and TF carry the error, as a real robot's do. Off by default, so the paper's protocol (exact poses, as
+/// Habitat's) and its bytes are unchanged.
+///
+/// The drift is a walk whose direction turns slowly (σ 0.3 rad a step): each step between survey positions adds
+/// `drift_per_m` × its length to the position error; each position's full turn (four views) adds
+/// `drift_per_rad` × 2π × a gyro bias drawn once (N(0, 1)) plus N(0, 0.3) of it to the heading error. Every
+/// `loop_closure_m` metres travelled, a loop closure corrects both to a tenth: a jump in the recorded trajectory.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PoseNoise {
+    /// Position drift per metre travelled, metres (0.01: 1 m over 100 m).
+    pub drift_per_m: f64,
+    /// Heading drift per radian turned, radians.
+    pub drift_per_rad: f64,
+    /// Metres travelled between loop closures (0: none).
+    pub loop_closure_m: f64,
+}
+
+impl PoseNoise {
+    /// No error at all (the default).
+    pub fn is_off(&self) -> bool {
+        self.drift_per_m == 0.0 && self.drift_per_rad == 0.0
+    }
+
+    /// Refuses values that are not finite, negative or beyond what any robot drifts (20 % of the way).
+    ///
+    /// # Errors
+    /// [`Error::BadInput`] naming the key and the range.
+    pub fn check(&self) -> Result<()> {
+        for (key, v, max) in [
+            ("drift_per_m", self.drift_per_m, 0.2),
+            ("drift_per_rad", self.drift_per_rad, 0.2),
+            ("loop_closure_m", self.loop_closure_m, 1e6),
+        ] {
+            if !(v.is_finite() && (0.0..=max).contains(&v)) {
+                return Err(Error::BadInput(format!("survey.pose_noise.{key} = {v}: expected a value in [0, {max}]")));
+            }
+        }
+        Ok(())
+    }
+
+    /// The recorded error (dx, dy, dyaw) at each of `points`, in visiting order; all zero when off.
+    pub fn errors(&self, points: &[nalgebra::Point3<f64>], stream: &str) -> Vec<([f64; 2], f64)> {
+        if self.is_off() {
+            return vec![([0.0, 0.0], 0.0); points.len()];
+        }
+        let mut rng = Rng::new(0, &format!("pose noise/{stream}"));
+        let mut direction = rng.range(0.0, std::f64::consts::TAU);
+        let gyro = rng.normal();
+        let (mut e, mut yaw, mut since) = ([0.0f64; 2], 0.0f64, 0.0f64);
+        let mut out = Vec::with_capacity(points.len());
+        for (i, p) in points.iter().enumerate() {
+            let step = i.checked_sub(1).map_or(0.0, |j| (p - points[j]).norm());
+            direction += 0.3 * rng.normal();
+            e = [e[0] + self.drift_per_m * step * direction.cos(), e[1] + self.drift_per_m * step * direction.sin()];
+            yaw += self.drift_per_rad * std::f64::consts::TAU * (gyro + 0.3 * rng.normal());
+            since += step;
+            if self.loop_closure_m > 0.0 && since >= self.loop_closure_m {
+                (e, yaw, since) = ([e[0] * 0.1, e[1] * 0.1], yaw * 0.1, 0.0);
+            }
+            out.push((e, yaw));
+        }
+        out
+    }
 }
 
 impl Default for SurveyParams {
@@ -127,6 +197,7 @@ impl Default for SurveyParams {
             depth_model: DepthModel::D435,
             epoch: 1,
             nodes: NodeSubset::All,
+            pose_noise: PoseNoise::default(),
         }
     }
 }
@@ -138,7 +209,7 @@ pub fn camera_for(hfov_deg: f64, scale: f64) -> Result<CameraModel> {
 }
 
 /// What a survey wrote.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SurveyReport {
     /// Nodes visited.
     pub nodes: usize,
@@ -148,6 +219,8 @@ pub struct SurveyReport {
     pub messages: u64,
     /// Survey positions left out because they are no longer on the navigable space (furniture moved there).
     pub unreachable: usize,
+    /// The recorded position's error at the last survey position, metres (0 without pose noise).
+    pub drift_end_m: f64,
 }
 
 const EPOCH_NS: i64 = 1_767_225_600_000_000_000; // 2026-01-01T00:00:00Z: a fixed clock, so captures are reproducible
@@ -250,6 +323,7 @@ pub fn survey_at(
     let plan = house.floor_plan();
     let mesh = plan.build(&sstg_nav::build::floorplan::FloorPlanParams::default())?;
     let (points, unreachable) = stops(house, &mesh, params, positions);
+    let errors = params.pose_noise.errors(&points, &format!("{}/{}", house.scene_id, params.epoch));
     let t0 = epoch_start(params.epoch);
     let camera = camera_for(params.hfov_deg, params.scale)?;
     let scene = Scene::new(house);
@@ -322,7 +396,7 @@ pub fn survey_at(
     let mut write_batch = |nodes: std::ops::Range<usize>, shots: Vec<Shot>| -> Result<()> {
         let mut shots = shots.into_iter();
         for n in nodes {
-            let p = points[n];
+            let (p, drift) = recorded(&points[n], errors[n]);
             let base_t = node_stamp(t0, n);
             bag.write(
                 t_node,
@@ -337,7 +411,9 @@ pub fn survey_at(
                 bag.write(
                     t_tf,
                     stamp,
-                    &TfMessage { transforms: vec![tf(stamp, frames::MAP, frames::BASE, [p.x, p.y, p.z], &s.rotation)] },
+                    &TfMessage {
+                        transforms: vec![tf(stamp, frames::MAP, frames::BASE, [p.x, p.y, p.z], &(drift * s.rotation))],
+                    },
                 )?;
                 bag.write(t_rgb, stamp, &s.rgb)?;
                 bag.write(t_depth, stamp, &s.depth)?;
@@ -365,7 +441,15 @@ pub fn survey_at(
     let views = 4 * points.len();
     let messages = bag.message_count();
     bag.finish()?;
-    Ok(SurveyReport { nodes: points.len(), views, messages, unreachable })
+    let drift_end_m = errors.last().map_or(0.0, |(e, _)| e[0].hypot(e[1]));
+    Ok(SurveyReport { nodes: points.len(), views, messages, unreachable, drift_end_m })
+}
+
+/// Where the robot records it stood at `truth`: the true position and heading, plus its SLAM's `error`.
+fn recorded(truth: &nalgebra::Point3<f64>, error: ([f64; 2], f64)) -> (nalgebra::Point3<f64>, UnitQuaternion<f64>) {
+    let ([ex, ey], eyaw) = error;
+    let p = nalgebra::Point3::new(truth.x + ex, truth.y + ey, truth.z);
+    (p, UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), eyaw))
 }
 
 /// Where a survey stands: `positions` (those still on `mesh`; the rest are counted) or the house's own topology,
@@ -448,6 +532,10 @@ pub struct SurveySection {
     /// days after epoch 1's.
     #[serde(skip_serializing_if = "is_zero")]
     pub epoch: u32,
+    /// The error a robot's SLAM leaves in the recorded poses (`drift_per_m`, `drift_per_rad`,
+    /// `loop_closure_m`); off by default.
+    #[serde(skip_serializing_if = "PoseNoise::is_off")]
+    pub pose_noise: PoseNoise,
 }
 
 fn is_all(s: &str) -> bool {
@@ -468,6 +556,7 @@ impl Default for SurveySection {
             depth_model: DepthModel::D435,
             nodes: "all".into(),
             epoch: 0,
+            pose_noise: PoseNoise::default(),
         }
     }
 }
@@ -483,7 +572,8 @@ impl Stage for Survey {
     /// 3: views rasterised (`sstg_world::raster`), not ray cast.
     /// 4: the faster rasteriser and depth camera (ziggurat noise from a per-view xoshiro stream), zstd level 1.
     /// 5: the depth camera's holes on black screens are whole surfaces; σ_d 0.075 px (the middle of the D435's).
-    const VERSION: u32 = 5;
+    /// 6: `pose_noise` (off by default: the same captures).
+    const VERSION: u32 = 6;
     const ABOUT: &'static str = "The survey of the embedded world: one rosbag2 capture per scene";
     const OUTPUTS: &'static [Port] = &[Port::Path(paths::CAPTURES)];
     const NAV: bool = false;
@@ -500,6 +590,7 @@ impl Stage for Survey {
             return Err(Error::BadInput(format!("survey.scale = {}: expected a value in (0, 1]", p.scale)));
         }
         NodeSubset::parse(&p.nodes).map_err(|e| Error::BadInput(format!("survey.nodes {e}")))?;
+        p.pose_noise.check()?;
         Ok(())
     }
 
@@ -534,6 +625,7 @@ impl Stage for Survey {
                 depth_model: p.depth_model,
                 epoch,
                 nodes: subset,
+                pose_noise: p.pose_noise,
             };
             let positions = world.survey_positions(id)?;
             let report = crate::survey::survey_at(&world.house(id)?, &out.join(id), &params, positions.as_deref())?;
@@ -562,7 +654,7 @@ impl Stage for Survey {
         rayon::join(worker, worker);
         // A worker's panic has already been raised again by `join`; the lock is never left poisoned here.
         let reports = reports.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
-        let (mut nodes, mut views, mut unreachable) = (0, 0, 0);
+        let (mut nodes, mut views, mut unreachable, mut drift) = (0, 0, 0, Vec::new());
         let mut r = Report::default();
         for (i, (id, report)) in scenes.iter().zip(reports).enumerate() {
             let Some(report) = report else { continue };
@@ -587,6 +679,11 @@ impl Stage for Survey {
             nodes += report.nodes;
             views += report.views;
             unreachable += report.unreachable;
+            drift.push(report.drift_end_m);
+        }
+        if !p.pose_noise.is_off() && !drift.is_empty() {
+            r.figure("pose_drift_end_m_mean", drift.iter().sum::<f64>() / drift.len() as f64);
+            r.figure("pose_drift_end_m_max", drift.iter().copied().fold(0.0, f64::max));
         }
         r.figure("nodes", nodes);
         r.figure("views", views);
