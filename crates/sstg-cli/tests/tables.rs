@@ -15,7 +15,11 @@ fn every_table_renders_three_ways_and_the_figures_are_drawn() {
     let o = sstg(&["tables", "--run", run_s]);
     assert!(o.status.success(), "{}", text(&o));
     let md = String::from_utf8_lossy(&o.stdout).into_owned();
-    assert_eq!(md.matches("\n|---").count(), 15, "one Markdown table per paper table, Table M1 too:\n{md}");
+    assert_eq!(
+        md.matches("\n|---").count(),
+        16,
+        "one Markdown table per paper table, Table M1 and Table 5 with intervals too:\n{md}"
+    );
     assert!(md.contains("| + residual recovery | ✓ | ✓ | ✓ | 3 | 1.0 | 0.7 | – |"), "{md}");
     assert!(md.contains("_paper (success within 1.0 m"), "the header says the protocol");
     let out = dir.path().join("tex");

@@ -280,9 +280,21 @@ impl Pipeline {
         let slot = root.get_mut(section).filter(|v| v.is_object()).ok_or_else(|| {
             Error::Spec(format!("--set {setting}: no section {section:?}; the sections are {}", sections.join(", ")))
         })?;
+        let valid =
+            params::listing(&*slot).iter().map(|(k, v)| format!("{k} (now {v})")).collect::<Vec<_>>().join(", ");
         let updated = params::apply(section, &*slot, &[(rest.to_owned(), raw.clone())])?;
         *slot = updated;
-        let next: Self = serde_json::from_value(root).map_err(|e| Error::Spec(format!("--set {setting}: {e}")))?;
+        // A key the section leaves out at its default is still a key (`survey.epoch`); the typed section decides,
+        // refusing an unknown one with the keys it has.
+        let next: Self = serde_json::from_value(root).map_err(|e| {
+            if e.to_string().contains("unknown field") {
+                Error::Spec(format!(
+                    "--set {setting}: {section} has no parameter {rest:?}; its parameters are: {valid}"
+                ))
+            } else {
+                Error::Spec(format!("--set {setting}: {e}"))
+            }
+        })?;
         next.check()?;
         *self = next;
         Ok(())
