@@ -4,7 +4,7 @@
 //! evaluator's `episodes` from the world. Planning is split in two lanes so that a change to fusion leaves the
 //! other alone: `plan.raw` (camera-node and raw variants, which never read clusters) and `plan.fused` (fused
 //! and fusion-aware), each with its own `verify` and `evaluate`. The `studies` read only episodes, goals and
-//! nodes. Each `[[control]]` adds its own survey (when its FoV differs), detection, grounding, fusion, plan and
+//! nodes. Each `[[control]]` adds its own survey (when its FoV or pose error differs), detection, grounding, fusion, plan and
 //! evaluation on the controls world. Stage ids are the names `--explain`, the summary and `run.lock` use.
 
 use std::collections::BTreeMap;
@@ -317,8 +317,15 @@ fn controls(dag: &mut Dag, p: &Pipeline) -> Result<()> {
     dag.add::<Episodes>("controls.episodes", &sstg_eval::episodes::NoParams {}, &mut base)?;
     for c in &p.controls {
         let fov = c.fov_deg.unwrap_or(p.survey.fov_deg);
-        let survey = crate::spec::SurveySection { fov_deg: fov, ..p.survey.clone() };
-        let tag = format!("fov{fov}");
+        let pose_noise = c.pose_noise.unwrap_or(p.survey.pose_noise);
+        let survey = crate::spec::SurveySection { fov_deg: fov, pose_noise, ..p.survey.clone() };
+        // One survey per camera and pose error: `fov120`, `fov120.drift0p0002-0-0`.
+        let tag = if pose_noise.is_off() {
+            format!("fov{fov}")
+        } else {
+            let n = format!("{}-{}-{}", pose_noise.drift_per_m, pose_noise.drift_per_rad, pose_noise.loop_closure_m);
+            format!("fov{fov}.drift{}", n.replace('.', "p"))
+        };
         let mut lane = base.clone();
         dag.add::<Survey>(&format!("controls.survey.{tag}"), &survey, &mut lane)?;
         let detect = c.detect.clone().unwrap_or_else(|| p.detect.clone());

@@ -198,6 +198,9 @@ pub struct Control {
     /// Fusion (default: `[fuse]`'s).
     #[serde(default)]
     pub fuse: Option<fuse::Params>,
+    /// The survey's pose error (default: `[survey]`'s): a lane per drift gives SR against drift.
+    #[serde(default)]
+    pub pose_noise: Option<sstg_world::survey::PoseNoise>,
 }
 
 /// `[outputs]`.

@@ -370,3 +370,22 @@ fn a_map_yaml_digest_covers_its_image() {
     std::fs::write(&other, "x").unwrap();
     assert!(sstg_pipeline::run::input_digest(&other).is_ok());
 }
+
+#[test]
+fn a_control_with_pose_noise_surveys_again_and_one_without_shares_the_survey() {
+    let text = format!(
+        "{SMALL}\n[controls_world]\npreset = \"minival\"\nscenes = 1\nseed = 3\n\n[[control]]\nname = \"exact\"\n\n\
+         [[control]]\nname = \"drifted\"\npose_noise = {{ drift_per_m = 0.001 }}\n"
+    );
+    let p = Pipeline::parse(&text).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let opts =
+        Options { cache: dir.path().join("cache"), out: dir.path().join("run"), settings: Vec::new(), progress: false };
+    let ids: Vec<String> = run::explain(&p, &opts).unwrap().into_iter().map(|x| x.id).collect();
+    let surveys: Vec<&String> = ids.iter().filter(|id| id.starts_with("controls.survey.")).collect();
+    assert_eq!(surveys, ["controls.survey.fov120", "controls.survey.fov120.drift0p001-0-0"], "{ids:?}");
+    assert!(ids.iter().any(|id| id == "control.drifted.detect") && ids.iter().any(|id| id == "control.exact.detect"));
+    let bad = format!("{text}\n").replace("drift_per_m = 0.001", "drift_per_m = -1.0");
+    let err = run::explain(&Pipeline::parse(&bad).unwrap(), &opts).map(|_| ()).unwrap_err().to_string();
+    assert!(err.contains("drift_per_m"), "{err}");
+}
