@@ -2,7 +2,7 @@
 -- protocol: paper (success within 1.0 m of a goal viewpoint); k = 1
 -- needs: outcomes, variants
 -- The cells of Table 5 as SR [lo, hi], so a control lane's difference can be read against its sampling error
--- (30 minival episodes a lane give intervals about ±0.15 wide; `pipelines/controls-full.toml` runs 1,000).
+-- (a minival lane has 30 episodes; `pipelines/controls-full.toml` runs 1,000 a lane).
 WITH s AS (
   SELECT coalesce(v.detector_backend, '?') AS backend, v.fov_deg, v.lane, v.representation,
          sum(CAST(o.success AS BIGINT)) AS hits, count(*) AS n
