@@ -292,16 +292,7 @@ impl Time {
             .iter()
             .filter(|v| v.epoch > first)
             .map(|v| {
-                let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                    v.camera_qw,
-                    v.camera_qx,
-                    v.camera_qy,
-                    v.camera_qz,
-                ));
-                let map_from_optical = nalgebra::Isometry3::from_parts(
-                    nalgebra::Translation3::new(v.camera_x_m, v.camera_y_m, v.camera_z_m),
-                    q,
-                );
+                let map_from_optical = crate::ground::view_pose(v);
                 LaterView {
                     node_id: v.node_id,
                     view_index: v.view_index,

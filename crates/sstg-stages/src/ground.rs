@@ -173,10 +173,15 @@ pub fn choose_backend(detections: &[DetectionRow], wanted: &str) -> Result<Strin
     }
 }
 
+/// The camera pose of a view: map ← optical frame.
+pub fn view_pose(v: &ViewRow) -> Pose {
+    let q = UnitQuaternion::from_quaternion(Quaternion::new(v.camera_qw, v.camera_qx, v.camera_qy, v.camera_qz));
+    Pose::from_parts(Translation3::new(v.camera_x_m, v.camera_y_m, v.camera_z_m), q)
+}
+
 /// The camera pose (map ← optical) and model of a view.
 pub fn view_camera(v: &ViewRow) -> Result<(Pose, CameraModel)> {
-    let q = UnitQuaternion::from_quaternion(Quaternion::new(v.camera_qw, v.camera_qx, v.camera_qy, v.camera_qz));
-    let pose = Pose::from_parts(Translation3::new(v.camera_x_m, v.camera_y_m, v.camera_z_m), q);
+    let pose = view_pose(v);
     let camera = CameraModel::from_k(v.width, v.height, [v.fx, 0.0, v.cx, 0.0, v.fy, v.cy, 0.0, 0.0, 1.0])?;
     Ok((pose, camera))
 }

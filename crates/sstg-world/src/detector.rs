@@ -475,8 +475,9 @@ fn covered_share(view: &SemanticView<'_>, b: &[f64; 4]) -> f64 {
     if all == 0 { 1.0 } else { objects as f64 / all as f64 }
 }
 
-/// The tight box of the object nearest to `id` in the view (by box centre), if another is there.
-fn neighbour_box(id: i32, seen: &BTreeMap<i32, Seen>, w: f64, h: f64) -> Option<[f64; 4]> {
+/// The object nearest to `id` in the view, by the distance between their tight boxes' centres (normalised
+/// image units): that distance and its tight box, if another object is there.
+fn nearest_other(id: i32, seen: &BTreeMap<i32, Seen>, w: f64, h: f64) -> Option<(f64, [f64; 4])> {
     let own = tight(&seen[&id], w, h);
     let c = [f64::midpoint(own[0], own[2]), f64::midpoint(own[1], own[3])];
     seen.iter()
@@ -484,25 +485,24 @@ fn neighbour_box(id: i32, seen: &BTreeMap<i32, Seen>, w: f64, h: f64) -> Option<
         .map(|(_, s)| tight(s, w, h))
         .map(|o| ((f64::midpoint(o[0], o[2]) - c[0]).hypot(f64::midpoint(o[1], o[3]) - c[1]), o))
         .min_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, o)| o)
+}
+
+/// `b` with each edge moved by N(0, `jitter` × the box's width or height), drawn from `rng` in edge order.
+fn jittered(b: [f64; 4], jitter: f64, rng: &mut Rng) -> [f64; 4] {
+    let (bw, bh) = (b[2] - b[0], b[3] - b[1]);
+    let mut j = |s: f64| rng.normal() * jitter * s;
+    [b[0] + j(bw), b[1] + j(bh), b[2] + j(bw), b[3] + j(bh)]
 }
 
 /// The box the model draws around `id` in one view: the visible extent, around its nearest neighbour too when
 /// the instance's traits say so, shifted and scaled by the instance's bias.
 fn biased_box(t: &Traits, id: i32, seen: &BTreeMap<i32, Seen>, w: f64, h: f64) -> [f64; 4] {
     let mut b = tight(&seen[&id], w, h);
-    if t.merge {
-        let c = [f64::midpoint(b[0], b[2]), f64::midpoint(b[1], b[3])];
-        let nearest = seen
-            .iter()
-            .filter(|(other, _)| **other != id)
-            .map(|(_, s)| tight(s, w, h))
-            .map(|o| ((f64::midpoint(o[0], o[2]) - c[0]).hypot(f64::midpoint(o[1], o[3]) - c[1]), o))
-            .filter(|(d, _)| *d < 0.35)
-            .min_by(|a, b| a.0.total_cmp(&b.0));
-        if let Some((_, o)) = nearest {
-            b = [b[0].min(o[0]), b[1].min(o[1]), b[2].max(o[2]), b[3].max(o[3])];
-        }
+    if t.merge
+        && let Some((d, o)) = nearest_other(id, seen, w, h)
+        && d < 0.35
+    {
+        b = [b[0].min(o[0]), b[1].min(o[1]), b[2].max(o[2]), b[3].max(o[3])];
     }
     let (bw, bh) = ((b[2] - b[0]) * t.size, (b[3] - b[1]) * t.size);
     let c = [f64::midpoint(b[0], b[2]) + t.shift[0] * bw, f64::midpoint(b[1], b[3]) + t.shift[1] * bh];
@@ -637,23 +637,23 @@ pub fn respond(profile: Profile, seed: u64, house: &House, node_id: u32, views: 
             let t = traits_of.entry(id as u32).or_insert_with(|| traits(profile, house, object)).clone();
             let px = s.pixels as f64 * request_scale;
             let b = biased_box(&t, id, &seen, w, h);
-            let (bw, bh) = (b[2] - b[0], b[3] - b[1]);
             let off_axis = view.off_axis_deg(f64::midpoint(b[0], b[2]), f64::midpoint(b[1], b[3])) / 45.0;
             let jitter = k.jitter * (1.0 + OFF_AXIS_GAIN * k.trait_scale * off_axis * off_axis);
-            let j = |rng: &mut Rng, s: f64| rng.normal() * jitter * s;
-            let jittered =
-                [b[0] + j(&mut rng, bw), b[1] + j(&mut rng, bh), b[2] + j(&mut rng, bw), b[3] + j(&mut rng, bh)];
+            let moved = jittered(b, jitter, &mut rng);
             // Mostly clipped to the image like a model would, but sometimes slightly outside: the parser rejects those.
             let clip = rng.chance(0.95);
-            let b = jittered.map(|x| if clip { x.clamp(0.0, 1.0) } else { x });
+            let b = moved.map(|x| if clip { x.clamp(0.0, 1.0) } else { x });
             // The right object on the wrong view, or the box on its neighbour.
             let reported_view = if views.len() > 1 && rng.chance(WRONG_VIEW * k.trait_scale) {
                 (v + 1 + rng.index(views.len() - 1)) % views.len()
             } else {
                 v
             };
-            let b =
-                if rng.chance(NEIGHBOUR_BOX * k.trait_scale) { neighbour_box(id, &seen, w, h).unwrap_or(b) } else { b };
+            let b = if rng.chance(NEIGHBOUR_BOX * k.trait_scale) {
+                nearest_other(id, &seen, w, h).map_or(b, |(_, o)| o)
+            } else {
+                b
+            };
             let p = k.max_p / (1.0 + (k.half_px / px.max(1e-9)).powi(2));
             let detect = rng.chance(p);
             // Each view draws whether the instance's errors show.
@@ -701,11 +701,7 @@ pub fn respond(profile: Profile, seed: u64, house: &House, node_id: u32, views: 
             let px = inside * (1.0 - covered) * request_scale;
             let p = k.max_p / (1.0 + (k.half_px / px.max(1e-9)).powi(2));
             if covered < 0.5 && rng.chance(phantom.propensity) && rng.chance(p) {
-                let (bw, bh) = (b[2] - b[0], b[3] - b[1]);
-                let j = |rng: &mut Rng, s: f64| rng.normal() * k.jitter * s;
-                let b =
-                    [b[0] + j(&mut rng, bw), b[1] + j(&mut rng, bh), b[2] + j(&mut rng, bw), b[3] + j(&mut rng, bh)]
-                        .map(|x| x.clamp(0.0, 1.0));
+                let b = jittered(b, k.jitter, &mut rng).map(|x| x.clamp(0.0, 1.0));
                 let conf = (k.conf_mean - 0.05 + k.conf_sd * rng.normal()).clamp(0.3, 0.95);
                 items.push((v, phantom.category.to_owned(), b, conf));
             }
