@@ -111,7 +111,8 @@ impl Stage for GenerateWorld {
     const NAME: &'static str = "world";
     /// 2: furniture of parts.
     /// 3: geodesics from the corner graph (exact where polyanya was not).
-    const VERSION: u32 = 3;
+    /// 4: windows, mirrors, picture frames and wall-mounted TVs.
+    const VERSION: u32 = 4;
     const ABOUT: &'static str = "The embedded world: houses, their navmeshes and ObjectNav content";
     const OUTPUTS: &'static [Port] = &[Port::Path(paths::WORLD)];
     const NAV: bool = false;

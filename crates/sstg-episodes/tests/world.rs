@@ -147,10 +147,10 @@ fn the_detector_answers_in_the_papers_format_and_is_seeded() {
                 map_from_camera: None,
             })
             .collect();
-        let raw = sstg_world::detector::respond(sstg_world::detector::Profile::Gpt54, 9, &house, node as u32, &views);
+        let raw = sstg_world::detector::respond(sstg_world::detector::Profile::Gpt54.into(), 9, &house, node as u32, &views);
         assert_eq!(
             raw,
-            sstg_world::detector::respond(sstg_world::detector::Profile::Gpt54, 9, &house, node as u32, &views)
+            sstg_world::detector::respond(sstg_world::detector::Profile::Gpt54.into(), 9, &house, node as u32, &views)
         );
         answers += 1;
         let cleaned = raw.trim().replace("```json", "").replace("```", "");
@@ -168,7 +168,7 @@ fn the_detector_answers_in_the_papers_format_and_is_seeded() {
     let g = content.goals.values().flatten().next().unwrap();
     let stop = g.view_points[0].position;
     let arrival = sstg_world::verifier::verify(
-        sstg_world::detector::Profile::Gpt54,
+        sstg_world::detector::Profile::Gpt54.into(),
         1,
         &house,
         &scene,

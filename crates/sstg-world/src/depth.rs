@@ -7,6 +7,10 @@
 //!    surface at once: real holes are contiguous, not speckles a 7×7 patch could see through. In a share
 //!    `dark_return` of views a surface is lit or textured enough (a reflection, the picture on a screen) to
 //!    return depth over all of it.
+//!    **Glass** (material [`Material::Glass`], a window in an outer wall) returns nothing: the projector's
+//!    pattern passes through it, and what is behind is outside, beyond the range. **Mirrors** need no step
+//!    here: the renderer already gives a mirror pixel the depth of the mirror image ([`crate::render`]), which
+//!    is what the camera measures, and noise and limits apply to it as to any surface.
 //! 2. **Grazing surfaces** return nothing with probability `grazing_dropout · (1 − |cos θ|)^4`, θ the angle
 //!    between the ray and the surface normal (no draw below 1e-9).
 //! 3. **Occlusion band**: left of every depth step where a foreground surface begins (the reference imager sees
@@ -147,6 +151,10 @@ pub fn apply_stereo(p: &StereoParams, view: &mut View, image_focal_px: f64, rng:
         let ids = view.semantic.get(row.clone()).unwrap_or(&[]);
         for (x, o) in out[row.clone()].iter_mut().enumerate() {
             if !o.is_finite() {
+                continue;
+            }
+            if material.get(x) == Some(&Material::Glass) {
+                *o = f32::NAN;
                 continue;
             }
             if material.get(x) == Some(&Material::Dark) {

@@ -70,7 +70,8 @@ use crate::rng::Rng;
 /// confusion and hallucination tables, words of its own outside the vocabulary.
 /// 3: box error off axis, detections on the wrong view and boxes on a neighbour.
 /// 4: phantoms, anchored in rooms.
-pub const MODEL_VERSION: u32 = 4;
+/// 5: windows, mirrors and picture frames are instances the model can take for a TV, a plant or a sofa.
+pub const MODEL_VERSION: u32 = 5;
 
 /// A detector profile.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -97,6 +98,138 @@ struct Knobs {
     malformed: f64,
     trait_scale: f64,
     phantoms_per_room: f64,
+}
+
+/// Multipliers on the simulated model's free knobs (every one 1 by default: the profiles as the table above
+/// documents them). `sstg bench perception --sensitivity` varies each to show what it decides; a pipeline sets
+/// them as `detect.tuning.*` and `verify.tuning.*` (the same values in both, since the verifier shares the
+/// detector's traits).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Tuning {
+    /// Every trait rate (misses, consistent mislabels and hallucinations, own words, merged boxes).
+    pub trait_rates: f64,
+    /// The exponent a of the Beta(a, 1) propensity of an error trait (mean a / (a + 1)).
+    pub propensity: f64,
+    /// The share of views that miss even a large object (1 − max detection probability).
+    pub ceiling_miss: f64,
+    /// Box jitter.
+    pub jitter: f64,
+    /// The growth of box jitter off axis.
+    pub off_axis: f64,
+    /// Detections on the wrong view.
+    pub wrong_view: f64,
+    /// Boxes on the nearest other object.
+    pub neighbour_box: f64,
+    /// Phantoms per room.
+    pub phantoms: f64,
+    /// One-off hallucinations on distractors and wall features.
+    pub one_off_hallucination: f64,
+    /// One-off confusions (in and outside the vocabulary).
+    pub one_off_confusion: f64,
+    /// The spread of confidences.
+    pub confidence_spread: f64,
+    /// Truncated answers.
+    pub malformed: f64,
+    /// The verifier's chance of flipping a judgement.
+    pub verifier_noise: f64,
+}
+
+impl Default for Tuning {
+    fn default() -> Self {
+        Self {
+            trait_rates: 1.0,
+            propensity: 1.0,
+            ceiling_miss: 1.0,
+            jitter: 1.0,
+            off_axis: 1.0,
+            wrong_view: 1.0,
+            neighbour_box: 1.0,
+            phantoms: 1.0,
+            one_off_hallucination: 1.0,
+            one_off_confusion: 1.0,
+            confidence_spread: 1.0,
+            malformed: 1.0,
+            verifier_noise: 1.0,
+        }
+    }
+}
+
+impl Tuning {
+    /// The knobs' names, as `detect.tuning.<name>` takes them, in the order of the fields.
+    pub const KNOBS: &'static [&'static str] = &[
+        "trait_rates",
+        "propensity",
+        "ceiling_miss",
+        "jitter",
+        "off_axis",
+        "wrong_view",
+        "neighbour_box",
+        "phantoms",
+        "one_off_hallucination",
+        "one_off_confusion",
+        "confidence_spread",
+        "malformed",
+        "verifier_noise",
+    ];
+
+    /// Whether every multiplier is 1 (the documented profiles).
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Checks every multiplier is finite and positive; the error names the knob.
+    pub fn check(&self, what: &str) -> Result<(), String> {
+        let v = serde_json::to_value(self).map_err(|e| e.to_string())?;
+        for name in Self::KNOBS {
+            let x = v.get(name).and_then(serde_json::Value::as_f64).unwrap_or(f64::NAN);
+            if !(x.is_finite() && x > 0.0) {
+                return Err(format!("{what}.{name} = {x}: a multiplier must be a positive number (1 = the profile's value)"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A simulated model: a profile and the tuning of its free knobs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Model {
+    /// The profile.
+    pub profile: Profile,
+    /// Multipliers on its free knobs.
+    pub tuning: Tuning,
+}
+
+impl From<Profile> for Model {
+    fn from(profile: Profile) -> Self {
+        Self { profile, tuning: Tuning::default() }
+    }
+}
+
+impl Model {
+    /// The profile's knobs under the tuning.
+    fn knobs(&self) -> Knobs {
+        let t = &self.tuning;
+        let k = self.profile.knobs();
+        Knobs {
+            // (Left exact at 1: 1 − (1 − p) is not always p in floating point.)
+            max_p: if t.ceiling_miss == 1.0 { k.max_p } else { 1.0 - ((1.0 - k.max_p) * t.ceiling_miss).min(1.0) },
+            jitter: k.jitter * t.jitter,
+            conf_sd: k.conf_sd * t.confidence_spread,
+            false_positive: (k.false_positive * t.one_off_hallucination).min(1.0),
+            confusion: (k.confusion * t.one_off_confusion).min(1.0),
+            out_of_vocabulary: (k.out_of_vocabulary * t.one_off_confusion).min(1.0),
+            malformed: (k.malformed * t.malformed).min(1.0),
+            trait_scale: k.trait_scale * t.trait_rates,
+            phantoms_per_room: k.phantoms_per_room * t.phantoms,
+            ..k
+        }
+    }
+
+    /// The verifier's chance of flipping a visibility judgement.
+    pub fn verifier_noise(&self) -> f64 {
+        (self.profile.verifier_noise() * self.tuning.verifier_noise).min(0.5)
+    }
 }
 
 /// The profile names, for error messages.
@@ -241,8 +374,8 @@ impl Traits {
 /// half). Free: no detection-level figure of the paper pins it (see the sensitivity study).
 const PROPENSITY_A: f64 = 2.0;
 
-fn propensity(rng: &mut Rng) -> f64 {
-    rng.f64().powf(1.0 / PROPENSITY_A)
+fn propensity(rng: &mut Rng, tuning: &Tuning) -> f64 {
+    rng.f64().powf(1.0 / (PROPENSITY_A * tuning.propensity))
 }
 
 /// Words outside the benchmark vocabulary a model uses for a category ("couch" for a sofa): the strict parser
@@ -278,10 +411,14 @@ fn confusions(category: &str) -> &'static [(&'static str, f64)] {
 fn hallucinations(category: &str) -> &'static [(&'static str, f64)] {
     match category {
         "cabinet" => &[("tv_monitor", 0.6), ("bed", 0.2), ("chair", 0.2)],
-        "shelf" => &[("tv_monitor", 0.6), ("plant", 0.4)],
-        "stand" => &[("tv_monitor", 0.7), ("plant", 0.3)],
+        // A picture shows a screen or a plant.
+        "shelf" | "picture" => &[("tv_monitor", 0.6), ("plant", 0.4)],
+        // A bright rectangle on a wall is a screen.
+        "stand" | "window" => &[("tv_monitor", 0.7), ("plant", 0.3)],
         "table" => &[("chair", 0.6), ("bed", 0.2), ("sofa", 0.2)],
         "counter" => &[("toilet", 0.4), ("bed", 0.3), ("chair", 0.3)],
+        // A mirror shows furniture.
+        "mirror" => &[("tv_monitor", 0.5), ("sofa", 0.25), ("chair", 0.25)],
         _ => &[("chair", 0.4), ("plant", 0.3), ("tv_monitor", 0.3)],
     }
 }
@@ -302,9 +439,10 @@ fn is_armchair(o: &Object) -> bool {
     o.category == "chair" && (o.aabb.max[0] - o.aabb.min[0]).max(o.aabb.max[1] - o.aabb.min[1]) >= 0.6
 }
 
-/// The traits of `profile` for `object` of `house`.
-pub fn traits(profile: Profile, house: &House, object: &Object) -> Traits {
-    let s = profile.knobs().trait_scale;
+/// The traits of `model` for `object` of `house`.
+pub fn traits(model: Model, house: &House, object: &Object) -> Traits {
+    let (profile, tuning) = (model.profile, &model.tuning);
+    let s = model.knobs().trait_scale;
     let p = |base: f64| (base * s).min(0.9);
     let mut rng = Rng::new(0, &format!("traits/{}/{}/{}", profile.name(), house.scene_id, object.id));
     let miss = match object.category.as_str() {
@@ -321,22 +459,23 @@ pub fn traits(profile: Profile, house: &House, object: &Object) -> Traits {
         "bed" => ("sofa", 0.04),
         "sofa" => ("bed", 0.08),
         "toilet" => ("chair", 0.02),
-        "cabinet" => ("tv_monitor", 0.12),
-        "shelf" => ("tv_monitor", 0.10),
+        "cabinet" | "picture" => ("tv_monitor", 0.12),
+        "shelf" | "mirror" => ("tv_monitor", 0.10),
         "stand" => ("tv_monitor", 0.06),
         "table" => ("chair", 0.06),
         "counter" => ("bed", 0.01),
+        "window" => ("tv_monitor", 0.08),
         _ => ("", 0.0),
     };
-    let miss = if rng.chance(p(miss)) { propensity(&mut rng) } else { 0.0 };
+    let miss = if rng.chance(p(miss)) { propensity(&mut rng, tuning) } else { 0.0 };
     let swapped = rng.chance(p(rate));
     let benchmark = sstg_core::categories::is_benchmark_category(&object.category);
     let label = benchmark.then(|| object.category.clone());
     let synonym = synonyms(&object.category);
     let other = if swapped {
-        Some((other.to_owned(), propensity(&mut rng)))
+        Some((other.to_owned(), propensity(&mut rng, tuning)))
     } else if !synonym.is_empty() && rng.chance(p(SYNONYM_RATE)) {
-        Some((synonym[rng.index(synonym.len())].to_owned(), propensity(&mut rng)))
+        Some((synonym[rng.index(synonym.len())].to_owned(), propensity(&mut rng, tuning)))
     } else {
         None
     };
@@ -350,10 +489,32 @@ pub fn traits(profile: Profile, house: &House, object: &Object) -> Traits {
 /// sofa it always calls a couch). Free.
 const SYNONYM_RATE: f64 = 0.03;
 
-/// The label `profile` reports for `object`, or `None` when it never reports it (a miss, or a distractor it
+/// Every instance a model can report, by its id in the semantic image: the objects (positive ids) and the wall
+/// features (windows, mirrors, pictures; negative ids, [`crate::house::feature_id`]) as objects of their kind's
+/// name, with no parts, so [`traits`] and the detector treat them alike. A feature's `id` is its semantic id's
+/// bits as `u32`, which keys its traits apart from every object's.
+pub fn instances(house: &House) -> BTreeMap<i32, std::borrow::Cow<'_, Object>> {
+    let mut out: BTreeMap<i32, std::borrow::Cow<'_, Object>> =
+        house.objects.iter().map(|o| (o.id as i32, std::borrow::Cow::Borrowed(o))).collect();
+    for (i, s) in house.structure.iter().enumerate().filter(|(_, s)| s.kind.is_feature()) {
+        let id = crate::house::feature_id(i);
+        let object = Object {
+            id: id as u32,
+            category: s.kind.name().to_owned(),
+            room: usize::MAX,
+            aabb: s.aabb,
+            colour: [0; 3],
+            parts: Vec::new(),
+        };
+        out.insert(id, std::borrow::Cow::Owned(object));
+    }
+    out
+}
+
+/// The label `model` reports for `object`, or `None` when it never reports it (a miss, or a distractor it
 /// leaves alone): what the verifier shares with the detector.
-pub fn perceived_label(profile: Profile, house: &House, object: &Object) -> Option<String> {
-    traits(profile, house, object).usual_label()
+pub fn perceived_label(model: Model, house: &House, object: &Object) -> Option<String> {
+    traits(model, house, object).usual_label()
 }
 
 /// One view's semantic image.
@@ -403,7 +564,7 @@ struct Seen {
 fn objects_in(view: &SemanticView<'_>) -> BTreeMap<i32, Seen> {
     let mut out: BTreeMap<i32, Seen> = BTreeMap::new();
     for (i, &id) in view.ids.iter().enumerate() {
-        if id <= 0 {
+        if id == 0 {
             continue;
         }
         let (x, y) = ((i as u32) % view.width, (i as u32) / view.width);
@@ -555,9 +716,10 @@ fn phantom_size(category: &str) -> ([f64; 3], f64) {
     }
 }
 
-/// The phantoms of `profile` in `house`: a property of the model and the house, like [`traits`].
-pub fn phantoms(profile: Profile, house: &House) -> Vec<Phantom> {
-    let rate = profile.knobs().phantoms_per_room;
+/// The phantoms of `model` in `house`: a property of the model and the house, like [`traits`].
+pub fn phantoms(model: Model, house: &House) -> Vec<Phantom> {
+    let (profile, tuning) = (model.profile, &model.tuning);
+    let rate = model.knobs().phantoms_per_room;
     let mut rng = Rng::new(0, &format!("phantoms/{}/{}", profile.name(), house.scene_id));
     let mut out = Vec::new();
     for room in &house.rooms {
@@ -577,7 +739,7 @@ pub fn phantoms(profile: Profile, house: &House) -> Vec<Phantom> {
                 category,
                 min: [x - size[0] / 2.0, y - size[1] / 2.0, z],
                 max: [x + size[0] / 2.0, y + size[1] / 2.0, z + size[2]],
-                propensity: propensity(&mut rng),
+                propensity: propensity(&mut rng, tuning),
             });
         }
     }
@@ -614,17 +776,18 @@ fn project(phantom: &Phantom, camera: &nalgebra::Isometry3<f64>, view: &Semantic
 
 /// The simulated detector's raw answer for the four views of one node.
 ///
-/// Deterministic in (`profile`, `seed`, scene, node): the same capture gives the same text.
-pub fn respond(profile: Profile, seed: u64, house: &House, node_id: u32, views: &[SemanticView<'_>]) -> String {
-    let k = profile.knobs();
+/// Deterministic in (`model`, `seed`, scene, node): the same capture gives the same text.
+pub fn respond(model: Model, seed: u64, house: &House, node_id: u32, views: &[SemanticView<'_>]) -> String {
+    let (profile, tune) = (model.profile, &model.tuning);
+    let k = model.knobs();
     let mut rng = Rng::new(
         seed ^ u64::from(node_id).wrapping_mul(0x9e37_79b9),
         &format!("detect/{}/{}/{}", profile.name(), house.scene_id, node_id),
     );
-    let object_of: BTreeMap<u32, &Object> = house.objects.iter().map(|o| (o.id, o)).collect();
+    let object_of = instances(house);
     let mut traits_of: BTreeMap<u32, Traits> = BTreeMap::new();
     let phantoms_of =
-        if views.iter().any(|v| v.map_from_camera.is_some()) { phantoms(profile, house) } else { Vec::new() };
+        if views.iter().any(|v| v.map_from_camera.is_some()) { phantoms(model, house) } else { Vec::new() };
     let mut items = Vec::new();
     for (v, view) in views.iter().enumerate() {
         let (w, h) = (f64::from(view.width), f64::from(view.height));
@@ -633,23 +796,23 @@ pub fn respond(profile: Profile, seed: u64, house: &House, node_id: u32, views: 
         let request_scale = (REQUEST_WIDTH_PX / w).powi(2);
         let seen = objects_in(view);
         for (&id, s) in &seen {
-            let Some(object) = object_of.get(&(id as u32)) else { continue };
-            let t = traits_of.entry(id as u32).or_insert_with(|| traits(profile, house, object)).clone();
+            let Some(object) = object_of.get(&id) else { continue };
+            let t = traits_of.entry(id as u32).or_insert_with(|| traits(model, house, object)).clone();
             let px = s.pixels as f64 * request_scale;
             let b = biased_box(&t, id, &seen, w, h);
             let off_axis = view.off_axis_deg(f64::midpoint(b[0], b[2]), f64::midpoint(b[1], b[3])) / 45.0;
-            let jitter = k.jitter * (1.0 + OFF_AXIS_GAIN * k.trait_scale * off_axis * off_axis);
+            let jitter = k.jitter * (1.0 + OFF_AXIS_GAIN * tune.off_axis * k.trait_scale * off_axis * off_axis);
             let moved = jittered(b, jitter, &mut rng);
             // Mostly clipped to the image like a model would, but sometimes slightly outside: the parser rejects those.
             let clip = rng.chance(0.95);
             let b = moved.map(|x| if clip { x.clamp(0.0, 1.0) } else { x });
             // The right object on the wrong view, or the box on its neighbour.
-            let reported_view = if views.len() > 1 && rng.chance(WRONG_VIEW * k.trait_scale) {
+            let reported_view = if views.len() > 1 && rng.chance(WRONG_VIEW * tune.wrong_view * k.trait_scale) {
                 (v + 1 + rng.index(views.len() - 1)) % views.len()
             } else {
                 v
             };
-            let b = if rng.chance(NEIGHBOUR_BOX * k.trait_scale) {
+            let b = if rng.chance(NEIGHBOUR_BOX * tune.neighbour_box * k.trait_scale) {
                 nearest_other(id, &seen, w, h).map_or(b, |(_, o)| o)
             } else {
                 b

@@ -74,6 +74,11 @@ impl Lens {
         }
     }
 
+    /// The optical-frame ray of pixel (`x`, `y`), z = 1.
+    pub(crate) fn ray(&self, x: usize, y: usize) -> nalgebra::Vector3<f64> {
+        nalgebra::Vector3::new(self.rx[x], self.ry[y], 1.0)
+    }
+
     /// The first index of the increasing `slopes` at or after `s` (`slopes.len()` if none), starting from the
     /// pinhole guess `c + f·s`.
     fn first_at_or_after(slopes: &[f64], s: f64, c: f64, f: f64) -> usize {

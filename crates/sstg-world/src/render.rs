@@ -77,12 +77,49 @@ impl View {
 
 /// Renders the view of `camera` at `map_from_camera` (ROS optical frame), on the calling thread.
 pub fn render(scene: &Scene, camera: &CameraModel, map_from_camera: &Pose) -> View {
-    crate::raster::rasterise(scene, camera, map_from_camera)
+    render_with(scene, &Lens::new(camera), map_from_camera)
 }
 
 /// [`render`] with the camera's pixel rays computed once ([`Lens::new`]), for many views of one camera.
 pub fn render_with(scene: &Scene, lens: &Lens, map_from_camera: &Pose) -> View {
-    crate::raster::rasterise_with(scene, lens, map_from_camera)
+    let mut view = crate::raster::rasterise_with(scene, lens, map_from_camera);
+    reflect(scene, &mut view, map_from_camera, |x, y| lens.ray(x, y));
+    view
+}
+
+/// What mirrors show: each mirror pixel takes the reflected scene's colour and, as its depth, the z-depth of the
+/// mirror image (the reflected path's whole length along the pixel's ray), which is what a depth camera
+/// measures in a mirror. `ray(x, y)` is the optical-frame ray of a pixel (z = 1). The pixel keeps the mirror's
+/// id and material; a reflected ray that meets nothing within range leaves it without depth.
+fn reflect(scene: &Scene, view: &mut View, map_from_camera: &Pose, ray: impl Fn(usize, usize) -> Vector3<f64>) {
+    let w = view.width as usize;
+    let origin = Point3::from(map_from_camera.translation.vector);
+    let forward = map_from_camera.rotation * Vector3::z();
+    for i in 0..view.depth_m.len() {
+        if view.material[i] != Material::Mirror || !view.depth_m[i].is_finite() {
+            continue;
+        }
+        let Some(part) = crate::house::feature_index(view.semantic[i]) else { continue };
+        let [lo, hi] = scene.part(part).aabb;
+        // The mirror's face is normal to the box's thinnest axis.
+        let axis = (0..3).min_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
+        let dir = (map_from_camera.rotation * ray(i % w, i / w)).normalize();
+        let along = dir.dot(&forward);
+        let t = f64::from(view.depth_m[i]) / along;
+        let mut bounced = dir;
+        bounced[axis] = -bounced[axis];
+        let from = origin + dir * t + bounced * 1e-4;
+        match scene.cast(&from, &bounced, MAX_RANGE_M - t) {
+            Some(hit) if hit.distance_m > 0.0 => {
+                view.depth_m[i] = ((t + 1e-4 + hit.distance_m) * along) as f32;
+                let shade = 0.5 + 0.4 * hit.normal.dot(&bounced).abs();
+                let rgb = hit.colour.map(|c| (f64::from(c) * shade).round().min(255.0) as u8);
+                view.rgb[3 * i..3 * i + 3].copy_from_slice(&rgb);
+                view.cos_incidence[i] = hit.normal.dot(&bounced).abs() as f32;
+            }
+            _ => view.depth_m[i] = f32::NAN,
+        }
+    }
 }
 
 /// The same view by casting one ray per pixel (parallel over rows): the reference for [`render`].
@@ -127,6 +164,10 @@ pub fn render_raycast(scene: &Scene, camera: &CameraModel, map_from_camera: &Pos
         view.material.extend(r.material);
         view.cos_incidence.extend(r.cos);
     }
+    reflect(scene, &mut view, map_from_camera, |x, y| {
+        let (u, v) = camera.pixel_to_normalized(x as f64, y as f64);
+        camera.ray(u, v)
+    });
     view
 }
 

@@ -7,14 +7,15 @@
 
 use nalgebra::{Point3, Vector3};
 
-use crate::house::{Aabb, House, Material, StructureKind};
+use crate::house::{Aabb, House, Material, StructureKind, feature_id};
 
 /// What a ray hit.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hit {
     /// Distance along the (unit) ray, metres.
     pub distance_m: f64,
-    /// Object id (≥ 1) for furniture, 0 for structure.
+    /// Object id (≥ 1) for furniture, 0 for structure, a wall feature's [`feature_id`] (as `u32`) for a window,
+    /// mirror or picture.
     pub object_id: u32,
     /// Surface colour before shading.
     pub colour: [u8; 3],
@@ -72,15 +73,20 @@ impl Scene {
     pub fn new(house: &House) -> Self {
         let mut parts = Vec::new();
         let mut boxes = Vec::new();
-        for s in &house.structure {
+        for (i, s) in house.structure.iter().enumerate() {
             boxes.push(as_cast(&s.aabb));
-            let colour = match s.kind {
-                StructureKind::Floor => [176, 150, 118],
-                StructureKind::Ceiling => [235, 235, 230],
-                StructureKind::Wall => [214, 208, 196],
-                StructureKind::Step => [150, 120, 90],
+            let (colour, material) = match s.kind {
+                StructureKind::Floor => ([176, 150, 118], Material::Matte),
+                StructureKind::Ceiling => ([235, 235, 230], Material::Matte),
+                StructureKind::Wall => ([214, 208, 196], Material::Matte),
+                StructureKind::Step => ([150, 120, 90], Material::Matte),
+                StructureKind::Window => ([168, 200, 226], Material::Glass),
+                StructureKind::Mirror => ([205, 212, 216], Material::Mirror),
+                StructureKind::Picture => ([122, 84, 60], Material::Matte),
             };
-            parts.push(PartInfo { object_id: 0, colour, material: Material::Matte });
+            // A wall feature's id is negative in the semantic image (`feature_id`); `as` keeps the bits.
+            let object_id = if s.kind.is_feature() { feature_id(i) as u32 } else { 0 };
+            parts.push(PartInfo { object_id, colour, material });
         }
         for o in &house.objects {
             for p in o.solid_parts() {

@@ -10,7 +10,7 @@ use nalgebra::Point3;
 use sstg_core::frames::{map_from_camera, pose_from_xyz_yaw, yaw_toward};
 
 use crate::depth::DepthModel;
-use crate::detector::{Profile, perceived_label};
+use crate::detector::{Model, perceived_label};
 use crate::house::House;
 use crate::render::{View, render};
 use crate::rng::Rng;
@@ -59,7 +59,7 @@ pub fn arrival_views(
     reason = "mirrors the verifier request: profile, seed, scene, pose, target and camera scale"
 )]
 pub fn verify(
-    profile: Profile,
+    model: Model,
     seed: u64,
     house: &House,
     scene: &Scene,
@@ -74,14 +74,18 @@ pub fn verify(
     let total = f64::from(camera.width * camera.height);
     let mut best: Option<(usize, usize, [f64; 4], f32)> = None;
     let mut depths = Vec::new();
-    let looks_like_target: Vec<bool> =
-        house.objects.iter().map(|o| perceived_label(profile, house, o).as_deref() == Some(expected)).collect();
+    // Objects and wall features (a picture the model takes for a TV) by their semantic ids.
+    let looks_like_target: std::collections::BTreeSet<i32> = crate::detector::instances(house)
+        .into_iter()
+        .filter(|(_, o)| perceived_label(model, house, o).as_deref() == Some(expected))
+        .map(|(id, _)| id)
+        .collect();
     for (v, view) in views.into_iter().enumerate() {
         let mut count = 0;
         let (mut lo, mut hi) = ([u32::MAX; 2], [0u32; 2]);
         let mut nearest = f32::INFINITY;
         for (i, id) in view.semantic.iter().enumerate() {
-            let is_target = *id > 0 && looks_like_target.get((*id as usize).wrapping_sub(1)).copied().unwrap_or(false);
+            let is_target = looks_like_target.contains(id);
             if is_target {
                 count += 1;
                 let (x, y) = ((i as u32) % camera.width, (i as u32) / camera.width);
@@ -101,7 +105,7 @@ pub fn verify(
         }
         depths.push(view.depth_m);
     }
-    let noise = profile.verifier_noise();
+    let noise = model.verifier_noise();
     let visible = best.is_some_and(|b| b.1 as f64 / total > 0.002);
     let flip = rng.chance(noise);
     let says_visible = visible != flip;

@@ -27,7 +27,7 @@ fn a_partial_trait_shows_in_a_share_of_views_close_to_its_propensity() {
     'search: for seed in 0..200 {
         let house = generate("s", seed, &HouseParams::default());
         for o in &house.objects {
-            let t = traits(Profile::Gpt54, &house, o);
+            let t = traits(Profile::Gpt54.into(), &house, o);
             if let Some((label, q)) = &t.other
                 && t.miss == 0.0
                 && t.label.is_some()
@@ -43,7 +43,7 @@ fn a_partial_trait_shows_in_a_share_of_views_close_to_its_propensity() {
     let views = [SemanticView { width: 64, height: 64, ids: &ids, hfov_deg: 90.0, map_from_camera: None }; 4];
     let (mut other, mut reported) = (0usize, 0usize);
     for node in 0..400 {
-        for (_, l) in parsed(&respond(Profile::Gpt54, 3, &house, node, &views)) {
+        for (_, l) in parsed(&respond(Profile::Gpt54.into(), 3, &house, node, &views)) {
             reported += 1;
             other += usize::from(l == label);
         }
@@ -55,7 +55,7 @@ fn a_partial_trait_shows_in_a_share_of_views_close_to_its_propensity() {
     assert!((share - q).abs() < tolerance, "{label}: in {share:.3} of reports, propensity {q:.3} (±{tolerance:.3})");
     // The arrival verifier shares the label most views give.
     let usual = if q > 0.5 { label.clone() } else { object.category.clone() };
-    assert_eq!(perceived_label(Profile::Gpt54, &house, &object), Some(usual));
+    assert_eq!(perceived_label(Profile::Gpt54.into(), &house, &object), Some(usual));
 }
 
 /// Every node of `house` at the survey's positions, four views each, at `hfov` on a 640-wide sensor scaled by
@@ -83,7 +83,7 @@ fn items(house: &House, hfov: f64, height: u32, scale: f64, profile: Profile) ->
                 map_from_camera: None,
             })
             .collect();
-        n += parsed(&respond(profile, 1, house, node as u32, &views)).len();
+        n += parsed(&respond(profile.into(), 1, house, node as u32, &views)).len();
     }
     n
 }
@@ -107,7 +107,7 @@ fn a_wide_view_returns_more_items_than_a_narrow_one_from_the_same_places() {
 fn boxes_off_axis_in_a_wide_view_err_more_than_on_axis() {
     let house = generate("00800-sstg0", 0, &HouseParams::default());
     let object = house.objects.iter().find(|o| o.category == "bed").unwrap();
-    let t = traits(Profile::Mimo, &house, object);
+    let t = traits(Profile::Mimo.into(), &house, object);
     assert!(t.miss < 0.5, "pick a bed mimo sees");
     // A 20×20-pixel block of the bed in a 160×160, 120° view: at the centre, then in a corner.
     let error = |x0: usize, y0: usize| -> f64 {
@@ -120,7 +120,7 @@ fn boxes_off_axis_in_a_wide_view_err_more_than_on_axis() {
         let views = [SemanticView { width: 160, height: 160, ids: &ids, hfov_deg: 120.0, map_from_camera: None }];
         let mut centres = Vec::new();
         for node in 0..300 {
-            let raw = respond(Profile::Mimo, 5, &house, node, &views);
+            let raw = respond(Profile::Mimo.into(), 5, &house, node, &views);
             let cleaned = raw.trim().trim_start_matches("```json").trim_end_matches("```").trim().to_owned();
             let Ok(json) = serde_json::from_str::<serde_json::Value>(&cleaned) else { continue };
             for d in json["detections"].as_array().unwrap() {

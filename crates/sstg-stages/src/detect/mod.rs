@@ -51,7 +51,8 @@ impl Stage for Detect {
     /// 6: … and its localisation from the view (`MODEL_VERSION` 3).
     /// 7: … and phantoms in rooms (`MODEL_VERSION` 4). Every bump of the simulated model's version
     /// bumps this one (a test checks the two move together).
-    const VERSION: u32 = 7;
+    /// 8: … and wall features taken for objects (`MODEL_VERSION` 5).
+    const VERSION: u32 = 8;
     const ABOUT: &'static str =
         "Views → responses, detections (backend sim, replay or openai; parser bbox-norm-or-1000-v2)";
     const OUTPUTS: &'static [Port] = &[Port::table::<ResponseRow>(), Port::table::<DetectionRow>()];
@@ -79,6 +80,7 @@ impl Stage for Detect {
         let detector: Box<dyn Detector> = match params.backend {
             Backend::Sim => Box::new(sim::SimDetector::new(
                 &params.profile,
+                params.tuning,
                 params.seed,
                 ctx.path(paths::WORLD)?,
                 ctx.path(paths::CAPTURES)?,
@@ -136,6 +138,10 @@ pub struct Params {
     pub openai: crate::chat::ChatParams,
     /// The grounding prompt's version (`pipelines/prompts/<version>.txt`), for `backend = "openai"`.
     pub prompt: String,
+    /// Multipliers on the simulated detector's free knobs (`sim`; all 1 by default, the documented profiles;
+    /// set `verify.tuning` to the same, as `sstg bench perception --sensitivity` does).
+    #[serde(skip_serializing_if = "sstg_world::detector::Tuning::is_default")]
+    pub tuning: sstg_world::detector::Tuning,
 }
 
 impl Default for Params {
@@ -148,6 +154,7 @@ impl Default for Params {
             label: String::new(),
             openai: crate::chat::ChatParams::default(),
             prompt: "sstg-grounding-v1".into(),
+            tuning: sstg_world::detector::Tuning::default(),
         }
     }
 }
@@ -337,7 +344,7 @@ mod tests {
     fn the_stage_version_moves_with_the_simulated_models() {
         assert_eq!(
             (super::VERSION, sstg_world::detector::MODEL_VERSION),
-            (7, 4),
+            (8, 5),
             "sstg_world::detector::MODEL_VERSION changed: bump Detect::VERSION too, then write both here"
         );
     }

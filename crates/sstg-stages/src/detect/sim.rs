@@ -7,7 +7,7 @@ use std::sync::Mutex;
 
 use sstg_ros::msg::{Image, Message as _};
 use sstg_tables::views::ViewRow;
-use sstg_world::detector::{Profile, SemanticView, respond};
+use sstg_world::detector::{Model, Profile, SemanticView, Tuning, respond};
 use sstg_world::house::House;
 use sstg_world::world::World;
 
@@ -27,6 +27,7 @@ struct SceneData {
 /// The world's detector. Scenes are loaded on first use.
 pub struct SimDetector {
     profile: Profile,
+    tuning: Tuning,
     seed: u64,
     world: World,
     captures: PathBuf,
@@ -39,10 +40,19 @@ pub struct SimDetector {
 
 impl SimDetector {
     /// A detector over `world` and its captures (`captures/<scene>/`), keeping its answers in `answers`.
-    pub fn new(profile: &str, seed: u64, world: &Path, captures: &Path, answers: Option<&Path>) -> Result<Self> {
+    pub fn new(
+        profile: &str,
+        tuning: Tuning,
+        seed: u64,
+        world: &Path,
+        captures: &Path,
+        answers: Option<&Path>,
+    ) -> Result<Self> {
         let profile = Profile::parse_or_explain(profile, "detect.profile").map_err(Error::BadInput)?;
+        tuning.check("detect.tuning").map_err(Error::BadInput)?;
         Ok(Self {
             profile,
+            tuning,
             seed,
             world: World::open(world)?,
             captures: captures.to_path_buf(),
@@ -177,6 +187,9 @@ impl Detector for SimDetector {
             for (v, digest) in &sem {
                 let _ = write!(content, "\u{1e}{}x{}@{:x}:{digest}", v.width, v.height, v.hfov_deg.to_bits());
             }
+            if !self.tuning.is_default() {
+                let _ = write!(content, "\u{1e}tuning {}", serde_json::to_string(&self.tuning).unwrap_or_default());
+            }
             let model = format!("sim model {}", sstg_world::detector::MODEL_VERSION);
             crate::chat::AnswerCache::key(&model, PROMPT_VERSION, &sstg_core::ids::sha256_hex(content.as_bytes()))
         });
@@ -189,7 +202,7 @@ impl Detector for SimDetector {
             raw
         } else {
             let views: Vec<SemanticView<'_>> = sem.iter().map(|(v, _)| *v).collect();
-            let raw = respond(self.profile, self.seed, house, node_id, &views);
+            let raw = respond(Model { profile: self.profile, tuning: self.tuning }, self.seed, house, node_id, &views);
             self.counts[0].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             if let (Some(c), Some(k)) = (&self.cache, &key) {
                 let outcome = crate::chat::Outcome {

@@ -53,7 +53,8 @@ impl Stage for Verify {
     /// 4: the live `openai` backend (its endpoint and prompt parameters); sim and replay verdicts unchanged.
     /// 5: the simulated verifier shares the label most of the detector's views give; its arrival views' depth
     /// goes through the depth camera.
-    const VERSION: u32 = 5;
+    /// 6: a wall feature the model takes for the target (a picture it calls a TV) confirms as one.
+    const VERSION: u32 = 6;
     const ABOUT: &'static str =
         "Visits → verdicts: arrival verification (sim or replay) under strict_dual_geometry, rgbd_only, visible_depth";
     const OUTPUTS: &'static [Port] = &[Port::table::<VerdictRow>()];
@@ -86,7 +87,7 @@ impl Stage for Verify {
         let mut live = None;
         let inner: Box<dyn Verifier> = match params.backend {
             Backend::Sim => {
-                Box::new(SimVerifier::new(&params.profile, params.seed, params.scale, ctx.path(looks_at)?)?)
+                Box::new(SimVerifier::new(&params.profile, params.tuning, params.seed, params.scale, ctx.path(looks_at)?)?)
             }
             Backend::Replay => Box::new(ReplayVerifier::open(ctx.path(looks_at)?)?),
             Backend::Openai => {
@@ -107,7 +108,7 @@ impl Stage for Verify {
             (Some(root), Some(digest)) => {
                 let mut key = serde_json::json!({
                     "backend": params.backend, "profile": params.profile, "seed": params.seed,
-                    "scale": params.scale, "input": digest, "version": VERSION,
+                    "scale": params.scale, "input": digest, "version": VERSION, "tuning": params.tuning,
                 });
                 if params.backend == Backend::Openai {
                     key["endpoint"] = serde_json::json!(params.openai.answer_key());
@@ -179,6 +180,10 @@ pub struct Params {
     pub openai: crate::chat::ChatParams,
     /// The arrival prompt's version (`pipelines/prompts/<version>.txt`), for `backend = "openai"`.
     pub prompt: String,
+    /// Multipliers on the simulated model's free knobs (`sim`; the same as `detect.tuning`, whose traits the
+    /// verifier shares; all 1 by default).
+    #[serde(skip_serializing_if = "sstg_world::detector::Tuning::is_default")]
+    pub tuning: sstg_world::detector::Tuning,
 }
 
 impl Default for Params {
@@ -192,6 +197,7 @@ impl Default for Params {
             rules: vec![DecisionRule::StrictDualGeometry, DecisionRule::RgbdOnly, DecisionRule::VisibleDepth],
             openai: crate::chat::ChatParams { max_tokens: 900, ..crate::chat::ChatParams::default() },
             prompt: "sstg-arrival-v1".into(),
+            tuning: sstg_world::detector::Tuning::default(),
         }
     }
 }

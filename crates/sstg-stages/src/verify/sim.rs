@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 
 /// The world's simulated verifier.
 pub struct SimVerifier {
-    profile: sstg_world::detector::Profile,
+    model: sstg_world::detector::Model,
     seed: u64,
     scale: f64,
     world: sstg_world::world::World,
@@ -20,11 +20,12 @@ pub struct SimVerifier {
 
 impl SimVerifier {
     /// Over the world in `dir`.
-    pub fn new(profile: &str, seed: u64, scale: f64, dir: &Path) -> Result<Self> {
+    pub fn new(profile: &str, tuning: sstg_world::detector::Tuning, seed: u64, scale: f64, dir: &Path) -> Result<Self> {
         let profile =
             sstg_world::detector::Profile::parse_or_explain(profile, "verify.profile").map_err(Error::BadInput)?;
+        tuning.check("verify.tuning").map_err(Error::BadInput)?;
         Ok(Self {
-            profile,
+            model: sstg_world::detector::Model { profile, tuning },
             seed,
             scale,
             world: sstg_world::world::World::open(dir)?,
@@ -48,13 +49,13 @@ impl SimVerifier {
 
 impl Verifier for SimVerifier {
     fn name(&self) -> String {
-        format!("sim-{}", self.profile.model().trim_start_matches("sim-"))
+        format!("sim-{}", self.model.profile.model().trim_start_matches("sim-"))
     }
 
     fn verify(&self, r: &Request) -> Result<Response> {
         let data = self.scene(&r.scene_id)?;
         let a = sstg_world::verifier::verify(
-            self.profile,
+            self.model,
             self.seed,
             &data.0,
             &data.1,
