@@ -147,7 +147,8 @@ fn the_detector_answers_in_the_papers_format_and_is_seeded() {
                 map_from_camera: None,
             })
             .collect();
-        let raw = sstg_world::detector::respond(sstg_world::detector::Profile::Gpt54.into(), 9, &house, node as u32, &views);
+        let raw =
+            sstg_world::detector::respond(sstg_world::detector::Profile::Gpt54.into(), 9, &house, node as u32, &views);
         assert_eq!(
             raw,
             sstg_world::detector::respond(sstg_world::detector::Profile::Gpt54.into(), 9, &house, node as u32, &views)

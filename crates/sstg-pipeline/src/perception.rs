@@ -319,6 +319,80 @@ impl Perception {
     }
 }
 
+/// The sensitivity study's table: for the baseline and each variant (a knob and its factor), the Table S4
+/// statistics, SR of camera node, raw and fused, and each paired effect's gains, losses and exact McNemar p;
+/// then, per effect, whether its sign and its significance at p < 0.05 hold in every variant, and which knobs
+/// move them.
+pub fn sensitivity_markdown(baseline: &Perception, variants: &[(String, f64, Perception)]) -> String {
+    let mut md = String::new();
+    let ratio = |a: usize, b: usize| a as f64 / b.max(1) as f64;
+    let effect = |p: &Perception, i: usize| {
+        let (_, a, b) = EFFECTS[i];
+        p.paired(a, b)
+    };
+    let cell = |e: Option<(u64, u64, f64)>| e.map_or_else(|| "–".to_owned(), |(g, l, p)| format!("{g}/{l} ({p:.1e})"));
+    let sr = |p: &Perception| {
+        ["camera_node", "raw", "fused"]
+            .iter()
+            .map(|v| p.success_rate(v, 1).map_or_else(|| "–".to_owned(), |x| format!("{x:.3}")))
+            .collect::<Vec<_>>()
+            .join(" / ")
+    };
+    let _ = writeln!(
+        md,
+        "| knob | × | items / request | valid-depth | fused / valid | SR camera / raw / fused | grounding gains/losses \
+         (p) | fusion | recovery |\n|---|---:|---:|---:|---:|---|---|---|---|"
+    );
+    let row = |md: &mut String, knob: &str, factor: &str, p: &Perception| {
+        let _ = writeln!(
+            md,
+            "| {knob} | {factor} | {:.2} | {:.3} | {:.3} | {} | {} | {} | {} |",
+            ratio(p.detections, p.requests),
+            ratio(p.valid, p.detections),
+            ratio(p.fused, p.valid),
+            sr(p),
+            cell(effect(p, 0)),
+            cell(effect(p, 1)),
+            cell(effect(p, 2)),
+        );
+    };
+    row(&mut md, "(baseline)", "1", baseline);
+    for (knob, factor, p) in variants {
+        row(&mut md, knob, &format!("{factor}"), p);
+    }
+    let _ = writeln!(
+        md,
+        "\n| effect | baseline | sign holds in | significant (p < 0.05) in | moved by |\n|---|---|---:|---:|---|"
+    );
+    for (i, (name, _, _)) in EFFECTS.iter().enumerate() {
+        let Some((g, l, p)) = effect(baseline, i) else { continue };
+        let sign = |g: u64, l: u64| (g as i64 - l as i64).signum();
+        let (base_sign, base_sig) = (sign(g, l), p < 0.05);
+        let (mut same_sign, mut same_sig, mut moved) = (0, 0, Vec::new());
+        for (knob, factor, v) in variants {
+            let Some((vg, vl, vp)) = effect(v, i) else { continue };
+            let (s_ok, p_ok) = (sign(vg, vl) == base_sign, (vp < 0.05) == base_sig);
+            same_sign += usize::from(s_ok);
+            same_sig += usize::from(s_ok && p_ok);
+            if !(s_ok && p_ok) {
+                moved.push(format!("{knob} ×{factor}"));
+            }
+        }
+        let verdict = if moved.is_empty() { "robust: no knob moves it".to_owned() } else { moved.join(", ") };
+        let direction = match base_sign {
+            1 => "gain",
+            -1 => "loss",
+            _ => "none",
+        };
+        let _ = writeln!(
+            md,
+            "| {name} | {direction}, {g}/{l} (p {p:.1e}) | {same_sign} of {n} | {same_sig} of {n} | {verdict} |",
+            n = variants.len()
+        );
+    }
+    md
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -54,7 +54,7 @@ fn detect(
     cache: &std::path::Path,
 ) -> sstg_stages::detect::Output {
     let params = Params { backend: sstg_stages::backend::Backend::Openai, openai: chat.clone(), ..Params::default() };
-    let detector = OpenAiDetector::new(chat, &params.prompt, dir, Some(cache)).unwrap();
+    let detector = OpenAiDetector::new(chat, &params.prompt, params.layout, dir, Some(cache)).unwrap();
     run(views, &detector, &params).unwrap()
 }
 
@@ -190,4 +190,83 @@ fn a_budget_that_runs_out_and_a_resumed_run() {
     assert_eq!(statuses(&resumed), vec![Status::Ok; 3]);
     let fresh = detect(&views, dir.path(), &c, &tempfile::tempdir().unwrap().path().join("a"));
     assert_eq!(resumed.detections, fresh.detections);
+}
+
+/// Standard base64 back to bytes (the test's own decoder, to read the image a request carried).
+fn unbase64(text: &str) -> Vec<u8> {
+    let value = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        _ => 63,
+    };
+    let digits: Vec<u8> = text.bytes().filter(|c| *c != b'=').map(value).collect();
+    let mut out = Vec::new();
+    for chunk in digits.chunks(4) {
+        let n = chunk.iter().enumerate().fold(0u32, |n, (i, d)| n | (u32::from(*d) << (18 - 6 * i)));
+        out.extend_from_slice(&n.to_be_bytes()[1..chunk.len()]);
+    }
+    out
+}
+
+/// On the 2×2 panorama the request is the panorama prompt and one 1280×720 JPEG with view k in tile k (each
+/// view's colour where its tile is), and a box in the bottom-right tile of the answer is view 3's.
+#[test]
+fn the_panorama_layout_sends_one_tiled_image_and_reads_boxes_by_tile() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut views, mut frames) = (Vec::new(), Vec::new());
+    let colours = [[200u8, 30, 30], [30, 200, 30], [30, 30, 200], [220, 220, 40]];
+    for i in 0..4u32 {
+        let (v, mut f) = common::view(0, i, 0.0, 0.0, f64::from(i) * 90.0, 2.0);
+        f.rgb = colours[i as usize].repeat(f.rgb.len() / 3);
+        views.push(v);
+        frames.push(f);
+    }
+    sstg_tables::io::write_table(dir.path(), &frames).unwrap();
+    let server = serve(Box::new(|_, _| Reply {
+        status: 200,
+        body: serde_json::json!({"model": "qwen", "choices": [{"message": {"content":
+            "[{\"bbox_2d\":[700,400,900,600],\"label\":\"chair\",\"confidence\":0.8}]"}}]})
+        .to_string(),
+        delay: Duration::ZERO,
+        retry_after: None,
+    }));
+    let chat = chat(&server);
+    let params = Params {
+        backend: sstg_stages::backend::Backend::Openai,
+        openai: chat.clone(),
+        layout: sstg_world::detector::Layout::Panorama2x2,
+        parser: sstg_stages::detect::local::PANORAMA_VERSION.into(),
+        prompt: "sstg-grounding-panorama-v1".into(),
+        ..Params::default()
+    };
+    <sstg_stages::detect::Detect as sstg_stage_api::Stage>::check(&params).unwrap();
+    let detector = OpenAiDetector::new(&chat, &params.prompt, params.layout, dir.path(), None).unwrap();
+    let o = run(&views, &detector, &params).unwrap();
+    assert_eq!(o.detections.len(), 1);
+    assert_eq!((o.detections[0].view_index, o.detections[0].category.as_deref()), (Some(3), Some("chair")));
+    let seen = server.seen.lock().unwrap().clone();
+    let parts = seen[0].body["messages"][0]["content"].as_array().unwrap().clone();
+    assert_eq!(parts.len(), 2, "the prompt and one image");
+    assert!(parts[0]["text"].as_str().unwrap().contains("tiled 2x2"));
+    assert!(seen[0].body.get("response_format").is_none_or(|f| f["type"] != "json_schema"));
+    let url = parts[1]["image_url"]["url"].as_str().unwrap();
+    let jpeg = unbase64(url.trim_start_matches("data:image/jpeg;base64,"));
+    let mut d = jpeg_decoder::Decoder::new(jpeg.as_slice());
+    let px = d.decode().unwrap();
+    let info = d.info().unwrap();
+    assert_eq!((info.width, info.height), (1280, 720));
+    for (k, c) in colours.iter().enumerate() {
+        let (x, y) = (320 + 640 * (k % 2), 180 + 360 * (k / 2));
+        let at = &px[3 * (y * 1280 + x)..3 * (y * 1280 + x) + 3];
+        assert!(at.iter().zip(c).all(|(a, b)| a.abs_diff(*b) < 12), "tile {k}: {at:?} against {c:?}");
+    }
+    // A views prompt with the panorama layout, or the panorama layout with the views parser, is refused.
+    let check =
+        |p: &Params| <sstg_stages::detect::Detect as sstg_stage_api::Stage>::check(p).map_err(|e| e.to_string());
+    let err = check(&Params { prompt: "sstg-grounding-v1".into(), ..params.clone() }).unwrap_err();
+    assert!(err.contains("sstg-grounding-panorama-v1"), "{err}");
+    let err = check(&Params { parser: "bbox-norm-or-1000-v2".into(), ..params }).unwrap_err();
+    assert!(err.contains("qwen-panorama-v1"), "{err}");
 }

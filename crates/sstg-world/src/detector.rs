@@ -34,7 +34,7 @@
 //! | parameter | `gpt54` | `mimo` | `qwen3b` | source |
 //! |---|---|---|---|---|
 //! | request width (pixels the model sees) | 640 | 640 | 640 | paper, Table S4 sensor column |
-//! | visible pixels at half detection | 2,458 | 3,686 | 1,000 | fitted: Table S4 items per request (`gpt54` full at 120°, `mimo` minival at 90°); `qwen3b` with its phantom rate to the qwen/gpt items ratio at 90° (one figure for two knobs) |
+//! | visible pixels at half detection | 3,000 | 3,686 | 1,000 | fitted: Table S4 items per request (`gpt54` full at 120°, `mimo` minival at 90°); `qwen3b` with its phantom rate to the qwen/gpt items ratio at 90° (one figure for two knobs) |
 //! | max detection probability | 0.93 | 0.90 | 0.85 | free |
 //! | box jitter (of the box) | 4 % | 6 % | 15 % | free |
 //! | confidence | 0.88 ± 0.06 | 0.82 ± 0.08 | 0.74 ± 0.10 | PERCEPTION.md §4 (wrong labels at 0.8–0.95); spreads free |
@@ -184,12 +184,39 @@ impl Tuning {
         for name in Self::KNOBS {
             let x = v.get(name).and_then(serde_json::Value::as_f64).unwrap_or(f64::NAN);
             if !(x.is_finite() && x > 0.0) {
-                return Err(format!("{what}.{name} = {x}: a multiplier must be a positive number (1 = the profile's value)"));
+                return Err(format!(
+                    "{what}.{name} = {x}: a multiplier must be a positive number (1 = the profile's value)"
+                ));
             }
         }
         Ok(())
     }
 }
+
+/// How a node's four views reach the model.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Layout {
+    /// Four images, `VIEW 0` to `VIEW 3`; the answer gives each box's view index and normalised box (GPT-5.4,
+    /// MiMo; parser `bbox-norm-or-1000-v2`).
+    #[default]
+    Views,
+    /// One 1280×720 image tiling the views 2×2 (view 0 top left, 1 top right, 2 bottom left, 3 bottom right,
+    /// 640×360 tiles); the answer gives boxes in panorama pixels and the parser assigns each to the tile it lies
+    /// in (the paper's local Qwen lane; parser `qwen-panorama-v1`).
+    #[serde(rename = "panorama2x2")]
+    Panorama2x2,
+}
+
+impl Layout {
+    /// Whether this is the four-image layout (the default).
+    pub fn is_views(&self) -> bool {
+        *self == Self::Views
+    }
+}
+
+/// The panorama's tile, pixels (REFERENCE.md §3: 640×360 tiles of a 1280×720 image).
+pub const PANORAMA_TILE: [f64; 2] = [640.0, 360.0];
 
 /// A simulated model: a profile and the tuning of its free knobs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -289,7 +316,7 @@ impl Profile {
     fn knobs(self) -> Knobs {
         match self {
             Self::Gpt54 => Knobs {
-                half_px: 2458.0,
+                half_px: 3000.0,
                 max_p: 0.93,
                 jitter: 0.04,
                 conf_mean: 0.88,
@@ -552,6 +579,10 @@ const OFF_AXIS_GAIN: f64 = 0.5;
 /// right object, the wrong direction). Free.
 const WRONG_VIEW: f64 = 0.01;
 
+/// The chance, at trait scale 1, that a box on the 2×2 panorama is drawn in another tile than its object's (the
+/// tiles look alike to a small model; the parser then reads it as another view's). Free.
+const WRONG_TILE: f64 = 0.02;
+
 /// The chance, at trait scale 1, that a detection's box is drawn on the nearest other object in the view. Free.
 const NEIGHBOUR_BOX: f64 = 0.02;
 
@@ -774,10 +805,57 @@ fn project(phantom: &Phantom, camera: &nalgebra::Isometry3<f64>, view: &Semantic
         .then(|| ([clipped[0] / w, clipped[1] / h, clipped[2] / w, clipped[3] / h], inside))
 }
 
+/// The answer on the 2×2 panorama, in the local Qwen format (a JSON list of `{"bbox_2d", "label",
+/// "confidence"}`, boxes in panorama pixels), clipped to the panorama, sometimes fenced or truncated.
+fn panorama_text(items: &[(usize, String, [f64; 4], f64)], k: &Knobs, rng: &mut Rng) -> String {
+    let [tw, th] = PANORAMA_TILE;
+    let mut text = String::from("[");
+    for (i, (v, label, b, conf)) in items.iter().enumerate() {
+        let (col, row) = ((v % 2) as f64, (v / 2) as f64);
+        let x = |u: f64| (tw * (col + u)).clamp(0.0, 2.0 * tw).round();
+        let y = |u: f64| (th * (row + u)).clamp(0.0, 2.0 * th).round();
+        if i > 0 {
+            text.push(',');
+        }
+        let _ = write!(
+            text,
+            "{{\"bbox_2d\":[{}, {}, {}, {}],\"label\":\"{label}\",\"confidence\":{conf:.2}}}",
+            x(b[0]),
+            y(b[1]),
+            x(b[2]),
+            y(b[3])
+        );
+    }
+    text.push(']');
+    if rng.chance(k.malformed) {
+        let cut = text.len() / 2;
+        text.truncate(cut);
+    } else if rng.chance(0.3) {
+        text = format!("```json\n{text}\n```");
+    }
+    text
+}
+
 /// The simulated detector's raw answer for the four views of one node.
 ///
 /// Deterministic in (`model`, `seed`, scene, node): the same capture gives the same text.
 pub fn respond(model: Model, seed: u64, house: &House, node_id: u32, views: &[SemanticView<'_>]) -> String {
+    respond_as(model, seed, house, node_id, views, Layout::Views)
+}
+
+/// [`respond`] for views sent in `layout`. On the 2×2 panorama a box is drawn in panorama pixels: the model
+/// clips it to the panorama, not to its tile, so a box near a tile's edge may cross into the next tile (the
+/// parser rejects it), and a box may land in another tile altogether (the right object, the wrong tile: the
+/// parser reads it as another view's), in place of the four-image layout's wrong view index.
+pub fn respond_as(
+    model: Model,
+    seed: u64,
+    house: &House,
+    node_id: u32,
+    views: &[SemanticView<'_>],
+    layout: Layout,
+) -> String {
+    let panorama = layout == Layout::Panorama2x2;
     let (profile, tune) = (model.profile, &model.tuning);
     let k = model.knobs();
     let mut rng = Rng::new(
@@ -804,10 +882,12 @@ pub fn respond(model: Model, seed: u64, house: &House, node_id: u32, views: &[Se
             let jitter = k.jitter * (1.0 + OFF_AXIS_GAIN * tune.off_axis * k.trait_scale * off_axis * off_axis);
             let moved = jittered(b, jitter, &mut rng);
             // Mostly clipped to the image like a model would, but sometimes slightly outside: the parser rejects those.
+            // On the panorama it is clipped to the panorama, where the tile's edge is no edge.
             let clip = rng.chance(0.95);
-            let b = moved.map(|x| if clip { x.clamp(0.0, 1.0) } else { x });
-            // The right object on the wrong view, or the box on its neighbour.
-            let reported_view = if views.len() > 1 && rng.chance(WRONG_VIEW * tune.wrong_view * k.trait_scale) {
+            let b = if panorama { moved } else { moved.map(|x| if clip { x.clamp(0.0, 1.0) } else { x }) };
+            // The right object on the wrong view (or in the wrong tile), or the box on its neighbour.
+            let wrong = if panorama { WRONG_TILE } else { WRONG_VIEW };
+            let reported_view = if views.len() > 1 && rng.chance(wrong * tune.wrong_view * k.trait_scale) {
                 (v + 1 + rng.index(views.len() - 1)) % views.len()
             } else {
                 v
@@ -869,6 +949,9 @@ pub fn respond(model: Model, seed: u64, house: &House, node_id: u32, views: &[Se
                 items.push((v, phantom.category.to_owned(), b, conf));
             }
         }
+    }
+    if panorama {
+        return panorama_text(&items, &k, &mut rng);
     }
     let scale_1000 = rng.chance(k.scale_1000);
     let mut text = String::from("{\"detections\":[");

@@ -844,7 +844,9 @@ impl Builder {
                     continue;
                 }
                 let w = rng.range(width[0], width[1]);
-                if let Some(aabb) = self.on_wall(&mut rng, room, w, [z + height[0], z + height[1]], 0.12, outer_only.then_some(&outer)) {
+                if let Some(aabb) =
+                    self.on_wall(&mut rng, room, w, [z + height[0], z + height[1]], 0.12, outer_only.then_some(&outer))
+                {
                     self.structure.push(Structure { kind: what, aabb });
                 }
             }
@@ -858,7 +860,14 @@ impl Builder {
                     let mut parts_rng = Rng::new(self.seed, &format!("parts/{id}"));
                     let material = if parts_rng.chance(0.5) { Material::Dark } else { Material::Matte };
                     let parts = vec![Part { aabb, colour: [18, 18, 22], material }];
-                    self.objects.push(Object { id, category: "tv_monitor".into(), room, aabb, colour: [25, 25, 30], parts });
+                    self.objects.push(Object {
+                        id,
+                        category: "tv_monitor".into(),
+                        room,
+                        aabb,
+                        colour: [25, 25, 30],
+                        parts,
+                    });
                 }
             }
         }
@@ -868,7 +877,15 @@ impl Builder {
     /// (through the wall's thickness), on one whole wall piece (not across a door or an open plan), clear of
     /// furniture in front of it, of other things on walls and of door zones; on an outer wall of `outer` when
     /// given. `None` after 30 tries.
-    fn on_wall(&self, rng: &mut Rng, room: usize, w: f64, z: [f64; 2], depth_m: f64, outer: Option<&[f64; 4]>) -> Option<Aabb> {
+    fn on_wall(
+        &self,
+        rng: &mut Rng,
+        room: usize,
+        w: f64,
+        z: [f64; 2],
+        depth_m: f64,
+        outer: Option<&[f64; 4]>,
+    ) -> Option<Aabb> {
         let r = self.rooms[room].rect;
         for _ in 0..30 {
             let side = rng.index(4);
@@ -908,9 +925,21 @@ impl Builder {
             });
             // What stands in front of it, up to 0.6 m into the room, must be lower than its bottom.
             let mut front = aabb;
-            if into > 0.0 { front.max[1 - axis] += 0.6 } else { front.min[1 - axis] -= 0.6 }
-            let blocked = self.objects.iter().any(|o| o.aabb.overlaps_xy(&front, 0.05) && o.aabb.max[2] > z[0] && o.aabb.min[2] < z[1])
-                || self.structure.iter().any(|s| s.kind.is_feature() && s.aabb.overlaps_xy(&aabb, 0.2) && s.aabb.min[2] < z[1] && z[0] < s.aabb.max[2])
+            if into > 0.0 {
+                front.max[1 - axis] += 0.6
+            } else {
+                front.min[1 - axis] -= 0.6
+            }
+            let blocked = self
+                .objects
+                .iter()
+                .any(|o| o.aabb.overlaps_xy(&front, 0.05) && o.aabb.max[2] > z[0] && o.aabb.min[2] < z[1])
+                || self.structure.iter().any(|s| {
+                    s.kind.is_feature()
+                        && s.aabb.overlaps_xy(&aabb, 0.2)
+                        && s.aabb.min[2] < z[1]
+                        && z[0] < s.aabb.max[2]
+                })
                 || self.door_zones.iter().any(|d| d.overlaps_xy(&aabb, 0.1) && d.min[2] < z[1] && z[0] < d.max[2]);
             if on_a_wall && !blocked {
                 return Some(aabb);

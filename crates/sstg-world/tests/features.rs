@@ -14,7 +14,8 @@ use sstg_world::scene::Scene;
 /// A corridor along x: a wall 2 m ahead of the camera carrying `kind` (its face 1.88 m ahead), and a wall 1 m
 /// behind it.
 fn corridor(kind: StructureKind) -> House {
-    let wall = |x0: f64, x1: f64| Structure { kind: StructureKind::Wall, aabb: Aabb::new([x0, -5.0, 0.0], [x1, 5.0, 2.6]) };
+    let wall =
+        |x0: f64, x1: f64| Structure { kind: StructureKind::Wall, aabb: Aabb::new([x0, -5.0, 0.0], [x1, 5.0, 2.6]) };
     House {
         scene_id: "mirror".into(),
         seed: 0,

@@ -46,6 +46,14 @@ pub enum BenchCommand {
     /// the detection-level statistics the world is checked against (Table S4: items per request, valid-depth
     /// fraction, fused/valid ratio) beside the paper's row, SR per category (Table S6), SR per variant and the
     /// grounding, fusion and recovery gains with exact McNemar p. `--run DIR` measures an existing run instead.
+    ///
+    /// `--sensitivity` varies each free knob of the simulated detector and verifier (`detect.tuning.*` and
+    /// `verify.tuning.*`, the same in both) by each of FACTORS, one at a time, and prints one table: the Table S4
+    /// statistics and the grounding, fusion and recovery gains of every variant beside the baseline's, then which
+    /// of those effects hold in every variant and which knobs move them. The runs go to OUT/<knob>-x<factor>
+    /// (default data/runs/sensitivity-PRESET-PROFILE-FOV) and share the survey through the stage cache; each is
+    /// removed once measured unless --keep-runs (any of them is `sstg bench perception --set
+    /// detect.tuning.K=F --set verify.tuning.K=F` again). On full, 27 runs take about 25 minutes on 2 cores.
     Perception {
         /// The world: full (36 scenes, 1,000 episodes) or minival (2 scenes, 30 episodes).
         #[arg(long, default_value = "full", value_parser = ["minival", "full"])]
@@ -63,8 +71,17 @@ pub enum BenchCommand {
         #[arg(long)]
         out: Option<PathBuf>,
         /// Measure this run instead of running one.
-        #[arg(long, conflicts_with_all = ["out", "settings"])]
+        #[arg(long, conflicts_with_all = ["out", "settings", "sensitivity"])]
         run: Option<PathBuf>,
+        /// Vary each free knob by each of --factors, one at a time, and print the sensitivity table.
+        #[arg(long)]
+        sensitivity: bool,
+        /// The factors of the sensitivity study (comma-separated multipliers).
+        #[arg(long, value_delimiter = ',', default_value = "0.5,2", requires = "sensitivity")]
+        factors: Vec<f64>,
+        /// Keep the sensitivity study's run directories.
+        #[arg(long, requires = "sensitivity")]
+        keep_runs: bool,
         /// The stage cache.
         #[arg(long, env = "SSTG_CACHE", default_value = "data/cache")]
         cache: PathBuf,
@@ -175,6 +192,90 @@ fn fuzz(inputs: u64, only: Option<&str>, seed: u64, crashes: &std::path::Path) -
 const MINIVAL_TOML: &str = include_str!("../../../../pipelines/minival.toml");
 const FULL_TOML: &str = include_str!("../../../../pipelines/full.toml");
 
+/// Runs the main lane of `preset` with `profile` at `fov`, `settings` on top, into `out`, through `cache`.
+fn perception_run(
+    preset: &str,
+    profile: &str,
+    fov: f64,
+    settings: &[String],
+    name: String,
+    out: Option<&std::path::Path>,
+    cache: &std::path::Path,
+) -> Result<PathBuf> {
+    sstg_world::detector::Profile::parse_or_explain(profile, "--profile").map_err(anyhow::Error::msg)?;
+    let mut p = sstg_pipeline::spec::Pipeline::parse(if preset == "full" { FULL_TOML } else { MINIVAL_TOML })?;
+    p.name = name;
+    let mut all = vec![
+        format!("detect.profile={profile}"),
+        format!("verify.profile={profile}"),
+        format!("survey.fov_deg={fov}"),
+        "evaluate.studies=false".to_owned(),
+    ];
+    all.extend(settings.iter().cloned());
+    for s in &all {
+        p.set(s)?;
+    }
+    let out = out.map_or_else(|| std::path::Path::new("data/runs").join(&p.name), std::path::Path::to_path_buf);
+    let opts = sstg_pipeline::run::Options { cache: cache.to_path_buf(), out, settings: all, progress: true };
+    let summary = sstg_pipeline::run::run(&p, &opts)?;
+    eprintln!("{} ({:.1} s)", summary.run.display(), summary.seconds);
+    Ok(summary.run)
+}
+
+/// How the sensitivity study runs.
+struct Sensitivity<'a> {
+    factors: &'a [f64],
+    keep_runs: bool,
+}
+
+/// `sstg bench perception --sensitivity`: the baseline, then every free knob times every factor, one at a time.
+fn perception_sensitivity(
+    preset: &str,
+    profile: &str,
+    fov: f64,
+    settings: &[String],
+    out: Option<&std::path::Path>,
+    cache: &std::path::Path,
+    study: &Sensitivity<'_>,
+) -> Result<ExitCode> {
+    use sstg_pipeline::perception::{Perception, sensitivity_markdown};
+    use sstg_world::detector::Tuning;
+    if let Some(bad) = study.factors.iter().find(|f| !(f.is_finite() && **f > 0.0)) {
+        anyhow::bail!("--factors: {bad} is not a positive multiplier (1 = the profile's value)");
+    }
+    let name = format!("sensitivity-{preset}-{profile}-{fov}");
+    let root = out.map_or_else(|| std::path::Path::new("data/runs").join(&name), std::path::Path::to_path_buf);
+    let measure = |label: &str, extra: &[String]| -> Result<Perception> {
+        let dir = root.join(label);
+        let mut all = settings.to_vec();
+        all.extend(extra.iter().cloned());
+        let run = perception_run(preset, profile, fov, &all, format!("{name}-{label}"), Some(&dir), cache)?;
+        let measured = Perception::measure(&run).with_context(|| format!("reading {}", run.display()))?;
+        if !study.keep_runs {
+            std::fs::remove_dir_all(&run).with_context(|| format!("removing {}", run.display()))?;
+        }
+        Ok(measured)
+    };
+    let total = 1 + Tuning::KNOBS.len() * study.factors.len();
+    eprintln!("sensitivity: {total} runs of {preset} ({profile}, {fov}°)");
+    let baseline = measure("baseline", &[])?;
+    let mut variants = Vec::new();
+    for knob in Tuning::KNOBS {
+        for factor in study.factors {
+            eprintln!("sensitivity: {knob} ×{factor} ({} of {total})", variants.len() + 2);
+            let set = [format!("detect.tuning.{knob}={factor}"), format!("verify.tuning.{knob}={factor}")];
+            variants.push(((*knob).to_owned(), *factor, measure(&format!("{knob}-x{factor}"), &set)?));
+        }
+    }
+    println!(
+        "Sensitivity of the simulated `{profile}` on {preset} at {fov}°: each free knob times {} one at a time \
+         (paired runs: the per-instance draws are the same in every run).\n",
+        study.factors.iter().map(|f| format!("{f}")).collect::<Vec<_>>().join(" and ")
+    );
+    print!("{}", sensitivity_markdown(&baseline, &variants));
+    Ok(ExitCode::SUCCESS)
+}
+
 fn perception(
     preset: &str,
     profile: &str,
@@ -188,24 +289,7 @@ fn perception(
     let run_dir = if let Some(dir) = existing {
         dir.to_path_buf()
     } else {
-        sstg_world::detector::Profile::parse_or_explain(profile, "--profile").map_err(anyhow::Error::msg)?;
-        let mut p = sstg_pipeline::spec::Pipeline::parse(if preset == "full" { FULL_TOML } else { MINIVAL_TOML })?;
-        p.name = format!("perception-{preset}-{profile}-{fov}");
-        let mut all = vec![
-            format!("detect.profile={profile}"),
-            format!("verify.profile={profile}"),
-            format!("survey.fov_deg={fov}"),
-            "evaluate.studies=false".to_owned(),
-        ];
-        all.extend(settings.iter().cloned());
-        for s in &all {
-            p.set(s)?;
-        }
-        let out = out.map_or_else(|| std::path::Path::new("data/runs").join(&p.name), std::path::Path::to_path_buf);
-        let opts = sstg_pipeline::run::Options { cache: cache.to_path_buf(), out, settings: all, progress: true };
-        let summary = sstg_pipeline::run::run(&p, &opts)?;
-        eprintln!("{} ({:.1} s)", summary.run.display(), summary.seconds);
-        summary.run
+        perception_run(preset, profile, fov, settings, format!("perception-{preset}-{profile}-{fov}"), out, cache)?
     };
     let measured = Perception::measure(&run_dir).with_context(|| format!("reading {}", run_dir.display()))?;
     let paper = Perception::paper_row_of_run(&run_dir);
@@ -339,8 +423,24 @@ pub fn run(cmd: &BenchCommand) -> Result<ExitCode> {
     match cmd {
         BenchCommand::Mapping { world, capture, repeat, min_support } => mapping(world, capture, *repeat, *min_support),
         BenchCommand::Planning { run, world, repeat } => planning(run, world, *repeat),
-        BenchCommand::Perception { preset, profile, fov, settings, out, run, cache } => {
-            perception(preset, profile, *fov, settings, out.as_deref(), run.as_deref(), cache)
+        BenchCommand::Perception {
+            preset,
+            profile,
+            fov,
+            settings,
+            out,
+            run,
+            cache,
+            sensitivity,
+            factors,
+            keep_runs,
+        } => {
+            if *sensitivity {
+                let study = Sensitivity { factors, keep_runs: *keep_runs };
+                perception_sensitivity(preset, profile, *fov, settings, out.as_deref(), cache, &study)
+            } else {
+                perception(preset, profile, *fov, settings, out.as_deref(), run.as_deref(), cache)
+            }
         }
         BenchCommand::Speed { preset, cache, out, map, sample, pairs } => {
             speed(preset, cache, out.as_deref(), map, *sample, *pairs)

@@ -51,7 +51,8 @@ impl Stage for Detect {
     /// 6: … and its localisation from the view (`MODEL_VERSION` 3).
     /// 7: … and phantoms in rooms (`MODEL_VERSION` 4). Every bump of the simulated model's version
     /// bumps this one (a test checks the two move together).
-    /// 8: … and wall features taken for objects (`MODEL_VERSION` 5).
+    /// 8: … and wall features taken for objects (`MODEL_VERSION` 5); `layout` (the 2×2 panorama, with wrong-tile
+    /// boxes) and `tuning`.
     const VERSION: u32 = 8;
     const ABOUT: &'static str =
         "Views → responses, detections (backend sim, replay or openai; parser bbox-norm-or-1000-v2)";
@@ -61,7 +62,32 @@ impl Stage for Detect {
     fn check(params: &Params) -> Result<()> {
         if params.backend == Backend::Openai {
             params.openai.check("detect.openai")?;
-            openai::prompt(&params.prompt)?;
+            let prompt = openai::prompt(&params.prompt)?;
+            if prompt.layout != params.layout {
+                return Err(Error::BadInput(format!(
+                    "detect.prompt {:?} is written for the {:?} layout, and detect.layout is {:?}: use detect.prompt = \
+                     {:?}",
+                    params.prompt,
+                    prompt.layout,
+                    params.layout,
+                    openai::PROMPTS.iter().find(|p| p.layout == params.layout).map_or("", |p| p.version)
+                )));
+            }
+        }
+        if params.backend != Backend::Replay {
+            // What the model is sent decides what its answer looks like, hence the parser.
+            let panorama_parser = params.parser == local::PANORAMA_VERSION;
+            if panorama_parser != (params.layout == sstg_world::detector::Layout::Panorama2x2) {
+                return Err(Error::BadInput(format!(
+                    "detect.layout {:?} with detect.parser {:?}: the 2×2 panorama's answers are read by {} and four \
+                     views' by {PARSER_VERSION}; set both (layout = \"panorama2x2\" with parser = \"{}\", or the \
+                     defaults)",
+                    params.layout,
+                    params.parser,
+                    local::PANORAMA_VERSION,
+                    local::PANORAMA_VERSION
+                )));
+            }
         }
         Ok(())
     }
@@ -81,6 +107,7 @@ impl Stage for Detect {
             Backend::Sim => Box::new(sim::SimDetector::new(
                 &params.profile,
                 params.tuning,
+                params.layout,
                 params.seed,
                 ctx.path(paths::WORLD)?,
                 ctx.path(paths::CAPTURES)?,
@@ -90,6 +117,7 @@ impl Stage for Detect {
             Backend::Openai => Box::new(openai::OpenAiDetector::new(
                 &params.openai,
                 &params.prompt,
+                params.layout,
                 ctx.path(<sstg_tables::frames::FrameRow as sstg_tables::Table>::NAME)?,
                 Some(&ctx.answers.clone().unwrap_or_else(|| ctx.out.to_path_buf()).join("chat-answers")),
             )?),
@@ -142,6 +170,11 @@ pub struct Params {
     /// set `verify.tuning` to the same, as `sstg bench perception --sensitivity` does).
     #[serde(skip_serializing_if = "sstg_world::detector::Tuning::is_default")]
     pub tuning: sstg_world::detector::Tuning,
+    /// How a node's views reach the model (`sim`, `openai`): `views` (four images, the default) or
+    /// `panorama2x2` (one 1280×720 image tiling them 2×2, as the paper's local Qwen lane is sent; read with
+    /// parser `qwen-panorama-v1`, and for `openai` the prompt `sstg-grounding-panorama-v1`).
+    #[serde(skip_serializing_if = "sstg_world::detector::Layout::is_views")]
+    pub layout: sstg_world::detector::Layout,
 }
 
 impl Default for Params {
@@ -155,6 +188,7 @@ impl Default for Params {
             openai: crate::chat::ChatParams::default(),
             prompt: "sstg-grounding-v1".into(),
             tuning: sstg_world::detector::Tuning::default(),
+            layout: sstg_world::detector::Layout::Views,
         }
     }
 }

@@ -8,6 +8,10 @@
 //! is sent as recorded. Answers go through the answer cache keyed by the endpoint, the model, the prompt version
 //! and the digest of the request's text and image bytes, so a re-run, or a run killed half way, asks only for
 //! what it has not been answered.
+//!
+//! With `detect.layout = "panorama2x2"` (the paper's local Qwen lane) the request is the panorama prompt and one
+//! 1280×720 JPEG tiling the four views 2×2 (each resized to its 640×360 tile, bilinear), and the answer is read
+//! by `qwen-panorama-v1`.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -23,6 +27,7 @@ use sstg_tables::views::ViewRow;
 use super::{Answer, Detector};
 use crate::chat::{AnswerCache, ChatClient, ChatParams};
 use crate::error::{Error, Result};
+use sstg_world::detector::{Layout, PANORAMA_TILE};
 
 /// A versioned prompt.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -31,13 +36,23 @@ pub struct Prompt {
     pub version: &'static str,
     /// Its text.
     pub text: &'static str,
+    /// The layout of the views it describes.
+    pub layout: Layout,
 }
 
 /// The grounding prompts, embedded from `pipelines/prompts/`.
-pub const PROMPTS: &[Prompt] = &[Prompt {
-    version: "sstg-grounding-v1",
-    text: include_str!("../../../../pipelines/prompts/sstg-grounding-v1.txt"),
-}];
+pub const PROMPTS: &[Prompt] = &[
+    Prompt {
+        version: "sstg-grounding-v1",
+        text: include_str!("../../../../pipelines/prompts/sstg-grounding-v1.txt"),
+        layout: Layout::Views,
+    },
+    Prompt {
+        version: "sstg-grounding-panorama-v1",
+        text: include_str!("../../../../pipelines/prompts/sstg-grounding-panorama-v1.txt"),
+        layout: Layout::Panorama2x2,
+    },
+];
 
 /// The prompt of `version`.
 pub fn prompt(version: &str) -> Result<Prompt> {
@@ -73,6 +88,7 @@ pub struct OpenAiDetector {
     client: ChatClient,
     endpoint: String,
     prompt: Prompt,
+    layout: Layout,
     cache: Option<AnswerCache>,
     frames: PathBuf,
     loaded: Mutex<BTreeMap<String, SceneFrames>>,
@@ -82,11 +98,18 @@ pub struct OpenAiDetector {
 impl OpenAiDetector {
     /// A detector sending the views of `frames` (the directory that holds the table) to `params`' endpoint, with
     /// answers kept in `cache` when given.
-    pub fn new(params: &ChatParams, prompt_version: &str, frames: &Path, cache: Option<&Path>) -> Result<Self> {
+    pub fn new(
+        params: &ChatParams,
+        prompt_version: &str,
+        layout: Layout,
+        frames: &Path,
+        cache: Option<&Path>,
+    ) -> Result<Self> {
         Ok(Self {
             client: ChatClient::new(params, "detect.openai")?,
             endpoint: params.answer_key(),
             prompt: prompt(prompt_version)?,
+            layout,
             cache: cache.map(AnswerCache::new),
             frames: frames.to_path_buf(),
             loaded: Mutex::new(BTreeMap::new()),
@@ -115,6 +138,20 @@ impl OpenAiDetector {
         let mut digest = Sha256::new();
         digest.update(self.prompt.text.as_bytes());
         let mut content = vec![json!({"type": "text", "text": self.prompt.text})];
+        if self.layout == Layout::Panorama2x2 {
+            let mut tiles = Vec::new();
+            for v in views {
+                let f = frames.get(&(node, v.view_index)).ok_or_else(|| {
+                    format!("view {} of node {node} has no frame (ingest with keep_frames = true)", v.view_index)
+                })?;
+                tiles.push((v.view_index, f));
+            }
+            let bytes = panorama(&tiles)?;
+            digest.update(b"PANORAMA 2x2:");
+            digest.update(&bytes);
+            content.push(self.client.image_part("image/jpeg", &bytes));
+            return Ok((content, digest.hex()));
+        }
         for v in views {
             let f = frames.get(&(node, v.view_index)).ok_or_else(|| {
                 format!("view {} of node {node} has no frame (ingest with keep_frames = true)", v.view_index)
@@ -134,6 +171,76 @@ impl OpenAiDetector {
     pub fn counts(&self) -> (u64, usize) {
         (self.client.sent(), self.cached.load(std::sync::atomic::Ordering::Relaxed))
     }
+}
+
+/// A frame's colour image as RGB8 pixels: its width, height and bytes.
+pub fn pixels_of(f: &FrameRow) -> std::result::Result<(usize, usize, Vec<u8>), String> {
+    let (w, h) = (f.rgb_width as usize, f.rgb_height as usize);
+    let rgb = match f.rgb_encoding.as_str() {
+        "rgb8" => f.rgb.clone(),
+        "jpeg" | "jpg" => {
+            let mut d = jpeg_decoder::Decoder::new(f.rgb.as_slice());
+            let px = d.decode().map_err(|e| format!("the JPEG does not decode: {e}"))?;
+            match d.info().map(|i| i.pixel_format) {
+                Some(jpeg_decoder::PixelFormat::RGB24) => px,
+                Some(jpeg_decoder::PixelFormat::L8) => px.iter().flat_map(|g| [*g; 3]).collect(),
+                other => return Err(format!("JPEG pixel format {other:?}; expected RGB or greyscale")),
+            }
+        }
+        "png" => {
+            let mut decoder = png::Decoder::new(std::io::Cursor::new(f.rgb.as_slice()));
+            decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+            let mut reader = decoder.read_info().map_err(|e| format!("the PNG does not decode: {e}"))?;
+            let mut buf = vec![0; reader.output_buffer_size().unwrap_or(0)];
+            let frame = reader.next_frame(&mut buf).map_err(|e| format!("the PNG does not decode: {e}"))?;
+            let channels = frame.color_type.samples();
+            buf.truncate(frame.buffer_size());
+            buf.chunks_exact(channels)
+                .flat_map(|p| if channels >= 3 { [p[0], p[1], p[2]] } else { [p[0]; 3] })
+                .collect()
+        }
+        other => return Err(format!("frame encoding {other:?}; expected rgb8, jpeg or png")),
+    };
+    if rgb.len() != 3 * w * h {
+        return Err(format!("{} colour bytes; expected {w}x{h}x3", rgb.len()));
+    }
+    Ok((w, h, rgb))
+}
+
+/// The 2×2 panorama of a node's views (view k in tile (k / 2, k % 2)), each resized to a 640×360 tile
+/// (bilinear), as a JPEG (quality 90).
+pub fn panorama(tiles: &[(u32, &FrameRow)]) -> std::result::Result<Vec<u8>, String> {
+    let [tw, th] = PANORAMA_TILE.map(|x| x as usize);
+    let (pw, ph) = (2 * tw, 2 * th);
+    let mut out = vec![0u8; 3 * pw * ph];
+    for (view, f) in tiles {
+        if *view > 3 {
+            return Err(format!("view {view}: the 2x2 panorama has views 0 to 3"));
+        }
+        let (w, h, rgb) = pixels_of(f).map_err(|e| format!("view {view}: {e}"))?;
+        let (ox, oy) = (tw * (*view as usize % 2), th * (*view as usize / 2));
+        for y in 0..th {
+            let sy = ((y as f64 + 0.5) * h as f64 / th as f64 - 0.5).clamp(0.0, (h - 1) as f64);
+            let (y0, fy) = (sy.floor() as usize, sy.fract());
+            let y1 = (y0 + 1).min(h - 1);
+            for x in 0..tw {
+                let sx = ((x as f64 + 0.5) * w as f64 / tw as f64 - 0.5).clamp(0.0, (w - 1) as f64);
+                let (x0, fx) = (sx.floor() as usize, sx.fract());
+                let x1 = (x0 + 1).min(w - 1);
+                for c in 0..3 {
+                    let at = |xx: usize, yy: usize| f64::from(rgb[3 * (yy * w + xx) + c]);
+                    let top = at(x0, y0) * (1.0 - fx) + at(x1, y0) * fx;
+                    let bottom = at(x0, y1) * (1.0 - fx) + at(x1, y1) * fx;
+                    out[3 * ((oy + y) * pw + ox + x) + c] = (top * (1.0 - fy) + bottom * fy).round() as u8;
+                }
+            }
+        }
+    }
+    let mut jpeg = Vec::new();
+    jpeg_encoder::Encoder::new(&mut jpeg, 90)
+        .encode(&out, pw as u16, ph as u16, jpeg_encoder::ColorType::Rgb)
+        .map_err(|e| format!("encoding the panorama: {e}"))?;
+    Ok(jpeg)
 }
 
 /// A frame's colour image as sent: JPEG for raw pixels, the recorded bytes for a compressed image (its MIME type
@@ -189,7 +296,9 @@ impl Detector for OpenAiDetector {
             self.cached.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             return Ok(answer(o));
         }
-        let body = self.client.body(&content, Some(&schema()));
+        // The panorama's answer is a bare list, as the local Qwen lane's: no schema for it.
+        let schema = (self.layout == Layout::Views).then(schema);
+        let body = self.client.body(&content, schema.as_ref());
         let o = self.client.complete(&body, &key);
         if let Some(c) = &self.cache {
             c.put(&key, &o)?;

@@ -7,7 +7,7 @@ use std::sync::Mutex;
 
 use sstg_ros::msg::{Image, Message as _};
 use sstg_tables::views::ViewRow;
-use sstg_world::detector::{Model, Profile, SemanticView, Tuning, respond};
+use sstg_world::detector::{Layout, Model, Profile, SemanticView, Tuning, respond_as};
 use sstg_world::house::House;
 use sstg_world::world::World;
 
@@ -28,6 +28,7 @@ struct SceneData {
 pub struct SimDetector {
     profile: Profile,
     tuning: Tuning,
+    layout: Layout,
     seed: u64,
     world: World,
     captures: PathBuf,
@@ -43,6 +44,7 @@ impl SimDetector {
     pub fn new(
         profile: &str,
         tuning: Tuning,
+        layout: Layout,
         seed: u64,
         world: &Path,
         captures: &Path,
@@ -53,6 +55,7 @@ impl SimDetector {
         Ok(Self {
             profile,
             tuning,
+            layout,
             seed,
             world: World::open(world)?,
             captures: captures.to_path_buf(),
@@ -187,6 +190,9 @@ impl Detector for SimDetector {
             for (v, digest) in &sem {
                 let _ = write!(content, "\u{1e}{}x{}@{:x}:{digest}", v.width, v.height, v.hfov_deg.to_bits());
             }
+            if !self.layout.is_views() {
+                let _ = write!(content, "\u{1e}layout {:?}", self.layout);
+            }
             if !self.tuning.is_default() {
                 let _ = write!(content, "\u{1e}tuning {}", serde_json::to_string(&self.tuning).unwrap_or_default());
             }
@@ -202,7 +208,8 @@ impl Detector for SimDetector {
             raw
         } else {
             let views: Vec<SemanticView<'_>> = sem.iter().map(|(v, _)| *v).collect();
-            let raw = respond(Model { profile: self.profile, tuning: self.tuning }, self.seed, house, node_id, &views);
+            let model = Model { profile: self.profile, tuning: self.tuning };
+            let raw = respond_as(model, self.seed, house, node_id, &views, self.layout);
             self.counts[0].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             if let (Some(c), Some(k)) = (&self.cache, &key) {
                 let outcome = crate::chat::Outcome {

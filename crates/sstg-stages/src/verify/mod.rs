@@ -86,9 +86,13 @@ impl Stage for Verify {
         };
         let mut live = None;
         let inner: Box<dyn Verifier> = match params.backend {
-            Backend::Sim => {
-                Box::new(SimVerifier::new(&params.profile, params.tuning, params.seed, params.scale, ctx.path(looks_at)?)?)
-            }
+            Backend::Sim => Box::new(SimVerifier::new(
+                &params.profile,
+                params.tuning,
+                params.seed,
+                params.scale,
+                ctx.path(looks_at)?,
+            )?),
             Backend::Replay => Box::new(ReplayVerifier::open(ctx.path(looks_at)?)?),
             Backend::Openai => {
                 let v = Arc::new(openai::OpenAiVerifier::new(
