@@ -4,6 +4,7 @@
 measure call it (`tests/fresh_clone.sh`, `sstg bench speed --record`), so no figure in that page is typed by hand.
 
     python3 tests/measurements.py NAME < body.md
+    python3 tests/measurements.py --page README.md NAME < body.md   (a marked block of another page)
 """
 
 import os
@@ -20,11 +21,19 @@ and expect 1.2–2× swings between runs at different hours.
 
 
 def main() -> int:
-    if len(sys.argv) != 2 or not sys.argv[1].replace("-", "").isalnum():
-        print("usage: tests/measurements.py NAME < body.md  (NAME: letters, digits and dashes)", file=sys.stderr)
+    args = sys.argv[1:]
+    root = pathlib.Path(__file__).resolve().parent.parent
+    page = root / "docs" / "measurements.md"
+    if len(args) == 3 and args[0] == "--page":
+        page = root / args[1]
+        if not page.exists():
+            print(f"tests/measurements.py: {page} does not exist", file=sys.stderr)
+            return 2
+        args = args[2:]
+    if len(args) != 1 or not args[0].replace("-", "").isalnum():
+        print("usage: tests/measurements.py [--page PAGE] NAME < body.md  (NAME: letters, digits and dashes)", file=sys.stderr)
         return 2
-    name = sys.argv[1]
-    page = pathlib.Path(__file__).resolve().parent.parent / "docs" / "measurements.md"
+    name = args[0]
     body = sys.stdin.read().strip("\n")
     begin, end = f"<!-- begin {name} -->", f"<!-- end {name} -->"
     block = f"{begin}\n{body}\n{end}"

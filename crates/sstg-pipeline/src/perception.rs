@@ -415,4 +415,30 @@ mod tests {
         assert!(md.contains("| chair | 4 | 0.250 | 0.500 | 0.750 |"), "{md}");
         assert!(Perception::paper_row("qwen3b", 120.0, true).is_none());
     }
+
+    /// The sensitivity table: a variant whose fusion gain turns into a loss is named under that effect, and an
+    /// effect no variant moves is called robust.
+    #[test]
+    fn the_sensitivity_table_names_the_knobs_that_move_an_effect() {
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        sstg_tables::sample::write_tables_fixture(dir.path()).unwrap_or_else(|e| panic!("{e}"));
+        let base = Perception::measure(dir.path()).unwrap_or_else(|e| panic!("{e}"));
+        // The same run with fused's one gain over raw turned into a loss.
+        let mut flipped = base.clone();
+        let fused = flipped.successes.get_mut(&("fused".to_owned(), 1)).unwrap_or_else(|| panic!("no fused"));
+        let raw = &base.successes[&("raw".to_owned(), 1)];
+        let gained = fused.iter().find(|(ep, s)| **s && raw.get(*ep) == Some(&false)).map(|(ep, _)| ep.clone());
+        let lost = fused.iter().find(|(ep, s)| !**s && raw.get(*ep) == Some(&true)).map(|(ep, _)| ep.clone());
+        assert!(lost.is_none());
+        fused.insert(gained.unwrap_or_else(|| panic!("no gain")), false);
+        let ok = raw.iter().find(|(_, s)| **s).map(|(ep, _)| ep.clone()).unwrap_or_else(|| panic!("no raw success"));
+        fused.insert(ok, false);
+        let md =
+            sensitivity_markdown(&base, &[("phantoms".into(), 2.0, flipped), ("jitter".into(), 0.5, base.clone())]);
+        assert!(md.contains("| (baseline) | 1 | 0.67 |"), "{md}");
+        let fusion = md.lines().find(|l| l.starts_with("| source-aware fusion")).unwrap_or_else(|| panic!("{md}"));
+        assert!(fusion.contains("| 1 of 2 |") && fusion.ends_with("| phantoms ×2 |"), "{fusion}");
+        let grounding = md.lines().find(|l| l.starts_with("| metric grounding")).unwrap_or_else(|| panic!("{md}"));
+        assert!(grounding.ends_with("| robust: no knob moves it |"), "{grounding}");
+    }
 }

@@ -14,6 +14,12 @@
 //!   shows each object smaller but shows more objects.
 //! * **Localisation from the view.** Box jitter grows off axis, more for a weaker model; a detection may carry
 //!   the wrong view index or a box on its neighbour.
+//! * **Things on walls.** Windows, mirrors and picture frames ([`crate::house::StructureKind::is_feature`]) carry
+//!   ids of their own in the semantic image, so the model can take one for a TV (consistently, with a propensity,
+//!   or once) like any distractor; a window returns no depth and a mirror the mirror image's
+//!   ([`crate::depth`]), so a TV seen on either grounds nowhere or behind the wall.
+//! * **Layout.** Four images, or one 2×2 panorama ([`Layout`]), where boxes are drawn in panorama pixels: in
+//!   the wrong tile, or across a tile's edge.
 //! * **Phantoms.** A model sees objects that are not there, anchored in a room (a toilet in a bathroom corner,
 //!   a plant in a hallway), so several views and nodes may report one, each with its propensity.
 //! * Per view, on top: box jitter, scattered confidences (some under the 0.6 cut, and wrong labels as confident
@@ -48,13 +54,16 @@
 //! | box jitter gain off axis (× trait scale × (angle / 45°)²) | 0.5 | 0.5 | 0.5 | free |
 //! | detection on the wrong view (× trait scale) | 1 % | 1.5 % | 3.5 % | free |
 //! | box on the nearest other object (× trait scale) | 2 % | 3 % | 7 % | free |
+//! | box in another tile of the 2×2 panorama (× trait scale; `detect.layout = "panorama2x2"`) | 2 % | 3 % | 7 % | free; the layout from PERCEPTION.md §5 (the paper's Qwen lane) |
 //! | phantoms per room (seen from inside the room, Beta(2, 1) propensity) | 0.05 | 0.1 | 2.0 | free; `qwen3b`'s fitted with its half-detection pixels |
 //!
 //! Trait rates at scale 1.0 (all free, their ordering from Table S6 and PERCEPTION.md §1): hard to see (misses
 //! in a Beta(2, 1) share of views) — tv_monitor 15 %, plant 12 %, toilet 6 %, sofa 6 %, chair 4 %, bed 3 %;
 //! consistent mislabels — armchair → sofa 12 %, bed → sofa 4 %, sofa → bed 8 %, dining chair → sofa 1 %, toilet
 //! → chair 2 %; consistent hallucinations — cabinet → tv_monitor 12 %, shelf → tv_monitor 10 %, stand →
-//! tv_monitor 6 %, table → chair 6 %, counter → bed 1 %; its own word outside the vocabulary 3 %; box bias —
+//! tv_monitor 6 %, table → chair 6 %, counter → bed 1 %; on wall features (PERCEPTION.md §5: a TV on a window, a
+//! mirror or a picture frame) — window → tv_monitor 8 %, mirror → tv_monitor 10 %, picture → tv_monitor 12 %; its
+//! own word outside the vocabulary 3 %; box bias —
 //! centre shift σ 10 % of the box, size factor e^{N(0, 0.12)}, merged with the nearest neighbour 15 % (shift and
 //! size spread scale with the square root of the trait scale).
 
