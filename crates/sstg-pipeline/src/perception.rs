@@ -431,7 +431,7 @@ mod tests {
         let lost = fused.iter().find(|(ep, s)| !**s && raw.get(*ep) == Some(&true)).map(|(ep, _)| ep.clone());
         assert!(lost.is_none());
         fused.insert(gained.unwrap_or_else(|| panic!("no gain")), false);
-        let ok = raw.iter().find(|(_, s)| **s).map(|(ep, _)| ep.clone()).unwrap_or_else(|| panic!("no raw success"));
+        let ok = raw.iter().find(|(_, s)| **s).map_or_else(|| panic!("no raw success"), |(ep, _)| ep.clone());
         fused.insert(ok, false);
         let md =
             sensitivity_markdown(&base, &[("phantoms".into(), 2.0, flipped), ("jitter".into(), 0.5, base.clone())]);

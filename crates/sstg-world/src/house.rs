@@ -926,9 +926,9 @@ impl Builder {
             // What stands in front of it, up to 0.6 m into the room, must be lower than its bottom.
             let mut front = aabb;
             if into > 0.0 {
-                front.max[1 - axis] += 0.6
+                front.max[1 - axis] += 0.6;
             } else {
-                front.min[1 - axis] -= 0.6
+                front.min[1 - axis] -= 0.6;
             }
             let blocked = self
                 .objects

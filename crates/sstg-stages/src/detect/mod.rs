@@ -104,15 +104,16 @@ impl Stage for Detect {
     fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
         let views: Vec<ViewRow> = ctx.read()?;
         let detector: Box<dyn Detector> = match params.backend {
-            Backend::Sim => Box::new(sim::SimDetector::new(
-                &params.profile,
-                params.tuning,
-                params.layout,
-                params.seed,
-                ctx.path(paths::WORLD)?,
-                ctx.path(paths::CAPTURES)?,
-                ctx.answers.as_ref().map(|a| a.join("sim-answers")).as_deref(),
-            )?),
+            Backend::Sim => Box::new(
+                sim::SimDetector::new(
+                    &params.profile,
+                    params.seed,
+                    ctx.path(paths::WORLD)?,
+                    ctx.path(paths::CAPTURES)?,
+                    ctx.answers.as_ref().map(|a| a.join("sim-answers")).as_deref(),
+                )?
+                .tuned(params.tuning, params.layout)?,
+            ),
             Backend::Replay => Box::new(replay::ReplayDetector::open(ctx.path(paths::REPLAY)?)?),
             Backend::Openai => Box::new(openai::OpenAiDetector::new(
                 &params.openai,

@@ -40,22 +40,14 @@ pub struct SimDetector {
 }
 
 impl SimDetector {
-    /// A detector over `world` and its captures (`captures/<scene>/`), keeping its answers in `answers`.
-    pub fn new(
-        profile: &str,
-        tuning: Tuning,
-        layout: Layout,
-        seed: u64,
-        world: &Path,
-        captures: &Path,
-        answers: Option<&Path>,
-    ) -> Result<Self> {
+    /// A detector over `world` and its captures (`captures/<scene>/`), keeping its answers in `answers`: the
+    /// profile as documented, sent four views ([`Self::tuned`] for the rest).
+    pub fn new(profile: &str, seed: u64, world: &Path, captures: &Path, answers: Option<&Path>) -> Result<Self> {
         let profile = Profile::parse_or_explain(profile, "detect.profile").map_err(Error::BadInput)?;
-        tuning.check("detect.tuning").map_err(Error::BadInput)?;
         Ok(Self {
             profile,
-            tuning,
-            layout,
+            tuning: Tuning::default(),
+            layout: Layout::Views,
             seed,
             world: World::open(world)?,
             captures: captures.to_path_buf(),
@@ -63,6 +55,12 @@ impl SimDetector {
             cache: answers.map(crate::chat::AnswerCache::new),
             counts: Default::default(),
         })
+    }
+
+    /// The same detector with its free knobs scaled by `tuning`, sent its views in `layout`.
+    pub fn tuned(self, tuning: Tuning, layout: Layout) -> Result<Self> {
+        tuning.check("detect.tuning").map_err(Error::BadInput)?;
+        Ok(Self { tuning, layout, ..self })
     }
 
     fn scene(&self, scene: &str) -> Result<std::sync::Arc<SceneData>> {

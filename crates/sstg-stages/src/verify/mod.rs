@@ -86,13 +86,10 @@ impl Stage for Verify {
         };
         let mut live = None;
         let inner: Box<dyn Verifier> = match params.backend {
-            Backend::Sim => Box::new(SimVerifier::new(
-                &params.profile,
-                params.tuning,
-                params.seed,
-                params.scale,
-                ctx.path(looks_at)?,
-            )?),
+            Backend::Sim => Box::new(
+                SimVerifier::new(&params.profile, params.seed, params.scale, ctx.path(looks_at)?)?
+                    .tuned(params.tuning)?,
+            ),
             Backend::Replay => Box::new(ReplayVerifier::open(ctx.path(looks_at)?)?),
             Backend::Openai => {
                 let v = Arc::new(openai::OpenAiVerifier::new(

@@ -20,17 +20,22 @@ pub struct SimVerifier {
 
 impl SimVerifier {
     /// Over the world in `dir`.
-    pub fn new(profile: &str, tuning: sstg_world::detector::Tuning, seed: u64, scale: f64, dir: &Path) -> Result<Self> {
+    pub fn new(profile: &str, seed: u64, scale: f64, dir: &Path) -> Result<Self> {
         let profile =
             sstg_world::detector::Profile::parse_or_explain(profile, "verify.profile").map_err(Error::BadInput)?;
-        tuning.check("verify.tuning").map_err(Error::BadInput)?;
         Ok(Self {
-            model: sstg_world::detector::Model { profile, tuning },
+            model: profile.into(),
             seed,
             scale,
             world: sstg_world::world::World::open(dir)?,
             scenes: std::sync::Mutex::default(),
         })
+    }
+
+    /// The same verifier with the model's free knobs scaled by `tuning` (the detector's, whose traits it shares).
+    pub fn tuned(self, tuning: sstg_world::detector::Tuning) -> Result<Self> {
+        tuning.check("verify.tuning").map_err(Error::BadInput)?;
+        Ok(Self { model: sstg_world::detector::Model { tuning, ..self.model }, ..self })
     }
 
     fn scene(&self, id: &str) -> Result<Arc<(sstg_world::house::House, sstg_world::scene::Scene)>> {
