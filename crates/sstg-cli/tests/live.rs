@@ -217,6 +217,51 @@ fn live_detection_resumes_after_a_kill_and_replays_byte_for_byte() {
     assert_eq!(server.seen.lock().unwrap().len() - before, asked, "a re-run asks nothing: {}", text(&o));
 }
 
+/// An endpoint (or a proxy) that echoes the key back, in an error body, in the `model` field and inside the
+/// answer itself: the key is redacted before anything is recorded, so no file the run writes, no export and no
+/// line it prints holds it.
+#[test]
+fn a_key_the_endpoint_echoes_back_is_written_nowhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let (w, c, r) = (dir.path().join("w"), dir.path().join("c"), dir.path().join("r"));
+    let o = sstg(&["world", "generate", "--preset", "minival", "--scenes", "1", "--seed", "4", "--out", p(&w)]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = sstg(&["world", "survey", "--world", p(&w), "--out", p(&c), "--scale", "0.1"]);
+    assert!(o.status.success(), "{}", text(&o));
+    for stage in ["topology", "ingest"] {
+        let o = sstg(&["stage", stage, "--world", p(&w), "--capture", p(&c), "--out", p(&r)]);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let server = serve(Box::new(|n, _| {
+        let (status, body) = match n % 4 {
+            0 => (401, format!("{{\"error\":\"bad key: Bearer {SECRET}\"}}")),
+            1 => (500, format!("upstream refused {SECRET}")),
+            _ => {
+                let raw = format!(
+                    "{{\"detections\":[{{\"view_index\":0,\"category\":\"chair {SECRET}\",\"bbox_norm\":[0.1,0.1,0.5,0.5],\"confidence\":0.9}}]}}"
+                );
+                let body = serde_json::json!({"model": SECRET, "choices": [{"message": {"content": raw}}]});
+                (200, body.to_string())
+            }
+        };
+        Reply { status, body, delay: Duration::ZERO, retry_after: None }
+    }));
+    let export = dir.path().join("replay.jsonl");
+    let out =
+        live(&server.base_url, &r, &["--set", "openai.max_retries=1", "--export-replay", p(&export)]).output().unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(server.seen.lock().unwrap().len() > 4);
+    assert!(!text(&out).contains(SECRET), "{}", text(&out));
+    let o = sstg(&["sql", "--run", p(&r), "SELECT model, error FROM responses"]);
+    assert!(text(&o).contains("[redacted]") && !text(&o).contains(SECRET), "{}", text(&o));
+    let mut written = vec![export];
+    files(&r, &mut written);
+    for f in &written {
+        let bytes = std::fs::read(f).unwrap();
+        assert!(!bytes.windows(SECRET.len()).any(|w| w == SECRET.as_bytes()), "the key is in {}", f.display());
+    }
+}
+
 #[test]
 fn bad_endpoint_settings_are_refused_by_name() {
     let dir = tempfile::tempdir().unwrap();

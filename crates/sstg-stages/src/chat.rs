@@ -11,6 +11,16 @@
 //!   request counts against `budget` (0: none). A request that still fails (retries spent, another 4xx, a body
 //!   that is not a chat completion, the budget spent) returns [`Outcome`] with its error: the caller records it
 //!   as a failed response and the run goes on.
+//! * **Bounds.** Settings are checked to sane ranges (`timeout_s` ≤ 1 hour, 0 ≤ `backoff_s` ≤ `max_backoff_s` ≤ 1
+//!   hour, `Retry-After` capped at [`MAX_RETRY_AFTER_S`] on its own). No redirect is followed (a 3xx is a failure
+//!   that names where it pointed: an API call that moves is not answered by whoever it moved to). An answer body
+//!   may hold [`MAX_ANSWER_BYTES`]; it is read into typed structs that skip unknown fields and keep only the first
+//!   choice and at most [`MAX_CONTENT_PARTS`] content parts. After `circuit_breaker` consecutive retryable
+//!   failures (429, 5xx, timeouts) the client stops sending: every later request fails at once, saying why, and
+//!   the stage is marked incomplete.
+//! * **The key is redacted** from everything an endpoint returns (the answer, the model name, error bodies)
+//!   before anything is recorded, cached, exported or printed: an endpoint or proxy that echoes it back cannot get
+//!   it written.
 //! * **The answer cache** ([`AnswerCache`]) keeps each successful answer in a side cache (`sstg_core::store`,
 //!   `DIR/<hh>/<key>.json`), written atomically as soon as it arrives, keyed by the model, the prompt version and the digest of the request's
 //!   content (text and image bytes). A re-run asks only for what it has no answer for, so a killed run resumes
@@ -56,6 +66,22 @@ pub struct ChatParams {
     pub response_format: String,
     /// Image `detail` sent with each data URL (`high`, as the paper's requests; `low`, `auto`).
     pub detail: String,
+    /// Consecutive retryable failures (429, 5xx, timeouts) after which no more requests are sent (0: never stop).
+    pub circuit_breaker: u32,
+}
+
+/// The largest answer body read, bytes (an answer is a few kilobytes; a larger one is refused, not parsed).
+pub const MAX_ANSWER_BYTES: u64 = 8 << 20;
+/// The most content parts an answer's message may have.
+pub const MAX_CONTENT_PARTS: usize = 1024;
+/// The longest `Retry-After` honoured, seconds (it is also capped by `max_backoff_s`).
+pub const MAX_RETRY_AFTER_S: f64 = 600.0;
+/// The longest `timeout_s` and `max_backoff_s`, seconds.
+pub const MAX_WAIT_S: f64 = 3600.0;
+
+/// A number for a message: plain when it reads well, in scientific notation when it would run to many digits.
+fn shown(x: f64) -> String {
+    if x.is_finite() && x.abs() < 1e9 { format!("{x}") } else { format!("{x:e}") }
 }
 
 impl Default for ChatParams {
@@ -74,6 +100,7 @@ impl Default for ChatParams {
             max_tokens_field: "max_tokens".into(),
             response_format: "none".into(),
             detail: "high".into(),
+            circuit_breaker: 20,
         }
     }
 }
@@ -95,11 +122,27 @@ impl ChatParams {
                 self.base_url
             ));
         }
-        if !(self.timeout_s.is_finite() && self.timeout_s > 0.0) {
-            return bad(format!("timeout_s = {}: expected seconds > 0", self.timeout_s));
+        if !(self.timeout_s > 0.0 && self.timeout_s <= MAX_WAIT_S) {
+            return bad(format!("timeout_s = {}: expected seconds in (0, {MAX_WAIT_S}]", shown(self.timeout_s)));
         }
-        if !(self.backoff_s.is_finite() && self.backoff_s >= 0.0 && self.max_backoff_s.is_finite()) {
-            return bad(format!("backoff_s = {}: expected seconds ≥ 0", self.backoff_s));
+        if !(self.max_backoff_s >= 0.0 && self.max_backoff_s <= MAX_WAIT_S) {
+            return bad(format!(
+                "max_backoff_s = {}: expected seconds in [0, {MAX_WAIT_S}]",
+                shown(self.max_backoff_s)
+            ));
+        }
+        if !(self.backoff_s >= 0.0 && self.backoff_s <= self.max_backoff_s) {
+            return bad(format!(
+                "backoff_s = {}: expected seconds in [0, max_backoff_s = {}]",
+                shown(self.backoff_s),
+                shown(self.max_backoff_s)
+            ));
+        }
+        if self.max_retries > 100 {
+            return bad(format!("max_retries = {}: expected 0 to 100", self.max_retries));
+        }
+        if self.max_tokens == 0 || self.max_tokens > 1_000_000 {
+            return bad(format!("max_tokens = {}: expected 1 to 1000000", self.max_tokens));
         }
         if self.concurrency == 0 || self.concurrency > 256 {
             return bad(format!("concurrency = {}: expected 1 to 256", self.concurrency));
@@ -154,6 +197,8 @@ pub struct ChatClient {
     key: Option<String>,
     agent: ureq::Agent,
     sent: AtomicU64,
+    /// Retryable failures in a row, over every request (reset by a success).
+    failing: AtomicU64,
 }
 
 impl std::fmt::Debug for ChatClient {
@@ -181,6 +226,7 @@ impl ChatClient {
         let agent = ureq::Agent::config_builder()
             .timeout_global(Some(Duration::from_secs_f64(params.timeout_s)))
             .http_status_as_error(false)
+            .max_redirects(0)
             .build()
             .new_agent();
         Ok(Self {
@@ -189,6 +235,7 @@ impl ChatClient {
             key,
             agent,
             sent: AtomicU64::new(0),
+            failing: AtomicU64::new(0),
         })
     }
 
@@ -232,6 +279,19 @@ impl ChatClient {
         let text = body.to_string();
         let mut attempt = 0u32;
         loop {
+            let breaker = u64::from(self.params.circuit_breaker);
+            let failing = self.failing.load(Ordering::Relaxed);
+            if breaker > 0 && failing >= breaker {
+                return self.failed(
+                    started,
+                    attempt,
+                    format!(
+                        "{}: not sent: the last {failing} requests failed in a row (429, 5xx or timeouts; \
+                         circuit_breaker = {breaker}); the endpoint is down or limiting, run again later",
+                        self.url
+                    ),
+                );
+            }
             let budget = self.params.budget;
             let admitted = self
                 .sent
@@ -240,7 +300,15 @@ impl ChatClient {
                 return self.failed(started, attempt, format!("the request budget ({budget} requests) is spent"));
             }
             attempt += 1;
-            match self.once(&text) {
+            let result = self.once(&text);
+            match &result {
+                Ok(_) => self.failing.store(0, Ordering::Relaxed),
+                Err(Failure::Retry(..)) => {
+                    self.failing.fetch_add(1, Ordering::Relaxed);
+                }
+                Err(Failure::Final(_)) => {}
+            }
+            match result {
                 Ok(mut o) => {
                     o.latency_s = started.elapsed().as_secs_f64();
                     o.attempts = attempt;
@@ -253,7 +321,8 @@ impl ChatClient {
                         return self.failed(started, attempt, why);
                     }
                     let exp = self.params.backoff_s * 2f64.powi(attempt as i32 - 1);
-                    let wait = retry_after.unwrap_or(exp * (0.5 + 0.5 * jitter(key, attempt)));
+                    let wait =
+                        retry_after.map_or(exp * (0.5 + 0.5 * jitter(key, attempt)), |r| r.min(MAX_RETRY_AFTER_S));
                     std::thread::sleep(Duration::from_secs_f64(wait.clamp(0.0, self.params.max_backoff_s)));
                 }
             }
@@ -270,25 +339,47 @@ impl ChatClient {
         }
     }
 
+    /// `text` with the key, and `Bearer <key>`, replaced by `[redacted]` (a key shorter than 8 characters only
+    /// as `Bearer <key>`, so short keys do not blank out ordinary words).
+    fn redact(&self, text: String) -> String {
+        let Some(k) = &self.key else { return text };
+        let text = text.replace(&format!("Bearer {k}"), "Bearer [redacted]");
+        if k.len() >= 8 { text.replace(k.as_str(), "[redacted]") } else { text }
+    }
+
     fn once(&self, body: &str) -> std::result::Result<Outcome, Failure> {
+        self.exchange(body).map_err(|f| match f {
+            Failure::Retry(why, after) => Failure::Retry(self.redact(why), after),
+            Failure::Final(why) => Failure::Final(self.redact(why)),
+        })
+    }
+
+    fn exchange(&self, body: &str) -> std::result::Result<Outcome, Failure> {
         let mut req = self.agent.post(&self.url).header("Content-Type", "application/json");
         if let Some(k) = &self.key {
             req = req.header("Authorization", format!("Bearer {k}"));
         }
         let mut resp = req.send(body).map_err(|e| transport(&e, &self.url))?;
         let status = resp.status().as_u16();
+        if (300..400).contains(&status) {
+            let to = resp.headers().get("location").and_then(|v| v.to_str().ok()).unwrap_or("nowhere").to_owned();
+            return Err(Failure::Final(format!(
+                "{}: HTTP {status}: redirected to {}; API calls follow no redirects (set base_url to where it points)",
+                self.url,
+                snippet(&self.redact(to))
+            )));
+        }
         let retry_after = resp
             .headers()
             .get("retry-after")
             .and_then(|v| v.to_str().ok())
             .and_then(|s| s.trim().parse::<f64>().ok())
             .filter(|s| s.is_finite() && *s >= 0.0);
-        let text = resp
-            .body_mut()
-            .with_config()
-            .limit(64 << 20)
-            .read_to_string()
-            .map_err(|e| Failure::Retry(format!("{}: reading the answer: {e}", self.url), None))?;
+        let text = resp.body_mut().with_config().limit(MAX_ANSWER_BYTES).read_to_string().map_err(|e| {
+            let why = format!("{}: reading the answer (at most {} MiB): {e}", self.url, MAX_ANSWER_BYTES >> 20);
+            if matches!(e, ureq::Error::BodyExceedsLimit(_)) { Failure::Final(why) } else { Failure::Retry(why, None) }
+        })?;
+        let text = self.redact(text);
         if status == 429 || status >= 500 {
             return Err(Failure::Retry(format!("{}: HTTP {status}: {}", self.url, snippet(&text)), retry_after));
         }
@@ -315,28 +406,113 @@ fn snippet(text: &str) -> String {
     if text.chars().count() > 200 { format!("{s}…") } else { s }
 }
 
+/// What is read of a chat completion: unknown fields are skipped without being kept.
+#[derive(Deserialize)]
+struct Completion {
+    #[serde(default)]
+    model: Option<String>,
+    #[serde(default)]
+    choices: FirstChoice,
+    #[serde(default)]
+    usage: Option<Usage>,
+}
+
+#[derive(Deserialize, Default)]
+struct Usage {
+    #[serde(default)]
+    prompt_tokens: Option<u64>,
+    #[serde(default)]
+    completion_tokens: Option<u64>,
+}
+
+#[derive(Deserialize)]
+struct Choice {
+    message: Message,
+}
+
+#[derive(Deserialize)]
+struct Message {
+    #[serde(default)]
+    content: Option<Content>,
+}
+
+/// A message's content: a string, or parts (some servers), of which only the text is kept, joined.
+struct Content(String);
+
+/// The first of the `choices`; the rest are skipped unread.
+#[derive(Default)]
+struct FirstChoice(Option<Choice>);
+
+impl<'de> Deserialize<'de> for FirstChoice {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = FirstChoice;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a list of choices")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<FirstChoice, A::Error> {
+                let first = seq.next_element::<Choice>()?;
+                while seq.next_element::<serde::de::IgnoredAny>()?.is_some() {}
+                Ok(FirstChoice(first))
+            }
+        }
+        d.deserialize_seq(V)
+    }
+}
+
+impl<'de> Deserialize<'de> for Content {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        #[derive(Deserialize)]
+        struct Part {
+            #[serde(default)]
+            text: Option<String>,
+        }
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Content;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a string or a list of content parts")
+            }
+            fn visit_str<E: serde::de::Error>(self, s: &str) -> std::result::Result<Content, E> {
+                Ok(Content(s.to_owned()))
+            }
+            fn visit_string<E: serde::de::Error>(self, s: String) -> std::result::Result<Content, E> {
+                Ok(Content(s))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<Content, A::Error> {
+                let (mut text, mut n) = (String::new(), 0usize);
+                while let Some(part) = seq.next_element::<Part>()? {
+                    n += 1;
+                    if n > MAX_CONTENT_PARTS {
+                        return Err(serde::de::Error::custom(format!("more than {MAX_CONTENT_PARTS} content parts")));
+                    }
+                    text.push_str(part.text.as_deref().unwrap_or(""));
+                }
+                Ok(Content(text))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
 /// The answer text, the model and the usage of a chat completion body.
 fn parse_completion(text: &str, asked: &str) -> std::result::Result<Outcome, String> {
-    let v: Value = serde_json::from_str(text)
-        .map_err(|e| format!("the answer is not JSON ({e}); expected a chat completion: {}", snippet(text)))?;
-    let message = &v["choices"][0]["message"];
-    let content = match &message["content"] {
-        Value::String(s) => s.clone(),
-        // Some servers send the content as parts.
-        Value::Array(parts) => parts.iter().filter_map(|p| p["text"].as_str()).collect::<Vec<_>>().join(""),
-        _ => {
-            return Err(format!(
-                "the answer has no choices[0].message.content; expected a chat completion: {}",
-                snippet(text)
-            ));
-        }
+    let v: Completion = serde_json::from_str(text)
+        .map_err(|e| format!("the answer is not a chat completion ({e}): {}", snippet(text)))?;
+    let Some(Content(content)) = v.choices.0.and_then(|c| c.message.content) else {
+        return Err(format!(
+            "the answer has no choices[0].message.content; expected a chat completion: {}",
+            snippet(text)
+        ));
     };
-    let tokens = |k: &str| v["usage"][k].as_u64().and_then(|t| u32::try_from(t).ok());
+    let usage = v.usage.unwrap_or_default();
+    let tokens = |t: Option<u64>| t.and_then(|t| u32::try_from(t).ok());
     Ok(Outcome {
         raw: Some(content),
-        model: v["model"].as_str().filter(|m| !m.is_empty()).unwrap_or(asked).to_owned(),
-        prompt_tokens: tokens("prompt_tokens"),
-        completion_tokens: tokens("completion_tokens"),
+        model: v.model.filter(|m| !m.is_empty()).unwrap_or_else(|| asked.to_owned()),
+        prompt_tokens: tokens(usage.prompt_tokens),
+        completion_tokens: tokens(usage.completion_tokens),
         ..Outcome::default()
     })
 }
@@ -440,7 +616,16 @@ mod tests {
             (o.raw.as_deref(), o.model.as_str(), o.prompt_tokens, o.completion_tokens),
             (Some("{}"), "m-1", Some(9), Some(2))
         );
-        assert!(parse_completion("<html>bad gateway</html>", "m").is_err_and(|e| e.contains("not JSON")));
+        assert!(parse_completion("<html>bad gateway</html>", "m").is_err_and(|e| e.contains("not a chat completion")));
+        // Parts are joined, unknown fields skipped, only the first choice read; too many parts are refused.
+        let o = parse_completion(
+            r#"{"id":1,"choices":[{"message":{"content":[{"text":"a"},{"type":"x"},{"text":"b"}]}},{"bad":[]}]}"#,
+            "m",
+        )
+        .unwrap_or_default();
+        assert_eq!((o.raw.as_deref(), o.model.as_str()), (Some("ab"), "m"));
+        let many = format!(r#"{{"choices":[{{"message":{{"content":[{}]}}}}]}}"#, vec!["{}"; 2000].join(","));
+        assert!(parse_completion(&many, "m").is_err_and(|e| e.contains("1024 content parts")));
         assert!(parse_completion(r#"{"choices":[]}"#, "m").is_err_and(|e| e.contains("choices[0]")));
     }
 }

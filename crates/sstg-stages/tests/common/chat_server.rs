@@ -71,7 +71,11 @@ pub fn serve(script: Box<Script>) -> Server {
                 log.lock().unwrap().push(Seen { body: body.clone(), authorization });
                 let reply = script(n, &body);
                 std::thread::sleep(reply.delay);
-                let extra = reply.retry_after.map(|s| format!("Retry-After: {s}\r\n")).unwrap_or_default();
+                let mut extra = reply.retry_after.map(|s| format!("Retry-After: {s}\r\n")).unwrap_or_default();
+                // A redirect's body is where it points.
+                if (300..400).contains(&reply.status) {
+                    extra.push_str(&format!("Location: {}\r\n", reply.body));
+                }
                 let head = format!(
                     "HTTP/1.1 {} X\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n{extra}\r\n",
                     reply.status,
