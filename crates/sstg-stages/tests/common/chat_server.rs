@@ -74,7 +74,7 @@ pub fn serve(script: Box<Script>) -> Server {
                 let mut extra = reply.retry_after.map(|s| format!("Retry-After: {s}\r\n")).unwrap_or_default();
                 // A redirect's body is where it points.
                 if (300..400).contains(&reply.status) {
-                    extra.push_str(&format!("Location: {}\r\n", reply.body));
+                    extra = format!("{extra}Location: {}\r\n", reply.body);
                 }
                 let head = format!(
                     "HTTP/1.1 {} X\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n{extra}\r\n",
