@@ -17,9 +17,11 @@ cd "$(dirname "$0")/.."
 cache=data/cache
 if [[ "${1:-}" == "--cache" ]]; then cache="$2"; fi
 cargo build --locked -p sstg-cli
-sstg=target/debug/sstg
 work=target/bench-perception
 mkdir -p "$work"
+# A copy, so a build during the measurement does not change the binary under it.
+cp target/debug/sstg "$work/sstg"
+sstg="$work/sstg"
 commit="$(git rev-parse --short HEAD)$(git diff --quiet HEAD || echo ' (with uncommitted changes)')"
 stamp="$(date -u '+%Y-%m-%d %H:%M UTC')"
 panorama=(--set detect.layout=panorama2x2 --set detect.parser=qwen-panorama-v1)
