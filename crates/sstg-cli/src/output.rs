@@ -68,3 +68,70 @@ pub fn write_batches(out: &mut dyn Write, schema: &SchemaRef, batches: &[RecordB
     }
     Ok(())
 }
+
+/// Writes a result batch by batch in csv, json or parquet, holding one batch (parquet: one row group) at a time;
+/// the bytes are those [`write_batches`] writes for the same batches.
+pub enum StreamWriter<W: Write + Send> {
+    /// CSV with a header row.
+    Csv(arrow::csv::Writer<W>, bool),
+    /// A JSON array, and whether a row was written.
+    Json(arrow::json::ArrayWriter<W>, bool),
+    /// Parquet (zstd).
+    Parquet(parquet::arrow::ArrowWriter<W>),
+}
+
+impl<W: Write + Send> StreamWriter<W> {
+    /// A writer of `format` (not the table format, which needs every row to size its columns) into `out`.
+    pub fn new(out: W, schema: &SchemaRef, format: Format) -> Result<Self> {
+        Ok(match format {
+            Format::Csv => Self::Csv(arrow::csv::WriterBuilder::new().with_header(true).build(out), false),
+            Format::Json => Self::Json(arrow::json::ArrayWriter::new(out), false),
+            Format::Parquet => {
+                let props = parquet::file::properties::WriterProperties::builder()
+                    .set_compression(parquet::basic::Compression::ZSTD(parquet::basic::ZstdLevel::default()))
+                    .build();
+                Self::Parquet(parquet::arrow::ArrowWriter::try_new(out, schema.clone(), Some(props))?)
+            }
+            Format::Table => anyhow::bail!("the table format is not streamed"),
+        })
+    }
+
+    /// Writes one batch.
+    pub fn write(&mut self, b: &RecordBatch) -> Result<()> {
+        match self {
+            Self::Csv(w, any) => {
+                w.write(b)?;
+                *any = true;
+            }
+            // Empty batches are not written: the writer would open the array for them.
+            Self::Json(w, any) if b.num_rows() > 0 => {
+                w.write(b)?;
+                *any = true;
+            }
+            Self::Json(..) => {}
+            Self::Parquet(w) => w.write(b)?,
+        }
+        Ok(())
+    }
+
+    /// Ends the output (an empty CSV still has its header, an empty JSON result is `[]`).
+    pub fn finish(self, schema: &SchemaRef) -> Result<()> {
+        match self {
+            Self::Csv(mut w, any) => {
+                if !any {
+                    w.write(&RecordBatch::new_empty(schema.clone()))?;
+                }
+            }
+            Self::Json(mut w, true) => {
+                w.finish()?;
+                writeln!(w.into_inner())?;
+            }
+            // Nothing was written: the array is empty (the writer is not asked, its empty output has varied).
+            Self::Json(w, false) => writeln!(w.into_inner(), "[]")?,
+            Self::Parquet(w) => {
+                w.close()?;
+            }
+        }
+        Ok(())
+    }
+}

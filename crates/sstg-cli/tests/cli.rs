@@ -42,6 +42,41 @@ fn sql_without_a_run_evaluates_the_statistics_functions() {
     assert!(stdout(&o).contains("| 0.48 |"), "{}", stdout(&o));
 }
 
+/// `sstg sql` stays within the machine: a statement too long or too complex to plan in time is refused before
+/// planning, `SET` only changes what it may, an endless recursive CTE stops at the timeout, the table format
+/// prints at most `--max-rows`, and csv streams a large result.
+#[test]
+fn sql_refuses_what_would_take_the_machine() {
+    let sum = format!("SELECT {} AS s", vec!["1"; 5000].join("+"));
+    let unions = format!("SELECT count(*) FROM ({})", vec!["SELECT 1 AS x"; 3000].join(" UNION ALL "));
+    let nested = format!("SELECT {}1{}", "(".repeat(500), ")".repeat(500));
+    for q in [&sum, &unions, &nested] {
+        let o = sstg(&["sql", q]);
+        assert!(!o.status.success() && stderr(&o).contains("sstg sql plans statements of at most"), "{}", stderr(&o));
+    }
+    let long = format!("SELECT '{}' AS x", "a".repeat(100_000));
+    let o = sstg(&["sql", &long]);
+    assert!(!o.status.success() && stderr(&o).contains("at most 64 KiB"), "{}", stderr(&o));
+    let o = sstg(&["sql", "SET datafusion.execution.target_partitions = 100000000"]);
+    assert!(!o.status.success() && stderr(&o).contains("from 1 to 64"), "{}", stderr(&o));
+    let o = sstg(&["sql", "SET datafusion.runtime.memory_limit = '1T'"]);
+    assert!(!o.status.success() && stderr(&o).contains("may set only"), "{}", stderr(&o));
+    assert!(sstg(&["sql", "SET datafusion.execution.batch_size = 4096"]).status.success());
+    let endless = "WITH RECURSIVE t(n) AS (SELECT 1 UNION ALL SELECT n + 1 FROM t) SELECT count(*) FROM t";
+    let o = sstg(&["sql", "--timeout-s", "2", endless]);
+    assert!(!o.status.success() && stderr(&o).contains("--timeout-s 2"), "{}", stderr(&o));
+    let o = sstg(&["sql", "--max-rows", "5", "SELECT value FROM generate_series(1, 100000)"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(stdout(&o).lines().filter(|l| l.starts_with("| ")).count(), 6, "{}", stdout(&o));
+    assert!(stderr(&o).contains("99995 more rows not shown"), "{}", stderr(&o));
+    let o = sstg(&["sql", "--format", "csv", "SELECT value FROM generate_series(1, 300000)"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert_eq!((text.lines().count(), text.lines().last()), (300_001, Some("300000")));
+    let o = sstg(&["sql", "--format", "json", "SELECT 1 AS x WHERE false"]);
+    assert_eq!(stdout(&o), "[]\n", "{}", stderr(&o));
+}
+
 #[test]
 fn sample_run_then_sql_over_it_in_every_format() {
     let dir = tempfile::tempdir().unwrap();

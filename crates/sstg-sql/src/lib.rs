@@ -28,4 +28,4 @@ mod session;
 pub mod tables_stage;
 
 pub use error::{Error, Result};
-pub use session::{Session, TableSummary};
+pub use session::{DEFAULT_MEMORY_LIMIT, MAX_STATEMENT_BYTES, Session, TableSummary, next_batch};

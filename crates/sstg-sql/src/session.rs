@@ -23,6 +23,38 @@ pub struct TableSummary {
     pub description: Option<&'static str>,
 }
 
+/// The longest statement a session plans, bytes: a paper table's query is a few kilobytes, and planning time and
+/// stack grow with a statement's size.
+pub const MAX_STATEMENT_BYTES: usize = 64 << 10;
+
+/// The most operators (arithmetic, comparison, `AND`/`OR`, `UNION`, `CASE` arms, …) a statement may have: the
+/// planner's time grows faster than linearly with them (a 10,000-term sum plans for minutes), and planning cannot
+/// be interrupted. The paper's queries have a few hundred at most.
+pub const MAX_OPERATORS: usize = 1_000;
+
+/// The deepest nesting of parentheses a statement may have.
+pub const MAX_NESTING: usize = 128;
+
+/// The memory a session's queries may hold at once, by default (`Session::with_memory_limit`): sorts, joins and
+/// aggregations past it fail with DataFusion's "resources exhausted" instead of taking the machine.
+pub const DEFAULT_MEMORY_LIMIT: usize = 4 << 30;
+
+/// The settings `SET` may change, each with the values it accepts: output formatting and batch sizes, nothing
+/// that lets a statement take the machine (10⁸ target partitions) or change what a run's tables mean.
+const SETTABLE: &[(&str, Option<(u64, u64)>)] = &[
+    ("datafusion.execution.batch_size", Some((1, 1 << 20))),
+    ("datafusion.execution.target_partitions", Some((1, 64))),
+    ("datafusion.execution.time_zone", None),
+    ("datafusion.sql_parser.enable_ident_normalization", None),
+    ("datafusion.explain.format", None),
+    ("datafusion.explain.show_statistics", None),
+    ("datafusion.explain.show_schema", None),
+    ("datafusion.format.null", None),
+    ("datafusion.format.date_format", None),
+    ("datafusion.format.datetime_format", None),
+    ("datafusion.format.timestamp_format", None),
+];
+
 /// Table → the columns a query reads from it.
 pub type Columns = std::collections::BTreeMap<String, std::collections::BTreeSet<String>>;
 
@@ -45,9 +77,18 @@ impl Default for Session {
 impl Session {
     /// A session with the statistics functions and no tables.
     pub fn new() -> Self {
+        Self::with_memory_limit(DEFAULT_MEMORY_LIMIT)
+    }
+
+    /// A session whose queries may hold at most `bytes` at once.
+    pub fn with_memory_limit(bytes: usize) -> Self {
         // Identifiers stay case-sensitive as written; results are deterministic across runs.
         let config = SessionConfig::new().with_information_schema(true);
-        let ctx = SessionContext::new_with_config(config);
+        let runtime = datafusion::execution::runtime_env::RuntimeEnvBuilder::new()
+            .with_memory_limit(bytes, 1.0)
+            .build_arc()
+            .unwrap_or_else(|_| Arc::new(datafusion::execution::runtime_env::RuntimeEnv::default()));
+        let ctx = SessionContext::new_with_config_rt(config, runtime);
         crate::functions::register_all(&ctx);
         Self { ctx, run: None, tables: Vec::new(), writable: false }
     }
@@ -211,11 +252,49 @@ impl Session {
 
     /// Runs one SQL statement and returns its result schema (empty for statements such as `SET`) and batches.
     pub async fn sql_with_schema(&self, query: &str) -> Result<(SchemaRef, Vec<RecordBatch>)> {
+        let df = self.plan(query).await?;
+        let schema: SchemaRef = Arc::new(df.schema().as_arrow().clone());
+        let batches = df.collect().await.map_err(|e| self.explain_missing(e))?;
+        Ok((schema, batches))
+    }
+
+    /// Runs one SQL statement and returns its result schema and its batches as they come, so a large result
+    /// never has to be held whole.
+    pub async fn sql_stream(
+        &self,
+        query: &str,
+    ) -> Result<(SchemaRef, datafusion::execution::SendableRecordBatchStream)> {
+        let df = self.plan(query).await?;
+        let schema: SchemaRef = Arc::new(df.schema().as_arrow().clone());
+        let stream = df.execute_stream().await.map_err(|e| self.explain_missing(e))?;
+        Ok((schema, stream))
+    }
+
+    /// Plans one statement within the session's limits: its length, read-only unless writable, and `SET` only
+    /// of [`SETTABLE`] keys within their ranges.
+    async fn plan(&self, query: &str) -> Result<datafusion::dataframe::DataFrame> {
+        if query.len() > MAX_STATEMENT_BYTES {
+            return Err(Error::DataFusion(DataFusionError::Plan(format!(
+                "the statement is {} KiB; sstg sql plans statements of at most {} KiB",
+                query.len() >> 10,
+                MAX_STATEMENT_BYTES >> 10
+            ))));
+        }
+        let (operators, nesting) = complexity(query);
+        if operators > MAX_OPERATORS || nesting > MAX_NESTING {
+            return Err(Error::DataFusion(DataFusionError::Plan(format!(
+                "the statement has {operators} operators and parentheses {nesting} deep; sstg sql plans statements of \
+                 at most {MAX_OPERATORS} operators and {MAX_NESTING} levels (planning time grows faster than the \
+                 statement)"
+            ))));
+        }
         let run = async {
             let options = datafusion::execution::context::SQLOptions::new()
                 .with_allow_ddl(self.writable)
                 .with_allow_dml(self.writable);
-            let df = self.ctx.sql_with_options(query, options).await.map_err(|e| {
+            let plan = self.ctx.state().create_logical_plan(query).await?;
+            check_set(&plan)?;
+            options.verify_plan(&plan).map_err(|e| {
                 if self.writable || !e.to_string().contains("not supported") {
                     e
                 } else {
@@ -227,8 +306,7 @@ impl Session {
                     ))
                 }
             })?;
-            let schema: SchemaRef = Arc::new(df.schema().as_arrow().clone());
-            Ok::<_, DataFusionError>((schema, df.collect().await?))
+            self.ctx.execute_logical_plan(plan).await
         };
         run.await.map_err(|e| self.explain_missing(e))
     }
@@ -256,6 +334,93 @@ impl Session {
     }
 }
 
+/// The operators of `query` (outside string literals, quoted names and comments) and its deepest parenthesis
+/// nesting: symbols (`+ - * / % = < > | & ^ ,` runs count once) and the words `AND`, `OR`, `UNION`, `INTERSECT`,
+/// `EXCEPT`, `WHEN`, `JOIN`.
+pub fn complexity(query: &str) -> (usize, usize) {
+    const WORDS: [&str; 7] = ["and", "or", "union", "intersect", "except", "when", "join"];
+    let b = query.as_bytes();
+    let (mut operators, mut depth, mut deepest, mut i) = (0usize, 0usize, 0usize, 0usize);
+    let mut in_symbol = false;
+    while i < b.len() {
+        let c = b[i];
+        match c {
+            b'\'' | b'"' => {
+                // A quoted literal or name ('' and "" escape themselves).
+                i += 1;
+                while i < b.len() && !(b[i] == c && b.get(i + 1) != Some(&c)) {
+                    i += if b[i] == c { 2 } else { 1 };
+                }
+            }
+            b'-' if b.get(i + 1) == Some(&b'-') => {
+                while i < b.len() && b[i] != b'\n' {
+                    i += 1;
+                }
+                in_symbol = false;
+                continue;
+            }
+            b'/' if b.get(i + 1) == Some(&b'*') => {
+                i += 2;
+                while i + 1 < b.len() && !(b[i] == b'*' && b[i + 1] == b'/') {
+                    i += 1;
+                }
+                i += 2;
+                in_symbol = false;
+                continue;
+            }
+            b'(' => {
+                depth += 1;
+                deepest = deepest.max(depth);
+            }
+            b')' => depth = depth.saturating_sub(1),
+            _ if c.is_ascii_alphabetic() || c == b'_' => {
+                let start = i;
+                while i < b.len() && (b[i].is_ascii_alphanumeric() || b[i] == b'_') {
+                    i += 1;
+                }
+                let word = &query[start..i];
+                operators += usize::from(WORDS.iter().any(|w| word.eq_ignore_ascii_case(w)));
+                in_symbol = false;
+                continue;
+            }
+            _ => {}
+        }
+        let symbol = matches!(c, b'+' | b'-' | b'*' | b'/' | b'%' | b'=' | b'<' | b'>' | b'|' | b'&' | b'^' | b',');
+        operators += usize::from(symbol && !in_symbol);
+        in_symbol = symbol;
+        i += 1;
+    }
+    (operators, deepest)
+}
+
+/// The next batch of a result stream, or `None` at its end.
+pub async fn next_batch(stream: &mut datafusion::execution::SendableRecordBatchStream) -> Option<Result<RecordBatch>> {
+    use futures::StreamExt as _;
+    stream.next().await.map(|r| r.map_err(Error::DataFusion))
+}
+
+/// Refuses a `SET` of a key outside [`SETTABLE`], or of a value outside its range.
+fn check_set(plan: &datafusion::logical_expr::LogicalPlan) -> std::result::Result<(), DataFusionError> {
+    use datafusion::logical_expr::{LogicalPlan, Statement};
+    let LogicalPlan::Statement(Statement::SetVariable(set)) = plan else { return Ok(()) };
+    let key = set.variable.to_ascii_lowercase();
+    let Some((_, range)) = SETTABLE.iter().find(|(k, _)| *k == key) else {
+        let keys: Vec<&str> = SETTABLE.iter().map(|(k, _)| *k).collect();
+        return Err(DataFusionError::Plan(format!("SET {}: sstg sql may set only {}", set.variable, keys.join(", "))));
+    };
+    if let Some((lo, hi)) = range {
+        let ok = set.value.trim().parse::<u64>().is_ok_and(|v| (*lo..=*hi).contains(&v));
+        if !ok {
+            return Err(DataFusionError::Plan(format!(
+                "SET {} = {}: expected a whole number from {lo} to {hi}",
+                set.variable,
+                set.value.chars().take(40).collect::<String>()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// The registered schema with each field's description from the catalogue (the partition column included).
 fn with_descriptions(schema: &SchemaRef, info: &sstg_tables::TableInfo) -> SchemaRef {
     let fields: Vec<arrow::datatypes::Field> = schema
@@ -270,4 +435,22 @@ fn with_descriptions(schema: &SchemaRef, info: &sstg_tables::TableInfo) -> Schem
         })
         .collect();
     Arc::new(arrow::datatypes::Schema::new_with_metadata(fields, schema.metadata().clone()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::complexity;
+
+    #[test]
+    fn complexity_counts_operators_and_nesting_outside_literals_and_comments() {
+        assert_eq!(complexity("SELECT 1 + 2 * 3"), (2, 0));
+        assert_eq!(complexity("SELECT a FROM t WHERE a >= 1 AND (b <> 'x + y -- z' OR c)"), (4, 1));
+        assert_eq!(complexity("SELECT 1 -- a + b + c\n/* d * e */ + ((2))"), (1, 2));
+        assert_eq!(complexity("SELECT \"a+b\", 'it''s + x' FROM t"), (1, 0));
+        // Every paper table's query is far inside the limits.
+        for t in crate::paper_tables::all() {
+            let (ops, depth) = complexity(&t.sql);
+            assert!(ops < super::MAX_OPERATORS / 4 && depth < super::MAX_NESTING / 4, "{}: {ops}, {depth}", t.name);
+        }
+    }
 }
