@@ -87,10 +87,9 @@ fn request_key(body: &serde_json::Value) -> String {
     parts.iter().filter_map(|p| p["image_url"]["url"].as_str()).collect()
 }
 
-#[test]
-fn live_detection_resumes_after_a_kill_and_replays_byte_for_byte() {
-    let dir = tempfile::tempdir().unwrap();
-    let (w, c, r) = (dir.path().join("w"), dir.path().join("c"), dir.path().join("r"));
+/// A one-scene minival world in `dir/w`, surveyed into `dir/c` and ingested, with its topology, into `dir/r`.
+fn ingested(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf, std::path::PathBuf) {
+    let (w, c, r) = (dir.join("w"), dir.join("c"), dir.join("r"));
     let o = sstg(&["world", "generate", "--preset", "minival", "--scenes", "1", "--seed", "4", "--out", p(&w)]);
     assert!(o.status.success(), "{}", text(&o));
     let o = sstg(&["world", "survey", "--world", p(&w), "--out", p(&c), "--scale", "0.1"]);
@@ -99,6 +98,13 @@ fn live_detection_resumes_after_a_kill_and_replays_byte_for_byte() {
         let o = sstg(&["stage", stage, "--world", p(&w), "--capture", p(&c), "--out", p(&r)]);
         assert!(o.status.success(), "{}", text(&o));
     }
+    (w, c, r)
+}
+
+#[test]
+fn live_detection_resumes_after_a_kill_and_replays_byte_for_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let (w, c, r) = ingested(dir.path());
 
     // The endpoint answers as the simulated detector does for the node whose views it is sent (found by its
     // first image), slowly (50 ms an answer, one request at a time): kill the run after a few answers.
@@ -223,15 +229,7 @@ fn live_detection_resumes_after_a_kill_and_replays_byte_for_byte() {
 #[test]
 fn a_key_the_endpoint_echoes_back_is_written_nowhere() {
     let dir = tempfile::tempdir().unwrap();
-    let (w, c, r) = (dir.path().join("w"), dir.path().join("c"), dir.path().join("r"));
-    let o = sstg(&["world", "generate", "--preset", "minival", "--scenes", "1", "--seed", "4", "--out", p(&w)]);
-    assert!(o.status.success(), "{}", text(&o));
-    let o = sstg(&["world", "survey", "--world", p(&w), "--out", p(&c), "--scale", "0.1"]);
-    assert!(o.status.success(), "{}", text(&o));
-    for stage in ["topology", "ingest"] {
-        let o = sstg(&["stage", stage, "--world", p(&w), "--capture", p(&c), "--out", p(&r)]);
-        assert!(o.status.success(), "{}", text(&o));
-    }
+    let (_, _, r) = ingested(dir.path());
     let server = serve(Box::new(|n, _| {
         let (status, body) = match n % 4 {
             0 => (401, format!("{{\"error\":\"bad key: Bearer {SECRET}\"}}")),

@@ -836,6 +836,12 @@ fn panorama_text(items: &[(usize, String, [f64; 4], f64)], k: &Knobs, rng: &mut 
         );
     }
     text.push(']');
+    packaged(text, k, rng)
+}
+
+/// An answer as a model sends it: now and then truncated (the parser must record an error, not stop), often in a
+/// ```json fence.
+fn packaged(mut text: String, k: &Knobs, rng: &mut Rng) -> String {
     if rng.chance(k.malformed) {
         let cut = text.len() / 2;
         text.truncate(cut);
@@ -975,12 +981,5 @@ pub fn respond_as(
         );
     }
     text.push_str("]}");
-    if rng.chance(k.malformed) {
-        // A truncated answer: the parser must record an error, not stop.
-        let cut = text.len() / 2;
-        text.truncate(cut);
-    } else if rng.chance(0.3) {
-        text = format!("```json\n{text}\n```");
-    }
-    text
+    packaged(text, &k, &mut rng)
 }
