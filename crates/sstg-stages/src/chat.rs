@@ -499,7 +499,7 @@ impl<'de> Deserialize<'de> for Content {
 /// The answer text, the model and the usage of a chat completion body.
 fn parse_completion(text: &str, asked: &str) -> std::result::Result<Outcome, String> {
     let v: Completion = serde_json::from_str(text)
-        .map_err(|e| format!("the answer is not a chat completion ({e}): {}", snippet(text)))?;
+        .map_err(|e| format!("the answer is not JSON or not a chat completion ({e}): {}", snippet(text)))?;
     let Some(Content(content)) = v.choices.0.and_then(|c| c.message.content) else {
         return Err(format!(
             "the answer has no choices[0].message.content; expected a chat completion: {}",
@@ -616,7 +616,7 @@ mod tests {
             (o.raw.as_deref(), o.model.as_str(), o.prompt_tokens, o.completion_tokens),
             (Some("{}"), "m-1", Some(9), Some(2))
         );
-        assert!(parse_completion("<html>bad gateway</html>", "m").is_err_and(|e| e.contains("not a chat completion")));
+        assert!(parse_completion("<html>bad gateway</html>", "m").is_err_and(|e| e.contains("not JSON")));
         // Parts are joined, unknown fields skipped, only the first choice read; too many parts are refused.
         let o = parse_completion(
             r#"{"id":1,"choices":[{"message":{"content":[{"text":"a"},{"type":"x"},{"text":"b"}]}},{"bad":[]}]}"#,

@@ -21,7 +21,9 @@ use crate::verify::{self, Depth, Request, Response, Verifier};
 pub const DIR: &str = "verify-answers";
 
 /// Bumped whenever a kept answer could stand for another verification.
-const SALT: &str = "sstg verify answers 2";
+/// 3: the depth kept as its bits (a JSON number read back can be an ulp off, and tables must be the same bytes
+/// from a kept answer as from a fresh one).
+const SALT: &str = "sstg verify answers 3";
 
 /// A stored answer.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -29,7 +31,8 @@ struct Stored {
     signature: String,
     status: sstg_tables::responses::Status,
     raw: Option<String>,
-    depth_m: Option<f64>,
+    /// The measured depth's `f64` bits.
+    depth_bits: Option<u64>,
 }
 
 /// A verifier that asks `inner` only about candidates it has not seen.
@@ -74,7 +77,7 @@ impl<'a> CachedVerifier<'a> {
         (s.signature == request.signature).then_some(Response {
             status: s.status,
             raw: s.raw,
-            depth: Depth::Measured(s.depth_m),
+            depth: Depth::Measured(s.depth_bits.map(f64::from_bits)),
         })
     }
 }
@@ -94,8 +97,12 @@ impl Verifier for CachedVerifier<'_> {
         let Depth::Measured(depth_m) = fresh.depth else {
             return Ok(fresh);
         };
-        let stored =
-            Stored { signature: request.signature.clone(), status: fresh.status, raw: fresh.raw.clone(), depth_m };
+        let stored = Stored {
+            signature: request.signature.clone(),
+            status: fresh.status,
+            raw: fresh.raw.clone(),
+            depth_bits: depth_m.map(f64::to_bits),
+        };
         // The cache is an optimisation: an answer that cannot be stored is still returned.
         if let Ok(text) = serde_json::to_string(&stored) {
             let _ = self.store.put(&self.key(&request.signature), text.as_bytes());
