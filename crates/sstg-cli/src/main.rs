@@ -144,12 +144,14 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             // Print the context chain once: causes whose text the message above already contains are skipped.
+            // What an error quotes may come from outside (a bag's frame ids, an endpoint's body): its control
+            // characters are printed as escapes.
             let mut shown = e.to_string();
-            eprintln!("error: {shown}");
+            eprintln!("error: {}", sstg_core::text::printable(&shown));
             for cause in e.chain().skip(1) {
                 let text = cause.to_string();
                 if !shown.contains(&text) {
-                    eprintln!("  caused by: {text}");
+                    eprintln!("  caused by: {}", sstg_core::text::printable(&text));
                     shown.push_str(&text);
                 }
             }

@@ -26,7 +26,8 @@ pub fn write_batches(out: &mut dyn Write, schema: &SchemaRef, batches: &[RecordB
             let text = if batches.iter().all(|b| b.num_rows() == 0) {
                 arrow::util::pretty::pretty_format_batches(&[RecordBatch::new_empty(schema.clone())])?
             } else {
-                arrow::util::pretty::pretty_format_batches(batches)?
+                let shown = batches.iter().map(printable).collect::<Result<Vec<_>>>()?;
+                arrow::util::pretty::pretty_format_batches(&shown)?
             };
             writeln!(out, "{text}")?;
         }
@@ -134,4 +135,31 @@ impl<W: Write + Send> StreamWriter<W> {
         }
         Ok(())
     }
+}
+
+/// `b` with the control characters, bidi overrides, newlines and tabs of its text cells escaped, for the
+/// terminal: a cell's text may come from outside (an endpoint's raw answer, a bag's frame id).
+fn printable(b: &RecordBatch) -> Result<RecordBatch> {
+    use arrow::array::{Array, ArrayRef, StringArray};
+    use arrow::datatypes::{DataType, Field, Schema};
+    let mut columns: Vec<ArrayRef> = Vec::with_capacity(b.num_columns());
+    let mut fields = Vec::with_capacity(b.num_columns());
+    for (column, field) in b.columns().iter().zip(b.schema().fields()) {
+        if !matches!(column.data_type(), DataType::Utf8 | DataType::LargeUtf8 | DataType::Utf8View) {
+            columns.push(column.clone());
+            fields.push(field.clone());
+            continue;
+        }
+        let text = arrow::compute::cast(column, &DataType::Utf8)?;
+        let Some(text) = text.as_any().downcast_ref::<StringArray>() else {
+            columns.push(column.clone());
+            fields.push(field.clone());
+            continue;
+        };
+        let escaped: StringArray =
+            text.iter().map(|v| v.map(|s| sstg_core::text::printable_cell(s).into_owned())).collect();
+        columns.push(std::sync::Arc::new(escaped));
+        fields.push(std::sync::Arc::new(Field::new(field.name(), DataType::Utf8, field.is_nullable())));
+    }
+    Ok(RecordBatch::try_new(std::sync::Arc::new(Schema::new(fields)), columns)?)
 }

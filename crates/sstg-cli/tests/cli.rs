@@ -77,6 +77,20 @@ fn sql_refuses_what_would_take_the_machine() {
     assert_eq!(stdout(&o), "[]\n", "{}", stderr(&o));
 }
 
+/// Text from outside reaches the terminal with its control characters escaped: a cell holding an ANSI escape or
+/// a bidi override, and an error quoting one.
+#[test]
+fn control_characters_print_as_escapes() {
+    let o = sstg(&["sql", "SELECT 'red ' || chr(27) || '[31mtext' AS s, 'abc' || chr(8238) || 'fed' AS t"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("red \\u{1b}[31mtext") && out.contains("abc\\u{202e}fed"), "{out}");
+    assert!(!out.contains('\u{1b}') && !out.contains('\u{202e}'), "{out:?}");
+    let o = sstg(&["sql", "SELECT x FROM nope\u{1b}[2J"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("\\u{1b}") && !stderr(&o).contains('\u{1b}'), "{:?}", stderr(&o));
+}
+
 #[test]
 fn sample_run_then_sql_over_it_in_every_format() {
     let dir = tempfile::tempdir().unwrap();

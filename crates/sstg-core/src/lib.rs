@@ -46,6 +46,7 @@ pub mod ids;
 pub mod ranking;
 pub mod stats;
 pub mod store;
+pub mod text;
 pub mod tf;
 
 pub use error::{Error, Result};

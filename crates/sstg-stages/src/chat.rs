@@ -400,9 +400,10 @@ fn transport(e: &ureq::Error, url: &str) -> Failure {
     }
 }
 
-/// The first 200 characters of an answer body, for messages.
+/// The first 200 characters of an answer body, for messages, with its control characters escaped.
 fn snippet(text: &str) -> String {
     let s: String = text.chars().take(200).collect();
+    let s = sstg_core::text::printable_cell(&s).into_owned();
     if text.chars().count() > 200 { format!("{s}…") } else { s }
 }
 

@@ -57,52 +57,55 @@ fn check(args: &CheckArgs) -> Result<ExitCode> {
     Ok(if c.ok() { ExitCode::SUCCESS } else { ExitCode::from(2) })
 }
 
+/// The check's report. Topic names, frame ids and the problems quoting them come from the recording: their control
+/// characters are printed as escapes.
 fn print(args: &CheckArgs, c: &Check) {
-    println!("{}", args.path.display());
-    println!("\n{:<44} {:<34} {:>8} {:>9}  encodings / frames", "topic", "type", "messages", "rate (Hz)");
+    let say = |line: String| println!("{}", sstg_core::text::printable(&line));
+    say(format!("{}", args.path.display()));
+    say(format!("\n{:<44} {:<34} {:>8} {:>9}  encodings / frames", "topic", "type", "messages", "rate (Hz)"));
     for t in &c.topics {
         let rate = t.rate_hz.map_or_else(|| "-".to_owned(), |r| format!("{r:.2}"));
         let enc: Vec<&str> = t.encodings.iter().map(String::as_str).collect();
         let frames: Vec<&str> = t.frames.iter().map(String::as_str).collect();
-        println!(
+        say(format!(
             "{:<44} {:<34} {:>8} {rate:>9}  {} {}",
             t.topic,
             t.type_name,
             t.messages,
             enc.join(","),
             frames.join(",")
-        );
+        ));
     }
-    println!("\ntransforms:");
+    say("\ntransforms:".to_owned());
     if c.tf.is_empty() {
-        println!("  (none)");
+        say("  (none)".to_owned());
     }
     for l in &c.tf {
         let kind = if l.is_static { "static" } else { "dynamic" };
-        println!("  {} -> {} ({kind}, {} transforms)", l.parent, l.child, l.count);
+        say(format!("  {} -> {} ({kind}, {} transforms)", l.parent, l.child, l.count));
     }
-    println!("\nchains ingest looks up:");
+    say("\nchains ingest looks up:".to_owned());
     for line in &c.chains {
-        println!("  {line}");
+        say(format!("  {line}"));
     }
     for n in &c.notes {
-        println!("note: {n}");
+        say(format!("note: {n}"));
     }
     if let Some((nodes, views)) = c.kept {
-        println!("\ningest keeps {nodes} nodes and {views} views");
+        say(format!("\ningest keeps {nodes} nodes and {views} views"));
     }
     if c.problems.is_empty() {
-        println!("\nok: ingest can map this recording");
+        say("\nok: ingest can map this recording".to_owned());
         return;
     }
-    println!("\n{} problems:", c.problems.len());
+    say(format!("\n{} problems:", c.problems.len()));
     for p in &c.problems {
-        println!("  - {p}");
+        say(format!("  - {p}"));
     }
     if !c.suggestions.is_empty() {
         let sets: Vec<String> = c.suggestions.iter().map(|s| format!("--set {s}")).collect();
         let run: Vec<String> = c.suggestions.iter().map(|s| format!("--set ingest.{s}")).collect();
-        println!("\nlikely fix (sstg capture check / sstg stage ingest):\n  {}", sets.join(" "));
-        println!("in a pipeline (sstg run):\n  {}", run.join(" "));
+        say(format!("\nlikely fix (sstg capture check / sstg stage ingest):\n  {}", sets.join(" ")));
+        say(format!("in a pipeline (sstg run):\n  {}", run.join(" ")));
     }
 }

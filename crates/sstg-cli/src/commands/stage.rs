@@ -254,11 +254,12 @@ pub fn run(args: &StageArgs) -> Result<ExitCode> {
     let (input, out, created) = dirs(args)?;
     let given = Given::from_args(args, input);
     let report = execute(stage, &params, &given, &out, std::collections::BTreeMap::new())?;
+    // A report quotes what a stage read (frame ids, an endpoint's errors): control characters print as escapes.
     for line in &report.details {
-        eprintln!("{line}");
+        eprintln!("{}", sstg_core::text::printable(line));
     }
     for n in &report.notes {
-        eprintln!("note: {n}");
+        eprintln!("note: {}", sstg_core::text::printable(n));
     }
     created.keep();
     if let Some(file) = &args.export_replay {
@@ -267,7 +268,7 @@ pub fn run(args: &StageArgs) -> Result<ExitCode> {
         sstg_core::fsx::write_atomic(file, text.as_bytes()).with_context(|| format!("writing {}", file.display()))?;
         eprintln!("{} responses written as replay lines to {}", text.lines().count(), file.display());
     }
-    println!("{} -> {}", report.summary, out.display());
+    println!("{} -> {}", sstg_core::text::printable(&report.summary), out.display());
     eprintln!("{} took {:.2} s", stage.name(), started.elapsed().as_secs_f64());
     if report.problems > 0 {
         eprintln!(
