@@ -94,6 +94,19 @@ fn bad_requests_say_what_is_wrong() {
     let o =
         sstg(&["world", "survey", "--world", mine.to_str().unwrap(), "--out", dir.path().join("c").to_str().unwrap()]);
     assert!(!o.status.success() && err(&o).contains("no world.json"), "{}", err(&o));
+    // A survey that would be empty or mis-stamped is refused, not run: rooms the scene lacks, an epoch past what a
+    // ROS 2 stamp holds.
+    let c = dir.path().join("c2");
+    let survey = |extra: &[&str]| {
+        let mut args = vec!["world", "survey", "--world", w.to_str().unwrap(), "--out", c.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        sstg(&args)
+    };
+    let o = survey(&["--nodes", "rooms:63"]);
+    assert!(!o.status.success() && err(&o).contains("has no room 63 (its rooms are 0,"), "{}", err(&o));
+    let o = survey(&["--epoch", "148"]);
+    assert!(!o.status.success() && err(&o).contains("epochs run from 1 to 147"), "{}", err(&o));
+    assert!(!c.exists(), "a refused survey wrote {}", c.display());
 }
 
 /// A changed world and a partial re-survey of it: the same scenes and survey places, some objects moved,

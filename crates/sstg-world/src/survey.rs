@@ -286,6 +286,28 @@ fn epoch_start(epoch: u32) -> i64 {
     EPOCH_NS + i64::from(epoch.max(1) - 1) * EPOCH_DAYS * 86_400 * 1_000_000_000
 }
 
+/// The last second a ROS 2 stamp can hold (`builtin_interfaces/Time.sec` is an `int32`: 2038-01-19).
+const ROS_TIME_MAX_NS: i64 = i32::MAX as i64 * 1_000_000_000;
+
+/// The last survey epoch whose whole survey (a day of clock at most) stamps within ROS time.
+pub fn last_epoch() -> u32 {
+    let span = EPOCH_DAYS * 86_400 * 1_000_000_000;
+    u32::try_from((ROS_TIME_MAX_NS - 86_400 * 1_000_000_000 - EPOCH_NS) / span + 1).unwrap_or(u32::MAX)
+}
+
+/// Whether `epoch`'s stamps fit ROS time; the error says which epochs do.
+pub fn check_epoch(epoch: u32) -> std::result::Result<(), String> {
+    let last = last_epoch();
+    if epoch > last {
+        return Err(format!(
+            "{epoch}: its clock starts {} days after epoch 1's (2026-01-01), past what a ROS 2 stamp holds (int32 \
+             seconds, to 2038-01-19); epochs run from 1 to {last}",
+            i64::from(epoch - 1) * EPOCH_DAYS
+        ));
+    }
+    Ok(())
+}
+
 /// The survey epoch whose clock a stamp falls in (1 before epoch 2's start): how the simulated detector knows
 /// which epoch's house a view shows.
 pub fn epoch_of_stamp(stamp_ns: i64) -> u32 {
@@ -320,6 +342,7 @@ pub fn survey_at(
     params: &SurveyParams,
     positions: Option<&[nalgebra::Point3<f64>]>,
 ) -> Result<SurveyReport> {
+    check_request(house, params)?;
     let plan = house.floor_plan();
     let mesh = plan.build(&sstg_nav::build::floorplan::FloorPlanParams::default())?;
     let (points, unreachable) = stops(house, &mesh, params, positions);
@@ -450,6 +473,29 @@ fn recorded(truth: &nalgebra::Point3<f64>, error: ([f64; 2], f64)) -> (nalgebra:
     let ([ex, ey], eyaw) = error;
     let p = nalgebra::Point3::new(truth.x + ex, truth.y + ey, truth.z);
     (p, UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), eyaw))
+}
+
+/// Refuses a survey that would stamp outside ROS time or visit rooms the house does not have (which would survey
+/// nothing and look like success).
+fn check_request(house: &House, params: &SurveyParams) -> Result<()> {
+    check_epoch(params.epoch).map_err(|e| crate::Error::BadInput(format!("survey epoch {e}")))?;
+    if let NodeSubset::Rooms(mask) = params.nodes {
+        let unknown: Vec<String> = (0..64)
+            .filter(|k| mask & (1 << k) != 0 && !house.rooms.iter().any(|r| r.id == *k))
+            .map(|k| k.to_string())
+            .collect();
+        if !unknown.is_empty() {
+            let ids: Vec<String> = house.rooms.iter().map(|r| r.id.to_string()).collect();
+            return Err(crate::Error::BadInput(format!(
+                "survey nodes rooms:{}: scene {} has no room {} (its rooms are {}; sstg world info lists them)",
+                unknown.join(","),
+                house.scene_id,
+                unknown.join(", "),
+                ids.join(", ")
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Where a survey stands: `positions` (those still on `mesh`; the rest are counted) or the house's own topology,

@@ -171,6 +171,7 @@ impl World {
         if epoch == 0 {
             return Err("0: epochs count from 1 (the first survey)".into());
         }
+        crate::survey::check_epoch(epoch)?;
         if epoch < self.manifest.epoch {
             return Err(format!(
                 "{epoch}: {} is a changed world whose houses hold from epoch {}, so its surveys are epoch {} or later",
