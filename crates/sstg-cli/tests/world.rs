@@ -54,6 +54,25 @@ fn generate_render_and_survey_one_scene() {
     assert!(cap.join(&scene).join("metadata.yaml").exists());
     let meta = std::fs::read_to_string(cap.join(&scene).join("metadata.yaml")).unwrap();
     assert!(meta.contains("/camera/aligned_depth_to_color/image_raw"));
+    // A colour-topic typo makes no views: ingest says so, names the image topics the recording has, and exits 2.
+    let run = dir.path().join("run");
+    let o = sstg(&[
+        "stage",
+        "ingest",
+        "--capture",
+        cap.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--set",
+        "topics.rgb=/camera/typo",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
+    assert!(
+        err(&o).contains("no colour images on /camera/typo")
+            && err(&o).contains("image topics are /camera/color/image_raw"),
+        "{}",
+        err(&o)
+    );
 }
 
 #[test]

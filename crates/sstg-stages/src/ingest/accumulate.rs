@@ -51,6 +51,8 @@ pub(super) struct Accumulator<'p> {
     pub(super) infos: BTreeMap<i64, CameraInfo>,
     /// The last `/map` message's CDR bytes (a later survey's map is compared with the first's).
     pub(super) map: Option<Vec<u8>>,
+    /// The topics that carry images, of any name (what to suggest when the colour topic has none).
+    pub(super) image_topics: std::collections::BTreeSet<String>,
 }
 
 /// A view that cannot be used: the reason it is counted under, and the problem named.
@@ -70,6 +72,7 @@ impl<'p> Accumulator<'p> {
             depth_seen: BTreeMap::new(),
             infos: BTreeMap::new(),
             map: None,
+            image_topics: std::collections::BTreeSet::new(),
         }
     }
 
@@ -92,6 +95,10 @@ impl<'p> Accumulator<'p> {
 
     /// Takes one message of the recording, in log order.
     pub(super) fn feed(&mut self, m: &RawMessage) {
+        if (m.type_name == Image::TYPE || m.type_name == CompressedImage::TYPE) && !self.image_topics.contains(&m.topic)
+        {
+            self.image_topics.insert(m.topic.clone());
+        }
         let t = &self.params.topics;
         let problem = if m.topic == t.tf || m.topic == t.tf_static {
             self.on_tf(m, m.topic == t.tf_static)
@@ -216,6 +223,21 @@ impl<'p> Accumulator<'p> {
         let compressed = self.compressed.images > 0 || !self.compressed.problems.is_empty();
         let track = if compressed { std::mem::take(&mut self.compressed) } else { std::mem::take(&mut self.raw) };
         self.report.images = track.images;
+        if track.images == 0 && track.problems.is_empty() {
+            // Nothing to make views of: a typo in a topic name would otherwise give an empty map and exit 0.
+            let t = &self.params.topics;
+            let elsewhere: Vec<&str> = self.image_topics.iter().map(String::as_str).filter(|n| *n != t.depth).collect();
+            self.report.problems.push(format!(
+                "no colour images on {} or {}; {} (set topics.rgb or topics.rgb_compressed)",
+                t.rgb,
+                t.rgb_compressed,
+                if elsewhere.is_empty() {
+                    "the recording has no other image topic".to_owned()
+                } else {
+                    format!("the recording's image topics are {}", elsewhere.join(", "))
+                }
+            ));
+        }
         self.report.problems.extend(track.problems);
         let mut colours = track.colours;
         colours.sort_by_key(|c| match c {
