@@ -169,3 +169,33 @@ fn metres_in_a_millimetre_encoding_and_a_recording_without_cameras_are_named() {
     let o = sstg(&["capture", "check", p(&dir.path().join("nothing.mcap"))]);
     assert!(!o.status.success() && text(&o).contains("nothing.mcap"), "{}", text(&o));
 }
+
+/// A frame with two parents in `/tf_static`, and a cycle: tf2 warns of both, and so do check and ingest (exit 2),
+/// where they used to re-parent every camera silently.
+#[test]
+fn a_frame_with_two_parents_and_a_cycle_are_problems() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("two-parents");
+    let mut w = BagWriter::create(&out).unwrap();
+    let t_static = w.add_topic::<msg::TfMessage>("/tf_static", Qos::latched()).unwrap();
+    let transforms = vec![
+        tf("base_link", "camera_link", 0, 0.1),
+        tf("camera_link", "camera_color_optical_frame", 0, 0.0),
+        tf("head_link", "camera_link", 0, 0.2),
+        tf("arm_a", "arm_b", 0, 0.0),
+        tf("arm_b", "arm_a", 0, 0.0),
+    ];
+    w.write(t_static, 0, &msg::TfMessage { transforms }).unwrap();
+    let bag = w.finish().unwrap();
+    let o = sstg(&["capture", "check", p(&bag)]);
+    let out = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{out}");
+    assert!(out.contains("frame camera_link has 2 parents (base_link, head_link)"), "{out}");
+    assert!(out.contains("the transforms form a cycle through arm_a, arm_b"), "{out}");
+    let nav = format!("map:{}/../../data/maps/willow/willow.yaml", env!("CARGO_MANIFEST_DIR"));
+    let o = sstg(&["stage", "ingest", "--capture", p(&bag), "--out", p(&dir.path().join("run")), "--nav", &nav]);
+    let out = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{out}");
+    assert!(out.contains("frame camera_link has two parents, base_link and head_link"), "{out}");
+    assert!(out.contains("transform arm_b -> arm_a closes a cycle"), "{out}");
+}

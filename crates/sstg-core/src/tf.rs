@@ -68,6 +68,31 @@ impl TfBuffer {
         Self { edges: BTreeMap::new(), tolerance_ns }
     }
 
+    /// Why recording `parent → child` would break the tree, as tf2 warns of it: `child` already has another
+    /// parent (tf2 re-parents it, and every lookup through it changes), or `parent` descends from `child` (a
+    /// cycle). `None` when the edge is new or the one already recorded.
+    pub fn conflict(&self, parent: &str, child: &str) -> Option<String> {
+        if let Some(e) = self.edges.get(child)
+            && e.parent != parent
+        {
+            return Some(format!(
+                "frame {child} has two parents, {} and {parent}: tf2 re-parents it, so every lookup through it changes",
+                e.parent
+            ));
+        }
+        let mut at = parent;
+        for _ in 0..=self.edges.len() {
+            if at == child {
+                return Some(format!("transform {parent} -> {child} closes a cycle: {child} is above {parent}"));
+            }
+            match self.edges.get(at) {
+                Some(e) => at = e.parent.as_str(),
+                None => return None,
+            }
+        }
+        None
+    }
+
     /// Records `parent_from_child` at `stamp_ns` (static transforms hold at every stamp).
     pub fn insert(&mut self, parent: &str, child: &str, stamp_ns: i64, parent_from_child: Pose, is_static: bool) {
         let edge = self.edges.entry(child.to_owned()).or_default();

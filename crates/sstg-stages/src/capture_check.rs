@@ -290,6 +290,7 @@ pub fn check(path: &Path, params: &Params, space: Option<&NavSpace>) -> Result<C
         .iter()
         .map(|((p, ch, s), n)| TfLink { parent: p.clone(), child: ch.clone(), is_static: *s, count: *n })
         .collect();
+    tree(&mut c);
 
     topics(&mut c, params, &seen);
     chains(&mut c, params, &seen, &tf);
@@ -298,6 +299,46 @@ pub fn check(path: &Path, params: &Params, space: Option<&NavSpace>) -> Result<C
     c.suggestions.sort();
     c.suggestions.dedup();
     Ok(c)
+}
+
+/// The transform tree's faults, as tf2 warns of them: a frame with two parents (tf2 re-parents it, so every
+/// lookup through it changes) and cycles.
+fn tree(c: &mut Check) {
+    let mut parents: BTreeMap<&str, BTreeSet<&str>> = BTreeMap::new();
+    for l in &c.tf {
+        parents.entry(l.child.as_str()).or_default().insert(l.parent.as_str());
+    }
+    let mut problems = Vec::new();
+    for (child, ps) in &parents {
+        if ps.len() > 1 {
+            let list: Vec<&str> = ps.iter().copied().collect();
+            problems.push(format!(
+                "frame {child} has {} parents ({}): tf2 re-parents it with each transform, so every lookup through \
+                 it changes",
+                ps.len(),
+                list.join(", ")
+            ));
+        }
+    }
+    // A cycle: walking up from a frame, by any of its parents, comes back to it.
+    let mut cyclic = BTreeSet::new();
+    for start in parents.keys() {
+        let (mut stack, mut seen) = (vec![*start], BTreeSet::new());
+        while let Some(at) = stack.pop() {
+            for p in parents.get(at).into_iter().flatten() {
+                if p == start {
+                    cyclic.insert(*start);
+                } else if seen.insert(*p) {
+                    stack.push(p);
+                }
+            }
+        }
+    }
+    if !cyclic.is_empty() {
+        let list: Vec<&str> = cyclic.into_iter().collect();
+        problems.push(format!("the transforms form a cycle through {}", list.join(", ")));
+    }
+    c.problems.extend(problems);
 }
 
 /// The topics ingest reads, and the channel that would do when a name differs.

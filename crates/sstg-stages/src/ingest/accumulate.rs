@@ -53,6 +53,8 @@ pub(super) struct Accumulator<'p> {
     pub(super) map: Option<Vec<u8>>,
     /// The topics that carry images, of any name (what to suggest when the colour topic has none).
     pub(super) image_topics: std::collections::BTreeSet<String>,
+    /// The frames whose transforms broke the tree (two parents, a cycle), each named once.
+    pub(super) tf_conflicts: std::collections::BTreeSet<String>,
 }
 
 /// A view that cannot be used: the reason it is counted under, and the problem named.
@@ -73,6 +75,7 @@ impl<'p> Accumulator<'p> {
             infos: BTreeMap::new(),
             map: None,
             image_topics: std::collections::BTreeSet::new(),
+            tf_conflicts: std::collections::BTreeSet::new(),
         }
     }
 
@@ -143,13 +146,19 @@ impl<'p> Accumulator<'p> {
                 ));
                 continue;
             }
-            self.tf.insert(
-                strip(&ts.header.frame_id),
-                strip(&ts.child_frame_id),
-                ts.header.stamp.to_ns(),
-                isometry(&ts.transform),
-                is_static,
-            );
+            let (parent, child) = (strip(&ts.header.frame_id), strip(&ts.child_frame_id));
+            if let Some(why) = self.tf.conflict(parent, child) {
+                // Named once per frame; a cycle is left out (a lookup would never end), a new parent taken as tf2
+                // takes it.
+                let cycle = why.contains("cycle");
+                if self.tf_conflicts.insert(child.to_owned()) {
+                    self.report.problems.push(format!("{} at {}: {why}", m.topic, stamp_text(ts.header.stamp.to_ns())));
+                }
+                if cycle {
+                    continue;
+                }
+            }
+            self.tf.insert(parent, child, ts.header.stamp.to_ns(), isometry(&ts.transform), is_static);
         }
         Ok(())
     }
