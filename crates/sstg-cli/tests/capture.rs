@@ -199,3 +199,57 @@ fn a_frame_with_two_parents_and_a_cycle_are_problems() {
     assert!(out.contains("frame camera_link has two parents, base_link and head_link"), "{out}");
     assert!(out.contains("transform arm_b -> arm_a closes a cycle"), "{out}");
 }
+
+/// A survey node 10⁹ m from the map is a pose error: ingest names it (exit 2) instead of mapping from it.
+#[test]
+fn a_node_far_outside_the_map_is_a_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("far");
+    let mut w = BagWriter::create(&out).unwrap();
+    let t_node = w.add_topic::<msg::PoseStamped>("/survey/node", Qos::reliable_volatile()).unwrap();
+    let pose = msg::PoseStamped {
+        header: Header::new(Time::from_ns(1_000_000_000), "map"),
+        pose: msg::Pose {
+            position: msg::Point { x: 1e9, y: 2.0, z: 0.0 },
+            orientation: msg::Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 },
+        },
+    };
+    w.write(t_node, 1_000_000_000, &pose).unwrap();
+    let bag = w.finish().unwrap();
+    let nav = format!("map:{}/../../data/maps/willow/willow.yaml", env!("CARGO_MANIFEST_DIR"));
+    let o = sstg(&["stage", "ingest", "--capture", p(&bag), "--out", p(&dir.path().join("run")), "--nav", &nav]);
+    let out = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{out}");
+    assert!(out.contains("node 0 at (1000000000.0, 2.0) m lies 1.000e9 m outside the map"), "{out}");
+}
+
+/// A depth stream of zeros (a camera whose emitter was off) is a problem for check, not "ok".
+#[test]
+fn depth_with_no_valid_pixel_is_a_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut w = BagWriter::create(&dir.path().join("zeros")).unwrap();
+    let t_depth =
+        w.add_topic::<msg::Image>("/camera/aligned_depth_to_color/image_raw", Qos::reliable_volatile()).unwrap();
+    for i in 0..3i64 {
+        let ns = 1_000_000_000 + i * 100_000_000;
+        let header = Header::new(Time::from_ns(ns), "camera_color_optical_frame");
+        let d = msg::Image {
+            header,
+            height: 4,
+            width: 4,
+            encoding: "16UC1".into(),
+            is_bigendian: 0,
+            step: 8,
+            data: vec![0; 32],
+        };
+        w.write(t_depth, ns, &d).unwrap();
+    }
+    let bag = w.finish().unwrap();
+    let o = sstg(&["capture", "check", p(&bag)]);
+    let out = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{out}");
+    assert!(
+        out.contains("none of the 3 depth images on /camera/aligned_depth_to_color/image_raw has a valid pixel"),
+        "{out}"
+    );
+}

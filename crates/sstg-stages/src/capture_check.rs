@@ -91,6 +91,8 @@ struct Seen {
     colour: Vec<(i64, String, u32, u32)>,
     depth: Vec<i64>,
     depth_samples: Vec<(String, f64)>,
+    /// Depth images with no valid pixel at all (every value 0 or not finite).
+    depth_empty: usize,
     info: Option<CameraInfo>,
 }
 
@@ -119,6 +121,7 @@ impl Seen {
                     self.colour.push((img.header.stamp.to_ns(), strip(&img.header.frame_id), img.width, img.height));
                 } else if m.topic == t.depth {
                     self.depth.push(img.header.stamp.to_ns());
+                    self.depth_empty += usize::from(!has_valid_depth(&img));
                     if self.depth_samples.len() < 5
                         && let Some(median) = median_depth(&img)
                     {
@@ -148,6 +151,24 @@ impl Seen {
             }
             _ => {}
         }
+    }
+}
+
+/// Whether a depth image has a valid pixel (a non-zero 16-bit value, a finite positive float), looked for until
+/// the first: one read of a few bytes for any working camera.
+fn has_valid_depth(img: &Image) -> bool {
+    match img.encoding.as_str() {
+        "16UC1" | "mono16" => img.data.chunks_exact(2).any(|b| b != [0, 0]),
+        "32FC1" => img.data.chunks_exact(4).any(|b| {
+            let v = if img.is_bigendian != 0 {
+                f32::from_be_bytes([b[0], b[1], b[2], b[3]])
+            } else {
+                f32::from_le_bytes([b[0], b[1], b[2], b[3]])
+            };
+            v.is_finite() && v > 0.0
+        }),
+        // Another encoding is named elsewhere; it is not counted as empty here.
+        _ => true,
     }
 }
 
@@ -445,6 +466,21 @@ fn camera(c: &mut Check, params: &Params, seen: &Seen) {
             "{lonely} of {} depth images have no colour image within {} ms",
             seen.depth.len(),
             tol / 1_000_000
+        ));
+    }
+    // Depth with nothing in it: a camera that streamed zeros (a cable, an exposure, a disabled emitter).
+    if !seen.depth.is_empty() && seen.depth_empty == seen.depth.len() {
+        c.problems.push(format!(
+            "none of the {} depth images on {} has a valid pixel (every value 0 or not finite): grounding needs depth",
+            seen.depth.len(),
+            t.depth
+        ));
+    } else if seen.depth_empty > 0 {
+        c.notes.push(format!(
+            "{} of {} depth images on {} have no valid pixel; their views will give no candidates",
+            seen.depth_empty,
+            seen.depth.len(),
+            t.depth
         ));
     }
     // Depth units.

@@ -57,6 +57,10 @@ pub(super) struct Accumulator<'p> {
     pub(super) tf_conflicts: std::collections::BTreeSet<String>,
 }
 
+/// How far outside the map's bounds a node may lie before its pose is a problem, metres: a survey stands on the
+/// map, and a SLAM pose a few metres off its edge is still a survey pose.
+const FAR_OUTSIDE_M: f64 = 50.0;
+
 /// A view that cannot be used: the reason it is counted under, and the problem named.
 pub(super) type Dropped = (&'static str, String);
 
@@ -260,8 +264,26 @@ impl<'p> Accumulator<'p> {
 
         let mesh = space.mesh(&self.scene)?;
         let mut out = Output::default();
+        let (lo, hi) = mesh.bounds();
+        let mut far = 0usize;
         for (k, pose) in nodes.iter().enumerate() {
-            out.nodes.push(node_row(&self.scene, k as u32, pose, &mesh));
+            let row = node_row(&self.scene, k as u32, pose, &mesh);
+            // A node far outside the map is a pose error (or the wrong map), not a place to map from.
+            let outside = (lo.x - row.x_m).max(row.x_m - hi.x).max(lo.y - row.y_m).max(row.y_m - hi.y);
+            if outside > FAR_OUTSIDE_M {
+                if far < 3 {
+                    self.report.problems.push(format!(
+                        "node {k} at ({:.1}, {:.1}) m lies {outside:.3e} m outside the map ({:.1}..{:.1}, {:.1}..{:.1} m): a \
+                         pose error, or the wrong map",
+                        row.x_m, row.y_m, lo.x, hi.x, lo.y, hi.y
+                    ));
+                }
+                far += 1;
+            }
+            out.nodes.push(row);
+        }
+        if far > 3 {
+            self.report.problems.push(format!("… and {} more nodes far outside the map", far - 3));
         }
         self.report.nodes = out.nodes.len();
         let mut refs = Vec::new();
