@@ -287,6 +287,22 @@ impl Pipeline {
             params::listing(&*slot).iter().map(|(k, v)| format!("{k} (now {v})")).collect::<Vec<_>>().join(", ");
         let updated = params::apply(section, &*slot, &[(rest.to_owned(), raw.clone())])?;
         *slot = updated;
+        // A value that reads as JSON (`0.5`) for a text key (`survey.nodes`) is its text.
+        if serde_json::from_value::<Self>(root.clone()).is_err_and(|e| e.to_string().contains("expected a string")) {
+            let mut retry = root.clone();
+            let mut at = retry.get_mut(section);
+            for part in rest.split('.') {
+                at = at.and_then(|v| v.get_mut(part));
+            }
+            if let Some(v) = at
+                && !v.is_string()
+            {
+                *v = serde_json::Value::String(raw.clone());
+                if serde_json::from_value::<Self>(retry.clone()).is_ok() {
+                    root = retry;
+                }
+            }
+        }
         // A key the section leaves out at its default is still a key (`survey.epoch`); the typed section decides,
         // refusing an unknown one with the keys it has.
         let next: Self = serde_json::from_value(root).map_err(|e| {
@@ -417,6 +433,10 @@ mod tests {
         assert!(err.contains("no section \"fusion\""), "{err}");
         assert!(p.set("plan.variants=[\"nope\"]").unwrap_err().to_string().contains("no variant \"nope\""));
         assert_eq!(p.plan, PlanSection::default(), "a refused --set changes nothing");
+        // Every valid key can be set, a number-looking value of a text key included.
+        for setting in ["survey.nodes=0.5", "survey.nodes=rooms:1,2", "survey.epoch=2", "survey.nodes=all"] {
+            p.set(setting).unwrap_or_else(|e| panic!("{setting}: {e}"));
+        }
     }
 
     #[test]

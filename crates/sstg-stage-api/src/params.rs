@@ -65,7 +65,23 @@ pub fn apply<P: Serialize + DeserializeOwned>(stage: &str, params: &P, settings:
             };
         }
         let value = serde_json::from_str::<Value>(raw).unwrap_or_else(|_| Value::String(raw.clone()));
+        let typed = !value.is_string();
         *slot = value;
+        // A value that reads as JSON (`0.5`, `true`) for a text parameter (`survey.nodes = "0.5"`) is its text.
+        if typed
+            && serde_json::from_value::<P>(root.clone()).is_err_and(|e| e.to_string().contains("expected a string"))
+        {
+            let mut retry = root.clone();
+            let mut at = &mut retry;
+            for part in key.split('.') {
+                at = at.get_mut(part).ok_or_else(|| unreachable_key(key))?;
+            }
+            *at = Value::String(raw.clone());
+            if serde_json::from_value::<P>(retry.clone()).is_ok() {
+                root = retry;
+                continue;
+            }
+        }
         serde_json::from_value::<P>(root.clone()).map_err(|e| {
             if added && e.to_string().contains("unknown field") {
                 no_parameter()
@@ -117,6 +133,7 @@ mod tests {
         assert!(!apply("fuse", &P::default(), &set("inner.on", "false")).unwrap().inner.on);
         let err = apply("fuse", &P::default(), &set("radius", "1")).unwrap_err().to_string();
         assert!(err.contains("no parameter \"radius\"") && err.contains("radius_m (now 1.2)"), "{err}");
+        assert_eq!(apply("fuse", &P::default(), &set("name", "0.5")).unwrap().name, "0.5", "a number for a text key");
         let err = apply("fuse", &P::default(), &set("radius_m", "big")).unwrap_err().to_string();
         assert!(err.contains("fuse.radius_m = big"), "{err}");
         assert!(parse_setting("novalue").is_err());
