@@ -126,6 +126,13 @@ fn bad_requests_say_what_is_wrong() {
     let o = survey(&["--epoch", "148"]);
     assert!(!o.status.success() && err(&o).contains("epochs run from 1 to 147"), "{}", err(&o));
     assert!(!c.exists(), "a refused survey wrote {}", c.display());
+    // Bounds on what a typo could ask for, and a changed world kept out of its source.
+    let o = sstg(&["world", "generate", "--scenes", "1000000", "--out", dir.path().join("big").to_str().unwrap()]);
+    assert!(!o.status.success() && err(&o).contains("at most 1000 scenes"), "{}", err(&o));
+    let inner = w.join("changed");
+    let o = sstg(&["world", "rearrange", "--world", w.to_str().unwrap(), "--out", inner.to_str().unwrap()]);
+    assert!(!o.status.success() && err(&o).contains("inside the source world"), "{}", err(&o));
+    assert!(!inner.exists());
 }
 
 /// A changed world and a partial re-survey of it: the same scenes and survey places, some objects moved,

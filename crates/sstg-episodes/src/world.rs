@@ -21,12 +21,18 @@ pub(crate) fn episodes_per_scene(episodes: usize, n: usize) -> Vec<usize> {
     (0..n).map(|i| episodes / n + usize::from(i < episodes % n)).collect()
 }
 
+/// The most scenes a generated world may have.
+pub const MAX_SCENES: usize = 1000;
+
 /// Generates a world into `out`.
 pub fn generate_world(preset: Preset, scenes: Option<usize>, seed: u64, out: &Path) -> Result<World> {
     let (default_scenes, episodes) = preset.size();
     let n = scenes.unwrap_or(default_scenes);
     if n == 0 {
         return Err(Error::BadInput("--scenes must be at least 1".into()));
+    }
+    if n > MAX_SCENES {
+        return Err(Error::BadInput(format!("--scenes {n}: at most {MAX_SCENES} scenes (the full split has 36)")));
     }
     if out.exists() && !out.join("world.json").exists() {
         let empty = std::fs::read_dir(out).map_err(io("reading", out))?.next().is_none();

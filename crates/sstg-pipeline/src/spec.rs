@@ -338,6 +338,32 @@ impl Pipeline {
             }
             _ => {}
         }
+        if self.controls.len() > MAX_CONTROLS {
+            return Err(Error::Spec(format!(
+                "{} [[control]] lanes: a pipeline holds at most {MAX_CONTROLS} (Table 5 has five; each is a survey and a \
+                 mapping lane)",
+                self.controls.len()
+            )));
+        }
+        for w in [&self.world, &self.controls_world].into_iter().flatten() {
+            if let Some(scenes) = w.scenes
+                && scenes > sstg_episodes::world::MAX_SCENES
+            {
+                return Err(Error::Spec(format!(
+                    "world.scenes = {scenes}: at most {} scenes (the full split has 36)",
+                    sstg_episodes::world::MAX_SCENES
+                )));
+            }
+            // A world directory is hashed for the cache key: it must be a world, not any directory (`/`).
+            if let Some(dir) = &w.dir
+                && !dir.join("world.json").is_file()
+            {
+                return Err(Error::Spec(format!(
+                    "world.dir {}: not an sstg world (no world.json); make one with `sstg world generate --out DIR`",
+                    dir.display()
+                )));
+            }
+        }
         for fov in std::iter::once(self.survey.fov_deg).chain(self.controls.iter().filter_map(|c| c.fov_deg)) {
             if fov != 90.0 && fov != 120.0 {
                 return Err(Error::Spec(format!(
@@ -406,6 +432,9 @@ pub fn diff(old: &Value, new: &Value) -> Vec<String> {
     out
 }
 
+/// The most `[[control]]` lanes a pipeline may have.
+pub const MAX_CONTROLS: usize = 64;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -433,6 +462,11 @@ mod tests {
         assert!(err.contains("no section \"fusion\""), "{err}");
         assert!(p.set("plan.variants=[\"nope\"]").unwrap_err().to_string().contains("no variant \"nope\""));
         assert_eq!(p.plan, PlanSection::default(), "a refused --set changes nothing");
+        // Bounds that keep a typo from running for hours or hashing the filesystem.
+        let err = p.set("world.scenes=1000000").unwrap_err().to_string();
+        assert!(err.contains("at most 1000 scenes"), "{err}");
+        let err = p.set("world.dir=\"/\"").unwrap_err().to_string();
+        assert!(err.contains("not an sstg world"), "{err}");
         // Every valid key can be set, a number-looking value of a text key included.
         for setting in ["survey.nodes=0.5", "survey.nodes=rooms:1,2", "survey.epoch=2", "survey.nodes=all"] {
             p.set(setting).unwrap_or_else(|e| panic!("{setting}: {e}"));
