@@ -67,7 +67,18 @@ pub fn storage_files(path: &Path) -> Result<Vec<PathBuf>> {
                 problem: format!("relative_file_paths: {item:?} is not a file name"),
             });
         };
-        files.push(path.join(name));
+        let file = path.join(name);
+        let same = |f: &PathBuf| {
+            f == &file || (f.canonicalize().ok().is_some() && f.canonicalize().ok() == file.canonicalize().ok())
+        };
+        if files.iter().any(same) {
+            // Read twice, every message would count twice.
+            return Err(Error::Bag {
+                path: meta,
+                problem: format!("relative_file_paths lists {name} twice; each storage file is read once"),
+            });
+        }
+        files.push(file);
     }
     if files.is_empty() {
         return Err(Error::Bag { path: meta, problem: "relative_file_paths lists no storage file".into() });
@@ -395,6 +406,13 @@ mod tests {
         std::fs::write(&meta, "rosbag2_bagfile_information:\n  version: 8\n").unwrap();
         let e = read_messages(&out).unwrap_err().to_string();
         assert!(e.contains("metadata.yaml") && e.contains("relative_file_paths"), "{e}");
+        std::fs::write(
+            &meta,
+            "rosbag2_bagfile_information:\n  relative_file_paths:\n    - b_0.mcap\n    - ./b_0.mcap\n",
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let e = storage_files(&out).unwrap_err().to_string();
+        assert!(e.contains("lists ./b_0.mcap twice"), "{e}");
         std::fs::remove_file(out.join("metadata.yaml")).unwrap();
         assert_eq!(read_messages(&out).unwrap(), msgs);
     }

@@ -98,17 +98,42 @@ pub(super) fn raw_colour(img: Image, topic: &str) -> Result<Colour, String> {
     })
 }
 
+/// The most pixels a camera image may have (a 8K sensor has 33 million): more is a corrupt or hostile header.
+pub const MAX_IMAGE_PIXELS: usize = 40_000_000;
+
+/// Refuses an image whose header claims more than [`MAX_IMAGE_PIXELS`] or a side over 16,384.
+fn check_size((w, h): (u32, u32), topic: &str, at: &str, kind: &str) -> Result<(), String> {
+    if w == 0 || h == 0 || w > 16_384 || h > 16_384 || (w as usize) * (h as usize) > MAX_IMAGE_PIXELS {
+        return Err(format!(
+            "{topic} at {at}: the {kind}'s header claims {w}x{h} pixels; expected a camera image (sides 1 to 16384, at \
+             most {MAX_IMAGE_PIXELS} pixels)"
+        ));
+    }
+    Ok(())
+}
+
 pub(super) fn compressed_colour(img: &CompressedImage, topic: &str) -> Result<Colour, String> {
     let at = stamp_text(img.header.stamp.to_ns());
     let format = img.format.to_ascii_lowercase();
     let (encoding, size) = if format.contains("jpeg") || format.contains("jpg") {
         let mut d = jpeg_decoder::Decoder::new(img.data.as_slice());
-        d.decode().map_err(|e| format!("{topic} at {at}: the JPEG does not decode: {e}"))?;
+        // The header first: an image whose header claims more pixels than a camera has is refused before a
+        // buffer of that size is made.
+        d.read_info().map_err(|e| format!("{topic} at {at}: the JPEG's header does not decode: {e}"))?;
         let info = d.info().ok_or_else(|| format!("{topic} at {at}: the JPEG has no header"))?;
-        (RgbEncoding::Jpeg, (u32::from(info.width), u32::from(info.height)))
+        let size = (u32::from(info.width), u32::from(info.height));
+        check_size(size, topic, &at, "JPEG")?;
+        d.set_max_decoding_buffer_size(MAX_IMAGE_PIXELS * 4);
+        d.decode().map_err(|e| format!("{topic} at {at}: the JPEG does not decode: {e}"))?;
+        (RgbEncoding::Jpeg, size)
     } else if format.contains("png") {
-        let decoder = png::Decoder::new(std::io::Cursor::new(img.data.as_slice()));
+        let decoder = png::Decoder::new_with_limits(
+            std::io::Cursor::new(img.data.as_slice()),
+            png::Limits { bytes: MAX_IMAGE_PIXELS * 8 },
+        );
         let mut reader = decoder.read_info().map_err(|e| format!("{topic} at {at}: the PNG does not decode: {e}"))?;
+        let header = reader.info();
+        check_size((header.width, header.height), topic, &at, "PNG")?;
         let mut buf = vec![0; reader.output_buffer_size().unwrap_or(0)];
         let frame =
             reader.next_frame(&mut buf).map_err(|e| format!("{topic} at {at}: the PNG does not decode: {e}"))?;
@@ -176,5 +201,32 @@ pub fn depth_metres(frame: &FrameRow) -> Result<Vec<f32>, String> {
             frame.depth_width,
             frame.depth_height
         )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small JPEG whose header is rewritten to claim 65500×65500 pixels is refused from its header, before any
+    /// buffer of that size is made; the honest one decodes.
+    #[test]
+    fn an_image_header_claiming_a_huge_size_is_refused_before_decoding() {
+        let mut jpeg = Vec::new();
+        jpeg_encoder::Encoder::new(&mut jpeg, 90)
+            .encode(&[90u8; 8 * 8 * 3], 8, 8, jpeg_encoder::ColorType::Rgb)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let img = |data: Vec<u8>| CompressedImage {
+            header: sstg_ros::msg::Header::new(sstg_ros::msg::Time::from_ns(5), "camera_color_optical_frame"),
+            format: "jpeg".into(),
+            data,
+        };
+        let ok = compressed_colour(&img(jpeg.clone()), "/c").unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!((ok.width, ok.height), (8, 8));
+        // SOF0 (FF C0): length (2), precision (1), height (2), width (2).
+        let sof = jpeg.windows(2).position(|w| w == [0xFF, 0xC0]).unwrap_or_else(|| panic!("no SOF0"));
+        jpeg[sof + 5..sof + 9].copy_from_slice(&[0xFF, 0xDC, 0xFF, 0xDC]);
+        let e = compressed_colour(&img(jpeg), "/c").map(|_| ()).unwrap_err();
+        assert!(e.contains("header claims 65500x65500"), "{e}");
     }
 }
