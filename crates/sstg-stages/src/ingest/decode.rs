@@ -119,7 +119,7 @@ pub(super) fn compressed_colour(img: &CompressedImage, topic: &str) -> Result<Co
         let mut d = jpeg_decoder::Decoder::new(img.data.as_slice());
         // The header first: an image whose header claims more pixels than a camera has is refused before a
         // buffer of that size is made.
-        d.read_info().map_err(|e| format!("{topic} at {at}: the JPEG's header does not decode: {e}"))?;
+        d.read_info().map_err(|e| format!("{topic} at {at}: the JPEG does not decode: its header: {e}"))?;
         let info = d.info().ok_or_else(|| format!("{topic} at {at}: the JPEG has no header"))?;
         let size = (u32::from(info.width), u32::from(info.height));
         check_size(size, topic, &at, "JPEG")?;
