@@ -19,59 +19,20 @@ pub enum Format {
     Parquet,
 }
 
-/// Writes `batches` to `out` in `format`. An empty result still prints its header (table, CSV).
-pub fn write_batches(out: &mut dyn Write, schema: &SchemaRef, batches: &[RecordBatch], format: Format) -> Result<()> {
-    match format {
-        Format::Table => {
-            let text = if batches.iter().all(|b| b.num_rows() == 0) {
-                arrow::util::pretty::pretty_format_batches(&[RecordBatch::new_empty(schema.clone())])?
-            } else {
-                let shown = batches.iter().map(printable).collect::<Result<Vec<_>>>()?;
-                arrow::util::pretty::pretty_format_batches(&shown)?
-            };
-            writeln!(out, "{text}")?;
-        }
-        Format::Csv => {
-            let mut w = arrow::csv::WriterBuilder::new().with_header(true).build(out);
-            if batches.is_empty() {
-                w.write(&RecordBatch::new_empty(schema.clone()))?;
-            }
-            for b in batches {
-                w.write(b)?;
-            }
-        }
-        Format::Parquet => {
-            let props = parquet::file::properties::WriterProperties::builder()
-                .set_compression(parquet::basic::Compression::ZSTD(parquet::basic::ZstdLevel::default()))
-                .build();
-            let mut buf = Vec::new();
-            let mut w = parquet::arrow::ArrowWriter::try_new(&mut buf, schema.clone(), Some(props))?;
-            for b in batches {
-                w.write(b)?;
-            }
-            w.close()?;
-            out.write_all(&buf)?;
-        }
-        Format::Json => {
-            let mut w = arrow::json::ArrayWriter::new(Vec::new());
-            for b in batches {
-                w.write(b)?;
-            }
-            w.finish()?;
-            let bytes = w.into_inner();
-            if bytes.is_empty() {
-                writeln!(out, "[]")?;
-            } else {
-                out.write_all(&bytes)?;
-                writeln!(out)?;
-            }
-        }
-    }
+/// Writes `batches` to `out` as a boxed table for the terminal (an empty result still prints its header), text
+/// cells escaped ([`printable`]). The other formats stream ([`StreamWriter`]).
+pub fn write_table(out: &mut dyn Write, schema: &SchemaRef, batches: &[RecordBatch]) -> Result<()> {
+    let text = if batches.iter().all(|b| b.num_rows() == 0) {
+        arrow::util::pretty::pretty_format_batches(&[RecordBatch::new_empty(schema.clone())])?
+    } else {
+        let shown = batches.iter().map(printable).collect::<Result<Vec<_>>>()?;
+        arrow::util::pretty::pretty_format_batches(&shown)?
+    };
+    writeln!(out, "{text}")?;
     Ok(())
 }
 
-/// Writes a result batch by batch in csv, json or parquet, holding one batch (parquet: one row group) at a time;
-/// the bytes are those [`write_batches`] writes for the same batches.
+/// Writes a result batch by batch in csv, json or parquet, holding one batch (parquet: one row group) at a time.
 pub enum StreamWriter<W: Write + Send> {
     /// CSV with a header row.
     Csv(arrow::csv::Writer<W>, bool),

@@ -278,23 +278,14 @@ pub fn rearrange_world(world: &World, p: &RearrangeParams, out: &Path) -> Result
     if out.exists() {
         return Err(Error::BadInput(format!("{} exists; give a new directory for the changed world", out.display())));
     }
-    // Inside the source world it would become part of what it is made from (and of that world's cache key).
-    let absolute = |p: &Path| {
-        let p = if p.is_absolute() { p.to_path_buf() } else { std::env::current_dir().unwrap_or_default().join(p) };
-        p.components().fold(std::path::PathBuf::new(), |mut acc, c| {
-            match c {
-                std::path::Component::ParentDir => {
-                    acc.pop();
-                }
-                std::path::Component::CurDir => {}
-                other => acc.push(other),
-            }
-            acc
-        })
-    };
-    let source = world.dir.canonicalize().unwrap_or_else(|_| absolute(&world.dir));
-    let parent = out.parent().map(|p| p.canonicalize().unwrap_or_else(|_| absolute(p)));
-    if parent.is_some_and(|p| p.starts_with(&source)) {
+    // Inside the source world it would become part of what it is made from (and of that world's cache key). The
+    // nearest existing ancestor of `out`, resolved, says where it would land.
+    let source = world.dir.canonicalize().map_err(io("resolving", &world.dir))?;
+    let landing = out
+        .ancestors()
+        .skip(1)
+        .find_map(|a| if a.as_os_str().is_empty() { Path::new(".") } else { a }.canonicalize().ok());
+    if landing.is_some_and(|p| p.starts_with(&source)) {
         return Err(Error::BadInput(format!(
             "--out {} is inside the source world {}; give a directory outside it",
             out.display(),

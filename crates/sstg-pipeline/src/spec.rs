@@ -287,21 +287,8 @@ impl Pipeline {
             params::listing(&*slot).iter().map(|(k, v)| format!("{k} (now {v})")).collect::<Vec<_>>().join(", ");
         let updated = params::apply(section, &*slot, &[(rest.to_owned(), raw.clone())])?;
         *slot = updated;
-        // A value that reads as JSON (`0.5`) for a text key (`survey.nodes`) is its text.
-        if serde_json::from_value::<Self>(root.clone()).is_err_and(|e| e.to_string().contains("expected a string")) {
-            let mut retry = root.clone();
-            let mut at = retry.get_mut(section);
-            for part in rest.split('.') {
-                at = at.and_then(|v| v.get_mut(part));
-            }
-            if let Some(v) = at
-                && !v.is_string()
-            {
-                *v = serde_json::Value::String(raw.clone());
-                if serde_json::from_value::<Self>(retry.clone()).is_ok() {
-                    root = retry;
-                }
-            }
+        if let Some(text) = params::as_text::<Self>(&root, &format!("{section}.{rest}"), &raw) {
+            root = text;
         }
         // A key the section leaves out at its default is still a key (`survey.epoch`); the typed section decides,
         // refusing an unknown one with the keys it has.

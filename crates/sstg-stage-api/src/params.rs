@@ -65,22 +65,10 @@ pub fn apply<P: Serialize + DeserializeOwned>(stage: &str, params: &P, settings:
             };
         }
         let value = serde_json::from_str::<Value>(raw).unwrap_or_else(|_| Value::String(raw.clone()));
-        let typed = !value.is_string();
         *slot = value;
-        // A value that reads as JSON (`0.5`, `true`) for a text parameter (`survey.nodes = "0.5"`) is its text.
-        if typed
-            && serde_json::from_value::<P>(root.clone()).is_err_and(|e| e.to_string().contains("expected a string"))
-        {
-            let mut retry = root.clone();
-            let mut at = &mut retry;
-            for part in key.split('.') {
-                at = at.get_mut(part).ok_or_else(|| unreachable_key(key))?;
-            }
-            *at = Value::String(raw.clone());
-            if serde_json::from_value::<P>(retry.clone()).is_ok() {
-                root = retry;
-                continue;
-            }
+        if let Some(text) = as_text::<P>(&root, key, raw) {
+            root = text;
+            continue;
         }
         serde_json::from_value::<P>(root.clone()).map_err(|e| {
             if added && e.to_string().contains("unknown field") {
@@ -91,6 +79,27 @@ pub fn apply<P: Serialize + DeserializeOwned>(stage: &str, params: &P, settings:
         })?;
     }
     serde_json::from_value(root).map_err(|e| Error::BadInput(format!("{stage} parameters: {e}")))
+}
+
+/// `root` with the value at the dotted `path` taken as the text `raw`, when `root` does not decode as `P` only
+/// because that value read as JSON (`0.5`, `true`) where a text parameter is (`survey.nodes = "0.5"`); `None` when
+/// that is not the trouble.
+pub fn as_text<P: DeserializeOwned>(root: &Value, path: &str, raw: &str) -> Option<Value> {
+    let wants_text =
+        serde_json::from_value::<P>(root.clone()).is_err_and(|e| e.to_string().contains("expected a string"));
+    if !wants_text {
+        return None;
+    }
+    let mut retry = root.clone();
+    let mut at = &mut retry;
+    for part in path.split('.') {
+        at = at.get_mut(part)?;
+    }
+    if at.is_string() {
+        return None;
+    }
+    *at = Value::String(raw.to_owned());
+    serde_json::from_value::<P>(retry.clone()).is_ok().then_some(retry)
 }
 
 fn unreachable_key(key: &str) -> Error {

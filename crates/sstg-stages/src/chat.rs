@@ -366,7 +366,7 @@ impl ChatClient {
             return Err(Failure::Final(format!(
                 "{}: HTTP {status}: redirected to {}; API calls follow no redirects (set base_url to where it points)",
                 self.url,
-                snippet(&self.redact(to))
+                snippet(&to)
             )));
         }
         let retry_after = resp

@@ -165,22 +165,24 @@ impl Default for Tuning {
 }
 
 impl Tuning {
-    /// The knobs' names, as `detect.tuning.<name>` takes them, in the order of the fields.
-    pub const KNOBS: &'static [&'static str] = &[
-        "trait_rates",
-        "propensity",
-        "ceiling_miss",
-        "jitter",
-        "off_axis",
-        "wrong_view",
-        "neighbour_box",
-        "phantoms",
-        "one_off_hallucination",
-        "one_off_confusion",
-        "confidence_spread",
-        "malformed",
-        "verifier_noise",
-    ];
+    /// Every multiplier with its name, as `detect.tuning.<name>` takes it, in the order of the fields.
+    pub fn values(&self) -> [(&'static str, f64); 13] {
+        [
+            ("trait_rates", self.trait_rates),
+            ("propensity", self.propensity),
+            ("ceiling_miss", self.ceiling_miss),
+            ("jitter", self.jitter),
+            ("off_axis", self.off_axis),
+            ("wrong_view", self.wrong_view),
+            ("neighbour_box", self.neighbour_box),
+            ("phantoms", self.phantoms),
+            ("one_off_hallucination", self.one_off_hallucination),
+            ("one_off_confusion", self.one_off_confusion),
+            ("confidence_spread", self.confidence_spread),
+            ("malformed", self.malformed),
+            ("verifier_noise", self.verifier_noise),
+        ]
+    }
 
     /// Whether every multiplier is 1 (the documented profiles).
     pub fn is_default(&self) -> bool {
@@ -189,9 +191,7 @@ impl Tuning {
 
     /// Checks every multiplier is finite and positive; the error names the knob.
     pub fn check(&self, what: &str) -> Result<(), String> {
-        let v = serde_json::to_value(self).map_err(|e| e.to_string())?;
-        for name in Self::KNOBS {
-            let x = v.get(name).and_then(serde_json::Value::as_f64).unwrap_or(f64::NAN);
+        for (name, x) in self.values() {
             if !(x.is_finite() && x > 0.0) {
                 return Err(format!(
                     "{what}.{name} = {x}: a multiplier must be a positive number (1 = the profile's value)"
@@ -878,7 +878,7 @@ pub fn respond_as(
         &format!("detect/{}/{}/{}", profile.name(), house.scene_id, node_id),
     );
     let object_of = instances(house);
-    let mut traits_of: BTreeMap<u32, Traits> = BTreeMap::new();
+    let mut traits_of: BTreeMap<i32, Traits> = BTreeMap::new();
     let phantoms_of =
         if views.iter().any(|v| v.map_from_camera.is_some()) { phantoms(model, house) } else { Vec::new() };
     let mut items = Vec::new();
@@ -890,7 +890,7 @@ pub fn respond_as(
         let seen = objects_in(view);
         for (&id, s) in &seen {
             let Some(object) = object_of.get(&id) else { continue };
-            let t = traits_of.entry(id as u32).or_insert_with(|| traits(model, house, object)).clone();
+            let t = traits_of.entry(id).or_insert_with(|| traits(model, house, object)).clone();
             let px = s.pixels as f64 * request_scale;
             let b = biased_box(&t, id, &seen, w, h);
             let off_axis = view.off_axis_deg(f64::midpoint(b[0], b[2]), f64::midpoint(b[1], b[3])) / 45.0;

@@ -74,18 +74,33 @@ pub fn verify(
     let total = f64::from(camera.width * camera.height);
     let mut best: Option<(usize, usize, [f64; 4], f32)> = None;
     let mut depths = Vec::new();
-    // Objects and wall features (a picture the model takes for a TV) by their semantic ids.
-    let looks_like_target: std::collections::BTreeSet<i32> = crate::detector::instances(house)
-        .into_iter()
-        .filter(|(_, o)| perceived_label(model, house, o).as_deref() == Some(expected))
-        .map(|(id, _)| id)
-        .collect();
+    // Objects and wall features (a picture the model takes for a TV), by semantic id: a table indexed by the id
+    // (objects from 1, features from -1 down), looked up once per pixel.
+    let (mut objects, mut features) = (
+        vec![false; house.objects.iter().map(|o| o.id as usize + 1).max().unwrap_or(1)],
+        vec![false; house.structure.len() + 1],
+    );
+    for (id, o) in crate::detector::instances(house) {
+        let slot = if id > 0 {
+            objects.get_mut(id as usize)
+        } else {
+            features.get_mut(crate::house::feature_index(id).unwrap_or(usize::MAX))
+        };
+        if let Some(s) = slot {
+            *s = perceived_label(model, house, &o).as_deref() == Some(expected);
+        }
+    }
+    let looks_like_target = |id: i32| match id {
+        0 => false,
+        id if id > 0 => objects.get(id as usize).copied().unwrap_or(false),
+        id => crate::house::feature_index(id).and_then(|i| features.get(i)).copied().unwrap_or(false),
+    };
     for (v, view) in views.into_iter().enumerate() {
         let mut count = 0;
         let (mut lo, mut hi) = ([u32::MAX; 2], [0u32; 2]);
         let mut nearest = f32::INFINITY;
         for (i, id) in view.semantic.iter().enumerate() {
-            let is_target = looks_like_target.contains(id);
+            let is_target = looks_like_target(*id);
             if is_target {
                 count += 1;
                 let (x, y) = ((i as u32) % camera.width, (i as u32) / camera.width);

@@ -256,15 +256,16 @@ fn perception_sensitivity(
         }
         Ok(measured)
     };
-    let total = 1 + Tuning::KNOBS.len() * study.factors.len();
+    let knobs = Tuning::default().values().map(|(name, _)| name);
+    let total = 1 + knobs.len() * study.factors.len();
     eprintln!("sensitivity: {total} runs of {preset} ({profile}, {fov}°)");
     let baseline = measure("baseline", &[])?;
     let mut variants = Vec::new();
-    for knob in Tuning::KNOBS {
+    for knob in knobs {
         for factor in study.factors {
             eprintln!("sensitivity: {knob} ×{factor} ({} of {total})", variants.len() + 2);
             let set = [format!("detect.tuning.{knob}={factor}"), format!("verify.tuning.{knob}={factor}")];
-            variants.push(((*knob).to_owned(), *factor, measure(&format!("{knob}-x{factor}"), &set)?));
+            variants.push((knob.to_owned(), *factor, measure(&format!("{knob}-x{factor}"), &set)?));
         }
     }
     println!(

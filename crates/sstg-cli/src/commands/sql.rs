@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use sstg_sql::Session;
 
-use crate::output::{Format, write_batches};
+use crate::output::{Format, write_table};
 
 #[derive(Debug, Args)]
 pub struct SqlArgs {
@@ -117,7 +117,7 @@ async fn stream_statement(session: &Session, query: &str, format: Format, max_ro
                 }
             }
         }
-        write_batches(&mut out, &schema, &kept, format)?;
+        write_table(&mut out, &schema, &kept)?;
         out.flush()?;
         if hidden > 0 {
             eprintln!("… {hidden} more rows not shown (--max-rows {max_rows}); --format csv writes every row");
