@@ -63,7 +63,18 @@ fn sql_refuses_what_would_take_the_machine() {
     assert!(!o.status.success() && stderr(&o).contains("may set only"), "{}", stderr(&o));
     assert!(sstg(&["sql", "SET datafusion.execution.batch_size = 4096"]).status.success());
     let endless = "WITH RECURSIVE t(n) AS (SELECT 1 UNION ALL SELECT n + 1 FROM t) SELECT count(*) FROM t";
-    let o = sstg(&["sql", "--timeout-s", "2", endless]);
+    let o = sstg(&["sql", endless]);
+    assert!(!o.status.success() && stderr(&o).contains("a recursive CTE passed 10000 iterations"), "{}", stderr(&o));
+    let wide = "WITH RECURSIVE t(n) AS (SELECT value FROM generate_series(1, 400000) UNION ALL SELECT n FROM t) \
+                SELECT count(*) FROM t";
+    let o = sstg(&["sql", wide]);
+    assert!(!o.status.success() && stderr(&o).contains("a recursive CTE passed 1000000 rows"), "{}", stderr(&o));
+    let bounded =
+        "WITH RECURSIVE t(n) AS (SELECT 1 UNION ALL SELECT n + 1 FROM t WHERE n < 500) SELECT count(*) AS c FROM t";
+    let o = sstg(&["sql", "--format", "csv", bounded]);
+    assert_eq!(stdout(&o), "c\n500\n", "{}", stderr(&o));
+    let slow = "SELECT count(*) FROM generate_series(1, 100000) a, generate_series(1, 100000) b";
+    let o = sstg(&["sql", "--timeout-s", "2", slow]);
     assert!(!o.status.success() && stderr(&o).contains("--timeout-s 2"), "{}", stderr(&o));
     let o = sstg(&["sql", "--max-rows", "5", "SELECT value FROM generate_series(1, 100000)"]);
     assert!(o.status.success(), "{}", stderr(&o));

@@ -11,6 +11,7 @@
 //! * [`build`]: from floor-plan polygons, ROS map_server maps and occupancy grids, Habitat `.navmesh` files.
 //! * [`topology`]: the navigable pool, greedy farthest-point cover and edges (REFERENCE.md §1).
 //! * [`render`]: a top-down PNG of a mesh, its islands and a topology.
+//! * [`yaml`]: YAML from outside, read without aliases and within a node count.
 //! * [`grid`]: a 16-connected grid Dijkstra, only to measure what exactness buys.
 //!
 //! Its dependency rules are ARCHITECTURE.md's `dependency-rules` block (checked by `tests/check_dependencies.py`).
@@ -38,6 +39,7 @@ pub mod grid;
 pub mod mesh;
 pub mod render;
 pub mod topology;
+pub mod yaml;
 
 pub use error::{Error, Result};
 pub use mesh::{Connector, CornerGraph, Field, Island, LayerInput, Location, NavMesh};

@@ -54,6 +54,18 @@ pub const TARGETS: &[Target] = &[
         check: checks::map_yaml,
     },
     Target {
+        name: "bag-metadata",
+        about: "a rosbag2 metadata.yaml, for the storage files it lists (sstg_ros::read::metadata_files)",
+        seeds: seeds::bag_metadata,
+        check: checks::bag_metadata,
+    },
+    Target {
+        name: "image",
+        about: "a compressed colour image as a JPEG and as a PNG, decoded as ingest decodes it (header first)",
+        seeds: seeds::image,
+        check: checks::image,
+    },
+    Target {
         name: "habitat",
         about: "a Habitat .navmesh file, then the navmesh built from it",
         seeds: seeds::habitat,
@@ -398,6 +410,15 @@ mod checks {
         }
     }
 
+    pub(super) fn bag_metadata(bytes: &[u8]) {
+        drop(sstg_ros::read::metadata_files(&name("yaml"), &text(bytes)));
+    }
+
+    pub(super) fn image(bytes: &[u8]) {
+        drop(sstg_stages::ingest::compressed_size("jpeg", bytes));
+        drop(sstg_stages::ingest::compressed_size("png", bytes));
+    }
+
     pub(super) fn habitat(bytes: &[u8]) {
         if let Ok((layer, _)) = habitat::parse(&name("navmesh"), bytes)
             && layer.triangles.len() <= 4096
@@ -566,6 +587,58 @@ mod seeds {
         .iter()
         .map(|s| s.as_bytes().to_vec())
         .collect()
+    }
+
+    /// What `BagWriter` writes, and a flow-style file of two storage files.
+    pub(super) fn bag_metadata() -> Vec<Vec<u8>> {
+        let dir = std::env::temp_dir().join(format!("sstg-fuzz-meta-{}", std::process::id()));
+        let written = (|| -> sstg_ros::Result<Vec<u8>> {
+            // Named `bag` whatever the temporary directory, so the seed is the same on every run.
+            let mut w = BagWriter::create_replacing(&dir.join("bag"))?;
+            let t = w.add_topic::<msg::PoseStamped>("/survey/node", Qos::reliable_volatile())?;
+            w.write(t, 20, &msg::PoseStamped::default())?;
+            let meta = w.finish()?.join("metadata.yaml");
+            std::fs::read(&meta).map_err(|source| {
+                sstg_ros::Error::Io(sstg_core::fsx::FileError { action: "reading", path: meta, source })
+            })
+        })();
+        let _ = std::fs::remove_dir_all(&dir);
+        let flow = b"{rosbag2_bagfile_information: {version: 8, relative_file_paths: [a_0.mcap, 'a_1.mcap']}}\n";
+        match written {
+            Ok(b) => vec![b, flow.to_vec()],
+            Err(e) => panic!("the metadata.yaml seed could not be written: {e}"),
+        }
+    }
+
+    /// Small JPEGs (baseline colour, progressive, greyscale) and PNGs (greyscale, colour with alpha).
+    pub(super) fn image() -> Vec<Vec<u8>> {
+        let rgb: Vec<u8> = (0..16 * 8 * 3).map(|i| (i * 37 % 251) as u8).collect();
+        let jpeg = |progressive: bool, colour: jpeg_encoder::ColorType, data: &[u8]| {
+            let mut out = Vec::new();
+            let mut e = jpeg_encoder::Encoder::new(&mut out, 80);
+            e.set_progressive(progressive);
+            match e.encode(data, 16, 8, colour) {
+                Ok(()) => out,
+                Err(err) => panic!("the JPEG seed could not be encoded: {err}"),
+            }
+        };
+        let rgba_png = {
+            let mut out = Vec::new();
+            let mut e = png::Encoder::new(&mut out, 4, 4);
+            e.set_color(png::ColorType::Rgba);
+            let written = e.write_header().and_then(|mut w| w.write_image_data(&[200; 64]));
+            if let Err(err) = written {
+                panic!("the PNG seed could not be encoded: {err}");
+            }
+            out
+        };
+        vec![
+            jpeg(false, jpeg_encoder::ColorType::Rgb, &rgb),
+            jpeg(true, jpeg_encoder::ColorType::Rgb, &rgb),
+            jpeg(false, jpeg_encoder::ColorType::Luma, &rgb[..16 * 8]),
+            PNG.to_vec(),
+            rgba_png,
+        ]
     }
 
     pub(super) fn habitat() -> Vec<Vec<u8>> {

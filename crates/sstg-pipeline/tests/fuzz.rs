@@ -50,6 +50,8 @@ fn every_target_is_tested_here() {
             "cdr",
             "map-image",
             "map-yaml",
+            "bag-metadata",
+            "image",
             "habitat",
             "pipeline",
             "setting",
@@ -76,6 +78,14 @@ fn map_image() {
 #[test]
 fn map_yaml() {
     check("map-yaml");
+}
+#[test]
+fn bag_metadata() {
+    check("bag-metadata");
+}
+#[test]
+fn image() {
+    check("image");
 }
 #[test]
 fn habitat() {
@@ -117,6 +127,20 @@ fn seeds_are_accepted() {
         let text = String::from_utf8(seed).unwrap();
         sstg_nav::build::occupancy::parse_yaml(std::path::Path::new("seed.yaml"), &text).unwrap();
     }
+    let names: Vec<Vec<String>> = (fuzz::target("bag-metadata").unwrap().seeds)()
+        .iter()
+        .map(|s| sstg_ros::read::metadata_files(std::path::Path::new("metadata.yaml"), std::str::from_utf8(s).unwrap()))
+        .collect::<Result<_, _>>()
+        .unwrap();
+    assert_eq!(names, [vec!["bag_0.mcap".to_owned()], vec!["a_0.mcap".to_owned(), "a_1.mcap".to_owned()]]);
+    let sizes: Vec<(u32, u32)> = (fuzz::target("image").unwrap().seeds)()
+        .iter()
+        .map(|s| {
+            sstg_stages::ingest::compressed_size("jpeg", s).or_else(|_| sstg_stages::ingest::compressed_size("png", s))
+        })
+        .collect::<Result<_, _>>()
+        .unwrap();
+    assert_eq!(sizes, [(16, 8), (16, 8), (16, 8), (6, 6), (4, 4)]);
     for seed in (fuzz::target("habitat").unwrap().seeds)() {
         sstg_nav::build::habitat::parse(std::path::Path::new("seed.navmesh"), &seed).unwrap();
     }

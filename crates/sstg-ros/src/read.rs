@@ -49,25 +49,9 @@ pub fn storage_files(path: &Path) -> Result<Vec<PathBuf>> {
     }
     let text = std::fs::read_to_string(&meta)
         .map_err(|source| Error::Io(sstg_core::fsx::FileError { action: "reading", path: meta.clone(), source }))?;
-    let docs = yaml_rust2::YamlLoader::load_from_str(&text)
-        .map_err(|e| Error::Bag { path: meta.clone(), problem: format!("not YAML: {e}") })?;
-    let info = docs.first().map(|d| &d["rosbag2_bagfile_information"]);
-    let Some(list) = info.and_then(|i| i["relative_file_paths"].as_vec()) else {
-        return Err(Error::Bag {
-            path: meta,
-            problem: "no rosbag2_bagfile_information.relative_file_paths list (is this a rosbag2 metadata.yaml?)"
-                .into(),
-        });
-    };
-    let mut files = Vec::new();
-    for item in list {
-        let Some(name) = item.as_str() else {
-            return Err(Error::Bag {
-                path: meta,
-                problem: format!("relative_file_paths: {item:?} is not a file name"),
-            });
-        };
-        let file = path.join(name);
+    let mut files: Vec<PathBuf> = Vec::new();
+    for name in metadata_files(&meta, &text)? {
+        let file = path.join(&name);
         let same = |f: &PathBuf| {
             f == &file || (f.canonicalize().ok().is_some() && f.canonicalize().ok() == file.canonicalize().ok())
         };
@@ -84,6 +68,25 @@ pub fn storage_files(path: &Path) -> Result<Vec<PathBuf>> {
         return Err(Error::Bag { path: meta, problem: "relative_file_paths lists no storage file".into() });
     }
     Ok(files)
+}
+
+/// The storage files a rosbag2 `metadata.yaml` (its text; `meta` names it in errors) lists, as written.
+pub fn metadata_files(meta: &Path, text: &str) -> Result<Vec<String>> {
+    let bad = |problem: String| Error::Bag { path: meta.to_path_buf(), problem };
+    let docs = sstg_nav::yaml::load(text).map_err(bad)?;
+    let info = docs.first().map(|d| &d["rosbag2_bagfile_information"]);
+    let Some(list) = info.and_then(|i| i["relative_file_paths"].as_vec()) else {
+        return Err(bad(
+            "no rosbag2_bagfile_information.relative_file_paths list (is this a rosbag2 metadata.yaml?)".into()
+        ));
+    };
+    list.iter()
+        .map(|item| {
+            item.as_str()
+                .map(str::to_owned)
+                .ok_or_else(|| bad(format!("relative_file_paths: {item:?} is not a file name")))
+        })
+        .collect()
 }
 
 /// A channel of a recording, as its file declares it.
@@ -177,8 +180,10 @@ pub fn read_mcap_bytes(name: &Path, bytes: &[u8]) -> Recording {
 }
 
 /// The most a chunk may hold once decompressed, whatever the file's size: a chunk is held whole to check its
-/// CRC before any message of it is used, so its declared size is an allocation. rosbag2 writes 768 KiB chunks
-/// and sstg about 4 MiB; an uncompressed 4K colour image is 25 MB.
+/// CRC before any message of it is used, so its declared size is an allocation. It is what the largest view a
+/// camera gives needs: ingest refuses images over 40 megapixels (`sstg_stages::ingest::MAX_IMAGE_PIXELS`),
+/// whose 32FC1 depth is 160 MB. rosbag2 writes 768 KiB chunks and sstg about 4 MiB; an uncompressed 4K colour
+/// image is 25 MB. A chunk that claims more (a few kilobytes of zstd can) is refused before it is decompressed.
 pub const MAX_CHUNK_BYTES: u64 = 256 << 20;
 
 /// Streams one storage file through the sans-IO reader: at most one record (or one decompressed chunk) is held
@@ -216,8 +221,9 @@ fn read_file(
                     ),
                     mcap::McapError::ChunkTooLarge(claimed) | mcap::McapError::ChunkBufferTooLarge(claimed) => {
                         format!(
-                            "a chunk claims {claimed} bytes, more than a {len}-byte file can justify (at most \
-                             {MAX_CHUNK_BYTES} bytes decompressed): a damaged size field"
+                            "a chunk claims {claimed} bytes decompressed, more than any camera view needs (at most \
+                             {MAX_CHUNK_BYTES} bytes, or the {len}-byte file's size): a damaged size field, or \
+                             not a camera recording"
                         )
                     }
                     other => other.to_string(),
@@ -413,8 +419,37 @@ mod tests {
         .unwrap_or_else(|e| panic!("{e}"));
         let e = storage_files(&out).unwrap_err().to_string();
         assert!(e.contains("lists ./b_0.mcap twice"), "{e}");
+        // A kilobyte of nested aliases would expand to gigabytes: refused at the first alias, by line.
+        let nested: Vec<String> = (0..16)
+            .map(|i| {
+                let prev = if i == 0 { "*x".to_owned() } else { format!("*x{}", i - 1) };
+                format!("x{i}: &x{i} [{}]", vec![prev; 8].join(","))
+            })
+            .collect();
+        let bomb =
+            format!("x: &x [b_0.mcap, b_0.mcap, b_0.mcap, b_0.mcap, b_0.mcap, b_0.mcap]\n{}\n", nested.join("\n"));
+        std::fs::write(&meta, bomb).unwrap_or_else(|e| panic!("{e}"));
+        let e = storage_files(&out).unwrap_err().to_string();
+        assert!(e.contains("metadata.yaml") && e.contains("line 2") && e.contains("alias"), "{e}");
         std::fs::remove_file(out.join("metadata.yaml")).unwrap();
         assert_eq!(read_messages(&out).unwrap(), msgs);
+    }
+
+    #[test]
+    fn a_chunk_that_claims_gigabytes_is_refused_before_it_is_decompressed() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = bag(dir.path()).join("b_0.mcap");
+        let mut bytes = std::fs::read(&file).unwrap();
+        // The first chunk record (opcode 0x06) after the magic and the header record; its uncompressed size
+        // follows the opcode, the record length and two times.
+        let header_len = u64::from_le_bytes(bytes[9..17].try_into().unwrap()) as usize;
+        let chunk = 8 + 9 + header_len;
+        assert_eq!(bytes[chunk], 0x06, "a chunk follows the header");
+        bytes[chunk + 25..chunk + 33].copy_from_slice(&3_200_000_000u64.to_le_bytes());
+        let rec = read_mcap_bytes(&file, &bytes);
+        let what = rec.problems.iter().map(ToString::to_string).collect::<Vec<_>>().join("\n");
+        assert!(what.contains("claims 3200000000 bytes decompressed, more than any camera view needs"), "{what}");
+        assert!(rec.messages.is_empty());
     }
 
     #[test]

@@ -24,8 +24,10 @@
 mod error;
 pub mod functions;
 pub mod paper_tables;
+mod recursion;
 mod session;
 pub mod tables_stage;
 
 pub use error::{Error, Result};
+pub use recursion::MAX_RECURSIVE_ROWS;
 pub use session::{DEFAULT_MEMORY_LIMIT, MAX_STATEMENT_BYTES, Session, TableSummary, next_batch};

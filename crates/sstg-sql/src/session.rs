@@ -252,9 +252,11 @@ impl Session {
 
     /// Runs one SQL statement and returns its result schema (empty for statements such as `SET`) and batches.
     pub async fn sql_with_schema(&self, query: &str) -> Result<(SchemaRef, Vec<RecordBatch>)> {
-        let df = self.plan(query).await?;
-        let schema: SchemaRef = Arc::new(df.schema().as_arrow().clone());
-        let batches = df.collect().await.map_err(|e| self.explain_missing(e))?;
+        let (schema, mut stream) = self.sql_stream(query).await?;
+        let mut batches = Vec::new();
+        while let Some(b) = next_batch(&mut stream).await.transpose()? {
+            batches.push(b);
+        }
         Ok((schema, batches))
     }
 
@@ -266,7 +268,10 @@ impl Session {
     ) -> Result<(SchemaRef, datafusion::execution::SendableRecordBatchStream)> {
         let df = self.plan(query).await?;
         let schema: SchemaRef = Arc::new(df.schema().as_arrow().clone());
-        let stream = df.execute_stream().await.map_err(|e| self.explain_missing(e))?;
+        let task = Arc::new(df.task_ctx());
+        let plan = df.create_physical_plan().await.map_err(|e| self.explain_missing(e))?;
+        let plan = crate::recursion::cap(plan, crate::recursion::MAX_RECURSIVE_ROWS)?;
+        let stream = datafusion::physical_plan::execute_stream(plan, task).map_err(|e| self.explain_missing(e))?;
         Ok((schema, stream))
     }
 

@@ -14,10 +14,10 @@ use std::path::Path;
 
 use sstg_core::tf::TfBuffer;
 use sstg_ros::msg::{CameraInfo, CompressedImage, Image, Message, PoseStamped, TfMessage};
-use sstg_ros::read::{RawMessage, read_recording};
+use sstg_ros::read::{RawMessage, read_recording_each};
 
 use crate::error::Result;
-use crate::ingest::{self, Capture, Params, Topics};
+use crate::ingest::{self, Capture, FrameSink, Params, Topics};
 use crate::navspace::NavSpace;
 use crate::trajectory::NodeSource;
 
@@ -284,15 +284,13 @@ fn suggest_topic(
 /// Checks the recording at `path` against ingest's `params`. With `space` (or a `/map` in the capture), ingest
 /// itself runs on it in memory and what it keeps and refuses is reported too.
 pub fn check(path: &Path, params: &Params, space: Option<&NavSpace>) -> Result<Check> {
-    let rec = read_recording(path)?;
     let t = &params.topics;
-    let mut c = Check::default();
-    c.problems.extend(rec.problems.iter().map(ToString::to_string));
     let mut tf = TfBuffer::new(params.tf_tolerance_ns);
     let mut seen = Seen::default();
-    for m in &rec.messages {
-        seen.take(m, t, &mut tf);
-    }
+    // Streamed: each message is looked at and let go, so the check holds what it counts, never the recording.
+    let rec = read_recording_each(path, &mut |m| seen.take(&m, t, &mut tf))?;
+    let mut c = Check::default();
+    c.problems.extend(rec.problems.iter().map(ToString::to_string));
     for ch in &rec.channels {
         let (first, last) = seen.stamps.get(&ch.topic).copied().unwrap_or_default();
         let rate_hz =
@@ -521,7 +519,8 @@ fn kept(c: &mut Check, path: &Path, params: &Params, space: Option<&NavSpace>) {
     match space.or(own.as_ref()) {
         Some(space) => {
             let capture = Capture { scene_id: "capture", scene_index: 0, path };
-            match ingest::run(&[capture], space, params) {
+            // Streamed as the stage streams: each batch of frames is counted and let go.
+            match ingest::run_streaming(&[capture], space, params, &|_| Ok(Box::new(Discard) as Box<dyn FrameSink>)) {
                 Ok(out) => {
                     c.kept = Some((out.nodes.len(), out.views.len()));
                     for r in &out.reports {
@@ -538,5 +537,18 @@ fn kept(c: &mut Check, path: &Path, params: &Params, space: Option<&NavSpace>) {
         None => c.notes.push(
             "the capture has no /map and no --nav was given: what ingest keeps is not checked (give --nav)".into(),
         ),
+    }
+}
+
+/// The frames ingest would write, decoded and let go.
+struct Discard;
+
+impl FrameSink for Discard {
+    fn push(&mut self, _: Vec<sstg_tables::frames::FrameRow>) -> Result<()> {
+        Ok(())
+    }
+
+    fn finish(self: Box<Self>) -> Result<()> {
+        Ok(())
     }
 }

@@ -298,15 +298,20 @@ impl NavSpace {
 pub fn map_from_capture(bag: &Path) -> Result<NavMesh> {
     // Streamed: only the latest /map is kept, not the recording (a survey bag can be many gigabytes).
     let mut last = None;
-    sstg_ros::read::read_recording_each(bag, &mut |m| {
+    let rec = sstg_ros::read::read_recording_each(bag, &mut |m| {
         if m.topic == crate::ingest::topics::MAP {
             last = Some(m);
         }
     })?;
-    let msg = last.as_ref().ok_or_else(|| Error::BadFile {
-        path: bag.to_path_buf(),
-        problem: "no /map message (nav_msgs/msg/OccupancyGrid); give the navigable space with --nav map:FILE".into(),
-    })?;
+    let Some(msg) = last.as_ref() else {
+        // A damaged recording first: its /map may sit past the damage, and "no /map" would send the reader to the
+        // wrong cause.
+        let problem = match rec.problems.first() {
+            Some(p) => format!("no /map message could be read: {p} (sstg capture check lists every problem)"),
+            None => "no /map message (nav_msgs/msg/OccupancyGrid); give the navigable space with --nav map:FILE".into(),
+        };
+        return Err(Error::BadFile { path: bag.to_path_buf(), problem });
+    };
     let grid = sstg_ros::msg::OccupancyGrid::decode(&msg.data)?;
     let q = &grid.info.origin.orientation;
     let yaw = (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));

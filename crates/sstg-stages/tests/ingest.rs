@@ -375,6 +375,12 @@ fn a_truncated_capture_keeps_its_complete_chunks() {
     assert_eq!(cut.views[..], whole.views[..n], "what was read is what the whole file gives");
     let problems = cut.reports[0].problems.join("\n");
     assert!(problems.contains("truncated") && problems.contains(&file.display().to_string()), "{problems}");
+    // Damage in the first chunk, where /map is: the error names the damage, not a missing /map.
+    let mut bad = bytes.clone();
+    bad[200] ^= 0xff;
+    std::fs::write(&file, &bad).unwrap();
+    let e = sstg_stages::navspace::map_from_capture(&bag).unwrap_err().to_string();
+    assert!(e.contains("no /map message could be read") && e.contains("reading stopped here"), "{e}");
 }
 
 /// Broken poses and merged nodes are problems, named, not silently ingested.

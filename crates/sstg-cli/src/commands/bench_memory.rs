@@ -4,7 +4,7 @@
 //! square `/map`, four views each at 640×640, colour `rgb8` and depth `16UC1` filled with noise so zstd cannot
 //! shrink them (the bag on disk is as large as the images), `CameraInfo` and `/tf` per view. Ingest then runs as
 //! the pipeline runs it (the stage, its `frames` partition streamed to disk), with the process's peak resident
-//! memory reset before it and read after.
+//! memory reset before it and read after; `sstg capture check` runs the same way after it.
 
 use std::path::Path;
 use std::process::ExitCode;
@@ -168,6 +168,13 @@ pub fn run(gb: f64, dir: &Path) -> Result<ExitCode> {
     let report = report?;
     let ingest_s = t.elapsed().as_secs_f64();
     let frames = size_of(&out.join("frames"));
+    // `sstg capture check` as the command runs it: the recording streamed, then what ingest keeps.
+    let t = Instant::now();
+    let check_params = sstg_stages::ingest::Params::default();
+    let (checked, check_peak) =
+        sstg_pipeline::memory::measure(|| sstg_stages::capture_check::check(&capture, &check_params, Some(&space)));
+    let checked = checked?;
+    let check_s = t.elapsed().as_secs_f64();
     println!("{:<34} {:>12}", "capture on disk", format!("{:.2} GB", on_disk as f64 / 1e9));
     println!("{:<34} {:>12}", "written in", format!("{written_s:.1} s"));
     println!("{:<34} {:>12}", "ingest", report.summary);
@@ -177,6 +184,15 @@ pub fn run(gb: f64, dir: &Path) -> Result<ExitCode> {
         "{:<34} {:>12}",
         "peak resident memory (target < 1 GiB)",
         format!("{} MiB", sstg_pipeline::memory::mib(peak))
+    );
+    let (nodes, views) = checked.kept.unwrap_or_default();
+    let verdict = if checked.ok() { "ok".to_owned() } else { format!("{} problems", checked.problems.len()) };
+    println!("{:<34} {:>12}", "capture check", format!("{verdict}, keeps {nodes} nodes, {views} views"));
+    println!("{:<34} {:>12}", "capture check time", format!("{check_s:.1} s"));
+    println!(
+        "{:<34} {:>12}",
+        "capture check peak resident memory",
+        format!("{} MiB", sstg_pipeline::memory::mib(check_peak))
     );
     Ok(ExitCode::SUCCESS)
 }

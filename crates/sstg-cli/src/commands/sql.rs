@@ -26,7 +26,8 @@ pub struct SqlArgs {
     /// fail with "resources exhausted" instead of taking the machine).
     #[arg(long, default_value_t = sstg_sql::DEFAULT_MEMORY_LIMIT >> 20, value_parser = clap::value_parser!(usize))]
     memory_limit_mb: usize,
-    /// Seconds a statement may run, results included (0: no limit); an endless `WITH RECURSIVE` stops here.
+    /// Seconds a statement may run, results included (0: no limit). A `WITH RECURSIVE` stops earlier, at 10,000
+    /// iterations or 1,000,000 rows, with an error that says so.
     #[arg(long, default_value_t = 600.0)]
     timeout_s: f64,
     /// Rows the table format prints (the rest are counted, not held); csv, json and parquet stream every row.
@@ -84,8 +85,7 @@ async fn run_statement(session: &Session, query: &str, format: Format, limits: &
     match limits.timeout {
         Some(t) => tokio::time::timeout(t, work).await.map_err(|_| {
             anyhow::anyhow!(
-                "the statement ran past --timeout-s {} (a recursive CTE without an end, or a very large result); \
-                 raise --timeout-s, or add a LIMIT",
+                "the statement ran past --timeout-s {} (a very large join or result); raise --timeout-s, or add a LIMIT",
                 t.as_secs_f64()
             )
         })?,

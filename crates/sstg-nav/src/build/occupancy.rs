@@ -7,7 +7,7 @@
 //! unknown (−1). Unknown is never navigable. Image row 0 is the top of the map.
 
 use std::path::{Path, PathBuf};
-use yaml_rust2::{Yaml, YamlLoader};
+use yaml_rust2::Yaml;
 
 use super::raster::{FreeMask, RasterParams, RasterReport, mask_to_layer};
 use crate::error::{Error, Result, bad_file, within};
@@ -96,7 +96,7 @@ pub fn read_yaml(path: &Path) -> Result<MapYaml> {
 
 /// Parses a map_server YAML text (`path` names it in messages and anchors the image's relative path).
 pub fn parse_yaml(path: &Path, text: &str) -> Result<MapYaml> {
-    let docs = YamlLoader::load_from_str(text).map_err(|e| bad_file(path, format!("not YAML: {e}")))?;
+    let docs = crate::yaml::load(text).map_err(|e| bad_file(path, e))?;
     let Some(doc @ Yaml::Hash(_)) = docs.first() else {
         return Err(bad_file(path, "expected a mapping of map_server keys (image, resolution, origin, ...)"));
     };

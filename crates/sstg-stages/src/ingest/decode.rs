@@ -66,6 +66,7 @@ pub(super) fn raw_colour(img: Image, topic: &str) -> Result<Colour, String> {
     if !matches!(img.encoding.as_str(), "rgb8" | "bgr8") {
         return Err(format!("{topic} at {at}: encoding {:?}; expected rgb8 or bgr8", img.encoding));
     }
+    check_size((img.width, img.height), topic, &at, "image")?;
     if w == 0 || h == 0 || (img.step as usize) < 3 * w || img.data.len() < img.step as usize * h {
         return Err(format!(
             "{topic} at {at}: {}x{} step {} with {} bytes; expected at least step x height bytes and step >= 3 x width",
@@ -153,6 +154,13 @@ pub(super) fn compressed_colour(img: &CompressedImage, topic: &str) -> Result<Co
     })
 }
 
+/// Decodes a compressed colour image (`format` as a `CompressedImage` names it) as ingest does, header first
+/// and within [`MAX_IMAGE_PIXELS`]: its width and height, or what is wrong. For the fuzz targets.
+pub fn compressed_size(format: &str, data: &[u8]) -> Result<(u32, u32), String> {
+    let img = CompressedImage { format: format.to_owned(), data: data.to_vec(), ..Default::default() };
+    compressed_colour(&img, "/image").map(|c| (c.width, c.height))
+}
+
 /// Depth as little-endian 16UC1 or 32FC1 rows without padding, or what is wrong with it.
 pub(super) fn depth_image(img: &Image) -> Result<Depth, String> {
     let bpp = match img.encoding.as_str() {
@@ -160,6 +168,12 @@ pub(super) fn depth_image(img: &Image) -> Result<Depth, String> {
         "32FC1" => 4,
         other => return Err(format!("encoding {other:?}; expected 16UC1 (millimetres) or 32FC1 (metres)")),
     };
+    let (w, h) = (img.width, img.height);
+    if w == 0 || h == 0 || w > 16_384 || h > 16_384 || (w as usize) * (h as usize) > MAX_IMAGE_PIXELS {
+        return Err(format!(
+            "{w}x{h} pixels; expected a depth camera's image (sides 1 to 16384, at most {MAX_IMAGE_PIXELS} pixels)"
+        ));
+    }
     let (w, h, step) = (img.width as usize, img.height as usize, img.step as usize);
     if w == 0 || h == 0 || step < bpp * w || img.data.len() < step * h {
         return Err(format!(

@@ -33,7 +33,7 @@ mod surveys;
 
 use self::frames::{Keep, Partition};
 use self::surveys::surveys;
-pub use decode::depth_metres;
+pub use decode::{MAX_IMAGE_PIXELS, compressed_size, depth_metres};
 
 /// Stage name.
 pub const NAME: &str = <Ingest as Stage>::NAME;
