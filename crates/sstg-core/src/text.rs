@@ -1,7 +1,8 @@
 //! Untrusted text made safe for a terminal: strings that come from outside (an endpoint's answer, a bag's frame
 //! ids and topic names, a table cell) may hold control characters that move the cursor, recolour or clear the
 //! screen (ANSI escapes), or reorder what is shown (bidi overrides). [`printable`] writes each as a visible
-//! escape, `\u{1b}` style, keeping newlines and tabs where a message has them.
+//! escape, `\u{1b}` style, keeping newlines and tabs where a message has them. [`number`] keeps a number a
+//! message quotes short.
 
 use std::borrow::Cow;
 use std::fmt::Write as _;
@@ -12,6 +13,12 @@ use std::fmt::Write as _;
 pub fn is_unsafe(c: char) -> bool {
     (c.is_control() && c != '\n' && c != '\t')
         || matches!(c, '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}' | '\u{2028}' | '\u{2029}')
+}
+
+/// A number for a message: plain when it reads well, in scientific notation when it would run to many digits
+/// (`1e300`, not three hundred of them).
+pub fn number(x: f64) -> String {
+    if x.is_finite() && (x == 0.0 || (1e-6..1e9).contains(&x.abs())) { format!("{x}") } else { format!("{x:e}") }
 }
 
 /// `text` with every [`is_unsafe`] character written as `\u{XX}` (borrowed when there is none).
@@ -60,5 +67,14 @@ mod tests {
         assert_eq!(printable("x\u{9b}2Jy"), "x\\u{9b}2Jy");
         assert_eq!(printable("abc\u{202e}fed"), "abc\\u{202e}fed");
         assert_eq!(printable_cell("two\nlines\u{2067}"), "two\\nlines\\u{2067}");
+    }
+
+    #[test]
+    fn a_number_stays_short() {
+        assert_eq!(number(1e300), "1e300");
+        assert_eq!(number(-1.5), "-1.5");
+        assert_eq!(number(0.0), "0");
+        assert_eq!(number(2.5e-9), "2.5e-9");
+        assert_eq!(number(f64::NAN), "NaN");
     }
 }

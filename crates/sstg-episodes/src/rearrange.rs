@@ -266,7 +266,10 @@ pub fn rearrange(house: &House, p: &RearrangeParams) -> (House, Changes) {
 pub fn rearrange_world(world: &World, p: &RearrangeParams, out: &Path) -> Result<(World, Vec<Changes>)> {
     for (name, v) in [("moved", p.moved), ("removed", p.removed), ("added", p.added)] {
         if !(0.0..=1.0).contains(&v) {
-            return Err(Error::BadInput(format!("--{name} {v}: expected a fraction in [0, 1]")));
+            return Err(Error::BadInput(format!(
+                "--{name} {}: expected a fraction in [0, 1]",
+                sstg_core::text::number(v)
+            )));
         }
     }
     if p.moved + p.removed > 1.0 {

@@ -122,7 +122,10 @@ impl MaintenanceSection {
     pub fn check(&self) -> Result<()> {
         for (name, v) in [("moved", self.moved), ("removed", self.removed), ("added", self.added)] {
             if !(0.0..=1.0).contains(&v) {
-                return Err(Error::Spec(format!("maintenance.{name} = {v}: expected a fraction in [0, 1]")));
+                return Err(Error::Spec(format!(
+                    "maintenance.{name} = {}: expected a fraction in [0, 1]",
+                    sstg_core::text::number(v)
+                )));
             }
         }
         if self.moved + self.removed > 1.0 {

@@ -381,7 +381,8 @@ pub fn bounded(name: &str, value: f64, (lo, lo_open): (f64, bool), hi: f64) -> R
         return Ok(());
     }
     Err(Error::BadInput(format!(
-        "{name} = {value}: expected a number in {}{lo}, {hi}]",
+        "{name} = {}: expected a number in {}{lo}, {hi}]",
+        sstg_core::text::number(value),
         if lo_open { "(" } else { "[" }
     )))
 }
@@ -405,6 +406,12 @@ fn glob(pattern: &str, name: &str) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_range_error_prints_its_number_briefly() {
+        let e = bounded("fuse.cluster_radius_m", 1e300, (0.0, true), 100.0).unwrap_err().to_string();
+        assert!(e.contains("fuse.cluster_radius_m = 1e300: expected a number in (0, 100]"), "{e}");
+    }
 
     #[test]
     fn a_family_matches_its_pattern_only() {

@@ -79,11 +79,6 @@ pub const MAX_RETRY_AFTER_S: f64 = 600.0;
 /// The longest `timeout_s` and `max_backoff_s`, seconds.
 pub const MAX_WAIT_S: f64 = 3600.0;
 
-/// A number for a message: plain when it reads well, in scientific notation when it would run to many digits.
-fn shown(x: f64) -> String {
-    if x.is_finite() && x.abs() < 1e9 { format!("{x}") } else { format!("{x:e}") }
-}
-
 impl Default for ChatParams {
     fn default() -> Self {
         Self {
@@ -123,19 +118,22 @@ impl ChatParams {
             ));
         }
         if !(self.timeout_s > 0.0 && self.timeout_s <= MAX_WAIT_S) {
-            return bad(format!("timeout_s = {}: expected seconds in (0, {MAX_WAIT_S}]", shown(self.timeout_s)));
+            return bad(format!(
+                "timeout_s = {}: expected seconds in (0, {MAX_WAIT_S}]",
+                sstg_core::text::number(self.timeout_s)
+            ));
         }
         if !(self.max_backoff_s >= 0.0 && self.max_backoff_s <= MAX_WAIT_S) {
             return bad(format!(
                 "max_backoff_s = {}: expected seconds in [0, {MAX_WAIT_S}]",
-                shown(self.max_backoff_s)
+                sstg_core::text::number(self.max_backoff_s)
             ));
         }
         if !(self.backoff_s >= 0.0 && self.backoff_s <= self.max_backoff_s) {
             return bad(format!(
                 "backoff_s = {}: expected seconds in [0, max_backoff_s = {}]",
-                shown(self.backoff_s),
-                shown(self.max_backoff_s)
+                sstg_core::text::number(self.backoff_s),
+                sstg_core::text::number(self.max_backoff_s)
             ));
         }
         if self.max_retries > 100 {

@@ -156,7 +156,10 @@ impl PoseNoise {
             ("loop_closure_m", self.loop_closure_m, 1e6),
         ] {
             if !(v.is_finite() && (0.0..=max).contains(&v)) {
-                return Err(Error::BadInput(format!("survey.pose_noise.{key} = {v}: expected a value in [0, {max}]")));
+                return Err(Error::BadInput(format!(
+                    "survey.pose_noise.{key} = {}: expected a value in [0, {max}]",
+                    sstg_core::text::number(v)
+                )));
             }
         }
         Ok(())
@@ -633,7 +636,10 @@ impl Stage for Survey {
             )));
         }
         if !(p.scale > 0.0 && p.scale <= 1.0) {
-            return Err(Error::BadInput(format!("survey.scale = {}: expected a value in (0, 1]", p.scale)));
+            return Err(Error::BadInput(format!(
+                "survey.scale = {}: expected a value in (0, 1]",
+                sstg_core::text::number(p.scale)
+            )));
         }
         NodeSubset::parse(&p.nodes).map_err(|e| Error::BadInput(format!("survey.nodes {e}")))?;
         p.pose_noise.check()?;
