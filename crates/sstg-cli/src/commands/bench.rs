@@ -111,8 +111,9 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 2000)]
         pairs: usize,
     },
-    /// Fuzzes every reader of outside input (MCAP files, CDR messages, map images and YAML, Habitat navmeshes,
-    /// pipeline files and --set lines, replay JSONL, detector and verifier answers) with INPUTS inputs each,
+    /// Fuzzes every reader of outside input (MCAP files, CDR messages, map images and YAML, rosbag2
+    /// metadata.yaml, compressed colour images, Habitat navmeshes, pipeline files and --set lines, replay JSONL,
+    /// detector and verifier answers) with INPUTS inputs each,
     /// mutated from valid seeds (bit flips, boundary-value words, hostile text tokens, cut and repeated spans).
     /// Prints inputs, panics, the slowest input and throughput per target; exits 1 if anything panicked, with
     /// the panicking inputs (and each target's slowest input) written to --crashes.
