@@ -90,6 +90,24 @@ pub fn write_atomic_with(path: &Path, fill: impl FnOnce(&mut BufWriter<File>) ->
     result
 }
 
+/// Copies file `from` to `to` atomically: into a temporary file beside `to`, handed to `finish` (to set its time
+/// or its permissions), then renamed into place.
+///
+/// # Errors
+/// The I/O error of the copy, `finish` or the rename; the temporary file is removed.
+pub fn copy_atomic(from: &Path, to: &Path, finish: impl FnOnce(&Path) -> io::Result<()>) -> io::Result<()> {
+    let tmp = partial_beside(to);
+    let result = (|| {
+        fs::copy(from, &tmp)?;
+        finish(&tmp)?;
+        fs::rename(&tmp, to)
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}
+
 /// Replaces directory `dest` with `built` (a directory on the same file system, normally a hidden sibling).
 /// An existing `dest` is moved aside to `.<name>.old-<pid>-<n>` first and removed after.
 ///

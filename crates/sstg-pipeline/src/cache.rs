@@ -64,7 +64,8 @@ pub struct Manifest {
 
 /// What a hit checks of one file: its size and CRC-32 (the SHA-256 digests in [`Artifact`] are what keys are
 /// made of). A file whose size and modification time are those recorded is taken as unchanged without being
-/// read, as `git status` does: entries are never written after they are committed (runs hold copies), so any
+/// read, as `git status` does: entries are never written after they are committed (runs hold copies or links to
+/// a copy), so any
 /// write to a file changes its time, and only then is the CRC computed. A change that also restores the time
 /// (`touch -d`, `cp -p` over it) is not noticed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -413,10 +414,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// Copies every file under `from` to the same place under `to`.
 ///
-/// Run directories hold copies of cache entries, never hard links: a file changed in a run (by `sstg sql
-/// --writable`, a notebook, an editor) must not change what the cache serves, and file modes cannot prevent
-/// it (root ignores them). `std::fs::copy` uses `copy_file_range`, which file systems with reflinks (btrfs,
-/// XFS, APFS through clonefile) turn into a copy-on-write clone, so there the copy costs no space.
+/// Run directories never hard-link the cache's own files: a file changed in a run (by `sstg sql --writable`, a
+/// notebook, an editor) must not change what the cache serves, and file modes cannot prevent it (root ignores
+/// them). Tables are linked to an entry's shared run copy instead (`run::Parts`); what is copied here (the
+/// world, the rendered tables and figures) is a few megabytes. `std::fs::copy` uses `copy_file_range`, which
+/// file systems with reflinks (btrfs, XFS, APFS through clonefile) turn into a copy-on-write clone.
 pub fn copy_tree(from: &Path, to: &Path) -> Result<()> {
     sstg_core::fsx::copy_tree(from, to).map(|_| ()).map_err(io("copying", from))
 }

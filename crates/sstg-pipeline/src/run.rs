@@ -607,7 +607,7 @@ fn assemble(runner: &Runner<'_>, dag: &Dag, staging: &Path, out: &Path) -> Resul
         for (part, id) in nodes.iter().enumerate() {
             let Some(d) = runner.done.get(id) else { continue };
             let entry = runner.cache.entry_dir(&d.stage, &d.key);
-            let parts = Parts { checks: &d.manifest.files, previous: &out.join(table), part };
+            let parts = Parts { entry: &entry, checks: &d.manifest.files, previous: &out.join(table), part };
             parts.copy(&entry.join(table), &staging.join(table), Path::new(table))?;
         }
     }
@@ -653,21 +653,27 @@ fn assemble(runner: &Runner<'_>, dag: &Dag, staging: &Path, out: &Path) -> Resul
     Ok(())
 }
 
-/// One exposed part of a table being assembled: its cache entry's file checks, and where the run being replaced
-/// holds the table.
+/// One exposed part of a table being assembled: its cache entry and the entry's file checks, and where the run
+/// being replaced holds the table.
 struct Parts<'a> {
+    entry: &'a Path,
     checks: &'a BTreeMap<String, crate::cache::FileCheck>,
     previous: &'a Path,
     part: usize,
 }
 
 impl Parts<'_> {
-    /// Copies `from/<partition>/part-0.parquet` as `to/<partition>/part-<part>.parquet` (`rel`: `from` within the
-    /// entry). Copies, not links to the cache (see [`copy_tree`]); but where the run being replaced already holds
-    /// the file with the length and CRC-32 the entry's manifest records, that file is hard-linked instead: it is
-    /// a copy the cache does not share, the old run is removed when the new one takes its place, and checking it
-    /// only reads it (a re-run after one parameter changed no longer copies the 571 MB `frames` of `full`). A copy
-    /// carries its entry file's modification time, so the check reads only files whose time has changed.
+    /// Puts `from/<partition>/part-0.parquet` in the run as `to/<partition>/part-<part>.parquet` (`rel`: `from`
+    /// within the entry), never as the cache's own file (a file changed in a run must not change what the cache
+    /// serves):
+    /// - where the run being replaced holds the file with the length and CRC-32 the entry's manifest records, that
+    ///   file is hard-linked (the old run is removed when the new one takes its place);
+    /// - otherwise the entry's shared run copy ([`shared_copy`]) is hard-linked, so every run directory that
+    ///   exposes an unchanged table holds the same one copy of it (a re-fusion into a new directory no longer
+    ///   copies the 614 MB `frames` of `full`);
+    /// - where links cannot be made (the run on another file system), the file is copied.
+    ///
+    /// Each carries its entry file's modification time, so the checks read only files whose time has changed.
     fn copy(&self, from: &Path, to: &Path, rel: &Path) -> Result<()> {
         fs::create_dir_all(to).map_err(io("creating", to))?;
         for e in fs::read_dir(from).map_err(io("listing", from))? {
@@ -683,12 +689,16 @@ impl Parts<'_> {
                 let old = self.previous.join(inside).join(&name);
                 let check = self.checks.get(&key);
                 let reusable = check.is_some_and(|check| crate::cache::holds(&old, check));
-                let linked = reusable && fs::hard_link(&old, &dst).is_ok();
+                let linked = (reusable && fs::hard_link(&old, &dst).is_ok())
+                    || check.is_some_and(|check| {
+                        shared_copy(self.entry, &key, &src, check)
+                            .is_ok_and(|shared| fs::hard_link(shared, &dst).is_ok())
+                    });
                 if !linked {
                     fs::copy(&src, &dst).map_err(io("copying", &src))?;
                 }
                 if let Some(check) = check {
-                    // A copy, or the old run's copy checked just now: either carries the entry's time from here on.
+                    // Best effort (a read-only shared copy already has it): the entry's time from here on.
                     crate::cache::stamp_like(&dst, check);
                 }
             }
@@ -696,6 +706,32 @@ impl Parts<'_> {
         Ok(())
     }
 }
+
+/// The shared run copy of an entry's file `key` (`src`): `<entry>/.shared/<key>`, a copy of the entry's file made
+/// the first time a run exposes it, read-only, with the entry file's modification time. Run directories hard-link
+/// it, so they share it with each other but never with the cache: a file changed in place in a run changes the
+/// other runs' copy too, but not what the cache serves, and the next run that finds the copy changed (its length
+/// or time, then its CRC-32) makes a new one from the entry. Hidden, so the entry's own checks never see it; it
+/// goes when the entry goes.
+fn shared_copy(entry: &Path, key: &str, src: &Path, check: &crate::cache::FileCheck) -> Result<PathBuf> {
+    let shared = entry.join(SHARED).join(key);
+    if crate::cache::holds(&shared, check) {
+        return Ok(shared);
+    }
+    let dir = shared.parent().unwrap_or(entry);
+    fs::create_dir_all(dir).map_err(io("creating", dir))?;
+    sstg_core::fsx::copy_atomic(src, &shared, |tmp| {
+        crate::cache::stamp_like(tmp, check);
+        let mut perms = fs::metadata(tmp)?.permissions();
+        perms.set_readonly(true);
+        fs::set_permissions(tmp, perms)
+    })
+    .map_err(io("copying", src))?;
+    Ok(shared)
+}
+
+/// The directory of an entry's shared run copies ([`shared_copy`]).
+pub const SHARED: &str = ".shared";
 
 /// A non-empty directory without `run.lock` is somebody else's: a run never replaces it.
 fn refuse_foreign(out: &Path) -> Result<()> {

@@ -194,7 +194,9 @@ fn a_file_changed_in_a_run_never_reaches_the_cache_and_a_damaged_entry_is_rebuil
     let entry = cache.join("ground").join(&ground.key).join("candidates");
     let cached = std::fs::read(first_parquet(&entry)).unwrap();
 
-    // Emptied in the run: the cache entry keeps its bytes, and the next run puts the file back from it.
+    // Emptied in place in the run (made writable first, as a user who insists would): the cache entry keeps its
+    // bytes, and the next run puts the file back from it.
+    writable(&first_parquet(&out.join("candidates")));
     std::fs::write(first_parquet(&out.join("candidates")), b"").unwrap();
     assert_eq!(std::fs::read(first_parquet(&entry)).unwrap(), cached, "the run's copy is not the cache's file");
     let again = go(&p, &cache, &out, &[]);
@@ -210,6 +212,47 @@ fn a_file_changed_in_a_run_never_reaches_the_cache_and_a_damaged_entry_is_rebuil
     // A file added to an entry is damage too.
     std::fs::write(entry.join("extra.parquet"), b"x").unwrap();
     assert!(go(&p, &cache, &out, &[]).ran().contains(&"ground"));
+}
+
+/// Makes `path` writable (run directories' table files are read-only).
+fn writable(path: &Path) {
+    let mut perms = std::fs::metadata(path).unwrap().permissions();
+    #[allow(clippy::permissions_set_readonly_false)] // a test that edits a run's file on purpose
+    perms.set_readonly(false);
+    std::fs::set_permissions(path, perms).unwrap();
+}
+
+/// Run directories share one read-only copy of each unchanged table (hard links to the entry's shared run copy),
+/// never the cache's own file: a new run directory costs what changed. A file changed in place in one run
+/// changes the others' copy, never the cache, and the next run makes a clean copy.
+#[cfg(unix)]
+#[test]
+fn new_run_directories_share_one_copy_of_a_table_and_never_the_caches_file() {
+    use std::os::unix::fs::MetadataExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("c");
+    let (a, b, c) = (tmp.path().join("a"), tmp.path().join("b"), tmp.path().join("c-run"));
+    let p = quick();
+    go(&p, &cache, &a, &[]);
+    go(&p, &cache, &b, &["fuse.cluster_radius_m=1.4"]);
+    let ino = |path: &Path| std::fs::metadata(path).unwrap().ino();
+    let (in_a, in_b) = (first_parquet(&a.join("frames")), first_parquet(&b.join("frames")));
+    assert_eq!(ino(&in_a), ino(&in_b), "two runs hold one copy of an unchanged table");
+    assert!(std::fs::metadata(&in_a).unwrap().permissions().readonly());
+    let lock = run::RunLock::read(&a).unwrap().unwrap();
+    let ingest = lock.stages.iter().find(|s| s.id == "ingest").unwrap();
+    let entry = first_parquet(&cache.join("ingest").join(&ingest.key).join("frames"));
+    assert_ne!(ino(&entry), ino(&in_a), "never the cache's own file");
+    let cached = std::fs::read(&entry).unwrap();
+
+    writable(&in_a);
+    std::fs::write(&in_a, b"edited").unwrap();
+    assert_eq!(std::fs::read(&in_b).unwrap(), b"edited", "the runs share their copy");
+    assert_eq!(std::fs::read(&entry).unwrap(), cached, "the cache does not");
+    let again = go(&p, &cache, &c, &[]);
+    assert!(again.ran().is_empty(), "ran {:?}", again.ran());
+    assert_eq!(std::fs::read(first_parquet(&c.join("frames"))).unwrap(), cached, "a new run gets a clean copy");
+    assert_ne!(ino(&first_parquet(&c.join("frames"))), ino(&in_a));
 }
 
 /// A re-run takes the tables it did not change from the run it replaces (hard links to the old run's copies,
