@@ -307,7 +307,8 @@ fn perception(
 /// The pipeline of `preset` runs through the cache first (cold when the cache is empty); its stages' build times
 /// and peak memory come from their manifests. Then one `fuse.*` parameter is changed to a value never used before
 /// and the pipeline runs again (re-fusion: fuse and what depends on it), then once more asking for its tables in
-/// Markdown alone (the tables stage with every query's result kept); a few scenes are surveyed at the paper's
+/// Markdown alone (the tables stage with every query's result kept); another new value into a new run directory,
+/// with what that directory holds of its own; a few scenes are surveyed at the paper's
 /// 640×640 into a temporary directory and the time scaled to every scene by node count; and long geodesics are
 /// timed on a real SLAM map.
 fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usize, pairs: usize) -> Result<ExitCode> {
@@ -332,13 +333,17 @@ fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usi
     let mut changed = p.clone();
     changed.set(&radius)?;
     let second = run(&changed, &Options { settings: vec![radius.clone()], progress: false, ..opts.clone() })?;
-    let split: Vec<String> = second
-        .stages
-        .iter()
-        .filter(|s| s.status == Status::Ran)
-        .map(|s| format!("{} {:.2}", s.id, s.seconds))
-        .chain(second.phases.iter().map(|ph| format!("{} {:.2}", ph.name, ph.seconds)))
-        .collect();
+    let split = |summary: &sstg_pipeline::run::Summary| -> String {
+        let parts: Vec<String> = summary
+            .stages
+            .iter()
+            .filter(|s| s.status == Status::Ran)
+            .map(|s| format!("{} {:.2}", s.id, s.seconds))
+            .chain(summary.phases.iter().map(|ph| format!("{} {:.2}", ph.name, ph.seconds)))
+            .collect();
+        parts.join(", ")
+    };
+    let (fresh, own, shared) = refuse_into_new_dir(&p, &out, &opts, nanos)?;
     // The re-fused run's tables in Markdown alone: the tables stage runs (a new key) and, every query's result
     // being kept from the re-fusion, runs no query.
     let mut markdown = changed.clone();
@@ -406,7 +411,14 @@ fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usi
         nodes_total.unwrap_or(0)
     );
     println!("| {preset}: re-fusion after {radius}, pipeline | {:.2} s | < 2 s (full) |", second.seconds);
-    println!("| … of which | {} | – |", split.join(", "));
+    println!("| … of which | {} | – |", split(&second));
+    println!("| {preset}: the same into a new run directory, pipeline | {:.2} s | < 2 s (full) |", fresh.seconds);
+    println!("| … of which | {} | – |", split(&fresh));
+    println!(
+        "| … its run directory: files of its own, files shared with other runs | {:.1} MB, {:.1} MB | < 50 MB of its own |",
+        own as f64 / 1e6,
+        shared as f64 / 1e6
+    );
     println!(
         "| {preset}: those tables in Markdown alone (the tables stage; queries run of {}) | {formats_s:.2} s ({queries_run} run) | – |",
         queries_run + queries_kept
@@ -419,6 +431,58 @@ fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usi
     }
     println!("| a fresh clone's two README commands | tests/fresh_clone.sh (docs/measurements.md) | ≤ 12 min |");
     Ok(ExitCode::SUCCESS)
+}
+
+/// A re-fusion (a `fuse.cluster_radius_m` never used, from `nanos`) into a new run directory beside `out`: the
+/// run, and the bytes of the directory's own files and of those it shares with other runs (the entries' shared
+/// run copies).
+fn refuse_into_new_dir(
+    p: &sstg_pipeline::spec::Pipeline,
+    out: &Path,
+    opts: &sstg_pipeline::run::Options,
+    nanos: u32,
+) -> Result<(sstg_pipeline::run::Summary, u64, u64)> {
+    let fresh_out = out.with_file_name(format!("{}-new-dir", p.name));
+    if fresh_out.join(sstg_pipeline::run::RUN_LOCK).is_file() {
+        std::fs::remove_dir_all(&fresh_out).with_context(|| format!("removing {}", fresh_out.display()))?;
+    }
+    let radius = format!("fuse.cluster_radius_m={:.6}", 1.5 + f64::from(nanos % 999_983 + 1) * 1e-8 + 1e-6);
+    let mut into_new = p.clone();
+    into_new.set(&radius)?;
+    let fresh = sstg_pipeline::run::run(
+        &into_new,
+        &sstg_pipeline::run::Options {
+            out: fresh_out.clone(),
+            settings: vec![radius],
+            progress: false,
+            ..opts.clone()
+        },
+    )?;
+    let (own, shared) = disk_use(&fresh_out);
+    Ok((fresh, own, shared))
+}
+
+/// Bytes of the files under `dir` that no other directory links (one hard link), and of those that are shared.
+fn disk_use(dir: &Path) -> (u64, u64) {
+    #[cfg(unix)]
+    use std::os::unix::fs::MetadataExt as _;
+    let (mut own, mut shared) = (0, 0);
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            let Ok(meta) = e.metadata() else { continue };
+            if meta.is_dir() {
+                stack.push(e.path());
+                continue;
+            }
+            #[cfg(unix)]
+            let linked = meta.nlink() > 1;
+            #[cfg(not(unix))]
+            let linked = false;
+            if linked { shared += meta.len() } else { own += meta.len() }
+        }
+    }
+    (own, shared)
 }
 
 pub fn run(cmd: &BenchCommand) -> Result<ExitCode> {
