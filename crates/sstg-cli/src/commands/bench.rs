@@ -446,7 +446,9 @@ fn refuse_into_new_dir(
     if fresh_out.join(sstg_pipeline::run::RUN_LOCK).is_file() {
         std::fs::remove_dir_all(&fresh_out).with_context(|| format!("removing {}", fresh_out.display()))?;
     }
-    let radius = format!("fuse.cluster_radius_m={:.6}", 1.5 + f64::from(nanos % 999_983 + 1) * 1e-8 + 1e-6);
+    // Anywhere in [1.2, 1.7) m: far enough from every earlier value that the clusters, and so plan, verify and
+    // evaluate, change too (a radius a micrometre off gives the same clusters, and the cache serves the rest).
+    let radius = format!("fuse.cluster_radius_m={:.6}", 1.2 + f64::from(nanos % 999_983) * 5e-7);
     let mut into_new = p.clone();
     into_new.set(&radius)?;
     let fresh = sstg_pipeline::run::run(
