@@ -237,6 +237,9 @@ impl<'a> Ctx<'a> {
     }
 }
 
+/// The report key of [`Report::phases`] (`read 0.052, compute 0.151, write 0.060`).
+pub const PHASES: &str = "phases";
+
 /// The report key of [`Report::incomplete`].
 pub const INCOMPLETE: &str = "incomplete";
 
@@ -259,6 +262,9 @@ pub struct Report {
     pub details: Vec<String>,
     /// One line for people: what was written.
     pub summary: String,
+    /// Where the stage's time went (`read`, `compute`, `write`), seconds, in order: for people and benchmarks;
+    /// a stage that records none has none.
+    pub phases: Vec<(String, f64)>,
     /// Part of the output stands for live requests that failed and may succeed on a later try: a pipeline
     /// does not reuse such an entry but runs the stage again (its answer cache makes that cost only the failed
     /// requests).
@@ -269,6 +275,13 @@ impl Report {
     /// Sets figure `name`.
     pub fn figure(&mut self, name: &str, value: impl Into<Value>) {
         self.figures.insert(name.to_owned(), value.into());
+    }
+
+    /// Records phase `name` as the time since `since`, and returns now (the start of the next phase).
+    pub fn phase(&mut self, name: &str, since: std::time::Instant) -> std::time::Instant {
+        let now = std::time::Instant::now();
+        self.phases.push((name.to_owned(), now.duration_since(since).as_secs_f64()));
+        now
     }
 
     /// Sets the counts of `name`.
@@ -302,6 +315,10 @@ impl Report {
         }
         if self.incomplete {
             m.insert(INCOMPLETE.into(), Value::Bool(true));
+        }
+        if !self.phases.is_empty() {
+            let text: Vec<String> = self.phases.iter().map(|(k, s)| format!("{k} {s:.3}")).collect();
+            m.insert(PHASES.into(), Value::from(text.join(", ")));
         }
         if self.problems > 0 || !self.problem_examples.is_empty() {
             m.insert("problems".into(), Value::from(self.problems));

@@ -79,17 +79,22 @@ impl Stage for Fuse {
     }
 
     fn run(params: &Params, ctx: &Ctx<'_>) -> Result<Report> {
+        let started = std::time::Instant::now();
         let candidates: Vec<CandidateRow> = ctx.read()?;
         let views: Vec<ViewRow> = ctx.read_optional()?;
         let frames = ctx
             .has(<FrameRow as sstg_tables::Table>::NAME)
             .then(|| ctx.path(<FrameRow as sstg_tables::Table>::NAME))
             .transpose()?;
-        let o = run_over_time(&candidates, &Surveys { views: &views, frames }, ctx.nav::<NavSpace>()?, params)?;
         let mut r = Report::default();
+        let t = r.phase("read", started);
+        // The navmeshes are loaded as the scenes need them: their time is part of compute.
+        let o = run_over_time(&candidates, &Surveys { views: &views, frames }, ctx.nav::<NavSpace>()?, params)?;
+        let t = r.phase("compute", t);
         ctx.put(&mut r, &o.clusters)?;
         ctx.put(&mut r, &o.members)?;
         ctx.put(&mut r, &o.evidence)?;
+        r.phase("write", t);
         let retained = o.clusters.iter().filter(|c| c.retained).count();
         r.figure("retained", retained);
         r.figure("geodesic_calls", o.geodesic_calls);

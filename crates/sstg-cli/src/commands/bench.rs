@@ -338,7 +338,10 @@ fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usi
             .stages
             .iter()
             .filter(|s| s.status == Status::Ran)
-            .map(|s| format!("{} {:.2}", s.id, s.seconds))
+            .map(|s| match s.report.get(sstg_stage_api::PHASES).and_then(serde_json::Value::as_str) {
+                Some(phases) => format!("{} {:.2} ({phases})", s.id, s.seconds),
+                None => format!("{} {:.2}", s.id, s.seconds),
+            })
             .chain(summary.phases.iter().map(|ph| format!("{} {:.2}", ph.name, ph.seconds)))
             .collect();
         parts.join(", ")
