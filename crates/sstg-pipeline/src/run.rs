@@ -689,16 +689,17 @@ impl Parts<'_> {
                 let old = self.previous.join(inside).join(&name);
                 let check = self.checks.get(&key);
                 let reusable = check.is_some_and(|check| crate::cache::holds(&old, check));
-                let linked = (reusable && fs::hard_link(&old, &dst).is_ok())
-                    || check.is_some_and(|check| {
+                let from_old = reusable && fs::hard_link(&old, &dst).is_ok();
+                let from_shared = !from_old
+                    && check.is_some_and(|check| {
                         shared_copy(self.entry, &key, &src, check)
                             .is_ok_and(|shared| fs::hard_link(shared, &dst).is_ok())
                     });
-                if !linked {
+                if !from_old && !from_shared {
                     fs::copy(&src, &dst).map_err(io("copying", &src))?;
                 }
-                if let Some(check) = check {
-                    // Best effort (a read-only shared copy already has it): the entry's time from here on.
+                if !from_shared && let Some(check) = check {
+                    // The entry's time from here on (a shared copy was given it when it was made).
                     crate::cache::stamp_like(&dst, check);
                 }
             }

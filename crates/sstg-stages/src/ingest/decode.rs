@@ -102,9 +102,14 @@ pub(super) fn raw_colour(img: Image, topic: &str) -> Result<Colour, String> {
 /// The most pixels a camera image may have (a 8K sensor has 33 million): more is a corrupt or hostile header.
 pub const MAX_IMAGE_PIXELS: usize = 40_000_000;
 
+/// Whether a camera gives images of `w` × `h`: sides 1 to 16,384 and at most [`MAX_IMAGE_PIXELS`].
+fn camera_size(w: u32, h: u32) -> bool {
+    (1..=16_384).contains(&w) && (1..=16_384).contains(&h) && (w as usize) * (h as usize) <= MAX_IMAGE_PIXELS
+}
+
 /// Refuses an image whose header claims more than [`MAX_IMAGE_PIXELS`] or a side over 16,384.
 fn check_size((w, h): (u32, u32), topic: &str, at: &str, kind: &str) -> Result<(), String> {
-    if w == 0 || h == 0 || w > 16_384 || h > 16_384 || (w as usize) * (h as usize) > MAX_IMAGE_PIXELS {
+    if !camera_size(w, h) {
         return Err(format!(
             "{topic} at {at}: the {kind}'s header claims {w}x{h} pixels; expected a camera image (sides 1 to 16384, at \
              most {MAX_IMAGE_PIXELS} pixels)"
@@ -169,7 +174,7 @@ pub(super) fn depth_image(img: &Image) -> Result<Depth, String> {
         other => return Err(format!("encoding {other:?}; expected 16UC1 (millimetres) or 32FC1 (metres)")),
     };
     let (w, h) = (img.width, img.height);
-    if w == 0 || h == 0 || w > 16_384 || h > 16_384 || (w as usize) * (h as usize) > MAX_IMAGE_PIXELS {
+    if !camera_size(w, h) {
         return Err(format!(
             "{w}x{h} pixels; expected a depth camera's image (sides 1 to 16384, at most {MAX_IMAGE_PIXELS} pixels)"
         ));
