@@ -23,7 +23,6 @@ pub use error::{Error, Result};
 use sstg_sql::Session;
 use sstg_sql::paper_tables::{self, Grid};
 use sstg_stages::navspace::NavSpace;
-use sstg_tables::io::read_table;
 
 const INK: Rgb = [30, 30, 30];
 const GRID: Rgb = [220, 220, 220];
@@ -67,16 +66,29 @@ fn interval(s: &str) -> Option<(f64, f64)> {
     Some((num(a)?, num(b)?))
 }
 
-async fn table(session: &Session, name: &str) -> Result<Option<Grid>> {
-    let t = paper_tables::all()
-        .into_iter()
-        .find(|t| t.name == name)
-        .ok_or_else(|| Error::Internal(format!("no paper table {name:?}")))?;
+/// The paper tables the charts are drawn from.
+const CHARTS: [&str; 4] = ["s5_independent", "s6_category", "s8_density", "s11_corruption"];
+
+/// The result of each chart's table the run can make (name → header and rows), through `kept` when given: after
+/// the tables stage, which keeps the same queries under the same keys, no query runs again.
+async fn chart_tables(
+    session: &Session,
+    kept: Option<&paper_tables::Kept<'_>>,
+) -> Result<std::collections::BTreeMap<&'static str, Grid>> {
+    let all = paper_tables::all();
     let have: Vec<String> = session.tables().iter().map(|t| t.name.clone()).collect();
-    if t.needs.iter().any(|n| !have.contains(n)) {
-        return Ok(None);
+    let mut names = Vec::new();
+    let mut tables = Vec::new();
+    for name in CHARTS {
+        let t =
+            all.iter().find(|t| t.name == name).ok_or_else(|| Error::Internal(format!("no paper table {name:?}")))?;
+        if t.needs.iter().all(|n| have.contains(n)) {
+            names.push(name);
+            tables.push(t);
+        }
     }
-    Ok(Some(paper_tables::grid(session, &t).await?))
+    let (grids, _, _) = paper_tables::results(session, &tables, kept).await?;
+    Ok(names.into_iter().zip(grids).collect())
 }
 
 /// A labelled bar: its value and its interval.
@@ -89,6 +101,8 @@ pub struct Rendered {
     pub written: Vec<&'static str>,
     /// Layout problems (a label off its canvas or over another), each naming its figure.
     pub problems: Vec<String>,
+    /// Where the time went: `charts` (their queries and drawing) and `maps`.
+    pub phases: Vec<(&'static str, f64)>,
 }
 
 impl Rendered {
@@ -208,90 +222,111 @@ fn lines(title: &str, xlabel: &str, ylabel: &str, series: &[(String, Vec<(f64, f
     fig
 }
 
-/// Draws every figure the run's tables allow into `out`, the semantic maps over `space` (none without it); returns
-/// their names and layout problems. The `figures` stage calls it with the pipeline's navigable space, whose store
-/// keeps the navmeshes it builds.
-pub fn render_with(run: &Path, out: &Path, space: Option<&NavSpace>) -> Result<Rendered> {
+/// Draws every figure the run's tables allow into `out`, the semantic maps over `space` (none without it), the
+/// charts' queries through `kept` when given (the tables stage's store); returns their names, layout problems and
+/// where the time went. The `figures` stage calls it with the pipeline's navigable space, whose store keeps the
+/// navmeshes it builds.
+pub fn render_with(
+    run: &Path,
+    out: &Path,
+    space: Option<&NavSpace>,
+    kept: Option<&paper_tables::Kept<'_>>,
+) -> Result<Rendered> {
     let created = sstg_core::fsx::OutputDir::create(out).map_err(sstg_core::fsx::io("creating", out))?;
-    let rendered = render_into(run, out, space)?;
+    let mut r = Rendered::default();
+    let t = std::time::Instant::now();
+    charts(run, out, kept, &mut r)?;
+    r.phases.push(("charts", t.elapsed().as_secs_f64()));
+    let t = std::time::Instant::now();
+    if let Some(space) = space {
+        scene_maps(run, out, space, &mut r)?;
+    }
+    r.phases.push(("maps", t.elapsed().as_secs_f64()));
     created.keep();
-    Ok(rendered)
+    Ok(r)
 }
 
-fn render_into(run: &Path, out: &Path, space: Option<&NavSpace>) -> Result<Rendered> {
+/// The charts: results, per category, density and corruption, each when the run's tables allow it.
+fn charts(run: &Path, out: &Path, kept: Option<&paper_tables::Kept<'_>>, r: &mut Rendered) -> Result<()> {
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
         .map_err(sstg_core::fsx::io("starting the async runtime", Path::new(".")))?;
-    let mut r = Rendered::default();
-    rt.block_on(async {
-        let session = Session::open_run(run)?;
-        if let Some((_, rows)) = table(&session, "s5_independent").await? {
-            let items: Vec<Bar> = rows
-                .iter()
-                .filter_map(|r| Some((format!("{}\n{}", r[1], r[0]), num(&r[3])?, interval(&r[4]))))
-                .collect();
-            r.save(bars_figure("SR with Wilson 95% intervals (paper protocol, k = 1)", &items), &out.join("results"))?;
-            r.written.push("results");
-        }
-        if let Some((head, rows)) = table(&session, "s6_category").await? {
-            let groups: Vec<String> = rows.iter().map(|r| r[0].clone()).collect();
-            let series: Vec<&str> = head[1..].iter().map(String::as_str).collect();
-            let values: Vec<Vec<Option<f64>>> =
-                (1..head.len()).map(|c| rows.iter().map(|r| r[c].split('/').next().and_then(num)).collect()).collect();
-            r.save(grouped("SR per category", &groups, &series, &values), &out.join("per_category"))?;
-            r.written.push("per_category");
-        }
-        if let Some((_, rows)) = table(&session, "s8_density").await? {
-            let sr: Vec<(f64, f64)> = rows.iter().filter_map(|r| Some((num(&r[0])?, num(&r[2])?))).collect();
-            let spl: Vec<(f64, f64)> = rows.iter().filter_map(|r| Some((num(&r[0])?, num(&r[3])?))).collect();
-            let fig = lines(
-                "Oracle semantics on nested topologies",
-                "node fraction",
-                "SR, SPL",
-                &[("SR".into(), sr), ("SPL".into(), spl)],
-            );
-            r.save(fig, &out.join("density"))?;
-            r.written.push("density");
-        }
-        if let Some((head, rows)) = table(&session, "s11_corruption").await?
-            && let Some(full) = rows.iter().find(|r| num(&r[0]) == Some(1.0))
-        {
-            let mut series = Vec::new();
-            for (fp, label) in [("FP0", "fp 0"), ("FP0.05", "fp 0.05"), ("FP0.15", "fp 0.15")] {
-                let pts: Vec<(f64, f64)> = head
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, h)| h.ends_with(&format!(" {fp}")))
-                    .filter_map(|(i, h)| Some((num(h.trim_start_matches('D').split(' ').next()?)?, num(&full[i])?)))
-                    .collect();
-                series.push((label.to_owned(), pts));
-            }
-            let fig = lines("Mean SR over corrupted oracle labels, all nodes kept", "label dropout", "SR", &series);
-            r.save(fig, &out.join("corruption"))?;
-            r.written.push("corruption");
-        }
-        Ok::<_, Error>(())
-    })?;
-    let have_maps = run.join("candidates").is_dir();
-    if have_maps && let Some(space) = space {
-        let cands: Vec<sstg_tables::candidates::CandidateRow> = read_table(run, None)?;
-        let mut scenes: Vec<&str> = cands.iter().map(|c| c.scene_id.as_str()).collect();
-        scenes.sort_unstable();
-        scenes.dedup();
-        let mut maps = Vec::new();
-        for scene in &scenes {
-            let m = maps::SceneMap::read(run, scene, space)?;
-            r.save(m.figure(40.0), &out.join(format!("map_{scene}")))?;
-            maps.push(m);
-        }
-        r.written.push("map_<scene>");
-        if maps.len() > 1 {
-            r.save(maps::overview(&maps), &out.join("maps_overview"))?;
-            r.written.push("maps_overview");
-        }
+    let mut grids = rt.block_on(async { chart_tables(&Session::open_run(run)?, kept).await })?;
+    if let Some((_, rows)) = grids.remove("s5_independent") {
+        let items: Vec<Bar> =
+            rows.iter().filter_map(|r| Some((format!("{}\n{}", r[1], r[0]), num(&r[3])?, interval(&r[4])))).collect();
+        r.save(bars_figure("SR with Wilson 95% intervals (paper protocol, k = 1)", &items), &out.join("results"))?;
+        r.written.push("results");
     }
-    Ok(r)
+    if let Some((head, rows)) = grids.remove("s6_category") {
+        let groups: Vec<String> = rows.iter().map(|r| r[0].clone()).collect();
+        let series: Vec<&str> = head[1..].iter().map(String::as_str).collect();
+        let values: Vec<Vec<Option<f64>>> =
+            (1..head.len()).map(|c| rows.iter().map(|r| r[c].split('/').next().and_then(num)).collect()).collect();
+        r.save(grouped("SR per category", &groups, &series, &values), &out.join("per_category"))?;
+        r.written.push("per_category");
+    }
+    if let Some((_, rows)) = grids.remove("s8_density") {
+        let sr: Vec<(f64, f64)> = rows.iter().filter_map(|r| Some((num(&r[0])?, num(&r[2])?))).collect();
+        let spl: Vec<(f64, f64)> = rows.iter().filter_map(|r| Some((num(&r[0])?, num(&r[3])?))).collect();
+        let fig = lines(
+            "Oracle semantics on nested topologies",
+            "node fraction",
+            "SR, SPL",
+            &[("SR".into(), sr), ("SPL".into(), spl)],
+        );
+        r.save(fig, &out.join("density"))?;
+        r.written.push("density");
+    }
+    if let Some((head, rows)) = grids.remove("s11_corruption")
+        && let Some(full) = rows.iter().find(|r| num(&r[0]) == Some(1.0))
+    {
+        let mut series = Vec::new();
+        for (fp, label) in [("FP0", "fp 0"), ("FP0.05", "fp 0.05"), ("FP0.15", "fp 0.15")] {
+            let pts: Vec<(f64, f64)> = head
+                .iter()
+                .enumerate()
+                .filter(|(_, h)| h.ends_with(&format!(" {fp}")))
+                .filter_map(|(i, h)| Some((num(h.trim_start_matches('D').split(' ').next()?)?, num(&full[i])?)))
+                .collect();
+            series.push((label.to_owned(), pts));
+        }
+        let fig = lines("Mean SR over corrupted oracle labels, all nodes kept", "label dropout", "SR", &series);
+        r.save(fig, &out.join("corruption"))?;
+        r.written.push("corruption");
+    }
+    Ok(())
+}
+
+/// The semantic map of every scene with candidates (drawn on rayon's threads, saved in scene order) and their
+/// overview page.
+fn scene_maps(run: &Path, out: &Path, space: &NavSpace, r: &mut Rendered) -> Result<()> {
+    use rayon::prelude::*;
+    if !run.join("candidates").is_dir() {
+        return Ok(());
+    }
+    let scenes = sstg_tables::io::partitions::<sstg_tables::candidates::CandidateRow>(run)?;
+    let drawn: Vec<(maps::SceneMap, Vec<String>)> = scenes
+        .par_iter()
+        .map(|scene| {
+            let m = maps::SceneMap::read(run, scene, space)?;
+            let mut one = Rendered::default();
+            one.save(m.figure(40.0), &out.join(format!("map_{scene}")))?;
+            Ok((m, one.problems))
+        })
+        .collect::<Result<_>>()?;
+    let mut maps = Vec::with_capacity(drawn.len());
+    for (m, problems) in drawn {
+        r.problems.extend(problems);
+        maps.push(m);
+    }
+    r.written.push("map_<scene>");
+    if maps.len() > 1 {
+        r.save(maps::overview(&maps), &out.join("maps_overview"))?;
+        r.written.push("maps_overview");
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -324,7 +359,7 @@ mod tests {
     fn every_chart_of_the_fixture_keeps_its_layout() {
         let dir = tempfile::tempdir().unwrap();
         sstg_tables::sample::write_tables_fixture(&dir.path().join("run")).unwrap();
-        let r = render_with(&dir.path().join("run"), &dir.path().join("figures"), None).unwrap();
+        let r = render_with(&dir.path().join("run"), &dir.path().join("figures"), None, None).unwrap();
         assert!(r.written.len() >= 4, "{:?}", r.written);
         assert!(r.problems.is_empty(), "{:?}", r.problems);
     }

@@ -12,7 +12,8 @@ impl Stage for Figures {
     type Params = NoParams;
     type Error = Error;
     const NAME: &'static str = "figures";
-    const VERSION: u32 = 1;
+    // 2: the charts' queries are kept with the tables stage's (the same drawings); the maps drawn in parallel.
+    const VERSION: u32 = 2;
     const ABOUT: &'static str =
         "The paper's figures of the run: semantic maps, results, per category, density, corruption";
     const OUTPUTS: &'static [Port] = &[Port::Path(paths::FIGURES)];
@@ -33,8 +34,21 @@ impl Stage for Figures {
         // A pipeline always gives the world's navigable space; `sstg figures` on a run that recorded none draws
         // the charts alone.
         let space = if ctx.nav.is_some() { Some(ctx.nav::<NavSpace>()?) } else { None };
-        let drawn = crate::render_with(run, &out, space)?;
-        let mut r = Report::default();
+        // The charts' queries and bootstrap intervals are kept where the tables stage keeps them, under the same
+        // keys, so after it (or a run with the same tables) they are read back, not run.
+        let digest = |table: &str| sstg_sql::tables_stage::table_digest(&ctx.digests, table);
+        let kept = ctx.answers.as_ref().map(|root| sstg_sql::paper_tables::Kept {
+            store: sstg_sql::paper_tables::Kept::store(&root.join(sstg_sql::tables_stage::QUERIES_DIR)),
+            digest: &digest,
+        });
+        sstg_sql::functions::keep_intervals_in(
+            ctx.answers.as_ref().map(|root| root.join(sstg_sql::tables_stage::INTERVALS_DIR)),
+        );
+        let drawn = crate::render_with(run, &out, space, kept.as_ref());
+        sstg_sql::functions::keep_intervals_in(None);
+        let drawn = drawn?;
+        let mut r =
+            Report { phases: drawn.phases.iter().map(|(k, s)| ((*k).to_owned(), *s)).collect(), ..Report::default() };
         if space.is_none() {
             r.notes.push("no navigable space recorded in the run (give --nav): semantic maps skipped".into());
         }

@@ -161,9 +161,34 @@ pub async fn write_all(
             None => runnable.push(t),
         }
     }
+    let (grids, ran, kept_n) = results(session, &runnable, kept).await?;
+    done.kept = kept_n;
+    done.ran = ran;
+    // The files, in the paper's order.
+    for (t, grid) in runnable.iter().zip(grids) {
+        for (style, ext) in styles {
+            let text = render(t, &grid, *style);
+            let path = dir.join(format!("{}.{ext}", t.name));
+            sstg_core::fsx::write_atomic(&path, text.as_bytes())
+                .map_err(|source| crate::error::Error::Io { path: path.clone(), source })?;
+            done.files += 1;
+        }
+    }
+    Ok(done)
+}
+
+/// The result of each of `tables` (in their order), each run on `session` unless `kept` holds it, with how many
+/// ran and how many were kept. The tables stage writes them; the figures stage draws from them, so a chart after
+/// the tables stage runs no query (both key their results alike).
+pub async fn results(
+    session: &Session,
+    tables: &[&PaperTable],
+    kept: Option<&Kept<'_>>,
+) -> Result<(Vec<Grid>, usize, usize)> {
+    let runnable = tables;
     // What each query reads (planned once), and its kept result or the name to keep it under once it has run.
     let mut reads = Vec::with_capacity(runnable.len());
-    for t in &runnable {
+    for t in runnable {
         reads.push(session.columns_read(&t.sql).await?);
     }
     let mut grids: Vec<Option<Grid>> = vec![None; runnable.len()];
@@ -174,10 +199,10 @@ pub async fn write_all(
             grids[i] = names[i].as_deref().and_then(|n| kept.get(n));
         }
     }
-    done.kept = grids.iter().flatten().count();
+    let kept_n = grids.iter().flatten().count();
+    let mut ran = 0;
     // Every table a query to run reads is read once, into memory (only the columns those queries use); the
-    // queries then run at once (DataFusion interleaves them on the runtime's threads); the files are written in
-    // the paper's order.
+    // queries then run at once (DataFusion interleaves them on the runtime's threads).
     let to_run: Vec<usize> = (0..runnable.len()).filter(|i| grids[*i].is_none()).collect();
     let mut used = crate::session::Columns::new();
     for &i in &to_run {
@@ -188,7 +213,7 @@ pub async fn write_all(
     session.hold_columns(&used).await?;
     let mut set = tokio::task::JoinSet::new();
     for &i in &to_run {
-        let (session, t) = (session.clone(), runnable[i].clone());
+        let (session, t) = (session.clone(), (*runnable[i]).clone());
         set.spawn(async move { (i, grid(&session, &t).await) });
     }
     while let Some(finished) = set.join_next().await {
@@ -198,19 +223,10 @@ pub async fn write_all(
             kept.put(name, &g);
         }
         grids[i] = Some(g);
-        done.ran += 1;
+        ran += 1;
     }
-    for (t, grid) in runnable.iter().zip(grids) {
-        let Some(grid) = grid else { continue };
-        for (style, ext) in styles {
-            let text = render(t, &grid, *style);
-            let path = dir.join(format!("{}.{ext}", t.name));
-            sstg_core::fsx::write_atomic(&path, text.as_bytes())
-                .map_err(|source| crate::error::Error::Io { path: path.clone(), source })?;
-            done.files += 1;
-        }
-    }
-    Ok(done)
+    // Every query either was kept or ran (a failure returned above), so none is missing.
+    Ok((grids.into_iter().flatten().collect(), ran, kept_n))
 }
 
 sstg_tables::vocabulary_enum! {

@@ -40,8 +40,8 @@ pub const INTERVALS_DIR: &str = "intervals";
 pub const QUERIES_DIR: &str = "tables-queries";
 
 /// The digest of the exposed table `table` from its parts' digests (`<table>#0`, `<table>#1`, …, in part order);
-/// `None` when it has no part among `digests`.
-fn table_digest(digests: &BTreeMap<String, String>, table: &str) -> Option<String> {
+/// `None` when it has no part among `digests`. The figures stage keys its charts' queries by it too.
+pub fn table_digest(digests: &BTreeMap<String, String>, table: &str) -> Option<String> {
     let parts: Vec<&str> = (0..).map_while(|i| digests.get(&format!("{table}#{i}")).map(String::as_str)).collect();
     (!parts.is_empty()).then(|| parts.join(" "))
 }

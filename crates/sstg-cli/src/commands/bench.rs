@@ -110,6 +110,17 @@ pub enum BenchCommand {
         /// Random pairs for the geodesics (those ≥ 10 m apart along the path are timed).
         #[arg(long, default_value_t = 2000)]
         pairs: usize,
+        /// Re-fusions run as processes (`sstg run … --out NEW`, each a new radius): their wall time and fuse's,
+        /// median and max.
+        #[arg(long, default_value_t = 5)]
+        refusions: usize,
+        /// Repetitions of fuse, plan and evaluate as processes, and of the NumPy/SciPy reference beside them.
+        #[arg(long, default_value_t = 3)]
+        repeat: usize,
+        /// The Python that runs tests/perf/reference.py (with NumPy, SciPy and polars; default tests/.venv's,
+        /// which tests/run.sh makes).
+        #[arg(long)]
+        python: Option<PathBuf>,
     },
     /// Fuzzes every reader of outside input (MCAP files, CDR messages, map images and YAML, rosbag2
     /// metadata.yaml, compressed colour images, Habitat navmeshes, pipeline files and --set lines, replay JSONL,
@@ -311,13 +322,27 @@ fn perception(
 /// with what that directory holds of its own; a few scenes are surveyed at the paper's
 /// 640×640 into a temporary directory and the time scaled to every scene by node count; and long geodesics are
 /// timed on a real SLAM map.
-fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usize, pairs: usize) -> Result<ExitCode> {
+/// `sstg bench speed`'s process timings: how many re-fusions and repetitions, and the reference's Python.
+struct Processes {
+    refusions: usize,
+    repeat: usize,
+    python: Option<PathBuf>,
+}
+
+fn speed(
+    preset: &str,
+    cache: &Path,
+    out: Option<&Path>,
+    map: &Path,
+    (sample, pairs): (usize, usize),
+    processes: &Processes,
+) -> Result<ExitCode> {
     use sstg_pipeline::run::{Options, Status, run};
     let mut p = sstg_pipeline::spec::Pipeline::parse(if preset == "full" { FULL_TOML } else { MINIVAL_TOML })?;
     p.name = format!("bench-speed-{preset}");
     let out = out.map_or_else(|| Path::new("data/runs").join(&p.name), Path::to_path_buf);
     let opts = Options { cache: cache.to_path_buf(), out: out.clone(), settings: vec![], progress: true };
-    eprintln!("1/4 the {preset} pipeline, through the cache {}", cache.display());
+    eprintln!("1/5 the {preset} pipeline, through the cache {}", cache.display());
     let first = run(&p, &opts)?;
     let built: f64 = first.stages.iter().map(|s| s.built_seconds).sum();
     let peak = first.stages.iter().filter_map(|s| s.built_peak_bytes).max().unwrap_or(0);
@@ -326,7 +351,7 @@ fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usi
     let survey_s = stage("survey").map_or(f64::NAN, |s| s.built_seconds);
     let nodes_total = stage("topology").and_then(|s| s.report.get("rows.nodes")).and_then(serde_json::Value::as_u64);
 
-    eprintln!("2/4 re-fusion: fuse.cluster_radius_m changed; then its tables in Markdown alone");
+    eprintln!("2/5 re-fusion: fuse.cluster_radius_m changed; then its tables in Markdown alone");
     // A radius no run has used (to the microsecond of the clock), so fuse and what depends on it really run.
     let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
     let radius = format!("fuse.cluster_radius_m={:.6}", 1.5 + f64::from(nanos % 999_983 + 1) * 1e-8);
@@ -359,7 +384,12 @@ fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usi
     let formats_s = tables.map_or(f64::NAN, |s| s.seconds);
     let (queries_run, queries_kept) = (queries("queries_run"), queries("queries_kept"));
 
-    eprintln!("3/4 the survey at 640×640 on {sample} scene(s)");
+    eprintln!("3/5 re-fusions and fuse, plan and evaluate as processes, beside the NumPy/SciPy reference");
+    let toml = if preset == "full" { FULL_TOML } else { MINIVAL_TOML };
+    let refusions = super::bench_processes::refusions(toml, cache, &out, processes.refusions, nanos)?;
+    let versus = super::bench_processes::versus(&fresh.run, cache, processes.python.as_deref(), processes.repeat)?;
+
+    eprintln!("4/5 the survey at 640×640 on {sample} scene(s)");
     let world_dir = first.run.join("world");
     let world = sstg_world::world::World::open(&world_dir)?;
     let tmp = tempdir()?;
@@ -383,7 +413,7 @@ fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usi
     let _ = std::fs::remove_dir_all(&tmp);
     let survey_640 = nodes_total.map_or(f64::NAN, |n| sampled_s * n as f64 / sampled_nodes.max(1) as f64);
 
-    eprintln!("4/4 long geodesics on {}", map.display());
+    eprintln!("5/5 long geodesics on {}", map.display());
     let geodesic = if map.exists() {
         let (mesh, _) = sstg_nav::build::load(map, &sstg_nav::build::raster::RasterParams::default())?;
         let _ = mesh.corner_graph();
@@ -426,6 +456,7 @@ fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usi
         "| {preset}: those tables in Markdown alone (the tables stage; queries run of {}) | {formats_s:.2} s ({queries_run} run) | – |",
         queries_run + queries_kept
     );
+    process_rows(preset, &refusions, &versus);
     match geodesic {
         Some((us, n)) => {
             println!("| long geodesic (≥ 10 m, {n} pairs) on {}, median | {us:.1} µs | ≤ 100 µs |", map.display());
@@ -434,6 +465,48 @@ fn speed(preset: &str, cache: &Path, out: Option<&Path>, map: &Path, sample: usi
     }
     println!("| a fresh clone's two README commands | tests/fresh_clone.sh (docs/measurements.md) | ≤ 12 min |");
     Ok(ExitCode::SUCCESS)
+}
+
+/// The rows of the process timings: re-fusions as processes, and fuse + plan + evaluate against the reference.
+fn process_rows(preset: &str, r: &super::bench_processes::Refusions, v: &super::bench_processes::Versus) {
+    let max = |v: &[f64]| v.iter().copied().fold(f64::NAN, f64::max);
+    println!(
+        "| {preset}: re-fusion into a new run directory, the whole `sstg run` process (median, max of {}) | {:.2} s, {:.2} s | < 2 s (full) |",
+        r.wall.len(),
+        median(r.wall.clone()),
+        max(&r.wall)
+    );
+    println!(
+        "| … fuse in those re-fusions (median, max of {}) | {:.2} s, {:.2} s | < 0.4 s |",
+        r.fuse.len(),
+        median(r.fuse.clone()),
+        max(&r.fuse)
+    );
+    let stage = |i: usize| median(v.sstg.iter().map(|t| t[i]).collect());
+    let total = median(v.sstg.iter().map(|t| t.iter().sum()).collect());
+    println!(
+        "| {preset}: fuse + plan + evaluate as processes (`sstg stage`, every variant; median of {}) | {total:.2} s (fuse {:.2}, plan {:.2}, evaluate {:.2}) | – |",
+        v.sstg.len(),
+        stage(0),
+        stage(1),
+        stage(2)
+    );
+    match &v.reference {
+        Ok(walls) => {
+            let reference = median(walls.clone());
+            println!(
+                "| … the NumPy/SciPy reference on the same tables (tests/perf/reference.py, 16-connected grid geodesics; median of {}) | {reference:.1} s ({}) | – |",
+                walls.len(),
+                v.reference_phases
+            );
+            println!(
+                "| … its clusters: sstg's, the reference's, the same members in both | {}, {}, {} | – |",
+                v.clusters.0, v.clusters.1, v.clusters.2
+            );
+            println!("| … sstg's speed-up over the reference | {:.1}× | ≥ 50× |", reference / total);
+        }
+        Err(why) => println!("| … the NumPy/SciPy reference | not measured: {why} | ≥ 50× |"),
+    }
 }
 
 /// A re-fusion (a `fuse.cluster_radius_m` never used, from `nanos`) into a new run directory beside `out`: the
@@ -513,8 +586,13 @@ pub fn run(cmd: &BenchCommand) -> Result<ExitCode> {
                 perception(preset, profile, *fov, settings, out.as_deref(), run.as_deref(), cache)
             }
         }
-        BenchCommand::Speed { preset, cache, out, map, sample, pairs } => {
-            speed(preset, cache, out.as_deref(), map, *sample, *pairs)
+        BenchCommand::Speed { preset, cache, out, map, sample, pairs, refusions, repeat, python } => {
+            let python = python.clone().or_else(|| {
+                let venv = PathBuf::from("tests/.venv/bin/python");
+                venv.is_file().then_some(venv)
+            });
+            let processes = Processes { refusions: *refusions, repeat: *repeat, python };
+            speed(preset, cache, out.as_deref(), map, (*sample, *pairs), &processes)
         }
         BenchCommand::Fuzz { inputs, target, seed, crashes } => fuzz(*inputs, target.as_deref(), *seed, crashes),
         BenchCommand::CaptureMemory { gb, dir } => super::bench_memory::run(*gb, dir),

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod bench_memory;
+pub mod bench_processes;
 pub mod capture;
 pub mod figures;
 pub mod map;

@@ -100,6 +100,24 @@ pub enum ExportCommand {
         #[arg(short = 'o', long)]
         out: PathBuf,
     },
+    /// The run's navigable space as occupancy grids, for grid-based tools (tests/perf/reference.py): per scene
+    /// OUT/<scene>/layer<i>.pgm and .yaml (ROS map_server's format; a cell is free when its centre lies on the
+    /// navmesh) and OUT/<scene>/navgrid.json, which lists the layers (floor, height, grid size and origin) and the
+    /// stairs joining them (their ends and walking length). sstg's own geodesics never use these grids.
+    Navgrid {
+        /// A run directory (its navspace.json names the navigable space).
+        #[arg(long)]
+        run: PathBuf,
+        /// Navigable space (default: what the run recorded).
+        #[arg(long)]
+        nav: Option<String>,
+        /// Cell size, metres.
+        #[arg(long, default_value_t = 0.05)]
+        resolution: f64,
+        /// Output directory (one directory per scene).
+        #[arg(short = 'o', long)]
+        out: PathBuf,
+    },
 }
 
 fn space(run: &Path, nav: Option<&String>) -> Result<NavSpace> {
@@ -291,6 +309,7 @@ pub fn execute(args: &ExecuteArgs) -> Result<ExitCode> {
 
 pub fn export(cmd: &ExportCommand) -> Result<ExitCode> {
     match cmd {
+        ExportCommand::Navgrid { run, nav, resolution, out } => navgrid(run, nav.as_ref(), *resolution, out),
         ExportCommand::RouteGraph { run, scene, out } => {
             let nodes: Vec<sstg_tables::nodes::NodeRow> = read_table(run, None)?;
             let has_edges = run.join("edges").is_dir();
@@ -318,4 +337,64 @@ pub fn export(cmd: &ExportCommand) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// `sstg export navgrid`: every scene's navmesh layers as map_server grids, with the stairs between them.
+fn navgrid(run: &Path, nav: Option<&String>, resolution: f64, out: &Path) -> Result<ExitCode> {
+    if !(resolution.is_finite() && (0.01..=1.0).contains(&resolution)) {
+        anyhow::bail!("--resolution {resolution}: expected a cell size in [0.01, 1] m");
+    }
+    let space = space(run, nav)?;
+    let scenes = space.scenes(None)?;
+    let mut cells = 0usize;
+    for (scene, _) in &scenes {
+        let mesh = space.mesh(scene)?;
+        let dir = out.join(scene);
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let mut layers = Vec::new();
+        for (i, (layer, mask)) in mesh.layers().iter().zip(sstg_nav::grid::layer_masks(&mesh, resolution)).enumerate() {
+            let stem = format!("layer{i}");
+            // map_server's image: the first row is the top (largest y); free 254, occupied 0.
+            let mut pgm =
+                format!("P5\n# sstg export navgrid: scene {scene} layer {i}\n{} {}\n255\n", mask.width, mask.height)
+                    .into_bytes();
+            for y in (0..mask.height).rev() {
+                pgm.extend(mask.free[y * mask.width..(y + 1) * mask.width].iter().map(|&f| if f { 254u8 } else { 0 }));
+            }
+            let pgm_path = dir.join(format!("{stem}.pgm"));
+            sstg_core::fsx::write_atomic(&pgm_path, &pgm).with_context(|| format!("writing {}", pgm_path.display()))?;
+            let yaml = format!(
+                "image: {stem}.pgm\nmode: trinary\nresolution: {resolution}\norigin: [{}, {}, 0.0]\nnegate: 0\n\
+                 occupied_thresh: 0.65\nfree_thresh: 0.25\n",
+                mask.origin[0], mask.origin[1]
+            );
+            let yaml_path = dir.join(format!("{stem}.yaml"));
+            sstg_core::fsx::write_atomic(&yaml_path, yaml.as_bytes())
+                .with_context(|| format!("writing {}", yaml_path.display()))?;
+            cells += mask.free.iter().filter(|f| **f).count();
+            layers.push(serde_json::json!({
+                "layer": i, "floor": layer.floor, "z_m": layer.z_m, "map": format!("{stem}.yaml"),
+                "image": format!("{stem}.pgm"), "width": mask.width, "height": mask.height, "origin": mask.origin,
+            }));
+        }
+        let connectors: Vec<serde_json::Value> = mesh
+            .connectors()
+            .iter()
+            .map(|c| {
+                serde_json::json!({
+                    "kind": c.kind, "layer_a": c.layer_a, "a": [c.a.x, c.a.y, c.a.z],
+                    "layer_b": c.layer_b, "b": [c.b.x, c.b.y, c.b.z], "length_m": c.length_m,
+                })
+            })
+            .collect();
+        let doc = serde_json::json!({
+            "scene_id": scene, "resolution_m": resolution, "layers": layers, "connectors": connectors,
+            "rule": "a cell is free when its centre lies on the navmesh layer",
+        });
+        let path = dir.join("navgrid.json");
+        let text = serde_json::to_string_pretty(&doc)? + "\n";
+        sstg_core::fsx::write_atomic(&path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
+    }
+    println!("wrote {} scenes ({cells} free cells at {resolution} m) to {}", scenes.len(), out.display());
+    Ok(ExitCode::SUCCESS)
 }

@@ -60,6 +60,10 @@ pub struct StageArgs {
     /// reproduced offline, byte for byte (`--responses FILE`).
     #[arg(long, value_name = "FILE")]
     pub export_replay: Option<PathBuf>,
+    /// A stage cache (`sstg run --cache`): the navmeshes, with their corner graphs, are read from its navmesh
+    /// store and any built here are kept there, so a stage alone does not rebuild what a pipeline built.
+    #[arg(long, env = "SSTG_CACHE")]
+    pub cache: Option<PathBuf>,
 }
 
 /// The stage's parameters: its defaults, `backend = replay` when answers are given, then `--set`.
@@ -100,6 +104,8 @@ pub struct Given {
     /// Run a stage that uses the navigable space without one when none is given or recorded (the figures then
     /// draw their charts and no maps) instead of refusing.
     pub space_optional: bool,
+    /// Where navmeshes are kept between processes (a stage cache's navmesh store), for a space built here.
+    pub navmesh_store: Option<PathBuf>,
 }
 
 impl Given {
@@ -114,6 +120,7 @@ impl Given {
             scene: args.scene.clone(),
             space: None,
             space_optional: false,
+            navmesh_store: args.cache.as_ref().map(|c| c.join(sstg_stage_api::paths::NAVMESH_STORE)),
         }
     }
 
@@ -188,7 +195,14 @@ pub fn execute(
         None
     };
     // The space given (shared by several stages), else one built from the source; none for a stage without it.
-    let built = if given.space.is_none() { source.clone().map(NavSpace::new) } else { None };
+    let built = if given.space.is_none() {
+        source.clone().map(|s| match &given.navmesh_store {
+            Some(store) => NavSpace::new(s).with_store(store),
+            None => NavSpace::new(s),
+        })
+    } else {
+        None
+    };
     let space = if stage.nav() { given.space.as_deref().or(built.as_ref()) } else { None };
     let ctx = Ctx {
         inputs,
@@ -200,6 +214,9 @@ pub fn execute(
     let report = stage.run(params, &ctx)?;
     if let Some(s) = &source {
         s.record(out)?;
+    }
+    if let Some(space) = &built {
+        space.persist()?;
     }
     Ok(report)
 }

@@ -1,0 +1,198 @@
+//! `sstg bench speed`'s process timings: re-fusions as a user runs them (`sstg run … --out NEW`, each its own
+//! process), and fuse, plan and evaluate as separate processes beside the NumPy/SciPy reference
+//! (tests/perf/reference.py) on a copy of the same run.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+
+/// Re-fusions as processes: for each of `radii`, `sstg run PIPELINE --set fuse.cluster_radius_m=R --out
+/// <out>-process-<i>` through `cache`.
+pub struct Refusions {
+    /// Wall time of each process, seconds.
+    pub wall: Vec<f64>,
+    /// Fuse's time in each (its cache entry's manifest), seconds.
+    pub fuse: Vec<f64>,
+}
+
+fn sstg() -> Result<PathBuf> {
+    std::env::current_exe().context("finding the sstg binary")
+}
+
+/// Runs `cmd` to completion, failing with its standard error when it fails; returns its wall time.
+fn timed(cmd: &mut Command, what: &str) -> Result<f64> {
+    let t = Instant::now();
+    let out = cmd.output().with_context(|| format!("starting {what}"))?;
+    let seconds = t.elapsed().as_secs_f64();
+    if !out.status.success() {
+        bail!("{what} failed ({}):\n{}", out.status, String::from_utf8_lossy(&out.stderr));
+    }
+    Ok(seconds)
+}
+
+/// The seconds fuse took in the run at `run`: its entry's manifest in `cache`, named by the run's run.lock.
+fn fuse_seconds(run: &Path, cache: &Path) -> Result<f64> {
+    let lock = run.join(sstg_pipeline::run::RUN_LOCK);
+    let text = std::fs::read_to_string(&lock).with_context(|| format!("reading {}", lock.display()))?;
+    let doc: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", lock.display()))?;
+    let key = doc["stages"]
+        .as_array()
+        .and_then(|s| s.iter().find(|s| s["id"] == "fuse"))
+        .and_then(|s| s["key"].as_str())
+        .with_context(|| format!("{} names no fuse stage", lock.display()))?;
+    let manifest = cache.join("fuse").join(key).join("manifest.json");
+    let text = std::fs::read_to_string(&manifest).with_context(|| format!("reading {}", manifest.display()))?;
+    let m: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", manifest.display()))?;
+    m["seconds"].as_f64().with_context(|| format!("{} has no seconds", manifest.display()))
+}
+
+/// `count` re-fusions of `pipeline` (TOML text), each a new radius in [1.2, 1.7) m (from `nanos`, so no earlier
+/// run has used it) into a new directory beside `out`.
+pub fn refusions(pipeline: &str, cache: &Path, out: &Path, count: usize, nanos: u32) -> Result<Refusions> {
+    let radii: Vec<f64> =
+        (0..count.max(1)).map(|i| 1.2 + f64::from((nanos / 7 + i as u32 * 99_991) % 999_983) * 5e-7).collect();
+    let scratch = tempfile::Builder::new().prefix("sstg-bench-").tempdir().context("creating a scratch directory")?;
+    let toml = scratch.path().join("pipeline.toml");
+    sstg_core::fsx::write_atomic(&toml, pipeline.as_bytes()).with_context(|| format!("writing {}", toml.display()))?;
+    let mut r = Refusions { wall: Vec::new(), fuse: Vec::new() };
+    for (i, radius) in radii.iter().enumerate() {
+        let dir = out.with_file_name(format!(
+            "{}-process-{i}",
+            out.file_name().map_or_else(|| "run".into(), |n| n.to_string_lossy())
+        ));
+        if dir.join(sstg_pipeline::run::RUN_LOCK).is_file() {
+            std::fs::remove_dir_all(&dir).with_context(|| format!("removing {}", dir.display()))?;
+        }
+        let mut cmd = Command::new(sstg()?);
+        cmd.arg("run").arg(&toml).arg("--cache").arg(cache).arg("--out").arg(&dir);
+        cmd.arg("--set").arg(format!("fuse.cluster_radius_m={radius:.6}"));
+        r.wall.push(timed(&mut cmd, &format!("sstg run (re-fusion {}/{})", i + 1, radii.len()))?);
+        r.fuse.push(fuse_seconds(&dir, cache)?);
+        std::fs::remove_dir_all(&dir).with_context(|| format!("removing {}", dir.display()))?;
+    }
+    Ok(r)
+}
+
+/// fuse, plan and evaluate as processes, and the reference, on copies of one run.
+pub struct Versus {
+    /// Per repetition: (fuse, plan, evaluate) wall seconds.
+    pub sstg: Vec<[f64; 3]>,
+    /// The reference's wall seconds per repetition (empty: not measured), and why not.
+    pub reference: Result<Vec<f64>, String>,
+    /// The reference's own split of its last run (read, fuse, plan + evaluate).
+    pub reference_phases: String,
+    /// Clusters: sstg's, the reference's, and those with the same members in both.
+    pub clusters: (usize, usize, usize),
+}
+
+/// The tables fuse, plan and evaluate read (and the world's files), linked into `copy`.
+const TABLES: [&str; 9] =
+    ["candidates", "episodes", "goals", "nodes", "edges", "detections", "views", "verdicts", "scenes"];
+
+/// Runs fuse, plan and evaluate (`sstg stage NAME --out COPY --world W --cache C`, evaluate without the studies)
+/// `runs` times on a copy of `run`, and the NumPy/SciPy reference as many times with `python` on the same
+/// tables and the run's navigable space as grids (`sstg export navgrid`).
+pub fn versus(run: &Path, cache: &Path, python: Option<&Path>, runs: usize) -> Result<Versus> {
+    let scratch = tempfile::Builder::new().prefix("sstg-bench-").tempdir().context("creating a scratch directory")?;
+    let copy = scratch.path().join("run");
+    for t in TABLES {
+        if run.join(t).is_dir() {
+            sstg_core::fsx::link_tree(&run.join(t), &copy.join(t)).with_context(|| format!("linking {t}"))?;
+        }
+    }
+    let world = run.join("world");
+    let mut times = Vec::new();
+    for rep in 0..runs.max(1) {
+        let mut t = [0.0; 3];
+        for (i, (stage, set)) in
+            [("fuse", None), ("plan", None), ("evaluate", Some("studies=false"))].iter().enumerate()
+        {
+            let mut cmd = Command::new(sstg()?);
+            cmd.args(["stage", stage, "--out"]).arg(&copy).arg("--world").arg(&world).arg("--cache").arg(cache);
+            if let Some(s) = set {
+                cmd.args(["--set", s]);
+            }
+            t[i] = timed(&mut cmd, &format!("sstg stage {stage} (repetition {})", rep + 1))?;
+        }
+        times.push(t);
+    }
+    let members: Vec<sstg_tables::cluster_members::ClusterMemberRow> = sstg_tables::io::read_table(&copy, None)?;
+    let mut ours: std::collections::BTreeMap<(String, String, u32), Vec<u32>> = std::collections::BTreeMap::new();
+    for m in members {
+        ours.entry((m.scene_id, m.category, m.cluster_id)).or_default().push(m.candidate_id);
+    }
+    let mut v = Versus {
+        sstg: times,
+        reference: Err(String::new()),
+        reference_phases: String::new(),
+        clusters: (ours.len(), 0, 0),
+    };
+    let Some(python) = python else {
+        v.reference = Err("no Python with NumPy and SciPy (tests/run.sh makes tests/.venv; or give --python)".into());
+        return Ok(v);
+    };
+    let script = Path::new("tests/perf/reference.py");
+    if !script.is_file() {
+        v.reference = Err(format!("{} not found (run from the repository)", script.display()));
+        return Ok(v);
+    }
+    let grid = scratch.path().join("grid");
+    let mut export = Command::new(sstg()?);
+    export.args(["export", "navgrid", "--run"]).arg(run).arg("--out").arg(&grid);
+    timed(&mut export, "sstg export navgrid")?;
+    // The reference fuses with the run's own fusion parameters.
+    let radius = cluster_radius(run)?;
+    let json = scratch.path().join("reference.json");
+    let mut walls = Vec::new();
+    for rep in 0..runs.max(1) {
+        let mut cmd = Command::new(python);
+        cmd.arg(script).arg("--run").arg(&copy).arg("--grid").arg(&grid).arg("--out").arg(&json);
+        cmd.arg("--cluster-radius").arg(format!("{radius}"));
+        walls.push(timed(&mut cmd, &format!("the NumPy reference (repetition {})", rep + 1))?);
+        eprintln!("the NumPy reference: repetition {}/{} took {:.1} s", rep + 1, runs.max(1), walls[rep]);
+    }
+    let text = std::fs::read_to_string(&json).with_context(|| format!("reading {}", json.display()))?;
+    let doc: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", json.display()))?;
+    let theirs: std::collections::BTreeSet<(String, Vec<u32>)> = doc["clusters"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|k| {
+            let members =
+                k["members"].as_array().into_iter().flatten().filter_map(serde_json::Value::as_u64).map(|m| m as u32);
+            (k["scene_id"].as_str().unwrap_or_default().to_owned(), members.collect())
+        })
+        .collect();
+    let same = ours
+        .iter()
+        .filter(|((scene, _, _), m)| {
+            let mut m = (*m).clone();
+            m.sort_unstable();
+            theirs.contains(&(scene.clone(), m))
+        })
+        .count();
+    v.clusters = (ours.len(), theirs.len(), same);
+    v.reference_phases = doc["phases"]
+        .as_object()
+        .map(|p| {
+            p.iter().map(|(k, s)| format!("{k} {:.1}", s.as_f64().unwrap_or(f64::NAN))).collect::<Vec<_>>().join(", ")
+        })
+        .unwrap_or_default();
+    v.reference = Ok(walls);
+    Ok(v)
+}
+
+/// The fusion radius `run` was made with (its run.lock's fuse parameters).
+fn cluster_radius(run: &Path) -> Result<f64> {
+    let lock = run.join(sstg_pipeline::run::RUN_LOCK);
+    let text = std::fs::read_to_string(&lock).with_context(|| format!("reading {}", lock.display()))?;
+    let doc: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", lock.display()))?;
+    doc["stages"]
+        .as_array()
+        .and_then(|s| s.iter().find(|s| s["id"] == "fuse"))
+        .and_then(|s| s["params"]["cluster_radius_m"].as_f64())
+        .with_context(|| format!("{} records no fuse.cluster_radius_m", lock.display()))
+}
