@@ -104,12 +104,14 @@ pub fn versus(run: &Path, cache: &Path, python: Option<&Path>, runs: usize) -> R
         }
     }
     let world = run.join("world");
+    // Both fuse with the run's own radius (the other fusion parameters are the defaults of both).
+    let radius = cluster_radius(run)?;
+    let fuse_set = format!("cluster_radius_m={radius}");
     let mut times = Vec::new();
     for rep in 0..runs.max(1) {
         let mut t = [0.0; 3];
-        for (i, (stage, set)) in
-            [("fuse", None), ("plan", None), ("evaluate", Some("studies=false"))].iter().enumerate()
-        {
+        let stages = [("fuse", Some(fuse_set.as_str())), ("plan", None), ("evaluate", Some("studies=false"))];
+        for (i, (stage, set)) in stages.iter().enumerate() {
             let mut cmd = Command::new(sstg()?);
             cmd.args(["stage", stage, "--out"]).arg(&copy).arg("--world").arg(&world).arg("--cache").arg(cache);
             if let Some(s) = set {
@@ -143,8 +145,6 @@ pub fn versus(run: &Path, cache: &Path, python: Option<&Path>, runs: usize) -> R
     let mut export = Command::new(sstg()?);
     export.args(["export", "navgrid", "--run"]).arg(run).arg("--out").arg(&grid);
     timed(&mut export, "sstg export navgrid")?;
-    // The reference fuses with the run's own fusion parameters.
-    let radius = cluster_radius(run)?;
     let json = scratch.path().join("reference.json");
     let mut walls = Vec::new();
     for rep in 0..runs.max(1) {
