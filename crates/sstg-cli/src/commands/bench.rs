@@ -471,7 +471,7 @@ fn speed(
 fn process_rows(preset: &str, r: &super::bench_processes::Refusions, v: &super::bench_processes::Versus) {
     let max = |v: &[f64]| v.iter().copied().fold(f64::NAN, f64::max);
     println!(
-        "| {preset}: re-fusion into a new run directory, the whole `sstg run` process (median, max of {}) | {:.2} s, {:.2} s | < 2 s (full) |",
+        "| {preset}: re-fusion into a new run directory, the whole `sstg run` process (new clusters, so every stage after fuse ran; median, max of {}) | {:.2} s, {:.2} s | < 2 s (full) |",
         r.wall.len(),
         median(r.wall.clone()),
         max(&r.wall)

@@ -23,13 +23,18 @@ fn sstg() -> Result<PathBuf> {
 
 /// Runs `cmd` to completion, failing with its standard error when it fails; returns its wall time.
 fn timed(cmd: &mut Command, what: &str) -> Result<f64> {
+    Ok(timed_output(cmd, what)?.0)
+}
+
+/// [`timed`], with the standard output.
+fn timed_output(cmd: &mut Command, what: &str) -> Result<(f64, String)> {
     let t = Instant::now();
     let out = cmd.output().with_context(|| format!("starting {what}"))?;
     let seconds = t.elapsed().as_secs_f64();
     if !out.status.success() {
         bail!("{what} failed ({}):\n{}", out.status, String::from_utf8_lossy(&out.stderr));
     }
-    Ok(seconds)
+    Ok((seconds, String::from_utf8_lossy(&out.stdout).into_owned()))
 }
 
 /// The seconds fuse took in the run at `run`: its entry's manifest in `cache`, named by the run's run.lock.
@@ -49,16 +54,20 @@ fn fuse_seconds(run: &Path, cache: &Path) -> Result<f64> {
     m["seconds"].as_f64().with_context(|| format!("{} has no seconds", manifest.display()))
 }
 
-/// `count` re-fusions of `pipeline` (TOML text), each a new radius in [1.2, 1.7) m (from `nanos`, so no earlier
-/// run has used it) into a new directory beside `out`.
+/// `count` re-fusions of `pipeline` (TOML text) into new directories beside `out`, each with a radius in
+/// [1.2, 1.7) m that no run has used (from `nanos`). A radius whose clusters an earlier run already had (the
+/// cache then serves plan and everything after it) is not counted, and another is tried, up to 4 × `count`.
 pub fn refusions(pipeline: &str, cache: &Path, out: &Path, count: usize, nanos: u32) -> Result<Refusions> {
-    let radii: Vec<f64> =
-        (0..count.max(1)).map(|i| 1.2 + f64::from((nanos / 7 + i as u32 * 99_991) % 999_983) * 5e-7).collect();
     let scratch = tempfile::Builder::new().prefix("sstg-bench-").tempdir().context("creating a scratch directory")?;
     let toml = scratch.path().join("pipeline.toml");
     sstg_core::fsx::write_atomic(&toml, pipeline.as_bytes()).with_context(|| format!("writing {}", toml.display()))?;
     let mut r = Refusions { wall: Vec::new(), fuse: Vec::new() };
-    for (i, radius) in radii.iter().enumerate() {
+    let count = count.max(1);
+    for i in 0..4 * count {
+        if r.wall.len() == count {
+            break;
+        }
+        let radius = 1.2 + f64::from((nanos / 7 + i as u32 * 99_991) % 999_983) * 5e-7;
         let dir = out.with_file_name(format!(
             "{}-process-{i}",
             out.file_name().map_or_else(|| "run".into(), |n| n.to_string_lossy())
@@ -69,8 +78,13 @@ pub fn refusions(pipeline: &str, cache: &Path, out: &Path, count: usize, nanos: 
         let mut cmd = Command::new(sstg()?);
         cmd.arg("run").arg(&toml).arg("--cache").arg(cache).arg("--out").arg(&dir);
         cmd.arg("--set").arg(format!("fuse.cluster_radius_m={radius:.6}"));
-        r.wall.push(timed(&mut cmd, &format!("sstg run (re-fusion {}/{})", i + 1, radii.len()))?);
-        r.fuse.push(fuse_seconds(&dir, cache)?);
+        let (wall, stdout) = timed_output(&mut cmd, &format!("sstg run (re-fusion, radius {radius:.6})"))?;
+        // `sstg run` prints a line per stage: "plan.fused   ran   0.29  …" when its clusters were new.
+        let planned = stdout.lines().any(|l| l.split_whitespace().take(2).eq(["plan.fused", "ran"]));
+        if planned {
+            r.wall.push(wall);
+            r.fuse.push(fuse_seconds(&dir, cache)?);
+        }
         std::fs::remove_dir_all(&dir).with_context(|| format!("removing {}", dir.display()))?;
     }
     Ok(r)
