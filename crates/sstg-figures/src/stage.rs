@@ -36,17 +36,7 @@ impl Stage for Figures {
         let space = if ctx.nav.is_some() { Some(ctx.nav::<NavSpace>()?) } else { None };
         // The charts' queries and bootstrap intervals are kept where the tables stage keeps them, under the same
         // keys, so after it (or a run with the same tables) they are read back, not run.
-        let digest = |table: &str| sstg_sql::tables_stage::table_digest(&ctx.digests, table);
-        let kept = ctx.answers.as_ref().map(|root| sstg_sql::paper_tables::Kept {
-            store: sstg_sql::paper_tables::Kept::store(&root.join(sstg_sql::tables_stage::QUERIES_DIR)),
-            digest: &digest,
-        });
-        sstg_sql::functions::keep_intervals_in(
-            ctx.answers.as_ref().map(|root| root.join(sstg_sql::tables_stage::INTERVALS_DIR)),
-        );
-        let drawn = crate::render_with(run, &out, space, kept.as_ref());
-        sstg_sql::functions::keep_intervals_in(None);
-        let drawn = drawn?;
+        let drawn = sstg_sql::tables_stage::with_kept(ctx, |kept| crate::render_with(run, &out, space, kept))?;
         let mut r =
             Report { phases: drawn.phases.iter().map(|(k, s)| ((*k).to_owned(), *s)).collect(), ..Report::default() };
         if space.is_none() {

@@ -177,15 +177,14 @@ pub async fn write_all(
     Ok(done)
 }
 
-/// The result of each of `tables` (in their order), each run on `session` unless `kept` holds it, with how many
+/// The result of each of `runnable` (in their order), each run on `session` unless `kept` holds it, with how many
 /// ran and how many were kept. The tables stage writes them; the figures stage draws from them, so a chart after
 /// the tables stage runs no query (both key their results alike).
 pub async fn results(
     session: &Session,
-    tables: &[&PaperTable],
+    runnable: &[&PaperTable],
     kept: Option<&Kept<'_>>,
 ) -> Result<(Vec<Grid>, usize, usize)> {
-    let runnable = tables;
     // What each query reads (planned once), and its kept result or the name to keep it under once it has run.
     let mut reads = Vec::with_capacity(runnable.len());
     for t in runnable {

@@ -40,10 +40,28 @@ pub const INTERVALS_DIR: &str = "intervals";
 pub const QUERIES_DIR: &str = "tables-queries";
 
 /// The digest of the exposed table `table` from its parts' digests (`<table>#0`, `<table>#1`, …, in part order);
-/// `None` when it has no part among `digests`. The figures stage keys its charts' queries by it too.
-pub fn table_digest(digests: &BTreeMap<String, String>, table: &str) -> Option<String> {
+/// `None` when it has no part among `digests`.
+fn table_digest(digests: &BTreeMap<String, String>, table: &str) -> Option<String> {
     let parts: Vec<&str> = (0..).map_while(|i| digests.get(&format!("{table}#{i}")).map(String::as_str)).collect();
     (!parts.is_empty()).then(|| parts.join(" "))
+}
+
+/// Runs `f` with what the paper tables' queries compute kept beside the stage cache, when the runner keeps caches
+/// (`ctx.answers`): each query's result, keyed by its text and the digests of the tables it reads (every part of
+/// an exposed table, `<table>#<part>`, is an input of the stages that query), so a run in which one query or one
+/// table changed runs only the queries that see the change; and the bootstrap intervals
+/// (`crate::functions::keep_intervals_in`), so only those whose rows changed are redrawn. The tables stage and the
+/// figures stage keep theirs alike, so a chart drawn after the tables stage runs no query.
+pub fn with_kept<T>(ctx: &Ctx<'_>, f: impl FnOnce(Option<&crate::paper_tables::Kept<'_>>) -> T) -> T {
+    let digest = |table: &str| table_digest(&ctx.digests, table);
+    let kept = ctx.answers.as_ref().map(|root| crate::paper_tables::Kept {
+        store: crate::paper_tables::Kept::store(&root.join(QUERIES_DIR)),
+        digest: &digest,
+    });
+    crate::functions::keep_intervals_in(ctx.answers.as_ref().map(|root| root.join(INTERVALS_DIR)));
+    let out = f(kept.as_ref());
+    crate::functions::keep_intervals_in(None);
+    out
 }
 
 /// Renders the paper tables of the run being assembled.
@@ -77,24 +95,14 @@ impl Stage for Tables {
             .map_err(io("starting the async runtime", Path::new(".")))?;
         let styles: Vec<(crate::paper_tables::Style, &str)> =
             p.formats.iter().map(|f| (f.style(), f.as_str())).collect();
-        // Bootstrap intervals are kept beside the cache entries, so a re-run after one parameter changed redraws
-        // only those whose rows changed (`crate::functions::keep_intervals_in`).
-        crate::functions::keep_intervals_in(ctx.answers.as_ref().map(|root| root.join(INTERVALS_DIR)));
-        // Each query's result is kept too, keyed by its text and the digests of the tables it reads (every part
-        // of an exposed table is one of this stage's inputs, `<table>#<part>`), so a run in which one query or
-        // one table changed runs only the queries that see the change.
         let tables: Vec<crate::paper_tables::PaperTable> =
             p.sql.iter().map(|(name, sql)| crate::paper_tables::PaperTable::parse(name, sql)).collect();
-        let digest = |table: &str| table_digest(&ctx.digests, table);
-        let dir = ctx.answers.as_ref().map(|root| root.join(QUERIES_DIR));
-        let kept = dir
-            .as_deref()
-            .map(|dir| crate::paper_tables::Kept { store: crate::paper_tables::Kept::store(dir), digest: &digest });
-        let rendered = rt.block_on(async {
-            let session = crate::Session::open_run(run)?;
-            crate::paper_tables::write_all(&session, &out, &styles, &tables, kept.as_ref()).await
+        let rendered = with_kept(ctx, |kept| {
+            rt.block_on(async {
+                let session = crate::Session::open_run(run)?;
+                crate::paper_tables::write_all(&session, &out, &styles, &tables, kept).await
+            })
         });
-        crate::functions::keep_intervals_in(None);
         let done = rendered?;
         let written = done.files;
         let mut r = Report::default();

@@ -313,15 +313,6 @@ fn perception(
     Ok(ExitCode::SUCCESS)
 }
 
-/// `sstg bench speed`: the figures users wait on, measured now, in one table beside their targets.
-///
-/// The pipeline of `preset` runs through the cache first (cold when the cache is empty); its stages' build times
-/// and peak memory come from their manifests. Then one `fuse.*` parameter is changed to a value never used before
-/// and the pipeline runs again (re-fusion: fuse and what depends on it), then once more asking for its tables in
-/// Markdown alone (the tables stage with every query's result kept); another new value into a new run directory,
-/// with what that directory holds of its own; a few scenes are surveyed at the paper's
-/// 640×640 into a temporary directory and the time scaled to every scene by node count; and long geodesics are
-/// timed on a real SLAM map.
 /// `sstg bench speed`'s process timings: how many re-fusions and repetitions, and the reference's Python.
 struct Processes {
     refusions: usize,
@@ -329,6 +320,16 @@ struct Processes {
     python: Option<PathBuf>,
 }
 
+/// `sstg bench speed`: the figures users wait on, measured now, in one table beside their targets.
+///
+/// The pipeline of `preset` runs through the cache first (cold when the cache is empty); its stages' build times
+/// and peak memory come from their manifests. Then one `fuse.*` parameter is changed to a value never used before
+/// and the pipeline runs again (re-fusion: fuse and what depends on it), then once more asking for its tables in
+/// Markdown alone (the tables stage with every query's result kept); another new value into a new run directory,
+/// with what that directory holds of its own; re-fusions as processes, and fuse, plan and evaluate as processes
+/// beside the NumPy/SciPy reference (`bench_processes`); a few scenes are surveyed at the paper's 640×640 into a
+/// temporary directory and the time scaled to every scene by node count; and long geodesics are timed on a real
+/// SLAM map.
 fn speed(
     preset: &str,
     cache: &Path,

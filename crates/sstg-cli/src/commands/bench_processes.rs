@@ -39,14 +39,10 @@ fn timed_output(cmd: &mut Command, what: &str) -> Result<(f64, String)> {
 
 /// The seconds fuse took in the run at `run`: its entry's manifest in `cache`, named by the run's run.lock.
 fn fuse_seconds(run: &Path, cache: &Path) -> Result<f64> {
-    let lock = run.join(sstg_pipeline::run::RUN_LOCK);
-    let text = std::fs::read_to_string(&lock).with_context(|| format!("reading {}", lock.display()))?;
-    let doc: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", lock.display()))?;
-    let key = doc["stages"]
-        .as_array()
-        .and_then(|s| s.iter().find(|s| s["id"] == "fuse"))
-        .and_then(|s| s["key"].as_str())
-        .with_context(|| format!("{} names no fuse stage", lock.display()))?;
+    let fuse = fuse_record(run)?;
+    let key = fuse["key"]
+        .as_str()
+        .with_context(|| format!("{}: the fuse stage has no key", run.join(sstg_pipeline::run::RUN_LOCK).display()))?;
     let manifest = cache.join("fuse").join(key).join("manifest.json");
     let text = std::fs::read_to_string(&manifest).with_context(|| format!("reading {}", manifest.display()))?;
     let m: serde_json::Value =
@@ -201,12 +197,20 @@ pub fn versus(run: &Path, cache: &Path, python: Option<&Path>, runs: usize) -> R
 
 /// The fusion radius `run` was made with (its run.lock's fuse parameters).
 fn cluster_radius(run: &Path) -> Result<f64> {
+    fuse_record(run)?["params"]["cluster_radius_m"].as_f64().with_context(|| {
+        format!("{} records no fuse.cluster_radius_m", run.join(sstg_pipeline::run::RUN_LOCK).display())
+    })
+}
+
+/// The fuse stage's record in the run.lock of `run` (its key, parameters, inputs and outputs).
+fn fuse_record(run: &Path) -> Result<serde_json::Value> {
     let lock = run.join(sstg_pipeline::run::RUN_LOCK);
     let text = std::fs::read_to_string(&lock).with_context(|| format!("reading {}", lock.display()))?;
-    let doc: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", lock.display()))?;
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", lock.display()))?;
     doc["stages"]
-        .as_array()
-        .and_then(|s| s.iter().find(|s| s["id"] == "fuse"))
-        .and_then(|s| s["params"]["cluster_radius_m"].as_f64())
-        .with_context(|| format!("{} records no fuse.cluster_radius_m", lock.display()))
+        .as_array_mut()
+        .and_then(|s| s.iter_mut().find(|s| s["id"] == "fuse"))
+        .map(serde_json::Value::take)
+        .with_context(|| format!("{} names no fuse stage", lock.display()))
 }
