@@ -50,3 +50,14 @@ pub mod text;
 pub mod tf;
 
 pub use error::{Error, Result};
+
+/// Drops `value` on a thread of its own, so the caller goes on (and a process ends) without waiting for the
+/// frees: for large maps and tables of many small allocations (a scene's corner graphs, a stage's rows),
+/// which take a noticeable share of a short command's time to free. A process that exits first simply does
+/// not free them.
+pub fn drop_later<T: Send + 'static>(value: T) {
+    if let Err(e) = std::thread::Builder::new().name("sstg-drop".into()).spawn(move || drop(value)) {
+        // No thread: freed here (the error carries nothing of the value's).
+        drop(e);
+    }
+}

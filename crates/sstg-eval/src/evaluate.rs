@@ -92,6 +92,7 @@ impl Stage for Evaluate {
                 v.protocol == sstg_tables::outcomes::Protocol::Paper && matches!(v.study, Study::Single | Study::Topk)
             })
             .collect();
+        space.preload(goal_rows.iter().map(|g| g.scene_id.as_str()));
         let goals = Goals::new(&goal_rows, |s| space.mesh(s).ok());
         // Goal distances computed by earlier runs on the same goals and navigable space (a re-fusion's STOP poses
         // are mostly its candidates'): read back, and the new ones kept.
@@ -123,6 +124,8 @@ impl Stage for Evaluate {
             episodes.len(),
             goals.queries(),
         );
+        drop(goals);
+        sstg_core::drop_later((o, episodes, goal_rows, visits, verdicts));
         Ok(r)
     }
 }
@@ -347,6 +350,14 @@ pub fn run(
         scenes.dedup();
         scenes.into_iter().map(|s| Ok((s, space.mesh(s)?))).collect::<Result<_>>()?
     };
+    let episode_of: BTreeMap<&str, &EpisodeRow> = episodes.iter().map(|e| (e.episode_key.as_str(), e)).collect();
+    goals.prepare(
+        visits.iter().filter(|v| v.reachable).filter_map(|v| {
+            let ep = episode_of.get(v.episode_key.as_str())?;
+            Some((ep.scene_id.as_str(), ep.category.as_str(), Point3::new(v.stop_x_m, v.stop_y_m, v.stop_z_m)))
+        }),
+        |s| meshes.get(s).cloned(),
+    );
     // (variant name, plan variant, autonomous?, k_max)
     let mut jobs: Vec<(String, &str, bool, u32)> = Vec::new();
     let k_of = |name: &str| plan_variants.iter().find(|p| p.variant == name).map_or(1, |p| p.k_max);

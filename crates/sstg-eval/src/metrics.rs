@@ -64,26 +64,42 @@ pub fn densify(points: &[Point3<f64>], spacing_m: f64) -> Vec<Point3<f64>> {
 /// (scene, category, position bits): what a goal distance is cached by.
 pub type DtgKey = (String, String, [u64; 3]);
 
+/// A goal distance field, made once by whichever worker asks first.
+type FieldCell = std::sync::Arc<std::sync::OnceLock<Field>>;
+
 /// Goal viewpoints per (scene, category), located on the navmesh, with a DTG cache.
 pub struct Goals<'a> {
     viewpoints: BTreeMap<(&'a str, &'a str), Vec<Location>>,
-    /// One multi-source distance field per (scene, category), from all its viewpoints, made on first use.
-    fields: Mutex<HashMap<(String, String), std::sync::Arc<Field>>>,
+    /// One multi-source distance field per (scene, category), from all its viewpoints, made on first use by
+    /// the first worker that asks (the others wait for it rather than make it again).
+    fields: Mutex<HashMap<(String, String), FieldCell>>,
     cache: Mutex<HashMap<DtgKey, Option<f64>>>,
     queries: Mutex<usize>,
 }
 
 impl<'a> Goals<'a> {
-    /// Locates every viewpoint of `goals` on `mesh_of(scene)`.
-    pub fn new(goals: &'a [GoalRow], mut mesh_of: impl FnMut(&str) -> Option<std::sync::Arc<NavMesh>>) -> Self {
+    /// Locates every viewpoint of `goals` on `mesh_of(scene)`, each run of one scene's rows on its own core.
+    pub fn new(goals: &'a [GoalRow], mesh_of: impl Fn(&str) -> Option<std::sync::Arc<NavMesh>> + Sync) -> Self {
+        use rayon::prelude::*;
+        let runs: Vec<&'a [GoalRow]> = goals.chunk_by(|a, b| a.scene_id == b.scene_id).collect();
+        let located: Vec<Vec<((&'a str, &'a str), Location)>> = runs
+            .par_iter()
+            .map(|rows| {
+                let Some(mesh) = mesh_of(&rows[0].scene_id) else { return Vec::new() };
+                rows.iter()
+                    .filter_map(|g| {
+                        let (Some(x), Some(y), Some(z)) = (g.viewpoint_x_m, g.viewpoint_y_m, g.viewpoint_z_m) else {
+                            return None;
+                        };
+                        let loc = mesh.snap(&Point3::new(x, y, z), 0.5)?;
+                        Some(((g.scene_id.as_str(), g.category.as_str()), loc))
+                    })
+                    .collect()
+            })
+            .collect();
         let mut viewpoints: BTreeMap<(&str, &str), Vec<Location>> = BTreeMap::new();
-        let mut meshes: BTreeMap<&str, Option<std::sync::Arc<NavMesh>>> = BTreeMap::new();
-        for g in goals {
-            let (Some(x), Some(y), Some(z)) = (g.viewpoint_x_m, g.viewpoint_y_m, g.viewpoint_z_m) else { continue };
-            let mesh = meshes.entry(g.scene_id.as_str()).or_insert_with(|| mesh_of(&g.scene_id));
-            if let Some(loc) = mesh.as_ref().and_then(|m| m.snap(&Point3::new(x, y, z), 0.5)) {
-                viewpoints.entry((g.scene_id.as_str(), g.category.as_str())).or_default().push(loc);
-            }
+        for same in located.iter().flat_map(|run| run.chunk_by(|a, b| a.0 == b.0)) {
+            viewpoints.entry(same[0].0).or_default().extend(same.iter().map(|(_, loc)| *loc));
         }
         Self { viewpoints, fields: Mutex::default(), cache: Mutex::default(), queries: Mutex::new(0) }
     }
@@ -102,18 +118,8 @@ impl<'a> Goals<'a> {
         let d = (|| {
             let targets = self.viewpoints.get(&(scene, category))?;
             let from = mesh.locate(p).or_else(|| mesh.snap(p, 0.5))?;
-            let field = {
-                let key = (scene.to_owned(), category.to_owned());
-                let known = self.fields.lock().ok().and_then(|f| f.get(&key).cloned());
-                known.unwrap_or_else(|| {
-                    let field = std::sync::Arc::new(mesh.distance_field(targets));
-                    if let Ok(mut f) = self.fields.lock() {
-                        f.insert(key, field.clone());
-                    }
-                    field
-                })
-            };
-            field.to(mesh, &from)
+            let cell = self.field_cell(scene, category)?;
+            cell.get_or_init(|| mesh.distance_field(targets)).to(mesh, &from)
         })();
         if let Ok(mut q) = self.queries.lock() {
             *q += 1;
@@ -122,6 +128,46 @@ impl<'a> Goals<'a> {
             c.insert(key, d);
         }
         d
+    }
+
+    /// Makes, on every core, the distance field of each (scene, category) that a goal distance in `wanted`
+    /// still needs (one not known yet), on `mesh_of(scene)`. Workers that score variants side by side walk
+    /// the same episodes in the same order, so without this they would wait on each other's fields.
+    pub fn prepare<'p>(
+        &self,
+        wanted: impl IntoIterator<Item = (&'p str, &'p str, Point3<f64>)>,
+        mesh_of: impl Fn(&str) -> Option<std::sync::Arc<NavMesh>> + Sync,
+    ) {
+        use rayon::prelude::*;
+        let pairs: std::collections::BTreeSet<(&str, &str)> = {
+            let Ok(known) = self.cache.lock() else { return };
+            wanted
+                .into_iter()
+                .filter(|(scene, category, p)| {
+                    self.has(scene, category)
+                        && !known.contains_key(&(
+                            (*scene).to_owned(),
+                            (*category).to_owned(),
+                            [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()],
+                        ))
+                })
+                .map(|(scene, category, _)| (scene, category))
+                .collect()
+        };
+        let pairs: Vec<(&str, &str)> = pairs.into_iter().collect();
+        pairs.par_iter().for_each(|&(scene, category)| {
+            let (Some(mesh), Some(targets)) = (mesh_of(scene), self.viewpoints.get(&(scene, category))) else {
+                return;
+            };
+            if let Some(cell) = self.field_cell(scene, category) {
+                cell.get_or_init(|| mesh.distance_field(targets));
+            }
+        });
+    }
+
+    /// The (possibly still empty) field of a (scene, category).
+    fn field_cell(&self, scene: &str, category: &str) -> Option<FieldCell> {
+        Some(self.fields.lock().ok()?.entry((scene.to_owned(), category.to_owned())).or_default().clone())
     }
 
     /// Whether `p` is within `radius_m` geodesic of a viewpoint of `category`: only viewpoints within the

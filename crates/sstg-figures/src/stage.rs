@@ -13,7 +13,8 @@ impl Stage for Figures {
     type Error = Error;
     const NAME: &'static str = "figures";
     // 2: the charts' queries are kept with the tables stage's (the same drawings); the maps drawn in parallel.
-    const VERSION: u32 = 2;
+    // 3: PNGs packed with the PNG-tuned deflate (the same pixels, other bytes).
+    const VERSION: u32 = 3;
     const ABOUT: &'static str =
         "The paper's figures of the run: semantic maps, results, per category, density, corruption";
     const OUTPUTS: &'static [Port] = &[Port::Path(paths::FIGURES)];

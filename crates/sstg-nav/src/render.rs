@@ -193,6 +193,9 @@ pub fn write_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Result
         let mut enc = png::Encoder::new(w, width as u32, height as u32);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
+        // The PNG-tuned deflate: charts and maps are flat colours, which it packs nearly as tightly as zlib's
+        // balanced level at a fraction of the time (a re-fusion redraws every chart).
+        enc.set_compression(png::Compression::Fast);
         let mut writer = enc.write_header().map_err(|e| std::io::Error::other(format!("png: {e}")))?;
         writer.write_image_data(rgb).map_err(|e| std::io::Error::other(format!("png: {e}")))
     })

@@ -311,17 +311,19 @@ impl Geodesics {
 
     /// A deterministic binary encoding (sorted by scene, then points).
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut out = GEODESICS_MAGIC.to_vec();
-        out.extend((self.by_scene.len() as u64).to_le_bytes());
+        let size: usize = self.by_scene.iter().map(|(scene, map)| 16 + scene.len() + map.len() * 56).sum();
+        let mut out = Vec::with_capacity(GEODESICS_MAGIC.len() + 8 + size);
+        out.extend_from_slice(GEODESICS_MAGIC);
+        out.extend_from_slice(&(self.by_scene.len() as u64).to_le_bytes());
         for (scene, map) in &self.by_scene {
-            out.extend((scene.len() as u64).to_le_bytes());
-            out.extend(scene.as_bytes());
-            out.extend((map.len() as u64).to_le_bytes());
+            out.extend_from_slice(&(scene.len() as u64).to_le_bytes());
+            out.extend_from_slice(scene.as_bytes());
+            out.extend_from_slice(&(map.len() as u64).to_le_bytes());
             for ((a, b), d) in map {
                 for v in a.iter().chain(b) {
-                    out.extend(v.to_le_bytes());
+                    out.extend_from_slice(&v.to_le_bytes());
                 }
-                out.extend(d.unwrap_or(f64::NAN).to_le_bytes());
+                out.extend_from_slice(&d.unwrap_or(f64::NAN).to_le_bytes());
             }
         }
         out
@@ -586,6 +588,38 @@ fn locate(mesh: &NavMesh, p: &Point3<f64>) -> Option<Location> {
     mesh.locate(p).or_else(|| mesh.snap(p, 0.05))
 }
 
+/// Where points are on a scene's mesh, each found once: a candidate's stop is a target of every episode.
+struct Places<'m> {
+    mesh: &'m NavMesh,
+    snapped: std::cell::RefCell<HashMap<Bits, Option<Location>>>,
+    located: std::cell::RefCell<HashMap<Bits, Option<Location>>>,
+}
+
+impl Places<'_> {
+    /// `p` as a leg's start: snapped within 0.5 m.
+    fn start(&self, p: &Point3<f64>) -> Option<Location> {
+        Self::once(&self.snapped, p, || self.mesh.snap(p, 0.5))
+    }
+
+    /// `p` as a leg's end: located ([`locate`]).
+    fn target(&self, p: &Point3<f64>) -> Option<Location> {
+        Self::once(&self.located, p, || locate(self.mesh, p))
+    }
+
+    fn once(
+        memo: &std::cell::RefCell<HashMap<Bits, Option<Location>>>,
+        p: &Point3<f64>,
+        find: impl FnOnce() -> Option<Location>,
+    ) -> Option<Location> {
+        if let Some(l) = memo.borrow().get(&bits(p)) {
+            return *l;
+        }
+        let l = find();
+        memo.borrow_mut().insert(bits(p), l);
+        l
+    }
+}
+
 /// Plans every policy for every episode.
 pub fn run(inputs: &Inputs<'_>, space: &NavSpace, params: &Params) -> Result<Output> {
     run_with(inputs, space, params, None)
@@ -619,8 +653,14 @@ pub fn run_with(inputs: &Inputs<'_>, space: &NavSpace, params: &Params, known: O
     for r in per {
         let (v, calls, learned) = r?;
         if let Some(first) = v.first() {
-            let mut all = known.and_then(|k| k.by_scene.get(&first.scene_id)).cloned().unwrap_or_default();
-            all.extend(learned);
+            let all = match known.and_then(|k| k.by_scene.get(&first.scene_id)) {
+                Some(before) => {
+                    let mut all = before.clone();
+                    all.extend(learned);
+                    all
+                }
+                None => learned,
+            };
             out.geodesics.by_scene.insert(first.scene_id.clone(), all);
         }
         out.visits.extend(v);
@@ -678,6 +718,7 @@ fn plan_scene(
     let mesh = &data.mesh;
     let mut calls = 0;
     let learned = std::cell::RefCell::new(Learned::new());
+    let places = Places { mesh, snapped: std::cell::RefCell::default(), located: std::cell::RefCell::default() };
     // The geodesic from `from` (snapped within 0.5 m) to `to` (located), remembered. `field` is `from`'s
     // distance field when it is the episode's start: one pass over the corner graph serves every candidate
     // (the same sums in the same order as the point-to-point query, so the same bits).
@@ -690,7 +731,7 @@ fn plan_scene(
             return d;
         }
         *calls += 1;
-        let d = match (field, mesh.snap(from, 0.5), locate(mesh, to)) {
+        let d = match (field, places.start(from), places.target(to)) {
             (Some(f), Some(a), Some(b)) => {
                 f.get_or_init(|| Some(mesh.distance_field(&[a]))).as_ref().and_then(|f| f.to(mesh, &b))
             }
@@ -701,11 +742,13 @@ fn plan_scene(
         d
     };
     let mut rows = Vec::new();
+    let uses_graph = params.policies.iter().any(|p| p.distance == Distance::Graph);
     let mut episodes: Vec<&EpisodeRow> = inputs.episodes.iter().filter(|e| e.scene_id == scene).collect();
     episodes.sort_by(|a, b| a.episode_key.cmp(&b.episode_key));
     for ep in episodes {
         let start = Point3::new(ep.start_x_m, ep.start_y_m, ep.start_z_m);
-        let graph_from_start = data.graph.from(&start);
+        // Topology-graph distances only for the variants that use them.
+        let graph_from_start = if uses_graph { data.graph.from(&start) } else { None };
         let start_field = std::cell::OnceCell::new();
         // Distances from the start, computed once per candidate position and mode.
         let mut dist_cache: HashMap<(u64, u64, u64, bool), Option<f64>> = HashMap::new();

@@ -429,14 +429,30 @@ pub fn read_file<T: Table>(path: &Path, scene: Option<&str>) -> Result<Vec<T>> {
 /// [`read_file`] without decoding the binary columns in `skip` (each read back empty), and of only the rows
 /// `keep` keeps.
 fn read_file_with<T: Table>(path: &Path, scene: Option<&str>, skip: &[&str], keep: Option<Keep>) -> Result<Vec<T>> {
+    let io = |action| {
+        let path = path.to_path_buf();
+        move |source| Error::Io { table: T::NAME, action, path, source }
+    };
+    // A file read whole is one read instead of one a page; one whose columns are partly skipped (the colour
+    // pixels of `frames`, most of its bytes) is read from disk where needed.
+    if skip.is_empty() {
+        let bytes = fs::read(path).map_err(io("reading"))?;
+        decode_file(bytes::Bytes::from(bytes), path, scene, skip, keep)
+    } else {
+        decode_file(File::open(path).map_err(io("opening"))?, path, scene, skip, keep)
+    }
+}
+
+/// [`read_file_with`] from `source`, the bytes of the file at `path`.
+fn decode_file<T: Table, R: parquet::file::reader::ChunkReader + 'static>(
+    source: R,
+    path: &Path,
+    scene: Option<&str>,
+    skip: &[&str],
+    keep: Option<Keep>,
+) -> Result<Vec<T>> {
     let parquet_err = |source| Error::Parquet { table: T::NAME, path: path.to_path_buf(), source };
-    let file = File::open(path).map_err(|source| Error::Io {
-        table: T::NAME,
-        action: "opening",
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(parquet_err)?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(source).map_err(parquet_err)?;
     if let Some(found) = builder.schema().metadata().get(META_SCHEMA_VERSION)
         && found != &T::VERSION.to_string()
     {

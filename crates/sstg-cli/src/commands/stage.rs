@@ -215,8 +215,9 @@ pub fn execute(
     if let Some(s) = &source {
         s.record(out)?;
     }
-    if let Some(space) = &built {
+    if let Some(space) = built {
         space.persist()?;
+        sstg_core::drop_later(space);
     }
     Ok(report)
 }

@@ -22,7 +22,7 @@ use std::sync::{Arc, Mutex};
 use super::Location;
 use super::layer::Layer;
 use super::store::{Reader, Writer, damaged};
-use super::visibility::{NONE, Plane, SLACK_M, dist, orient};
+use super::visibility::{NONE, Plane, SLACK_M, Step, dist, orient};
 use crate::Connector;
 use crate::error::Result;
 
@@ -215,15 +215,14 @@ impl CornerGraph {
         let mut adjacency = Vec::with_capacity(n);
         for _ in 0..n {
             let m = r.len(12)?;
-            let list = (0..m)
-                .map(|_| {
-                    let j = r.u32()?;
-                    if j as usize >= n {
-                        return Err(damaged(format!("corner edge to node {j} of {n}")));
-                    }
-                    Ok((j, r.f64()?))
-                })
-                .collect::<Result<Vec<_>>>()?;
+            let mut list = Vec::with_capacity(m);
+            for _ in 0..m {
+                let j = r.u32()?;
+                if j as usize >= n {
+                    return Err(damaged(format!("corner edge to node {j} of {n}")));
+                }
+                list.push((j, r.f64()?));
+            }
             adjacency.push(list);
         }
         let edges = r.u64()? as usize;
@@ -303,7 +302,7 @@ impl CornerGraph {
     fn sight_from(&self, layer: usize, p: [f64; 2], starts: &[u32]) -> Vec<(u32, f64)> {
         let plane = &self.planes[layer];
         let mut seen: Vec<(u32, f64)> = Vec::new();
-        plane.visible_vertices(p, starts, |v| {
+        plane.visible_vertices(p, starts, &mut Vec::new(), |v| {
             let node = self.node_of[layer][v as usize];
             if node != NONE {
                 seen.push((node, dist(p, plane.points[v as usize])));
@@ -415,19 +414,44 @@ impl CornerGraph {
         None
     }
 
-    /// The field of a set of sources: the geodesic from the nearest source to every node.
-    pub(super) fn field(&self, layers: &[Layer], sources: &[Location]) -> Vec<f64> {
+    /// The field of a set of sources: the geodesic from the nearest source to every node, with the triangles
+    /// each source lies in (for [`Self::geodesic_from`]'s straight lines).
+    pub(super) fn field(&self, layers: &[Layer], sources: &[Location]) -> (Vec<f64>, Vec<Vec<u32>>) {
         let n = self.nodes.len();
         // The nearest source's distance to each corner first, so each corner's row is read once however many
         // sources see it: rounding is monotonic, so min over sources of (da + d) is (min da) + d to the bit.
+        // A source's corners are what [`Self::sight_from`] finds, taken straight into the minimum: a field's
+        // sources (a goal's thousands of viewpoints) are each seen once, so they bypass the cache, and one
+        // expansion stack and one stamp per node (the last source that saw it) serve them all.
         let mut via_corner = vec![f64::INFINITY; n];
-        for a in sources {
-            for &(i, da) in self.sight(&layers[a.layer], a).iter() {
-                let slot = &mut via_corner[i as usize];
-                if da < *slot {
-                    *slot = da;
+        let mut stack: Vec<Step> = Vec::new();
+        let mut stamp = vec![u32::MAX; n];
+        let mut all_starts = Vec::with_capacity(sources.len());
+        for (s, a) in sources.iter().enumerate() {
+            let (plane, p) = (&self.planes[a.layer], [a.point.x, a.point.y]);
+            let starts = starts_of(&layers[a.layer], a);
+            let mut take = |node: u32, d: f64| {
+                let slot = &mut via_corner[node as usize];
+                if d < *slot {
+                    *slot = d;
+                }
+            };
+            plane.visible_vertices(p, &starts, &mut stack, |v| {
+                let node = self.node_of[a.layer][v as usize];
+                if node != NONE && stamp[node as usize] != s as u32 {
+                    stamp[node as usize] = s as u32;
+                    if tangent_at(&self.nodes[node as usize], p) {
+                        take(node, dist(p, plane.points[v as usize]));
+                    }
+                }
+            });
+            for &e in &self.ends_on[a.layer] {
+                let q = self.nodes[e as usize].point;
+                if plane.sees(p, &starts, q) {
+                    take(e, dist(p, q));
                 }
             }
+            all_starts.push(starts);
         }
         let mut to = vec![f64::INFINITY; n];
         for (i, &da) in via_corner.iter().enumerate().filter(|(_, da)| da.is_finite()) {
@@ -439,23 +463,25 @@ impl CornerGraph {
                 }
             }
         }
-        to
+        (to, all_starts)
     }
 
-    /// The geodesic from the nearest of a field's sources to `b`.
+    /// The geodesic from the nearest of a field's sources (in triangles `starts`) to `b`.
     pub(super) fn geodesic_from(
         &self,
         layers: &[Layer],
-        sources: &[Location],
+        (sources, starts): (&[Location], &[Vec<u32>]),
         to: &[f64],
         b: &Location,
     ) -> Option<f64> {
         let mut best =
             self.sight(&layers[b.layer], b).iter().map(|&(j, db)| to[j as usize] + db).fold(f64::INFINITY, f64::min);
         // A source that sees `b` directly: only those nearer in a straight line than the best so far.
-        for a in sources.iter().filter(|a| a.layer == b.layer) {
-            let straight = dist([a.point.x, a.point.y], [b.point.x, b.point.y]);
-            if straight < best && self.direct(&layers[a.layer], a, b).is_some() {
+        let q = [b.point.x, b.point.y];
+        for (a, starts) in sources.iter().zip(starts).filter(|(a, _)| a.layer == b.layer) {
+            let p = [a.point.x, a.point.y];
+            let straight = dist(p, q);
+            if straight < best && self.planes[a.layer].sees(p, starts, q) {
                 best = straight;
             }
         }

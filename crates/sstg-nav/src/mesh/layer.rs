@@ -19,11 +19,26 @@ pub struct Layer {
     pub(super) areas: Vec<f64>,
     pub(super) has_heights: bool,
     pub(super) grid: TriangleGrid,
-    pub(super) engine: polyanya::Mesh,
+    /// The path engine, built on first use (see [`Self::deferred`]); the error if it would not build.
+    engine: std::sync::OnceLock<std::result::Result<polyanya::Mesh, String>>,
+    /// Whether a failed engine has been reported.
+    reported: std::sync::Once,
 }
 
 impl Layer {
+    /// The layer of `input`, its path engine built (an input the engine rejects is an error here).
     pub(super) fn new(input: LayerInput) -> Result<Self> {
+        let layer = Self::deferred(input)?;
+        match layer.engine.get_or_init(|| layer.build_engine()) {
+            Ok(_) => Ok(layer),
+            Err(e) => Err(Error::BadInput(e.clone())),
+        }
+    }
+
+    /// The layer of `input` with its path engine left for its first path: for a layer read back from a kept
+    /// mesh, whose engine built from the same triangles when it was made (most readers only ever ask the
+    /// corner graph, and building the engine is much of the cost of reading a mesh).
+    pub(super) fn deferred(input: LayerInput) -> Result<Self> {
         let LayerInput { floor, z_m, vertices, triangles, has_heights } = input;
         // Keep proper triangles, counter-clockwise, and only the vertices they use.
         let mut used = vec![u32::MAX; vertices.len()];
@@ -63,16 +78,33 @@ impl Layer {
                 cross(p(t[0]), p(t[1]), p(t[2])) / 2.0
             })
             .collect();
-        let engine = if has_heights {
+        let grid = TriangleGrid::new(&kept_vertices, &kept);
+        Ok(Self {
+            floor,
+            z_m,
+            vertices: kept_vertices,
+            triangles: kept,
+            areas,
+            has_heights,
+            grid,
+            engine: std::sync::OnceLock::new(),
+            reported: std::sync::Once::new(),
+        })
+    }
+
+    fn build_engine(&self) -> std::result::Result<polyanya::Mesh, String> {
+        let (floor, vertices, triangles) = (self.floor, &self.vertices, &self.triangles);
+        let engine = if self.has_heights {
             let mut engine = polyanya::Mesh {
-                layers: vec![engine_layer(floor, &kept_vertices, &kept, true)?],
+                layers: vec![engine_layer(floor, vertices, triangles, true).map_err(|e| e.to_string())?],
                 ..Default::default()
             };
             engine.bake();
             engine
         } else {
-            let mut engine = engine_layer(floor, &kept_vertices, &kept, false)
-                .map(|layer| polyanya::Mesh { layers: vec![layer], ..Default::default() })?;
+            let mut engine = engine_layer(floor, vertices, triangles, false)
+                .map(|layer| polyanya::Mesh { layers: vec![layer], ..Default::default() })
+                .map_err(|e| e.to_string())?;
             // Merging triangles into convex polygons shrinks the search; only safe on flat layers. Each pass
             // merges pairs, so repeat until nothing merges (bounded, in case of a pathological mesh).
             for _ in 0..16 {
@@ -83,8 +115,19 @@ impl Layer {
             engine.bake();
             engine
         };
-        let grid = TriangleGrid::new(&kept_vertices, &kept);
-        Ok(Self { floor, z_m, vertices: kept_vertices, triangles: kept, areas, has_heights, grid, engine })
+        Ok(engine)
+    }
+
+    /// The path engine, built now if it was deferred; `None`, reported once, if it will not build (a kept mesh
+    /// whose triangles the engine rejects: it was not written by this build's [`Self::new`]).
+    fn engine(&self) -> Option<&polyanya::Mesh> {
+        match self.engine.get_or_init(|| self.build_engine()) {
+            Ok(engine) => Some(engine),
+            Err(e) => {
+                self.reported.call_once(|| eprintln!("{e}: no paths on this layer"));
+                None
+            }
+        }
     }
 
     /// Vertices `[x, y, z]`.
@@ -99,7 +142,7 @@ impl Layer {
 
     /// Number of convex polygons the path engine searches (triangles merged on flat layers).
     pub fn polygon_count(&self) -> usize {
-        self.engine.layers.iter().map(|l| l.polygons.len()).sum()
+        self.engine().map_or(0, |e| e.layers.iter().map(|l| l.polygons.len()).sum())
     }
 
     /// Navigable area of the layer in plan view, m².
@@ -181,16 +224,17 @@ impl Layer {
         }
         let (fa, fb) = (Vec2::new(a.point.x as f32, a.point.y as f32), Vec2::new(b.point.x as f32, b.point.y as f32));
         let mut out = vec![a.point];
+        let engine = self.engine()?;
         if self.has_heights {
-            let ca = self.engine.get_closest_point_at_height(fa, a.point.z as f32)?;
-            let cb = self.engine.get_closest_point_at_height(fb, b.point.z as f32)?;
-            let path = self.engine.path(ca, cb)?;
+            let ca = engine.get_closest_point_at_height(fa, a.point.z as f32)?;
+            let cb = engine.get_closest_point_at_height(fb, b.point.z as f32)?;
+            let path = engine.path(ca, cb)?;
             let start = Vec3::new(fa.x, a.point.z as f32, fa.y);
             let end = Vec3::new(fb.x, b.point.z as f32, fb.y);
-            let points = path.path_with_height(start, end, &self.engine)?;
+            let points = path.path_with_height(start, end, engine)?;
             out.extend(points.iter().map(|v| Point3::new(f64::from(v.x), f64::from(v.z), f64::from(v.y))));
         } else {
-            let path = self.engine.path(fa, fb)?;
+            let path = engine.path(fa, fb)?;
             out.extend(path.path.iter().map(|v| Point3::new(f64::from(v.x), f64::from(v.y), self.z_m)));
         }
         // The engine works in f32: end exactly at the requested point.

@@ -126,7 +126,8 @@ pub struct NavMesh {
 #[derive(Debug, Clone)]
 pub struct Field {
     sources: Vec<Location>,
-    to: Option<Vec<f64>>,
+    /// With a corner graph: the distance to every corner, and the triangles each source lies in.
+    to: Option<(Vec<f64>, Vec<Vec<u32>>)>,
 }
 
 impl Field {
@@ -138,11 +139,11 @@ impl Field {
     /// The geodesic from the nearest source to `b` (`None` when no source reaches it).
     pub fn to(&self, mesh: &NavMesh, b: &Location) -> Option<f64> {
         match (mesh.corner_graph(), &self.to) {
-            (Some(g), Some(to)) => {
+            (Some(g), Some((to, starts))) => {
                 if !self.sources.iter().any(|a| mesh.island_of(a) == mesh.island_of(b)) {
                     return None;
                 }
-                g.geodesic_from(&mesh.layers, &self.sources, to, b)
+                g.geodesic_from(&mesh.layers, (&self.sources, starts), to, b)
             }
             _ => mesh.nearest_by_search(b, &self.sources).map(|(_, d)| d),
         }

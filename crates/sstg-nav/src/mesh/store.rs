@@ -123,13 +123,19 @@ impl<'a> Reader<'a> {
         }
         Ok(n)
     }
+    /// A counted run of `f64`s, taken in one piece (the all-pairs table is most of a kept mesh).
     pub(super) fn f64s(&mut self) -> Result<Vec<f64>> {
         let n = self.len(8)?;
-        (0..n).map(|_| self.f64()).collect()
+        let bytes = self.take(n * 8)?;
+        Ok(bytes
+            .chunks_exact(8)
+            .map(|b| f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]))
+            .collect())
     }
     pub(super) fn u32s(&mut self) -> Result<Vec<u32>> {
         let n = self.len(4)?;
-        (0..n).map(|_| self.u32()).collect()
+        let bytes = self.take(n * 4)?;
+        Ok(bytes.chunks_exact(4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect())
     }
     fn str(&mut self) -> Result<String> {
         let n = self.len(1)?;
@@ -267,13 +273,19 @@ impl NavMesh {
             let z_m = r.f64()?;
             let has_heights = r.u8()? != 0;
             let nv = r.len(24)?;
-            let vertices = (0..nv).map(|_| Ok([r.f64()?, r.f64()?, r.f64()?])).collect::<Result<Vec<_>>>()?;
+            let mut vertices = Vec::with_capacity(nv);
+            for _ in 0..nv {
+                vertices.push([r.f64()?, r.f64()?, r.f64()?]);
+            }
             let nt = r.len(12)?;
-            let triangles = (0..nt).map(|_| Ok([r.u32()?, r.u32()?, r.u32()?])).collect::<Result<Vec<_>>>()?;
+            let mut triangles = Vec::with_capacity(nt);
+            for _ in 0..nt {
+                triangles.push([r.u32()?, r.u32()?, r.u32()?]);
+            }
             let input = LayerInput { floor, z_m, vertices, triangles, has_heights };
             input.check()?;
             let (kept_v, kept_t) = (input.vertices.clone(), input.triangles.clone());
-            let layer = Layer::new(input)?;
+            let layer = Layer::deferred(input)?;
             // The kept vertices and triangles were Layer::new's own output: it keeps them as they are.
             if layer.vertices != kept_v || layer.triangles != kept_t {
                 return Err(damaged(format!("layer {floor}: its triangles are not as the builder keeps them")));

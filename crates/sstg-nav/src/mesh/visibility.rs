@@ -44,8 +44,8 @@ enum Walk {
 
 /// A window of the expansion: the triangle entered, the edge it was entered by, and the window's right
 /// (clockwise) and left bounds as vertices.
-#[derive(Clone, Copy)]
-struct Step {
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Step {
     triangle: u32,
     edge: usize,
     right: u32,
@@ -106,14 +106,23 @@ impl Plane {
     /// The vertices `p` sees, given the triangles that contain it (several when it lies on an edge or a
     /// vertex): `visit` is called once per visible vertex (a vertex seen through several windows may be
     /// reported more than once; the caller deduplicates).
-    pub(super) fn visible_vertices(&self, p: [f64; 2], starts: &[u32], mut visit: impl FnMut(u32)) {
-        let mut stack = Vec::new();
+    ///
+    /// `stack` is the expansion's working space, empty on return: a caller walking from many points passes
+    /// the same one, so the walk allocates nothing once it has grown.
+    pub(super) fn visible_vertices(
+        &self,
+        p: [f64; 2],
+        starts: &[u32],
+        stack: &mut Vec<Step>,
+        mut visit: impl FnMut(u32),
+    ) {
+        stack.clear();
         for &t in starts {
             for k in 0..3 {
                 visit(self.corner(t, k));
             }
         }
-        self.seed(p, starts, &mut stack);
+        self.seed(p, starts, stack);
         while let Some(s) = stack.pop() {
             let w = self.corner(s.triangle, s.edge + 2);
             let (r, l, pw) = (self.at(s.right), self.at(s.left), self.at(w));
