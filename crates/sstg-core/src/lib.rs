@@ -56,8 +56,6 @@ pub use error::{Error, Result};
 /// which take a noticeable share of a short command's time to free. A process that exits first simply does
 /// not free them.
 pub fn drop_later<T: Send + 'static>(value: T) {
-    if let Err(e) = std::thread::Builder::new().name("sstg-drop".into()).spawn(move || drop(value)) {
-        // No thread: freed here (the error carries nothing of the value's).
-        drop(e);
-    }
+    // Without a thread the closure, and the value with it, is freed here.
+    let _ = std::thread::Builder::new().name("sstg-drop".into()).spawn(move || drop(value));
 }

@@ -92,7 +92,6 @@ impl Stage for Evaluate {
                 v.protocol == sstg_tables::outcomes::Protocol::Paper && matches!(v.study, Study::Single | Study::Topk)
             })
             .collect();
-        space.preload(goal_rows.iter().map(|g| g.scene_id.as_str()));
         let goals = Goals::new(&goal_rows, |s| space.mesh(s).ok());
         // Goal distances computed by earlier runs on the same goals and navigable space (a re-fusion's STOP poses
         // are mostly its candidates'): read back, and the new ones kept.

@@ -145,11 +145,12 @@ impl<'a> Goals<'a> {
                 .into_iter()
                 .filter(|(scene, category, p)| {
                     self.has(scene, category)
-                        && !known.contains_key(&(
-                            (*scene).to_owned(),
-                            (*category).to_owned(),
-                            [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()],
-                        ))
+                        && (known.is_empty()
+                            || !known.contains_key(&(
+                                (*scene).to_owned(),
+                                (*category).to_owned(),
+                                [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()],
+                            )))
                 })
                 .map(|(scene, category, _)| (scene, category))
                 .collect()

@@ -65,7 +65,6 @@ impl Stage for Studies {
         let space = ctx.nav::<sstg_stages::navspace::NavSpace>()?;
         let (episodes, goal_rows, nodes): (Vec<EpisodeRow>, Vec<GoalRow>, Vec<NodeRow>) =
             (ctx.read()?, ctx.read()?, ctx.read()?);
-        space.preload(goal_rows.iter().map(|g| g.scene_id.as_str()));
         let goals = Goals::new(&goal_rows, |s| space.mesh(s).ok());
         let inputs = StudyInputs { episodes: &episodes, goal_rows: &goal_rows, goals: &goals, nodes: &nodes };
         // Each scene's outcomes are written as its partition as soon as it is scored.

@@ -181,18 +181,6 @@ impl NavSpace {
         })
     }
 
-    /// Loads (or builds) the meshes of `scenes` on every core, so a stage that then asks for them one by one
-    /// finds them made. A mesh that fails is not kept: asking for it again reports the error.
-    pub fn preload<'s>(&self, scenes: impl IntoIterator<Item = &'s str>) {
-        use rayon::prelude::*;
-        let mut scenes: Vec<&str> = scenes.into_iter().collect();
-        scenes.sort_unstable();
-        scenes.dedup();
-        scenes.par_iter().for_each(|s| {
-            let _ = self.mesh(s);
-        });
-    }
-
     /// The navmesh of `scene`.
     pub fn mesh(&self, scene: &str) -> Result<Arc<NavMesh>> {
         if let Some(m) = self.meshes.lock().ok().and_then(|m| m.get(scene).cloned()) {
