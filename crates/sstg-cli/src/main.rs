@@ -10,6 +10,11 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+/// mimalloc instead of glibc's malloc: its freed memory is reused by the thread that next asks, so a stage
+/// that reads a table's rows, or a scene's navmesh, does not fault in fresh pages for each one.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// sstg: a robot's one-time survey as reusable navigation infrastructure.
 ///
 /// It implements the SSTG-Nav method as staged batch jobs over Arrow/Parquet tables: a survey becomes

@@ -123,7 +123,7 @@ impl Stage for Evaluate {
             episodes.len(),
             goals.queries(),
         );
-        drop(goals);
+        goals.free_later();
         sstg_core::drop_later((o, episodes, goal_rows, visits, verdicts));
         Ok(r)
     }
@@ -412,7 +412,11 @@ pub fn run(
             out
         })
         .collect();
-    let mut out = Output { outcomes: rows.into_iter().flatten().collect(), ..Default::default() };
+    let mut outcomes = Vec::with_capacity(rows.iter().map(Vec::len).sum());
+    for r in rows {
+        outcomes.extend(r);
+    }
+    let mut out = Output { outcomes, ..Default::default() };
     for v in plan_variants {
         out.variants.push(v.clone());
         out.variants.push(habitat_copy(v));

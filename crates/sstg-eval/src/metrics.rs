@@ -141,8 +141,16 @@ impl<'a> Goals<'a> {
         use rayon::prelude::*;
         let pairs: std::collections::BTreeSet<(&str, &str)> = {
             let Ok(known) = self.cache.lock() else { return };
+            // A visit's pair is most often the one before it (an episode's visits come together): those are
+            // passed over without a look-up.
+            let mut last: Option<(&str, &str)> = None;
             wanted
                 .into_iter()
+                .filter(|&(scene, category, _)| {
+                    let again = known.is_empty() && last.is_some_and(|l| l == (scene, category));
+                    last = Some((scene, category));
+                    !again
+                })
                 .filter(|(scene, category, p)| {
                     self.has(scene, category)
                         && (known.is_empty()
@@ -181,6 +189,12 @@ impl<'a> Goals<'a> {
         }
         let Some(from) = mesh.locate(p).or_else(|| mesh.snap(p, 0.5)) else { return false };
         near.iter().any(|t| mesh.geodesic_within(&from, t, radius_m).is_some())
+    }
+
+    /// Frees the fields and distances on a thread of their own ([`sstg_core::drop_later`]): many large
+    /// allocations, and the caller is done with them.
+    pub fn free_later(self) {
+        sstg_core::drop_later((self.fields, self.cache));
     }
 
     /// DTG computations made (cache misses).

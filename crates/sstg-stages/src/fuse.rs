@@ -226,13 +226,20 @@ pub fn run_over_time(
     params: &Params,
 ) -> Result<Output> {
     use rayon::prelude::*;
-    let mut scenes: Vec<&str> = candidates.iter().map(|c| c.scene_id.as_str()).collect();
-    scenes.sort_unstable();
-    scenes.dedup();
-    let per: Vec<Result<Output>> = scenes
+    // Each scene's candidates and views, found in one pass (rows of a scene come together, as read).
+    let mut by_scene: BTreeMap<&str, (Vec<&CandidateRow>, Vec<&ViewRow>)> = BTreeMap::new();
+    for run in candidates.chunk_by(|a, b| a.scene_id == b.scene_id) {
+        by_scene.entry(run[0].scene_id.as_str()).or_default().0.extend(run);
+    }
+    for run in surveys.views.chunk_by(|a, b| a.scene_id == b.scene_id) {
+        if let Some((_, views)) = by_scene.get_mut(run[0].scene_id.as_str()) {
+            views.extend(run);
+        }
+    }
+    let per: Vec<Result<Output>> = by_scene
         .par_iter()
-        .map(|s| {
-            let time = Time::of_scene(s, surveys)?;
+        .map(|(s, (candidates, views))| {
+            let time = Time::of_scene(s, views, surveys.frames)?;
             scene(s, candidates, space, params, time.as_ref())
         })
         .collect();
@@ -272,8 +279,7 @@ struct Time {
 
 impl Time {
     /// `None` for a scene of one survey.
-    fn of_scene(scene: &str, surveys: &Surveys<'_>) -> Result<Option<Self>> {
-        let views: Vec<&ViewRow> = surveys.views.iter().filter(|v| v.scene_id == scene).collect();
+    fn of_scene(scene: &str, views: &[&ViewRow], frames: Option<&std::path::Path>) -> Result<Option<Self>> {
         let first = views.iter().map(|v| v.epoch).min().unwrap_or(1);
         if views.iter().all(|v| v.epoch == first) {
             return Ok(None);
@@ -282,7 +288,7 @@ impl Time {
         let later_views: std::collections::HashSet<(u32, u32)> =
             views.iter().filter(|v| v.epoch > first).map(|v| (v.node_id, v.view_index)).collect();
         let mut depth_of: HashMap<(u32, u32), Vec<f32>> = HashMap::new();
-        if let Some(dir) = surveys.frames {
+        if let Some(dir) = frames {
             for f in sstg_tables::io::read_table_skipping::<FrameRow>(dir, Some(scene), &["rgb"])? {
                 if later_views.contains(&(f.node_id, f.view_index)) {
                     let d = crate::ingest::depth_metres(&f).map_err(|problem| Error::BadTable {
@@ -370,13 +376,13 @@ fn locate(mesh: &NavMesh, p: &Point3<f64>) -> Option<Location> {
 
 fn scene(
     scene: &str,
-    candidates: &[CandidateRow],
+    candidates: &[&CandidateRow],
     space: &NavSpace,
     params: &Params,
     time: Option<&Time>,
 ) -> Result<Output> {
     let mut ok: Vec<&CandidateRow> =
-        candidates.iter().filter(|c| c.scene_id == scene && c.status == sstg_tables::candidates::Status::Ok).collect();
+        candidates.iter().copied().filter(|c| c.status == sstg_tables::candidates::Status::Ok).collect();
     ok.sort_by_key(|c| c.candidate_id);
     let mut by_category: BTreeMap<&str, Vec<Member<'_>>> = BTreeMap::new();
     let mesh = space.mesh(scene)?;

@@ -102,12 +102,22 @@ impl Stage for Plan {
             None
         };
         let o = run_with(&inputs, ctx.nav::<NavSpace>()?, params, known.as_ref())?;
-        let mut r = Report::default();
-        ctx.put(&mut r, &o.visits)?;
-        ctx.put(&mut r, &o.variants)?;
+        // The geodesics file (megabytes, for a later plan) is encoded and written beside the tables.
         let dir = ctx.output(paths::GEODESICS);
-        std::fs::create_dir_all(&dir).map_err(crate::error::io("creating", &dir))?;
-        crate::write_atomic(&dir.join(GEODESICS_FILE), &o.geodesics.to_bytes())?;
+        let (tables, kept) = rayon::join(
+            || -> Result<Report> {
+                let mut r = Report::default();
+                ctx.put(&mut r, &o.visits)?;
+                ctx.put(&mut r, &o.variants)?;
+                Ok(r)
+            },
+            || -> Result<()> {
+                std::fs::create_dir_all(&dir).map_err(crate::error::io("creating", &dir))?;
+                crate::write_atomic(&dir.join(GEODESICS_FILE), &o.geodesics.to_bytes())
+            },
+        );
+        let mut r = tables?;
+        kept?;
         r.figure("geodesic_calls", o.geodesic_calls);
         r.figure("geodesics_known", o.geodesics.len());
         r.summary = format!(
@@ -117,6 +127,7 @@ impl Stage for Plan {
             episodes.len(),
             o.geodesic_calls
         );
+        sstg_core::drop_later((o, map, known, episodes, views));
         Ok(r)
     }
 }

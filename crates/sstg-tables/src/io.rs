@@ -65,26 +65,33 @@ pub fn partitions<T: Table>(dir: &Path) -> Result<Vec<String>> {
 ///
 /// Rows are sorted by key; a repeated key is an error, as is a scene id that cannot name a directory.
 pub fn write_table<T: Table>(dir: &Path, rows: &[T]) -> Result<()> {
-    let mut sorted: Vec<&T> = rows.iter().collect();
-    sorted.sort_by(|a, b| a.partition().cmp(&b.partition()).then_with(|| a.cmp_key(b)));
-    check_unique(&sorted)?;
     let mut writer = TableWriter::<T>::begin(dir)?;
     if T::PARTITIONED {
-        let mut parts = Vec::new();
-        let mut start = 0;
-        while start < sorted.len() {
-            let scene = sorted[start].partition().unwrap_or_default();
-            let end = start + sorted[start..].iter().take_while(|r| r.partition() == Some(scene)).count();
-            parts.push((writer.claim_dir(scene)?, &sorted[start..end]));
-            start = end;
+        // Rows go to their scene's partition in the order given (a row most often of the scene before it),
+        // and each partition is sorted by key, checked and encoded (and synced) on its own core; the first
+        // error in scene order wins. A stable sort of unique keys: the order of one sort of every row.
+        let mut by_scene: std::collections::BTreeMap<&str, Vec<&T>> = std::collections::BTreeMap::new();
+        for run in rows.chunk_by(|a, b| a.partition() == b.partition()) {
+            by_scene.entry(run[0].partition().unwrap_or_default()).or_default().extend(run);
         }
-        // The files are independent: encoded (and synced) in parallel; the first error in scene order wins.
-        let written: Vec<Result<()>> =
-            parts.par_iter().map(|(dir, rows)| write_sorted_file::<T>(&writer.staging, dir, rows)).collect();
+        let mut parts = Vec::with_capacity(by_scene.len());
+        for (scene, rows) in by_scene {
+            parts.push((writer.claim_dir(scene)?, rows));
+        }
+        let written: Vec<Result<()>> = parts
+            .par_iter_mut()
+            .map(|(dir, rows)| {
+                rows.sort_by(|a, b| a.cmp_key(b));
+                check_unique(rows)?;
+                write_file::<T>(&writer.staging, &dir.join(PART_FILE), rows)
+            })
+            .collect();
         written.into_iter().collect::<Result<()>>()?;
     } else {
-        let all: Vec<T> = sorted.iter().map(|r| (*r).clone()).collect();
-        writer.write_whole(&all)?;
+        let mut sorted: Vec<&T> = rows.iter().collect();
+        sorted.par_sort_by(|a, b| a.cmp_key(b));
+        check_unique(&sorted)?;
+        writer.write_whole(&sorted)?;
     }
     writer.finish()
 }
@@ -154,7 +161,7 @@ impl<T: Table> TableWriter<T> {
 
     fn write_sorted(&mut self, scene: &str, sorted: &[&T]) -> Result<()> {
         let part_dir = self.claim_dir(scene)?;
-        write_sorted_file::<T>(&self.staging, &part_dir, sorted)
+        write_file::<T>(&self.staging, &part_dir.join(PART_FILE), sorted)
     }
 
     /// Claims `scene` and creates its partition directory.
@@ -179,7 +186,7 @@ impl<T: Table> TableWriter<T> {
         Ok(PartitionStream { scene: scene.to_owned(), dir, path, writer: Some(writer), last: None, rows: 0 })
     }
 
-    fn write_whole(&mut self, sorted: &[T]) -> Result<()> {
+    fn write_whole(&mut self, sorted: &[&T]) -> Result<()> {
         write_file::<T>(&self.staging, &self.staging.path().join(PART_FILE), sorted)
     }
 
@@ -247,7 +254,8 @@ impl<T: Table> PartitionStream<T> {
             }
             prev = Some(r);
         }
-        let batch = file_batch::<T>(rows, &self.path)?;
+        let refs: Vec<&T> = rows.iter().collect();
+        let batch = file_batch::<T>(&refs, &self.path)?;
         let parquet_err = |source| Error::Parquet { table: T::NAME, path: self.path.clone(), source };
         let writer = self.writer.as_mut().ok_or_else(|| Error::Column {
             table: T::NAME,
@@ -300,7 +308,7 @@ fn writer_properties<T: Table>() -> Result<WriterProperties> {
 }
 
 /// `rows` as a batch of the file schema (the partition column left out); `path` names the file in messages.
-fn file_batch<T: Table>(rows: &[T], path: &Path) -> Result<RecordBatch> {
+fn file_batch<T: Table>(rows: &[&T], path: &Path) -> Result<RecordBatch> {
     let full = T::to_batch(rows)?;
     let file_schema = T::file_schema();
     let columns = file_schema
@@ -317,14 +325,8 @@ fn file_batch<T: Table>(rows: &[T], path: &Path) -> Result<RecordBatch> {
     RecordBatch::try_new(file_schema, columns).map_err(|source| Error::Arrow { table: T::NAME, source })
 }
 
-/// Writes the partition file of `sorted` (one scene's rows in key order) in `part_dir`.
-fn write_sorted_file<T: Table>(staging: &sstg_core::fsx::Staging, part_dir: &Path, sorted: &[&T]) -> Result<()> {
-    let part: Vec<T> = sorted.iter().map(|r| (*r).clone()).collect();
-    write_file::<T>(staging, &part_dir.join(PART_FILE), &part)
-}
-
 /// Encodes `rows` (already sorted, one partition) as one Parquet file at `path`.
-fn write_file<T: Table>(staging: &sstg_core::fsx::Staging, path: &Path, rows: &[T]) -> Result<()> {
+fn write_file<T: Table>(staging: &sstg_core::fsx::Staging, path: &Path, rows: &[&T]) -> Result<()> {
     let batch = file_batch::<T>(rows, path)?;
     let file_schema = T::file_schema();
     let parquet_err = |source| Error::Parquet { table: T::NAME, path: path.to_path_buf(), source };
@@ -410,14 +412,30 @@ fn read_table_with<T: Table>(dir: &Path, scene: Option<&str>, skip: &[&str], kee
         // A run directory may hold one part per stage that wrote the table (sstg-pipeline).
         files.extend(parquet_files(&root)?.into_iter().map(|f| (None, f)));
     }
-    // The files are decoded in parallel and joined in path order; the first error in that order wins.
-    let per: Vec<Result<Vec<T>>> =
-        files.par_iter().map(|(scene, file)| read_file_with::<T>(file, scene.as_deref(), skip, keep)).collect();
-    let mut rows = Vec::new();
+    // The files are decoded, and each sorted, in parallel and joined in path order; the first error in that
+    // order wins. Files that follow one another in key order (one per partition, as written) are then in
+    // order as joined; others (a run directory may hold one file per stage that wrote a table) are merged.
+    let order = |a: &T, b: &T| a.partition().cmp(&b.partition()).then_with(|| a.cmp_key(b));
+    let per: Vec<Result<Vec<T>>> = files
+        .par_iter()
+        .map(|(scene, file)| {
+            let mut rows = read_file_with::<T>(file, scene.as_deref(), skip, keep)?;
+            rows.sort_by(order);
+            Ok(rows)
+        })
+        .collect();
+    let mut rows = Vec::with_capacity(per.iter().map(|p| p.as_ref().map_or(0, Vec::len)).sum());
+    let mut in_order = true;
     for part in per {
-        rows.extend(part?);
+        let part = part?;
+        if let (Some(last), Some(first)) = (rows.last(), part.first()) {
+            in_order &= order(last, first).is_lt();
+        }
+        rows.extend(part);
     }
-    rows.sort_by(|a, b| a.partition().cmp(&b.partition()).then_with(|| a.cmp_key(b)));
+    if !in_order {
+        rows.par_sort_by(order);
+    }
     Ok(rows)
 }
 

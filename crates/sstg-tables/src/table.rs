@@ -52,8 +52,8 @@ pub trait Table: Sized + Clone + std::fmt::Debug + PartialEq + Send + Sync {
 
     /// Every column, in order (including `scene_id` for partitioned tables).
     fn columns() -> Vec<ColumnDoc>;
-    /// Columns to a record batch, in row order.
-    fn to_batch(rows: &[Self]) -> Result<RecordBatch>;
+    /// Columns to a record batch, in row order (the rows by reference: a writer sorts references, not rows).
+    fn to_batch(rows: &[&Self]) -> Result<RecordBatch>;
     /// A record batch (with every column, possibly cast) to rows.
     fn from_batch(batch: &RecordBatch, path: Option<&std::path::Path>) -> Result<Vec<Self>>;
     /// Compares the key columns of two rows.
@@ -154,7 +154,7 @@ macro_rules! define_table {
                 ),+]
             }
 
-            fn to_batch(rows: &[Self]) -> $crate::Result<arrow::record_batch::RecordBatch> {
+            fn to_batch(rows: &[&Self]) -> $crate::Result<arrow::record_batch::RecordBatch> {
                 let columns: Vec<arrow::array::ArrayRef> = vec![$(
                     <$ty as $crate::column::ColumnType>::build(rows.iter().map(|r| &r.$field))
                 ),+];
