@@ -300,24 +300,43 @@ impl CornerGraph {
     /// The corners (and connector ends) on `layer` that `p`, in triangles `starts`, sees, tangent at each
     /// corner.
     fn sight_from(&self, layer: usize, p: [f64; 2], starts: &[u32]) -> Vec<(u32, f64)> {
-        let plane = &self.planes[layer];
         let mut seen: Vec<(u32, f64)> = Vec::new();
-        plane.visible_vertices(p, starts, &mut Vec::new(), |v| {
-            let node = self.node_of[layer][v as usize];
-            if node != NONE {
-                seen.push((node, dist(p, plane.points[v as usize])));
-            }
-        });
+        self.visible_corners(layer, p, starts, &mut Vec::new(), |node, d| seen.push((node, d)));
         seen.sort_by_key(|a| a.0);
         seen.dedup_by_key(|s| s.0);
         seen.retain(|(n, _)| tangent_at(&self.nodes[*n as usize], p));
+        self.visible_ends(layer, p, starts, |e, d| seen.push((e, d)));
+        seen
+    }
+
+    /// Each corner node `p` (in triangles `starts` of `layer`) sees, with its straight-line distance; a corner
+    /// seen through several windows comes more than once, and whether a path can turn there is the caller's
+    /// test. `stack` is the expansion's working space ([`Plane::visible_vertices`]).
+    fn visible_corners(
+        &self,
+        layer: usize,
+        p: [f64; 2],
+        starts: &[u32],
+        stack: &mut Vec<Step>,
+        mut visit: impl FnMut(u32, f64),
+    ) {
+        let plane = &self.planes[layer];
+        plane.visible_vertices(p, starts, stack, |v| {
+            let node = self.node_of[layer][v as usize];
+            if node != NONE {
+                visit(node, dist(p, plane.points[v as usize]));
+            }
+        });
+    }
+
+    /// Each path end of `layer` that `p` (in triangles `starts`) sees, with its straight-line distance.
+    fn visible_ends(&self, layer: usize, p: [f64; 2], starts: &[u32], mut visit: impl FnMut(u32, f64)) {
         for &e in &self.ends_on[layer] {
             let q = self.nodes[e as usize].point;
-            if plane.sees(p, starts, q) {
-                seen.push((e, dist(p, q)));
+            if self.planes[layer].sees(p, starts, q) {
+                visit(e, dist(p, q));
             }
         }
-        seen
     }
 
     /// What a located point sees, cached.
@@ -428,7 +447,7 @@ impl CornerGraph {
         let mut stamp = vec![u32::MAX; n];
         let mut all_starts = Vec::with_capacity(sources.len());
         for (s, a) in sources.iter().enumerate() {
-            let (plane, p) = (&self.planes[a.layer], [a.point.x, a.point.y]);
+            let p = [a.point.x, a.point.y];
             let starts = starts_of(&layers[a.layer], a);
             let mut take = |node: u32, d: f64| {
                 let slot = &mut via_corner[node as usize];
@@ -436,21 +455,15 @@ impl CornerGraph {
                     *slot = d;
                 }
             };
-            plane.visible_vertices(p, &starts, &mut stack, |v| {
-                let node = self.node_of[a.layer][v as usize];
-                if node != NONE && stamp[node as usize] != s as u32 {
+            self.visible_corners(a.layer, p, &starts, &mut stack, |node, d| {
+                if stamp[node as usize] != s as u32 {
                     stamp[node as usize] = s as u32;
                     if tangent_at(&self.nodes[node as usize], p) {
-                        take(node, dist(p, plane.points[v as usize]));
+                        take(node, d);
                     }
                 }
             });
-            for &e in &self.ends_on[a.layer] {
-                let q = self.nodes[e as usize].point;
-                if plane.sees(p, &starts, q) {
-                    take(e, dist(p, q));
-                }
-            }
+            self.visible_ends(a.layer, p, &starts, &mut take);
             all_starts.push(starts);
         }
         let mut to = vec![f64::INFINITY; n];
