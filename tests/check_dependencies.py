@@ -9,6 +9,8 @@ and `cargo tree`.
 * Sibling crates (the `siblings` groups) do not depend on each other, even though the layer list would allow it.
 * No source file is over the size caps (`[size]`), unless it is listed with a reason.
 * The project stands alone: no tracked file reads the reference folder beside a developer's checkout.
+* A target that opts out of a test harness (`test = false`, `doctest = false` in its Cargo.toml) has no tests of that
+  kind in its sources, so none is silently skipped.
 Exits non-zero with one line per violation.
 """
 
@@ -120,6 +122,39 @@ def standalone_problems(files: list) -> list:
     return problems
 
 
+TEST_ATTRIBUTE = re.compile(r"#\[(\w+::)?test\b|\bproptest!")
+FENCE = re.compile(r"^\s*//[/!]\s*```\s*([\w,-]*)")
+NOT_RUN = {"text", "ignore", "sh", "toml", "json", "sql", "console", "csv", "python", "bash"}
+
+
+def harness_problems(packages: list) -> list:
+    """Targets with `test = false` whose sources hold a test, or `doctest = false` whose docs hold an example."""
+    import pathlib
+    repo = pathlib.Path(__file__).resolve().parent.parent
+    problems = []
+    for pkg in packages:
+        for target in pkg["targets"]:
+            kinds = set(target["kind"])
+            if not kinds & {"lib", "rlib", "bin"}:
+                continue
+            src = pathlib.Path(target["src_path"]).parent
+            for path in sorted(src.rglob("*.rs")):
+                rel = path.relative_to(repo)
+                fence_open = False
+                for n, line in enumerate(path.read_text().splitlines(), 1):
+                    if not target.get("test", True) and TEST_ATTRIBUTE.search(line.split("//")[0]):
+                        problems.append(f"{rel}:{n}: a test in {pkg['name']}'s {target['name']}, whose Cargo.toml "
+                                        "says test = false (move it to tests/, or drop test = false)")
+                    fence = FENCE.match(line)
+                    if fence:
+                        langs = set(fence.group(1).split(",")) - {""}
+                        if not fence_open and not target.get("doctest", True) and not langs & NOT_RUN:
+                            problems.append(f"{rel}:{n}: a doc example in {pkg['name']}, whose Cargo.toml says "
+                                            "doctest = false (mark it ```text, or drop doctest = false)")
+                        fence_open = not fence_open
+    return problems
+
+
 def main() -> int:
     meta = json.loads(subprocess.run(
         ["cargo", "metadata", "--format-version", "1", "--no-deps", "--locked"],
@@ -147,6 +182,7 @@ def main() -> int:
                 problems.append(f"{name} reaches {external} (allowed only in {', '.join(sorted(allowed))})")
     problems.extend(boundary_problems())
     problems.extend(runner_problems())
+    problems.extend(harness_problems(list(members.values())))
     files = tracked_files()
     problems.extend(size_problems(files))
     problems.extend(standalone_problems(files))
