@@ -97,6 +97,27 @@ fn topology_writes_tables_that_sql_reads() {
     assert!(csv.ends_with(",true\n"), "{csv}");
     let o = sql("SELECT min(node_id), count(*) BETWEEN 150 AND 260 FROM nodes");
     assert!(text(&o).0.contains("0,true"), "{}", text(&o).0);
+    assert!(stdout.contains("pool 12000") && stdout.contains("of at most 2500"), "the paper's sizes here: {stdout}");
+    assert!(!err.contains("warning"), "{err}");
+}
+
+/// A node cap too small for the space, or a pool too sparse, is said on stderr, with the figures and the parameter
+/// to change; a size that is not a number is a clear error.
+#[test]
+fn topology_warns_when_the_cover_cannot_reach_r() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("topo");
+    let o = sstg(&["map", "topology", "builtin:apartment", "--out", out.to_str().unwrap(), "--max-nodes", "40"]);
+    let (stdout, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(stdout.contains("40 nodes of at most 40"), "{stdout}");
+    assert!(err.contains("warning: ") && err.contains("node cap of 40 bound") && err.contains("max_nodes"), "{err}");
+    let o = sstg(&["map", "topology", "builtin:apartment", "--out", out.to_str().unwrap(), "--pool-size", "50"]);
+    let err = text(&o).1;
+    assert!(o.status.success() && err.contains("the pool is sparse: 50 points") && err.contains("pool_size"), "{err}");
+    let o = sstg(&["map", "topology", "builtin:apartment", "--out", out.to_str().unwrap(), "--pool-size", "lots"]);
+    let err = text(&o).1;
+    assert!(!o.status.success() && err.contains("expected a whole number or \"auto\""), "{err}");
 }
 
 #[test]

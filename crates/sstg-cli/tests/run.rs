@@ -92,6 +92,24 @@ fn a_run_killed_mid_stage_completes_on_the_next_start_with_the_same_results() {
     assert_eq!(tables(&run), tables(&clean_run), "the resumed run differs from an uninterrupted one");
 }
 
+/// A stage's warning reaches stderr whether the stage runs or comes from the cache: here a topology node cap the
+/// house outgrows, which the run still completes with.
+#[test]
+fn a_stage_warning_is_said_when_it_runs_and_when_it_is_cached() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("small.toml");
+    std::fs::write(&file, SMALL).unwrap();
+    let (run, cache) = (tmp.path().join("run"), tmp.path().join("cache"));
+    let args = ["run", file.to_str().unwrap(), "--out", run.to_str().unwrap(), "--cache", cache.to_str().unwrap()];
+    let args = [&args[..], &["--set", "topology.max_nodes=30"]].concat();
+    for pass in ["ran", "cached"] {
+        let o = sstg(&args, &[]);
+        let said = text(&o);
+        assert!(o.status.success(), "{said}");
+        assert!(said.contains("topology: warning: ") && said.contains("node cap of 30 bound"), "{pass}: {said}");
+    }
+}
+
 #[test]
 fn bad_pipelines_and_settings_name_what_is_valid() {
     let tmp = tempfile::tempdir().unwrap();

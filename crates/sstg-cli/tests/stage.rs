@@ -19,7 +19,13 @@ fn every_stage_one_by_one() {
     ok(&["world", "generate", "--preset", "minival", "--scenes", "1", "--seed", "4", "--out", p(&w)]);
     ok(&["world", "survey", "--world", p(&w), "--out", p(&c), "--scale", "0.1"]);
     let out = ok(&["stage", "topology", "--world", p(&w), "--out", p(&r)]);
-    assert!(out.contains("topology:") && out.contains("cover radius"), "{out}");
+    assert!(out.contains("topology:") && out.contains("cover radius") && !out.contains("warning"), "{out}");
+    // A node cap the house outgrows is said, with the parameter to change.
+    let short = dir.path().join("short");
+    let out = ok(&["stage", "topology", "--world", p(&w), "--out", p(&short), "--set", "max_nodes=30"]);
+    assert!(out.contains("warning: ") && out.contains("node cap of 30 bound") && out.contains("max_nodes"), "{out}");
+    let o = sstg(&["stage", "topology", "--world", p(&w), "--out", p(&short), "--set", "pool_size=many"]);
+    assert!(!o.status.success() && text(&o).contains("expected a whole number or \"auto\""), "{}", text(&o));
     let out = ok(&["stage", "ingest", "--world", p(&w), "--capture", p(&c), "--out", p(&r)]);
     assert!(out.contains("ingest: 1 scenes"), "{out}");
     let out = ok(&["stage", "detect", "--world", p(&w), "--capture", p(&c), "--out", p(&r)]);

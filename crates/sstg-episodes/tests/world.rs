@@ -245,7 +245,8 @@ fn furniture_is_made_of_parts_inside_its_footprint() {
 }
 
 /// Every house of the `full` split: the corner graph (which answers every geodesic on these flat floor plans)
-/// equals the path engine, polyanya, within 1e-6 relative on random pairs, across floors and stairs too.
+/// equals the path engine, polyanya, within 1e-6 relative on random pairs, across floors and stairs too. And every
+/// house is within the paper's scale, so the topology's derived pool and node cap are the paper's 12,000 and 2,500.
 #[test]
 fn corner_graph_equals_the_path_engine_in_every_full_house() {
     let dir = tempfile::tempdir().unwrap();
@@ -259,6 +260,8 @@ fn corner_graph_equals_the_path_engine_in_every_full_house() {
             .build(&sstg_nav::build::floorplan::FloorPlanParams::default())
             .unwrap();
         assert!(mesh.corner_graph().is_some(), "{scene}");
+        let (auto, area) = (sstg_nav::topology::TopologyParams::default(), mesh.area_m2());
+        assert_eq!((auto.pool_for(area), auto.cap_for(area)), (12_000, 2_500), "{scene}: {area} m²");
         for pair in mesh.sample(300, 3, false).chunks(2) {
             let (a, b) = (&pair[0], &pair[1]);
             let (ours, theirs) = (mesh.geodesic_between(a, b), mesh.search_geodesic_between(a, b));

@@ -30,19 +30,40 @@ const MOVES: [(i64, i64); 16] = [
 /// Shortest 16-connected path length between two cells, metres, with no corner cutting (every cell a move
 /// passes through must be free). `None` when unreachable or either cell is not free.
 pub fn dijkstra16(mask: &FreeMask, from: (i64, i64), to: (i64, i64)) -> Option<f64> {
-    let (w, h) = (mask.width as i64, mask.height as i64);
-    let free = |x: i64, y: i64| x >= 0 && y >= 0 && x < w && y < h && mask.free[(y * w + x) as usize];
-    if !free(from.0, from.1) || !free(to.0, to.1) {
+    if !is_free(mask, to) {
         return None;
     }
-    let mut dist = vec![f64::INFINITY; (w * h) as usize];
+    search(mask, from, Some(to)).and_then(|(_, reached)| reached).map(|d| d * mask.resolution_m)
+}
+
+/// Shortest 16-connected path lengths from one cell to every cell, metres, row-major (`y * width + x`);
+/// infinity where unreachable. One search answers every target of a source. `None` when `from` is not free.
+pub fn dijkstra16_field(mask: &FreeMask, from: (i64, i64)) -> Option<Vec<f64>> {
+    let (dist, _) = search(mask, from, None)?;
+    Some(dist.into_iter().map(|d| d * mask.resolution_m).collect())
+}
+
+fn is_free(mask: &FreeMask, (x, y): (i64, i64)) -> bool {
+    let (w, h) = (mask.width as i64, mask.height as i64);
+    x >= 0 && y >= 0 && x < w && y < h && mask.free[(y * w + x) as usize]
+}
+
+/// Dijkstra in cell units from `from`, stopping when `to` is settled (its distance second) or when every
+/// reachable cell is.
+fn search(mask: &FreeMask, from: (i64, i64), to: Option<(i64, i64)>) -> Option<(Vec<f64>, Option<f64>)> {
+    let w = mask.width as i64;
+    let free = |x: i64, y: i64| is_free(mask, (x, y));
+    if !free(from.0, from.1) {
+        return None;
+    }
+    let mut dist = vec![f64::INFINITY; mask.free.len()];
     let mut heap = BinaryHeap::new();
     dist[(from.1 * w + from.0) as usize] = 0.0;
     heap.push((Reverse(0u64), from));
     while let Some((Reverse(bits), (x, y))) = heap.pop() {
         let d = f64::from_bits(bits);
-        if (x, y) == to {
-            return Some(d * mask.resolution_m);
+        if Some((x, y)) == to {
+            return Some((dist, Some(d)));
         }
         if d > dist[(y * w + x) as usize] {
             continue;
@@ -65,7 +86,7 @@ pub fn dijkstra16(mask: &FreeMask, from: (i64, i64), to: (i64, i64)) -> Option<f
             }
         }
     }
-    None
+    Some((dist, None))
 }
 
 /// The navigable cells of each layer of `mesh` at `resolution_m`, in layer order: a cell is free when its centre
@@ -154,5 +175,23 @@ mod tests {
         assert!(!mask.free[0] && mask.free[mask.width + 1], "the border is blocked, the first cell inside free");
         let d = dijkstra16(&mask, (1, 1), (20, 10)).unwrap();
         assert!((d - (19f64.powi(2) + 9f64.powi(2)).sqrt() * 0.1).abs() < 0.05, "{d}");
+    }
+
+    /// One search's field gives every target the distance a search to that target alone gives, around a wall.
+    #[test]
+    fn a_field_equals_the_searches_to_each_target() {
+        let (w, h) = (30usize, 20usize);
+        let mut free = vec![true; w * h];
+        for y in 0..15 {
+            free[y * w + 12] = false;
+        }
+        let mask = FreeMask { width: w, height: h, resolution_m: 0.05, origin: [0.0; 2], origin_yaw_rad: 0.0, free };
+        let field = dijkstra16_field(&mask, (2, 3)).unwrap();
+        for (x, y) in [(2, 3), (11, 0), (13, 0), (29, 19), (20, 5)] {
+            let one = dijkstra16(&mask, (2, 3), (x, y)).unwrap();
+            assert_eq!(field[y as usize * w + x as usize].to_bits(), one.to_bits(), "({x}, {y})");
+        }
+        assert!(field[12].is_infinite(), "a wall cell is never reached");
+        assert_eq!(dijkstra16_field(&mask, (12, 0)), None, "a source on the wall");
     }
 }

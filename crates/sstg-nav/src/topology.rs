@@ -1,8 +1,105 @@
 //! Goal-independent topology (REFERENCE.md §1): the navigable pool, greedy farthest-point cover, edges.
+//!
+//! The paper's pool (12,000 points) and node cap (2,500) were sized for HM3D houses of 100–400 m². Left unset
+//! ([`Count::Auto`]), both follow the navigable area instead (ARCHITECTURE.md, docs/design/navigable-space.md):
+//!
+//! - pool: 12,000 points up to [`PAPER_SCALE_M2`] (every HM3D-sized scene, so the paper's tables are unchanged),
+//!   then the same density, 12 points per m², beyond it;
+//! - node cap: 2,500, or the packing bound when that is larger (from 628 m² at r = 0.8 m). Each node the cover
+//!   adds is more than r from every node before it, so disks of radius r / 2 around the nodes are disjoint; twice
+//!   the area over a disk's area (the factor for disks cut by walls and narrow corridors) bounds the nodes a cover
+//!   of r can need. The cap then does not bind, and the cover reaches r. Where the paper's cap did not bind (every
+//!   HM3D-sized scene), a larger one changes nothing.
+//!
+//! When the cover still ends above r (a fixed cap too small for the building), or the pool is too sparse for the
+//! cover it measures to mean anything, [`Topology::warnings`] says so and why.
+
+use std::collections::HashMap;
 
 use nalgebra::Point3;
 
 use crate::mesh::{Location, NavMesh};
+
+/// The paper's pool size.
+pub const PAPER_POOL: usize = 12_000;
+/// The paper's node cap (the authors' max_nodes).
+pub const PAPER_MAX_NODES: usize = 2_500;
+/// The navigable area up to which a derived pool is the paper's 12,000 points, m²; beyond it the pool keeps that
+/// density (12 per m²). It is above every HM3D-sized scene (the embedded houses are checked against it).
+pub const PAPER_SCALE_M2: f64 = 1_000.0;
+
+/// A size that is either given or derived from the navigable area (`"auto"` in a pipeline file or `--set`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Count {
+    /// Derived from the navigable area (the module's rule).
+    #[default]
+    Auto,
+    /// Exactly this many.
+    Fixed(usize),
+}
+
+impl Count {
+    /// The count for a scene, `derived` when [`Count::Auto`].
+    pub fn or(self, derived: usize) -> usize {
+        match self {
+            Count::Auto => derived,
+            Count::Fixed(n) => n,
+        }
+    }
+}
+
+impl std::fmt::Display for Count {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Count::Auto => f.write_str("auto"),
+            Count::Fixed(n) => write!(f, "{n}"),
+        }
+    }
+}
+
+impl std::str::FromStr for Count {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim() {
+            "auto" => Ok(Count::Auto),
+            t => t.parse().map(Count::Fixed).map_err(|_| format!("{s:?}: expected a whole number or \"auto\"")),
+        }
+    }
+}
+
+impl serde::Serialize for Count {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Count::Auto => s.serialize_str("auto"),
+            Count::Fixed(n) => s.serialize_u64(*n as u64),
+        }
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Count {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visit;
+        impl serde::de::Visitor<'_> for Visit {
+            type Value = Count;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a whole number or \"auto\"")
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Count, E> {
+                usize::try_from(v).map(Count::Fixed).map_err(|_| E::custom(format!("{v} is too large")))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Count, E> {
+                u64::try_from(v)
+                    .map_err(|_| E::custom(format!("{v}: expected a whole number >= 0 or \"auto\"")))
+                    .and_then(|v| self.visit_u64(v))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Count, E> {
+                v.parse().map_err(E::custom)
+            }
+        }
+        d.deserialize_any(Visit)
+    }
+}
 
 /// Topology parameters, with the paper's values as defaults.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -10,12 +107,12 @@ use crate::mesh::{Location, NavMesh};
 pub struct TopologyParams {
     /// Seed of the navigable pool (the authors use 20260719 + scene index).
     pub seed: u64,
-    /// Number of pool points drawn uniformly by area.
-    pub pool_size: usize,
+    /// Number of pool points drawn uniformly by area (`auto`: the paper's 12,000 up to 1,000 m², then 12 per m²).
+    pub pool_size: Count,
     /// r: every pool point ends within this 3-D distance of a node (inclusive), metres.
     pub cover_radius_m: f64,
-    /// Node cap (the authors' max_nodes; never binding at the paper's scale).
-    pub max_nodes: usize,
+    /// Node cap (the authors' max_nodes, 2,500; `auto`: that or the packing bound of the area, if larger).
+    pub max_nodes: Count,
     /// Neighbours tested per node (Euclidean-nearest).
     pub neighbors: usize,
     /// Longest edge, straight line, metres.
@@ -31,14 +128,29 @@ impl Default for TopologyParams {
     fn default() -> Self {
         Self {
             seed: 20_260_719,
-            pool_size: 12_000,
+            pool_size: Count::Auto,
             cover_radius_m: 0.8,
-            max_nodes: 2_500,
+            max_nodes: Count::Auto,
             neighbors: 8,
             max_edge_m: 2.4,
             max_edge_geodesic_m: 3.84,
             asymmetric_neighbors: false,
         }
+    }
+}
+
+impl TopologyParams {
+    /// The pool size for a scene of `area_m2` navigable square metres.
+    pub fn pool_for(&self, area_m2: f64) -> usize {
+        let density = PAPER_POOL as f64 / PAPER_SCALE_M2;
+        self.pool_size.or(PAPER_POOL.max((area_m2 * density).ceil() as usize))
+    }
+
+    /// The node cap for a scene of `area_m2` navigable square metres.
+    pub fn cap_for(&self, area_m2: f64) -> usize {
+        let disk = std::f64::consts::PI * self.cover_radius_m * self.cover_radius_m / 4.0;
+        let packing = (2.0 * area_m2 / disk).ceil();
+        self.max_nodes.or(if packing.is_finite() { PAPER_MAX_NODES.max(packing as usize) } else { PAPER_MAX_NODES })
     }
 }
 
@@ -123,21 +235,60 @@ pub struct Topology {
     pub edges: Vec<Edge>,
     /// Geodesic queries made for edges.
     pub geodesic_calls: usize,
+    /// The navigable area the pool was drawn over, m².
+    pub area_m2: f64,
+    /// The node cap the cover ran with (given, or derived from the area).
+    pub max_nodes: usize,
+    /// The cover radius asked for, metres.
+    pub target_radius_m: f64,
+}
+
+impl Topology {
+    /// What is wrong with this topology, for people: the cover ended above r (the node cap bound), or the pool is
+    /// so sparse (a point every `sqrt(area / pool)` metres, more than r / 2) that a cover measured on it says
+    /// little about the space between its points. Empty when neither.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.cover_radius_m > self.target_radius_m {
+            out.push(format!(
+                "the cover radius is {:.2} m, above r = {} m: the node cap of {} bound over {:.0} m² of navigable \
+                 space (raise max_nodes, or leave it auto to derive it from the area)",
+                self.cover_radius_m, self.target_radius_m, self.max_nodes, self.area_m2
+            ));
+        }
+        let spacing = (self.area_m2 / self.pool.len().max(1) as f64).sqrt();
+        if !self.pool.is_empty() && spacing > self.target_radius_m / 2.0 {
+            out.push(format!(
+                "the pool is sparse: {} points over {:.0} m² ({:.2} per m², one every {spacing:.2} m against r = {} m), \
+                 so the cover is measured on too few points (raise pool_size, or leave it auto)",
+                self.pool.len(),
+                self.area_m2,
+                self.pool.len() as f64 / self.area_m2.max(f64::MIN_POSITIVE),
+                self.target_radius_m
+            ));
+        }
+        out
+    }
 }
 
 /// Edges over `nodes`: each node's `neighbors` Euclidean-nearest (stable order, self excluded), straight
-/// line ≤ `max_edge_m` and geodesic ≤ `max_edge_geodesic_m`.
+/// line ≤ `max_edge_m` and geodesic ≤ `max_edge_geodesic_m`. Only nodes within `max_edge_m` can make an edge,
+/// so each node looks at the grid cells (of that size) around it, not at every node: the same edges as a scan
+/// of all pairs, at a cost that grows with the nodes, not their square.
 pub fn build_edges(mesh: &NavMesh, nodes: &[Location], params: &TopologyParams) -> (Vec<Edge>, usize) {
-    let n = nodes.len();
+    let near = Near::new(nodes, params.max_edge_m);
     let mut candidates: Vec<(usize, usize)> = Vec::new();
-    for i in 0..n {
-        let mut order: Vec<(f64, usize)> =
-            (0..n).filter(|&j| j != i).map(|j| ((nodes[j].point - nodes[i].point).norm(), j)).collect();
-        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        for &(d, j) in order.iter().take(params.neighbors) {
-            if d > params.max_edge_m {
-                break;
+    let mut order: Vec<(f64, usize)> = Vec::new();
+    for (i, node) in nodes.iter().enumerate() {
+        order.clear();
+        near.within(&node.point, |j| {
+            let d = (nodes[j].point - node.point).norm();
+            if j != i && d <= params.max_edge_m {
+                order.push((d, j));
             }
+        });
+        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        for &(_, j) in order.iter().take(params.neighbors) {
             if params.asymmetric_neighbors && j < i {
                 continue;
             }
@@ -160,14 +311,61 @@ pub fn build_edges(mesh: &NavMesh, nodes: &[Location], params: &TopologyParams) 
     (edges, candidates.len())
 }
 
-/// Pool, cover and edges for one mesh.
+/// Nodes bucketed in square cells of the longest edge, in plan (x, y): every node within that distance in 3-D
+/// is in the 3 × 3 cells around a point. A non-finite or non-positive cell size puts every node in one cell.
+struct Near {
+    cell_m: f64,
+    cells: HashMap<(i64, i64), Vec<usize>>,
+}
+
+impl Near {
+    fn new(nodes: &[Location], cell_m: f64) -> Self {
+        let cell_m = if cell_m.is_finite() && cell_m > 0.0 { cell_m } else { f64::INFINITY };
+        let mut cells: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+        for (i, n) in nodes.iter().enumerate() {
+            cells.entry(Self::key(cell_m, &n.point)).or_default().push(i);
+        }
+        Self { cell_m, cells }
+    }
+
+    fn key(cell_m: f64, p: &Point3<f64>) -> (i64, i64) {
+        // `as` saturates, and an infinite cell maps every point to (0, 0).
+        ((p.x / cell_m).floor() as i64, (p.y / cell_m).floor() as i64)
+    }
+
+    /// Calls `f` with every node index in the cells around `p` (each once; with one infinite cell, the eight
+    /// around it are empty).
+    fn within(&self, p: &Point3<f64>, mut f: impl FnMut(usize)) {
+        let (cx, cy) = Self::key(self.cell_m, p);
+        for dx in -1..=1i64 {
+            for dy in -1..=1i64 {
+                if let Some(list) = self.cells.get(&(cx.saturating_add(dx), cy.saturating_add(dy))) {
+                    list.iter().copied().for_each(&mut f);
+                }
+            }
+        }
+    }
+}
+
+/// Pool, cover and edges for one mesh; the pool size and node cap derived from its area where not given.
 pub fn build_topology(mesh: &NavMesh, params: &TopologyParams) -> Topology {
-    let pool = mesh.sample(params.pool_size, params.seed, false);
+    let area_m2 = mesh.area_m2();
+    let pool = mesh.sample(params.pool_for(area_m2), params.seed, false);
     let points: Vec<Point3<f64>> = pool.iter().map(|l| l.point).collect();
-    let cover = farthest_cover(&points, params.cover_radius_m, params.max_nodes);
+    let max_nodes = params.cap_for(area_m2);
+    let cover = farthest_cover(&points, params.cover_radius_m, max_nodes);
     let nodes: Vec<Location> = cover.selected.iter().map(|&i| pool[i]).collect();
     let (edges, geodesic_calls) = build_edges(mesh, &nodes, params);
-    Topology { pool, nodes, cover_radius_m: cover.radius_m, edges, geodesic_calls }
+    Topology {
+        pool,
+        nodes,
+        cover_radius_m: cover.radius_m,
+        edges,
+        geodesic_calls,
+        area_m2,
+        max_nodes,
+        target_radius_m: params.cover_radius_m,
+    }
 }
 
 #[cfg(test)]
@@ -192,5 +390,96 @@ mod tests {
         assert_eq!(farthest_cover(&pool, 0.8, 10).selected, vec![0]);
         assert_eq!(farthest_cover(&pool, 0.79, 10).selected, vec![0, 1]);
         assert_eq!(farthest_cover(&pool, 0.0, 1).selected.len(), 1, "the node cap binds");
+    }
+
+    fn square(side_m: f64) -> NavMesh {
+        let layer = crate::mesh::LayerInput {
+            floor: 0,
+            z_m: 0.0,
+            vertices: vec![[0.0, 0.0, 0.0], [side_m, 0.0, 0.0], [side_m, side_m, 0.0], [0.0, side_m, 0.0]],
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+            has_heights: false,
+        };
+        NavMesh::new(vec![layer], Vec::new()).unwrap()
+    }
+
+    /// The grid-bucketed edge search gives exactly the edges and candidate count of a scan of every pair (the
+    /// rule as it was written before), in both neighbour readings.
+    #[test]
+    fn bucketed_edges_equal_the_all_pairs_scan() {
+        let mesh = square(30.0);
+        let nodes = mesh.sample(700, 3, false);
+        for asymmetric in [false, true] {
+            let params = TopologyParams { asymmetric_neighbors: asymmetric, ..Default::default() };
+            let mut candidates = Vec::new();
+            for i in 0..nodes.len() {
+                let mut order: Vec<(f64, usize)> = (0..nodes.len())
+                    .filter(|&j| j != i)
+                    .map(|j| ((nodes[j].point - nodes[i].point).norm(), j))
+                    .collect();
+                order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                for &(d, j) in order.iter().take(params.neighbors) {
+                    if d > params.max_edge_m {
+                        break;
+                    }
+                    if !(asymmetric && j < i) {
+                        candidates.push((i.min(j), i.max(j)));
+                    }
+                }
+            }
+            candidates.sort_unstable();
+            candidates.dedup();
+            let (edges, tested) = build_edges(&mesh, &nodes, &params);
+            assert_eq!(tested, candidates.len());
+            let pairs: Vec<(usize, usize)> = edges.iter().map(|e| (e.source, e.target)).collect();
+            assert_eq!(pairs, candidates, "an open square: every candidate is an edge");
+            // An edge limit of infinity puts every node in one cell and still finds the nearest.
+            let far = TopologyParams { max_edge_m: f64::INFINITY, ..params };
+            assert_eq!(build_edges(&mesh, &nodes[..50], &far).1, {
+                let near = TopologyParams { max_edge_m: 1e9, ..params };
+                build_edges(&mesh, &nodes[..50], &near).1
+            });
+        }
+    }
+
+    /// Auto sizes are the paper's at the paper's scale and follow the area beyond it; given sizes are kept.
+    #[test]
+    fn sizes_follow_the_area_beyond_the_papers_scale() {
+        let p = TopologyParams::default();
+        for area in [0.0, 150.0, 400.0, 620.0] {
+            assert_eq!((p.pool_for(area), p.cap_for(area)), (PAPER_POOL, PAPER_MAX_NODES), "{area} m²");
+        }
+        // Beyond 628 m² the cap is the packing bound, which a cover at r cannot reach; the pool stays the paper's
+        // up to 1,000 m².
+        assert_eq!((p.pool_for(PAPER_SCALE_M2), p.cap_for(PAPER_SCALE_M2)), (PAPER_POOL, 3_979));
+        assert_eq!(p.pool_for(PAPER_SCALE_M2 + 1.0), PAPER_POOL + 12);
+        assert_eq!(p.pool_for(9_089.0), 109_068);
+        assert!(p.cap_for(9_089.0) > 9_089 * 3, "{}", p.cap_for(9_089.0));
+        let fixed = TopologyParams { pool_size: Count::Fixed(500), max_nodes: Count::Fixed(7), ..p };
+        assert_eq!((fixed.pool_for(9_089.0), fixed.cap_for(9_089.0)), (500, 7));
+        let json = serde_json::to_string(&fixed).unwrap();
+        assert!(json.contains("\"pool_size\":500") && json.contains("\"max_nodes\":7"), "{json}");
+        let back: TopologyParams = serde_json::from_str(&serde_json::to_string(&p).unwrap()).unwrap();
+        assert_eq!(back, p);
+        let err = serde_json::from_str::<TopologyParams>(r#"{"pool_size": "many"}"#).unwrap_err().to_string();
+        assert!(err.contains("expected a whole number or \"auto\""), "{err}");
+    }
+
+    /// On 3,600 m² (nine times a large house) the derived sizes reach r; the paper's fixed cap does not, and the
+    /// topology says so, as it does for a pool too sparse to measure a cover on.
+    #[test]
+    fn a_large_floor_is_covered_with_derived_sizes_and_a_short_cap_is_reported() {
+        let mesh = square(60.0);
+        let auto = build_topology(&mesh, &TopologyParams::default());
+        assert!(auto.cover_radius_m <= 0.8, "{}", auto.cover_radius_m);
+        assert!(auto.nodes.len() > PAPER_MAX_NODES && auto.warnings().is_empty(), "{:?}", auto.warnings());
+        let paper = TopologyParams { max_nodes: Count::Fixed(PAPER_MAX_NODES), ..Default::default() };
+        let capped = build_topology(&mesh, &paper);
+        assert_eq!(capped.nodes.len(), PAPER_MAX_NODES);
+        let w = capped.warnings();
+        assert!(w.len() == 1 && w[0].contains("node cap of 2500 bound"), "{w:?}");
+        let sparse = TopologyParams { pool_size: Count::Fixed(3_000), ..Default::default() };
+        let w = build_topology(&mesh, &sparse).warnings();
+        assert!(w.iter().any(|w| w.contains("the pool is sparse: 3000 points")), "{w:?}");
     }
 }

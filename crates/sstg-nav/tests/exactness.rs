@@ -201,29 +201,33 @@ fn willow_geodesics_against_a_16_connected_grid() {
     sstg_nav::build::raster::prepare(&mut mask, &params);
     let (w, h, res) = (mask.width as i64, mask.height as i64, mask.resolution_m);
     let free = |x: i64, y: i64| x >= 0 && y >= 0 && x < w && y < h && mask.free[(y * w + x) as usize];
-    let pts = mesh.sample(120, 3, true);
+    let pts = mesh.sample(126, 3, true);
+    let cell = |q: &Point3<f64>| {
+        (((q.x - mask.origin[0]) / res).floor() as i64, ((q.y - mask.origin[1]) / res).floor() as i64)
+    };
+    let centre = |c: (i64, i64)| {
+        Point3::new(mask.origin[0] + (c.0 as f64 + 0.5) * res, mask.origin[1] + (c.1 as f64 + 0.5) * res, 0.0)
+    };
+    // Six sources, each with one grid search to all its targets (the field equals a search per pair: grid.rs).
+    let (sources, targets) = pts.split_at(6);
     let mut ratios = Vec::new();
-    for pair in pts.chunks(2) {
-        let cell = |q: &Point3<f64>| {
-            (((q.x - mask.origin[0]) / res).floor() as i64, ((q.y - mask.origin[1]) / res).floor() as i64)
-        };
-        let (ca, cb) = (cell(&pair[0].point), cell(&pair[1].point));
-        if !free(ca.0, ca.1) || !free(cb.0, cb.1) {
-            continue;
+    for (k, s) in sources.iter().enumerate() {
+        let ca = cell(&s.point);
+        let Some(field) = sstg_nav::grid::dijkstra16_field(&mask, ca) else { continue };
+        for t in targets.iter().skip(k).step_by(sources.len()) {
+            let cb = cell(&t.point);
+            if !free(cb.0, cb.1) {
+                continue;
+            }
+            let g = field[(cb.1 * w + cb.0) as usize];
+            let (a, b) = (centre(ca), centre(cb));
+            let Some(exact) = mesh.geodesic(&a, &b).ok().flatten() else { continue };
+            if exact < 2.0 || !g.is_finite() {
+                continue;
+            }
+            assert!(g >= exact * (1.0 - 0.01), "grid {g} shorter than exact {exact}");
+            ratios.push(g / exact - 1.0);
         }
-        let centre = |c: (i64, i64)| {
-            Point3::new(mask.origin[0] + (c.0 as f64 + 0.5) * res, mask.origin[1] + (c.1 as f64 + 0.5) * res, 0.0)
-        };
-        let (a, b) = (centre(ca), centre(cb));
-        let (Some(exact), Some(g)) = (mesh.geodesic(&a, &b).ok().flatten(), sstg_nav::grid::dijkstra16(&mask, ca, cb))
-        else {
-            continue;
-        };
-        if exact < 2.0 {
-            continue;
-        }
-        assert!(g >= exact * (1.0 - 0.01), "grid {g} shorter than exact {exact}");
-        ratios.push(g / exact - 1.0);
     }
     assert!(ratios.len() >= 20, "too few comparable pairs: {}", ratios.len());
     let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
@@ -234,7 +238,8 @@ fn willow_geodesics_against_a_16_connected_grid() {
 #[test]
 fn willow_topology_covers_the_pool() {
     let (mesh, _) = sstg_nav::build::occupancy::build_from_yaml(&willow(), &RasterParams::default()).unwrap();
-    let params = sstg_nav::topology::TopologyParams { pool_size: 3000, ..Default::default() };
+    let params =
+        sstg_nav::topology::TopologyParams { pool_size: sstg_nav::topology::Count::Fixed(3000), ..Default::default() };
     let topo = sstg_nav::topology::build_topology(&mesh, &params);
     assert!(topo.cover_radius_m <= 0.8 + 1e-12);
     for q in &topo.pool {

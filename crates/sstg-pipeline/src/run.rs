@@ -379,6 +379,11 @@ impl Runner<'_> {
             };
             eprintln!("{:<28} {what}{}", node.id, rows_line(&r.report));
         }
+        if let Some(Value::Array(notes)) = r.report.get("notes") {
+            for n in notes.iter().filter_map(Value::as_str).filter(|n| n.starts_with(sstg_stage_api::WARNING)) {
+                eprintln!("{}: {n}", node.id);
+            }
+        }
         self.done.insert(node.id.clone(), Done { stage: m.stage.clone(), key: m.key.clone(), manifest: m });
         r
     }

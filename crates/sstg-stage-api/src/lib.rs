@@ -52,4 +52,6 @@ mod stage;
 
 pub use error::{Error, Result, io};
 pub use registry::{AnyStage, Entry, entry, to_json, typed};
-pub use stage::{Ctx, INCOMPLETE, Input, Kind, NoParams, PHASES, Port, Progress, Quiet, Report, Stage, bounded, paths};
+pub use stage::{
+    Ctx, INCOMPLETE, Input, Kind, NoParams, PHASES, Port, Progress, Quiet, Report, Stage, WARNING, bounded, paths,
+};

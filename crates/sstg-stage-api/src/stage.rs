@@ -243,6 +243,10 @@ pub const PHASES: &str = "phases";
 /// The report key of [`Report::incomplete`].
 pub const INCOMPLETE: &str = "incomplete";
 
+/// How a note that people must see begins: `sstg run` prints such notes on stderr whenever it runs the stage or
+/// takes it from the cache (`sstg stage` prints every note).
+pub const WARNING: &str = "warning: ";
+
 /// What a stage reports: rows per output table, counts by status, figures, and lines for people.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Report {

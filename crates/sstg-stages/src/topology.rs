@@ -1,10 +1,12 @@
 //! **topology** → `nodes`, `edges`: the goal-independent survey graph of each scene (REFERENCE.md §1): a
 //! navigable pool of 12,000 points (seed 20260719 + scene index), greedy farthest-point cover at r = 0.8 m,
-//! edges to the 8 nearest neighbours within 2.4 m straight and 3.84 m geodesic.
+//! edges to the 8 nearest neighbours within 2.4 m straight and 3.84 m geodesic. Beyond HM3D's scale the pool
+//! and the node cap follow the navigable area (`sstg_nav::topology`); a cover that still ends above r, or a pool
+//! too sparse to measure one on, is a warning in the report and on stderr.
 
 use std::time::Instant;
 
-use sstg_nav::topology::{TopologyParams, build_topology};
+use sstg_nav::topology::{Count, TopologyParams, build_topology};
 use sstg_tables::edges::EdgeRow;
 use sstg_tables::nodes::NodeRow;
 
@@ -22,8 +24,9 @@ impl Stage for Topology {
     type Params = Params;
     type Error = crate::Error;
     const NAME: &'static str = "topology";
-    /// 2: geodesics from the corner graph (exact where polyanya was not).
-    const VERSION: u32 = 2;
+    /// 2: geodesics from the corner graph (exact where polyanya was not). 3: pool size and node cap `auto`
+    /// (derived from the area; the paper's values at its scale).
+    const VERSION: u32 = 3;
     const ABOUT: &'static str =
         "Navmesh → nodes, edges (farthest-point cover, r = 0.8 m, 8 neighbours, 2.4 m / 3.84 m)";
     const OUTPUTS: &'static [Port] = &[Port::table::<NodeRow>(), Port::table::<EdgeRow>()];
@@ -33,8 +36,12 @@ impl Stage for Topology {
         bounded("topology.cover_radius_m", p.cover_radius_m, (0.0, true), 100.0)?;
         bounded("topology.max_edge_m", p.max_edge_m, (0.0, true), 1000.0)?;
         bounded("topology.max_edge_geodesic_m", p.max_edge_geodesic_m, (0.0, true), 1000.0)?;
-        bounded("topology.pool_size", p.pool_size as f64, (1.0, false), 10_000_000.0)?;
-        bounded("topology.max_nodes", p.max_nodes as f64, (1.0, false), 10_000_000.0)?;
+        if let Count::Fixed(n) = p.pool_size {
+            bounded("topology.pool_size", n as f64, (1.0, false), 10_000_000.0)?;
+        }
+        if let Count::Fixed(n) = p.max_nodes {
+            bounded("topology.max_nodes", n as f64, (1.0, false), 10_000_000.0)?;
+        }
         Ok(bounded("topology.neighbors", p.neighbors as f64, (1.0, false), 1000.0)?)
     }
 
@@ -51,14 +58,27 @@ impl Stage for Topology {
         ctx.put(&mut r, &o.edges)?;
         for s in &o.report {
             r.details.push(format!(
-                "{}: pool {}, {} nodes (cover radius {:.4} m), {} edges from {} geodesic queries, {:.2} s",
-                s.scene_id, s.pool, s.nodes, s.cover_radius_m, s.edges, s.geodesic_calls, s.seconds
+                "{}: {:.0} m², pool {}, {} nodes of at most {} (cover radius {:.4} m), {} edges from {} geodesic \
+                 queries, {:.2} s",
+                s.scene_id,
+                s.area_m2,
+                s.pool,
+                s.nodes,
+                s.max_nodes,
+                s.cover_radius_m,
+                s.edges,
+                s.geodesic_calls,
+                s.seconds
             ));
+            r.notes.extend(s.warnings.iter().map(|w| format!("{WARNING}{}: {w}", s.scene_id)));
         }
         r.summary = format!("topology: {} nodes, {} edges in {} scenes", o.nodes.len(), o.edges.len(), scenes.len());
         Ok(r)
     }
 }
+
+/// How a note that people must see starts (`sstg run` and `sstg stage` print it on stderr).
+pub const WARNING: &str = sstg_stage_api::WARNING;
 
 /// Parameters: sstg-nav's, where `seed` is the base the scene index is added to.
 pub type Params = TopologyParams;
@@ -68,10 +88,14 @@ pub type Params = TopologyParams;
 pub struct SceneReport {
     /// Scene.
     pub scene_id: String,
+    /// Navigable area, m².
+    pub area_m2: f64,
     /// Pool points drawn.
     pub pool: usize,
     /// Nodes.
     pub nodes: usize,
+    /// The node cap the cover ran with.
+    pub max_nodes: usize,
     /// Edges.
     pub edges: usize,
     /// Empirical cover radius, metres.
@@ -80,6 +104,8 @@ pub struct SceneReport {
     pub geodesic_calls: usize,
     /// Seconds.
     pub seconds: f64,
+    /// What is wrong with the cover, for people ([`sstg_nav::topology::Topology::warnings`]).
+    pub warnings: Vec<String>,
 }
 
 /// The stage's tables and report.
@@ -175,12 +201,15 @@ fn one(scene: &str, index: u32, space: &NavSpace, params: &Params) -> Result<Out
     let (nodes, edges) = rows(scene, seed, &mesh, &topo);
     let report = SceneReport {
         scene_id: scene.to_owned(),
+        area_m2: topo.area_m2,
         pool: topo.pool.len(),
         nodes: topo.nodes.len(),
+        max_nodes: topo.max_nodes,
         edges: topo.edges.len(),
         cover_radius_m: topo.cover_radius_m,
         geodesic_calls: topo.geodesic_calls,
         seconds: started.elapsed().as_secs_f64(),
+        warnings: topo.warnings(),
     };
     Ok(Output { nodes, edges, report: vec![report] })
 }

@@ -12,7 +12,7 @@ use nalgebra::Point3;
 use sstg_nav::NavMesh;
 use sstg_nav::build::raster::RasterParams;
 use sstg_nav::build::{Source, load};
-use sstg_nav::topology::{TopologyParams, build_topology};
+use sstg_nav::topology::{Count, TopologyParams, build_topology};
 
 #[derive(Debug, Args)]
 pub struct MeshArgs {
@@ -91,6 +91,12 @@ pub enum MapCommand {
         /// Cover radius r, metres.
         #[arg(long, default_value_t = TopologyParams::default().cover_radius_m)]
         cover_radius: f64,
+        /// Pool points drawn by area; auto: the paper's 12,000 up to 1,000 m² of navigable space, then 12 per m².
+        #[arg(long, default_value = "auto")]
+        pool_size: Count,
+        /// Node cap; auto: the paper's 2,500, or the packing bound of the area at r when larger (never binding).
+        #[arg(long, default_value = "auto")]
+        max_nodes: Count,
         /// Use the authors' asymmetric neighbour test instead of the paper's symmetric one.
         #[arg(long)]
         asymmetric: bool,
@@ -136,11 +142,13 @@ pub fn run(cmd: &MapCommand) -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        MapCommand::Topology { mesh: args, out, scene, seed, cover_radius, asymmetric } => {
+        MapCommand::Topology { mesh: args, out, scene, seed, cover_radius, pool_size, max_nodes, asymmetric } => {
             let (mesh, _, _) = args.load()?;
             let params = TopologyParams {
                 seed: *seed,
                 cover_radius_m: *cover_radius,
+                pool_size: *pool_size,
+                max_nodes: *max_nodes,
                 asymmetric_neighbors: *asymmetric,
                 ..Default::default()
             };
@@ -150,14 +158,20 @@ pub fn run(cmd: &MapCommand) -> Result<ExitCode> {
             let scene_id = scene.clone().unwrap_or_else(|| scene_from_path(&args.map));
             write_topology(out, &scene_id, &mesh, &topo, &params)?;
             println!(
-                "{scene_id}: {} nodes, {} edges ({} geodesic queries), empirical cover radius {:.4} m, pool {}; {:.2} s",
+                "{scene_id}: {} nodes of at most {}, {} edges ({} geodesic queries), empirical cover radius {:.4} m, \
+                 pool {} over {:.0} m²; {:.2} s",
                 topo.nodes.len(),
+                topo.max_nodes,
                 topo.edges.len(),
                 topo.geodesic_calls,
                 topo.cover_radius_m,
                 topo.pool.len(),
+                topo.area_m2,
                 secs
             );
+            for w in topo.warnings() {
+                eprintln!("{}{scene_id}: {w}", sstg_stage_api::WARNING);
+            }
             println!("wrote {}/nodes and {}/edges", out.display(), out.display());
             Ok(ExitCode::SUCCESS)
         }
@@ -347,6 +361,7 @@ fn bench(args: &MeshArgs, pairs: usize, grid: bool) -> Result<ExitCode> {
         found
     );
     // Long queries: random pairs across the largest island.
+    let started = Instant::now();
     let mut times = Vec::new();
     let mut lengths = Vec::new();
     for w in pool.chunks(2).take(pairs) {
@@ -361,10 +376,11 @@ fn bench(args: &MeshArgs, pairs: usize, grid: bool) -> Result<ExitCode> {
         }
     }
     println!(
-        "long queries (random pairs): median {:.1} µs, mean length {:.2} m over {} pairs",
+        "long queries (random pairs): median {:.1} µs, mean length {:.2} m over {} pairs ({:.3} s)",
         median(times),
         lengths.iter().sum::<f64>() / lengths.len().max(1) as f64,
-        lengths.len()
+        lengths.len(),
+        started.elapsed().as_secs_f64()
     );
     search_comparison(&mesh, &pool, pairs);
     one_to_many(&mesh, &pool);
@@ -380,6 +396,7 @@ fn search_comparison(mesh: &NavMesh, pool: &[sstg_nav::Location], pairs: usize) 
     if mesh.corner_graph().is_none() {
         return;
     }
+    let started = Instant::now();
     let (mut times, mut shorter, mut worst, mut compared) = (Vec::new(), 0, 0.0f64, 0);
     for w in pool.chunks(2).take(pairs) {
         if w.len() < 2 {
@@ -398,8 +415,9 @@ fn search_comparison(mesh: &NavMesh, pool: &[sstg_nav::Location], pairs: usize) 
     }
     println!(
         "path engine (polyanya) on the same pairs: median {:.1} µs; the corner graph is shorter on {shorter} of \
-         {compared} (polyanya longer by up to {worst:.2} %)",
-        median(times)
+         {compared} (polyanya longer by up to {worst:.2} %) ({:.3} s)",
+        median(times),
+        started.elapsed().as_secs_f64()
     );
 }
 
@@ -441,22 +459,36 @@ fn grid_comparison(args: &MeshArgs, mesh: &NavMesh, pairs: usize) -> Result<()> 
     let centre = |c: (i64, i64)| {
         Point3::new(mask.origin[0] + (c.0 as f64 + 0.5) * res, mask.origin[1] + (c.1 as f64 + 0.5) * res, 0.0)
     };
-    let pts = mesh.sample(4 * pairs, 5, true);
+    // One grid search and one exact distance field per source, each answering many targets: the comparison
+    // finishes on a large building, where a search per pair would not.
+    let sources = pairs.clamp(1, 50);
+    let per_source = pairs.div_ceil(sources);
+    let pts = mesh.sample(sources + 4 * pairs, 5, true);
+    let (heads, tails) = pts.split_at(sources.min(pts.len()));
     let mut excess = Vec::new();
     let started = Instant::now();
-    for w in pts.chunks(2) {
-        if excess.len() >= pairs {
-            break;
-        }
-        let (ca, cb) = (cell(&w[0].point), cell(&w[1].point));
-        let (a, b) = (centre(ca), centre(cb));
-        let (Some(la), Some(lb)) = (mesh.locate(&a), mesh.locate(&b)) else { continue };
-        let (Some(exact), Some(g)) = (mesh.geodesic_between(&la, &lb), sstg_nav::grid::dijkstra16(&mask, ca, cb))
-        else {
-            continue;
-        };
-        if exact >= 2.0 {
-            excess.push(100.0 * (g / exact - 1.0));
+    let (w, h) = (mask.width as i64, mask.height as i64);
+    for (k, s) in heads.iter().enumerate() {
+        let cs = cell(&s.point);
+        let Some(ls) = mesh.locate(&centre(cs)) else { continue };
+        let Some(grid_field) = sstg_nav::grid::dijkstra16_field(&mask, cs) else { continue };
+        let exact_field = mesh.distance_field(std::slice::from_ref(&ls));
+        let mut taken = 0;
+        for t in tails.iter().skip(k).step_by(sources) {
+            if taken == per_source || excess.len() >= pairs {
+                break;
+            }
+            let ct = cell(&t.point);
+            if ct.0 < 0 || ct.1 < 0 || ct.0 >= w || ct.1 >= h {
+                continue;
+            }
+            let g = grid_field[(ct.1 * w + ct.0) as usize];
+            let Some(lt) = mesh.locate(&centre(ct)) else { continue };
+            let Some(exact) = exact_field.to(mesh, &lt) else { continue };
+            if g.is_finite() && exact >= 2.0 {
+                excess.push(100.0 * (g / exact - 1.0));
+                taken += 1;
+            }
         }
     }
     let n = excess.len().max(1) as f64;
@@ -464,7 +496,8 @@ fn grid_comparison(args: &MeshArgs, mesh: &NavMesh, pairs: usize) -> Result<()> 
     let max = excess.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let min = excess.iter().copied().fold(f64::INFINITY, f64::min);
     println!(
-        "16-connected grid vs exact over {} pairs (>= 2 m, same cell centres): mean {mean:+.2} %, median {:+.2} %, min {min:+.2} %, max {max:+.2} % ({:.1} s)",
+        "16-connected grid vs exact over {} pairs from {sources} sources (>= 2 m, same cell centres; one grid search and \
+         one distance field per source): mean {mean:+.2} %, median {:+.2} %, min {min:+.2} %, max {max:+.2} % ({:.1} s)",
         excess.len(),
         median(excess.clone()),
         started.elapsed().as_secs_f64()
