@@ -120,6 +120,42 @@ fn topology_warns_when_the_cover_cannot_reach_r() {
     assert!(!o.status.success() && err.contains("expected a whole number or \"auto\""), "{err}");
 }
 
+/// A generated office floor is a map_server map every `sstg map` command reads; bad sizes are clear errors.
+#[test]
+fn a_generated_office_floor_is_a_map_the_map_commands_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("office");
+    let args = [
+        "map",
+        "generate",
+        "--out",
+        out.to_str().unwrap(),
+        "--width",
+        "50",
+        "--depth",
+        "36",
+        "--seed",
+        "2",
+        "--ragged",
+        "0",
+    ];
+    let o = sstg(&args);
+    let (stdout, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(stdout.contains("rooms with a door") && stdout.contains("office.yaml"), "{stdout}");
+    let first = std::fs::read(out.join("office.pgm")).unwrap();
+    assert!(sstg(&args).status.success());
+    assert_eq!(std::fs::read(out.join("office.pgm")).unwrap(), first, "the same seed, the same map");
+    let yaml = out.join("office.yaml");
+    let o = sstg(&["map", "info", yaml.to_str().unwrap()]);
+    let (stdout, err) = text(&o);
+    assert!(o.status.success() && stdout.contains("islands:"), "{stdout}{err}");
+    let o = sstg(&["map", "topology", yaml.to_str().unwrap(), "--out", dir.path().join("t").to_str().unwrap()]);
+    assert!(o.status.success() && !text(&o).1.contains("warning"), "{}", text(&o).1);
+    let o = sstg(&["map", "generate", "--out", out.to_str().unwrap(), "--width", "5"]);
+    assert!(!o.status.success() && text(&o).1.contains("expected 30–2000 m"), "{}", text(&o).1);
+}
+
 #[test]
 fn render_writes_a_png() {
     let dir = tempfile::tempdir().unwrap();

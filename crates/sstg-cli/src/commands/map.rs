@@ -44,6 +44,31 @@ impl MeshArgs {
 pub enum MapCommand {
     /// Floors, polygons, navigable area, islands and build time.
     Info(MeshArgs),
+    /// Generate a procedural office floor at building scale as a map_server map (PGM + YAML).
+    ///
+    /// Corridors between blocks of rooms with doors (a few closed: islands of their own), desks and cabinets,
+    /// open-plan halls with pillars, and a laser map's ragged walls. The default is 150 × 110 m, over 10,000 m²
+    /// navigable: a test bed for the `sstg map` commands at the scale of a robot's building.
+    Generate {
+        /// Directory to write office.pgm and office.yaml into.
+        #[arg(long)]
+        out: PathBuf,
+        /// Footprint along x, metres.
+        #[arg(long, default_value_t = sstg_nav::build::office::OfficeParams::default().width_m)]
+        width: f64,
+        /// Footprint along y, metres.
+        #[arg(long, default_value_t = sstg_nav::build::office::OfficeParams::default().depth_m)]
+        depth: f64,
+        /// Cell size, metres.
+        #[arg(long, default_value_t = sstg_nav::build::office::OfficeParams::default().resolution_m)]
+        resolution: f64,
+        /// Seed of every draw.
+        #[arg(long, default_value_t = sstg_nav::build::office::OfficeParams::default().seed)]
+        seed: u64,
+        /// Probability that a free cell beside a wall is occupied (ragged laser-map edges; 0: clean walls).
+        #[arg(long, default_value_t = sstg_nav::build::office::OfficeParams::default().ragged)]
+        ragged: f64,
+    },
     /// Geodesic distances for pairs of points read from a CSV with columns ax,ay,az,bx,by,bz.
     ///
     /// Writes the same columns plus geodesic_m (empty when unreachable). A point off the navmesh is an error
@@ -131,6 +156,25 @@ pub enum MapCommand {
 pub fn run(cmd: &MapCommand) -> Result<ExitCode> {
     match cmd {
         MapCommand::Info(args) => info(args),
+        MapCommand::Generate { out, width, depth, resolution, seed, ragged } => {
+            use sstg_nav::build::office::{OfficeParams, office_floor, write_map_server};
+            let params = OfficeParams {
+                width_m: *width,
+                depth_m: *depth,
+                resolution_m: *resolution,
+                seed: *seed,
+                ragged: *ragged,
+            };
+            let (grid, report) = office_floor(&params)?;
+            let yaml = write_map_server(&grid, out, "office")?;
+            println!(
+                "office floor {width} × {depth} m at {resolution} m ({} × {} cells): {} rooms with a door, {} closed, \
+                 {} open-plan halls, {} desks and cabinets",
+                grid.width, grid.height, report.rooms, report.closed_rooms, report.halls, report.furniture
+            );
+            println!("wrote {} (read it with sstg map info {})", yaml.display(), yaml.display());
+            Ok(ExitCode::SUCCESS)
+        }
         MapCommand::Geodesic { mesh, pairs, out, snap } => geodesic(mesh, pairs, out.as_deref(), *snap),
         MapCommand::Sample { mesh, count, seed, largest_island } => {
             let (mesh, _, _) = mesh.load()?;
@@ -421,23 +465,38 @@ fn search_comparison(mesh: &NavMesh, pool: &[sstg_nav::Location], pairs: usize) 
     );
 }
 
-/// One source to many targets: a distance field from the source, then each target.
+/// How long one part of `sstg map bench` may take before it reports what it measured so far.
+const PART_BUDGET_S: f64 = 20.0;
+
+/// One source to many targets: a distance field from the source, then each target. On a map with no corner graph
+/// every target is a search of its own, so the part stops after [`PART_BUDGET_S`] and reports the targets done.
 fn one_to_many(mesh: &NavMesh, pool: &[sstg_nav::Location]) {
     let sources = pool.len().min(20);
     let targets = &pool[sources..];
     let started = Instant::now();
-    let mut reached = 0usize;
-    for s in &pool[..sources] {
+    let (mut reached, mut done, mut sources_done) = (0usize, 0usize, 0usize);
+    'sources: for s in &pool[..sources] {
         let field = mesh.distance_field(std::slice::from_ref(s));
-        reached += targets.iter().filter(|t| field.to(mesh, t).is_some()).count();
+        sources_done += 1;
+        for chunk in targets.chunks(256) {
+            reached += chunk.iter().filter(|t| field.to(mesh, t).is_some()).count();
+            done += chunk.len();
+            if started.elapsed().as_secs_f64() > PART_BUDGET_S {
+                break 'sources;
+            }
+        }
     }
     let s = started.elapsed().as_secs_f64();
-    let n = sources * targets.len();
+    let stopped = if done < sources * targets.len() {
+        format!("; stopped after {PART_BUDGET_S} s, {done} of {} targets", sources * targets.len())
+    } else {
+        String::new()
+    };
     println!(
-        "one-to-many: {sources} sources × {} targets in {s:.3} s = {:.0} targets/s on one core ({reached} reachable; \
-         each target's visible corners computed once, then cached)",
+        "one-to-many: {sources_done} sources × {} targets in {s:.3} s = {:.0} targets/s on one core ({reached} reachable; \
+         each target's visible corners computed once, then cached{stopped})",
         targets.len(),
-        n as f64 / s
+        done as f64 / s
     );
 }
 

@@ -12,6 +12,7 @@
 pub mod floorplan;
 pub mod habitat;
 pub mod occupancy;
+pub mod office;
 pub mod raster;
 
 use std::path::{Path, PathBuf};
