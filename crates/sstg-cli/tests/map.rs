@@ -153,7 +153,20 @@ fn a_generated_office_floor_is_a_map_the_map_commands_read() {
     let o = sstg(&["map", "topology", yaml.to_str().unwrap(), "--out", dir.path().join("t").to_str().unwrap()]);
     assert!(o.status.success() && !text(&o).1.contains("warning"), "{}", text(&o).1);
     let o = sstg(&["map", "generate", "--out", out.to_str().unwrap(), "--width", "5"]);
-    assert!(!o.status.success() && text(&o).1.contains("expected 30–2000 m"), "{}", text(&o).1);
+    assert!(!o.status.success() && text(&o).1.contains("expected 15–2000 m"), "{}", text(&o).1);
+}
+
+/// The scale benchmark prints a row per footprint, with every column filled; a malformed size is refused.
+#[test]
+fn the_scale_benchmark_prints_a_row_per_size() {
+    let o = sstg(&["bench", "scale", "--sizes", "20x15", "--pairs", "20"]);
+    let (stdout, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    let row = stdout.lines().find(|l| l.starts_with("| 20 × 15 m |")).unwrap_or_else(|| panic!("{stdout}"));
+    assert_eq!(row.matches('|').count(), 11, "{row}");
+    assert!(row.contains("12000, ") && row.contains(" µs ("), "{row}");
+    let o = sstg(&["bench", "scale", "--sizes", "big"]);
+    assert!(!o.status.success() && text(&o).1.contains("expected WIDTHxDEPTH"), "{}", text(&o).1);
 }
 
 #[test]

@@ -153,6 +153,21 @@ pub enum BenchCommand {
         #[arg(long, default_value = "data/bench/capture-memory")]
         dir: PathBuf,
     },
+    /// Navigable space against the size of the building: generated office floors (`sstg map generate`) from a
+    /// house to a campus, each with its navmesh build, corner graph (or why none), short, long and one-to-many
+    /// geodesics (one-to-many stops after 10 s per size), the topology with its derived pool and node cap, and the
+    /// peak memory. One Markdown row per size.
+    Scale {
+        /// Footprints, WIDTHxDEPTH in metres.
+        #[arg(long, value_delimiter = ',', default_value = "25x20,45x30,70x50,100x75,150x110,200x150")]
+        sizes: Vec<String>,
+        /// Pairs per query measurement.
+        #[arg(long, default_value_t = 500)]
+        pairs: usize,
+        /// The floors' seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
 }
 
 fn fuzz(inputs: u64, only: Option<&str>, seed: u64, crashes: &std::path::Path) -> Result<ExitCode> {
@@ -597,6 +612,7 @@ pub fn run(cmd: &BenchCommand) -> Result<ExitCode> {
         }
         BenchCommand::Fuzz { inputs, target, seed, crashes } => fuzz(*inputs, target.as_deref(), *seed, crashes),
         BenchCommand::CaptureMemory { gb, dir } => super::bench_memory::run(*gb, dir),
+        BenchCommand::Scale { sizes, pairs, seed } => super::bench_scale::run(sizes, *pairs, *seed),
     }
 }
 

@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod bench_memory;
 pub mod bench_processes;
+pub mod bench_scale;
 pub mod capture;
 pub mod figures;
 pub mod map;

@@ -84,9 +84,9 @@ impl Canvas {
 /// at the bottom, origin at the grid's corner, one metre outside the footprint).
 pub fn office_floor(params: &OfficeParams) -> Result<(OccupancyGrid, OfficeReport)> {
     let ok = |v: f64, lo: f64, hi: f64| v.is_finite() && v >= lo && v <= hi;
-    if !ok(params.width_m, 30.0, 2_000.0) || !ok(params.depth_m, 20.0, 2_000.0) {
+    if !ok(params.width_m, 15.0, 2_000.0) || !ok(params.depth_m, 12.0, 2_000.0) {
         return Err(Error::BadInput(format!(
-            "office floor {} × {} m: expected 30–2000 m by 20–2000 m",
+            "office floor {} × {} m: expected 15–2000 m by 12–2000 m",
             params.width_m, params.depth_m
         )));
     }
@@ -254,6 +254,6 @@ mod tests {
         let (mesh, _) = grid.build(0.25, &super::super::raster::RasterParams::default(), "office").unwrap();
         assert!(mesh.area_m2() > 0.5 * 60.0 * 40.0, "{}", mesh.area_m2());
         let bad = OfficeParams { width_m: f64::NAN, ..p };
-        assert!(office_floor(&bad).unwrap_err().to_string().contains("expected 30–2000 m"));
+        assert!(office_floor(&bad).unwrap_err().to_string().contains("expected 15–2000 m"));
     }
 }
