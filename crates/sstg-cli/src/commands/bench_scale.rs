@@ -12,13 +12,10 @@ use sstg_nav::build::raster::RasterParams;
 use sstg_nav::topology::{TopologyParams, build_topology};
 use sstg_pipeline::memory;
 
+use super::map::median;
+
 /// How long the one-to-many measurement of one size may take before it reports the targets it did.
 const ONE_TO_MANY_BUDGET_S: f64 = 10.0;
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
-}
 
 /// Footprints as `WxD` in metres (e.g. `25x20`).
 fn footprint(text: &str) -> Result<(f64, f64)> {
@@ -50,19 +47,7 @@ pub fn run(sizes: &[String], pairs: usize, seed: u64) -> Result<ExitCode> {
             None => format!("none (over {} corners; polyanya answers)", sstg_nav::mesh::MAX_CORNER_NODES),
         };
         let pool = mesh.sample(4 * pairs.max(1) + 20, 1, true);
-        // Short queries: pairs within 3.84 m, as topology edges make.
-        let head = &pool[..pool.len().min(4000)];
-        let mut near = Vec::new();
-        'fill: for (i, a) in head.iter().enumerate() {
-            for b in &head[i + 1..] {
-                if near.len() == pairs {
-                    break 'fill;
-                }
-                if (a.point - b.point).norm() <= 3.84 {
-                    near.push((*a, *b));
-                }
-            }
-        }
+        let near = super::map::short_pairs(&pool, pairs);
         let t = Instant::now();
         for (a, b) in &near {
             std::hint::black_box(mesh.geodesic_between(a, b));

@@ -354,9 +354,28 @@ fn write_topology(
     Ok(())
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+/// The median (the upper one of an even count; NaN when empty).
+pub(crate) fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
+}
+
+/// Up to `pairs` short query pairs, within 3.84 m straight line (as topology edges and fusion make), from the
+/// first 4,000 points of `pool`.
+pub(crate) fn short_pairs(pool: &[sstg_nav::Location], pairs: usize) -> Vec<(sstg_nav::Location, sstg_nav::Location)> {
+    let mut near = Vec::new();
+    let head = &pool[..pool.len().min(4000)];
+    for (i, a) in head.iter().enumerate() {
+        for b in &head[i + 1..] {
+            if near.len() == pairs {
+                return near;
+            }
+            if (a.point - b.point).norm() <= 3.84 {
+                near.push((*a, *b));
+            }
+        }
+    }
+    near
 }
 
 fn bench(args: &MeshArgs, pairs: usize, grid: bool) -> Result<ExitCode> {
@@ -378,19 +397,7 @@ fn bench(args: &MeshArgs, pairs: usize, grid: bool) -> Result<ExitCode> {
         None => println!("corner graph: none (a surface with heights, or too many corners); polyanya answers"),
     }
     let pool = mesh.sample(20 * pairs.max(1), 1, true);
-    // Short queries: pairs within 3.84 m, as topology edges and fusion tests make.
-    let mut near = Vec::new();
-    let head = &pool[..pool.len().min(4000)];
-    'fill: for (i, a) in head.iter().enumerate() {
-        for b in &head[i + 1..] {
-            if near.len() == pairs {
-                break 'fill;
-            }
-            if (a.point - b.point).norm() <= 3.84 {
-                near.push((*a, *b));
-            }
-        }
-    }
+    let near = short_pairs(&pool, pairs);
     let started = Instant::now();
     let mut found = 0;
     for (a, b) in &near {
