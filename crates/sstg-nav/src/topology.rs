@@ -166,7 +166,15 @@ pub struct Cover {
 /// Greedy farthest-point cover, exactly the authors' `farthest_cover`: start at the pool point nearest the
 /// pool's centroid (first on ties); repeatedly add the point farthest from the nodes so far (first on ties)
 /// until every point is within `radius_m` (inclusive) or `max_nodes` are chosen. 3-D distances.
+///
+/// The same nodes as the authors' scan of the whole pool per node, found faster: a node added at squared distance
+/// M from the others can only bring nearer the points within √M of it (every point is within √M of a node
+/// already), so only the grid cells within √M are visited; and the farthest point comes from a heap of each
+/// point's distance to its nearest node (stale entries skipped), ordered as the scan's `argmax` (largest, then
+/// first). On a campus this is hundreds of times less work; in a house, the same.
 pub fn farthest_cover(pool: &[Point3<f64>], radius_m: f64, max_nodes: usize) -> Cover {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
     if pool.is_empty() || max_nodes == 0 {
         return Cover { selected: Vec::new(), radius_m: 0.0 };
     }
@@ -175,18 +183,89 @@ pub fn farthest_cover(pool: &[Point3<f64>], radius_m: f64, max_nodes: usize) -> 
     let first = argmin(pool.iter().map(|p| d2(p, &centre)));
     let mut selected = vec![first];
     let mut nearest: Vec<f64> = pool.iter().map(|p| d2(p, &pool[first])).collect();
+    // Squared distances are never negative, so their bits order as the values do.
+    let mut heap: BinaryHeap<(u64, Reverse<usize>)> =
+        nearest.iter().enumerate().map(|(i, v)| (v.to_bits(), Reverse(i))).collect();
+    let grid = PoolGrid::new(pool, radius_m);
     while selected.len() < max_nodes {
-        let index = argmax(nearest.iter().copied());
+        let Some(&(bits, Reverse(index))) = heap.peek() else { break };
+        if nearest[index].to_bits() != bits {
+            heap.pop();
+            continue;
+        }
         if nearest[index] <= radius_m * radius_m {
             break;
         }
+        heap.pop();
         selected.push(index);
-        for (n, p) in nearest.iter_mut().zip(pool) {
-            *n = n.min(d2(p, &pool[index]));
-        }
+        let reach = nearest[index];
+        grid.visit(&pool[index], reach.sqrt(), |i| {
+            let d = d2(&pool[i], &pool[index]);
+            if d < nearest[i] {
+                nearest[i] = d;
+                heap.push((d.to_bits(), Reverse(i)));
+            }
+        });
     }
     let radius = nearest.iter().copied().fold(0.0, f64::max).sqrt();
     Cover { selected, radius_m: radius }
+}
+
+/// Pool points bucketed in square plan cells (x, y) over the pool's bounding box, at most as many cells as
+/// points, so a sparse pool over a wide area stays small.
+struct PoolGrid {
+    min: [f64; 2],
+    cell_m: f64,
+    cols: usize,
+    rows: usize,
+    cells: Vec<Vec<u32>>,
+}
+
+impl PoolGrid {
+    fn new(pool: &[Point3<f64>], radius_m: f64) -> Self {
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in pool {
+            lo = [lo[0].min(p.x), lo[1].min(p.y)];
+            hi = [hi[0].max(p.x), hi[1].max(p.y)];
+        }
+        let span = [(hi[0] - lo[0]).max(0.0), (hi[1] - lo[1]).max(0.0)];
+        let even = (span[0] * span[1] / pool.len() as f64).sqrt();
+        let cell_m = [radius_m, even, span[0] / 4096.0, span[1] / 4096.0, 1e-6]
+            .into_iter()
+            .filter(|v| v.is_finite())
+            .fold(f64::MIN_POSITIVE, f64::max);
+        let cols = (span[0] / cell_m).floor() as usize + 1;
+        let rows = (span[1] / cell_m).floor() as usize + 1;
+        let mut cells = vec![Vec::new(); cols * rows];
+        let mut grid = Self { min: lo, cell_m, cols, rows, cells: Vec::new() };
+        for (i, p) in pool.iter().enumerate() {
+            let (c, r) = grid.cell(p);
+            cells[r * cols + c].push(i as u32);
+        }
+        grid.cells = cells;
+        grid
+    }
+
+    fn cell(&self, p: &Point3<f64>) -> (usize, usize) {
+        let at = |v: f64, lo: f64, n: usize| (((v - lo) / self.cell_m).floor().max(0.0) as usize).min(n - 1);
+        (at(p.x, self.min[0], self.cols), at(p.y, self.min[1], self.rows))
+    }
+
+    /// Calls `f` with every point in the cells within `reach` metres (in plan) of `p`.
+    fn visit(&self, p: &Point3<f64>, reach: f64, mut f: impl FnMut(usize)) {
+        let span = |v: f64, lo: f64, n: usize| {
+            let a = ((v - reach - lo) / self.cell_m).floor().max(0.0);
+            let b = ((v + reach - lo) / self.cell_m).floor().max(0.0);
+            (a.min((n - 1) as f64) as usize, b.min((n - 1) as f64) as usize)
+        };
+        let (c0, c1) = span(p.x, self.min[0], self.cols);
+        let (r0, r1) = span(p.y, self.min[1], self.rows);
+        for r in r0..=r1 {
+            for &i in self.cells[r * self.cols + c0..=r * self.cols + c1].iter().flatten() {
+                f(i as usize);
+            }
+        }
+    }
 }
 
 fn argmin(values: impl Iterator<Item = f64>) -> usize {
@@ -199,6 +278,8 @@ fn argmin(values: impl Iterator<Item = f64>) -> usize {
     best.0
 }
 
+/// The first index of the largest value (the authors' `argmax`; the scan the tests compare the cover with).
+#[cfg(test)]
 fn argmax(values: impl Iterator<Item = f64>) -> usize {
     let mut best = (0, f64::NEG_INFINITY);
     for (i, v) in values.enumerate() {
@@ -481,5 +562,53 @@ mod tests {
         let sparse = TopologyParams { pool_size: Count::Fixed(3_000), ..Default::default() };
         let w = build_topology(&mesh, &sparse).warnings();
         assert!(w.iter().any(|w| w.contains("the pool is sparse: 3000 points")), "{w:?}");
+    }
+
+    /// The authors' scan of the whole pool per node, as it was written: the reference the grid and heap keep.
+    fn scanned_cover(pool: &[Point3<f64>], radius_m: f64, max_nodes: usize) -> Cover {
+        let centre = pool.iter().fold(Point3::origin(), |acc, p| acc + p.coords) / pool.len() as f64;
+        let d2 = |a: &Point3<f64>, b: &Point3<f64>| (a - b).norm_squared();
+        let first = argmin(pool.iter().map(|p| d2(p, &centre)));
+        let mut selected = vec![first];
+        let mut nearest: Vec<f64> = pool.iter().map(|p| d2(p, &pool[first])).collect();
+        while selected.len() < max_nodes {
+            let index = argmax(nearest.iter().copied());
+            if nearest[index] <= radius_m * radius_m {
+                break;
+            }
+            selected.push(index);
+            for (n, p) in nearest.iter_mut().zip(pool) {
+                *n = n.min(d2(p, &pool[index]));
+            }
+        }
+        Cover { selected, radius_m: nearest.iter().copied().fold(0.0, f64::max).sqrt() }
+    }
+
+    /// The grid-and-heap cover selects exactly the scan's nodes, in order, with the same radius to the bit: on
+    /// sampled floors with two storeys, on a lattice (every distance tied many times), with duplicate points,
+    /// with a binding cap, and on one point.
+    #[test]
+    fn the_bucketed_cover_equals_the_scan_of_the_pool() {
+        let mesh = square(40.0);
+        let mut pools: Vec<Vec<Point3<f64>>> = Vec::new();
+        for seed in [1, 2] {
+            let mut pts: Vec<Point3<f64>> = mesh.sample(6_000, seed, false).iter().map(|l| l.point).collect();
+            let upper: Vec<Point3<f64>> = pts.iter().take(1_500).map(|p| Point3::new(p.x, p.y, 3.0)).collect();
+            pts.extend(upper);
+            pools.push(pts);
+        }
+        let lattice: Vec<Point3<f64>> = (0..60)
+            .flat_map(|i| (0..40).map(move |j| Point3::new(f64::from(i) * 0.5, f64::from(j) * 0.5, 0.0)))
+            .collect();
+        let mut doubled = lattice.clone();
+        doubled.extend(lattice.iter().take(500).copied());
+        pools.extend([lattice, doubled, vec![Point3::new(1.0, 2.0, 0.0)]]);
+        for (k, pool) in pools.iter().enumerate() {
+            for (r, cap) in [(0.8, 100_000), (0.8, 37), (2.0, 100_000), (0.3, 100_000)] {
+                let (ours, theirs) = (farthest_cover(pool, r, cap), scanned_cover(pool, r, cap));
+                assert_eq!(ours.selected, theirs.selected, "pool {k}, r {r}, cap {cap}");
+                assert_eq!(ours.radius_m.to_bits(), theirs.radius_m.to_bits(), "pool {k}, r {r}, cap {cap}");
+            }
+        }
     }
 }
