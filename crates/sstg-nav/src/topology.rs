@@ -1,7 +1,7 @@
 //! Goal-independent topology (REFERENCE.md §1): the navigable pool, greedy farthest-point cover, edges.
 //!
 //! The paper's pool (12,000 points) and node cap (2,500) were sized for HM3D houses of 100–400 m². Left unset
-//! ([`Count::Auto`]), both follow the navigable area instead (ARCHITECTURE.md, docs/design/navigable-space.md):
+//! ([`Count::Auto`]), both follow the navigable area instead (docs/design/mapping-stages.md):
 //!
 //! - pool: 12,000 points up to [`PAPER_SCALE_M2`] (every HM3D-sized scene, so the paper's tables are unchanged),
 //!   then the same density, 12 points per m², beyond it;
@@ -27,6 +27,10 @@ pub const PAPER_MAX_NODES: usize = 2_500;
 /// The navigable area up to which a derived pool is the paper's 12,000 points, m²; beyond it the pool keeps that
 /// density (12 per m²). It is above every HM3D-sized scene (the embedded houses are checked against it).
 pub const PAPER_SCALE_M2: f64 = 1_000.0;
+
+/// The largest pool or node cap derived from an area (the stage's bound on given ones): past 833,000 m² the pool is
+/// sparser than the paper's, and [`Topology::warnings`] says so.
+pub const MAX_DERIVED: usize = 10_000_000;
 
 /// A size that is either given or derived from the navigable area (`"auto"` in a pipeline file or `--set`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -143,14 +147,15 @@ impl TopologyParams {
     /// The pool size for a scene of `area_m2` navigable square metres.
     pub fn pool_for(&self, area_m2: f64) -> usize {
         let density = PAPER_POOL as f64 / PAPER_SCALE_M2;
-        self.pool_size.or(PAPER_POOL.max((area_m2 * density).ceil() as usize))
+        self.pool_size.or(PAPER_POOL.max((area_m2 * density).ceil() as usize).min(MAX_DERIVED))
     }
 
     /// The node cap for a scene of `area_m2` navigable square metres.
     pub fn cap_for(&self, area_m2: f64) -> usize {
         let disk = std::f64::consts::PI * self.cover_radius_m * self.cover_radius_m / 4.0;
         let packing = (2.0 * area_m2 / disk).ceil();
-        self.max_nodes.or(if packing.is_finite() { PAPER_MAX_NODES.max(packing as usize) } else { PAPER_MAX_NODES })
+        let derived = if packing.is_finite() { PAPER_MAX_NODES.max(packing as usize) } else { PAPER_MAX_NODES };
+        self.max_nodes.or(derived.min(MAX_DERIVED))
     }
 }
 
@@ -536,6 +541,7 @@ mod tests {
         assert_eq!(p.pool_for(PAPER_SCALE_M2 + 1.0), PAPER_POOL + 12);
         assert_eq!(p.pool_for(9_089.0), 109_068);
         assert!(p.cap_for(9_089.0) > 9_089 * 3, "{}", p.cap_for(9_089.0));
+        assert_eq!((p.pool_for(1e12), p.cap_for(f64::INFINITY)), (MAX_DERIVED, PAPER_MAX_NODES));
         let fixed = TopologyParams { pool_size: Count::Fixed(500), max_nodes: Count::Fixed(7), ..p };
         assert_eq!((fixed.pool_for(9_089.0), fixed.cap_for(9_089.0)), (500, 7));
         let json = serde_json::to_string(&fixed).unwrap();
