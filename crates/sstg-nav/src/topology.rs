@@ -14,8 +14,6 @@
 //! When the cover still ends above r (a fixed cap too small for the building), or the pool is too sparse for the
 //! cover it measures to mean anything, [`Topology::warnings`] says so and why.
 
-use std::collections::HashMap;
-
 use nalgebra::Point3;
 
 use crate::mesh::{Location, NavMesh};
@@ -191,7 +189,7 @@ pub fn farthest_cover(pool: &[Point3<f64>], radius_m: f64, max_nodes: usize) -> 
     // Squared distances are never negative, so their bits order as the values do.
     let mut heap: BinaryHeap<(u64, Reverse<usize>)> =
         nearest.iter().enumerate().map(|(i, v)| (v.to_bits(), Reverse(i))).collect();
-    let grid = PoolGrid::new(pool, radius_m);
+    let grid = PlanGrid::new(pool, radius_m);
     while selected.len() < max_nodes {
         let Some(&(bits, Reverse(index))) = heap.peek() else { break };
         if nearest[index].to_bits() != bits {
@@ -216,9 +214,10 @@ pub fn farthest_cover(pool: &[Point3<f64>], radius_m: f64, max_nodes: usize) -> 
     Cover { selected, radius_m: radius }
 }
 
-/// Pool points bucketed in square plan cells (x, y) over the pool's bounding box, at most as many cells as
-/// points, so a sparse pool over a wide area stays small.
-struct PoolGrid {
+/// Points (the pool, or the nodes) bucketed in square plan cells (x, y) over their bounding box, at most as many
+/// cells as points, so a sparse set over a wide area stays small; every point within a distance in 3-D is in the
+/// cells within that distance in plan.
+struct PlanGrid {
     min: [f64; 2],
     cell_m: f64,
     cols: usize,
@@ -226,16 +225,17 @@ struct PoolGrid {
     cells: Vec<Vec<u32>>,
 }
 
-impl PoolGrid {
-    fn new(pool: &[Point3<f64>], radius_m: f64) -> Self {
+impl PlanGrid {
+    /// Cells at least `cell_hint_m` wide (the distance the grid is asked about).
+    fn new(points: &[Point3<f64>], cell_hint_m: f64) -> Self {
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for p in pool {
+        for p in points {
             lo = [lo[0].min(p.x), lo[1].min(p.y)];
             hi = [hi[0].max(p.x), hi[1].max(p.y)];
         }
         let span = [(hi[0] - lo[0]).max(0.0), (hi[1] - lo[1]).max(0.0)];
-        let even = (span[0] * span[1] / pool.len() as f64).sqrt();
-        let cell_m = [radius_m, even, span[0] / 4096.0, span[1] / 4096.0, 1e-6]
+        let even = (span[0] * span[1] / points.len() as f64).sqrt();
+        let cell_m = [cell_hint_m, even, span[0] / 4096.0, span[1] / 4096.0, 1e-6]
             .into_iter()
             .filter(|v| v.is_finite())
             .fold(f64::MIN_POSITIVE, f64::max);
@@ -243,7 +243,7 @@ impl PoolGrid {
         let rows = (span[1] / cell_m).floor() as usize + 1;
         let mut cells = vec![Vec::new(); cols * rows];
         let mut grid = Self { min: lo, cell_m, cols, rows, cells: Vec::new() };
-        for (i, p) in pool.iter().enumerate() {
+        for (i, p) in points.iter().enumerate() {
             let (c, r) = grid.cell(p);
             cells[r * cols + c].push(i as u32);
         }
@@ -359,15 +359,16 @@ impl Topology {
 
 /// Edges over `nodes`: each node's `neighbors` Euclidean-nearest (stable order, self excluded), straight
 /// line ≤ `max_edge_m` and geodesic ≤ `max_edge_geodesic_m`. Only nodes within `max_edge_m` can make an edge,
-/// so each node looks at the grid cells (of that size) around it, not at every node: the same edges as a scan
+/// so each node looks at the grid cells within that distance around it, not at every node: the same edges as a scan
 /// of all pairs, at a cost that grows with the nodes, not their square.
 pub fn build_edges(mesh: &NavMesh, nodes: &[Location], params: &TopologyParams) -> (Vec<Edge>, usize) {
-    let near = Near::new(nodes, params.max_edge_m);
+    let points: Vec<Point3<f64>> = nodes.iter().map(|n| n.point).collect();
+    let near = PlanGrid::new(&points, params.max_edge_m);
     let mut candidates: Vec<(usize, usize)> = Vec::new();
     let mut order: Vec<(f64, usize)> = Vec::new();
     for (i, node) in nodes.iter().enumerate() {
         order.clear();
-        near.within(&node.point, |j| {
+        near.visit(&node.point, params.max_edge_m, |j| {
             let d = (nodes[j].point - node.point).norm();
             if j != i && d <= params.max_edge_m {
                 order.push((d, j));
@@ -395,42 +396,6 @@ pub fn build_edges(mesh: &NavMesh, nodes: &[Location], params: &TopologyParams) 
         }
     }
     (edges, candidates.len())
-}
-
-/// Nodes bucketed in square cells of the longest edge, in plan (x, y): every node within that distance in 3-D
-/// is in the 3 × 3 cells around a point. A non-finite or non-positive cell size puts every node in one cell.
-struct Near {
-    cell_m: f64,
-    cells: HashMap<(i64, i64), Vec<usize>>,
-}
-
-impl Near {
-    fn new(nodes: &[Location], cell_m: f64) -> Self {
-        let cell_m = if cell_m.is_finite() && cell_m > 0.0 { cell_m } else { f64::INFINITY };
-        let mut cells: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
-        for (i, n) in nodes.iter().enumerate() {
-            cells.entry(Self::key(cell_m, &n.point)).or_default().push(i);
-        }
-        Self { cell_m, cells }
-    }
-
-    fn key(cell_m: f64, p: &Point3<f64>) -> (i64, i64) {
-        // `as` saturates, and an infinite cell maps every point to (0, 0).
-        ((p.x / cell_m).floor() as i64, (p.y / cell_m).floor() as i64)
-    }
-
-    /// Calls `f` with every node index in the cells around `p` (each once; with one infinite cell, the eight
-    /// around it are empty).
-    fn within(&self, p: &Point3<f64>, mut f: impl FnMut(usize)) {
-        let (cx, cy) = Self::key(self.cell_m, p);
-        for dx in -1..=1i64 {
-            for dy in -1..=1i64 {
-                if let Some(list) = self.cells.get(&(cx.saturating_add(dx), cy.saturating_add(dy))) {
-                    list.iter().copied().for_each(&mut f);
-                }
-            }
-        }
-    }
 }
 
 /// Pool, cover and edges for one mesh; the pool size and node cap derived from its area where not given.
