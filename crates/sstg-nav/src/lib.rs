@@ -6,8 +6,9 @@
 //! * [`NavMesh`]: triangulated floors (layers), connectors between floors (stairs), islands; queries
 //!   `locate`/`is_navigable`, `snap`, seeded area-weighted `sample`, `geodesic`, `path`, one-to-many
 //!   ([`NavMesh::distance_field`], [`Field`]) and bounded geodesics. Shortest paths are exact (any-angle,
-//!   optimal): on flat meshes through a corner graph with all-pairs distances between reflex corners
-//!   ([`CornerGraph`]), on surfaces with heights through polyanya; lengths are 3-D.
+//!   optimal): on flat meshes through a corner graph with exact distances between reflex corners
+//!   ([`CornerGraph`]: an all-pairs table, or hub labels ([`mesh::hubs`]) on buildings too large for one), on
+//!   surfaces with heights through polyanya; lengths are 3-D.
 //! * [`build`]: from floor-plan polygons, ROS map_server maps and occupancy grids, Habitat `.navmesh` files.
 //! * [`topology`]: the navigable pool, greedy farthest-point cover and edges (REFERENCE.md §1).
 //! * [`render`]: a top-down PNG of a mesh, its islands and a topology.

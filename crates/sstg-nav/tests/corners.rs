@@ -2,12 +2,16 @@
 //! map, equal to polyanya (the path engine) within 1e-6 relative on the example houses, never longer than it
 //! on Willow (where polyanya misses the shortest path on a few percent of long pairs); one-to-many and
 //! multi-source fields equal point-to-point queries, and the bounded query agrees with the unbounded one.
+//! Hub labels (what a graph above `MAX_CORNER_NODES` keeps instead of the table) give the table's distances
+//! on the same meshes, equal the brute force on crops of Willow and of a generated office floor, and on an
+//! office floor above the table's limit agree with polyanya.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::PathBuf;
 
 use nalgebra::Point3;
 use sstg_nav::build::floorplan::{FloorPlanParams, example_apartment};
+use sstg_nav::build::office::{OfficeParams, office_floor};
 use sstg_nav::build::raster::RasterParams;
 use sstg_nav::{Location, NavMesh};
 
@@ -195,46 +199,50 @@ impl BruteForce {
     }
 }
 
-/// Crops of the real Willow map (12 × 12 m windows), each small enough for the brute force: the corner graph
-/// equals it on every pair (the path engine, polyanya, is reported, not asserted: it is not always optimal).
-#[test]
-fn corner_graph_equals_a_brute_force_visibility_graph_on_willow_crops() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/maps/willow/willow.yaml");
-    let (yaml, grid) = sstg_nav::build::occupancy::read_map(&path).unwrap();
-    let cells = (12.0 / grid.resolution_m) as usize;
+/// A `side` × `side` m window of `grid` whose corner is at the fractions (`cx`, `cy`) of its size.
+fn crop(
+    grid: &sstg_nav::build::occupancy::OccupancyGrid,
+    side_m: f64,
+    (cx, cy): (f64, f64),
+) -> sstg_nav::build::occupancy::OccupancyGrid {
+    let cells = (side_m / grid.resolution_m) as usize;
+    let (x0, y0) = (((grid.width as f64) * cx) as usize, ((grid.height as f64) * cy) as usize);
+    let (w, h) = (cells.min(grid.width - x0), cells.min(grid.height - y0));
+    let mut data = Vec::with_capacity(w * h);
+    for y in y0..y0 + h {
+        data.extend_from_slice(&grid.data[y * grid.width + x0..y * grid.width + x0 + w]);
+    }
+    sstg_nav::build::occupancy::OccupancyGrid {
+        width: w,
+        height: h,
+        resolution_m: grid.resolution_m,
+        origin: [grid.origin[0] + x0 as f64 * grid.resolution_m, grid.origin[1] + y0 as f64 * grid.resolution_m, 0.0],
+        data,
+    }
+}
+
+/// Checks the corner graph of each crop, with its table and with hub labels, against the brute force on
+/// `pairs` random pairs; the pairs checked, and how many polyanya gets longer.
+fn against_brute_force(crops: &[sstg_nav::build::occupancy::OccupancyGrid], free: f64, pairs: usize) -> (usize, usize) {
     let (mut checked, mut engine_longer) = (0, 0);
-    for (cx, cy) in [(0.3, 0.3), (0.45, 0.45), (0.5, 0.2), (0.25, 0.55)] {
-        let (x0, y0) = (((grid.width as f64) * cx) as usize, ((grid.height as f64) * cy) as usize);
-        let (w, h) = (cells.min(grid.width - x0), cells.min(grid.height - y0));
-        let mut data = Vec::with_capacity(w * h);
-        for y in y0..y0 + h {
-            data.extend_from_slice(&grid.data[y * grid.width + x0..y * grid.width + x0 + w]);
-        }
-        let crop = sstg_nav::build::occupancy::OccupancyGrid {
-            width: w,
-            height: h,
-            resolution_m: grid.resolution_m,
-            origin: [
-                grid.origin[0] + x0 as f64 * grid.resolution_m,
-                grid.origin[1] + y0 as f64 * grid.resolution_m,
-                0.0,
-            ],
-            data,
-        };
-        let Ok((mesh, _)) = crop.build(yaml.free_thresh, &RasterParams::default(), "crop") else { continue };
+    for crop in crops {
+        let Ok((mesh, _)) = crop.build(free, &RasterParams::default(), "crop") else { continue };
+        let labelled = crop.build(free, &RasterParams::default(), "crop").unwrap().0.with_hub_labels();
+        assert!(labelled.corner_graph().unwrap().mean_label().is_some(), "the crop keeps labels");
         let brute = BruteForce::new(&mesh);
-        for pair in mesh.sample(80, 3, true).chunks(2) {
+        for pair in mesh.sample(2 * pairs, 3, true).chunks(2) {
             let (a, b) = (&pair[0], &pair[1]);
             let want = brute.geodesic(&mesh, a.point, b.point);
-            let ours = mesh.geodesic_between(a, b);
-            match (ours, want) {
-                (Some(x), Some(y)) => assert!(
-                    (x - y).abs() <= 1e-6 * y + 2e-5,
-                    "{:?} -> {:?}: ours {x}, brute force {y}",
-                    a.point,
-                    b.point
-                ),
-                other => panic!("{:?} -> {:?}: {other:?}", a.point, b.point),
+            for (how, ours) in [("table", mesh.geodesic_between(a, b)), ("labels", labelled.geodesic_between(a, b))] {
+                match (ours, want) {
+                    (Some(x), Some(y)) => assert!(
+                        (x - y).abs() <= 1e-6 * y + 2e-5,
+                        "{how}: {:?} -> {:?}: ours {x}, brute force {y}",
+                        a.point,
+                        b.point
+                    ),
+                    other => panic!("{how}: {:?} -> {:?}: {other:?}", a.point, b.point),
+                }
             }
             if let (Some(e), Some(y)) = (mesh.search_geodesic_between(a, b), want) {
                 engine_longer += usize::from(e > y + 1e-6 * y + 2e-5);
@@ -242,8 +250,111 @@ fn corner_graph_equals_a_brute_force_visibility_graph_on_willow_crops() {
             checked += 1;
         }
     }
+    (checked, engine_longer)
+}
+
+/// Crops of the real Willow map (12 × 12 m windows), each small enough for the brute force: the corner graph,
+/// with its table and with labels, equals it on every pair (the path engine, polyanya, is reported, not
+/// asserted: it is not always optimal).
+#[test]
+fn corner_graph_equals_a_brute_force_visibility_graph_on_willow_crops() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/maps/willow/willow.yaml");
+    let (yaml, grid) = sstg_nav::build::occupancy::read_map(&path).unwrap();
+    let crops: Vec<_> =
+        [(0.3, 0.3), (0.45, 0.45), (0.5, 0.2), (0.25, 0.55)].into_iter().map(|at| crop(&grid, 12.0, at)).collect();
+    let (checked, engine_longer) = against_brute_force(&crops, yaml.free_thresh, 40);
     assert!(checked >= 120, "only {checked} pairs checked");
     println!("{checked} pairs: the corner graph equals the brute force on all; polyanya is longer on {engine_longer}");
+}
+
+/// The generated office floor (`sstg map generate`'s, with its ragged laser-map walls): crops of it against
+/// the brute force, table and labels alike.
+#[test]
+fn corner_graph_equals_a_brute_force_visibility_graph_on_office_crops() {
+    let params = OfficeParams { width_m: 60.0, depth_m: 40.0, ..Default::default() };
+    let (grid, _) = office_floor(&params).unwrap();
+    let crops: Vec<_> =
+        [(0.1, 0.1), (0.4, 0.3), (0.7, 0.5), (0.2, 0.6)].into_iter().map(|at| crop(&grid, 7.0, at)).collect();
+    let (checked, engine_longer) = against_brute_force(&crops, 0.196, 30);
+    assert!(checked >= 100, "only {checked} pairs checked");
+    println!("{checked} office pairs: equal to the brute force on all; polyanya is longer on {engine_longer}");
+}
+
+/// Hub labels hold the table's distances: on Willow and the example houses, a labelled graph's geodesics,
+/// bounded geodesics, fields and paths equal the table graph's (to rounding: a label sums a path in two
+/// halves), and its paths measure their geodesic and stay on the mesh.
+#[test]
+fn hub_labels_equal_the_all_pairs_table() {
+    let fp = FloorPlanParams::default();
+    let labelled = [
+        willow().with_hub_labels(),
+        example_apartment(false).build(&fp).unwrap().with_hub_labels(),
+        example_apartment(true).build(&fp).unwrap().with_hub_labels(),
+    ];
+    for ((name, mesh), with_labels) in meshes().into_iter().zip(&labelled) {
+        let g = with_labels.corner_graph().unwrap();
+        assert!(g.mean_label().is_some() && mesh.corner_graph().unwrap().mean_label().is_none(), "{name}");
+        assert_eq!(g.nodes(), mesh.corner_graph().unwrap().nodes(), "{name}");
+        let close = |x: Option<f64>, y: Option<f64>| match (x, y) {
+            (Some(x), Some(y)) => (x - y).abs() <= 1e-12 * y.max(1.0),
+            (x, y) => x == y,
+        };
+        let pts = mesh.sample(400, 23, false);
+        for pair in pts.chunks(2) {
+            let (a, b) = (&pair[0], &pair[1]);
+            let (want, got) = (mesh.geodesic_between(a, b), with_labels.geodesic_between(a, b));
+            assert!(close(want, got), "{name}: {:?} -> {:?}: table {want:?}, labels {got:?}", a.point, b.point);
+            let (w, g) = (mesh.geodesic_within(a, b, 6.0), with_labels.geodesic_within(a, b, 6.0));
+            assert!(close(w, g) || w.or(g).is_some_and(|d| (d - 6.0).abs() < 1e-9), "{name}: within 6 m");
+            let Some(d) = got else { continue };
+            let path = with_labels.corner_path(a, b).unwrap();
+            let length: f64 = path.windows(2).map(|w| (w[1].1[0] - w[0].1[0]).hypot(w[1].1[1] - w[0].1[1])).sum();
+            if a.layer == b.layer {
+                assert!((length - d).abs() <= 1e-9 * d.max(1.0), "{name}: path {length} against geodesic {d}");
+                assert!(on_mesh(with_labels, &path), "{name}: a path through labels leaves the mesh");
+            }
+        }
+        let (sources, targets) = pts.split_at(3);
+        let (want, got) = (mesh.distance_field(sources), with_labels.distance_field(sources));
+        for t in targets {
+            assert!(close(want.to(&mesh, t), got.to(with_labels, t)), "{name}: field");
+        }
+    }
+}
+
+/// An office floor above the table's limit gets hub labels on its own, and they agree with polyanya on random
+/// pairs (or are shorter, along a path that stays on the mesh), and with their own fields.
+#[test]
+fn a_floor_above_the_table_limit_keeps_labels_that_agree_with_polyanya() {
+    let params = OfficeParams { width_m: 100.0, depth_m: 75.0, ..Default::default() };
+    let (grid, _) = office_floor(&params).unwrap();
+    let (mesh, _) = grid.build(0.196, &RasterParams::default(), "office").unwrap();
+    let g = mesh.corner_graph().expect("a flat floor has a corner graph");
+    assert!(g.nodes() > sstg_nav::mesh::MAX_CORNER_NODES, "{} nodes: the floor is too small for the test", g.nodes());
+    let mean = g.mean_label().expect("above the limit the graph keeps labels");
+    println!("{} nodes, {} edges, {mean:.0} hubs a label, {} MiB", g.nodes(), g.edges(), g.bytes() >> 20);
+    let pts = mesh.sample(240, 31, true);
+    let (mut shorter, mut pairs) = (0, 0);
+    for pair in pts.chunks(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        let (ours, theirs) = (mesh.geodesic_between(a, b), mesh.search_geodesic_between(a, b));
+        pairs += 1;
+        if agree(ours, theirs).is_ok() {
+            continue;
+        }
+        let (Some(x), Some(y)) = (ours, theirs) else {
+            panic!("{:?} -> {:?}: {ours:?} vs {theirs:?}", a.point, b.point)
+        };
+        assert!(x < y, "{:?} -> {:?}: labels {x}, polyanya {y}", a.point, b.point);
+        let path = mesh.corner_path(a, b).unwrap();
+        assert!(on_mesh(&mesh, &path), "the shorter path leaves the mesh");
+        shorter += 1;
+    }
+    assert!(shorter * 10 <= pairs, "{shorter} of {pairs} differ");
+    let field = mesh.distance_field(&pts[..1]);
+    for t in &pts[1..60] {
+        agree(field.to(&mesh, t), mesh.geodesic_between(&pts[0], t)).unwrap_or_else(|e| panic!("field: {e}"));
+    }
 }
 
 /// Paths come from the corner graph too: on one floor a path measures its geodesic and stays on the mesh.

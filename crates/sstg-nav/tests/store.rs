@@ -76,6 +76,37 @@ fn a_mesh_read_back_answers_with_the_same_bits() {
     }
 }
 
+/// A graph with hub labels (what a mesh above `MAX_CORNER_NODES` corners keeps) reads back with its labels:
+/// the same bytes and the same bits; damaged, its bytes are errors, never panics.
+#[test]
+fn a_mesh_with_hub_labels_reads_back_with_the_same_bits() {
+    let mesh = example_apartment(true).build(&FloorPlanParams::default()).unwrap().with_hub_labels();
+    assert!(mesh.corner_graph().unwrap().mean_label().is_some());
+    let bytes = mesh.to_bytes();
+    let kept = NavMesh::from_bytes(&bytes).unwrap();
+    assert!(kept.corner_graph_built() && kept.corner_graph().unwrap().mean_label().is_some());
+    assert_eq!(kept.to_bytes(), bytes);
+    same_answers("labelled apartment", &mesh, &kept);
+    let mut rng = 0x2545_f491_4f6c_dd1d_u64;
+    for _ in 0..1000 {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        let mut b = bytes.clone();
+        // The labels are the payload's last part: damage them most.
+        let tail = (b.len() - 24) / 4;
+        let at = b.len() - 1 - (rng as usize) % tail;
+        b[at] = (rng >> 40) as u8;
+        recrc(&mut b);
+        if let Ok(m) = NavMesh::from_bytes(&b) {
+            let pool = m.sample(6, 1, false);
+            for w in pool.chunks_exact(2) {
+                let _ = (m.geodesic_between(&w[0], &w[1]), m.path_between(&w[0], &w[1]));
+            }
+        }
+    }
+}
+
 /// The payload with its header's CRC made to match, so the structural checks are what is tested.
 fn recrc(bytes: &mut [u8]) {
     let crc = crc32fast::hash(&bytes[24..]);

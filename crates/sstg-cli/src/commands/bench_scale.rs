@@ -1,7 +1,7 @@
 //! `sstg bench scale`: the navigable-space machinery against the size of the building, on generated office
-//! floors (`sstg map generate`) from a house to a campus: navmesh build, corner graph (or why none), short, long
-//! and one-to-many geodesics, and the topology with its derived pool and node cap. One Markdown table, for
-//! `tests/bench_scale.sh` to write into docs/measurements.md.
+//! floors (`sstg map generate`) from a house to a campus: navmesh build, corner graph (an all-pairs table or
+//! hub labels), short, long and one-to-many geodesics, and the topology with its derived pool and node cap. One
+//! Markdown table, for `tests/bench_scale.sh` to write into docs/measurements.md.
 
 use std::process::ExitCode;
 use std::time::Instant;
@@ -27,9 +27,9 @@ fn footprint(text: &str) -> Result<(f64, f64)> {
 pub fn run(sizes: &[String], pairs: usize, seed: u64) -> Result<ExitCode> {
     let sizes: Vec<(f64, f64)> = sizes.iter().map(|s| footprint(s)).collect::<Result<_>>()?;
     println!(
-        "| footprint | navigable m² | boundary vertices | navmesh build, s | corner graph: nodes, build s, MiB | \
-         short queries/s | long query median (mean length) | one-to-many targets/s | topology: pool, nodes, cover \
-         radius, s | peak MiB |"
+        "| footprint | navigable m² | boundary vertices | navmesh build, s | corner graph: nodes, distances, build \
+         s, MiB | short queries/s | long query median: new points, kept sights (mean length) | one-to-many \
+         targets/s | topology: pool, nodes, cover radius, s | peak MiB |"
     );
     println!("|---|---:|---:|---:|---|---:|---|---:|---|---:|");
     for (w, d) in sizes {
@@ -41,10 +41,14 @@ pub fn run(sizes: &[String], pairs: usize, seed: u64) -> Result<ExitCode> {
         let build_s = t.elapsed().as_secs_f64();
         let t = Instant::now();
         let graph = match mesh.corner_graph() {
-            Some(g) => {
-                format!("{}, {:.2}, {:.0}", g.nodes(), t.elapsed().as_secs_f64(), g.bytes() as f64 / (1024.0 * 1024.0))
-            }
-            None => format!("none (over {} corners; polyanya answers)", sstg_nav::mesh::MAX_CORNER_NODES),
+            Some(g) => format!(
+                "{}, {}, {:.2}, {:.0}",
+                g.nodes(),
+                super::map::distances_kind(g),
+                t.elapsed().as_secs_f64(),
+                g.bytes() as f64 / (1024.0 * 1024.0)
+            ),
+            None => "none (polyanya answers)".to_owned(),
         };
         let pool = mesh.sample(4 * pairs.max(1) + 20, 1, true);
         let near = super::map::short_pairs(&pool, pairs);
@@ -53,13 +57,19 @@ pub fn run(sizes: &[String], pairs: usize, seed: u64) -> Result<ExitCode> {
             std::hint::black_box(mesh.geodesic_between(a, b));
         }
         let short = near.len() as f64 / t.elapsed().as_secs_f64();
-        let (mut times, mut lengths) = (Vec::new(), Vec::new());
-        for p in pool.chunks(2).take(pairs) {
-            if let [a, b] = p {
-                let t = Instant::now();
-                let g = mesh.geodesic_between(a, b);
-                times.push(t.elapsed().as_secs_f64() * 1e6);
-                lengths.extend(g);
+        // Long pairs between points no query has seen (what each end sees is found for the first time), then
+        // the same pairs again (each end's sight kept, as for the method's fixed candidates and nodes).
+        let long_pool = mesh.sample(2 * pairs.max(1), 2, true);
+        let (mut cold, mut kept, mut lengths) = (Vec::new(), Vec::new(), Vec::new());
+        for times in [&mut cold, &mut kept] {
+            lengths.clear();
+            for p in long_pool.chunks(2) {
+                if let [a, b] = p {
+                    let t = Instant::now();
+                    let g = mesh.geodesic_between(a, b);
+                    times.push(t.elapsed().as_secs_f64() * 1e6);
+                    lengths.extend(g);
+                }
             }
         }
         let mean_length = lengths.iter().sum::<f64>() / lengths.len().max(1) as f64;
@@ -87,11 +97,12 @@ pub fn run(sizes: &[String], pairs: usize, seed: u64) -> Result<ExitCode> {
         }
         let peak = if reset { memory::peak_bytes() } else { None };
         println!(
-            "| {w} × {d} m | {:.0} | {} | {build_s:.2} | {graph} | {short:.0} | {:.1} µs ({mean_length:.0} m) | \
+            "| {w} × {d} m | {:.0} | {} | {build_s:.2} | {graph} | {short:.0} | {:.1} µs, {:.1} µs ({mean_length:.0} m) | \
              {one_to_many:.0} | {}, {}, {:.2} m, {topo_s:.2} | {} |",
             mesh.area_m2(),
             raster.boundary_vertices,
-            median(times),
+            median(cold),
+            median(kept),
             topo.pool.len(),
             topo.nodes.len(),
             topo.cover_radius_m,

@@ -388,13 +388,18 @@ fn bench(args: &MeshArgs, pairs: usize, grid: bool) -> Result<ExitCode> {
     );
     match mesh.corner_graph() {
         Some(g) => println!(
-            "corner graph: {} nodes, {} edges, built in {:.3} s, {:.1} MiB",
+            "corner graph: {} nodes, {} edges, {}, built in {:.3} s, {:.1} MiB",
             g.nodes(),
             g.edges(),
+            distances_kind(g),
             g.build_seconds(),
             g.bytes() as f64 / (1024.0 * 1024.0)
         ),
-        None => println!("corner graph: none (a surface with heights, or too many corners); polyanya answers"),
+        None => println!(
+            "corner graph: none (a surface with heights, more than {} corners, or hub labels over their memory \
+             bound); polyanya answers",
+            sstg_nav::mesh::MAX_GRAPH_NODES
+        ),
     }
     let pool = mesh.sample(20 * pairs.max(1), 1, true);
     let near = short_pairs(&pool, pairs);
@@ -439,6 +444,14 @@ fn bench(args: &MeshArgs, pairs: usize, grid: bool) -> Result<ExitCode> {
         grid_comparison(args, &mesh, pairs)?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// How a corner graph holds its distances, for a report.
+pub(crate) fn distances_kind(g: &sstg_nav::CornerGraph) -> String {
+    match g.mean_label() {
+        Some(mean) => format!("hub labels ({mean:.0} hubs a node)"),
+        None => "all-pairs table".to_owned(),
+    }
 }
 
 /// The path engine (polyanya) on the same long pairs: its speed, and how often the corner graph finds a

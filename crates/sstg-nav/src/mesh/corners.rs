@@ -5,12 +5,16 @@
 //! nodes are those vertices on every layer (and every vertex that is not a plain convex boundary vertex, so
 //! meshes with interior or pinched vertices stay exact) plus the connector ends; its edges join nodes that see
 //! each other and are tangent at both ends (a shortest path never bends the other way round a corner), and
-//! each connector. All-pairs distances over it are computed once, when the mesh is built.
+//! each connector. Node-to-node distances are computed once, when the mesh is built: an all-pairs table up to
+//! [`MAX_CORNER_NODES`] nodes, hub labels above it ([`super::hubs`]), which hold the same distances in a few
+//! hundred entries a node, where a table would grow with the square of the corners.
 //!
 //! A query from `a` to `b` is then: the straight line when `a` sees `b`, else the minimum over the corners `a`
-//! sees and the corners `b` sees of `|a c| + D[c][c'] + |c' b|`. One source to many targets computes the
-//! source's field over all nodes once (`D` rows against the source's visible corners) and each target costs
-//! only its own visible corners. Visible-corner sets are found by triangular expansion (the visible part of
+//! sees and the corners `b` sees of `|a c| + D[c][c'] + |c' b|` (with labels: the best distance from `a` to
+//! each hub of the corners it sees, against the hubs of the corners `b` sees). One source to many targets
+//! computes the source's field over all nodes once (`D` rows, or the labels, against the source's visible
+//! corners) and each target costs only its own visible corners. A path through labels is a Dijkstra over the
+//! graph's edges (paths are few, lengths many). Visible-corner sets are found by triangular expansion (the visible part of
 //! the mesh only) and cached for fixed points.
 //!
 //! Vertices are taken at the path engine's single-precision positions, so a length here is the same sum of the
@@ -20,15 +24,20 @@ use std::collections::{BinaryHeap, HashMap};
 use std::sync::{Arc, Mutex};
 
 use super::Location;
+use super::hubs::{Entry, HubLabels};
 use super::layer::Layer;
 use super::store::{Reader, Writer, damaged};
 use super::visibility::{NONE, Plane, SLACK_M, Step, dist, orient};
 use crate::Connector;
 use crate::error::Result;
 
-/// The largest graph whose all-pairs table is kept (8,192 nodes: 512 MiB of distances). A mesh with more
-/// nodes answers through the path engine.
+/// The largest graph whose all-pairs table is kept (8,192 nodes: 512 MiB of distances). A graph with more
+/// nodes keeps hub labels instead.
 pub const MAX_CORNER_NODES: usize = 8192;
+
+/// The largest graph built at all (a million corners, about 50 million edges); a mesh with more answers
+/// through the path engine, as does one whose hub labels would pass [`super::hubs::MAX_ENTRIES`].
+pub const MAX_GRAPH_NODES: usize = 1 << 20;
 
 /// How many fixed points' visible corners are cached per mesh before the cache starts again.
 /// 16 Ki points: a house's candidates, viewpoints, nodes and starts are a few thousand; at a few dozen corners
@@ -49,6 +58,20 @@ struct Node {
 /// The corners a point sees, with the plan-view distance to each.
 type Sight = Arc<[(u32, f64)]>;
 
+/// What gives the distance between two nodes.
+#[derive(Debug)]
+enum Distances {
+    /// Row-major all-pairs distances (infinite when unreachable), up to [`MAX_CORNER_NODES`] nodes.
+    Table(Vec<f64>),
+    /// Hub labels, above it.
+    Labels(HubLabels),
+}
+
+thread_local! {
+    /// A query's best distance from its source to each hub (infinite between queries).
+    static HUB_SCRATCH: std::cell::RefCell<Vec<f64>> = std::cell::RefCell::default();
+}
+
 /// Exact all-pairs distances between obstacle corners and connector ends, for meshes of flat layers.
 #[derive(Debug)]
 pub struct CornerGraph {
@@ -58,8 +81,7 @@ pub struct CornerGraph {
     node_of: Vec<Vec<u32>>,
     /// Connector-end nodes per layer.
     ends_on: Vec<Vec<u32>>,
-    /// Row-major all-pairs distances (infinite when unreachable).
-    table: Vec<f64>,
+    distances: Distances,
     /// Each node's edges (node, length), sorted by node.
     adjacency: Vec<Vec<(u32, f64)>>,
     edges: usize,
@@ -86,6 +108,16 @@ fn tangent_at(node: &Node, other: [f64; 2]) -> bool {
 impl CornerGraph {
     /// Builds the graph for flat layers; `None` when a layer has heights or the graph would be too large.
     pub(super) fn build(layers: &[Layer], connectors: &[Connector], ends: &[Location]) -> Option<Self> {
+        Self::build_with(layers, connectors, ends, MAX_CORNER_NODES)
+    }
+
+    /// [`Self::build`], with an all-pairs table up to `table_limit` nodes and hub labels above it.
+    pub(super) fn build_with(
+        layers: &[Layer],
+        connectors: &[Connector],
+        ends: &[Location],
+        table_limit: usize,
+    ) -> Option<Self> {
         if layers.iter().any(|l| l.has_heights) {
             return None;
         }
@@ -113,7 +145,7 @@ impl CornerGraph {
             ends_on[end.layer].push(nodes.len() as u32);
             nodes.push(Node { layer: end.layer, vertex: NONE, point: [end.point.x, end.point.y], tangent: None });
         }
-        if nodes.len() > MAX_CORNER_NODES {
+        if nodes.len() > MAX_GRAPH_NODES {
             return None;
         }
         let mut graph = Self {
@@ -121,7 +153,7 @@ impl CornerGraph {
             nodes,
             node_of,
             ends_on,
-            table: Vec::new(),
+            distances: Distances::Table(Vec::new()),
             adjacency: Vec::new(),
             edges: 0,
             build_s: 0.0,
@@ -129,7 +161,11 @@ impl CornerGraph {
         };
         let adjacency = graph.adjacency(layers, connectors, ends);
         graph.edges = adjacency.iter().map(Vec::len).sum::<usize>() / 2;
-        graph.table = all_pairs(&adjacency);
+        graph.distances = if graph.nodes.len() <= table_limit {
+            Distances::Table(all_pairs(&adjacency))
+        } else {
+            Distances::Labels(HubLabels::build(&adjacency)?)
+        };
         graph.adjacency = adjacency;
         graph.build_s = started.elapsed().as_secs_f64();
         Some(graph)
@@ -159,7 +195,11 @@ impl CornerGraph {
                 w.u32s(row);
             }
         }
-        w.f64s(&self.table);
+        // Labels go after the edges, so a table graph's bytes are what they were before labels existed.
+        w.f64s(match &self.distances {
+            Distances::Table(table) => table,
+            Distances::Labels(_) => &[],
+        });
         for list in &self.adjacency {
             w.len(list.len());
             for (j, d) in list {
@@ -169,14 +209,20 @@ impl CornerGraph {
         }
         // Not the build time: the bytes are a function of the mesh alone (a read-back graph reports 0 s).
         w.len(self.edges);
+        if let Distances::Labels(labels) = &self.distances {
+            let (offsets, hubs, dists) = labels.parts();
+            w.u32s(offsets);
+            w.u32s(hubs);
+            w.f64s(dists);
+        }
     }
 
     /// The graph [`Self::write`] wrote for `layers`, its planes derived again from them; every index checked.
     pub(super) fn read(r: &mut Reader<'_>, layers: &[Layer]) -> Result<Self> {
         let planes: Vec<Plane> = layers.iter().map(|l| Plane::new(&l.vertices, &l.triangles)).collect();
         let n = r.len(29)?;
-        if n > MAX_CORNER_NODES {
-            return Err(damaged(format!("{n} corner nodes (at most {MAX_CORNER_NODES} are kept)")));
+        if n > MAX_GRAPH_NODES {
+            return Err(damaged(format!("{n} corner nodes (at most {MAX_GRAPH_NODES} are kept)")));
         }
         let mut nodes = Vec::with_capacity(n);
         for _ in 0..n {
@@ -208,8 +254,10 @@ impl CornerGraph {
         if ends_on.iter().flatten().any(|i| *i == NONE) {
             return Err(damaged("a connector end names no node"));
         }
+        // A graph with labels wrote an empty table (and has nodes: an empty graph's table is empty too).
         let table = r.f64s()?;
-        if table.len() != n * n {
+        let labelled = n > 0 && table.is_empty();
+        if !labelled && table.len() != n * n {
             return Err(damaged(format!("an all-pairs table of {} for {n} nodes", table.len())));
         }
         let mut adjacency = Vec::with_capacity(n);
@@ -226,7 +274,29 @@ impl CornerGraph {
             adjacency.push(list);
         }
         let edges = r.u64()? as usize;
-        Ok(Self { planes, nodes, node_of, ends_on, table, adjacency, edges, build_s: 0.0, sights: Mutex::default() })
+        let distances = if labelled {
+            let (offsets, hubs, dists) = (r.u32s()?, r.u32s()?, r.f64s()?);
+            if offsets.len() != n + 1 {
+                return Err(damaged(format!("hub label offsets for {} nodes, expected {n}", offsets.len().max(1) - 1)));
+            }
+            Distances::Labels(
+                HubLabels::from_parts(offsets, hubs, dists)
+                    .ok_or_else(|| damaged("hub labels out of order or naming a hub out of range"))?,
+            )
+        } else {
+            Distances::Table(table)
+        };
+        Ok(Self {
+            planes,
+            nodes,
+            node_of,
+            ends_on,
+            distances,
+            adjacency,
+            edges,
+            build_s: 0.0,
+            sights: Mutex::default(),
+        })
     }
 
     /// Edges: visible, tangent node pairs on each layer, and the connectors.
@@ -284,14 +354,27 @@ impl CornerGraph {
         self.edges
     }
 
-    /// Seconds the graph took to build (visibility, then all-pairs distances); 0 for one read back from bytes.
+    /// Seconds the graph took to build (visibility, then the distances); 0 for one read back from bytes.
     pub fn build_seconds(&self) -> f64 {
         self.build_s
     }
 
-    /// Bytes held by the all-pairs table and the graph.
+    /// The mean hub-label size when the graph keeps labels (above [`MAX_CORNER_NODES`] nodes), else `None`
+    /// (an all-pairs table).
+    pub fn mean_label(&self) -> Option<f64> {
+        match &self.distances {
+            Distances::Table(_) => None,
+            Distances::Labels(l) => Some(l.entries() as f64 / l.nodes().max(1) as f64),
+        }
+    }
+
+    /// Bytes held by the distances (table or labels) and the graph.
     pub fn bytes(&self) -> usize {
-        self.table.len() * 8
+        let distances = match &self.distances {
+            Distances::Table(table) => table.len() * 8,
+            Distances::Labels(labels) => labels.bytes(),
+        };
+        distances
             + self.edges * 2 * 16
             + self.nodes.len() * std::mem::size_of::<Node>()
             + self.planes.iter().map(|p| p.triangles.len() * 24 + p.points.len() * 40).sum::<usize>()
@@ -376,10 +459,17 @@ impl CornerGraph {
             return Some(d);
         }
         let (sa, sb) = (self.sight(&layers[a.layer], a), self.sight(&layers[b.layer], b));
+        let table = match &self.distances {
+            Distances::Table(table) => table,
+            Distances::Labels(labels) => {
+                let best = through_hubs(labels, &sa, &sb, limit);
+                return (best <= limit).then_some(best);
+            }
+        };
         let n = self.nodes.len();
         let mut best = f64::INFINITY;
         for &(i, da) in sa.iter().filter(|s| s.1 <= limit) {
-            let row = &self.table[i as usize * n..(i as usize + 1) * n];
+            let row = &table[i as usize * n..(i as usize + 1) * n];
             for &(j, db) in sb.iter() {
                 let d = da + row[j as usize] + db;
                 if d < best {
@@ -398,11 +488,21 @@ impl CornerGraph {
             return Some(vec![(a.layer, p), (b.layer, q)]);
         }
         let (sa, sb) = (self.sight(&layers[a.layer], a), self.sight(&layers[b.layer], b));
+        let table = match &self.distances {
+            Distances::Table(table) => table,
+            Distances::Labels(_) => {
+                let mut out = vec![(a.layer, p)];
+                let at = |u: u32| (self.nodes[u as usize].layer, self.nodes[u as usize].point);
+                out.extend(self.search(&sa, &sb)?.into_iter().map(at));
+                out.push((b.layer, q));
+                return Some(out);
+            }
+        };
         let n = self.nodes.len();
         let mut best = (f64::INFINITY, 0, 0);
         for &(i, da) in sa.iter() {
             for &(j, db) in sb.iter() {
-                let d = da + self.table[i as usize * n + j as usize] + db;
+                let d = da + table[i as usize * n + j as usize] + db;
                 if d < best.0 {
                     best = (d, i, j);
                 }
@@ -421,11 +521,11 @@ impl CornerGraph {
                 out.push((b.layer, q));
                 return Some(out);
             }
-            let rest = self.table[u as usize * n + j as usize];
-            let miss = |&(k, w): &(u32, f64)| (w + self.table[k as usize * n + j as usize] - rest).abs();
+            let rest = table[u as usize * n + j as usize];
+            let miss = |&(k, w): &(u32, f64)| (w + table[k as usize * n + j as usize] - rest).abs();
             u = self.adjacency[u as usize]
                 .iter()
-                .filter(|(k, _)| *k == j || self.table[*k as usize * n + j as usize] < rest)
+                .filter(|(k, _)| *k == j || table[*k as usize * n + j as usize] < rest)
                 .min_by(|x, y| miss(x).total_cmp(&miss(y)))?
                 .0;
             out.push((self.nodes[u as usize].layer, self.nodes[u as usize].point));
@@ -467,12 +567,31 @@ impl CornerGraph {
             all_starts.push(starts);
         }
         let mut to = vec![f64::INFINITY; n];
-        for (i, &da) in via_corner.iter().enumerate().filter(|(_, da)| da.is_finite()) {
-            let row = &self.table[i * n..(i + 1) * n];
-            for (slot, &d) in to.iter_mut().zip(row) {
-                let via = da + d;
-                if via < *slot {
-                    *slot = via;
+        match &self.distances {
+            Distances::Table(table) => {
+                for (i, &da) in via_corner.iter().enumerate().filter(|(_, da)| da.is_finite()) {
+                    let row = &table[i * n..(i + 1) * n];
+                    for (slot, &d) in to.iter_mut().zip(row) {
+                        let via = da + d;
+                        if via < *slot {
+                            *slot = via;
+                        }
+                    }
+                }
+            }
+            Distances::Labels(labels) => {
+                // The sources' distance to every hub, then every node's through its own hubs.
+                let mut hub = vec![f64::INFINITY; n];
+                for (i, &da) in via_corner.iter().enumerate().filter(|(_, da)| da.is_finite()) {
+                    for (h, dh) in labels.label(i as u32) {
+                        let slot = &mut hub[h as usize];
+                        if da + dh < *slot {
+                            *slot = da + dh;
+                        }
+                    }
+                }
+                for (j, slot) in to.iter_mut().enumerate() {
+                    *slot = labels.label(j as u32).map(|(h, dh)| hub[h as usize] + dh).fold(f64::INFINITY, f64::min);
                 }
             }
         }
@@ -500,6 +619,84 @@ impl CornerGraph {
         }
         best.is_finite().then_some(best)
     }
+}
+
+impl CornerGraph {
+    /// The nodes of a shortest path from the corners `sa` sees to those `sb` sees: a Dijkstra over the edges,
+    /// from each corner of `sa` at its distance, until the best exit is settled.
+    fn search(&self, sa: &[(u32, f64)], sb: &[(u32, f64)]) -> Option<Vec<u32>> {
+        let n = self.nodes.len();
+        let (mut dist, mut parent, mut exit) = (vec![f64::INFINITY; n], vec![NONE; n], vec![f64::INFINITY; n]);
+        for &(j, db) in sb {
+            exit[j as usize] = exit[j as usize].min(db);
+        }
+        let mut heap = BinaryHeap::new();
+        for &(i, da) in sa {
+            if da < dist[i as usize] {
+                dist[i as usize] = da;
+                heap.push(Entry(da, i));
+            }
+        }
+        let mut best = (f64::INFINITY, NONE);
+        while let Some(Entry(d, u)) = heap.pop() {
+            if d >= best.0 {
+                break;
+            }
+            if d > dist[u as usize] {
+                continue;
+            }
+            if d + exit[u as usize] < best.0 {
+                best = (d + exit[u as usize], u);
+            }
+            for &(v, w) in &self.adjacency[u as usize] {
+                if d + w < dist[v as usize] {
+                    dist[v as usize] = d + w;
+                    parent[v as usize] = u;
+                    heap.push(Entry(d + w, v));
+                }
+            }
+        }
+        let mut chain = Vec::new();
+        let mut u = best.1;
+        while u != NONE && chain.len() <= n {
+            chain.push(u);
+            u = parent[u as usize];
+        }
+        chain.reverse();
+        (!chain.is_empty()).then_some(chain)
+    }
+}
+
+/// The shortest `|a c| + d(c, c') + |c' b|` over the corners `c` in `sa` (within `limit` of `a`) and `c'` in
+/// `sb`, through the labels: the best distance from `a` to each hub first, then each of `b`'s corners' hubs
+/// against it.
+fn through_hubs(labels: &HubLabels, sa: &[(u32, f64)], sb: &[(u32, f64)], limit: f64) -> f64 {
+    HUB_SCRATCH.with_borrow_mut(|via| {
+        if via.len() < labels.nodes() {
+            via.resize(labels.nodes(), f64::INFINITY);
+        }
+        // The hubs set are reset from the same labels afterwards.
+        let near = || sa.iter().filter(|s| s.1 <= limit);
+        for &(i, da) in near() {
+            for (h, dh) in labels.label(i) {
+                let (slot, d) = (&mut via[h as usize], da + dh);
+                *slot = if d < *slot { d } else { *slot };
+            }
+        }
+        let mut best = f64::INFINITY;
+        for &(j, db) in sb {
+            for (h, dh) in labels.label(j) {
+                let d = via[h as usize] + dh + db;
+                best = if d < best { d } else { best };
+            }
+        }
+        for &(i, _) in near() {
+            for (h, _) in labels.label(i) {
+                via[h as usize] = f64::INFINITY;
+            }
+        }
+        best
+    })
 }
 
 /// The triangles of a layer that contain a located point (several on an edge or a vertex).
@@ -592,23 +789,5 @@ fn dijkstra(adjacency: &[Vec<(u32, f64)>], source: u32, row: &mut [f64], heap: &
                 heap.push(Entry(nd, v));
             }
         }
-    }
-}
-
-/// A heap entry ordered by smallest distance first, then node.
-#[derive(PartialEq)]
-struct Entry(f64, u32);
-
-impl Eq for Entry {}
-
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-impl Ord for Entry {
-    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        other.0.total_cmp(&self.0).then(other.1.cmp(&self.1))
     }
 }

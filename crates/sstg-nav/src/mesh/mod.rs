@@ -8,13 +8,14 @@ mod connectors;
 mod corners;
 mod fold;
 mod grid;
+pub mod hubs;
 mod islands;
 mod layer;
 mod sample;
 mod store;
 mod visibility;
 
-pub use corners::{CornerGraph, MAX_CORNER_NODES};
+pub use corners::{CornerGraph, MAX_CORNER_NODES, MAX_GRAPH_NODES};
 pub use fold::SEAM_SPACING_M;
 use fold::split_overlapping;
 pub use islands::Island;
@@ -115,7 +116,7 @@ pub struct NavMesh {
     nodes: Vec<Location>,
     /// In-layer geodesics between connector ends (infinite when unreachable or on different layers).
     node_dist: Vec<Vec<f64>>,
-    /// Exact all-pairs distances between corners, for meshes of flat layers (`None`: polyanya answers),
+    /// Exact distances between corners, for meshes of flat layers (`None`: polyanya answers),
     /// built on the first geodesic query (building a mesh to render or sample it does not pay for it).
     corners: std::sync::OnceLock<Option<CornerGraph>>,
 }
@@ -193,10 +194,21 @@ impl NavMesh {
         Ok(mesh)
     }
 
-    /// The corner graph that answers geodesics on flat meshes (`None` on surfaces with heights, or above
-    /// [`MAX_CORNER_NODES`], where polyanya answers).
+    /// The corner graph that answers geodesics on flat meshes: an all-pairs table up to [`MAX_CORNER_NODES`]
+    /// nodes, hub labels above. `None` on surfaces with heights, above [`MAX_GRAPH_NODES`] nodes, or when the
+    /// labels would pass their memory bound; polyanya answers those.
     pub fn corner_graph(&self) -> Option<&CornerGraph> {
         self.corners.get_or_init(|| CornerGraph::build(&self.layers, &self.connectors, &self.nodes)).as_ref()
+    }
+
+    /// The same mesh with its corner graph built now with hub labels, whatever its size (above
+    /// [`MAX_CORNER_NODES`] nodes they are what it gets anyway); for testing the labels on small meshes
+    /// against the all-pairs table. A mesh whose graph is already built keeps it.
+    #[doc(hidden)]
+    #[must_use]
+    pub fn with_hub_labels(self) -> Self {
+        let _ = self.corners.get_or_init(|| CornerGraph::build_with(&self.layers, &self.connectors, &self.nodes, 0));
+        self
     }
 
     /// The layers.
