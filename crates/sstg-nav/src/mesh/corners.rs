@@ -58,6 +58,14 @@ struct Node {
 /// The corners a point sees, with the plan-view distance to each.
 type Sight = Arc<[(u32, f64)]>;
 
+/// A fixed point's sight, and the radius it was found within.
+type Kept = (f64, Sight);
+
+/// What a labelled graph's first attempt at a geodesic adds to twice the straight line as the radius of the
+/// corners it reads (free: any value is exact; a larger one fails over to the whole sight less often, a smaller
+/// one reads fewer corners for a short pair).
+const SIGHT_SLACK_M: f64 = 4.0;
+
 /// What gives the distance between two nodes.
 #[derive(Debug)]
 enum Distances {
@@ -86,7 +94,8 @@ pub struct CornerGraph {
     adjacency: Vec<Vec<(u32, f64)>>,
     edges: usize,
     build_s: f64,
-    sights: Mutex<HashMap<(usize, u64, u64), Sight>>,
+    /// What fixed points see, each with the radius it was found within (infinite: everything).
+    sights: Mutex<HashMap<(usize, u64, u64), Kept>>,
 }
 
 /// Whether the segment from corner `c` toward `other` is tangent at `c` (does not cut into the obstacle): both
@@ -307,7 +316,7 @@ impl CornerGraph {
         for i in 0..first_end {
             let node = self.nodes[i];
             let plane = &self.planes[node.layer];
-            for (j, d) in &self.sight_from(node.layer, node.point, &plane.fans[node.vertex as usize]) {
+            for (j, d) in &self.sight_from(node.layer, node.point, &plane.fans[node.vertex as usize], f64::INFINITY) {
                 if (*j as usize) > i && (*j as usize) < first_end && tangent_at(&node, self.nodes[*j as usize].point) {
                     adjacency[i].push((*j, *d));
                     adjacency[*j as usize].push((i as u32, *d));
@@ -318,7 +327,7 @@ impl CornerGraph {
             let i = first_end + e;
             let starts = starts_of(&layers[end.layer], end);
             let p = [end.point.x, end.point.y];
-            for (j, d) in &self.sight_from(end.layer, p, &starts) {
+            for (j, d) in &self.sight_from(end.layer, p, &starts, f64::INFINITY) {
                 if (*j as usize) < first_end {
                     adjacency[i].push((*j, *d));
                     adjacency[*j as usize].push((i as u32, *d));
@@ -381,10 +390,10 @@ impl CornerGraph {
     }
 
     /// The corners (and connector ends) on `layer` that `p`, in triangles `starts`, sees, tangent at each
-    /// corner.
-    fn sight_from(&self, layer: usize, p: [f64; 2], starts: &[u32]) -> Vec<(u32, f64)> {
+    /// corner: all of those within `radius` of it, and perhaps some beyond.
+    fn sight_from(&self, layer: usize, p: [f64; 2], starts: &[u32], radius: f64) -> Vec<(u32, f64)> {
         let mut seen: Vec<(u32, f64)> = Vec::new();
-        self.visible_corners(layer, p, starts, &mut Vec::new(), |node, d| seen.push((node, d)));
+        self.visible_corners(layer, p, starts, radius, &mut Vec::new(), |node, d| seen.push((node, d)));
         seen.sort_by_key(|a| a.0);
         seen.dedup_by_key(|s| s.0);
         seen.retain(|(n, _)| tangent_at(&self.nodes[*n as usize], p));
@@ -394,17 +403,18 @@ impl CornerGraph {
 
     /// Each corner node `p` (in triangles `starts` of `layer`) sees, with its straight-line distance; a corner
     /// seen through several windows comes more than once, and whether a path can turn there is the caller's
-    /// test. `stack` is the expansion's working space ([`Plane::visible_vertices`]).
+    /// test. `stack` is the expansion's working space, and `radius` its bound ([`Plane::visible_vertices`]).
     fn visible_corners(
         &self,
         layer: usize,
         p: [f64; 2],
         starts: &[u32],
+        radius: f64,
         stack: &mut Vec<Step>,
         mut visit: impl FnMut(u32, f64),
     ) {
         let plane = &self.planes[layer];
-        plane.visible_vertices(p, starts, stack, |v| {
+        plane.visible_vertices(p, starts, radius, stack, |v| {
             let node = self.node_of[layer][v as usize];
             if node != NONE {
                 visit(node, dist(p, plane.points[v as usize]));
@@ -424,17 +434,23 @@ impl CornerGraph {
 
     /// What a located point sees, cached.
     fn sight(&self, layer: &Layer, loc: &Location) -> Sight {
+        self.sight_within(layer, loc, f64::INFINITY)
+    }
+
+    /// What a located point sees within `radius` (and perhaps beyond), cached: a point kept with a radius at
+    /// least as large answers from the cache.
+    fn sight_within(&self, layer: &Layer, loc: &Location, radius: f64) -> Sight {
         let key = (loc.layer, loc.point.x.to_bits(), loc.point.y.to_bits());
-        if let Some(s) = self.sights.lock().ok().and_then(|c| c.get(&key).cloned()) {
+        if let Some((_, s)) = self.sights.lock().ok().and_then(|c| c.get(&key).filter(|k| k.0 >= radius).cloned()) {
             return s;
         }
         let starts = starts_of(layer, loc);
-        let s: Sight = self.sight_from(loc.layer, [loc.point.x, loc.point.y], &starts).into();
+        let s: Sight = self.sight_from(loc.layer, [loc.point.x, loc.point.y], &starts, radius).into();
         if let Ok(mut c) = self.sights.lock() {
             if c.len() >= MAX_CACHED_POINTS {
                 c.clear();
             }
-            c.insert(key, s.clone());
+            c.insert(key, (radius, s.clone()));
         }
         s
     }
@@ -458,14 +474,22 @@ impl CornerGraph {
         if let Some(d) = self.direct(&layers[a.layer], a, b) {
             return Some(d);
         }
-        let (sa, sb) = (self.sight(&layers[a.layer], a), self.sight(&layers[b.layer], b));
-        let table = match &self.distances {
-            Distances::Table(table) => table,
-            Distances::Labels(labels) => {
-                let best = through_hubs(labels, &sa, &sb, limit);
-                return (best <= limit).then_some(best);
+        if let Distances::Labels(labels) = &self.distances {
+            // First through the corners each end sees within r: a path of length d <= r turns first and last
+            // at corners within d of its ends, so a best of at most r is the geodesic. Most paths are less
+            // than twice their straight line; a longer one asks again within 4 r, then for everything.
+            let first = if limit.is_finite() { limit } else { 2.0 * straight + SIGHT_SLACK_M };
+            for r in [first, 4.0 * first, f64::INFINITY] {
+                let within = |loc: &Location| self.sight_within(&layers[loc.layer], loc, r);
+                let best = through_hubs(labels, &within(a), &within(b), limit);
+                if best <= r || r >= limit {
+                    return (best.is_finite() && best <= limit).then_some(best);
+                }
             }
-        };
+            return None;
+        }
+        let (sa, sb) = (self.sight(&layers[a.layer], a), self.sight(&layers[b.layer], b));
+        let Distances::Table(table) = &self.distances else { return None };
         let n = self.nodes.len();
         let mut best = f64::INFINITY;
         for &(i, da) in sa.iter().filter(|s| s.1 <= limit) {
@@ -555,7 +579,7 @@ impl CornerGraph {
                     *slot = d;
                 }
             };
-            self.visible_corners(a.layer, p, &starts, &mut stack, |node, d| {
+            self.visible_corners(a.layer, p, &starts, f64::INFINITY, &mut stack, |node, d| {
                 if stamp[node as usize] != s as u32 {
                     stamp[node as usize] = s as u32;
                     if tangent_at(&self.nodes[node as usize], p) {

@@ -8,9 +8,9 @@
 //! beyond it on that branch.
 //!
 //! The rank decides the labels' size, never their exactness. It is the number of shortest-path-tree
-//! descendants summed over a few trees from spread-out roots (a node many shortest paths pass through, such as
-//! a corner at a door or a corridor's junction, comes first), then the degree, then the index; every tie is
-//! broken by index, so the labels are a function of the graph alone.
+//! descendants summed over a few trees from spread-out roots in each connected part (a node many shortest
+//! paths pass through, such as a corner at a door or a corridor's junction, comes first), then the degree, then
+//! the index; every tie is broken by index, so the labels are a function of the graph alone.
 //!
 //! Memory is the labels, 12 bytes an entry (hub and distance), and the build refuses to pass [`MAX_ENTRIES`].
 
@@ -20,7 +20,7 @@ use std::collections::BinaryHeap;
 /// polyanya answers its queries.
 pub const MAX_ENTRIES: usize = 128 << 20;
 
-/// How many shortest-path trees vote for the rank.
+/// How many shortest-path trees vote for the rank, shared among the graph's parts by their size.
 const RANK_TREES: usize = 16;
 
 /// Hub labels of an undirected graph with non-negative edge lengths.
@@ -160,54 +160,64 @@ impl HubLabels {
     }
 }
 
-/// Nodes, most important first: descendants over [`RANK_TREES`] shortest-path trees, then degree, then index.
+/// Nodes, most important first: descendants over shortest-path trees, then degree, then index. Each connected
+/// part gets trees in proportion to its nodes ([`RANK_TREES`] in all, at least one a part), from spread-out
+/// roots: its first node, then each time the node farthest from the roots so far. Labels never join two parts,
+/// so only the order within a part matters; a map with many small islands (closed rooms) would otherwise
+/// spend its trees on them.
 fn rank_order(adjacency: &[Vec<(u32, f64)>]) -> Vec<u32> {
     let n = adjacency.len();
+    let parts = components(adjacency);
     let mut score = vec![0u64; n];
     let mut dist = vec![f64::INFINITY; n];
     let mut parent = vec![u32::MAX; n];
     let mut settled: Vec<u32> = Vec::with_capacity(n);
     let mut below = vec![0u64; n];
-    let mut heap = BinaryHeap::new();
-    // Roots spread out: the first is node 0, each next one the node farthest from the roots so far (an
-    // unreachable node first, so every component gets a tree).
     let mut from_roots = vec![f64::INFINITY; n];
-    let mut root = 0u32;
-    for _ in 0..RANK_TREES.min(n) {
-        dist.fill(f64::INFINITY);
-        parent.fill(u32::MAX);
-        settled.clear();
-        dist[root as usize] = 0.0;
-        heap.push(Entry(0.0, root));
-        while let Some(Entry(d, u)) = heap.pop() {
-            if d > dist[u as usize] {
-                continue;
-            }
-            settled.push(u);
-            for &(v, w) in &adjacency[u as usize] {
-                let nd = d + w;
-                if nd < dist[v as usize] {
-                    dist[v as usize] = nd;
-                    parent[v as usize] = u;
-                    heap.push(Entry(nd, v));
+    let mut heap = BinaryHeap::new();
+    for part in &parts {
+        let trees = (RANK_TREES * part.len()).div_ceil(n.max(1)).clamp(1, part.len());
+        let mut root = part[0];
+        for _ in 0..trees {
+            settled.clear();
+            dist[root as usize] = 0.0;
+            heap.push(Entry(0.0, root));
+            while let Some(Entry(d, u)) = heap.pop() {
+                if d > dist[u as usize] {
+                    continue;
+                }
+                settled.push(u);
+                for &(v, w) in &adjacency[u as usize] {
+                    let nd = d + w;
+                    if nd < dist[v as usize] {
+                        dist[v as usize] = nd;
+                        parent[v as usize] = u;
+                        heap.push(Entry(nd, v));
+                    }
                 }
             }
-        }
-        // Settled nodes in reverse order: every child before its parent.
-        below.fill(1);
-        for &u in settled.iter().rev() {
-            score[u as usize] += below[u as usize];
-            let p = parent[u as usize];
-            if p != u32::MAX {
-                below[p as usize] += below[u as usize];
+            // Settled nodes in reverse order: every child before its parent.
+            for &u in &settled {
+                below[u as usize] = 1;
             }
+            for &u in settled.iter().rev() {
+                score[u as usize] += below[u as usize];
+                let p = parent[u as usize];
+                if p != u32::MAX {
+                    below[p as usize] += below[u as usize];
+                }
+            }
+            for &u in &settled {
+                from_roots[u as usize] = from_roots[u as usize].min(dist[u as usize]);
+                dist[u as usize] = f64::INFINITY;
+                parent[u as usize] = u32::MAX;
+            }
+            root = part
+                .iter()
+                .copied()
+                .max_by(|&a, &b| from_roots[a as usize].total_cmp(&from_roots[b as usize]).then(b.cmp(&a)))
+                .unwrap_or(root);
         }
-        for (f, d) in from_roots.iter_mut().zip(&dist) {
-            *f = f.min(*d);
-        }
-        root = (0..n as u32)
-            .max_by(|&a, &b| from_roots[a as usize].total_cmp(&from_roots[b as usize]).then(b.cmp(&a)))
-            .unwrap_or(0);
     }
     let mut order: Vec<u32> = (0..n as u32).collect();
     order.sort_by(|&a, &b| {
@@ -217,6 +227,35 @@ fn rank_order(adjacency: &[Vec<(u32, f64)>]) -> Vec<u32> {
             .then(a.cmp(&b))
     });
     order
+}
+
+/// The connected parts of the graph, each as its nodes in index order, parts in order of their first node.
+fn components(adjacency: &[Vec<(u32, f64)>]) -> Vec<Vec<u32>> {
+    let n = adjacency.len();
+    let mut part_of = vec![u32::MAX; n];
+    let mut parts: Vec<Vec<u32>> = Vec::new();
+    let mut stack = Vec::new();
+    for s in 0..n {
+        if part_of[s] != u32::MAX {
+            continue;
+        }
+        let id = parts.len() as u32;
+        let mut members = vec![s as u32];
+        part_of[s] = id;
+        stack.push(s as u32);
+        while let Some(u) = stack.pop() {
+            for &(v, _) in &adjacency[u as usize] {
+                if part_of[v as usize] == u32::MAX {
+                    part_of[v as usize] = id;
+                    members.push(v);
+                    stack.push(v);
+                }
+            }
+        }
+        members.sort_unstable();
+        parts.push(members);
+    }
+    parts
 }
 
 /// A heap entry ordered by smallest distance first, then node.

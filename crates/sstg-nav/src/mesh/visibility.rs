@@ -34,6 +34,14 @@ pub(super) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (dx * dx + dy * dy).sqrt()
 }
 
+/// Plan-view distance from `p` to the segment `a b`.
+fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 { (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    dist(p, [a[0] + t * dx, a[1] + t * dy])
+}
+
 /// How a walk along a segment ended.
 enum Walk {
     Reached,
@@ -109,13 +117,18 @@ impl Plane {
     ///
     /// `stack` is the expansion's working space, empty on return: a caller walking from many points passes
     /// the same one, so the walk allocates nothing once it has grown.
+    ///
+    /// With a finite `radius` the walk does not cross an edge farther than `radius` from `p`: every vertex
+    /// within the radius is still visited (its line of sight crosses only nearer edges), and some beyond it.
     pub(super) fn visible_vertices(
         &self,
         p: [f64; 2],
         starts: &[u32],
+        radius: f64,
         stack: &mut Vec<Step>,
         mut visit: impl FnMut(u32),
     ) {
+        let bounded = radius.is_finite();
         stack.clear();
         for &t in starts {
             for k in 0..3 {
@@ -136,6 +149,10 @@ impl Plane {
             for (k, (wr, wl)) in [(s.edge + 1, right_part), (s.edge + 2, left_part)] {
                 let n = self.neighbours[s.triangle as usize][k % 3];
                 if n == NONE || orient(p, self.at(wr), self.at(wl)) <= 0.0 {
+                    continue;
+                }
+                let edge = (self.corner(s.triangle, k), self.corner(s.triangle, k + 1));
+                if bounded && segment_distance(p, self.at(edge.0), self.at(edge.1)) > radius {
                     continue;
                 }
                 let j = self.edge_back(n, s.triangle);
