@@ -169,6 +169,96 @@ fn a_pipeline_over_recorded_bags_with_replayed_answers_maps_and_renders_what_it_
     assert!(said.contains("detect") && said.contains("input replay changed"), "{said}");
 }
 
+/// A robot's own category: replayed detections labelled `toy` are kept when `detect.categories` lists it, and
+/// `sstg nav "find the toy"` plans to them (a phrase from `--synonyms` too); with the default six they are
+/// rejected, and the request says the map has no such category.
+#[test]
+fn a_category_of_the_robots_own_is_mapped_and_found() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (w, c) = (tmp.path().join("w"), tmp.path().join("bags"));
+    let p = |x: &Path| x.to_str().unwrap().to_owned();
+    let made =
+        sstg(&["world", "generate", "--preset", "minival", "--scenes", "1", "--seed", "5", "--out", &p(&w)], &[]);
+    assert!(made.status.success());
+    assert!(sstg(&["world", "survey", "--world", &p(&w), "--out", &p(&c), "--scale", "0.05"], &[]).status.success());
+    let scene = std::fs::read_dir(&c).unwrap().next().unwrap().unwrap().file_name().into_string().unwrap();
+    let box_at = |x: f64| format!("[{x}, 0.5, {}, 0.8]", x + 0.2);
+    let raw = format!(
+        r#"{{"detections":[{{"view_index":0,"category":"toy","bbox_norm":{},"confidence":0.9}},{{"view_index":2,"category":"chair","bbox_norm":{},"confidence":0.8}}]}}"#,
+        box_at(0.4),
+        box_at(0.3)
+    );
+    let lines: Vec<String> =
+        (0..4).map(|node| serde_json::json!({"scene_id": scene, "node_id": node, "raw": raw}).to_string()).collect();
+    std::fs::write(tmp.path().join("answers.jsonl"), lines.join("\n")).unwrap();
+    let pipeline = |name: &str, categories: &str| {
+        let file = tmp.path().join(format!("{name}.toml"));
+        std::fs::write(
+            &file,
+            format!(
+                "name = \"{name}\"\n[capture]\npath = \"bags\"\n[detect]\nbackend = \"replay\"\n{categories}[replay]\n\
+                 detect = \"answers.jsonl\"\n"
+            ),
+        )
+        .unwrap();
+        let (run, cache) = (tmp.path().join(name), tmp.path().join("cache"));
+        let o = sstg(&["run", &p(&file), "--out", &p(&run), "--cache", &p(&cache)], &[]);
+        assert!(o.status.success(), "{}", text(&o));
+        run
+    };
+    let own = pipeline("own", "categories = [\"chair\", \"toy\"]\n");
+    let six = pipeline("six", "");
+    let kept = |run: &Path| {
+        let o = sstg(
+            &[
+                "sql",
+                "--run",
+                &p(run),
+                "--format",
+                "csv",
+                "SELECT count(*) AS n FROM detections WHERE category = 'toy' AND status = 'ok'",
+            ],
+            &[],
+        );
+        text(&o).lines().nth(1).unwrap_or_default().trim().to_owned()
+    };
+    assert_eq!(kept(&six), "0", "the six reject a toy");
+    assert_ne!(kept(&own), "0", "a listed toy is kept");
+    let start = sstg(
+        &[
+            "sql",
+            "--run",
+            &p(&own),
+            "--format",
+            "csv",
+            "SELECT x_m || ',' || y_m AS s FROM nodes ORDER BY node_id LIMIT 1",
+        ],
+        &[],
+    );
+    let start = text(&start).lines().nth(1).unwrap().trim_matches('"').to_owned();
+    let nav = |run: &Path, words: &str, extra: &[&str]| {
+        let mut args = vec!["nav".to_owned(), "--run".into(), p(run), "--scene".into(), scene.clone()];
+        args.extend(["--start".to_owned(), start.clone(), words.to_owned()]);
+        args.extend(extra.iter().map(|s| (*s).to_owned()));
+        sstg(&args.iter().map(String::as_str).collect::<Vec<_>>(), &[])
+    };
+    let o = nav(&own, "find the toy", &[]);
+    assert!(o.status.success() && text(&o).contains("toy"), "{}", text(&o));
+    let phrases = tmp.path().join("phrases.csv");
+    std::fs::write(&phrases, "phrase,category\nteddy,toy\n").unwrap();
+    let o = nav(&own, "bring me the teddy", &["--synonyms", &p(&phrases)]);
+    assert!(o.status.success() && text(&o).contains("toy"), "{}", text(&o));
+    let o = nav(&own, "find the chair", &["--synonyms", &p(&phrases)]);
+    assert!(o.status.success(), "the embedded phrases stay: {}", text(&o));
+    let o = nav(&six, "find the toy", &[]);
+    assert!(!o.status.success() && text(&o).contains("no category matches"), "{}", text(&o));
+    // A vocabulary of one's own on the simulated detector, or a bad label, is refused before anything runs.
+    for (set, says) in [("categories=[\"toy\"]", "simulated detector"), ("categories=[\"Toy Car\"]", "not a label")] {
+        let o = sstg(&["stage", "detect", "--show-params", "--set", set], &[]);
+        assert!(!o.status.success() && text(&o).contains(says), "{set}: {}", text(&o));
+    }
+}
+
 /// The status `sstg run` printed for stage `id` (`ran` or `cached`).
 fn status<'a>(out: &'a str, id: &str) -> Option<&'a str> {
     out.lines().find_map(|l| {

@@ -15,6 +15,24 @@ pub fn is_benchmark_category(label: &str) -> bool {
     CATEGORIES.contains(&label)
 }
 
+/// The six benchmark categories as owned strings (a configurable vocabulary's default).
+pub fn benchmark_vocabulary() -> Vec<String> {
+    CATEGORIES.iter().map(|c| (*c).to_owned()).collect()
+}
+
+/// Whether `categories` is the benchmark's six, in the authors' order.
+pub fn is_benchmark_vocabulary(categories: &[String]) -> bool {
+    categories.iter().map(String::as_str).eq(CATEGORIES)
+}
+
+/// Whether `label` can name a category: 1–40 lower-case ASCII letters, digits and underscores, starting with a
+/// letter (as the benchmark's `tv_monitor`), so it is one token in a prompt, a file name and a table.
+pub fn is_label(label: &str) -> bool {
+    (1..=40).contains(&label.len())
+        && label.starts_with(|c: char| c.is_ascii_lowercase())
+        && label.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -24,6 +42,18 @@ mod tests {
         let mut sorted = CATEGORIES;
         sorted.sort_unstable();
         assert_eq!(sorted, CATEGORIES_SORTED);
+    }
+
+    #[test]
+    fn labels_are_single_lower_case_tokens() {
+        assert!(is_benchmark_vocabulary(&benchmark_vocabulary()));
+        assert!(!is_benchmark_vocabulary(&["chair".to_owned()]));
+        for good in ["toy", "tv_monitor", "fire_extinguisher", "shelf2"] {
+            assert!(is_label(good), "{good}");
+        }
+        for bad in ["", "Toy", "toy car", "2toy", "toy-car", "écran", &"x".repeat(41)] {
+            assert!(!is_label(bad), "{bad:?}");
+        }
     }
 
     #[test]

@@ -529,7 +529,7 @@ struct Scene<'a> {
     mesh: std::sync::Arc<NavMesh>,
     raw: BTreeMap<&'a str, Vec<Candidate>>,
     fused: BTreeMap<&'a str, Vec<Candidate>>,
-    camera: BTreeMap<&'a str, Vec<Candidate>>,
+    camera: BTreeMap<String, Vec<Candidate>>,
     graph: Graph,
 }
 
@@ -571,14 +571,13 @@ fn scene_data<'a>(scene: &'a str, inputs: &Inputs<'a>, space: &NavSpace) -> Resu
     }
     let nodes: Vec<&NodeRow> = inputs.nodes.iter().filter(|n| n.scene_id == scene).collect();
     let owned: Vec<NodeRow> = nodes.iter().map(|n| (*n).clone()).collect();
-    let mut camera: BTreeMap<&str, Vec<Candidate>> = BTreeMap::new();
+    let mut camera: BTreeMap<String, Vec<Candidate>> = BTreeMap::new();
     // Only this scene's detections: the baseline keys them by (scene, node), so the others would be sorted and
     // dropped once per scene.
     let detections = inputs.detections.iter().filter(|d| d.scene_id == scene);
     for cn in crate::camera_node::baseline(&owned, detections, "") {
         for (cat, score) in &cn.scores {
-            let Some(&key) = sstg_core::categories::CATEGORIES.iter().find(|c| **c == cat.as_str()) else { continue };
-            camera.entry(key).or_default().push(Candidate {
+            camera.entry(cat.clone()).or_default().push(Candidate {
                 layer: Layer::Node,
                 candidate_id: None,
                 cluster_id: None,

@@ -52,6 +52,13 @@ impl Synonyms {
         Ok(Self { phrases })
     }
 
+    /// This table with `more`'s phrases added (a phrase in both takes `more`'s category).
+    #[must_use]
+    pub fn extended(mut self, more: &Self) -> Self {
+        self.phrases.extend(more.phrases.iter().map(|(p, c)| (p.clone(), c.clone())));
+        self
+    }
+
     /// The embedded table.
     pub fn builtin() -> Self {
         Self::parse(SYNONYMS_CSV, "schemas/synonyms.csv").unwrap_or(Self { phrases: BTreeMap::new() })

@@ -270,3 +270,35 @@ fn the_panorama_layout_sends_one_tiled_image_and_reads_boxes_by_tile() {
     let err = check(&Params { parser: "bbox-norm-or-1000-v2".into(), ..params }).unwrap_err();
     assert!(err.contains("qwen-panorama-v1"), "{err}");
 }
+
+/// A vocabulary of one's own on a live endpoint: the open prompt lists it, and the answer's `toy` is kept.
+#[test]
+fn a_vocabulary_of_ones_own_is_asked_for_and_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let views = nodes(dir.path());
+    let server = serve(Box::new(|_, _| {
+        let raw = serde_json::json!({"detections": [{"view_index": 1, "category": "toy",
+                                     "bbox_norm": [0.2, 0.3, 0.5, 0.9], "confidence": 0.9}]});
+        let body = serde_json::json!({"model": "sim-vlm-1", "choices": [{"message": {"content": raw.to_string()}}]});
+        Reply { status: 200, body: body.to_string(), delay: Duration::ZERO, retry_after: None }
+    }));
+    let chat = chat(&server);
+    let params = Params {
+        backend: sstg_stages::backend::Backend::Openai,
+        openai: chat.clone(),
+        prompt: "sstg-grounding-open-v1".into(),
+        categories: vec!["chair".into(), "toy".into()],
+        ..Params::default()
+    };
+    let detector = OpenAiDetector::new(&chat, &params.prompt, params.layout, dir.path(), None)
+        .unwrap()
+        .with_categories(&params.categories);
+    let o = run(&views, &detector, &params).unwrap();
+    let text = server.seen.lock().unwrap()[0].body["messages"][0]["content"][0]["text"].as_str().unwrap().to_owned();
+    assert!(text.contains("categories: chair, toy.") && !text.contains("{categories}"), "{text}");
+    assert!(
+        o.detections
+            .iter()
+            .all(|d| d.category.as_deref() == Some("toy") && d.status == sstg_tables::detections::Status::Ok)
+    );
+}

@@ -62,7 +62,8 @@ pub struct NavArgs {
     /// Navigable space (default: what the run recorded).
     #[arg(long)]
     pub nav: Option<String>,
-    /// A phrase table (phrase,category rows) instead of schemas/synonyms.csv.
+    /// More phrases (phrase,category rows, e.g. `teddy,toy`) on top of schemas/synonyms.csv; a phrase in both
+    /// takes this file's category.
     #[arg(long)]
     pub synonyms: Option<PathBuf>,
 }
@@ -193,10 +194,10 @@ pub fn nav(args: &NavArgs) -> Result<ExitCode> {
     let run = &args.run;
     let map = plan::Map::read(run, &args.scene)?;
     let synonyms = match &args.synonyms {
-        Some(p) => Synonyms::parse(
+        Some(p) => Synonyms::builtin().extended(&Synonyms::parse(
             &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
             &p.display().to_string(),
-        )?,
+        )?),
         None => Synonyms::builtin(),
     };
     let space = space(run, args.nav.as_ref())?;

@@ -75,9 +75,9 @@ fn item(category: Option<String>, confidence: Option<f64>, view: i64, bbox: Opti
     Item { status: statuses::OK, view_index: Some(view), category, confidence, bbox, scaled_from_1000: false }
 }
 
-fn judge(it: &mut Item) {
+fn judge(it: &mut Item, accepts: &dyn Fn(&str) -> bool) {
     let c = it.confidence.unwrap_or(f64::NAN);
-    it.status = if !it.category.as_deref().is_some_and(is_benchmark_category) {
+    it.status = if !it.category.as_deref().is_some_and(accepts) {
         statuses::CATEGORY
     } else if !c.is_finite() {
         statuses::NONFINITE_CONFIDENCE
@@ -91,6 +91,11 @@ fn judge(it: &mut Item) {
 /// `parse(raw)`: boxes in panorama pixels, each assigned to the tile it lies in (a box spanning two
 /// tiles is rejected as `rejected_box`).
 pub fn parse_panorama(raw: &str) -> Result<Vec<Item>, String> {
+    parse_panorama_in(raw, &is_benchmark_category)
+}
+
+/// [`parse_panorama`], keeping the categories `accepts` takes.
+pub fn parse_panorama_in(raw: &str, accepts: &dyn Fn(&str) -> bool) -> Result<Vec<Item>, String> {
     let mut out = Vec::new();
     for v in items_of(raw)? {
         let (tw, th) = TILE;
@@ -109,7 +114,7 @@ pub fn parse_panorama(raw: &str) -> Result<Vec<Item>, String> {
         if !valid || col.0 != col.1 || row.0 != row.1 {
             it.status = statuses::BOX;
         }
-        judge(&mut it);
+        judge(&mut it, accepts);
         out.push(it);
     }
     Ok(out)
@@ -118,6 +123,11 @@ pub fn parse_panorama(raw: &str) -> Result<Vec<Item>, String> {
 /// `parse_view(raw, view)`: boxes on 0–1000 coordinates of one view; on malformed JSON, the
 /// `"bbox_2d": [...]` and `"label": "..."` pairs are recovered from the text.
 pub fn parse_view(raw: &str, view: i64) -> Vec<Item> {
+    parse_view_in(raw, view, &is_benchmark_category)
+}
+
+/// [`parse_view`], keeping the categories `accepts` takes.
+pub fn parse_view_in(raw: &str, view: i64, accepts: &dyn Fn(&str) -> bool) -> Vec<Item> {
     let values = items_of(raw).unwrap_or_else(|_| recover(raw));
     values
         .iter()
@@ -136,7 +146,7 @@ pub fn parse_view(raw: &str, view: i64) -> Vec<Item> {
             {
                 it.status = statuses::BOX;
             }
-            judge(&mut it);
+            judge(&mut it, accepts);
             it
         })
         .collect()

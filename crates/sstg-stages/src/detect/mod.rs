@@ -60,6 +60,7 @@ impl Stage for Detect {
     const NAV: bool = false;
 
     fn check(params: &Params) -> Result<()> {
+        check_categories(params)?;
         if params.backend == Backend::Openai {
             params.openai.check("detect.openai")?;
             let prompt = openai::prompt(&params.prompt)?;
@@ -115,13 +116,16 @@ impl Stage for Detect {
                 .tuned(params.tuning, params.layout)?,
             ),
             Backend::Replay => Box::new(replay::ReplayDetector::open(ctx.path(paths::REPLAY)?)?),
-            Backend::Openai => Box::new(openai::OpenAiDetector::new(
-                &params.openai,
-                &params.prompt,
-                params.layout,
-                ctx.path(<sstg_tables::frames::FrameRow as sstg_tables::Table>::NAME)?,
-                Some(&ctx.answers.clone().unwrap_or_else(|| ctx.out.to_path_buf()).join("chat-answers")),
-            )?),
+            Backend::Openai => Box::new(
+                openai::OpenAiDetector::new(
+                    &params.openai,
+                    &params.prompt,
+                    params.layout,
+                    ctx.path(<sstg_tables::frames::FrameRow as sstg_tables::Table>::NAME)?,
+                    Some(&ctx.answers.clone().unwrap_or_else(|| ctx.out.to_path_buf()).join("chat-answers")),
+                )?
+                .with_categories(&params.categories),
+            ),
         };
         ctx.progress.message(&format!("{} views", views.len()));
         let o = run(&views, detector.as_ref(), params)?;
@@ -176,6 +180,16 @@ pub struct Params {
     /// parser `qwen-panorama-v1`, and for `openai` the prompt `sstg-grounding-panorama-v1`).
     #[serde(skip_serializing_if = "sstg_world::detector::Layout::is_views")]
     pub layout: sstg_world::detector::Layout,
+    /// The categories the model is asked for and the parser keeps: the paper's six by default. A robot's own
+    /// (`["chair", "toy"]`) need a backend that can see them (`replay` or `openai`, not `sim`) and, for `openai`,
+    /// a prompt that lists them (`{categories}` in its text: `sstg-grounding-open-v1`).
+    #[serde(skip_serializing_if = "is_benchmark_vocabulary")]
+    pub categories: Vec<String>,
+}
+
+#[allow(clippy::ptr_arg)] // serde's signature
+fn is_benchmark_vocabulary(categories: &Vec<String>) -> bool {
+    sstg_core::categories::is_benchmark_vocabulary(categories)
 }
 
 impl Default for Params {
@@ -190,6 +204,7 @@ impl Default for Params {
             prompt: "sstg-grounding-v1".into(),
             tuning: sstg_world::detector::Tuning::default(),
             layout: sstg_world::detector::Layout::Views,
+            categories: sstg_core::categories::benchmark_vocabulary(),
         }
     }
 }
@@ -265,11 +280,49 @@ pub struct Output {
     pub notes: Vec<String>,
 }
 
-/// Parses `raw` with the parser `version`.
+/// `detect.categories`: labels, no repeats, and a backend and prompt that can use a vocabulary of their own.
+fn check_categories(params: &Params) -> Result<()> {
+    let list = &params.categories;
+    let bad = |why: String| Err(Error::BadInput(format!("detect.categories {list:?}: {why}")));
+    if list.is_empty() {
+        return bad("expected at least one category".into());
+    }
+    if let Some(c) = list.iter().find(|c| !sstg_core::categories::is_label(c)) {
+        return bad(format!("{c:?} is not a label (1–40 lower-case letters, digits and _, e.g. \"toy\")"));
+    }
+    if let Some(c) = list.iter().enumerate().find_map(|(i, c)| list[..i].contains(c).then_some(c)) {
+        return bad(format!("{c:?} is listed twice"));
+    }
+    if sstg_core::categories::is_benchmark_vocabulary(list) {
+        return Ok(());
+    }
+    match params.backend {
+        Backend::Sim => {
+            bad("the simulated detector sees the six benchmark categories only; a vocabulary of your own needs \
+             detect.backend = \"replay\" (recorded answers) or \"openai\" (a live model)"
+                .into())
+        }
+        Backend::Openai if !openai::prompt(&params.prompt)?.text.contains(openai::CATEGORIES_SLOT) => bad(format!(
+            "detect.prompt {:?} names the six benchmark categories; use a prompt with {} in its text, such as \
+             \"sstg-grounding-open-v1\"",
+            params.prompt,
+            openai::CATEGORIES_SLOT
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// Parses `raw` with the parser `version`, keeping the six benchmark categories.
 pub fn parse_with(version: &str, raw: &str) -> Result<Result<Vec<Item>, String>> {
+    parse_keeping(version, raw, &sstg_core::categories::benchmark_vocabulary())
+}
+
+/// Parses `raw` with the parser `version`, keeping `categories`.
+pub fn parse_keeping(version: &str, raw: &str, categories: &[String]) -> Result<Result<Vec<Item>, String>> {
+    let accepts = |c: &str| categories.iter().any(|k| k == c);
     match version {
-        PARSER_VERSION => Ok(parser::parse(raw)),
-        local::PANORAMA_VERSION => Ok(local::parse_panorama(raw)),
+        PARSER_VERSION => Ok(parser::parse_in(raw, &accepts)),
+        local::PANORAMA_VERSION => Ok(local::parse_panorama_in(raw, &accepts)),
         other => Err(Error::BadInput(format!(
             "detect.parser {other:?}: the parsers are {PARSER_VERSION} and {}",
             local::PANORAMA_VERSION
@@ -333,7 +386,7 @@ pub fn run(views: &[ViewRow], detector: &dyn Detector, params: &Params) -> Resul
             detections_rejected: 0,
         };
         if let Some(raw) = &a.raw {
-            match parse_with(&params.parser, raw)? {
+            match parse_keeping(&params.parser, raw, &params.categories)? {
                 Ok(items) => {
                     for (i, it) in items.iter().enumerate() {
                         *out.statuses.entry(it.status.as_str().to_owned()).or_default() += 1;
@@ -373,6 +426,42 @@ pub fn run(views: &[ViewRow], detector: &dyn Detector, params: &Params) -> Resul
 
 #[cfg(test)]
 mod tests {
+    use super::{Backend, Params, check_categories, parse_keeping};
+
+    /// A vocabulary of one's own: checked, sent in the open prompt, and kept by the parser.
+    #[test]
+    fn a_vocabulary_of_ones_own_is_checked_prompted_and_parsed() {
+        let own = |backend, prompt: &str| Params {
+            backend,
+            prompt: prompt.into(),
+            categories: vec!["chair".into(), "toy".into()],
+            ..Params::default()
+        };
+        assert!(check_categories(&Params::default()).is_ok());
+        assert!(check_categories(&own(Backend::Replay, "sstg-grounding-v1")).is_ok());
+        assert!(check_categories(&own(Backend::Openai, "sstg-grounding-open-v1")).is_ok());
+        let err = |p: &Params| check_categories(p).unwrap_err().to_string();
+        assert!(err(&own(Backend::Openai, "sstg-grounding-v1")).contains("sstg-grounding-open-v1"));
+        assert!(err(&own(Backend::Sim, "sstg-grounding-v1")).contains("simulated detector"));
+        let twice =
+            Params { categories: vec!["toy".into(), "toy".into()], backend: Backend::Replay, ..Params::default() };
+        assert!(err(&twice).contains("listed twice"));
+        let none = Params { categories: Vec::new(), ..Params::default() };
+        assert!(err(&none).contains("at least one"));
+        // The open prompt lists the categories; the benchmark's is sent as written.
+        let open = super::openai::prompt("sstg-grounding-open-v1").unwrap().text;
+        assert!(open.contains(super::openai::CATEGORIES_SLOT));
+        assert!(!super::openai::prompt("sstg-grounding-v1").unwrap().text.contains(super::openai::CATEGORIES_SLOT));
+        let raw =
+            r#"{"detections":[{"view_index":0,"category":"toy","bbox_norm":[0.1,0.1,0.3,0.3],"confidence":0.9}]}"#;
+        let status = |cats: &[String]| parse_keeping(super::PARSER_VERSION, raw, cats).unwrap().unwrap()[0].status;
+        assert_eq!(status(&own(Backend::Replay, "").categories), super::parser::statuses::OK);
+        assert_eq!(status(&sstg_core::categories::benchmark_vocabulary()), super::parser::statuses::CATEGORY);
+        // The default list is left out of the stage's parameters, so the benchmark's cache keys are unchanged.
+        let shown = serde_json::to_string(&Params::default()).unwrap();
+        assert!(!shown.contains("categories"), "{shown}");
+    }
+
     /// The stage cache keys a stage by its version, not by the simulated model's code: a new model version
     /// without a new stage version would serve the old model's answers from the cache.
     #[test]

@@ -52,7 +52,15 @@ pub const PROMPTS: &[Prompt] = &[
         text: include_str!("../../../../pipelines/prompts/sstg-grounding-panorama-v1.txt"),
         layout: Layout::Panorama2x2,
     },
+    Prompt {
+        version: "sstg-grounding-open-v1",
+        text: include_str!("../../../../pipelines/prompts/sstg-grounding-open-v1.txt"),
+        layout: Layout::Views,
+    },
 ];
+
+/// Where a prompt lists the categories it asks for (`detect.categories`, joined by ", ").
+pub const CATEGORIES_SLOT: &str = "{categories}";
 
 /// The prompt of `version`.
 pub fn prompt(version: &str) -> Result<Prompt> {
@@ -88,6 +96,8 @@ pub struct OpenAiDetector {
     client: ChatClient,
     endpoint: String,
     prompt: Prompt,
+    /// The prompt's text with its categories filled in.
+    text: String,
     layout: Layout,
     cache: Option<AnswerCache>,
     frames: PathBuf,
@@ -109,12 +119,20 @@ impl OpenAiDetector {
             client: ChatClient::new(params, "detect.openai")?,
             endpoint: params.answer_key(),
             prompt: prompt(prompt_version)?,
+            text: prompt(prompt_version)?.text.replace(CATEGORIES_SLOT, &sstg_core::categories::CATEGORIES.join(", ")),
             layout,
             cache: cache.map(AnswerCache::new),
             frames: frames.to_path_buf(),
             loaded: Mutex::new(BTreeMap::new()),
             cached: std::sync::atomic::AtomicUsize::new(0),
         })
+    }
+
+    /// The same detector asking for `categories` (a prompt without [`CATEGORIES_SLOT`] is sent as written).
+    #[must_use]
+    pub fn with_categories(mut self, categories: &[String]) -> Self {
+        self.text = self.prompt.text.replace(CATEGORIES_SLOT, &categories.join(", "));
+        self
     }
 
     fn scene(&self, scene: &str) -> Result<SceneFrames> {
@@ -136,8 +154,8 @@ impl OpenAiDetector {
         views: &[&ViewRow],
     ) -> std::result::Result<(Vec<Value>, String), String> {
         let mut digest = Sha256::new();
-        digest.update(self.prompt.text.as_bytes());
-        let mut content = vec![json!({"type": "text", "text": self.prompt.text})];
+        digest.update(self.text.as_bytes());
+        let mut content = vec![json!({"type": "text", "text": self.text})];
         if self.layout == Layout::Panorama2x2 {
             let mut tiles = Vec::new();
             for v in views {

@@ -144,8 +144,14 @@ fn py_max(b: &[f64; 4]) -> f64 {
     b[1..].iter().fold(b[0], |m, &v| if v > m { v } else { m })
 }
 
-/// Parses one raw response into its items, or the reason the whole response fails.
+/// Parses one raw response into its items, or the reason the whole response fails; the six benchmark
+/// categories are kept (REFERENCE.md §3).
 pub fn parse(raw: &str) -> Result<Vec<Item>, String> {
+    parse_in(raw, &is_benchmark_category)
+}
+
+/// [`parse`], keeping the categories `accepts` takes (a configured vocabulary, `detect.categories`).
+pub fn parse_in(raw: &str, accepts: &dyn Fn(&str) -> bool) -> Result<Vec<Item>, String> {
     let cleaned = raw.trim().replace("```json", "").replace("```", "");
     let (Some(start), Some(end)) = (cleaned.find('{'), cleaned.rfind('}')) else {
         return Err("no JSON object in the response (nothing from '{' to '}')".into());
@@ -215,7 +221,7 @@ pub fn parse(raw: &str) -> Result<Vec<Item>, String> {
         it.bbox = Some(b);
         let c = it.confidence.unwrap_or(f64::NAN);
         let view = it.view_index.unwrap_or(-1);
-        it.status = if !it.category.as_deref().is_some_and(is_benchmark_category) {
+        it.status = if !it.category.as_deref().is_some_and(accepts) {
             statuses::CATEGORY
         } else if !(0..=3).contains(&view) {
             statuses::VIEW
