@@ -39,7 +39,7 @@ pub const MAX_CORNER_NODES: usize = 8192;
 /// through the path engine, as does one whose hub labels would pass [`super::hubs::MAX_ENTRIES`].
 pub const MAX_GRAPH_NODES: usize = 1 << 20;
 
-/// How many fixed points' visible corners are cached per mesh before the cache starts again.
+/// How many fixed points' visible corners one generation of a mesh's cache holds (two are kept).
 /// 16 Ki points: a house's candidates, viewpoints, nodes and starts are a few thousand; at a few dozen corners
 /// a point that is a few MiB a mesh.
 const MAX_CACHED_POINTS: usize = 1 << 14;
@@ -60,6 +60,39 @@ type Sight = Arc<[(u32, f64)]>;
 
 /// A fixed point's sight, and the radius it was found within.
 type Kept = (f64, Sight);
+
+/// Where a point is: its layer and the bits of its plan position.
+type PointKey = (usize, u64, u64);
+
+/// The sights of fixed points in two generations of at most [`MAX_CACHED_POINTS`] each: a full current
+/// generation becomes the old one, and a point found in the old one moves back to the current. So a sweep over
+/// more points than one generation holds (one source's field to twenty thousand targets, then the next
+/// source's) keeps finding them, where clearing everything when full would find none.
+#[derive(Debug, Default)]
+struct Sights {
+    current: HashMap<PointKey, Kept>,
+    old: HashMap<PointKey, Kept>,
+}
+
+impl Sights {
+    /// The sight of `key` found within at least `radius`.
+    fn get(&mut self, key: PointKey, radius: f64) -> Option<Sight> {
+        if let Some((_, s)) = self.current.get(&key).filter(|k| k.0 >= radius) {
+            return Some(s.clone());
+        }
+        let kept = self.old.remove(&key).filter(|k| k.0 >= radius)?;
+        let sight = kept.1.clone();
+        self.put(key, kept);
+        Some(sight)
+    }
+
+    fn put(&mut self, key: PointKey, kept: Kept) {
+        if self.current.len() >= MAX_CACHED_POINTS && !self.current.contains_key(&key) {
+            self.old = std::mem::take(&mut self.current);
+        }
+        self.current.insert(key, kept);
+    }
+}
 
 /// What a labelled graph's first attempt at a geodesic adds to twice the straight line as the radius of the
 /// corners it reads (free: any value is exact; a larger one fails over to the whole sight less often, a smaller
@@ -95,7 +128,7 @@ pub struct CornerGraph {
     edges: usize,
     build_s: f64,
     /// What fixed points see, each with the radius it was found within (infinite: everything).
-    sights: Mutex<HashMap<(usize, u64, u64), Kept>>,
+    sights: Mutex<Sights>,
 }
 
 /// Whether the segment from corner `c` toward `other` is tangent at `c` (does not cut into the obstacle): both
@@ -441,16 +474,13 @@ impl CornerGraph {
     /// least as large answers from the cache.
     fn sight_within(&self, layer: &Layer, loc: &Location, radius: f64) -> Sight {
         let key = (loc.layer, loc.point.x.to_bits(), loc.point.y.to_bits());
-        if let Some((_, s)) = self.sights.lock().ok().and_then(|c| c.get(&key).filter(|k| k.0 >= radius).cloned()) {
+        if let Some(s) = self.sights.lock().ok().and_then(|mut c| c.get(key, radius)) {
             return s;
         }
         let starts = starts_of(layer, loc);
         let s: Sight = self.sight_from(loc.layer, [loc.point.x, loc.point.y], &starts, radius).into();
         if let Ok(mut c) = self.sights.lock() {
-            if c.len() >= MAX_CACHED_POINTS {
-                c.clear();
-            }
-            c.insert(key, (radius, s.clone()));
+            c.put(key, (radius, s.clone()));
         }
         s
     }
@@ -813,5 +843,36 @@ fn dijkstra(adjacency: &[Vec<(u32, f64)>], source: u32, row: &mut [f64], heap: &
                 heap.push(Entry(nd, v));
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Sweeping more points than one generation holds, again and again, still finds most of them; a sight
+    /// kept within a smaller radius does not answer for a larger one.
+    #[test]
+    fn a_sweep_over_more_points_than_a_generation_keeps_finding_them() {
+        let mut sights = Sights::default();
+        let n = MAX_CACHED_POINTS + MAX_CACHED_POINTS / 4;
+        let sight: Sight = Arc::from(vec![(1, 2.0)]);
+        let key = |i: usize| (0, i as u64, 0);
+        for i in 0..n {
+            sights.put(key(i), (f64::INFINITY, sight.clone()));
+        }
+        for _ in 0..3 {
+            let mut found = 0;
+            for i in 0..n {
+                if sights.get(key(i), f64::INFINITY).is_some() {
+                    found += 1;
+                } else {
+                    sights.put(key(i), (f64::INFINITY, sight.clone()));
+                }
+            }
+            assert!(found * 10 >= n * 7, "{found} of {n} found");
+        }
+        sights.put(key(0), (3.0, sight.clone()));
+        assert!(sights.get(key(0), 2.0).is_some() && sights.get(key(0), 5.0).is_none());
     }
 }
