@@ -88,6 +88,15 @@ fn legend_row(fig: &mut Figure, x: f64, y: f64, items: &[LegendItem<'_>]) -> f64
     cx
 }
 
+/// The categories a map's legend lists: the six benchmark ones, then, sorted, any other that `shown` names (a
+/// vocabulary of the run's own, `detect.categories`).
+fn legend_categories<'a>(shown: impl Iterator<Item = &'a str>) -> Vec<&'a str> {
+    let mut own: Vec<&str> = shown.filter(|c| !sstg_core::categories::is_benchmark_category(c)).collect();
+    own.sort_unstable();
+    own.dedup();
+    sstg_core::categories::CATEGORIES_SORTED.iter().copied().chain(own).collect()
+}
+
 /// One scene's semantic map: what `sstg figures` draws.
 pub struct SceneMap {
     scene: String,
@@ -156,10 +165,12 @@ impl SceneMap {
             self.clusters.len(),
             self.nodes.len()
         );
-        let cats: Vec<(Rgb, String)> = sstg_core::categories::CATEGORIES_SORTED
-            .iter()
-            .map(|cat| (sstg_world::topdown::category_colour(cat), self.category_label(cat)))
-            .collect();
+        let shown = self.candidates.iter().map(|c| c.category.as_str());
+        let cats: Vec<(Rgb, String)> =
+            legend_categories(shown.chain(self.clusters.iter().map(|k| k.category.as_str())))
+                .into_iter()
+                .map(|cat| (sstg_world::topdown::category_colour(cat), self.category_label(cat)))
+                .collect();
         let symbols: [(Mark<'_>, &str); 5] = [
             (&|f: &mut Figure, cx, cy| f.disc(cx, cy, 2.0, INK), "candidate (H^R)"),
             (
@@ -336,6 +347,15 @@ mod tests {
             leg_m: Some(x),
             cumulative_m: Some(x),
         }
+    }
+
+    #[test]
+    fn the_legend_lists_the_six_then_a_vocabulary_of_the_runs_own() {
+        let six = sstg_core::categories::CATEGORIES_SORTED.to_vec();
+        assert_eq!(legend_categories(["sofa", "chair"].into_iter()), six);
+        let mut want = six.clone();
+        want.extend(["lamp", "toy"]);
+        assert_eq!(legend_categories(["toy", "sofa", "lamp", "toy"].into_iter()), want);
     }
 
     /// Every visit of a request has its rank drawn, and the picture's labels stay on it without overlapping.
