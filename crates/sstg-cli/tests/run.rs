@@ -182,12 +182,11 @@ fn a_category_of_the_robots_own_is_mapped_and_found() {
     assert!(made.status.success());
     assert!(sstg(&["world", "survey", "--world", &p(&w), "--out", &p(&c), "--scale", "0.05"], &[]).status.success());
     let scene = std::fs::read_dir(&c).unwrap().next().unwrap().unwrap().file_name().into_string().unwrap();
-    let box_at = |x: f64| format!("[{x}, 0.5, {}, 0.8]", x + 0.2);
-    let raw = format!(
-        r#"{{"detections":[{{"view_index":0,"category":"toy","bbox_norm":{},"confidence":0.9}},{{"view_index":2,"category":"chair","bbox_norm":{},"confidence":0.8}}]}}"#,
-        box_at(0.4),
-        box_at(0.3)
-    );
+    let item = |view: u32, category: &str, x: f64| {
+        serde_json::json!({"view_index": view, "category": category, "bbox_norm": [x, 0.5, x + 0.2, 0.8],
+                           "confidence": 0.9})
+    };
+    let raw = serde_json::json!({"detections": [item(0, "toy", 0.4), item(2, "chair", 0.3)]}).to_string();
     let lines: Vec<String> =
         (0..4).map(|node| serde_json::json!({"scene_id": scene, "node_id": node, "raw": raw}).to_string()).collect();
     std::fs::write(tmp.path().join("answers.jsonl"), lines.join("\n")).unwrap();

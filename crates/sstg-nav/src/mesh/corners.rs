@@ -14,8 +14,8 @@
 //! each hub of the corners it sees, against the hubs of the corners `b` sees). One source to many targets
 //! computes the source's field over all nodes once (`D` rows, or the labels, against the source's visible
 //! corners) and each target costs only its own visible corners. A path through labels is a Dijkstra over the
-//! graph's edges (paths are few, lengths many). Visible-corner sets are found by triangular expansion (the visible part of
-//! the mesh only) and cached for fixed points.
+//! graph's edges (paths are few, lengths many). Visible-corner sets are found by triangular expansion (the
+//! visible part of the mesh only) and cached for fixed points.
 //!
 //! Vertices are taken at the path engine's single-precision positions, so a length here is the same sum of the
 //! same segments polyanya's path gives, up to the order of the additions (the last bits).

@@ -16,8 +16,8 @@
 
 use std::collections::BinaryHeap;
 
-/// The most label entries kept (12 bytes each: 1.5 GiB; offsets are `u32`). A graph whose labels would pass it gets none, and
-/// polyanya answers its queries.
+/// The most label entries kept (12 bytes each: 1.5 GiB; offsets are `u32`). A graph whose labels would pass it
+/// gets none, and polyanya answers its queries.
 pub const MAX_ENTRIES: usize = 128 << 20;
 
 /// How many shortest-path trees vote for the rank, shared among the graph's parts by their size.
