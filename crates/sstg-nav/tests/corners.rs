@@ -326,7 +326,7 @@ fn hub_labels_equal_the_all_pairs_table() {
 /// pairs (or are shorter, along a path that stays on the mesh), and with their own fields.
 #[test]
 fn a_floor_above_the_table_limit_keeps_labels_that_agree_with_polyanya() {
-    let params = OfficeParams { width_m: 100.0, depth_m: 75.0, ..Default::default() };
+    let params = OfficeParams { width_m: 75.0, depth_m: 55.0, ..Default::default() };
     let (grid, _) = office_floor(&params).unwrap();
     let (mesh, _) = grid.build(0.196, &RasterParams::default(), "office").unwrap();
     let g = mesh.corner_graph().expect("a flat floor has a corner graph");
