@@ -129,18 +129,24 @@ fn bad_pipelines_and_settings_name_what_is_valid() {
     assert!(!o.status.success() && text(&o).contains("missing.toml"), "{}", text(&o));
 }
 
+/// A one-scene world generated into `dir/w` and surveyed (at a twentieth of the images) into `dir/bags`, as a
+/// robot's recording would be; its scene id.
+fn surveyed_bags(dir: &Path) -> String {
+    let (w, c) = (dir.join("w"), dir.join("bags"));
+    let p = |x: &Path| x.to_str().unwrap().to_owned();
+    let made =
+        sstg(&["world", "generate", "--preset", "minival", "--scenes", "1", "--seed", "5", "--out", &p(&w)], &[]);
+    assert!(made.status.success(), "{}", text(&made));
+    let surveyed = sstg(&["world", "survey", "--world", &p(&w), "--out", &p(&c), "--scale", "0.05"], &[]);
+    assert!(surveyed.status.success(), "{}", text(&surveyed));
+    std::fs::read_dir(&c).unwrap().next().unwrap().unwrap().file_name().into_string().unwrap()
+}
+
 #[test]
 fn a_pipeline_over_recorded_bags_with_replayed_answers_maps_and_renders_what_it_can() {
     let tmp = tempfile::tempdir().unwrap();
-    let (w, c) = (tmp.path().join("w"), tmp.path().join("bags"));
     let p = |x: &Path| x.to_str().unwrap().to_owned();
-    assert!(
-        sstg(&["world", "generate", "--preset", "minival", "--scenes", "1", "--seed", "5", "--out", &p(&w)], &[])
-            .status
-            .success()
-    );
-    assert!(sstg(&["world", "survey", "--world", &p(&w), "--out", &p(&c), "--scale", "0.05"], &[]).status.success());
-    let scene = std::fs::read_dir(&c).unwrap().next().unwrap().unwrap().file_name().into_string().unwrap();
+    let scene = surveyed_bags(tmp.path());
     let raw = r#"{"detections":[{"view_index":0,"category":"chair","bbox_norm":[0.4,0.4,0.6,0.6],"confidence":0.9}]}"#;
     let line = |node: u32| serde_json::json!({"scene_id": scene, "node_id": node, "raw": raw}).to_string();
     std::fs::write(tmp.path().join("answers.jsonl"), [line(0), line(1)].join("\n")).unwrap();
@@ -175,13 +181,8 @@ fn a_pipeline_over_recorded_bags_with_replayed_answers_maps_and_renders_what_it_
 #[test]
 fn a_category_of_the_robots_own_is_mapped_and_found() {
     let tmp = tempfile::tempdir().unwrap();
-    let (w, c) = (tmp.path().join("w"), tmp.path().join("bags"));
     let p = |x: &Path| x.to_str().unwrap().to_owned();
-    let made =
-        sstg(&["world", "generate", "--preset", "minival", "--scenes", "1", "--seed", "5", "--out", &p(&w)], &[]);
-    assert!(made.status.success());
-    assert!(sstg(&["world", "survey", "--world", &p(&w), "--out", &p(&c), "--scale", "0.05"], &[]).status.success());
-    let scene = std::fs::read_dir(&c).unwrap().next().unwrap().unwrap().file_name().into_string().unwrap();
+    let scene = surveyed_bags(tmp.path());
     let item = |view: u32, category: &str, x: f64| {
         serde_json::json!({"view_index": view, "category": category, "bbox_norm": [x, 0.5, x + 0.2, 0.8],
                            "confidence": 0.9})
