@@ -828,8 +828,8 @@ fn all_pairs(adjacency: &[Vec<(u32, f64)>]) -> Vec<f64> {
     table
 }
 
-/// Shortest distances from `source` into `row`.
-fn dijkstra(adjacency: &[Vec<(u32, f64)>], source: u32, row: &mut [f64], heap: &mut BinaryHeap<Entry>) {
+/// Shortest distances from `source` into `row` (all infinite on entry).
+pub(super) fn dijkstra(adjacency: &[Vec<(u32, f64)>], source: u32, row: &mut [f64], heap: &mut BinaryHeap<Entry>) {
     row[source as usize] = 0.0;
     heap.push(Entry(0.0, source));
     while let Some(Entry(d, u)) = heap.pop() {

@@ -300,20 +300,7 @@ mod tests {
 
     fn dijkstra(adjacency: &[Vec<(u32, f64)>], s: u32) -> Vec<f64> {
         let mut dist = vec![f64::INFINITY; adjacency.len()];
-        let mut heap = BinaryHeap::new();
-        dist[s as usize] = 0.0;
-        heap.push(Entry(0.0, s));
-        while let Some(Entry(d, u)) = heap.pop() {
-            if d > dist[u as usize] {
-                continue;
-            }
-            for &(v, w) in &adjacency[u as usize] {
-                if d + w < dist[v as usize] {
-                    dist[v as usize] = d + w;
-                    heap.push(Entry(d + w, v));
-                }
-            }
-        }
+        crate::mesh::corners::dijkstra(adjacency, s, &mut dist, &mut BinaryHeap::new());
         dist
     }
 
