@@ -113,6 +113,17 @@ enum Command {
     ///   sstg nav --run R --scene S --start 2,3.5,0,1.57 "where's the TV" --k 3 --bag tv_bag --render tv.png
     #[command(verbatim_doc_comment)]
     Nav(commands::nav::NavArgs),
+    /// Serve a run's map over HTTP/1.1 and JSON: requests answered with ranked STOP poses, arrivals with accept or
+    /// the next goal, every request, arrival and verdict kept in a journal that survives a crash. A web page is at
+    /// `/`, the API's description at `/openapi.json`.
+    ///
+    /// Examples:
+    ///   sstg serve --run data/runs/minival                       (http://127.0.0.1:8080/)
+    ///   curl -s localhost:8080/v1/requests -H 'Content-Type: application/json' \
+    ///        -d '{"scene_id":"00800-sstg0","start":{"x":2,"y":3.5},"text":"find the sofa"}'
+    ///   SSTG_TOKEN=... sstg serve --run R --addr 0.0.0.0:8080 --token-env SSTG_TOKEN
+    #[command(verbatim_doc_comment)]
+    Serve(commands::serve::ServeArgs),
     /// Write the goals of every episode of a variant as one Nav2 bag (/goal_pose, /plan, /sstg/candidates,
     /// /sstg/events, /tf_static), spaced as a robot would send them.
     Execute(commands::nav::ExecuteArgs),
@@ -137,6 +148,7 @@ fn main() -> ExitCode {
         Command::Map(cmd) => commands::map::run(&cmd),
         Command::World(cmd) => commands::world::run(&cmd),
         Command::Stage(args) => commands::stage::run(&args),
+        Command::Serve(args) => commands::serve::serve(&args),
         Command::Capture(cmd) => commands::capture::run(&cmd),
         Command::Bench(cmd) => commands::bench::run(&cmd),
         Command::Nav(args) => commands::nav::nav(&args),

@@ -236,6 +236,18 @@ impl Figure {
         }
     }
 
+    /// The figure as SVG text.
+    pub fn into_svg(mut self) -> String {
+        self.svg.push_str("</svg>\n");
+        self.svg
+    }
+
+    /// The figure as PNG bytes.
+    pub fn png(&self) -> Result<Vec<u8>> {
+        sstg_nav::render::encode_png(self.width, self.height, &self.px)
+            .map_err(|e| crate::Error::Internal(format!("encoding a figure as PNG: {e}")))
+    }
+
     /// Writes `stem.png` and `stem.svg`.
     pub fn save(mut self, stem: &Path) -> Result<()> {
         self.svg.push_str("</svg>\n");

@@ -189,16 +189,25 @@ pub fn draw_overlay(canvas: &mut Canvas, overlay: &Overlay, px_per_m: f64) {
 
 /// Writes an RGB8 image as PNG, atomically (temporary file, then rename).
 pub fn write_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Result<(usize, usize)> {
-    sstg_core::fsx::write_atomic_with(path, |w| {
-        let mut enc = png::Encoder::new(w, width as u32, height as u32);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        // The PNG-tuned deflate: charts and maps are flat colours, which it packs nearly as tightly as zlib's
-        // balanced level at a fraction of the time (a re-fusion redraws every chart).
-        enc.set_compression(png::Compression::Fast);
-        let mut writer = enc.write_header().map_err(|e| std::io::Error::other(format!("png: {e}")))?;
-        writer.write_image_data(rgb).map_err(|e| std::io::Error::other(format!("png: {e}")))
-    })
-    .map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+    sstg_core::fsx::write_atomic_with(path, |w| encode_png_into(w, width, height, rgb))
+        .map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
     Ok((width, height))
+}
+
+/// An RGB8 image as PNG bytes.
+pub fn encode_png(width: usize, height: usize, rgb: &[u8]) -> std::io::Result<Vec<u8>> {
+    let mut out = Vec::new();
+    encode_png_into(&mut out, width, height, rgb)?;
+    Ok(out)
+}
+
+fn encode_png_into(w: &mut impl std::io::Write, width: usize, height: usize, rgb: &[u8]) -> std::io::Result<()> {
+    let mut enc = png::Encoder::new(w, width as u32, height as u32);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    // The PNG-tuned deflate: charts and maps are flat colours, which it packs nearly as tightly as zlib's
+    // balanced level at a fraction of the time (a re-fusion redraws every chart).
+    enc.set_compression(png::Compression::Fast);
+    let mut writer = enc.write_header().map_err(|e| std::io::Error::other(format!("png: {e}")))?;
+    writer.write_image_data(rgb).map_err(|e| std::io::Error::other(format!("png: {e}")))
 }

@@ -66,6 +66,9 @@ pub struct NavArgs {
     /// takes this file's category.
     #[arg(long)]
     pub synonyms: Option<PathBuf>,
+    /// Print the answer as JSON (`{"category", "start", "goals"}`), the goals exactly as `sstg serve` answers.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -131,6 +134,17 @@ fn space(run: &Path, nav: Option<&String>) -> Result<NavSpace> {
     Ok(NavSpace::new(source))
 }
 
+/// The embedded phrase table, extended by `file`'s rows.
+pub fn synonyms(file: Option<&PathBuf>) -> Result<Synonyms> {
+    Ok(match file {
+        Some(p) => Synonyms::builtin().extended(&Synonyms::parse(
+            &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
+            &p.display().to_string(),
+        )?),
+        None => Synonyms::builtin(),
+    })
+}
+
 fn parse_start(text: &str) -> Result<(Point3<f64>, f64)> {
     let v: Vec<f64> = text
         .split(',')
@@ -193,13 +207,7 @@ pub fn nav(args: &NavArgs) -> Result<ExitCode> {
     check_new(args.bag.as_ref())?;
     let run = &args.run;
     let map = plan::Map::read(run, &args.scene)?;
-    let synonyms = match &args.synonyms {
-        Some(p) => Synonyms::builtin().extended(&Synonyms::parse(
-            &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
-            &p.display().to_string(),
-        )?),
-        None => Synonyms::builtin(),
-    };
+    let synonyms = synonyms(args.synonyms.as_ref())?;
     let space = space(run, args.nav.as_ref())?;
     let representation = args.policy.representation();
     let request = Request {
@@ -212,11 +220,21 @@ pub fn nav(args: &NavArgs) -> Result<ExitCode> {
         synonyms: &synonyms,
     };
     let answer = request::answer(&map, &space, &request)?;
-    println!(
-        "\"{}\" -> {} in {} from ({:.2}, {:.2}), {representation}, K = {}",
-        args.request, answer.category, args.scene, answer.start.x, answer.start.y, args.k
-    );
-    print_visits(&answer.visits);
+    if args.json {
+        let goals: Vec<_> = answer.visits.iter().map(sstg_serve::api::goal_of).collect();
+        let doc = serde_json::json!({
+            "scene_id": args.scene, "category": answer.category,
+            "start": {"x": answer.start.x, "y": answer.start.y, "z": answer.start.z},
+            "goals": goals,
+        });
+        println!("{}", serde_json::to_string(&doc)?);
+    } else {
+        println!(
+            "\"{}\" -> {} in {} from ({:.2}, {:.2}), {representation}, K = {}",
+            args.request, answer.category, args.scene, answer.start.x, answer.start.y, args.k
+        );
+        print_visits(&answer.visits);
+    }
     if let Some(png) = &args.render {
         let fig = sstg_figures::maps::request(&answer.mesh, &answer.episode, representation.as_str(), 40.0);
         let (w, h) = fig.size();

@@ -456,6 +456,44 @@ pub fn measured(response: &Response, category: &str) -> Response {
     Response { status: response.status, raw: response.raw.clone(), depth: Depth::Measured(depth) }
 }
 
+/// One response read against the arrival checks.
+#[derive(Debug, Clone)]
+pub struct Judged {
+    /// `ok`, or why there is no answer (`parse_error`, `request_error`, `missing`).
+    pub status: Status,
+    /// The parsed answer.
+    pub answer: Option<Answer>,
+    /// The depth in the answer's box, metres.
+    pub depth: Option<f64>,
+    /// The four checks.
+    pub checks: Checks,
+}
+
+impl Judged {
+    /// Whether `rule` accepts.
+    pub fn accepts(&self, rule: DecisionRule) -> bool {
+        self.status == Status::Ok && decide(rule, &self.checks)
+    }
+}
+
+/// Reads `response` for `category`: the answer parsed, the depth in its box, the checks.
+pub fn judge(response: &Response, category: &str) -> Judged {
+    let parsed = response.raw.as_deref().map(|raw| parse_answer(raw, category));
+    let (status, answer) = match (response.status, parsed) {
+        (Status::Ok, Some(Ok(a))) => (Status::Ok, Some(a)),
+        (Status::Ok, Some(Err(_))) => (Status::ParseError, None),
+        (s, _) => (s, None),
+    };
+    let depth = answer.as_ref().and_then(|a| arrival_depth(&response.depth, a));
+    let checks = Checks {
+        visible: answer.as_ref().is_some_and(|a| a.visible),
+        confidence: answer.as_ref().is_some_and(|a| a.confidence >= MIN_CONFIDENCE),
+        depth: depth.is_some_and(|d| (DEPTH_RANGE_M.0..=DEPTH_RANGE_M.1).contains(&d)),
+        geometry: answer.as_ref().is_some_and(|a| a.geometry == Geometry::Valid),
+    };
+    Judged { status, answer, depth, checks }
+}
+
 /// Verifies the reachable visits of `params.variants` under each rule.
 pub fn run(
     visits: &[VisitRow],
@@ -489,20 +527,7 @@ pub fn run(
     let backend = verifier.name();
     let mut out = Output { requests: list.len(), reused: todo.len() - list.len(), ..Default::default() };
     for (v, r) in &todo {
-        let resp = &responses[r.signature.as_str()];
-        let parsed = resp.raw.as_deref().map(|raw| parse_answer(raw, &r.category));
-        let (status, answer) = match (resp.status, parsed) {
-            (Status::Ok, Some(Ok(a))) => (Status::Ok, Some(a)),
-            (Status::Ok, Some(Err(_))) => (Status::ParseError, None),
-            (s, _) => (s, None),
-        };
-        let depth = answer.as_ref().and_then(|a| arrival_depth(&resp.depth, a));
-        let checks = Checks {
-            visible: answer.as_ref().is_some_and(|a| a.visible),
-            confidence: answer.as_ref().is_some_and(|a| a.confidence >= MIN_CONFIDENCE),
-            depth: depth.is_some_and(|d| (DEPTH_RANGE_M.0..=DEPTH_RANGE_M.1).contains(&d)),
-            geometry: answer.as_ref().is_some_and(|a| a.geometry == Geometry::Valid),
-        };
+        let Judged { status, answer, depth, checks } = judge(&responses[r.signature.as_str()], &r.category);
         for rule in &params.rules {
             out.verdicts.push(VerdictRow {
                 scene_id: v.scene_id.clone(),

@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::Arc;
 
-use serde_json::json;
+use serde_json::{Value, json};
 use sstg_core::ids::Sha256;
 use sstg_tables::responses::Status;
 
@@ -93,22 +93,16 @@ impl Verifier for OpenAiVerifier {
     fn verify(&self, r: &Request) -> Result<Response> {
         let scene = self.scene(&r.scene_id)?;
         let (camera, views) = sstg_world::verifier::arrival_views(&scene, &r.stop, &r.object, self.scale)?;
-        let text = self.prompt.replace("{category}", &r.category);
-        let mut digest = Sha256::new();
-        digest.update(text.as_bytes());
-        let mut content = vec![json!({"type": "text", "text": text})];
-        for (k, v) in views.iter().enumerate() {
+        let mut jpegs = Vec::new();
+        for v in &views {
             let mut jpeg = Vec::new();
             jpeg_encoder::Encoder::new(&mut jpeg, 90)
                 .encode(&v.rgb, camera.width as u16, camera.height as u16, jpeg_encoder::ColorType::Rgb)
                 .map_err(|e| Error::Internal(format!("encoding an arrival view as JPEG: {e}")))?;
-            let label = format!("ARRIVAL VIEW {k}:");
-            digest.update(label.as_bytes());
-            digest.update(&jpeg);
-            content.push(json!({"type": "text", "text": label}));
-            content.push(self.client.image_part("image/jpeg", &jpeg));
+            jpegs.push(jpeg);
         }
-        let hex = digest.hex();
+        let images: Vec<(&str, &[u8])> = jpegs.iter().map(|j| ("image/jpeg", j.as_slice())).collect();
+        let (content, hex) = content(&self.client, self.prompt, &r.category, &images);
         let key = AnswerCache::key(&self.endpoint, &self.version, &hex);
         let outcome = if let Some(o) = self.cache.as_ref().and_then(|c| c.get(&key)) {
             o
@@ -127,5 +121,75 @@ impl Verifier for OpenAiVerifier {
             e.push(format!("{}: {why}", r.signature));
         }
         Ok(Response { status: Status::RequestError, raw: None, depth: Depth::Measured(None) })
+    }
+}
+
+/// The arrival request's content: the prompt for `category`, then `ARRIVAL VIEW k:` and each image; and the
+/// SHA-256 of what was asked (the answer cache's key).
+fn content(client: &ChatClient, prompt: &str, category: &str, images: &[(&str, &[u8])]) -> (Vec<Value>, String) {
+    let text = prompt.replace("{category}", category);
+    let mut digest = Sha256::new();
+    digest.update(text.as_bytes());
+    let mut content = vec![json!({"type": "text", "text": text})];
+    for (k, (mime, bytes)) in images.iter().enumerate() {
+        let label = format!("ARRIVAL VIEW {k}:");
+        digest.update(label.as_bytes());
+        digest.update(bytes);
+        content.push(json!({"type": "text", "text": label}));
+        content.push(client.image_part(mime, bytes));
+    }
+    (content, digest.hex())
+}
+
+/// One view a robot took on arrival, as it sent it.
+#[derive(Debug, Clone)]
+pub struct PostedView {
+    /// `image/jpeg` or `image/png`.
+    pub mime: &'static str,
+    /// The colour image's bytes.
+    pub colour: Vec<u8>,
+    /// Depth image width, pixels.
+    pub width: u32,
+    /// Depth image height, pixels.
+    pub height: u32,
+    /// Depth, metres, row-major (0: no return).
+    pub depth_m: Vec<f32>,
+}
+
+/// The live verifier on a robot's own arrival views (`sstg serve`): the same prompt and request as
+/// [`OpenAiVerifier`], with the robot's images instead of rendered ones, and the depth rule on the robot's depth.
+pub struct ViewsVerifier {
+    client: ChatClient,
+    prompt: &'static str,
+    endpoint: String,
+}
+
+impl ViewsVerifier {
+    /// A verifier on `params`' endpoint with the arrival prompt `version`.
+    pub fn new(params: &ChatParams, version: &str) -> Result<Self> {
+        Ok(Self {
+            client: ChatClient::new(params, "verifier")?,
+            prompt: prompt(version)?,
+            endpoint: params.base_url.clone(),
+        })
+    }
+
+    /// The endpoint's root (for logs: never its key).
+    pub fn endpoint(&self) -> &str {
+        &self.endpoint
+    }
+
+    /// Asks whether `category` is in `views` (all four depth images of one size); with why the request failed, if it
+    /// did (the endpoint's key is never in it).
+    pub fn verify_views(&self, category: &str, views: &[PostedView]) -> (Response, Option<String>) {
+        let images: Vec<(&str, &[u8])> = views.iter().map(|v| (v.mime, v.colour.as_slice())).collect();
+        let (content, hex) = content(&self.client, self.prompt, category, &images);
+        let outcome = self.client.complete(&self.client.body(&content, None), &hex);
+        if let (Some(raw), Some(first)) = (outcome.raw, views.first()) {
+            let depth = Depth::Views(first.width, first.height, views.iter().map(|v| v.depth_m.clone()).collect());
+            return (Response { status: Status::Ok, raw: Some(raw), depth }, None);
+        }
+        let none = Response { status: Status::RequestError, raw: None, depth: Depth::Measured(None) };
+        (none, Some(outcome.error.unwrap_or_else(|| "no views".into())))
     }
 }

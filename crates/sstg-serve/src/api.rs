@@ -1,0 +1,863 @@
+//! The service's routes: what each takes and answers (`assets/openapi.json` says the same to clients). A handler
+//! turns a parsed request into a response and never panics on what a client sends: every problem is a 4xx that
+//! names the field, the scene or the request.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use nalgebra::Point3;
+use serde::Deserialize;
+use serde_json::{Value, json};
+use sstg_nav::NavMesh;
+use sstg_stages::navspace::{NavSource, NavSpace};
+use sstg_stages::plan;
+use sstg_stages::request::{self, Synonyms};
+use sstg_tables::detections::Status as DetectionStatus;
+use sstg_tables::io::read_table;
+use sstg_tables::nodes::NodeRow;
+use sstg_tables::variants::Representation;
+use sstg_tables::visits::VisitRow;
+
+use crate::error::{Error, Result};
+use crate::http::{Request, Response};
+use crate::journal::Journal;
+use crate::metrics::Metrics;
+use crate::state::{self, Arrival, Event, Goal, Leg, Pose, Record, State, Status};
+use crate::views::{self, ViewIn};
+use sstg_stages::chat::ChatParams;
+use sstg_stages::verify::SimVerifier;
+use sstg_stages::verify::openai::ViewsVerifier;
+use sstg_stages::verify::{self as verification, Verifier as _};
+use sstg_tables::verdicts::DecisionRule;
+
+const PAGE: &str = include_str!("../assets/index.html");
+const OPENAPI: &str = include_str!("../assets/openapi.json");
+/// The most visits one request may ask for.
+pub const MAX_K: u32 = 10;
+/// The longest request text, characters.
+const MAX_TEXT: usize = 200;
+
+/// How the service is set up.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// The run directory whose map it serves.
+    pub run: PathBuf,
+    /// The journal (default [`default_journal`]).
+    pub journal: PathBuf,
+    /// The phrase table.
+    pub synonyms: Synonyms,
+    /// The bearer token every API call must carry (`None`: none needed, loopback only).
+    pub token: Option<String>,
+    /// The one origin allowed to call from a browser (`None`: no CORS headers).
+    pub cors: Option<String>,
+    /// Navigable space (default: what the run recorded).
+    pub nav: Option<String>,
+    /// Who looks at arrival views.
+    pub verifier: VerifierChoice,
+    /// How a verifier's answer is turned into accept or reject.
+    pub rule: DecisionRule,
+}
+
+/// The verifier backend of arrivals that carry views instead of a verdict.
+#[derive(Debug, Clone, Default)]
+pub enum VerifierChoice {
+    /// None: an arrival carries the client's verdict.
+    #[default]
+    None,
+    /// The embedded world's simulated verifier (a run of the embedded world): it renders the four views at the
+    /// robot's pose itself, so an arrival says `"views": "simulated"`.
+    Sim {
+        /// `gpt54`, `mimo` or `qwen3b`.
+        profile: String,
+        /// Its seed.
+        seed: u64,
+    },
+    /// A live OpenAI-compatible endpoint, shown the four views the robot posts.
+    Live {
+        /// The endpoint.
+        chat: ChatParams,
+        /// The arrival prompt's version.
+        prompt: String,
+    },
+}
+
+/// The verifier, built.
+enum Verifier {
+    None,
+    Sim(SimVerifier),
+    Live(ViewsVerifier),
+}
+
+/// One scene's map, loaded once.
+struct Scene {
+    map: plan::Map,
+    mesh: Arc<NavMesh>,
+    categories: Vec<String>,
+}
+
+/// The state and its journal, changed together under one lock so the journal's order is the state's.
+struct Book {
+    state: State,
+    journal: Journal,
+}
+
+/// The service: a run's map, held in memory, and the interaction state.
+pub struct Service {
+    run: PathBuf,
+    space: NavSpace,
+    scenes: BTreeMap<String, Scene>,
+    synonyms: Synonyms,
+    book: Mutex<Book>,
+    /// Its counters.
+    pub metrics: Metrics,
+    token: Option<String>,
+    cors: Option<String>,
+    pictures: Mutex<BTreeMap<String, Arc<Vec<u8>>>>,
+    started: Instant,
+    verifier: Verifier,
+    rule: DecisionRule,
+}
+
+/// What loading found, for the log.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    /// Scenes served.
+    pub scenes: usize,
+    /// Requests replayed from the journal.
+    pub requests: usize,
+    /// Of which still navigating.
+    pub open: usize,
+    /// Bytes of a final record cut short by a crash, dropped.
+    pub torn_bytes: u64,
+}
+
+fn now_ms() -> u64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_millis() as u64)
+}
+
+/// Whether `s` may be a scene id (what a path segment may hold before the run is asked).
+fn is_scene_id(s: &str) -> bool {
+    !s.is_empty() && s.len() <= 128 && s.bytes().all(|b| b.is_ascii_alphanumeric() || b"._-".contains(&b))
+}
+
+impl Service {
+    /// Loads the run's map (every scene's tables and navmesh) and replays the journal.
+    pub fn open(options: &Options) -> Result<(Self, Loaded)> {
+        let run = &options.run;
+        if !run.join("nodes").is_dir() {
+            return Err(Error::Setup(format!(
+                "{} is not a run directory with a map (no nodes table); give the --out of `sstg run` or `sstg demo`",
+                run.display()
+            )));
+        }
+        let source = NavSource::given_or_recorded(options.nav.as_deref(), run)?.ok_or_else(|| {
+            Error::Setup(format!(
+                "{} records no navigable space (navspace.json); give --nav world:DIR|map:FILE|capture:PATH",
+                run.display()
+            ))
+        })?;
+        let verifier = match &options.verifier {
+            VerifierChoice::None => Verifier::None,
+            VerifierChoice::Sim { profile, seed } => {
+                let NavSource::World(world) = &source else {
+                    return Err(Error::Setup(format!(
+                        "--verifier sim renders the embedded world, and {} is not a run of it; use --verifier \
+                         openai or none",
+                        run.display()
+                    )));
+                };
+                Verifier::Sim(SimVerifier::new(profile, *seed, verification::Params::default().scale, world)?)
+            }
+            VerifierChoice::Live { chat, prompt } => Verifier::Live(ViewsVerifier::new(chat, prompt)?),
+        };
+        let space = NavSpace::new(source);
+        let nodes: Vec<NodeRow> = read_table(run, None)?;
+        let mut ids: Vec<String> = nodes.iter().map(|n| n.scene_id.clone()).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        let mut scenes = BTreeMap::new();
+        for id in ids {
+            let map = plan::Map::read(run, &id)?;
+            let mesh = space.mesh(&id)?;
+            let mut categories: Vec<String> = map
+                .detections
+                .iter()
+                .filter(|d| d.status == DetectionStatus::Ok)
+                .filter_map(|d| d.category.clone())
+                .collect();
+            categories.sort();
+            categories.dedup();
+            scenes.insert(id, Scene { map, mesh, categories });
+        }
+        let (journal, replay) = Journal::open(&options.journal)?;
+        let mut state = State::default();
+        for (i, r) in replay.records.iter().enumerate() {
+            let event: Event = serde_json::from_slice(r).map_err(|e| {
+                Error::Journal(format!("{}: record {} is not an event: {e}", options.journal.display(), i + 1))
+            })?;
+            state.apply(event)?;
+        }
+        let loaded = Loaded {
+            scenes: scenes.len(),
+            requests: state.len(),
+            open: state.list(None).iter().filter(|r| r.status == Status::Navigating).count(),
+            torn_bytes: replay.torn_bytes,
+        };
+        let service = Self {
+            run: run.clone(),
+            space,
+            scenes,
+            synonyms: options.synonyms.clone(),
+            book: Mutex::new(Book { state, journal }),
+            metrics: Metrics::default(),
+            token: options.token.clone(),
+            cors: options.cors.clone(),
+            pictures: Mutex::new(BTreeMap::new()),
+            started: Instant::now(),
+            verifier,
+            rule: options.rule,
+        };
+        Ok((service, loaded))
+    }
+
+    /// Answers one request: its route pattern (for the metrics) and the response.
+    pub fn handle(&self, req: &Request) -> (&'static str, Response) {
+        let (route, mut response) = self.route(req);
+        if let Some(origin) = &self.cors {
+            response = response.with("Access-Control-Allow-Origin", origin.clone()).with("Vary", "Origin".into());
+        }
+        (route, response)
+    }
+
+    fn authorised(&self, req: &Request) -> bool {
+        let Some(token) = &self.token else { return true };
+        let given = req.header("authorization").and_then(|h| h.strip_prefix("Bearer ")).unwrap_or("");
+        // Compared in time that does not depend on where they differ.
+        given.len() == token.len() && given.bytes().zip(token.bytes()).fold(0u8, |acc, (a, b)| acc | (a ^ b)) == 0
+    }
+
+    fn route(&self, req: &Request) -> (&'static str, Response) {
+        let segs: Vec<&str> = req.path.trim_end_matches('/').split('/').skip(1).collect();
+        let segs: Vec<&str> = if req.path == "/" { Vec::new() } else { segs };
+        let method = req.method.as_str();
+        let public = matches!(segs.as_slice(), [] | ["healthz" | "openapi.json" | "index.html"]);
+        if method == "OPTIONS" {
+            return ("OPTIONS", self.preflight());
+        }
+        if !public && !self.authorised(req) {
+            let r = Response::error(401, "this server needs a bearer token: send Authorization: Bearer <token>")
+                .with("WWW-Authenticate", "Bearer".into());
+            return ("unauthorised", r);
+        }
+        let allow = |route: &'static str, allowed: &'static str| {
+            (route, Response::error(405, &format!("{} takes {allowed}", req.path)).with("Allow", allowed.into()))
+        };
+        match (method, segs.as_slice()) {
+            ("GET", [] | ["index.html"]) => ("GET /", Response::bytes(200, "text/html; charset=utf-8", PAGE.into())),
+            ("GET", ["openapi.json"]) => {
+                ("GET /openapi.json", Response::bytes(200, "application/json", OPENAPI.into()))
+            }
+            ("GET", ["healthz"]) => ("GET /healthz", self.health()),
+            ("GET", ["metrics"]) => ("GET /metrics", self.prometheus()),
+            ("GET", ["v1", "scenes"]) => ("GET /v1/scenes", self.list_scenes()),
+            ("GET", ["v1", "scenes", id, "map"]) => ("GET /v1/scenes/{id}/map", self.scene_map(id, req)),
+            ("POST", ["v1", "requests"]) => ("POST /v1/requests", self.create(req)),
+            ("GET", ["v1", "requests"]) => ("GET /v1/requests", self.list_requests(req)),
+            ("GET", ["v1", "requests", id]) => ("GET /v1/requests/{id}", self.get(id)),
+            ("POST", ["v1", "requests", id, "arrival"]) => ("POST /v1/requests/{id}/arrival", self.arrival(id, req)),
+            ("GET", ["v1", "requests", id, "map"]) => ("GET /v1/requests/{id}/map", self.request_map(id, req)),
+            (
+                _,
+                []
+                | ["index.html" | "openapi.json" | "healthz" | "metrics"]
+                | ["v1", "scenes"]
+                | ["v1", "scenes" | "requests", _, "map"]
+                | ["v1", "requests", _],
+            ) => allow("method not allowed", "GET"),
+            (_, ["v1", "requests"]) => allow("method not allowed", "GET, POST"),
+            (_, ["v1", "requests", _, "arrival"]) => allow("method not allowed", "POST"),
+            _ => ("not found", Response::error(404, &format!("no such path: {}; see /openapi.json", req.path))),
+        }
+    }
+
+    fn preflight(&self) -> Response {
+        match &self.cors {
+            Some(_) => Response::bytes(204, "text/plain", Vec::new())
+                .with("Access-Control-Allow-Methods", "GET, POST, OPTIONS".into())
+                .with("Access-Control-Allow-Headers", "Authorization, Content-Type".into())
+                .with("Access-Control-Max-Age", "600".into()),
+            None => Response::error(405, "cross-origin requests are off (start the server with --cors ORIGIN)"),
+        }
+    }
+
+    fn health(&self) -> Response {
+        let requests = self.book.lock().map_or(0, |b| b.state.len());
+        Response::json(
+            200,
+            &json!({"status": "ok", "run": self.run.display().to_string(), "scenes": self.scenes.len(),
+                    "requests": requests, "uptime_s": self.started.elapsed().as_secs()}),
+        )
+    }
+
+    fn prometheus(&self) -> Response {
+        let (requests, open, records) = self.book.lock().map_or((0, 0, 0), |b| {
+            let open = b.state.list(None).iter().filter(|r| r.status == Status::Navigating).count();
+            (b.state.len(), open, b.journal.appended())
+        });
+        let text = self.metrics.render(&[
+            ("sstg_requests", "Requests held (from the journal and since).", requests as f64),
+            ("sstg_requests_open", "Requests whose robot is on its way to a goal.", open as f64),
+            ("sstg_journal_appends", "Records appended to the journal since the start.", records as f64),
+            ("sstg_scenes", "Scenes served.", self.scenes.len() as f64),
+            ("sstg_uptime_seconds", "Seconds since the service started.", self.started.elapsed().as_secs_f64()),
+        ]);
+        Response::bytes(200, "text/plain; version=0.0.4; charset=utf-8", text.into_bytes())
+    }
+
+    fn scene(&self, id: &str) -> std::result::Result<&Scene, Response> {
+        if !is_scene_id(id) {
+            return Err(Response::error(400, &format!("scene id {id:?}: expected letters, digits, '.', '_', '-'")));
+        }
+        self.scenes.get(id).ok_or_else(|| {
+            let known: Vec<&str> = self.scenes.keys().map(String::as_str).take(12).collect();
+            let more = if self.scenes.len() > 12 { ", …" } else { "" };
+            Response::error(404, &format!("no scene {id:?} in this run; it has {}{more}", known.join(", ")))
+        })
+    }
+
+    fn list_scenes(&self) -> Response {
+        let list: Vec<Value> = self
+            .scenes
+            .iter()
+            .map(|(id, s)| {
+                let (lo, hi) = s.mesh.bounds();
+                let first = s.map.nodes.iter().min_by_key(|n| n.node_id);
+                json!({
+                    "scene_id": id, "categories": s.categories, "nodes": s.map.nodes.len(),
+                    "candidates": s.map.candidates.len(), "clusters": s.map.clusters.len(),
+                    "bounds": {"min": [lo.x, lo.y, lo.z], "max": [hi.x, hi.y, hi.z]},
+                    "suggested_start": first.map(|n| json!({"x": n.x_m, "y": n.y_m, "z": n.z_m})),
+                })
+            })
+            .collect();
+        Response::json(200, &json!({"scenes": list}))
+    }
+
+    fn picture(&self, key: String, draw: impl FnOnce() -> Result<Vec<u8>>) -> Result<Arc<Vec<u8>>> {
+        if let Some(p) = self.pictures.lock().ok().and_then(|m| m.get(&key).cloned()) {
+            return Ok(p);
+        }
+        let bytes = Arc::new(draw()?);
+        if let Ok(mut m) = self.pictures.lock() {
+            if m.len() >= 256 {
+                m.clear();
+            }
+            m.insert(key, bytes.clone());
+        }
+        Ok(bytes)
+    }
+
+    fn scene_map(&self, id: &str, req: &Request) -> Response {
+        let scene = match self.scene(id) {
+            Ok(s) => s,
+            Err(r) => return r,
+        };
+        let format = req.param("format").unwrap_or("svg");
+        if format == "geojson" {
+            return match Self::geojson(id, scene) {
+                Ok(v) => Response::bytes(200, "application/geo+json", serde_json::to_vec(&v).unwrap_or_default()),
+                Err(e) => Response::error(500, &e.to_string()),
+            };
+        }
+        let Some(content_type) = image_type(format) else {
+            return Response::error(400, &format!("format {format:?}: expected svg, png or geojson"));
+        };
+        let drawn = self.picture(format!("scene {id} {format}"), || {
+            let fig = sstg_figures::maps::SceneMap::read(&self.run, id, &self.space)?.figure(40.0);
+            encode(fig, format)
+        });
+        match drawn {
+            Ok(bytes) => Response::bytes(200, content_type, bytes.as_ref().clone()),
+            Err(e) => Response::error(500, &format!("drawing the map of {id}: {e}")),
+        }
+    }
+
+    /// The route graph (Nav2 Route Server's GeoJSON) with the kept hypotheses as points.
+    fn geojson(id: &str, scene: &Scene) -> Result<Value> {
+        let text = sstg_stages::route_graph::geojson(id, &scene.map.nodes, &scene.map.edges)?;
+        let mut doc: Value = serde_json::from_str(&text)
+            .map_err(|e| Error::Setup(format!("the route graph of {id} is not JSON: {e}")))?;
+        if let Some(features) = doc.get_mut("features").and_then(Value::as_array_mut) {
+            for c in scene.map.clusters.iter().filter(|c| c.retained) {
+                features.push(json!({
+                    "type": "Feature",
+                    "properties": {"kind": "hypothesis", "layer": "H^F", "cluster_id": c.cluster_id,
+                                   "category": c.category, "q": c.q, "support": c.support,
+                                   "stop": [c.stop_x_m, c.stop_y_m]},
+                    "geometry": {"type": "Point", "coordinates": [c.object_x_m, c.object_y_m]},
+                }));
+            }
+        }
+        Ok(doc)
+    }
+
+    fn create(&self, req: &Request) -> Response {
+        let body: NewRequest = match parse_body(req) {
+            Ok(b) => b,
+            Err(r) => return r,
+        };
+        let scene = match self.scene(&body.scene_id) {
+            Ok(s) => s,
+            Err(r) => return r,
+        };
+        let text = match (&body.text, &body.category) {
+            (Some(t), None) | (None, Some(t)) => t.clone(),
+            _ => return Response::error(422, "give one of \"text\" (e.g. \"find the sofa\") or \"category\""),
+        };
+        if text.trim().is_empty() || text.chars().count() > MAX_TEXT {
+            return Response::error(422, &format!("\"text\": expected 1 to {MAX_TEXT} characters"));
+        }
+        if let Err(m) = body.start.check("start") {
+            return Response::error(422, &m);
+        }
+        let policy = body.policy.as_deref().unwrap_or("fusion_aware");
+        let Ok(
+            representation @ (Representation::FusionAware
+            | Representation::Fused
+            | Representation::Raw
+            | Representation::CameraNode),
+        ) = policy.parse::<Representation>()
+        else {
+            return Response::error(
+                422,
+                &format!("\"policy\": {policy:?}; expected fusion_aware, fused, raw or camera_node"),
+            );
+        };
+        let k = body.k.unwrap_or(3);
+        if !(1..=MAX_K).contains(&k) {
+            return Response::error(422, &format!("\"k\": {k}; expected 1 to {MAX_K}"));
+        }
+        let separation_m = body.separation_m.unwrap_or(2.0);
+        if !(separation_m.is_finite() && (0.0..=50.0).contains(&separation_m)) {
+            return Response::error(422, &format!("\"separation_m\": {separation_m}; expected 0 to 50 metres"));
+        }
+        let planned = match self.plan(scene, &body.scene_id, body.start, &text, representation, k, separation_m) {
+            Ok(p) => p,
+            Err(r) => return r,
+        };
+        let goals: Vec<Goal> = planned.visits.iter().map(goal_of).collect();
+        let Some(first) = goals.first().cloned() else {
+            return Response::error(422, "the plan has no goal");
+        };
+        let Ok(mut book) = self.book.lock() else {
+            return Response::error(500, "the state's lock was poisoned by a failed request");
+        };
+        let id = state::request_id(book.state.len() + 1);
+        let record = Record {
+            id: id.clone(),
+            scene_id: body.scene_id.clone(),
+            text,
+            category: planned.category.clone(),
+            policy: representation.as_str().to_owned(),
+            k,
+            separation_m,
+            start: Pose { x: planned.start.x, y: planned.start.y, z: planned.start.z, yaw_deg: body.start.yaw_deg },
+            goals,
+            legs: vec![Leg { goal: first, arrival: None }],
+            status: Status::Navigating,
+            created_ms: now_ms(),
+        };
+        if let Err(r) = commit(&mut book, Event::Request { record }) {
+            return r;
+        }
+        let record = book.state.get(&id).cloned();
+        drop(book);
+        match record {
+            Some(r) => Response::json(201, &request_json(&r)).with("Location", format!("/v1/requests/{id}")),
+            None => Response::error(500, "the request was journalled but not kept (a bug in sstg)"),
+        }
+    }
+
+    #[allow(clippy::too_many_arguments, reason = "the fields of one request, each checked by the caller")]
+    fn plan(
+        &self,
+        scene: &Scene,
+        scene_id: &str,
+        start: Pose,
+        text: &str,
+        representation: Representation,
+        k: u32,
+        separation_m: f64,
+    ) -> std::result::Result<request::Answer, Response> {
+        let request = request::Request {
+            scene: scene_id,
+            start: (Point3::new(start.x, start.y, start.z), start.yaw_deg.to_radians()),
+            text,
+            representation,
+            k,
+            separation_m,
+            synonyms: &self.synonyms,
+        };
+        request::answer(&scene.map, &self.space, &request).map_err(|e| match e {
+            sstg_stages::Error::BadInput(m) => Response::error(422, &m),
+            other => Response::error(500, &other.to_string()),
+        })
+    }
+
+    fn record(&self, id: &str) -> std::result::Result<Record, Response> {
+        if !state::is_request_id(id) {
+            return Err(Response::error(400, &format!("request id {id:?}: expected r and six or more digits")));
+        }
+        let book = self.book.lock().map_err(|_| Response::error(500, "the state's lock was poisoned"))?;
+        book.state.get(id).cloned().ok_or_else(|| Response::error(404, &format!("no request {id}")))
+    }
+
+    fn get(&self, id: &str) -> Response {
+        match self.record(id) {
+            Ok(r) => Response::json(200, &request_json(&r)),
+            Err(r) => r,
+        }
+    }
+
+    fn list_requests(&self, req: &Request) -> Response {
+        let scene = req.param("scene_id");
+        if let Some(s) = scene
+            && let Err(r) = self.scene(s)
+        {
+            return r;
+        }
+        let status = match req.param("status") {
+            None => None,
+            Some(s) => match serde_json::from_value::<Status>(Value::String(s.to_owned())) {
+                Ok(st) => Some(st),
+                Err(_) => {
+                    return Response::error(400, &format!("status {s:?}: expected navigating, accepted or exhausted"));
+                }
+            },
+        };
+        let Ok(book) = self.book.lock() else { return Response::error(500, "the state's lock was poisoned") };
+        let list: Vec<Value> = book
+            .state
+            .list(scene)
+            .into_iter()
+            .filter(|r| status.is_none_or(|s| r.status == s))
+            .map(request_json)
+            .collect();
+        Response::json(200, &json!({"requests": list}))
+    }
+
+    fn arrival(&self, id: &str, req: &Request) -> Response {
+        let body: ArrivalBody = match parse_body(req) {
+            Ok(b) => b,
+            Err(r) => return r,
+        };
+        if let Err(m) = body.pose.check("pose") {
+            return Response::error(422, &m);
+        }
+        let record = match self.record(id) {
+            Ok(r) => r,
+            Err(r) => return r,
+        };
+        let open = record.legs.len() as u32 - 1;
+        if record.status != Status::Navigating {
+            let said = format!("request {id} is {}; it takes no more arrivals", status_word(record.status));
+            return Response::json(409, &json!({"error": said, "status": 409, "request": request_json(&record)}));
+        }
+        if let Some(leg) = body.leg
+            && leg != open
+        {
+            let said = format!("leg {leg} of {id} is not its open leg ({open}): it was reported already");
+            return Response::json(409, &json!({"error": said, "status": 409, "request": request_json(&record)}));
+        }
+        let (accepted, decided_by, detail) = match (&body.verdict, &body.views) {
+            (Some(v), None) => (*v == Verdict::Accept, "client".to_owned(), body.note.clone()),
+            (None, Some(views)) => match self.verify(&record, body.pose, views) {
+                Ok(decided) => decided,
+                Err(r) => return r,
+            },
+            _ => return Response::error(422, "give one of \"verdict\" (\"accept\" or \"reject\") or \"views\""),
+        };
+        if body.note.as_ref().is_some_and(|d| d.chars().count() > 1000) {
+            return Response::error(422, "\"note\": at most 1000 characters");
+        }
+        let next = if accepted { None } else { self.next_goal(&record, body.pose) };
+        let arrival = Arrival { pose: body.pose, accepted, decided_by, detail, at_ms: now_ms() };
+        let Ok(mut book) = self.book.lock() else { return Response::error(500, "the state's lock was poisoned") };
+        if book.state.get(id).map(|r| r.legs.len()) != Some(record.legs.len()) {
+            return Response::error(409, &format!("another arrival for {id} was recorded meanwhile; GET it and retry"));
+        }
+        if let Err(r) = commit(&mut book, Event::Arrival { id: id.to_owned(), leg: open, arrival, next }) {
+            return r;
+        }
+        let Some(now) = book.state.get(id).cloned() else { return Response::error(500, "the request vanished") };
+        drop(book);
+        let mut out = json!({"id": id, "leg": open, "accepted": accepted, "status": now.status});
+        match now.status {
+            Status::Navigating => {
+                out["next"] = serde_json::to_value(&now.legs[now.legs.len() - 1].goal).unwrap_or(Value::Null);
+                out["leg"] = json!(now.legs.len() - 1);
+            }
+            Status::Exhausted => out["exhausted"] = json!(true),
+            Status::Accepted => {}
+        }
+        Response::json(200, &out)
+    }
+
+    /// The verifier's decision on an arrival's views: accepted, who decided, and what it saw.
+    fn verify(
+        &self,
+        record: &Record,
+        pose: Pose,
+        views: &Value,
+    ) -> std::result::Result<(bool, String, Option<String>), Response> {
+        let category = record.category.as_str();
+        let (name, response) = match (&self.verifier, views) {
+            (Verifier::Live(v), Value::Array(_)) => {
+                let list: Vec<ViewIn> = serde_json::from_value(views.clone())
+                    .map_err(|e| Response::error(422, &format!("\"views\": {e}")))?;
+                let posted = views::decode(&list).map_err(|m| Response::error(422, &m))?;
+                let (response, failed) = v.verify_views(category, &posted);
+                if let Some(why) = failed {
+                    self.metrics.verifier_call("openai", "error");
+                    return Err(Response::error(
+                        502,
+                        &format!("the verifier at {} failed: {why}; nothing was recorded, retry", v.endpoint()),
+                    ));
+                }
+                ("openai", response)
+            }
+            (Verifier::Sim(v), Value::String(s)) if s == "simulated" => {
+                let goal = &record.legs[record.legs.len() - 1].goal;
+                let stop = Point3::new(pose.x, pose.y, pose.z);
+                let object = self.object_of(record, goal).unwrap_or_else(|| {
+                    let yaw = pose.yaw_deg.to_radians();
+                    stop + nalgebra::Vector3::new(yaw.cos(), yaw.sin(), 0.0)
+                });
+                let request = verification::Request {
+                    scene_id: record.scene_id.clone(),
+                    category: category.to_owned(),
+                    stop,
+                    object,
+                    signature: verification::signature(&record.scene_id, category, &stop, &object, None),
+                };
+                let response = v.verify(&request).map_err(|e| {
+                    self.metrics.verifier_call("sim", "error");
+                    Response::error(500, &format!("the simulated verifier: {e}"))
+                })?;
+                ("sim", response)
+            }
+            (Verifier::None, _) => {
+                return Err(Response::error(
+                    422,
+                    "this server has no verifier (start it with --verifier sim or openai); send \"verdict\": \"accept\" \
+                     or \"reject\"",
+                ));
+            }
+            (Verifier::Sim(_), _) => {
+                return Err(Response::error(422, "this server's verifier is simulated: send \"views\": \"simulated\""));
+            }
+            (Verifier::Live(_), _) => {
+                return Err(Response::error(422, "\"views\": expected the four arrival views, an array"));
+            }
+        };
+        self.metrics.verifier_call(name, "ok");
+        let judged = verification::judge(&response, category);
+        let accepted = judged.accepts(self.rule);
+        let c = judged.checks;
+        let detail = json!({
+            "rule": self.rule.as_str(), "status": judged.status.as_str(), "visible": c.visible,
+            "confidence": judged.answer.as_ref().map(|a| a.confidence), "depth_m": judged.depth,
+            "checks": {"visible": c.visible, "confidence": c.confidence, "depth": c.depth, "geometry": c.geometry},
+            "answer": response.raw.as_deref().map(|r| r.chars().take(2000).collect::<String>()),
+        });
+        Ok((accepted, name.to_owned(), Some(detail.to_string())))
+    }
+
+    /// The object estimate behind a goal: its candidate's, else its cluster's.
+    fn object_of(&self, record: &Record, goal: &Goal) -> Option<Point3<f64>> {
+        let scene = self.scenes.get(&record.scene_id)?;
+        if let Some(id) = goal.cluster_id
+            && let Some(c) = scene.map.clusters.iter().find(|c| c.cluster_id == id && c.category == record.category)
+        {
+            return Some(Point3::new(c.object_x_m, c.object_y_m, c.object_z_m));
+        }
+        let id = goal.candidate_id?;
+        let c = scene.map.candidates.iter().find(|c| c.candidate_id == id)?;
+        Some(Point3::new(c.object_x_m?, c.object_y_m?, c.object_z_m?))
+    }
+
+    /// After a rejection: the best goal not yet visited, planned from where the robot stands (the paper's
+    /// recovery: the same ranking, distances from the current pose), at least the request's separation from every
+    /// goal already sent (when its policy keeps several). `None` once K goals were sent or none is left.
+    fn next_goal(&self, record: &Record, pose: Pose) -> Option<Goal> {
+        if record.legs.len() >= record.k as usize {
+            return None;
+        }
+        let scene = self.scenes.get(&record.scene_id)?;
+        let representation: Representation = record.policy.parse().ok()?;
+        let sent: Vec<&Goal> = record.legs.iter().map(|l| &l.goal).collect();
+        let k = (record.k as usize + sent.len()).min(64) as u32;
+        let planned =
+            self.plan(scene, &record.scene_id, pose, &record.category, representation, k, record.separation_m).ok()?;
+        let keeps_several = matches!(representation, Representation::FusionAware | Representation::Raw);
+        let far = |g: &Goal, s: &Goal| {
+            !keeps_several || ((g.x - s.x).powi(2) + (g.y - s.y).powi(2)).sqrt() >= record.separation_m
+        };
+        let mut next =
+            planned.visits.iter().map(goal_of).find(|g| sent.iter().all(|s| !g.same_hypothesis(s) && far(g, s)))?;
+        next.rank = sent.len() as u32 + 1;
+        next.leg_m = scene.mesh.geodesic(&planned.start, &Point3::new(next.x, next.y, next.z)).ok().flatten();
+        Some(next)
+    }
+
+    fn request_map(&self, id: &str, req: &Request) -> Response {
+        let record = match self.record(id) {
+            Ok(r) => r,
+            Err(r) => return r,
+        };
+        let format = req.param("format").unwrap_or("svg");
+        let Some(content_type) = image_type(format) else {
+            return Response::error(400, &format!("format {format:?}: expected svg or png"));
+        };
+        let Some(scene) = self.scenes.get(&record.scene_id) else {
+            return Response::error(404, &format!("request {id}'s scene is not in this run"));
+        };
+        // The request as first asked: the same words from the same start give the same goals.
+        let key = format!("request {id} {format}");
+        let drawn = self.picture(key, || {
+            let representation: Representation = record.policy.parse().map_err(Error::Setup)?;
+            let start = record.start;
+            let planned = self
+                .plan(scene, &record.scene_id, start, &record.text, representation, record.k, record.separation_m)
+                .map_err(|r| Error::Setup(String::from_utf8_lossy(&r.body).into_owned()))?;
+            let fig = sstg_figures::maps::request(&planned.mesh, &planned.episode, representation.as_str(), 40.0);
+            encode(fig, format)
+        });
+        match drawn {
+            Ok(bytes) => Response::bytes(200, content_type, bytes.as_ref().clone()),
+            Err(e) => Response::error(500, &format!("drawing request {id}: {e}")),
+        }
+    }
+}
+
+fn image_type(format: &str) -> Option<&'static str> {
+    match format {
+        "svg" => Some("image/svg+xml"),
+        "png" => Some("image/png"),
+        _ => None,
+    }
+}
+
+fn encode(fig: sstg_figures::draw::Figure, format: &str) -> Result<Vec<u8>> {
+    Ok(if format == "png" { fig.png()? } else { fig.into_svg().into_bytes() })
+}
+
+/// Journals `event`, then applies it: a client hears of a change only once it is on disk.
+fn commit(book: &mut Book, event: Event) -> std::result::Result<(), Response> {
+    let bytes = serde_json::to_vec(&event).map_err(|e| Response::error(500, &format!("encoding an event: {e}")))?;
+    book.journal.append(&bytes).map_err(|e| Response::error(503, &format!("{e}; nothing was recorded")))?;
+    book.state.apply(event).map_err(|e| Response::error(500, &format!("{e} (a bug in sstg)")))
+}
+
+fn status_word(s: Status) -> &'static str {
+    match s {
+        Status::Navigating => "navigating",
+        Status::Accepted => "accepted",
+        Status::Exhausted => "exhausted",
+    }
+}
+
+/// A planned visit as a goal: `sstg nav --json` prints the same.
+pub fn goal_of(v: &VisitRow) -> Goal {
+    Goal {
+        rank: v.rank,
+        layer: v.layer.as_str().to_owned(),
+        x: v.stop_x_m,
+        y: v.stop_y_m,
+        z: v.stop_z_m,
+        yaw_deg: v.stop_yaw_rad.to_degrees(),
+        score: v.score,
+        support: v.support,
+        leg_m: v.leg_m,
+        candidate_id: v.candidate_id,
+        cluster_id: v.cluster_id,
+        node_id: v.node_id,
+    }
+}
+
+/// A request as clients see it.
+pub fn request_json(r: &Record) -> Value {
+    let mut v = serde_json::to_value(r).unwrap_or(Value::Null);
+    if let Some(leg) = r.legs.last().filter(|_| r.status == Status::Navigating) {
+        v["current_goal"] = serde_json::to_value(&leg.goal).unwrap_or(Value::Null);
+    }
+    v
+}
+
+/// The body of `POST /v1/requests`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NewRequest {
+    scene_id: String,
+    start: Pose,
+    text: Option<String>,
+    category: Option<String>,
+    policy: Option<String>,
+    k: Option<u32>,
+    separation_m: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum Verdict {
+    Accept,
+    Reject,
+}
+
+/// The body of `POST /v1/requests/{id}/arrival`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ArrivalBody {
+    leg: Option<u32>,
+    pose: Pose,
+    verdict: Option<Verdict>,
+    note: Option<String>,
+    views: Option<Value>,
+}
+
+impl Pose {
+    fn check(&self, field: &str) -> std::result::Result<(), String> {
+        let all = [self.x, self.y, self.z, self.yaw_deg];
+        if all.iter().any(|v| !v.is_finite() || v.abs() > 1e6) {
+            return Err(format!("\"{field}\": x, y, z and yaw_deg must be finite numbers (metres, degrees)"));
+        }
+        Ok(())
+    }
+}
+
+fn parse_body<T: serde::de::DeserializeOwned>(req: &Request) -> std::result::Result<T, Response> {
+    if let Some(t) = req.header("content-type")
+        && !t.starts_with("application/json")
+    {
+        // Only JSON: a web page elsewhere cannot post JSON here without the browser asking first (CORS), which
+        // keeps other sites' forms from making requests on a robot's loopback service.
+        return Err(Response::error(
+            415,
+            &format!("Content-Type {t:?}: expected application/json (curl: -H 'Content-Type: application/json')"),
+        ));
+    }
+    serde_json::from_slice(&req.body).map_err(|e| {
+        let status = if e.is_syntax() || e.is_eof() { 400 } else { 422 };
+        Response::error(status, &format!("body: {e}"))
+    })
+}
+
+/// The default journal of a run: beside it, never inside it (a new `sstg run --out` replaces the run directory)
+/// nor in the cache: `RUN.serve/journal`.
+pub fn default_journal(run: &Path) -> PathBuf {
+    let mut name = run.file_name().map_or_else(|| "run".into(), std::ffi::OsStr::to_os_string);
+    name.push(".serve");
+    run.with_file_name(name).join("journal")
+}

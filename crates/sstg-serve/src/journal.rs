@@ -1,0 +1,177 @@
+//! The service's durable state: an append-only journal of checksummed records. A record is appended and synced to
+//! disk before the request that made it is answered, so whatever a client was told survives a `kill -9` or a power
+//! cut. Reopening replays every record. A record cut short by a crash is the one unanswered write; it is dropped
+//! (and said). Damage anywhere else is refused with its offset, never skipped.
+//!
+//! The layout: the 8 bytes `SSTGJ01\n`, then records of `length: u32 LE`, `crc32(payload): u32 LE`, `payload`
+//! (one JSON object).
+
+use std::fs::{File, OpenOptions};
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+
+const MAGIC: &[u8; 8] = b"SSTGJ01\n";
+/// Larger records are refused (a request's record holds its goals; views are never journalled).
+const MAX_RECORD: usize = 16 * 1024 * 1024;
+
+/// An open journal.
+#[derive(Debug)]
+pub struct Journal {
+    path: PathBuf,
+    file: File,
+    /// Records appended since it was opened.
+    appended: u64,
+}
+
+/// What reopening found.
+#[derive(Debug, Default)]
+pub struct Replay {
+    /// Every whole record's payload, in order.
+    pub records: Vec<Vec<u8>>,
+    /// Bytes of a record cut short at the end (never acknowledged), dropped.
+    pub torn_bytes: u64,
+}
+
+fn damaged(path: &Path, offset: u64, what: &str) -> Error {
+    Error::Journal(format!(
+        "{}: {what} at byte {offset}; the journal is damaged before its end, so nothing after it can be trusted. \
+         Move it aside to start empty, or restore it from a copy",
+        path.display()
+    ))
+}
+
+impl Journal {
+    /// Opens `path`, creating it (and its directory) when missing, and replays it.
+    pub fn open(path: &Path) -> Result<(Self, Replay)> {
+        let io = |e: std::io::Error| Error::Journal(format!("{}: {e}", path.display()));
+        if !path.exists() {
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(io)?;
+            }
+            sstg_core::fsx::write_atomic(path, MAGIC).map_err(io)?;
+        }
+        let mut file = OpenOptions::new().read(true).write(true).open(path).map_err(io)?;
+        let mut bytes = Vec::new();
+        file.read_to_end(&mut bytes).map_err(io)?;
+        if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+            return Err(Error::Journal(format!(
+                "{}: not an sstg serve journal (it does not start with {MAGIC:?})",
+                path.display()
+            )));
+        }
+        let mut replay = Replay::default();
+        let mut at = MAGIC.len();
+        while at < bytes.len() {
+            let rest = &bytes[at..];
+            if rest.len() < 8 {
+                replay.torn_bytes = rest.len() as u64;
+                break;
+            }
+            let len = u32::from_le_bytes([rest[0], rest[1], rest[2], rest[3]]) as usize;
+            let crc = u32::from_le_bytes([rest[4], rest[5], rest[6], rest[7]]);
+            if len > MAX_RECORD {
+                return Err(damaged(path, at as u64, &format!("a record length of {len} bytes")));
+            }
+            if rest.len() < 8 + len {
+                replay.torn_bytes = rest.len() as u64;
+                break;
+            }
+            let payload = &rest[8..8 + len];
+            if crc32fast::hash(payload) != crc {
+                if rest.len() == 8 + len {
+                    // The last record, written in part before a crash: never acknowledged.
+                    replay.torn_bytes = rest.len() as u64;
+                    break;
+                }
+                return Err(damaged(path, at as u64, "a record whose checksum does not match"));
+            }
+            replay.records.push(payload.to_vec());
+            at += 8 + len;
+        }
+        if replay.torn_bytes > 0 {
+            file.set_len(at as u64).map_err(io)?;
+            file.sync_all().map_err(io)?;
+        }
+        file.seek(SeekFrom::End(0)).map_err(io)?;
+        Ok((Self { path: path.to_owned(), file, appended: 0 }, replay))
+    }
+
+    /// Appends one record and syncs it to disk.
+    pub fn append(&mut self, payload: &[u8]) -> Result<()> {
+        if payload.len() > MAX_RECORD {
+            return Err(Error::Journal(format!("a record of {} bytes; at most {MAX_RECORD}", payload.len())));
+        }
+        let mut record = Vec::with_capacity(8 + payload.len());
+        record.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+        record.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
+        record.extend_from_slice(payload);
+        let io = |e: std::io::Error| Error::Journal(format!("appending to {}: {e}", self.path.display()));
+        self.file.write_all(&record).map_err(io)?;
+        self.file.sync_data().map_err(io)?;
+        self.appended += 1;
+        Ok(())
+    }
+
+    /// Records appended since it was opened.
+    pub fn appended(&self) -> u64 {
+        self.appended
+    }
+
+    /// Where it is.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn records_survive_reopening_and_a_torn_tail_is_dropped() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("state").join("journal");
+        let (mut j, r) = Journal::open(&path).unwrap();
+        assert!(r.records.is_empty());
+        j.append(b"{\"a\":1}").unwrap();
+        j.append(b"{\"b\":2}").unwrap();
+        drop(j);
+        let whole = std::fs::read(&path).unwrap();
+        let (_, r) = Journal::open(&path).unwrap();
+        assert_eq!(r.records, [b"{\"a\":1}".to_vec(), b"{\"b\":2}".to_vec()]);
+        // Every cut inside the last record drops that record only.
+        let last_start = whole.len() - 15;
+        for cut in last_start + 1..whole.len() {
+            #[allow(clippy::disallowed_methods)]
+            std::fs::write(&path, &whole[..cut]).unwrap();
+            let (mut j, r) = Journal::open(&path).unwrap();
+            assert_eq!(r.records.len(), 1, "cut at {cut}");
+            assert_eq!(r.torn_bytes as usize, cut - last_start);
+            j.append(b"{\"c\":3}").unwrap();
+            drop(j);
+            let (_, r) = Journal::open(&path).unwrap();
+            assert_eq!(r.records.last().unwrap(), b"{\"c\":3}", "appending after a torn tail");
+        }
+    }
+
+    #[test]
+    fn damage_before_the_end_is_refused_with_its_offset() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("journal");
+        let (mut j, _) = Journal::open(&path).unwrap();
+        j.append(b"{\"a\":1}").unwrap();
+        j.append(b"{\"b\":2}").unwrap();
+        drop(j);
+        let mut bytes = std::fs::read(&path).unwrap();
+        bytes[MAGIC.len() + 9] ^= 0x20;
+        #[allow(clippy::disallowed_methods)]
+        std::fs::write(&path, &bytes).unwrap();
+        let err = Journal::open(&path).unwrap_err().to_string();
+        assert!(err.contains("checksum") && err.contains("at byte 8"), "{err}");
+        #[allow(clippy::disallowed_methods)]
+        std::fs::write(&path, b"hello").unwrap();
+        assert!(Journal::open(&path).unwrap_err().to_string().contains("not an sstg serve journal"));
+    }
+}
