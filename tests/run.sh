@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The one test command: formatting, lints, the Rust tests (unit, property, SQL logic, CLI), doc tests, and
-# the interop tests that read sstg's outputs with real clients (polars, DuckDB, NumPy, rosbags, mcap). It installs what it
-# needs itself: a Python virtual environment in tests/.venv from tests/interop/requirements.txt.
+# the interop tests that read sstg's outputs with real clients (polars, DuckDB, NumPy, rosbags, mcap) and drive
+# `sstg serve`'s page in a headless Chromium. It installs what it needs itself: a Python virtual environment in
+# tests/.venv from tests/interop/requirements.txt, and Debian's chromium package.
 #
 #   tests/run.sh            everything
 #   SSTG_SKIP_LINT=1 ...    skip fmt and clippy (quick local runs)
@@ -27,6 +28,22 @@ setup_venv() {
 mkdir -p target
 setup_venv >target/venv.log 2>&1 &
 venv_job=$!
+
+# The web page's test drives a real headless Chromium: Debian's package, installed in the background too (a
+# download and an unpack, about as long as the build's first minutes). Nothing is installed when it is there.
+setup_chromium() {
+    if command -v chromium >/dev/null || command -v chromium-browser >/dev/null; then
+        return 0
+    fi
+    local sudo=""
+    if [[ $(id -u) -ne 0 ]]; then
+        sudo="sudo"
+    fi
+    $sudo apt-get update -q
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-install-recommends chromium
+}
+setup_chromium >target/chromium.log 2>&1 &
+chromium_job=$!
 
 if [[ -z "${SSTG_SKIP_LINT:-}" ]]; then
     step "cargo fmt --check"
@@ -64,7 +81,7 @@ fi
 step "doc tests"
 cargo test --workspace --locked --doc
 
-step "interop tests (Python: polars, DuckDB, NumPy, rosbags, mcap)"
+step "interop tests (Python: polars, DuckDB, NumPy, rosbags, mcap; Chromium)"
 # The binary the test build made (the CLI tests run it), so no second build with another feature set.
 export SSTG_BIN="$PWD/target/debug/sstg"
 if [[ ! -x "$SSTG_BIN" ]]; then
@@ -73,6 +90,11 @@ fi
 if ! wait "$venv_job"; then
     cat target/venv.log >&2
     echo "setting up the Python environment in $venv failed (pip's output above)" >&2
+    exit 1
+fi
+if ! wait "$chromium_job"; then
+    cat target/chromium.log >&2
+    echo "installing Debian's chromium for the web page's test failed (apt-get's output above)" >&2
     exit 1
 fi
 "$venv/bin/python" -m pytest -q tests/interop

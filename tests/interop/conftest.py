@@ -37,3 +37,41 @@ def sql(sstg, sample_run):
         return json.loads(out.stdout)
 
     return run
+
+
+SMALL = """name = "small"
+[world]
+preset = "minival"
+scenes = 1
+seed = 5
+[survey]
+scale = 0.125
+[evaluate]
+studies = false
+[outputs]
+tables = ["md"]
+figures = false
+"""
+
+
+@pytest.fixture(scope="session")
+def small_run(sstg, tmp_path_factory) -> Path:
+    """A one-scene embedded world, surveyed at an eighth of the images, mapped and planned: a run to serve."""
+    d = tmp_path_factory.mktemp("small")
+    (d / "small.toml").write_text(SMALL)
+    subprocess.run([str(sstg), "run", str(d / "small.toml"), "--out", str(d / "run"), "--cache", str(d / "cache")],
+                   check=True, capture_output=True)
+    return d / "run"
+
+
+def start_server(sstg, run, journal, *args):
+    """`sstg serve` on a free loopback port; returns the process and its base URL."""
+    proc = subprocess.Popen(
+        [str(sstg), "serve", "--run", str(run), "--addr", "127.0.0.1:0", "--journal", str(journal), *args],
+        stderr=subprocess.PIPE, text=True)
+    said = []
+    for line in proc.stderr:
+        if "on http://" in line:
+            return proc, "http://" + line.split("on http://")[1].split("/")[0]
+        said.append(line)
+    raise RuntimeError("sstg serve did not start: " + "".join(said))

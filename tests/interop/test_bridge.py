@@ -5,27 +5,14 @@ camera topics) is not run here: ROS 2 is not installed where the tests run."""
 
 import importlib.util
 import json
-import subprocess
 import threading
 from http.server import BaseHTTPRequestHandler, HTTPServer
 from pathlib import Path
 
 import pytest
+from conftest import start_server
 
 ROOT = Path(__file__).resolve().parents[2]
-SMALL = """name = "small"
-[world]
-preset = "minival"
-scenes = 1
-seed = 5
-[survey]
-scale = 0.125
-[evaluate]
-studies = false
-[outputs]
-tables = ["md"]
-figures = false
-"""
 
 
 def load_bridge():
@@ -33,15 +20,6 @@ def load_bridge():
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
-
-
-@pytest.fixture(scope="module")
-def small_run(sstg, tmp_path_factory) -> Path:
-    d = tmp_path_factory.mktemp("bridge")
-    (d / "small.toml").write_text(SMALL)
-    subprocess.run([str(sstg), "run", str(d / "small.toml"), "--out", str(d / "run"), "--cache", str(d / "cache")],
-                   check=True, capture_output=True)
-    return d / "run"
 
 
 class Chat(BaseHTTPRequestHandler):
@@ -69,17 +47,9 @@ class Chat(BaseHTTPRequestHandler):
 def server(sstg, small_run, tmp_path):
     chat = HTTPServer(("127.0.0.1", 0), Chat)
     threading.Thread(target=chat.serve_forever, daemon=True).start()
-    proc = subprocess.Popen(
-        [str(sstg), "serve", "--run", str(small_run), "--addr", "127.0.0.1:0", "--journal", str(tmp_path / "journal"),
-         "--verifier", "openai", "--verifier-url", f"http://127.0.0.1:{chat.server_port}/v1",
-         "--verifier-model", "stub"],
-        stderr=subprocess.PIPE, text=True)
-    line = ""
-    for line in proc.stderr:
-        if "on http://" in line:
-            break
-    addr = line.split("on http://")[1].split("/")[0]
-    yield f"http://{addr}"
+    proc, url = start_server(sstg, small_run, tmp_path / "journal", "--verifier", "openai", "--verifier-url",
+                             f"http://127.0.0.1:{chat.server_port}/v1", "--verifier-model", "stub")
+    yield url
     proc.terminate()
     assert proc.wait(timeout=30) == 0, "SIGTERM ends the server with 0"
     chat.shutdown()

@@ -168,6 +168,27 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// `sstg serve` under load, on loopback only: the server in a child process, CLIENTS threads at a time for
+    /// SECONDS each (a request, a rejected arrival, a read-back, in a loop), with throughput, p50/p99 latency per
+    /// route and the server's memory; then a fault run that kills the server with SIGKILL under load, restarts it on
+    /// the same journal and counts the acknowledged operations lost (exit 1 unless 0).
+    Serve {
+        /// A run directory (the full split's: `sstg run pipelines/full.toml`).
+        #[arg(long)]
+        run: PathBuf,
+        /// Seconds a phase.
+        #[arg(long, default_value_t = 30.0)]
+        seconds: f64,
+        /// Concurrent clients, one phase each (the first is the baseline of the p99 ratios).
+        #[arg(long, value_delimiter = ',', default_value = "1,8,32")]
+        clients: Vec<usize>,
+        /// The server's worker threads.
+        #[arg(long, default_value_t = 4)]
+        workers: usize,
+        /// Seconds of the fault run (the kill comes half way).
+        #[arg(long, default_value_t = 10.0)]
+        fault_seconds: f64,
+    },
 }
 
 fn fuzz(inputs: u64, only: Option<&str>, seed: u64, crashes: &std::path::Path) -> Result<ExitCode> {
@@ -613,6 +634,9 @@ pub fn run(cmd: &BenchCommand) -> Result<ExitCode> {
         BenchCommand::Fuzz { inputs, target, seed, crashes } => fuzz(*inputs, target.as_deref(), *seed, crashes),
         BenchCommand::CaptureMemory { gb, dir } => super::bench_memory::run(*gb, dir),
         BenchCommand::Scale { sizes, pairs, seed } => super::bench_scale::run(sizes, *pairs, *seed),
+        BenchCommand::Serve { run, seconds, clients, workers, fault_seconds } => {
+            super::bench_serve::run(run, *seconds, clients, *workers, *fault_seconds)
+        }
     }
 }
 

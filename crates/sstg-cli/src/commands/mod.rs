@@ -4,6 +4,7 @@ pub mod bench;
 pub mod bench_memory;
 pub mod bench_processes;
 pub mod bench_scale;
+pub mod bench_serve;
 pub mod capture;
 pub mod figures;
 pub mod map;
