@@ -97,10 +97,33 @@ struct Scene {
     categories: Vec<String>,
 }
 
-/// The state and its journal, changed together under one lock so the journal's order is the state's.
+/// The state and its journal. Every change takes the journal's lock first and holds it while it appends, syncs and
+/// applies, so the journal's order is the state's; readers take only the state's lock, and never wait on a sync.
 struct Book {
-    state: State,
-    journal: Journal,
+    state: std::sync::RwLock<State>,
+    journal: Mutex<Journal>,
+}
+
+impl Book {
+    fn read(&self) -> std::result::Result<std::sync::RwLockReadGuard<'_, State>, Response> {
+        self.state.read().map_err(|_| Response::error(500, "the state's lock was poisoned by a failed request"))
+    }
+
+    fn writer(&self) -> std::result::Result<std::sync::MutexGuard<'_, Journal>, Response> {
+        self.journal.lock().map_err(|_| Response::error(500, "the journal's lock was poisoned by a failed request"))
+    }
+
+    /// Journals `event`, then applies it: a client hears of a change only once it is on disk. The caller holds the
+    /// journal's lock (`writer`).
+    fn commit(&self, journal: &mut Journal, event: Event) -> std::result::Result<(), Response> {
+        let bytes = serde_json::to_vec(&event).map_err(|e| Response::error(500, &format!("encoding an event: {e}")))?;
+        journal.append(&bytes).map_err(|e| Response::error(503, &format!("{e}; nothing was recorded")))?;
+        let mut state = self
+            .state
+            .write()
+            .map_err(|_| Response::error(500, "the state's lock was poisoned by a failed request"))?;
+        state.apply(event).map_err(|e| Response::error(500, &format!("{e} (a bug in sstg)")))
+    }
 }
 
 /// The service: a run's map, held in memory, and the interaction state.
@@ -109,7 +132,7 @@ pub struct Service {
     space: NavSpace,
     scenes: BTreeMap<String, Scene>,
     synonyms: Synonyms,
-    book: Mutex<Book>,
+    book: Book,
     /// Its counters.
     pub metrics: Metrics,
     token: Option<String>,
@@ -210,7 +233,7 @@ impl Service {
             space,
             scenes,
             synonyms: options.synonyms.clone(),
-            book: Mutex::new(Book { state, journal }),
+            book: Book { state: std::sync::RwLock::new(state), journal: Mutex::new(journal) },
             metrics: Metrics::default(),
             token: options.token.clone(),
             cors: options.cors.clone(),
@@ -293,7 +316,7 @@ impl Service {
     }
 
     fn health(&self) -> Response {
-        let requests = self.book.lock().map_or(0, |b| b.state.len());
+        let requests = self.book.read().map_or(0, |s| s.len());
         Response::json(
             200,
             &json!({"status": "ok", "run": self.run.display().to_string(), "scenes": self.scenes.len(),
@@ -302,10 +325,11 @@ impl Service {
     }
 
     fn prometheus(&self) -> Response {
-        let (requests, open, records) = self.book.lock().map_or((0, 0, 0), |b| {
-            let open = b.state.list(None).iter().filter(|r| r.status == Status::Navigating).count();
-            (b.state.len(), open, b.journal.appended())
-        });
+        let (requests, open) = self
+            .book
+            .read()
+            .map_or((0, 0), |s| (s.len(), s.list(None).iter().filter(|r| r.status == Status::Navigating).count()));
+        let records = self.book.journal.lock().map_or(0, |j| j.appended());
         let text = self.metrics.render(&[
             ("sstg_requests", "Requests held (from the journal and since).", requests as f64),
             ("sstg_requests_open", "Requests whose robot is on its way to a goal.", open as f64),
@@ -451,10 +475,14 @@ impl Service {
         let Some(first) = goals.first().cloned() else {
             return Response::error(422, "the plan has no goal");
         };
-        let Ok(mut book) = self.book.lock() else {
-            return Response::error(500, "the state's lock was poisoned by a failed request");
+        let mut journal = match self.book.writer() {
+            Ok(j) => j,
+            Err(r) => return r,
         };
-        let id = state::request_id(book.state.len() + 1);
+        let id = match self.book.read() {
+            Ok(s) => state::request_id(s.len() + 1),
+            Err(r) => return r,
+        };
         let record = Record {
             id: id.clone(),
             scene_id: body.scene_id.clone(),
@@ -469,11 +497,11 @@ impl Service {
             status: Status::Navigating,
             created_ms: now_ms(),
         };
-        if let Err(r) = commit(&mut book, Event::Request { record }) {
+        if let Err(r) = self.book.commit(&mut journal, Event::Request { record }) {
             return r;
         }
-        let record = book.state.get(&id).cloned();
-        drop(book);
+        drop(journal);
+        let record = self.book.read().ok().and_then(|s| s.get(&id).cloned());
         match record {
             Some(r) => Response::json(201, &request_json(&r)).with("Location", format!("/v1/requests/{id}")),
             None => Response::error(500, "the request was journalled but not kept (a bug in sstg)"),
@@ -510,8 +538,8 @@ impl Service {
         if !state::is_request_id(id) {
             return Err(Response::error(400, &format!("request id {id:?}: expected r and six or more digits")));
         }
-        let book = self.book.lock().map_err(|_| Response::error(500, "the state's lock was poisoned"))?;
-        book.state.get(id).cloned().ok_or_else(|| Response::error(404, &format!("no request {id}")))
+        let state = self.book.read()?;
+        state.get(id).cloned().ok_or_else(|| Response::error(404, &format!("no request {id}")))
     }
 
     fn get(&self, id: &str) -> Response {
@@ -537,14 +565,12 @@ impl Service {
                 }
             },
         };
-        let Ok(book) = self.book.lock() else { return Response::error(500, "the state's lock was poisoned") };
-        let list: Vec<Value> = book
-            .state
-            .list(scene)
-            .into_iter()
-            .filter(|r| status.is_none_or(|s| r.status == s))
-            .map(request_json)
-            .collect();
+        let state = match self.book.read() {
+            Ok(s) => s,
+            Err(r) => return r,
+        };
+        let list: Vec<Value> =
+            state.list(scene).into_iter().filter(|r| status.is_none_or(|s| r.status == s)).map(request_json).collect();
         Response::json(200, &json!({"requests": list}))
     }
 
@@ -584,15 +610,20 @@ impl Service {
         }
         let next = if accepted { None } else { self.next_goal(&record, body.pose) };
         let arrival = Arrival { pose: body.pose, accepted, decided_by, detail, at_ms: now_ms() };
-        let Ok(mut book) = self.book.lock() else { return Response::error(500, "the state's lock was poisoned") };
-        if book.state.get(id).map(|r| r.legs.len()) != Some(record.legs.len()) {
+        let mut journal = match self.book.writer() {
+            Ok(j) => j,
+            Err(r) => return r,
+        };
+        if self.book.read().ok().and_then(|s| s.get(id).map(|r| r.legs.len())) != Some(record.legs.len()) {
             return Response::error(409, &format!("another arrival for {id} was recorded meanwhile; GET it and retry"));
         }
-        if let Err(r) = commit(&mut book, Event::Arrival { id: id.to_owned(), leg: open, arrival, next }) {
+        if let Err(r) = self.book.commit(&mut journal, Event::Arrival { id: id.to_owned(), leg: open, arrival, next }) {
             return r;
         }
-        let Some(now) = book.state.get(id).cloned() else { return Response::error(500, "the request vanished") };
-        drop(book);
+        drop(journal);
+        let Some(now) = self.book.read().ok().and_then(|s| s.get(id).cloned()) else {
+            return Response::error(500, "the request vanished");
+        };
         let mut out = json!({"id": id, "leg": open, "accepted": accepted, "status": now.status});
         match now.status {
             Status::Navigating => {
@@ -752,13 +783,6 @@ fn image_type(format: &str) -> Option<&'static str> {
 
 fn encode(fig: sstg_figures::draw::Figure, format: &str) -> Result<Vec<u8>> {
     Ok(if format == "png" { fig.png()? } else { fig.into_svg().into_bytes() })
-}
-
-/// Journals `event`, then applies it: a client hears of a change only once it is on disk.
-fn commit(book: &mut Book, event: Event) -> std::result::Result<(), Response> {
-    let bytes = serde_json::to_vec(&event).map_err(|e| Response::error(500, &format!("encoding an event: {e}")))?;
-    book.journal.append(&bytes).map_err(|e| Response::error(503, &format!("{e}; nothing was recorded")))?;
-    book.state.apply(event).map_err(|e| Response::error(500, &format!("{e} (a bug in sstg)")))
 }
 
 fn status_word(s: Status) -> &'static str {
