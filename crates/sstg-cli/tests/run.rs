@@ -3,8 +3,12 @@
 #![allow(clippy::unwrap_used)]
 #![allow(clippy::disallowed_methods)] // test fixtures are written directly, not atomically
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
+
+use common::server::{Server, get, post};
 
 const SMALL: &str = r#"
 name = "small"
@@ -252,6 +256,19 @@ fn a_category_of_the_robots_own_is_mapped_and_found() {
     assert!(o.status.success(), "the embedded phrases stay: {}", text(&o));
     let o = nav(&six, "find the toy", &[]);
     assert!(!o.status.success() && text(&o).contains("no category matches"), "{}", text(&o));
+    // `sstg serve` finds it too, and takes the same phrases.
+    let server = Server::start(&own, &tmp.path().join("journal"), &["--synonyms", &p(&phrases)], &[]);
+    let (x, y) = start.split_once(',').unwrap();
+    let at = serde_json::json!({"x": x.parse::<f64>().unwrap(), "y": y.parse::<f64>().unwrap()});
+    for words in ["find the toy", "bring me the teddy"] {
+        let ask = serde_json::json!({"scene_id": scene, "start": at, "text": words});
+        let made = post(&server.addr, "/v1/requests", &ask);
+        assert_eq!(made.status, 201, "{words}: {}", made.text());
+        assert_eq!(made.json()["category"], "toy", "{words}");
+    }
+    let scenes = get(&server.addr, "/v1/scenes").json();
+    assert!(scenes["scenes"][0]["categories"].as_array().unwrap().contains(&serde_json::json!("toy")));
+    drop(server);
     // A vocabulary of one's own on the simulated detector, or a bad label, is refused before anything runs.
     for (set, says) in [("categories=[\"toy\"]", "simulated detector"), ("categories=[\"Toy Car\"]", "not a label")] {
         let o = sstg(&["stage", "detect", "--show-params", "--set", set], &[]);

@@ -7,13 +7,14 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::sync::OnceLock;
 use std::time::Duration;
 
+use common::server::{Answer, Server, call, get, post, raw, request_bytes, try_raw};
 use common::{p, sstg, text};
 use serde_json::{Value, json};
 
@@ -35,122 +36,6 @@ fn run() -> &'static Path {
     })
 }
 
-/// A running server; killed when dropped.
-struct Server {
-    child: Child,
-    addr: String,
-    log: std::sync::mpsc::Receiver<String>,
-}
-
-impl Server {
-    fn start(journal: &Path, extra: &[&str], env: &[(&str, &str)]) -> Self {
-        let mut c = Command::new(env!("CARGO_BIN_EXE_sstg"));
-        c.args(["serve", "--run", p(run()), "--addr", "127.0.0.1:0", "--journal", p(journal)]).args(extra);
-        for (k, v) in env {
-            c.env(k, v);
-        }
-        let child = c.stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
-        let (tx, rx) = std::sync::mpsc::channel();
-        let mut server = Self { child, addr: String::new(), log: rx };
-        let stderr = server.child.stderr.take().unwrap();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-                let _ = tx.send(line);
-            }
-        });
-        let mut said = Vec::new();
-        loop {
-            let line = server.log.recv_timeout(Duration::from_mins(2)).unwrap_or_else(|_| panic!("no start: {said:?}"));
-            if let Some(rest) = line.split_once("on http://").map(|(_, r)| r) {
-                rest.split('/').next().unwrap().clone_into(&mut server.addr);
-                return server;
-            }
-            said.push(line);
-        }
-    }
-
-    fn kill9(mut self) {
-        self.child.kill().unwrap();
-        self.child.wait().unwrap();
-    }
-
-    /// Everything it has said on stderr since it started.
-    fn said(&self) -> String {
-        self.log.try_iter().collect::<Vec<_>>().join("\n")
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// An HTTP answer.
-#[derive(Debug)]
-struct Answer {
-    status: u16,
-    head: String,
-    body: Vec<u8>,
-}
-
-impl Answer {
-    fn json(&self) -> Value {
-        serde_json::from_slice(&self.body).unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&self.body)))
-    }
-    fn text(&self) -> String {
-        String::from_utf8_lossy(&self.body).into_owned()
-    }
-}
-
-/// Sends raw bytes and reads the whole answer (the server closes after one); `None` when there is no whole answer.
-fn try_raw(addr: &str, bytes: &[u8]) -> Option<Answer> {
-    let mut s = TcpStream::connect(addr).ok()?;
-    s.set_read_timeout(Some(Duration::from_mins(1))).ok()?;
-    let _ = s.write_all(bytes);
-    let mut out = Vec::new();
-    let _ = s.read_to_end(&mut out);
-    let split = out.windows(4).position(|w| w == b"\r\n\r\n")?;
-    let head = String::from_utf8_lossy(&out[..split]).into_owned();
-    let status = head.split(' ').nth(1)?.parse().ok()?;
-    let length: usize =
-        head.lines().find_map(|l| l.strip_prefix("Content-Length: ")).and_then(|v| v.trim().parse().ok())?;
-    let body = out[split + 4..].to_vec();
-    (body.len() == length).then_some(Answer { status, head, body })
-}
-
-fn raw(addr: &str, bytes: &[u8]) -> Answer {
-    try_raw(addr, bytes).unwrap_or_else(|| panic!("no whole answer from {addr}"))
-}
-
-fn request_bytes(addr: &str, method: &str, path: &str, body: Option<&Value>, headers: &[&str]) -> Vec<u8> {
-    let body = body.map(Value::to_string).unwrap_or_default();
-    let mut req = format!("{method} {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Length: {}\r\n", body.len());
-    if !body.is_empty() {
-        req.push_str("Content-Type: application/json\r\n");
-    }
-    for h in headers {
-        req.push_str(h);
-        req.push_str("\r\n");
-    }
-    req.push_str("\r\n");
-    req.push_str(&body);
-    req.into_bytes()
-}
-
-fn call(addr: &str, method: &str, path: &str, body: Option<&Value>, headers: &[&str]) -> Answer {
-    raw(addr, &request_bytes(addr, method, path, body, headers))
-}
-
-fn get(addr: &str, path: &str) -> Answer {
-    call(addr, "GET", path, None, &[])
-}
-
-fn post(addr: &str, path: &str, body: &Value) -> Answer {
-    call(addr, "POST", path, Some(body), &[])
-}
-
 /// The scene and a start on the navmesh (its first survey node).
 fn scene(addr: &str) -> (String, f64, f64) {
     let scenes = get(addr, "/v1/scenes").json();
@@ -168,7 +53,7 @@ fn journal() -> (tempfile::TempDir, PathBuf) {
 #[test]
 fn every_endpoint_answers_and_a_request_gets_the_goals_sstg_nav_prints() {
     let (_d, j) = journal();
-    let server = Server::start(&j, &[], &[]);
+    let server = Server::start(run(), &j, &[], &[]);
     let a = server.addr.as_str();
     let health = get(a, "/healthz");
     assert_eq!(health.status, 200);
@@ -269,7 +154,7 @@ fn every_endpoint_answers_and_a_request_gets_the_goals_sstg_nav_prints() {
 #[test]
 fn bad_input_gets_a_clear_4xx_and_the_server_keeps_serving() {
     let (_d, j) = journal();
-    let server = Server::start(&j, &["--max-body-mib", "1"], &[]);
+    let server = Server::start(run(), &j, &["--max-body-mib", "1"], &[]);
     let a = server.addr.as_str();
     let (scene, x, y) = scene(a);
     let start = json!({"x": x, "y": y});
@@ -333,7 +218,7 @@ fn bad_input_gets_a_clear_4xx_and_the_server_keeps_serving() {
 #[test]
 fn after_kill_9_and_a_restart_no_acknowledged_request_or_arrival_is_lost() {
     let (_d, j) = journal();
-    let server = Server::start(&j, &[], &[]);
+    let server = Server::start(run(), &j, &[], &[]);
     let a = server.addr.clone();
     let (scene, x, y) = scene(&a);
     let client = {
@@ -369,7 +254,7 @@ fn after_kill_9_and_a_restart_no_acknowledged_request_or_arrival_is_lost() {
     let acked = client.join().unwrap();
     assert!(acked.len() >= 3, "too few requests before the kill to test anything: {}", acked.len());
     assert!(acked.len() < 400, "the client finished before the kill");
-    let server = Server::start(&j, &[], &[]);
+    let server = Server::start(run(), &j, &[], &[]);
     let a = server.addr.as_str();
     assert!(get(a, "/healthz").json()["requests"].as_u64().unwrap() >= acked.len() as u64);
     for (id, goals, next) in &acked {
@@ -417,7 +302,8 @@ fn off_loopback_a_token_is_required_and_never_written() {
     assert!(!unset.status.success() && text(&unset).contains("SSTG_TEST_NO_SUCH_VAR"), "{}", text(&unset));
 
     let secret = "s3cret-t0ken-4f1e";
-    let server = Server::start(&j, &["--token-env", "SSTG_TEST_TOKEN", "--access-log"], &[("SSTG_TEST_TOKEN", secret)]);
+    let server =
+        Server::start(run(), &j, &["--token-env", "SSTG_TEST_TOKEN", "--access-log"], &[("SSTG_TEST_TOKEN", secret)]);
     let a = server.addr.as_str();
     assert_eq!(get(a, "/healthz").status, 200, "health needs no token");
     let no = get(a, "/v1/scenes");
@@ -440,7 +326,7 @@ fn off_loopback_a_token_is_required_and_never_written() {
 #[test]
 fn a_full_queue_is_answered_429_and_sigterm_finishes_then_exits_0() {
     let (_d, j) = journal();
-    let server = Server::start(&j, &["--workers", "1", "--queue", "1", "--read-timeout-s", "3"], &[]);
+    let server = Server::start(run(), &j, &["--workers", "1", "--queue", "1", "--read-timeout-s", "3"], &[]);
     let a = server.addr.clone();
     // One connection holds the only worker (it sends nothing), one waits in the queue; the next is turned away.
     let hold = TcpStream::connect(&a).unwrap();
@@ -487,7 +373,7 @@ fn a_full_queue_is_answered_429_and_sigterm_finishes_then_exits_0() {
 #[test]
 fn a_simulated_verifier_decides_an_arrival_at_the_robots_pose() {
     let (_d, j) = journal();
-    let server = Server::start(&j, &["--verifier", "sim"], &[]);
+    let server = Server::start(run(), &j, &["--verifier", "sim"], &[]);
     let a = server.addr.as_str();
     let (scene, x, y) = scene(a);
     let made =
@@ -593,7 +479,7 @@ fn a_live_verifier_is_shown_the_robots_four_views_and_its_answer_decides() {
         "SSTG_TEST_VERIFIER_KEY",
         "--access-log",
     ];
-    let server = Server::start(&j, &args, &[("SSTG_TEST_VERIFIER_KEY", key)]);
+    let server = Server::start(run(), &j, &args, &[("SSTG_TEST_VERIFIER_KEY", key)]);
     let a = server.addr.as_str();
     let (scene, x, y) = scene(a);
     let made =

@@ -319,7 +319,8 @@ impl Service {
         let requests = self.book.read().map_or(0, |s| s.len());
         Response::json(
             200,
-            &json!({"status": "ok", "run": self.run.display().to_string(), "scenes": self.scenes.len(),
+            // The run's name, not its path: this answer needs no token.
+            &json!({"status": "ok", "run": self.run.file_name().map(|n| n.to_string_lossy().into_owned()), "scenes": self.scenes.len(),
                     "requests": requests, "uptime_s": self.started.elapsed().as_secs()}),
         )
     }

@@ -53,6 +53,18 @@ impl Journal {
             sstg_core::fsx::write_atomic(path, MAGIC).map_err(io)?;
         }
         let mut file = OpenOptions::new().read(true).write(true).open(path).map_err(io)?;
+        // One writer: a second server on the same journal would interleave its records with this one's.
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(Error::Journal(format!(
+                    "{} is in use by another sstg serve (its lock is held); stop that one, or give this one its own \
+                     --journal",
+                    path.display()
+                )));
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
+        }
         let mut bytes = Vec::new();
         file.read_to_end(&mut bytes).map_err(io)?;
         if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
@@ -154,6 +166,16 @@ mod tests {
             let (_, r) = Journal::open(&path).unwrap();
             assert_eq!(r.records.last().unwrap(), b"{\"c\":3}", "appending after a torn tail");
         }
+    }
+
+    #[test]
+    fn a_second_writer_is_refused_while_the_first_holds_the_journal() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("journal");
+        let (first, _) = Journal::open(&path).unwrap();
+        assert!(Journal::open(&path).unwrap_err().to_string().contains("in use by another sstg serve"));
+        drop(first);
+        assert!(Journal::open(&path).is_ok(), "free again once the first is closed");
     }
 
     #[test]

@@ -76,7 +76,11 @@ pub fn serve(service: &Arc<Service>, listener: &TcpListener, config: &Config) ->
         if stop.load(Ordering::SeqCst) {
             break;
         }
-        let Ok(stream) = conn else { continue };
+        let Ok(stream) = conn else {
+            // Out of file descriptors, or a connection reset before it was accepted: wait a moment, not a spin.
+            std::thread::sleep(Duration::from_millis(10));
+            continue;
+        };
         match tx.try_send((stream, Instant::now())) {
             Ok(()) => {}
             Err(TrySendError::Full((stream, _))) => {

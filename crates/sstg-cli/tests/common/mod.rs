@@ -1,6 +1,8 @@
 //! What the CLI tests share: run the binary, read what it said.
 #![allow(dead_code)] // each test file uses some of these
 
+pub mod server;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
