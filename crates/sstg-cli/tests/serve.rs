@@ -523,3 +523,34 @@ fn a_live_verifier_is_shown_the_robots_four_views_and_its_answer_decides() {
     assert!(!said.contains(key), "the key is in the log");
     assert!(!String::from_utf8_lossy(&std::fs::read(&j).unwrap()).contains(key), "the key is in the journal");
 }
+
+/// Recorded answers judge a goal as the batch verifier judged it: a goal with no answer says which signature to
+/// record, and once recorded it is accepted.
+#[test]
+fn a_replay_verifier_judges_a_goal_by_its_recorded_answer() {
+    let (d, j) = journal();
+    let answers = d.path().join("answers.jsonl");
+    std::fs::write(&answers, "").unwrap();
+    let args = ["--verifier", "replay", "--verifier-answers", p(&answers)];
+    let server = Server::start(run(), &j, &args, &[]);
+    let a = server.addr.as_str();
+    let (scene, x, y) = scene(a);
+    let ask = json!({"scene_id": scene, "start": {"x": x, "y": y}, "text": "find the chair"});
+    let id = post(a, "/v1/requests", &ask).json()["id"].as_str().unwrap().to_owned();
+    let g = get(a, &format!("/v1/requests/{id}")).json()["current_goal"].clone();
+    let body = json!({"pose": {"x": g["x"], "y": g["y"]}, "views": "recorded"});
+    let missing = post(a, &format!("/v1/requests/{id}/arrival"), &body);
+    assert_eq!(missing.status, 422, "{}", missing.text());
+    let said = missing.json()["error"].as_str().unwrap().to_owned();
+    let signature = said.split("signature \"").nth(1).unwrap().split('"').next().unwrap().to_owned();
+    drop(server);
+    let raw = json!({"target_visible": true, "stop_geometry": "valid", "view_index": 0, "bbox_norm": [0.3, 0.3, 0.7, 0.7],
+                     "confidence": 0.9});
+    std::fs::write(&answers, json!({"signature": signature, "raw": raw.to_string(), "depth_m": 1.2}).to_string())
+        .unwrap();
+    let server = Server::start(run(), &j, &args, &[]);
+    let r = post(&server.addr, &format!("/v1/requests/{id}/arrival"), &body);
+    assert_eq!(r.status, 200, "{}", r.text());
+    assert_eq!(r.json()["accepted"], true);
+    assert_eq!(get(&server.addr, &format!("/v1/requests/{id}")).json()["legs"][0]["arrival"]["decided_by"], "replay");
+}

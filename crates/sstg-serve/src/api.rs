@@ -27,9 +27,9 @@ use crate::metrics::Metrics;
 use crate::state::{self, Arrival, Event, Goal, Leg, Pose, Record, State, Status};
 use crate::views::{self, ViewIn};
 use sstg_stages::chat::ChatParams;
-use sstg_stages::verify::SimVerifier;
 use sstg_stages::verify::openai::ViewsVerifier;
 use sstg_stages::verify::{self as verification, Verifier as _};
+use sstg_stages::verify::{ReplayVerifier, SimVerifier};
 use sstg_tables::verdicts::DecisionRule;
 
 const PAGE: &str = include_str!("../assets/index.html");
@@ -74,6 +74,12 @@ pub enum VerifierChoice {
         /// Its seed.
         seed: u64,
     },
+    /// Recorded verifier answers (`verify.backend = "replay"`'s JSON Lines), keyed by the goal's candidate
+    /// signature, so a goal that was verified in a batch run is judged as it was then: `"views": "recorded"`.
+    Replay {
+        /// The answers file.
+        answers: PathBuf,
+    },
     /// A live OpenAI-compatible endpoint, shown the four views the robot posts.
     Live {
         /// The endpoint.
@@ -87,6 +93,7 @@ pub enum VerifierChoice {
 enum Verifier {
     None,
     Sim(SimVerifier),
+    Replay(ReplayVerifier),
     Live(ViewsVerifier),
 }
 
@@ -193,6 +200,7 @@ impl Service {
                 };
                 Verifier::Sim(SimVerifier::new(profile, *seed, verification::Params::default().scale, world)?)
             }
+            VerifierChoice::Replay { answers } => Verifier::Replay(ReplayVerifier::open(answers)?),
             VerifierChoice::Live { chat, prompt } => Verifier::Live(ViewsVerifier::new(chat, prompt)?),
         };
         let space = NavSpace::new(source);
@@ -680,6 +688,24 @@ impl Service {
                 })?;
                 ("sim", response)
             }
+            (Verifier::Replay(v), Value::String(s)) if s == "recorded" => {
+                let goal = &record.legs[record.legs.len() - 1].goal;
+                let request = self.goal_request(record, goal);
+                let response =
+                    v.verify(&request).map_err(|e| Response::error(500, &format!("the replay verifier: {e}")))?;
+                if response.status == sstg_tables::responses::Status::Missing {
+                    self.metrics.verifier_call("replay", "missing");
+                    return Err(Response::error(
+                        422,
+                        &format!(
+                            "no recorded answer for this goal (signature {:?}); add it to the answers file, or send \
+                             a verdict",
+                            request.signature
+                        ),
+                    ));
+                }
+                ("replay", response)
+            }
             (Verifier::None, _) => {
                 return Err(Response::error(
                     422,
@@ -689,6 +715,12 @@ impl Service {
             }
             (Verifier::Sim(_), _) => {
                 return Err(Response::error(422, "this server's verifier is simulated: send \"views\": \"simulated\""));
+            }
+            (Verifier::Replay(_), _) => {
+                return Err(Response::error(
+                    422,
+                    "this server's verifier replays recorded answers: send \"views\": \"recorded\"",
+                ));
             }
             (Verifier::Live(_), _) => {
                 return Err(Response::error(422, "\"views\": expected the four arrival views, an array"));
@@ -705,6 +737,28 @@ impl Service {
             "answer": response.raw.as_deref().map(|r| r.chars().take(2000).collect::<String>()),
         });
         Ok((accepted, name.to_owned(), Some(detail.to_string())))
+    }
+
+    /// What the batch verify stage asks for a goal: its planned stop, its candidate's object estimate and the
+    /// candidate's signature (so recorded answers match).
+    fn goal_request(&self, record: &Record, goal: &Goal) -> verification::Request {
+        let stop = Point3::new(goal.x, goal.y, goal.z);
+        let source = self.scenes.get(&record.scene_id).and_then(|s| {
+            let id = goal.candidate_id?;
+            s.map.candidates.iter().find(|c| c.candidate_id == id)
+        });
+        let object =
+            source.and_then(|c| Some(Point3::new(c.object_x_m?, c.object_y_m?, c.object_z_m?))).unwrap_or_else(|| {
+                let yaw = goal.yaw_deg.to_radians();
+                stop + nalgebra::Vector3::new(yaw.cos(), yaw.sin(), 0.0)
+            });
+        verification::Request {
+            scene_id: record.scene_id.clone(),
+            category: record.category.clone(),
+            stop,
+            object,
+            signature: verification::signature(&record.scene_id, &record.category, &stop, &object, source),
+        }
     }
 
     /// The object estimate behind a goal: its candidate's, else its cluster's.

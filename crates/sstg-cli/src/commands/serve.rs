@@ -52,10 +52,15 @@ pub struct ServeArgs {
     #[arg(long)]
     pub access_log: bool,
     /// Who looks at an arrival's views: none (arrivals carry the robot's verdict), sim (the embedded world's
-    /// simulated verifier renders them at the robot's pose: `"views": "simulated"`), or openai (a live
+    /// simulated verifier renders them at the robot's pose: `"views": "simulated"`), replay (recorded answers
+    /// from --verifier-answers, by the goal's signature: `"views": "recorded"`), or openai (a live
     /// OpenAI-compatible endpoint is shown the four views the robot posts).
     #[arg(long, value_enum, default_value = "none")]
     pub verifier: VerifierName,
+    /// Recorded verifier answers for `--verifier replay` (JSON Lines of signature, raw, depth_m: the verify
+    /// stage's replay format).
+    #[arg(long)]
+    pub verifier_answers: Option<PathBuf>,
     /// The live verifier's API root (`/chat/completions` is appended).
     #[arg(long, default_value = "http://127.0.0.1:8000/v1")]
     pub verifier_url: String,
@@ -84,6 +89,8 @@ pub enum VerifierName {
     None,
     /// The embedded world's simulated verifier.
     Sim,
+    /// Recorded answers.
+    Replay,
     /// A live OpenAI-compatible endpoint.
     Openai,
 }
@@ -112,6 +119,9 @@ pub fn serve(args: &ServeArgs) -> Result<ExitCode> {
     let verifier = match args.verifier {
         VerifierName::None => VerifierChoice::None,
         VerifierName::Sim => VerifierChoice::Sim { profile: args.verifier_profile.clone(), seed: 0 },
+        VerifierName::Replay => VerifierChoice::Replay {
+            answers: args.verifier_answers.clone().context("--verifier replay needs --verifier-answers FILE")?,
+        },
         VerifierName::Openai => VerifierChoice::Live {
             chat: sstg_stages::chat::ChatParams {
                 base_url: args.verifier_url.clone(),
