@@ -39,27 +39,12 @@ def sql(sstg, sample_run):
     return run
 
 
-SMALL = """name = "small"
-[world]
-preset = "minival"
-scenes = 1
-seed = 5
-[survey]
-scale = 0.125
-[evaluate]
-studies = false
-[outputs]
-tables = ["md"]
-figures = false
-"""
-
-
 @pytest.fixture(scope="session")
 def small_run(sstg, tmp_path_factory) -> Path:
     """A one-scene embedded world, surveyed at an eighth of the images, mapped and planned: a run to serve."""
     d = tmp_path_factory.mktemp("small")
-    (d / "small.toml").write_text(SMALL)
-    subprocess.run([str(sstg), "run", str(d / "small.toml"), "--out", str(d / "run"), "--cache", str(d / "cache")],
+    pipeline = Path(__file__).resolve().parents[2] / "tests" / "fixtures" / "serve.toml"
+    subprocess.run([str(sstg), "run", str(pipeline), "--out", str(d / "run"), "--cache", str(d / "cache")],
                    check=True, capture_output=True)
     return d / "run"
 

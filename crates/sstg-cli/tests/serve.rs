@@ -23,14 +23,9 @@ fn run() -> &'static Path {
     static RUN: OnceLock<PathBuf> = OnceLock::new();
     RUN.get_or_init(|| {
         let dir = tempfile::tempdir().unwrap().keep();
-        std::fs::write(
-            dir.join("small.toml"),
-            "name = \"small\"\n[world]\npreset = \"minival\"\nscenes = 1\nseed = 5\n[survey]\nscale = 0.125\n\
-             [evaluate]\nstudies = false\n[outputs]\ntables = [\"md\"]\nfigures = false\n",
-        )
-        .unwrap();
+        let pipeline = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/fixtures/serve.toml");
         let (run, cache) = (dir.join("run"), dir.join("cache"));
-        let o = sstg(&["run", p(&dir.join("small.toml")), "--out", p(&run), "--cache", p(&cache)]);
+        let o = sstg(&["run", pipeline, "--out", p(&run), "--cache", p(&cache)]);
         assert!(o.status.success(), "{}", text(&o));
         run
     })
