@@ -212,6 +212,8 @@ impl Service {
         for id in ids {
             let map = plan::Map::read(run, &id)?;
             let mesh = space.mesh(&id)?;
+            // Built now, not on the first request that needs a geodesic.
+            let _ = mesh.corner_graph();
             let mut categories: Vec<String> = map
                 .detections
                 .iter()
