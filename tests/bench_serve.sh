@@ -16,7 +16,7 @@ status=0
 target/release/sstg bench serve --run "$run" "$@" | tee "$log" || status=$?
 commit="$(git rev-parse --short HEAD)$(git diff --quiet HEAD || echo ' (with uncommitted changes)')"
 {
-    echo "## \`sstg serve\` under load (\`tests/bench_serve.sh $*\`)"
+    echo "## \`sstg serve\` under load (\`tests/bench_serve.sh${*:+ $*}\`)"
     echo
     echo "\`sstg bench serve\` on $commit, release build, $(nproc) cores, $(date -u '+%Y-%m-%d %H:%M UTC'): the full split's"
     echo "map (\`pipelines/full.toml\`), the server in its own process with 4 workers, clients on the same machine over"

@@ -443,6 +443,20 @@ fn verifier_endpoint(answer: Value) -> (String, std::sync::Arc<std::sync::Mutex<
     (url, seen)
 }
 
+/// Standard base64 with padding (what a robot's client sends).
+fn base64(bytes: &[u8]) -> String {
+    const ABC: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::new();
+    for c in bytes.chunks(3) {
+        let n =
+            (u32::from(c[0]) << 16) | (u32::from(*c.get(1).unwrap_or(&0)) << 8) | u32::from(*c.get(2).unwrap_or(&0));
+        for k in 0..4 {
+            s.push(if k <= c.len() { ABC[(n >> (18 - 6 * k) & 63) as usize] as char } else { '=' });
+        }
+    }
+    s
+}
+
 /// A 16UC1 depth image (a 16-bit greyscale PNG, millimetres) of one depth everywhere, base64.
 fn depth_png(mm: u16) -> String {
     let mut bytes = Vec::new();
@@ -451,7 +465,7 @@ fn depth_png(mm: u16) -> String {
     enc.set_depth(png::BitDepth::Sixteen);
     let data: Vec<u8> = (0..64 * 48).flat_map(|_| mm.to_be_bytes()).collect();
     enc.write_header().unwrap().write_image_data(&data).unwrap();
-    sstg_stages::chat::base64(&bytes)
+    base64(&bytes)
 }
 
 /// The robot's four views go to a live endpoint; its answer and the robot's depth decide (the paper's rule), a
@@ -483,7 +497,7 @@ fn a_live_verifier_is_shown_the_robots_four_views_and_its_answer_decides() {
     let id = made["id"].as_str().unwrap();
     let g = &made["goals"][0];
     let pose = json!({"x": g["x"], "y": g["y"]});
-    let jpeg = sstg_stages::chat::base64(&[0xFF, 0xD8, 0xFF, 0xE0, 0, 16, b'J', b'F', b'I', b'F']);
+    let jpeg = base64(&[0xFF, 0xD8, 0xFF, 0xE0, 0, 16, b'J', b'F', b'I', b'F']);
     let view = |mm: u16| json!({"colour": jpeg, "depth": depth_png(mm), "intrinsics": {"fx": 320, "fy": 320, "cx": 32, "cy": 24}});
     let three = json!({"pose": pose, "views": [view(1500), view(1500), view(1500)]});
     let r = post(a, &format!("/v1/requests/{id}/arrival"), &three);

@@ -58,6 +58,28 @@ pub struct Options {
     pub verifier: VerifierChoice,
     /// How a verifier's answer is turned into accept or reject.
     pub rule: DecisionRule,
+    /// Who draws the maps.
+    pub painter: Arc<dyn Painter>,
+}
+
+/// Draws the service's pictures: the binary gives the figures crate's semantic map and request picture, so this
+/// crate stays clear of the SQL engine the figures crate sits on.
+pub trait Painter: Send + Sync {
+    /// A scene's semantic map, as PNG (`png`) or SVG bytes.
+    fn scene(&self, run: &Path, scene: &str, space: &NavSpace, png: bool) -> std::result::Result<Vec<u8>, String>;
+    /// A request's picture (ranked goals, legs, legend, scale bar), as PNG or SVG bytes.
+    fn request(
+        &self,
+        answer: &request::Answer,
+        representation: &str,
+        png: bool,
+    ) -> std::result::Result<Vec<u8>, String>;
+}
+
+impl std::fmt::Debug for dyn Painter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Painter")
+    }
 }
 
 /// The verifier backend of arrivals that carry views instead of a verdict.
@@ -148,6 +170,7 @@ pub struct Service {
     started: Instant,
     verifier: Verifier,
     rule: DecisionRule,
+    painter: Arc<dyn Painter>,
 }
 
 /// What loading found, for the log.
@@ -251,6 +274,7 @@ impl Service {
             started: Instant::now(),
             verifier,
             rule: options.rule,
+            painter: options.painter.clone(),
         };
         Ok((service, loaded))
     }
@@ -410,8 +434,7 @@ impl Service {
             return Response::error(400, &format!("format {format:?}: expected svg, png or geojson"));
         };
         let drawn = self.picture(format!("scene {id} {format}"), || {
-            let fig = sstg_figures::maps::SceneMap::read(&self.run, id, &self.space)?.figure(40.0);
-            encode(fig, format)
+            self.painter.scene(&self.run, id, &self.space, format == "png").map_err(Error::Setup)
         });
         match drawn {
             Ok(bytes) => Response::bytes(200, content_type, bytes.as_ref().clone()),
@@ -820,8 +843,7 @@ impl Service {
             let planned = self
                 .plan(scene, &record.scene_id, start, &record.text, representation, record.k, record.separation_m)
                 .map_err(|r| Error::Setup(String::from_utf8_lossy(&r.body).into_owned()))?;
-            let fig = sstg_figures::maps::request(&planned.mesh, &planned.episode, representation.as_str(), 40.0);
-            encode(fig, format)
+            self.painter.request(&planned, representation.as_str(), format == "png").map_err(Error::Setup)
         });
         match drawn {
             Ok(bytes) => Response::bytes(200, content_type, bytes.as_ref().clone()),
@@ -836,10 +858,6 @@ fn image_type(format: &str) -> Option<&'static str> {
         "png" => Some("image/png"),
         _ => None,
     }
-}
-
-fn encode(fig: sstg_figures::draw::Figure, format: &str) -> Result<Vec<u8>> {
-    Ok(if format == "png" { fig.png()? } else { fig.into_svg().into_bytes() })
 }
 
 fn status_word(s: Status) -> &'static str {

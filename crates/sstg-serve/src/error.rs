@@ -15,9 +15,6 @@ pub enum Error {
     /// A run's table.
     #[error(transparent)]
     Tables(#[from] sstg_tables::Error),
-    /// A picture of the map.
-    #[error(transparent)]
-    Figures(#[from] sstg_figures::Error),
 }
 
 /// `Result` with [`Error`].

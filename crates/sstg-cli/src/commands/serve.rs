@@ -95,6 +95,35 @@ pub enum VerifierName {
     Openai,
 }
 
+/// The figures crate's pictures, for the service's map routes.
+struct Figures;
+
+impl sstg_serve::api::Painter for Figures {
+    fn scene(
+        &self,
+        run: &std::path::Path,
+        scene: &str,
+        space: &sstg_stages::navspace::NavSpace,
+        png: bool,
+    ) -> std::result::Result<Vec<u8>, String> {
+        let map = sstg_figures::maps::SceneMap::read(run, scene, space).map_err(|e| e.to_string())?;
+        encode(map.figure(40.0), png)
+    }
+
+    fn request(
+        &self,
+        answer: &sstg_stages::request::Answer,
+        representation: &str,
+        png: bool,
+    ) -> std::result::Result<Vec<u8>, String> {
+        encode(sstg_figures::maps::request(&answer.mesh, &answer.episode, representation, 40.0), png)
+    }
+}
+
+fn encode(fig: sstg_figures::draw::Figure, png: bool) -> std::result::Result<Vec<u8>, String> {
+    if png { fig.png().map_err(|e| e.to_string()) } else { Ok(fig.into_svg().into_bytes()) }
+}
+
 pub fn serve(args: &ServeArgs) -> Result<ExitCode> {
     let token = match &args.token_env {
         Some(var) => match std::env::var(var) {
@@ -145,6 +174,7 @@ pub fn serve(args: &ServeArgs) -> Result<ExitCode> {
         nav: args.nav.clone(),
         verifier,
         rule,
+        painter: Arc::new(Figures),
     };
     let (service, loaded) = Service::open(&options).with_context(|| format!("loading {}", run.display()))?;
     let listener = TcpListener::bind(args.addr).with_context(|| format!("listening on {}", args.addr))?;
