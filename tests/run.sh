@@ -9,8 +9,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-step() { printf '\n==> %s\n' "$*"; }
 started=$(date +%s)
+# Each step says when it started, in seconds since the command began (where a fresh clone's time goes).
+step() { printf '\n==> %s (at %d s)\n' "$*" "$(( $(date +%s) - started ))"; }
 
 # The interop tests' Python environment (tests/.venv from tests/interop/requirements.txt) is set up in the
 # background while Rust compiles: it is mostly downloading and unpacking, which the build does not wait on.
@@ -99,4 +100,4 @@ if ! wait "$chromium_job"; then
 fi
 "$venv/bin/python" -m pytest -q tests/interop
 
-step "all tests passed in $(( $(date +%s) - started )) s"
+printf "\n==> all tests passed in %d s\n" "$(( $(date +%s) - started ))"
