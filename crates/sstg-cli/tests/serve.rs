@@ -133,6 +133,10 @@ fn every_endpoint_answers_and_a_request_gets_the_goals_sstg_nav_prints() {
     let list = get(a, &format!("/v1/requests?scene_id={scene}")).json();
     assert_eq!(list["requests"].as_array().unwrap().len(), 1);
     assert_eq!(get(a, "/v1/requests?status=navigating").json()["requests"].as_array().unwrap().len(), 0);
+    let page = get(a, "/v1/requests?limit=1").json();
+    assert_eq!((page["requests"][0]["id"].as_str(), page["more"].as_bool()), (Some(id.as_str()), Some(false)));
+    assert_eq!(get(a, &format!("/v1/requests?limit=5&before={id}")).json()["requests"], json!([]));
+    assert_eq!(get(a, "/v1/requests?limit=0").status, 400);
     let picture = get(a, &format!("/v1/requests/{id}/map"));
     assert!(picture.status == 200 && picture.text().starts_with("<svg") && picture.text().contains("chair"));
     let metrics = get(a, "/metrics").text();

@@ -155,7 +155,8 @@ pub enum Event {
 /// Every request, by id.
 #[derive(Debug, Default)]
 pub struct State {
-    requests: BTreeMap<String, Record>,
+    /// By the number in the id, so r1000000 sorts after r999999.
+    requests: BTreeMap<u64, Record>,
 }
 
 impl State {
@@ -163,14 +164,18 @@ impl State {
     pub fn apply(&mut self, event: Event) -> Result<()> {
         match event {
             Event::Request { record } => {
-                if self.requests.contains_key(&record.id) {
+                let n = number(&record.id)
+                    .ok_or_else(|| Error::Journal(format!("request id {:?} is not r and digits", record.id)))?;
+                if self.requests.contains_key(&n) {
                     return Err(Error::Journal(format!("request {} recorded twice", record.id)));
                 }
-                self.requests.insert(record.id.clone(), record);
+                self.requests.insert(n, record);
             }
             Event::Arrival { id, leg, arrival, next } => {
-                let r =
-                    self.requests.get_mut(&id).ok_or_else(|| Error::Journal(format!("arrival for unknown {id}")))?;
+                let r = self
+                    .requests
+                    .get_mut(&number(&id).unwrap_or(u64::MAX))
+                    .ok_or_else(|| Error::Journal(format!("arrival for unknown {id}")))?;
                 if r.status != Status::Navigating || leg as usize + 1 != r.legs.len() {
                     return Err(Error::Journal(format!("arrival for leg {leg} of {id}, which is not its open leg")));
                 }
@@ -193,7 +198,7 @@ impl State {
 
     /// One request.
     pub fn get(&self, id: &str) -> Option<&Record> {
-        self.requests.get(id)
+        self.requests.get(&number(id)?)
     }
 
     /// Every request, oldest first, of one scene or of all.
@@ -217,7 +222,29 @@ pub fn request_id(n: usize) -> String {
     format!("r{n:06}")
 }
 
+fn number(id: &str) -> Option<u64> {
+    id.strip_prefix('r')?.parse().ok()
+}
+
+/// Whether request `a` was made before request `b` (both ids).
+pub fn is_before(a: &str, b: &str) -> bool {
+    matches!((number(a), number(b)), (Some(x), Some(y)) if x < y)
+}
+
 /// Whether `s` is a request id.
 pub fn is_request_id(s: &str) -> bool {
     s.len() >= 7 && s.len() <= 20 && s.starts_with('r') && s[1..].bytes().all(|b| b.is_ascii_digit())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ids_order_by_their_number() {
+        assert!(is_before(&request_id(999_999), &request_id(1_000_000)));
+        assert!(!is_before("r000002", "r000002") && !is_before("x", "r000002"));
+        assert!(is_request_id(&request_id(1)) && is_request_id(&request_id(12_345_678)));
+        assert!(!is_request_id("r12") && !is_request_id("r00000a") && !is_request_id("q000001"));
+    }
 }

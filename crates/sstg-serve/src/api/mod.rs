@@ -564,13 +564,30 @@ impl Service {
                 }
             },
         };
+        let limit = match req.param("limit").map(str::parse::<usize>) {
+            None => None,
+            Some(Ok(n)) if (1..=1000).contains(&n) => Some(n),
+            Some(_) => return Response::error(400, "limit: expected 1 to 1000"),
+        };
+        let before = match req.param("before") {
+            Some(id) if !state::is_request_id(id) => {
+                return Response::error(400, &format!("before {id:?}: expected a request id"));
+            }
+            b => b,
+        };
         let state = match self.book.read() {
             Ok(s) => s,
             Err(r) => return r,
         };
-        let list: Vec<Value> =
-            state.list(scene).into_iter().filter(|r| status.is_none_or(|s| r.status == s)).map(request_json).collect();
-        Response::json(200, &json!({"requests": list}))
+        let older = |r: &Record| before.is_none_or(|b| state::is_before(&r.id, b));
+        let all: Vec<&Record> =
+            state.list(scene).into_iter().filter(|r| status.is_none_or(|s| r.status == s) && older(r)).collect();
+        let Some(limit) = limit else {
+            return Response::json(200, &json!({"requests": all.into_iter().map(request_json).collect::<Vec<_>>()}));
+        };
+        // A page: the newest first, and whether older ones remain (ask again with before = the last id).
+        let page: Vec<Value> = all.iter().rev().take(limit).map(|r| request_json(r)).collect();
+        Response::json(200, &json!({"requests": page, "more": all.len() > limit}))
     }
 
     fn request_map(&self, id: &str, req: &Request) -> Response {
