@@ -19,7 +19,10 @@ Two halves:
 Parameters (ROS): ``url``, ``scene_id``, ``token_env`` (the name of an environment variable holding the service's
 bearer token), ``verify`` (``views``: post the four views; ``accept``: accept every arrival, for a dry run),
 ``color_topic`` (a ``sensor_msgs/CompressedImage`` JPEG topic), ``depth_topic`` (``sensor_msgs/Image``, 16UC1 in
-millimetres, aligned to colour), ``k`` and ``policy``.
+millimetres, aligned to colour), ``info_topic``, ``k``, ``policy`` and ``nav_timeout_s``.
+
+A request is followed on a thread of its own while a multi-threaded executor spins the node: rclpy must not
+spin inside one of its own callbacks, so the action's futures are waited for on that thread.
 """
 
 from __future__ import annotations
@@ -129,39 +132,57 @@ def yaw_of(q) -> float:
 
 
 def main() -> None:  # pragma: no cover - needs ROS 2
+    import threading
+    import time
+
     import rclpy
     from rclpy.action import ActionClient
+    from rclpy.executors import MultiThreadedExecutor
     from rclpy.node import Node
+    from rclpy.time import Time
     from nav2_msgs.action import NavigateToPose
     from geometry_msgs.msg import PoseStamped
     from sensor_msgs.msg import CameraInfo, CompressedImage, Image
     from std_msgs.msg import String
     import tf2_ros
 
+    def wait(future, timeout_s: float):
+        """A future's result, waited for on this thread while the executor spins on another (rclpy must not spin
+        inside one of its own callbacks)."""
+        done = threading.Event()
+        future.add_done_callback(lambda _: done.set())
+        if not done.wait(timeout_s):
+            raise TimeoutError(f"no answer within {timeout_s} s")
+        return future.result()
+
     class Bridge(Node):
         def __init__(self):
             super().__init__("sstg_bridge")
             p = lambda name, default: self.declare_parameter(name, default).value  # noqa: E731
             token_env = p("token_env", "")
-            self.client = SstgClient(p("url", "http://127.0.0.1:8080"), os.environ.get(token_env) if token_env else None)
-            self.scene_id, self.verify, self.k, self.policy = p("scene_id", ""), p("verify", "views"), p("k", 3), p("policy", "fusion_aware")
+            token = os.environ.get(token_env) if token_env else None
+            self.client = SstgClient(p("url", "http://127.0.0.1:8080"), token)
+            self.scene_id, self.verify = p("scene_id", ""), p("verify", "views")
+            self.k, self.policy = p("k", 3), p("policy", "fusion_aware")
+            self.nav_timeout_s = p("nav_timeout_s", 600.0)
             self.status = self.create_publisher(String, "/sstg/status", 10)
             self.nav = ActionClient(self, NavigateToPose, "navigate_to_pose")
             self.tf = tf2_ros.Buffer()
             self.listener = tf2_ros.TransformListener(self.tf, self)
-            self.colour, self.depth, self.info = None, None, None
-            self.create_subscription(CompressedImage, p("color_topic", "/camera/color/image_raw/compressed"), lambda m: setattr(self, "colour", m), 2)
-            self.create_subscription(Image, p("depth_topic", "/camera/aligned_depth_to_color/image_raw"), lambda m: setattr(self, "depth", m), 2)
-            self.create_subscription(CameraInfo, p("info_topic", "/camera/color/camera_info"), lambda m: setattr(self, "info", m), 2)
+            self.frames = {"colour": None, "depth": None, "info": None}
+            keep = lambda key: (lambda m: self.frames.__setitem__(key, m))  # noqa: E731
+            self.create_subscription(CompressedImage, p("color_topic", "/camera/color/image_raw/compressed"), keep("colour"), 2)
+            self.create_subscription(Image, p("depth_topic", "/camera/aligned_depth_to_color/image_raw"), keep("depth"), 2)
+            self.create_subscription(CameraInfo, p("info_topic", "/camera/color/camera_info"), keep("info"), 2)
             self.create_subscription(String, "/sstg/request", self.on_request, 10)
-            self.busy = False
+            self.busy = threading.Lock()
 
         def say(self, **what):
             self.status.publish(String(data=json.dumps(what)))
             self.get_logger().info(json.dumps(what))
 
         def pose(self):
-            t = self.tf.lookup_transform("map", "base_link", rclpy.time.Time())
+            t = self.tf.lookup_transform("map", "base_link", Time())
             return t.transform.translation.x, t.transform.translation.y, math.degrees(yaw_of(t.transform.rotation))
 
         def go(self, x, y, yaw_deg):
@@ -169,35 +190,45 @@ def main() -> None:  # pragma: no cover - needs ROS 2
             goal.pose = PoseStamped()
             goal.pose.header.frame_id = "map"
             goal.pose.pose.position.x, goal.pose.pose.position.y = x, y
-            goal.pose.pose.orientation.z, goal.pose.pose.orientation.w = math.sin(math.radians(yaw_deg) / 2), math.cos(math.radians(yaw_deg) / 2)
-            self.nav.wait_for_server()
-            handle = self.nav.send_goal_async(goal)
-            rclpy.spin_until_future_complete(self, handle)
-            result = handle.result().get_result_async()
-            rclpy.spin_until_future_complete(self, result)
-            return result.result().status
+            half = math.radians(yaw_deg) / 2.0
+            goal.pose.pose.orientation.z, goal.pose.pose.orientation.w = math.sin(half), math.cos(half)
+            if not self.nav.wait_for_server(timeout_sec=30.0):
+                raise TimeoutError("no navigate_to_pose action server (is Nav2 up?)")
+            handle = wait(self.nav.send_goal_async(goal), 30.0)
+            if not handle.accepted:
+                raise RuntimeError("Nav2 refused the goal")
+            return wait(handle.get_result_async(), self.nav_timeout_s).status
+
+        def fresh(self, key):
+            self.frames[key] = None
+            deadline = time.monotonic() + 5.0
+            while self.frames[key] is None:
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f"no {key} frame within 5 s")
+                time.sleep(0.05)
+            return self.frames[key]
 
         def four_views(self, x, y, yaw_deg):
             views = []
             for k in range(4):
                 self.go(x, y, yaw_deg + 90.0 * k)
-                self.colour = self.depth = None
-                while self.colour is None or self.depth is None:
-                    rclpy.spin_once(self, timeout_sec=0.1)
-                d = self.depth
+                colour, d = self.fresh("colour"), self.fresh("depth")
                 depth_png = depth_16uc1_to_png(d.width, d.height, bytes(d.data), bool(d.is_bigendian))
-                k_ = self.info.k if self.info is not None else None
-                views.append(view(bytes(self.colour.data), depth_png, (k_[0], k_[4], k_[2], k_[5]) if k_ else None))
+                info = self.frames["info"]
+                k_ = (info.k[0], info.k[4], info.k[2], info.k[5]) if info is not None else None
+                views.append(view(bytes(colour.data), depth_png, k_))
             return views
 
         def on_request(self, msg):
-            if self.busy:
+            if not self.busy.acquire(blocking=False):
                 self.say(event="busy", request=msg.data)
                 return
-            self.busy = True
+            threading.Thread(target=self.handle, args=(msg.data,), daemon=True).start()
+
+        def handle(self, text):
             try:
                 x, y, yaw = self.pose()
-                r = self.client.request(self.scene_id, x, y, yaw, msg.data, self.k, self.policy)
+                r = self.client.request(self.scene_id, x, y, yaw, text, self.k, self.policy)
                 self.say(event="planned", id=r["id"], category=r["category"], goals=len(r["goals"]))
                 goal, leg = r["current_goal"], 0
                 while True:
@@ -205,7 +236,8 @@ def main() -> None:  # pragma: no cover - needs ROS 2
                     self.go(goal["x"], goal["y"], goal["yaw_deg"])
                     x, y, yaw = self.pose()
                     if self.verify == "views":
-                        answer = self.client.arrive(r["id"], leg, x, y, yaw, views=self.four_views(x, y, goal["yaw_deg"]))
+                        views = self.four_views(x, y, goal["yaw_deg"])
+                        answer = self.client.arrive(r["id"], leg, x, y, yaw, views=views)
                     else:
                         answer = self.client.arrive(r["id"], leg, x, y, yaw, verdict="accept")
                     self.say(event="arrival", id=r["id"], leg=leg, status=answer["status"], accepted=answer["accepted"])
@@ -214,13 +246,17 @@ def main() -> None:  # pragma: no cover - needs ROS 2
                     goal, leg = answer["next"], answer["leg"]
             except SstgError as e:
                 self.say(event="error", status=e.status, error=e.message)
+            except Exception as e:  # noqa: BLE001 - a failed leg is reported, and the node takes the next request
+                self.say(event="error", error=repr(e))
             finally:
-                self.busy = False
+                self.busy.release()
 
     rclpy.init()
     node = Bridge()
+    executor = MultiThreadedExecutor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        executor.spin()
     finally:
         node.destroy_node()
         rclpy.shutdown()
