@@ -96,6 +96,24 @@ pub const TARGETS: &[Target] = &[
         seeds: seeds::verifier_answer,
         check: checks::verifier_answer,
     },
+    Target {
+        name: "http-request",
+        about: "an HTTP/1.1 request to sstg serve (sstg_serve::http::read_request), in pieces of 1, 7 and 4096 bytes",
+        seeds: seeds::http_request,
+        check: checks::http_request,
+    },
+    Target {
+        name: "serve-journal",
+        about: "sstg serve's journal (sstg_serve::journal::replay), then every record as a state event",
+        seeds: seeds::serve_journal,
+        check: checks::serve_journal,
+    },
+    Target {
+        name: "arrival-views",
+        about: "an arrival's four views as JSON (base64 colour and 16-bit depth PNG; sstg_serve::views::decode)",
+        seeds: seeds::arrival_views,
+        check: checks::arrival_views,
+    },
 ];
 
 /// The target called `name`.
@@ -452,6 +470,30 @@ mod checks {
         drop(local::parse_view(&raw, 1));
     }
 
+    pub(super) fn http_request(bytes: &[u8]) {
+        let limits = sstg_serve::http::Limits { body_bytes: 4096, ..sstg_serve::http::Limits::default() };
+        for piece in [1, 7, 4096] {
+            drop(sstg_serve::http::read_request(&mut sstg_serve::http::Bytes::new(bytes, piece), &limits));
+        }
+    }
+
+    pub(super) fn serve_journal(bytes: &[u8]) {
+        if let Ok((replay, _)) = sstg_serve::journal::replay(&name("journal"), bytes) {
+            let mut state = sstg_serve::state::State::default();
+            for r in &replay.records {
+                if let Ok(event) = serde_json::from_slice::<sstg_serve::state::Event>(r) {
+                    drop(state.apply(event));
+                }
+            }
+        }
+    }
+
+    pub(super) fn arrival_views(bytes: &[u8]) {
+        if let Ok(views) = serde_json::from_slice::<Vec<sstg_serve::views::ViewIn>>(bytes) {
+            drop(sstg_serve::views::decode(&views));
+        }
+    }
+
     pub(super) fn verifier_answer(bytes: &[u8]) {
         drop(sstg_stages::verify::parse_answer(&text(bytes), "sofa"));
     }
@@ -704,5 +746,52 @@ mod seeds {
         .iter()
         .map(|s| s.as_bytes().to_vec())
         .collect()
+    }
+
+    pub(super) fn http_request() -> Vec<Vec<u8>> {
+        let body = r#"{"scene_id": "00800-sstg0", "start": {"x": 5.0, "y": 6.2, "yaw_deg": 90}, "text": "find the sofa", "k": 3}"#;
+        vec![
+            format!(
+                "POST /v1/requests HTTP/1.1\r\nHost: 127.0.0.1:8080\r\nContent-Type: application/json\r\n\
+                 Content-Length: {}\r\n\r\n{body}",
+                body.len()
+            )
+            .into_bytes(),
+            b"GET /v1/requests?scene_id=00800-sstg0&status=navigating&limit=20 HTTP/1.1\r\nHost: x\r\n\
+              Authorization: Bearer abc\r\n\r\n"
+                .to_vec(),
+            b"GET /v1/scenes/00800-sstg0/map?format=png HTTP/1.0\r\n\r\n".to_vec(),
+        ]
+    }
+
+    pub(super) fn serve_journal() -> Vec<Vec<u8>> {
+        let goal = r#"{"rank": 1, "layer": "H^F", "x": 1.5, "y": 2.0, "z": 0.0, "yaw_deg": 90.0, "score": 0.9, "support": 3, "leg_m": 4.2, "candidate_id": 7, "cluster_id": 0}"#;
+        let request = format!(
+            r#"{{"event": "request", "record": {{"id": "r000001", "scene_id": "s", "text": "find the sofa", "category": "sofa", "policy": "fusion_aware", "k": 3, "separation_m": 2.0, "start": {{"x": 0.0, "y": 0.0}}, "goals": [{goal}], "legs": [{{"goal": {goal}, "arrival": null}}], "status": "navigating", "created_ms": 1}}}}"#
+        );
+        let arrival = format!(
+            r#"{{"event": "arrival", "id": "r000001", "leg": 0, "arrival": {{"pose": {{"x": 1.5, "y": 2.0}}, "accepted": false, "decided_by": "client", "at_ms": 2}}, "next": {goal}}}"#
+        );
+        let mut journal = sstg_serve::journal::MAGIC.to_vec();
+        journal.extend(sstg_serve::journal::record(request.as_bytes()));
+        journal.extend(sstg_serve::journal::record(arrival.as_bytes()));
+        vec![journal]
+    }
+
+    pub(super) fn arrival_views() -> Vec<Vec<u8>> {
+        let mut depth = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut depth, 4, 3);
+            enc.set_color(png::ColorType::Grayscale);
+            enc.set_depth(png::BitDepth::Sixteen);
+            if let Ok(mut w) = enc.write_header() {
+                let data: Vec<u8> = (0..12u16).flat_map(|i| (1000 + i * 10).to_be_bytes()).collect();
+                drop(w.write_image_data(&data));
+            }
+        }
+        let colour = sstg_stages::chat::base64(&[0xFF, 0xD8, 0xFF, 0xE0, 0, 16, b'J', b'F', b'I', b'F']);
+        let view = serde_json::json!({"colour": colour, "depth": sstg_stages::chat::base64(&depth),
+                                      "intrinsics": {"fx": 320, "fy": 320, "cx": 2, "cy": 1.5}});
+        vec![serde_json::json!([view, view, view, view]).to_string().into_bytes()]
     }
 }

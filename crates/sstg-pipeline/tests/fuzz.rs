@@ -57,7 +57,10 @@ fn every_target_is_tested_here() {
             "setting",
             "replay",
             "detector-answer",
-            "verifier-answer"
+            "verifier-answer",
+            "http-request",
+            "serve-journal",
+            "arrival-views"
         ],
         "a new target needs its test below"
     );
@@ -169,4 +172,38 @@ fn the_bench_driver_counts_panics() {
     assert_eq!(fuzz::fuzz(&boom, 2000, 7, |_| {}).panics, a.panics, "deterministic");
     let clean = fuzz::fuzz(fuzz::target("verifier-answer").unwrap(), 2000, 1, |_| {});
     assert_eq!((clean.inputs, clean.panics), (2000, 0));
+}
+#[test]
+fn http_request() {
+    check("http-request");
+}
+#[test]
+fn serve_journal() {
+    check("serve-journal");
+}
+#[test]
+fn arrival_views() {
+    check("arrival-views");
+}
+
+/// The service's seeds are inputs its readers take whole, so the mutations start from the deep paths.
+#[test]
+fn the_services_seeds_are_accepted_whole() {
+    let seeds = |name: &str| (fuzz::target(name).unwrap().seeds)();
+    for journal in seeds("serve-journal") {
+        let (replay, _) = sstg_serve::journal::replay(std::path::Path::new("journal"), &journal).unwrap();
+        let mut state = sstg_serve::state::State::default();
+        for r in &replay.records {
+            state.apply(serde_json::from_slice(r).unwrap()).unwrap();
+        }
+        assert_eq!(state.get("r000001").unwrap().legs.len(), 2);
+    }
+    for views in seeds("arrival-views") {
+        let list: Vec<sstg_serve::views::ViewIn> = serde_json::from_slice(&views).unwrap();
+        assert_eq!(sstg_serve::views::decode(&list).unwrap().len(), 4);
+    }
+    for request in seeds("http-request") {
+        let mut conn = sstg_serve::http::Bytes::new(&request, 7);
+        assert!(sstg_serve::http::read_request(&mut conn, &sstg_serve::http::Limits::default()).is_ok());
+    }
 }

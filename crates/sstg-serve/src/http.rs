@@ -34,6 +34,36 @@ impl Conn for std::net::TcpStream {
     }
 }
 
+/// Bytes as a connection (tests and fuzzing): they arrive in pieces of `piece` bytes, then the peer closes.
+#[derive(Debug, Clone)]
+pub struct Bytes<'a> {
+    data: &'a [u8],
+    at: usize,
+    piece: usize,
+}
+
+impl<'a> Bytes<'a> {
+    /// `data`, in pieces of at most `piece` bytes (at least 1).
+    pub fn new(data: &'a [u8], piece: usize) -> Self {
+        Self { data, at: 0, piece: piece.max(1) }
+    }
+}
+
+impl Read for Bytes<'_> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let n = self.piece.min(buf.len()).min(self.data.len() - self.at);
+        buf[..n].copy_from_slice(&self.data[self.at..self.at + n]);
+        self.at += n;
+        Ok(n)
+    }
+}
+
+impl Conn for Bytes<'_> {
+    fn wait_at_most(&mut self, _: Duration) -> io::Result<()> {
+        Ok(())
+    }
+}
+
 /// A parsed request.
 #[derive(Debug, Clone, Default)]
 pub struct Request {
@@ -278,30 +308,8 @@ pub fn write_response(w: &mut impl Write, r: &Response) -> io::Result<()> {
 mod tests {
     use super::*;
 
-    /// Bytes arriving in pieces of a given size.
-    struct Pieces {
-        data: Vec<u8>,
-        at: usize,
-        size: usize,
-    }
-
-    impl Read for Pieces {
-        fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-            let n = self.size.min(buf.len()).min(self.data.len() - self.at);
-            buf[..n].copy_from_slice(&self.data[self.at..self.at + n]);
-            self.at += n;
-            Ok(n)
-        }
-    }
-
-    impl Conn for Pieces {
-        fn wait_at_most(&mut self, _: Duration) -> io::Result<()> {
-            Ok(())
-        }
-    }
-
     fn read(bytes: &[u8], size: usize) -> Result<Request, ReadError> {
-        read_request(&mut Pieces { data: bytes.to_vec(), at: 0, size }, &Limits { body_bytes: 64, ..Limits::default() })
+        read_request(&mut Bytes::new(bytes, size), &Limits { body_bytes: 64, ..Limits::default() })
     }
 
     #[test]

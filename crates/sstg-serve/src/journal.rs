@@ -12,7 +12,8 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 
-const MAGIC: &[u8; 8] = b"SSTGJ01\n";
+/// The first bytes of every journal.
+pub const MAGIC: &[u8; 8] = b"SSTGJ01\n";
 /// Larger records are refused (a request's record holds its goals; views are never journalled).
 const MAX_RECORD: usize = 16 * 1024 * 1024;
 
@@ -25,13 +26,31 @@ pub struct Journal {
     appended: u64,
 }
 
+/// One record as the journal holds it: length, checksum, payload.
+pub fn record(payload: &[u8]) -> Vec<u8> {
+    let mut record = Vec::with_capacity(8 + payload.len());
+    record.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+    record.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
+    record.extend_from_slice(payload);
+    record
+}
+
+/// Where the bytes after `at`, cut from a journal as a torn tail, are kept.
+pub fn torn_path(path: &Path, at: usize) -> PathBuf {
+    let mut name = path.file_name().map_or_else(|| "journal".into(), std::ffi::OsStr::to_os_string);
+    name.push(format!(".torn-at-{at}"));
+    path.with_file_name(name)
+}
+
 /// What reopening found.
 #[derive(Debug, Default)]
 pub struct Replay {
     /// Every whole record's payload, in order.
     pub records: Vec<Vec<u8>>,
-    /// Bytes of a record cut short at the end (never acknowledged), dropped.
+    /// Bytes of a record cut short at the end (never acknowledged), cut off and kept in [`torn_path`].
     pub torn_bytes: u64,
+    /// Where the whole records end.
+    pub whole_bytes: usize,
 }
 
 fn damaged(path: &Path, offset: u64, what: &str) -> Error {
@@ -67,42 +86,11 @@ impl Journal {
         }
         let mut bytes = Vec::new();
         file.read_to_end(&mut bytes).map_err(io)?;
-        if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
-            return Err(Error::Journal(format!(
-                "{}: not an sstg serve journal (it does not start with {MAGIC:?})",
-                path.display()
-            )));
-        }
-        let mut replay = Replay::default();
-        let mut at = MAGIC.len();
-        while at < bytes.len() {
-            let rest = &bytes[at..];
-            if rest.len() < 8 {
-                replay.torn_bytes = rest.len() as u64;
-                break;
-            }
-            let len = u32::from_le_bytes([rest[0], rest[1], rest[2], rest[3]]) as usize;
-            let crc = u32::from_le_bytes([rest[4], rest[5], rest[6], rest[7]]);
-            if len > MAX_RECORD {
-                return Err(damaged(path, at as u64, &format!("a record length of {len} bytes")));
-            }
-            if rest.len() < 8 + len {
-                replay.torn_bytes = rest.len() as u64;
-                break;
-            }
-            let payload = &rest[8..8 + len];
-            if crc32fast::hash(payload) != crc {
-                if rest.len() == 8 + len {
-                    // The last record, written in part before a crash: never acknowledged.
-                    replay.torn_bytes = rest.len() as u64;
-                    break;
-                }
-                return Err(damaged(path, at as u64, "a record whose checksum does not match"));
-            }
-            replay.records.push(payload.to_vec());
-            at += 8 + len;
-        }
+        let (replay, at) = replay(path, &bytes)?;
         if replay.torn_bytes > 0 {
+            // Kept beside the journal before it is cut: a torn record was never acknowledged, but a length field
+            // damaged in the middle would look the same, and what follows it must not vanish unseen.
+            sstg_core::fsx::write_atomic(&torn_path(path, at), &bytes[at..]).map_err(io)?;
             file.set_len(at as u64).map_err(io)?;
             file.sync_all().map_err(io)?;
         }
@@ -115,10 +103,7 @@ impl Journal {
         if payload.len() > MAX_RECORD {
             return Err(Error::Journal(format!("a record of {} bytes; at most {MAX_RECORD}", payload.len())));
         }
-        let mut record = Vec::with_capacity(8 + payload.len());
-        record.extend_from_slice(&(payload.len() as u32).to_le_bytes());
-        record.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
-        record.extend_from_slice(payload);
+        let record = record(payload);
         let io = |e: std::io::Error| Error::Journal(format!("appending to {}: {e}", self.path.display()));
         self.file.write_all(&record).map_err(io)?;
         self.file.sync_data().map_err(io)?;
@@ -135,6 +120,50 @@ impl Journal {
     pub fn path(&self) -> &Path {
         &self.path
     }
+}
+
+/// The records of a journal's bytes, and where the whole ones end (a torn tail after that is in `torn_bytes`).
+///
+/// # Errors
+/// [`Error::Journal`] naming `path` when the bytes are not a journal or are damaged before their end.
+pub fn replay(path: &Path, bytes: &[u8]) -> Result<(Replay, usize)> {
+    if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+        return Err(Error::Journal(format!(
+            "{}: not an sstg serve journal (it does not start with {MAGIC:?})",
+            path.display()
+        )));
+    }
+    let mut replay = Replay::default();
+    let mut at = MAGIC.len();
+    while at < bytes.len() {
+        let rest = &bytes[at..];
+        if rest.len() < 8 {
+            replay.torn_bytes = rest.len() as u64;
+            break;
+        }
+        let len = u32::from_le_bytes([rest[0], rest[1], rest[2], rest[3]]) as usize;
+        let crc = u32::from_le_bytes([rest[4], rest[5], rest[6], rest[7]]);
+        if len > MAX_RECORD {
+            return Err(damaged(path, at as u64, &format!("a record length of {len} bytes")));
+        }
+        if rest.len() < 8 + len {
+            replay.torn_bytes = rest.len() as u64;
+            break;
+        }
+        let payload = &rest[8..8 + len];
+        if crc32fast::hash(payload) != crc {
+            if rest.len() == 8 + len {
+                // The last record, written in part before a crash: never acknowledged.
+                replay.torn_bytes = rest.len() as u64;
+                break;
+            }
+            return Err(damaged(path, at as u64, "a record whose checksum does not match"));
+        }
+        replay.records.push(payload.to_vec());
+        at += 8 + len;
+    }
+    replay.whole_bytes = at;
+    Ok((replay, at))
 }
 
 #[cfg(test)]
@@ -161,6 +190,8 @@ mod tests {
             let (mut j, r) = Journal::open(&path).unwrap();
             assert_eq!(r.records.len(), 1, "cut at {cut}");
             assert_eq!(r.torn_bytes as usize, cut - last_start);
+            let kept = std::fs::read(torn_path(&path, last_start)).unwrap();
+            assert_eq!(kept, whole[last_start..cut], "the cut bytes are kept beside the journal");
             j.append(b"{\"c\":3}").unwrap();
             drop(j);
             let (_, r) = Journal::open(&path).unwrap();

@@ -181,9 +181,11 @@ pub fn serve(args: &ServeArgs) -> Result<ExitCode> {
     let local = listener.local_addr()?;
     if loaded.torn_bytes > 0 {
         eprintln!(
-            "journal {}: dropped a final record cut short by a crash ({} bytes, never acknowledged)",
+            "journal {}: a final record cut short by a crash ({} bytes, never acknowledged) was cut off; its bytes \
+             are kept in {}",
             journal.display(),
-            loaded.torn_bytes
+            loaded.torn_bytes,
+            sstg_serve::journal::torn_path(&journal, loaded.torn_at).display()
         );
     }
     eprintln!(

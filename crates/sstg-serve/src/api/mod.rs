@@ -147,8 +147,10 @@ pub struct Loaded {
     pub requests: usize,
     /// Of which still navigating.
     pub open: usize,
-    /// Bytes of a final record cut short by a crash, dropped.
+    /// Bytes of a final record cut short by a crash, cut off (and kept beside the journal).
     pub torn_bytes: u64,
+    /// Where they began.
+    pub torn_at: usize,
 }
 
 fn now_ms() -> u64 {
@@ -225,6 +227,7 @@ impl Service {
             requests: state.len(),
             open: state.list(None).iter().filter(|r| r.status == Status::Navigating).count(),
             torn_bytes: replay.torn_bytes,
+            torn_at: replay.whole_bytes,
         };
         let service = Self {
             run: run.clone(),
