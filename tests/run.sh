@@ -16,7 +16,14 @@ step() { printf '\n==> %s (at %d s)\n' "$*" "$(( $(date +%s) - started ))"; }
 # The interop tests' Python environment (tests/.venv from tests/interop/requirements.txt) is set up in the
 # background while Rust compiles: it is mostly downloading and unpacking, which the build does not wait on.
 venv=tests/.venv
+# The installs run in the background at the lowest CPU and disk priority: the build is what this command waits for,
+# and they have until the interop step, minutes later, to finish.
+lowest_priority() {
+    renice -n 19 -p "$BASHPID" >/dev/null 2>&1 || true
+    ionice -c 3 -p "$BASHPID" >/dev/null 2>&1 || true
+}
 setup_venv() {
+    lowest_priority
     if [[ ! -x "$venv/bin/python" ]]; then
         python3 -m venv "$venv"
     fi
@@ -33,6 +40,7 @@ venv_job=$!
 # The web page's test drives a real headless Chromium: Debian's package, installed in the background too (a
 # download and an unpack, about as long as the build's first minutes). Nothing is installed when it is there.
 setup_chromium() {
+    lowest_priority
     if command -v chromium >/dev/null || command -v chromium-browser >/dev/null; then
         return 0
     fi
