@@ -17,7 +17,8 @@ commit="$(git rev-parse --short HEAD)$(git diff --quiet HEAD || echo ' (with unc
     echo "from \`sstg map generate\` (seed 1), queries on one core, one-to-many stopped after 10 s per size, the topology"
     echo "with its derived pool and node cap, peak memory per size. The corner graph keeps an all-pairs table up to"
     echo "\`MAX_CORNER_NODES\` nodes and hub labels above it. Long queries: between points no query has seen, then the"
-    echo "same pairs again with what each end sees kept (as for the method's fixed candidates and nodes)."
+    echo "same pairs a third time, between known points (what each end sees and its virtual label kept, as for the"
+    echo "method's fixed candidates and nodes)."
     echo
     grep '^|' "$log"
 } | python3 tests/measurements.py bench-scale

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use sstg_stage_api::{Ctx, Input, Kind, Port, Report, Stage, paths};
-use sstg_world::house::{HouseParams, generate};
+use sstg_world::house::{CampusParams, HouseParams, generate, generate_campus};
 use sstg_world::world::{Preset, World, WorldManifest, scene_id};
 use sstg_world::{Error, Result};
 
@@ -59,7 +59,12 @@ pub fn generate_world(preset: Preset, scenes: Option<usize>, seed: u64, out: &Pa
         ids.par_iter()
             .enumerate()
             .map(|(i, id)| {
-                let house = generate(id, seed.wrapping_mul(1_000_003).wrapping_add(i as u64), &params);
+                let house_seed = seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
+                let house = if preset == Preset::Campus {
+                    generate_campus(id, house_seed, &CampusParams::default())?
+                } else {
+                    generate(id, house_seed, &params)
+                };
                 let scene_json = serde_json::to_string(&house).map_err(|e| Error::BadInput(e.to_string()))?;
                 let path = partial.join("scenes").join(format!("{id}.json"));
                 sstg_core::fsx::write_atomic(&path, scene_json.as_bytes()).map_err(io("writing", &path))?;
@@ -91,7 +96,8 @@ pub fn generate_world(preset: Preset, scenes: Option<usize>, seed: u64, out: &Pa
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WorldSection {
-    /// `minival` (2 scenes, 30 episodes) or `full` (36 scenes, 1,000 episodes).
+    /// `minival` (2 scenes, 30 episodes), `full` (36 scenes, 1,000 episodes) or `campus` (one building of about
+    /// 15,000 m², 200 episodes).
     pub preset: Preset,
     /// Number of scenes (default: the preset's).
     pub scenes: Option<usize>,

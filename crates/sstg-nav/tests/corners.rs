@@ -230,10 +230,26 @@ fn against_brute_force(crops: &[sstg_nav::build::occupancy::OccupancyGrid], free
         let labelled = crop.build(free, &RasterParams::default(), "crop").unwrap().0.with_hub_labels();
         assert!(labelled.corner_graph().unwrap().mean_label().is_some(), "the crop keeps labels");
         let brute = BruteForce::new(&mesh);
-        for pair in mesh.sample(2 * pairs, 3, true).chunks(2) {
+        let fresh = mesh.sample(pairs, 4, true);
+        for (pair, c) in mesh.sample(2 * pairs, 3, true).chunks(2).zip(&fresh) {
             let (a, b) = (&pair[0], &pair[1]);
             let want = brute.geodesic(&mesh, a.point, b.point);
-            for (how, ours) in [("table", mesh.geodesic_between(a, b)), ("labels", labelled.geodesic_between(a, b))] {
+            // Labels are asked three times: a point asked about for the first time, again (its sight kept),
+            // and a third time (its virtual label); then one end known and the other new.
+            let asked: Vec<_> = (0..3).map(|_| labelled.geodesic_between(a, b)).collect();
+            let known_and_new = (labelled.geodesic_between(a, c), brute.geodesic(&mesh, a.point, c.point));
+            assert!(
+                agree(known_and_new.0, known_and_new.1).is_ok(),
+                "labels, one end known: {:?} -> {:?}: {known_and_new:?}",
+                a.point,
+                c.point
+            );
+            for (how, ours) in [
+                ("table", mesh.geodesic_between(a, b)),
+                ("labels, first", asked[0]),
+                ("labels, sight kept", asked[1]),
+                ("labels, virtual label", asked[2]),
+            ] {
                 match (ours, want) {
                     (Some(x), Some(y)) => assert!(
                         (x - y).abs() <= 1e-6 * y + 2e-5,

@@ -127,14 +127,22 @@ pub enum Frames<'a> {
 }
 
 impl<'a> Frames<'a> {
-    /// Scene `scene`'s frames (borrowed rows may hold other scenes too).
-    fn of_scene(self, scene: &str) -> Result<std::borrow::Cow<'a, [FrameRow]>> {
+    /// Scene `scene`'s frames of the views in `wanted` (borrowed rows may hold others too).
+    fn of_scene(
+        self,
+        scene: &str,
+        wanted: &std::collections::BTreeSet<(u32, u32)>,
+    ) -> Result<std::borrow::Cow<'a, [FrameRow]>> {
         Ok(match self {
             Self::Rows(rows) => std::borrow::Cow::Borrowed(rows),
-            // Grounding reads depth only: the colour pixels (most of the table's bytes) are not decoded.
-            Self::Table(dir) => {
-                std::borrow::Cow::Owned(sstg_tables::io::read_table_skipping::<FrameRow>(dir, Some(scene), &["rgb"])?)
-            }
+            // Grounding reads depth only (the colour pixels, most of the table's bytes, are not decoded), and only
+            // for the views with detections: a building's survey holds tens of thousands of views.
+            Self::Table(dir) => std::borrow::Cow::Owned(sstg_tables::io::read_table_keeping::<FrameRow>(
+                dir,
+                Some(scene),
+                &["rgb"],
+                &|f: &FrameRow| wanted.contains(&(f.node_id, f.view_index)),
+            )?),
         })
     }
 }
@@ -216,15 +224,17 @@ fn scene(
         inputs.nodes.iter().filter(|n| n.scene_id == scene).map(|n| (n.node_id, n)).collect();
     let views: BTreeMap<(u32, u32), &ViewRow> =
         inputs.views.iter().filter(|v| v.scene_id == scene).map(|v| ((v.node_id, v.view_index), v)).collect();
-    let loaded = inputs.frames.of_scene(scene)?;
-    let frames: BTreeMap<(u32, u32), &FrameRow> =
-        loaded.iter().filter(|f| f.scene_id == scene).map(|f| ((f.node_id, f.view_index), f)).collect();
     let mut dets: Vec<&DetectionRow> = inputs
         .detections
         .iter()
         .filter(|d| d.scene_id == scene && d.backend == backend && d.status == DetectionStatus::Ok)
         .collect();
     dets.sort_by_key(|d| (d.node_id, d.det_index));
+    let wanted =
+        dets.iter().filter_map(|d| d.view_index.and_then(|v| u32::try_from(v).ok()).map(|v| (d.node_id, v))).collect();
+    let loaded = inputs.frames.of_scene(scene, &wanted)?;
+    let frames: BTreeMap<(u32, u32), &FrameRow> =
+        loaded.iter().filter(|f| f.scene_id == scene).map(|f| ((f.node_id, f.view_index), f)).collect();
     let mesh = space.mesh(scene)?;
     let standoff_params = StandoffParams { standoff_m: params.standoff_m, min_direction_m: params.min_direction_m };
     let mut depth_cache: BTreeMap<(u32, u32), Vec<f32>> = BTreeMap::new();
@@ -289,6 +299,10 @@ fn scene(
             continue;
         };
         let key = (d.node_id, view_index);
+        // Detections come node by node: a node's depth is decoded once, and dropped at the next node.
+        if depth_cache.keys().next().is_some_and(|k| k.0 != d.node_id) {
+            depth_cache.clear();
+        }
         if let std::collections::btree_map::Entry::Vacant(slot) = depth_cache.entry(key) {
             let depth = crate::ingest::depth_metres(frame)
                 .map_err(|problem| Error::BadTable { table: "frames", problem: format!("scene {scene}: {problem}") })?;

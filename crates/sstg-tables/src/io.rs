@@ -369,10 +369,35 @@ pub fn read_table_where<T: Table>(
     read_table_with(dir, scene, &[], Some((column, keep)))
 }
 
+/// [`read_table_skipping`] of only the rows `keep` keeps, each batch's other rows dropped as it is decoded: a
+/// reader of some rows of a table larger than memory (a building's depth frames, for the views with
+/// detections) holds those rows and one batch.
+pub fn read_table_keeping<T: Table>(
+    dir: &Path,
+    scene: Option<&str>,
+    skip: &[&str],
+    keep: &(dyn Fn(&T) -> bool + Sync),
+) -> Result<Vec<T>> {
+    read_table_filtered(dir, scene, skip, None, Some(keep))
+}
+
 /// A string column and the values of it to keep.
 type Keep = (&'static str, fn(&str) -> bool);
 
+/// Rows to keep, by their decoded value.
+type KeepRow<'a, T> = Option<&'a (dyn Fn(&T) -> bool + Sync)>;
+
 fn read_table_with<T: Table>(dir: &Path, scene: Option<&str>, skip: &[&str], keep: Option<Keep>) -> Result<Vec<T>> {
+    read_table_filtered(dir, scene, skip, keep, None)
+}
+
+fn read_table_filtered<T: Table>(
+    dir: &Path,
+    scene: Option<&str>,
+    skip: &[&str],
+    keep: Option<Keep>,
+    keep_row: KeepRow<'_, T>,
+) -> Result<Vec<T>> {
     let root = table_path::<T>(dir);
     if !root.is_dir() {
         return Err(Error::Missing { table: T::NAME, path: root, maker: T::MADE_BY });
@@ -419,7 +444,7 @@ fn read_table_with<T: Table>(dir: &Path, scene: Option<&str>, skip: &[&str], kee
     let per: Vec<Result<Vec<T>>> = files
         .par_iter()
         .map(|(scene, file)| {
-            let mut rows = read_file_with::<T>(file, scene.as_deref(), skip, keep)?;
+            let mut rows = read_file_with::<T>(file, scene.as_deref(), skip, keep, keep_row)?;
             rows.sort_by(order);
             Ok(rows)
         })
@@ -441,12 +466,18 @@ fn read_table_with<T: Table>(dir: &Path, scene: Option<&str>, skip: &[&str], kee
 
 /// Reads one Parquet file of table `T`, adding `scene_id` from the partition directory when given.
 pub fn read_file<T: Table>(path: &Path, scene: Option<&str>) -> Result<Vec<T>> {
-    read_file_with(path, scene, &[], None)
+    read_file_with(path, scene, &[], None, None)
 }
 
 /// [`read_file`] without decoding the binary columns in `skip` (each read back empty), and of only the rows
 /// `keep` keeps.
-fn read_file_with<T: Table>(path: &Path, scene: Option<&str>, skip: &[&str], keep: Option<Keep>) -> Result<Vec<T>> {
+fn read_file_with<T: Table>(
+    path: &Path,
+    scene: Option<&str>,
+    skip: &[&str],
+    keep: Option<Keep>,
+    keep_row: KeepRow<'_, T>,
+) -> Result<Vec<T>> {
     let io = |action| {
         let path = path.to_path_buf();
         move |source| Error::Io { table: T::NAME, action, path, source }
@@ -455,9 +486,9 @@ fn read_file_with<T: Table>(path: &Path, scene: Option<&str>, skip: &[&str], kee
     // pixels of `frames`, most of its bytes) is read from disk where needed.
     if skip.is_empty() {
         let bytes = fs::read(path).map_err(io("reading"))?;
-        decode_file(bytes::Bytes::from(bytes), path, scene, skip, keep)
+        decode_file(bytes::Bytes::from(bytes), path, scene, (skip, keep, keep_row))
     } else {
-        decode_file(File::open(path).map_err(io("opening"))?, path, scene, skip, keep)
+        decode_file(File::open(path).map_err(io("opening"))?, path, scene, (skip, keep, keep_row))
     }
 }
 
@@ -466,8 +497,7 @@ fn decode_file<T: Table, R: parquet::file::reader::ChunkReader + 'static>(
     source: R,
     path: &Path,
     scene: Option<&str>,
-    skip: &[&str],
-    keep: Option<Keep>,
+    (skip, keep, keep_row): (&[&str], Option<Keep>, KeepRow<'_, T>),
 ) -> Result<Vec<T>> {
     let parquet_err = |source| Error::Parquet { table: T::NAME, path: path.to_path_buf(), source };
     let builder = ParquetRecordBatchReaderBuilder::try_new(source).map_err(parquet_err)?;
@@ -533,7 +563,11 @@ fn decode_file<T: Table, R: parquet::file::reader::ChunkReader + 'static>(
             }
             _ => batch,
         };
-        rows.extend(T::from_batch(&batch, Some(path))?);
+        let decoded = T::from_batch(&batch, Some(path))?;
+        match keep_row {
+            None => rows.extend(decoded),
+            Some(keep) => rows.extend(decoded.into_iter().filter(|r| keep(r))),
+        }
     }
     Ok(rows)
 }

@@ -14,8 +14,12 @@ use sstg_nav::build::floorplan::{Floor, FloorPlan, Stair};
 
 use crate::rng::Rng;
 
+#[path = "house_campus.rs"]
+mod campus;
 #[path = "house_decor.rs"]
 mod decor;
+
+pub use campus::{CampusParams, generate_campus};
 
 /// Wall height, metres.
 pub const WALL_HEIGHT_M: f64 = 2.6;

@@ -18,6 +18,9 @@ pub enum Preset {
     Minival,
     /// 36 scenes, 1,000 episodes over the six categories: the paper's full validation split.
     Full,
+    /// One building at a campus's scale (about 15,000 m², a few hundred rooms; `house::generate_campus`),
+    /// 200 episodes: the whole method at the scale of a robot's building.
+    Campus,
 }
 
 impl Preset {
@@ -26,8 +29,10 @@ impl Preset {
         match s {
             "minival" => Ok(Self::Minival),
             "full" => Ok(Self::Full),
+            "campus" => Ok(Self::Campus),
             other => Err(Error::BadInput(format!(
-                "unknown preset {other:?}; the presets are minival (2 scenes, 30 episodes) and full (36 scenes, 1000 episodes)"
+                "unknown preset {other:?}; the presets are minival (2 scenes, 30 episodes), full (36 scenes, 1000 \
+                 episodes) and campus (one building of about 15,000 m², 200 episodes)"
             ))),
         }
     }
@@ -37,6 +42,7 @@ impl Preset {
         match self {
             Self::Minival => "minival",
             Self::Full => "full",
+            Self::Campus => "campus",
         }
     }
 
@@ -45,6 +51,7 @@ impl Preset {
         match self {
             Self::Minival => (2, 30),
             Self::Full => (36, 1000),
+            Self::Campus => (1, 200),
         }
     }
 }

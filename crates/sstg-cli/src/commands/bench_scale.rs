@@ -28,7 +28,7 @@ pub fn run(sizes: &[String], pairs: usize, seed: u64) -> Result<ExitCode> {
     let sizes: Vec<(f64, f64)> = sizes.iter().map(|s| footprint(s)).collect::<Result<_>>()?;
     println!(
         "| footprint | navigable m² | boundary vertices | navmesh build, s | corner graph: nodes, distances, build \
-         s, MiB | short queries/s | long query median: new points, kept sights (mean length) | one-to-many \
+         s, MiB | short queries/s | long query median: new points, known points (mean length) | one-to-many \
          targets/s | topology: pool, nodes, cover radius, s | peak MiB |"
     );
     println!("|---|---:|---:|---:|---|---:|---|---:|---|---:|");
@@ -58,10 +58,11 @@ pub fn run(sizes: &[String], pairs: usize, seed: u64) -> Result<ExitCode> {
         }
         let short = near.len() as f64 / t.elapsed().as_secs_f64();
         // Long pairs between points no query has seen (what each end sees is found for the first time), then
-        // the same pairs again (each end's sight kept, as for the method's fixed candidates and nodes).
+        // the same pairs twice more: the second time keeps what each end sees, the third is the steady state
+        // of points asked about again and again (the method's fixed candidates and nodes), which is reported.
         let long_pool = mesh.sample(2 * pairs.max(1), 2, true);
-        let (mut cold, mut kept, mut lengths) = (Vec::new(), Vec::new(), Vec::new());
-        for times in [&mut cold, &mut kept] {
+        let (mut cold, mut again, mut kept, mut lengths) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for times in [&mut cold, &mut again, &mut kept] {
             lengths.clear();
             for p in long_pool.chunks(2) {
                 if let [a, b] = p {

@@ -14,7 +14,8 @@ use sstg_world::world::{Preset, World};
 pub enum WorldCommand {
     /// Generate procedural houses with ObjectNav episodes and goals (Habitat's format, evaluator lane).
     Generate {
-        /// minival (2 scenes, 30 episodes) or full (36 scenes, 1000 episodes).
+        /// minival (2 scenes, 30 episodes), full (36 scenes, 1000 episodes) or campus (one building of about
+        /// 15,000 m² with a few hundred rooms, 200 episodes).
         #[arg(long, default_value = "minival")]
         preset: String,
         /// Override the number of scenes.
@@ -91,6 +92,25 @@ pub enum WorldCommand {
         #[arg(long)]
         world: PathBuf,
     },
+    /// One scene's floor as a map_server map (PGM + YAML), for the `sstg map` commands: free where the robot
+    /// can stand (the navmesh's floor plan: walls and furniture footprints are occupied).
+    Map {
+        /// The world.
+        #[arg(long)]
+        world: PathBuf,
+        /// Scene id (see world.json).
+        #[arg(long)]
+        scene: String,
+        /// Directory to write <scene>.pgm and <scene>.yaml into.
+        #[arg(long)]
+        out: PathBuf,
+        /// Floor to write.
+        #[arg(long, default_value_t = 0)]
+        floor: usize,
+        /// Cell size, metres.
+        #[arg(long, default_value_t = 0.05)]
+        resolution: f64,
+    },
     /// A top-down picture of one scene: rooms, walls, objects by category, navmesh, survey nodes.
     Render {
         /// The world.
@@ -125,6 +145,7 @@ pub fn run(cmd: &WorldCommand) -> Result<ExitCode> {
             rearrange(world, *seed, (*moved, *removed, *added), out)
         }
         WorldCommand::Render { world, scene, out, floor, px_per_m } => render(world, scene, out, *floor, *px_per_m),
+        WorldCommand::Map { world, scene, out, floor, resolution } => map(world, scene, out, *floor, *resolution),
     }
 }
 
@@ -301,6 +322,36 @@ fn info(world: &Path) -> Result<ExitCode> {
 }
 
 /// `sstg world render`: a top-down picture of one floor.
+fn map(world: &Path, scene: &str, out: &Path, floor: usize, resolution: f64) -> Result<ExitCode> {
+    if !(resolution.is_finite() && (0.01..=1.0).contains(&resolution)) {
+        bail!("--resolution {resolution}: expected a cell size in [0.01, 1] m");
+    }
+    let world = World::open(world)?;
+    let house = world.house(scene)?;
+    let plan = house.floor_plan();
+    if floor >= plan.floors.len() {
+        bail!("--floor {floor}: scene {scene} has {} floor(s), numbered from 0", plan.floors.len());
+    }
+    let mask = plan.floor_mask(floor, resolution)?;
+    let grid = sstg_nav::build::occupancy::OccupancyGrid {
+        width: mask.width,
+        height: mask.height,
+        resolution_m: mask.resolution_m,
+        origin: [mask.origin[0], mask.origin[1], 0.0],
+        data: mask.free.iter().map(|&f| if f { 0 } else { 100 }).collect(),
+    };
+    let yaml = sstg_nav::build::office::write_map_server(&grid, out, scene)?;
+    let free = mask.free.iter().filter(|f| **f).count() as f64 * resolution * resolution;
+    println!(
+        "wrote {} ({} × {} cells at {resolution} m, {free:.0} m² free); `sstg map info {}` reads it",
+        yaml.display(),
+        mask.width,
+        mask.height,
+        yaml.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
 fn render(world: &Path, scene: &str, out: &Path, floor: usize, px_per_m: f64) -> Result<ExitCode> {
     let world = World::open(world)?;
     let house = world.house(scene)?;

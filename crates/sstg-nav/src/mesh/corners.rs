@@ -20,16 +20,19 @@
 //! Vertices are taken at the path engine's single-precision positions, so a length here is the same sum of the
 //! same segments polyanya's path gives, up to the order of the additions (the last bits).
 
-use std::collections::{BinaryHeap, HashMap};
-use std::sync::{Arc, Mutex};
+use std::collections::BinaryHeap;
+use std::sync::Mutex;
 
 use super::Location;
 use super::hubs::{Entry, HubLabels};
+use super::kept::{Generations, Hubs, Sight};
 use super::layer::Layer;
 use super::store::{Reader, Writer, damaged};
-use super::visibility::{NONE, Plane, SLACK_M, Step, dist, orient};
+use super::visibility::{NONE, Plane, Reach, SLACK_M, Step, dist, orient};
 use crate::Connector;
 use crate::error::Result;
+
+mod labelled;
 
 /// The largest graph whose all-pairs table is kept (8,192 nodes: 512 MiB of distances). A graph with more
 /// nodes keeps hub labels instead.
@@ -44,6 +47,10 @@ pub const MAX_GRAPH_NODES: usize = 1 << 20;
 /// a point that is a few MiB a mesh.
 const MAX_CACHED_POINTS: usize = 1 << 14;
 
+/// How many hub entries one generation of a labelled mesh's kept virtual labels holds (two are kept): 4 Mi
+/// entries, 48 MiB. A point on a campus floor reaches a few hundred hubs through the corners it sees.
+const MAX_CACHED_HUB_ENTRIES: usize = 1 << 22;
+
 /// A node of the graph.
 #[derive(Debug, Clone, Copy)]
 struct Node {
@@ -55,50 +62,6 @@ struct Node {
     tangent: Option<([f64; 2], [f64; 2])>,
 }
 
-/// The corners a point sees, with the plan-view distance to each.
-type Sight = Arc<[(u32, f64)]>;
-
-/// A fixed point's sight, and the radius it was found within.
-type Kept = (f64, Sight);
-
-/// Where a point is: its layer and the bits of its plan position.
-type PointKey = (usize, u64, u64);
-
-/// The sights of fixed points in two generations of at most [`MAX_CACHED_POINTS`] each: a full current
-/// generation becomes the old one, and a point found in the old one moves back to the current. So a sweep over
-/// more points than one generation holds (one source's field to twenty thousand targets, then the next
-/// source's) keeps finding them, where clearing everything when full would find none.
-#[derive(Debug, Default)]
-struct Sights {
-    current: HashMap<PointKey, Kept>,
-    old: HashMap<PointKey, Kept>,
-}
-
-impl Sights {
-    /// The sight of `key` found within at least `radius`.
-    fn get(&mut self, key: PointKey, radius: f64) -> Option<Sight> {
-        if let Some((_, s)) = self.current.get(&key).filter(|k| k.0 >= radius) {
-            return Some(s.clone());
-        }
-        let kept = self.old.remove(&key).filter(|k| k.0 >= radius)?;
-        let sight = kept.1.clone();
-        self.put(key, kept);
-        Some(sight)
-    }
-
-    fn put(&mut self, key: PointKey, kept: Kept) {
-        if self.current.len() >= MAX_CACHED_POINTS && !self.current.contains_key(&key) {
-            self.old = std::mem::take(&mut self.current);
-        }
-        self.current.insert(key, kept);
-    }
-}
-
-/// What a labelled graph's first attempt at a geodesic adds to twice the straight line as the radius of the
-/// corners it reads (free: any value is exact; a larger one fails over to the whole sight less often, a smaller
-/// one reads fewer corners for a short pair).
-const SIGHT_SLACK_M: f64 = 4.0;
-
 /// What gives the distance between two nodes.
 #[derive(Debug)]
 enum Distances {
@@ -106,11 +69,6 @@ enum Distances {
     Table(Vec<f64>),
     /// Hub labels, above it.
     Labels(HubLabels),
-}
-
-thread_local! {
-    /// A query's best distance from its source to each hub (infinite between queries).
-    static HUB_SCRATCH: std::cell::RefCell<Vec<f64>> = std::cell::RefCell::default();
 }
 
 /// Exact all-pairs distances between obstacle corners and connector ends, for meshes of flat layers.
@@ -126,9 +84,20 @@ pub struct CornerGraph {
     /// Each node's edges (node, length), sorted by node.
     adjacency: Vec<Vec<(u32, f64)>>,
     edges: usize,
+    /// Whether no edge is shorter than the straight line between its ends ([`labelled::no_shortcuts`]).
+    bounded: bool,
     build_s: f64,
     /// What fixed points see, each with the radius it was found within (infinite: everything).
-    sights: Mutex<Sights>,
+    sights: Mutex<Generations<Sight>>,
+    /// With labels: fixed points' virtual labels, each with the radius of the sight it was made from.
+    hubs: Mutex<Generations<Hubs>>,
+    /// With labels: the points asked about once (whose sight is found for that query alone).
+    asked: Mutex<Generations<()>>,
+}
+
+thread_local! {
+    /// A sight's expansion stack and the corners it found, reused from one sight to the next.
+    static SIGHT_SCRATCH: std::cell::RefCell<(Vec<Step>, Vec<u32>)> = std::cell::RefCell::default();
 }
 
 /// Whether the segment from corner `c` toward `other` is tangent at `c` (does not cut into the obstacle): both
@@ -198,8 +167,11 @@ impl CornerGraph {
             distances: Distances::Table(Vec::new()),
             adjacency: Vec::new(),
             edges: 0,
+            bounded: false,
             build_s: 0.0,
-            sights: Mutex::default(),
+            sights: Mutex::new(Generations::new(MAX_CACHED_POINTS)),
+            hubs: Mutex::new(Generations::new(MAX_CACHED_HUB_ENTRIES)),
+            asked: Mutex::new(Generations::new(MAX_CACHED_POINTS)),
         };
         let adjacency = graph.adjacency(layers, connectors, ends);
         graph.edges = adjacency.iter().map(Vec::len).sum::<usize>() / 2;
@@ -208,6 +180,7 @@ impl CornerGraph {
         } else {
             Distances::Labels(HubLabels::build(&adjacency)?)
         };
+        graph.bounded = labelled::no_shortcuts(&graph.nodes, &adjacency);
         graph.adjacency = adjacency;
         graph.build_s = started.elapsed().as_secs_f64();
         Some(graph)
@@ -330,6 +303,7 @@ impl CornerGraph {
         };
         Ok(Self {
             planes,
+            bounded: labelled::no_shortcuts(&nodes, &adjacency),
             nodes,
             node_of,
             ends_on,
@@ -337,7 +311,9 @@ impl CornerGraph {
             adjacency,
             edges,
             build_s: 0.0,
-            sights: Mutex::default(),
+            sights: Mutex::new(Generations::new(MAX_CACHED_POINTS)),
+            hubs: Mutex::new(Generations::new(MAX_CACHED_HUB_ENTRIES)),
+            asked: Mutex::new(Generations::new(MAX_CACHED_POINTS)),
         })
     }
 
@@ -349,7 +325,9 @@ impl CornerGraph {
         for i in 0..first_end {
             let node = self.nodes[i];
             let plane = &self.planes[node.layer];
-            for (j, d) in &self.sight_from(node.layer, node.point, &plane.fans[node.vertex as usize], f64::INFINITY) {
+            let sight =
+                self.sight_from(node.layer, node.point, &plane.fans[node.vertex as usize], Reach::disk(f64::INFINITY));
+            for (j, d) in sight.iter() {
                 if (*j as usize) > i && (*j as usize) < first_end && tangent_at(&node, self.nodes[*j as usize].point) {
                     adjacency[i].push((*j, *d));
                     adjacency[*j as usize].push((i as u32, *d));
@@ -360,7 +338,7 @@ impl CornerGraph {
             let i = first_end + e;
             let starts = starts_of(&layers[end.layer], end);
             let p = [end.point.x, end.point.y];
-            for (j, d) in &self.sight_from(end.layer, p, &starts, f64::INFINITY) {
+            for (j, d) in self.sight_from(end.layer, p, &starts, Reach::disk(f64::INFINITY)).iter() {
                 if (*j as usize) < first_end {
                     adjacency[i].push((*j, *d));
                     adjacency[*j as usize].push((i as u32, *d));
@@ -423,31 +401,45 @@ impl CornerGraph {
     }
 
     /// The corners (and connector ends) on `layer` that `p`, in triangles `starts`, sees, tangent at each
-    /// corner: all of those within `radius` of it, and perhaps some beyond.
-    fn sight_from(&self, layer: usize, p: [f64; 2], starts: &[u32], radius: f64) -> Vec<(u32, f64)> {
-        let mut seen: Vec<(u32, f64)> = Vec::new();
-        self.visible_corners(layer, p, starts, radius, &mut Vec::new(), |node, d| seen.push((node, d)));
-        seen.sort_by_key(|a| a.0);
-        seen.dedup_by_key(|s| s.0);
-        seen.retain(|(n, _)| tangent_at(&self.nodes[*n as usize], p));
-        self.visible_ends(layer, p, starts, |e, d| seen.push((e, d)));
-        seen
+    /// corner: all of those within `reach` of it, and perhaps some beyond.
+    fn sight_from(&self, layer: usize, p: [f64; 2], starts: &[u32], reach: Reach) -> Sight {
+        SIGHT_SCRATCH.with_borrow_mut(|(stack, ids)| {
+            ids.clear();
+            let of = &self.node_of[layer];
+            self.planes[layer].visible_vertices(p, starts, reach, stack, |v| {
+                if of[v as usize] != NONE {
+                    ids.push(of[v as usize]);
+                }
+            });
+            // A corner seen through several windows comes once; its distance only for those kept.
+            ids.sort_unstable();
+            ids.dedup();
+            let mut seen: Vec<(u32, f64)> = ids
+                .iter()
+                .map(|&n| &self.nodes[n as usize])
+                .zip(ids.iter())
+                .filter(|(node, _)| tangent_at(node, p))
+                .map(|(node, &n)| (n, dist(p, node.point)))
+                .collect();
+            self.visible_ends(layer, p, starts, |e, d| seen.push((e, d)));
+            seen.into()
+        })
     }
 
     /// Each corner node `p` (in triangles `starts` of `layer`) sees, with its straight-line distance; a corner
     /// seen through several windows comes more than once, and whether a path can turn there is the caller's
-    /// test. `stack` is the expansion's working space, and `radius` its bound ([`Plane::visible_vertices`]).
+    /// test. `stack` is the expansion's working space, and `reach` its bound ([`Plane::visible_vertices`]).
     fn visible_corners(
         &self,
         layer: usize,
         p: [f64; 2],
         starts: &[u32],
-        radius: f64,
+        reach: Reach,
         stack: &mut Vec<Step>,
         mut visit: impl FnMut(u32, f64),
     ) {
         let plane = &self.planes[layer];
-        plane.visible_vertices(p, starts, radius, stack, |v| {
+        plane.visible_vertices(p, starts, reach, stack, |v| {
             let node = self.node_of[layer][v as usize];
             if node != NONE {
                 visit(node, dist(p, plane.points[v as usize]));
@@ -478,9 +470,9 @@ impl CornerGraph {
             return s;
         }
         let starts = starts_of(layer, loc);
-        let s: Sight = self.sight_from(loc.layer, [loc.point.x, loc.point.y], &starts, radius).into();
+        let s = self.sight_from(loc.layer, [loc.point.x, loc.point.y], &starts, Reach::disk(radius));
         if let Ok(mut c) = self.sights.lock() {
-            c.put(key, (radius, s.clone()));
+            c.put(key, radius, s.clone(), 1);
         }
         s
     }
@@ -505,18 +497,8 @@ impl CornerGraph {
             return Some(d);
         }
         if let Distances::Labels(labels) = &self.distances {
-            // First through the corners each end sees within r: a path of length d <= r turns first and last
-            // at corners within d of its ends, so a best of at most r is the geodesic. Most paths are less
-            // than twice their straight line; a longer one asks again within 4 r, then for everything.
-            let first = if limit.is_finite() { limit } else { 2.0 * straight + SIGHT_SLACK_M };
-            for r in [first, 4.0 * first, f64::INFINITY] {
-                let within = |loc: &Location| self.sight_within(&layers[loc.layer], loc, r);
-                let best = through_hubs(labels, &within(a), &within(b), limit);
-                if best <= r || r >= limit {
-                    return (best.is_finite() && best <= limit).then_some(best);
-                }
-            }
-            return None;
+            let best = self.through_labels(labels, layers, (a, b), straight, limit);
+            return (best.is_finite() && best <= limit).then_some(best);
         }
         let (sa, sb) = (self.sight(&layers[a.layer], a), self.sight(&layers[b.layer], b));
         let Distances::Table(table) = &self.distances else { return None };
@@ -609,7 +591,7 @@ impl CornerGraph {
                     *slot = d;
                 }
             };
-            self.visible_corners(a.layer, p, &starts, f64::INFINITY, &mut stack, |node, d| {
+            self.visible_corners(a.layer, p, &starts, Reach::disk(f64::INFINITY), &mut stack, |node, d| {
                 if stamp[node as usize] != s as u32 {
                     stamp[node as usize] = s as u32;
                     if tangent_at(&self.nodes[node as usize], p) {
@@ -637,15 +619,10 @@ impl CornerGraph {
                 // The sources' distance to every hub, then every node's through its own hubs.
                 let mut hub = vec![f64::INFINITY; n];
                 for (i, &da) in via_corner.iter().enumerate().filter(|(_, da)| da.is_finite()) {
-                    for (h, dh) in labels.label(i as u32) {
-                        let slot = &mut hub[h as usize];
-                        if da + dh < *slot {
-                            *slot = da + dh;
-                        }
-                    }
+                    labels.relax(i as u32, da, &mut hub);
                 }
                 for (j, slot) in to.iter_mut().enumerate() {
-                    *slot = labels.label(j as u32).map(|(h, dh)| hub[h as usize] + dh).fold(f64::INFINITY, f64::min);
+                    *slot = labels.through(j as u32, &hub);
                 }
             }
         }
@@ -719,38 +696,6 @@ impl CornerGraph {
         chain.reverse();
         (!chain.is_empty()).then_some(chain)
     }
-}
-
-/// The shortest `|a c| + d(c, c') + |c' b|` over the corners `c` in `sa` (within `limit` of `a`) and `c'` in
-/// `sb`, through the labels: the best distance from `a` to each hub first, then each of `b`'s corners' hubs
-/// against it.
-fn through_hubs(labels: &HubLabels, sa: &[(u32, f64)], sb: &[(u32, f64)], limit: f64) -> f64 {
-    HUB_SCRATCH.with_borrow_mut(|via| {
-        if via.len() < labels.nodes() {
-            via.resize(labels.nodes(), f64::INFINITY);
-        }
-        // The hubs set are reset from the same labels afterwards.
-        let near = || sa.iter().filter(|s| s.1 <= limit);
-        for &(i, da) in near() {
-            for (h, dh) in labels.label(i) {
-                let (slot, d) = (&mut via[h as usize], da + dh);
-                *slot = if d < *slot { d } else { *slot };
-            }
-        }
-        let mut best = f64::INFINITY;
-        for &(j, db) in sb {
-            for (h, dh) in labels.label(j) {
-                let d = via[h as usize] + dh + db;
-                best = if d < best { d } else { best };
-            }
-        }
-        for &(i, _) in near() {
-            for (h, _) in labels.label(i) {
-                via[h as usize] = f64::INFINITY;
-            }
-        }
-        best
-    })
 }
 
 /// The triangles of a layer that contain a located point (several on an edge or a vertex).
@@ -843,36 +788,5 @@ pub(super) fn dijkstra(adjacency: &[Vec<(u32, f64)>], source: u32, row: &mut [f6
                 heap.push(Entry(nd, v));
             }
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Sweeping more points than one generation holds, again and again, still finds most of them; a sight
-    /// kept within a smaller radius does not answer for a larger one.
-    #[test]
-    fn a_sweep_over_more_points_than_a_generation_keeps_finding_them() {
-        let mut sights = Sights::default();
-        let n = MAX_CACHED_POINTS + MAX_CACHED_POINTS / 4;
-        let sight: Sight = Arc::from(vec![(1, 2.0)]);
-        let key = |i: usize| (0, i as u64, 0);
-        for i in 0..n {
-            sights.put(key(i), (f64::INFINITY, sight.clone()));
-        }
-        for _ in 0..3 {
-            let mut found = 0;
-            for i in 0..n {
-                if sights.get(key(i), f64::INFINITY).is_some() {
-                    found += 1;
-                } else {
-                    sights.put(key(i), (f64::INFINITY, sight.clone()));
-                }
-            }
-            assert!(found * 10 >= n * 7, "{found} of {n} found");
-        }
-        sights.put(key(0), (3.0, sight.clone()));
-        assert!(sights.get(key(0), 2.0).is_some() && sights.get(key(0), 5.0).is_none());
     }
 }

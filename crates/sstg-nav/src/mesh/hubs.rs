@@ -15,13 +15,14 @@
 //! Memory is the labels, 12 bytes an entry (hub and distance), and the build refuses to pass [`MAX_ENTRIES`].
 
 use std::collections::BinaryHeap;
+use std::sync::Arc;
 
 /// The most label entries kept (12 bytes each: 1.5 GiB; offsets are `u32`). A graph whose labels would pass it
 /// gets none, and polyanya answers its queries.
 pub const MAX_ENTRIES: usize = 128 << 20;
 
 /// How many shortest-path trees vote for the rank, shared among the graph's parts by their size.
-const RANK_TREES: usize = 16;
+const RANK_TREES: usize = 64;
 
 /// Hub labels of an undirected graph with non-negative edge lengths.
 #[derive(Debug, Clone, PartialEq)]
@@ -58,8 +59,7 @@ impl HubLabels {
                 if d > dist[u as usize] {
                     continue;
                 }
-                let known =
-                    labels[u as usize].iter().map(|&(h, du)| hub_dist[h as usize] + du).fold(f64::INFINITY, f64::min);
+                let known = least_through(&labels[u as usize], &hub_dist);
                 if known <= d {
                     continue;
                 }
@@ -137,6 +137,130 @@ impl HubLabels {
         self.hubs[a..b].iter().copied().zip(self.dists[a..b].iter().copied())
     }
 
+    /// The least `via[h] + d(u, h)` over the hubs `h` of `u`'s label, where `via` holds a query's distance to
+    /// each hub by rank. Four running minima, so each comparison does not wait on the one before it; a minimum
+    /// rounds nothing, so the order changes no bit of the answer.
+    pub fn through(&self, u: u32, via: &[f64]) -> f64 {
+        let (a, b) = (self.offsets[u as usize] as usize, self.offsets[u as usize + 1] as usize);
+        let (hubs, dists) = (&self.hubs[a..b], &self.dists[a..b]);
+        let (hub_quads, hub_rest) = hubs.as_chunks::<4>();
+        let (dist_quads, dist_rest) = dists.as_chunks::<4>();
+        let mut m = [f64::INFINITY; 4];
+        for (h, d) in hub_quads.iter().zip(dist_quads) {
+            for k in 0..4 {
+                let x = via[h[k] as usize] + d[k];
+                m[k] = if x < m[k] { x } else { m[k] };
+            }
+        }
+        for (h, d) in hub_rest.iter().zip(dist_rest) {
+            let x = via[*h as usize] + d;
+            m[0] = if x < m[0] { x } else { m[0] };
+        }
+        let (x, y) = (if m[1] < m[0] { m[1] } else { m[0] }, if m[3] < m[2] { m[3] } else { m[2] });
+        if y < x { y } else { x }
+    }
+
+    /// Lowers `via[h]` to `base + d(u, h)` for each hub `h` of `u`'s label.
+    pub fn relax(&self, u: u32, base: f64, via: &mut [f64]) {
+        for (h, dh) in self.label(u) {
+            let (slot, d) = (&mut via[h as usize], base + dh);
+            *slot = if d < *slot { d } else { *slot };
+        }
+    }
+
+    /// The virtual label of a point that sees the nodes `sight` (node, distance): for each hub of their
+    /// labels, the least `d + d(node, h)`. A few hundred hubs where the labels hold tens of thousands of
+    /// entries, since nearby nodes share their hubs. Hubs in the order they were first reached, so the label
+    /// is a function of the sight.
+    pub fn virtual_label(&self, sight: &[(u32, f64)]) -> Arc<[(u32, f64)]> {
+        SCRATCH.with_borrow_mut(|(via, touched)| {
+            if via.len() < self.nodes() {
+                via.resize(self.nodes(), f64::INFINITY);
+            }
+            for &(u, base) in sight {
+                self.relax(u, base, via);
+            }
+            // Each hub set, once: listed the first time it is met finite, then marked by its sign bit (every
+            // distance is at least zero, so a negated one is a listed one).
+            touched.clear();
+            for &(u, _) in sight {
+                let (a, b) = (self.offsets[u as usize] as usize, self.offsets[u as usize + 1] as usize);
+                for &h in &self.hubs[a..b] {
+                    let slot = &mut via[h as usize];
+                    if slot.is_sign_positive() {
+                        touched.push(h);
+                        *slot = -*slot;
+                    }
+                }
+            }
+            let set = touched.len();
+            for &h in &touched[..set] {
+                via[h as usize] = -via[h as usize];
+            }
+            let out: Arc<[(u32, f64)]> = touched[..set].iter().map(|&h| (h, via[h as usize])).collect();
+            for &h in &touched[..set] {
+                via[h as usize] = f64::INFINITY;
+            }
+            out
+        })
+    }
+
+    /// The number of hubs in `u`'s label.
+    fn len(&self, u: u32) -> usize {
+        (self.offsets[u as usize + 1] - self.offsets[u as usize]) as usize
+    }
+
+    /// Sets `via[h]` back to infinity for each hub `h` of `u`'s label.
+    fn clear(&self, u: u32, via: &mut [f64]) {
+        let (a, b) = (self.offsets[u as usize] as usize, self.offsets[u as usize + 1] as usize);
+        for &h in &self.hubs[a..b] {
+            via[h as usize] = f64::INFINITY;
+        }
+    }
+
+    /// The distance between two points, each given by its virtual label or by the nodes it sees: the least
+    /// `d(a, h) + d(h, b)` over their hubs (infinite when they share none). A virtual label is spread over
+    /// the scratch and the other end read against it; two sights are the first's nodes' labels spread, then
+    /// the second's read.
+    pub fn between(&self, a: End<'_>, b: End<'_>) -> f64 {
+        let least = |x: f64, y: f64| if y < x { y } else { x };
+        SCRATCH.with_borrow_mut(|(via, _)| {
+            if via.len() < self.nodes() {
+                via.resize(self.nodes(), f64::INFINITY);
+            }
+            match (a, b) {
+                (End::Hubs(spread), other) | (other, End::Hubs(spread)) => {
+                    for &(h, d) in spread {
+                        via[h as usize] = d;
+                    }
+                    let best = match other {
+                        End::Hubs(hubs) => hubs.iter().map(|&(h, d)| via[h as usize] + d).fold(f64::INFINITY, least),
+                        End::Sees(sight) => {
+                            sight.iter().map(|&(u, d)| self.through(u, via) + d).fold(f64::INFINITY, least)
+                        }
+                    };
+                    for &(h, _) in spread {
+                        via[h as usize] = f64::INFINITY;
+                    }
+                    best
+                }
+                (End::Sees(a), End::Sees(b)) => {
+                    // The side with fewer entries is spread (and cleared), the other read once.
+                    let entries = |s: &[(u32, f64)]| s.iter().map(|&(u, _)| self.len(u)).sum::<usize>();
+                    let (first, second) = if entries(a) <= entries(b) { (a, b) } else { (b, a) };
+                    for &(u, d) in first {
+                        self.relax(u, d, via);
+                    }
+                    let best = second.iter().map(|&(u, d)| self.through(u, via) + d).fold(f64::INFINITY, least);
+                    for &(u, _) in first {
+                        self.clear(u, via);
+                    }
+                    best
+                }
+            }
+        })
+    }
+
     /// The distance between two nodes (infinite when no hub joins them).
     pub fn distance(&self, u: u32, v: u32) -> f64 {
         let (mut a, mut b) = (self.label(u).peekable(), self.label(v).peekable());
@@ -158,6 +282,38 @@ impl HubLabels {
         }
         best
     }
+}
+
+/// One end of a query between two points: its virtual label ([`HubLabels::virtual_label`]), or the nodes it
+/// sees with the distance to each.
+#[derive(Debug, Clone, Copy)]
+pub enum End<'a> {
+    /// Its virtual label: (hub, distance).
+    Hubs(&'a [(u32, f64)]),
+    /// What it sees: (node, distance).
+    Sees(&'a [(u32, f64)]),
+}
+
+thread_local! {
+    /// A virtual label's best distance to each hub (infinite between uses), and the hubs it has set.
+    static SCRATCH: std::cell::RefCell<(Vec<f64>, Vec<u32>)> = std::cell::RefCell::default();
+}
+
+/// The least `hub_dist[h] + d` over a label being built ([`HubLabels::through`] on its entries).
+fn least_through(label: &[(u32, f64)], hub_dist: &[f64]) -> f64 {
+    let (quads, rest) = label.as_chunks::<4>();
+    let mut m = [f64::INFINITY; 4];
+    for quad in quads {
+        for k in 0..4 {
+            let x = hub_dist[quad[k].0 as usize] + quad[k].1;
+            m[k] = if x < m[k] { x } else { m[k] };
+        }
+    }
+    for &(h, d) in rest {
+        let x = hub_dist[h as usize] + d;
+        m[0] = if x < m[0] { x } else { m[0] };
+    }
+    m.into_iter().fold(f64::INFINITY, |a, b| if b < a { b } else { a })
 }
 
 /// Nodes, most important first: descendants over shortest-path trees, then degree, then index. Each connected

@@ -10,6 +10,7 @@ mod fold;
 mod grid;
 pub mod hubs;
 mod islands;
+mod kept;
 mod layer;
 mod sample;
 mod store;

@@ -28,7 +28,7 @@ pub const FORMAT: u32 = 1;
 /// occupancy rasterisers, triangulation, islands, the corner graph), so a kept mesh is never served for code that
 /// would build another. `tests/store.rs` fingerprints meshes built from fixed inputs against this number and
 /// fails until it is bumped.
-pub const BUILD_VERSION: u32 = 2;
+pub const BUILD_VERSION: u32 = 3;
 
 /// Writes the payload.
 pub(super) struct Writer(Vec<u8>);

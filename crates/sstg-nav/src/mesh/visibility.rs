@@ -42,6 +42,35 @@ fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     dist(p, [a[0] + t * dx, a[1] + t * dy])
 }
 
+/// How far an expansion from a point `p` reaches: it visits every visible vertex `x` within a radius of `p`
+/// (a disk), or with `|p x| + |x q| <= sum` (an ellipse with foci `p` and `q`), and perhaps some beyond.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Reach {
+    /// The second focus (`None`: a disk around `p`).
+    focus: Option<[f64; 2]>,
+    /// The radius of a disk, or the sum of an ellipse; infinite for everything.
+    bound: f64,
+}
+
+impl Reach {
+    /// What lies within `radius` of the point (everything when infinite).
+    pub(super) fn disk(radius: f64) -> Self {
+        Self { focus: None, bound: radius }
+    }
+
+    /// What lies on a path of at most `sum` from the point to `focus`.
+    pub(super) fn ellipse(focus: [f64; 2], sum: f64) -> Self {
+        Self { focus: Some(focus), bound: sum }
+    }
+
+    /// Whether no point of the segment `a b` is within reach of `p`: its distance from `p`, plus its distance
+    /// from the focus (no point of it is nearer either), passes the bound.
+    fn beyond(&self, p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> bool {
+        self.bound.is_finite()
+            && segment_distance(p, a, b) + self.focus.map_or(0.0, |q| segment_distance(q, a, b)) > self.bound
+    }
+}
+
 /// How a walk along a segment ended.
 enum Walk {
     Reached,
@@ -118,17 +147,17 @@ impl Plane {
     /// `stack` is the expansion's working space, empty on return: a caller walking from many points passes
     /// the same one, so the walk allocates nothing once it has grown.
     ///
-    /// With a finite `radius` the walk does not cross an edge farther than `radius` from `p`: every vertex
-    /// within the radius is still visited (its line of sight crosses only nearer edges), and some beyond it.
+    /// The walk does not cross an edge out of `reach`: every vertex within reach is still visited (each point
+    /// of its line of sight is within reach too, so that line crosses only edges within reach), and some
+    /// beyond it.
     pub(super) fn visible_vertices(
         &self,
         p: [f64; 2],
         starts: &[u32],
-        radius: f64,
+        reach: Reach,
         stack: &mut Vec<Step>,
         mut visit: impl FnMut(u32),
     ) {
-        let bounded = radius.is_finite();
         stack.clear();
         for &t in starts {
             for k in 0..3 {
@@ -152,7 +181,7 @@ impl Plane {
                     continue;
                 }
                 let edge = (self.corner(s.triangle, k), self.corner(s.triangle, k + 1));
-                if bounded && segment_distance(p, self.at(edge.0), self.at(edge.1)) > radius {
+                if reach.beyond(p, self.at(edge.0), self.at(edge.1)) {
                     continue;
                 }
                 let j = self.edge_back(n, s.triangle);

@@ -20,8 +20,31 @@ pub const SEMANTIC_TOPIC: &str = "/sim/semantic/image_raw";
 struct SceneData {
     /// Survey epoch → the house its views show ([`World::house_at`]), and its digest (part of answer keys).
     houses: BTreeMap<u32, (House, String)>,
-    /// stamp → (width, height, ids, SHA-256 of the image's bytes: part of answer keys, empty without a cache)
-    semantic: BTreeMap<i64, (u32, u32, Vec<i32>, String)>,
+    /// stamp → (width, height, ids run-length encoded, SHA-256 of the image's bytes: part of answer keys, empty
+    /// without a cache). A semantic image is a few dozen runs a row, so a building's tens of thousands of views
+    /// take a few hundred MiB, where their pixels would take gigabytes.
+    semantic: BTreeMap<i64, (u32, u32, Runs, String)>,
+}
+
+/// Instance ids as runs: (id, how many pixels in a row).
+type Runs = Vec<(i32, u32)>;
+
+/// `ids` as runs.
+fn encode_runs(ids: impl Iterator<Item = i32>) -> Runs {
+    let mut runs: Runs = Vec::new();
+    for id in ids {
+        match runs.last_mut() {
+            Some((last, n)) if *last == id => *n += 1,
+            _ => runs.push((id, 1)),
+        }
+    }
+    runs.shrink_to_fit();
+    runs
+}
+
+/// The ids `runs` hold.
+fn decode_runs(runs: &[(i32, u32)]) -> Vec<i32> {
+    runs.iter().flat_map(|&(id, n)| std::iter::repeat_n(id, n as usize)).collect()
 }
 
 /// The world's detector. Scenes are loaded on first use.
@@ -67,38 +90,27 @@ impl SimDetector {
         if let Some(s) = self.scenes.lock().ok().and_then(|m| m.get(scene).cloned()) {
             return Ok(s);
         }
-        // Only the semantic images are kept as each survey's recording is read.
-        let mut images = Vec::new();
+        // Only the semantic images are kept as each survey's recording is read, each as runs as soon as it is
+        // read.
+        let mut semantic = BTreeMap::new();
+        let mut failed = None;
         let bags = crate::scene_recordings(&self.captures, scene)?;
         for bag in &bags {
             sstg_ros::read::read_recording_each(bag, &mut |m| {
-                if m.topic == SEMANTIC_TOPIC {
-                    images.push((bag.clone(), m));
+                if m.topic != SEMANTIC_TOPIC || failed.is_some() {
+                    return;
+                }
+                match self.semantic_image(bag, &m.data) {
+                    Ok((stamp, image)) => {
+                        semantic.insert(stamp, image);
+                    }
+                    Err(e) => failed = Some(e),
                 }
             })?;
-        }
-        let mut semantic = BTreeMap::new();
-        for (bag, m) in &images {
-            let img = Image::decode(&m.data)?;
-            if img.encoding != "32SC1" || img.data.len() != 4 * (img.width * img.height) as usize {
-                return Err(Error::BadFile {
-                    path: bag.clone(),
-                    problem: format!(
-                        "{SEMANTIC_TOPIC} at {} ns: {} {}x{} with {} bytes; expected 32SC1 instance ids",
-                        img.header.stamp.to_ns(),
-                        img.encoding,
-                        img.width,
-                        img.height,
-                        img.data.len()
-                    ),
-                });
+            if let Some(e) = failed.take() {
+                return Err(e);
             }
-            let ids = sstg_ros::msg::pixels::i32_le(&img.data);
-            // Taken only when answers are kept (the key is built only then).
-            let digest = self.cache.as_ref().map(|_| sstg_core::ids::sha256_hex(&img.data)).unwrap_or_default();
-            semantic.insert(img.header.stamp.to_ns(), (img.width, img.height, ids, digest));
         }
-        drop(images);
         let mut houses = BTreeMap::new();
         for stamp in semantic.keys() {
             let epoch = sstg_world::survey::epoch_of_stamp(*stamp);
@@ -114,6 +126,30 @@ impl SimDetector {
             m.insert(scene.to_owned(), data.clone());
         }
         Ok(data)
+    }
+}
+
+impl SimDetector {
+    /// One `/sim/semantic/image_raw` message of `bag`: its stamp, size, runs and digest.
+    fn semantic_image(&self, bag: &Path, data: &[u8]) -> Result<(i64, (u32, u32, Runs, String))> {
+        let img = Image::decode(data)?;
+        if img.encoding != "32SC1" || img.data.len() != 4 * (img.width * img.height) as usize {
+            return Err(Error::BadFile {
+                path: bag.to_path_buf(),
+                problem: format!(
+                    "{SEMANTIC_TOPIC} at {} ns: {} {}x{} with {} bytes; expected 32SC1 instance ids",
+                    img.header.stamp.to_ns(),
+                    img.encoding,
+                    img.width,
+                    img.height,
+                    img.data.len()
+                ),
+            });
+        }
+        let ids = img.data.chunks_exact(4).map(|b| i32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+        // Taken only when answers are kept (the key is built only then).
+        let digest = self.cache.as_ref().map(|_| sstg_core::ids::sha256_hex(&img.data)).unwrap_or_default();
+        Ok((img.header.stamp.to_ns(), (img.width, img.height, encode_runs(ids), digest)))
     }
 }
 
@@ -142,8 +178,12 @@ impl Detector for SimDetector {
     fn respond(&self, scene: &str, node_id: u32, views: &[&ViewRow]) -> Result<Answer> {
         let data = self.scene(scene)?;
         let mut sem = Vec::new();
-        for v in views {
-            let Some((w, h, ids, digest)) = data.semantic.get(&v.stamp_ns) else {
+        let pixels: Vec<Vec<i32>> = views
+            .iter()
+            .map(|v| data.semantic.get(&v.stamp_ns).map(|s| decode_runs(&s.2)).unwrap_or_default())
+            .collect();
+        for (v, ids) in views.iter().zip(&pixels) {
+            let Some((w, h, _, digest)) = data.semantic.get(&v.stamp_ns) else {
                 return Ok(Answer {
                     raw: None,
                     error: Some(format!(
