@@ -228,3 +228,49 @@ fn a_rearranged_world_is_resurveyed_in_part_later() {
         assert!(!o.status.success() && err(&o).contains(says), "{args:?}: {}", err(&o));
     }
 }
+
+/// The campus preset is one building of many rooms with closed ones (islands); `sstg world map` writes its floor
+/// as a map_server map that `sstg map info` reads back with the same islands; bad sizes are clear errors.
+#[test]
+fn a_campus_world_is_one_building_and_its_floor_is_a_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let world = dir.path().join("campus");
+    let o =
+        sstg(&["world", "generate", "--preset", "campus", "--campus-size", "45x30", "--out", world.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", err(&o));
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(world.join("world.json")).unwrap()).unwrap();
+    assert_eq!(manifest["preset"], "campus");
+    let scene = manifest["scenes"][0].as_str().unwrap().to_owned();
+    let house: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(world.join("scenes").join(format!("{scene}.json"))).unwrap())
+            .unwrap();
+    assert!(house["rooms"].as_array().unwrap().len() >= 30, "a campus floor has many rooms");
+    let maps = dir.path().join("maps");
+    let o =
+        sstg(&["world", "map", "--world", world.to_str().unwrap(), "--scene", &scene, "--out", maps.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", err(&o));
+    let yaml = maps.join(format!("{scene}.yaml"));
+    assert!(maps.join(format!("{scene}.pgm")).exists());
+    let o = sstg(&["map", "info", yaml.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", err(&o));
+    let info = String::from_utf8_lossy(&o.stdout);
+    assert!(info.contains("navigable area"), "{info}");
+    for (args, want) in [
+        (vec!["world", "generate", "--preset", "minival", "--campus-size", "45x30"], "only with --preset campus"),
+        (vec!["world", "generate", "--preset", "campus", "--campus-size", "45"], "expected WIDTHxDEPTH"),
+        (vec!["world", "generate", "--preset", "campus", "--campus-size", "45x5"], "depth_m 5"),
+        (vec!["world", "map", "--scene", &scene, "--resolution", "7"], "--resolution 7"),
+        (vec!["world", "map", "--scene", &scene, "--floor", "3"], "--floor 3"),
+    ] {
+        let mut args = args.clone();
+        let out = dir.path().join("out");
+        if args[1] == "generate" {
+            args.extend(["--out", out.to_str().unwrap()]);
+        } else {
+            args.extend(["--world", world.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        }
+        let o = sstg(&args);
+        assert!(!o.status.success() && err(&o).contains(want), "{args:?}: {}", err(&o));
+    }
+}

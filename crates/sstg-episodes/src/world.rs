@@ -26,6 +26,18 @@ pub const MAX_SCENES: usize = 1000;
 
 /// Generates a world into `out`.
 pub fn generate_world(preset: Preset, scenes: Option<usize>, seed: u64, out: &Path) -> Result<World> {
+    generate_world_with(preset, scenes, seed, &CampusParams::default(), out)
+}
+
+/// [`generate_world`], with the campus preset's building shaped by `campus`.
+pub fn generate_world_with(
+    preset: Preset,
+    scenes: Option<usize>,
+    seed: u64,
+    campus: &CampusParams,
+    out: &Path,
+) -> Result<World> {
+    campus.check()?;
     let (default_scenes, episodes) = preset.size();
     let n = scenes.unwrap_or(default_scenes);
     if n == 0 {
@@ -61,7 +73,7 @@ pub fn generate_world(preset: Preset, scenes: Option<usize>, seed: u64, out: &Pa
             .map(|(i, id)| {
                 let house_seed = seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
                 let house = if preset == Preset::Campus {
-                    generate_campus(id, house_seed, &CampusParams::default())?
+                    generate_campus(id, house_seed, campus)?
                 } else {
                     generate(id, house_seed, &params)
                 };
@@ -106,11 +118,19 @@ pub struct WorldSection {
     /// An existing world directory (`sstg world generate`) instead of generating one; relative to the
     /// pipeline file.
     pub dir: Option<PathBuf>,
+    /// The campus building's size and layout (`preset = "campus"`; `world.campus.width_m=60` and
+    /// `world.campus.depth_m=40` make a smaller one).
+    #[serde(skip_serializing_if = "is_default_campus")]
+    pub campus: CampusParams,
+}
+
+fn is_default_campus(c: &CampusParams) -> bool {
+    *c == CampusParams::default()
 }
 
 impl Default for WorldSection {
     fn default() -> Self {
-        Self { preset: Preset::Minival, scenes: None, seed: 0, dir: None }
+        Self { preset: Preset::Minival, scenes: None, seed: 0, dir: None, campus: CampusParams::default() }
     }
 }
 
@@ -136,7 +156,13 @@ impl Stage for GenerateWorld {
 
     fn run(p: &WorldSection, ctx: &Ctx<'_>) -> Result<Report> {
         ctx.progress.message(&format!("generating the {} world", p.preset.as_str()));
-        let w = generate_world(p.preset, p.scenes, p.seed, &ctx.output(paths::WORLD))?;
+        if p.preset != Preset::Campus && !is_default_campus(&p.campus) {
+            return Err(Error::BadInput(format!(
+                "world.campus is set but world.preset is {:?}: the campus parameters shape the campus preset only",
+                p.preset.as_str()
+            )));
+        }
+        let w = generate_world_with(p.preset, p.scenes, p.seed, &p.campus, &ctx.output(paths::WORLD))?;
         let mut r = Report::default();
         r.figure("scenes", w.manifest.scenes.len());
         r.figure("episodes", w.manifest.episodes);

@@ -127,12 +127,12 @@ pub enum Frames<'a> {
 }
 
 impl<'a> Frames<'a> {
-    /// Scene `scene`'s frames of the views in `wanted` (borrowed rows may hold others too).
-    fn of_scene(
-        self,
-        scene: &str,
-        wanted: &std::collections::BTreeSet<(u32, u32)>,
-    ) -> Result<std::borrow::Cow<'a, [FrameRow]>> {
+    /// Scene `scene`'s frames of the views that `dets` name (borrowed rows may hold others too).
+    fn of_scene(self, scene: &str, dets: &[&DetectionRow]) -> Result<std::borrow::Cow<'a, [FrameRow]>> {
+        let wanted: std::collections::BTreeSet<(u32, u32)> = dets
+            .iter()
+            .filter_map(|d| d.view_index.and_then(|v| u32::try_from(v).ok()).map(|v| (d.node_id, v)))
+            .collect();
         Ok(match self {
             Self::Rows(rows) => std::borrow::Cow::Borrowed(rows),
             // Grounding reads depth only (the colour pixels, most of the table's bytes, are not decoded), and only
@@ -230,9 +230,7 @@ fn scene(
         .filter(|d| d.scene_id == scene && d.backend == backend && d.status == DetectionStatus::Ok)
         .collect();
     dets.sort_by_key(|d| (d.node_id, d.det_index));
-    let wanted =
-        dets.iter().filter_map(|d| d.view_index.and_then(|v| u32::try_from(v).ok()).map(|v| (d.node_id, v))).collect();
-    let loaded = inputs.frames.of_scene(scene, &wanted)?;
+    let loaded = inputs.frames.of_scene(scene, &dets)?;
     let frames: BTreeMap<(u32, u32), &FrameRow> =
         loaded.iter().filter(|f| f.scene_id == scene).map(|f| ((f.node_id, f.view_index), f)).collect();
     let mesh = space.mesh(scene)?;

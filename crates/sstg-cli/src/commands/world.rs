@@ -21,6 +21,9 @@ pub enum WorldCommand {
         /// Override the number of scenes.
         #[arg(long)]
         scenes: Option<usize>,
+        /// The campus building's footprint as WIDTHxDEPTH in metres (--preset campus; default 150x100).
+        #[arg(long, value_name = "WxD")]
+        campus_size: Option<String>,
         /// Seed: the same seed gives byte-identical worlds.
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -136,7 +139,9 @@ type SceneSummary = (String, usize, usize, usize, f64, usize, usize, String);
 
 pub fn run(cmd: &WorldCommand) -> Result<ExitCode> {
     match cmd {
-        WorldCommand::Generate { preset, scenes, seed, out } => generate(preset, *scenes, *seed, out),
+        WorldCommand::Generate { preset, scenes, campus_size, seed, out } => {
+            generate(preset, *scenes, campus_size.as_deref(), *seed, out)
+        }
         WorldCommand::Survey { world, out, fov, scale, depth, depth_model, scene, nodes, epoch } => {
             survey_world(world, out, (*fov, *scale), (depth, depth_model), scene.as_deref(), (nodes, *epoch))
         }
@@ -149,10 +154,19 @@ pub fn run(cmd: &WorldCommand) -> Result<ExitCode> {
     }
 }
 
-fn generate(preset: &str, scenes: Option<usize>, seed: u64, out: &Path) -> Result<ExitCode> {
+fn generate(preset: &str, scenes: Option<usize>, campus_size: Option<&str>, seed: u64, out: &Path) -> Result<ExitCode> {
     Preset::parse(preset)?;
     let started = Instant::now();
-    let set = [("preset", preset.into()), ("scenes", scenes.into()), ("seed", seed.into())];
+    let mut set = vec![("preset", preset.into()), ("scenes", scenes.into()), ("seed", seed.into())];
+    if let Some(size) = campus_size {
+        if preset != "campus" {
+            bail!("--campus-size {size}: only with --preset campus");
+        }
+        let bad = || anyhow::anyhow!("--campus-size {size:?}: expected WIDTHxDEPTH in metres, e.g. 60x40");
+        let (w, d) = size.split_once('x').ok_or_else(bad)?;
+        let (w, d): (f64, f64) = (w.trim().parse().map_err(|_| bad())?, d.trim().parse().map_err(|_| bad())?);
+        set.push(("campus", serde_json::json!({ "width_m": w, "depth_m": d })));
+    }
     let report =
         crate::commands::stage::run_into("world", &set, &crate::commands::stage::Given::default(), (paths::WORLD, out))
             .with_context(|| format!("generating a world in {}", out.display()))?;

@@ -38,7 +38,7 @@ pub(super) type PointKey = (usize, u64, u64);
 /// radius it was found within, and answers for any radius up to that.
 #[derive(Debug)]
 pub(super) struct Generations<V> {
-    /// Each point's radius, value, weight, and how often it was found.
+    /// Each point's radius, value and weight.
     current: HashMap<PointKey, Entry<V>, PointHash>,
     old: HashMap<PointKey, Entry<V>, PointHash>,
     /// The weight the current generation holds, and the most it may.
@@ -46,8 +46,8 @@ pub(super) struct Generations<V> {
     capacity: usize,
 }
 
-/// A kept value: the radius it was found within, the value, its weight, and how often it was found since.
-type Entry<V> = (f64, V, usize, u32);
+/// A kept value: the radius it was found within, the value and its weight.
+type Entry<V> = (f64, V, usize);
 
 impl<V: Clone> Generations<V> {
     pub(super) fn new(capacity: usize) -> Self {
@@ -56,21 +56,12 @@ impl<V: Clone> Generations<V> {
 
     /// The value of `key` found within at least `radius`.
     pub(super) fn get(&mut self, key: PointKey, radius: f64) -> Option<V> {
-        self.found(key, radius).map(|(v, _)| v)
-    }
-
-    /// The value of `key` found within at least `radius`, and how often it was found before.
-    pub(super) fn found(&mut self, key: PointKey, radius: f64) -> Option<(V, u32)> {
-        if let Some(entry) = self.current.get_mut(&key).filter(|k| k.0 >= radius) {
-            entry.3 = entry.3.saturating_add(1);
-            return Some((entry.1.clone(), entry.3 - 1));
+        if let Some((_, v, _)) = self.current.get(&key).filter(|k| k.0 >= radius) {
+            return Some(v.clone());
         }
-        let (r, v, weight, hits) = self.old.remove(&key).filter(|k| k.0 >= radius)?;
+        let (r, v, weight) = self.old.remove(&key).filter(|k| k.0 >= radius)?;
         self.put(key, r, v.clone(), weight);
-        if let Some(entry) = self.current.get_mut(&key) {
-            entry.3 = hits.saturating_add(1);
-        }
-        Some((v, hits))
+        Some(v)
     }
 
     /// Keeps `value`, found within `radius`, at a weight of `weight`.
@@ -80,7 +71,7 @@ impl<V: Clone> Generations<V> {
             self.weight = 0;
         }
         self.weight += weight;
-        if let Some(replaced) = self.current.insert(key, (radius, value, weight, 0)) {
+        if let Some(replaced) = self.current.insert(key, (radius, value, weight)) {
             self.weight -= replaced.2;
         }
     }

@@ -19,10 +19,6 @@ use crate::mesh::kept::{Kept, Sight};
 /// corners for a short pair).
 const SIGHT_SLACK_M: f64 = 4.0;
 
-/// How often a point's sight is found kept before its virtual label is made: a label costs about two joins
-/// of the sight to make, and then a few hundred entries a query.
-const LABEL_AFTER_HITS: u32 = 1;
-
 /// The relative margin by which a bound must be passed before a corner is skipped, and that the second round
 /// adds to the first round's best as its radius: far above the rounding of a sum of a few hundred segments,
 /// far below any difference between two paths.
@@ -87,22 +83,22 @@ impl CornerGraph {
     }
 
     /// One end of a query toward `other` within `radius`: the point's virtual label when it is kept, or made
-    /// when its sight has been found kept [`LABEL_AFTER_HITS`] times (a point asked about again and again);
+    /// when its sight is found kept (the point's third query: the first finds an ellipse, the second keeps the
+    /// disk; a label costs about two joins of the sight to make, then a few hundred entries a query);
     /// else its sight ([`Self::sight_toward`]).
     fn end_within(&self, labels: &HubLabels, layer: &Layer, (loc, other): (&Location, [f64; 2]), radius: f64) -> Kept {
         let key = (loc.layer, loc.point.x.to_bits(), loc.point.y.to_bits());
         if let Some(h) = self.hubs.lock().ok().and_then(|mut c| c.get(key, radius)) {
             return Kept::Hubs(h);
         }
-        match self.sights.lock().ok().and_then(|mut c| c.found(key, radius)) {
-            Some((sight, hits)) if hits >= LABEL_AFTER_HITS => {
+        match self.sights.lock().ok().and_then(|mut c| c.get(key, radius)) {
+            Some(sight) => {
                 let hubs = labels.virtual_label(&sight);
                 if let Ok(mut c) = self.hubs.lock() {
                     c.put(key, radius, hubs.clone(), hubs.len());
                 }
                 Kept::Hubs(hubs)
             }
-            Some((sight, _)) => Kept::Sees(sight),
             None => Kept::Sees(self.sight_toward(layer, (loc, other), radius)),
         }
     }
