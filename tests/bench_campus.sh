@@ -23,8 +23,10 @@ for size in "${sizes[@]}"; do
         { cat "$work/$size.log" >&2; exit 1; }
     end=$(date +%s.%N)
     target/release/sstg world info --world "$work/$size/world" > "$work/$size.info"
+    cp "$work/$size/tables/table4_ablation.md" "$work/$size.table4.md"
     echo "$size $start $end" >> "$work/runs.txt"
-    rm -rf "$work/cache-$size"
+    # A building's run and cache hold gigabytes of frames: only the log, the world's summary and Table 4 stay.
+    rm -rf "$work/$size" "$work/cache-$size"
 done
 commit="$(git rev-parse --short HEAD)$(git diff --quiet HEAD || echo ' (with uncommitted changes)')"
 {
@@ -55,7 +57,7 @@ for line in (work / "runs.txt").read_text().splitlines():
     t = lambda name: stages.get(name, (0.0, 0))[0]
     plan = sum(v[0] for k, v in stages.items() if k.split(".")[0] in ("plan", "verify", "evaluate"))
     peak = max(v[1] for v in stages.values())
-    table4_path = work / size / "tables" / "table4_ablation.md"
+    table4_path = work / f"{size}.table4.md"
     table4 = table4_path.read_text() if table4_path.exists() else ""
     sr = next((r.split("|")[6].strip() for r in table4.splitlines() if "residual recovery" in r), "–")
     w, d = size.split("x")

@@ -123,6 +123,16 @@ impl CornerGraph {
         if asked_before {
             return self.sight_within(layer, loc, r);
         }
+        self.sight_on_way(layer, (loc, other), r)
+    }
+
+    /// The corners `loc` sees on a path of at most `r` to `other`: from its kept sight when that reaches `r`,
+    /// else an ellipse found for this query alone (a second round's, whose radius is that query's own).
+    fn sight_on_way(&self, layer: &Layer, (loc, other): (&Location, [f64; 2]), r: f64) -> Sight {
+        let key = (loc.layer, loc.point.x.to_bits(), loc.point.y.to_bits());
+        if let Some(s) = self.sights.lock().ok().and_then(|mut c| c.get(key, r)) {
+            return s;
+        }
         let p = [loc.point.x, loc.point.y];
         self.sight_from(loc.layer, p, &starts_of(layer, loc), Reach::ellipse(other, r))
     }
@@ -154,7 +164,7 @@ impl CornerGraph {
             return best;
         }
         let (wa, wb) =
-            (self.sight_toward(&layers[a.layer], (a, pb), best), self.sight_toward(&layers[b.layer], (b, pa), best));
+            (self.sight_on_way(&layers[a.layer], (a, pb), best), self.sight_on_way(&layers[b.layer], (b, pa), best));
         let unread = |read: &[(u32, f64)]| {
             let mut ids: Vec<u32> = read.iter().map(|x| x.0).collect();
             ids.sort_unstable();
