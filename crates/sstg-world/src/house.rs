@@ -458,26 +458,7 @@ pub fn generate(scene_id: &str, seed: u64, params: &HouseParams) -> House {
 
 impl Builder {
     fn floor(&mut self, floor: usize, rect: [f64; 4], z: f64, params: &HouseParams, ground: bool) {
-        // Slabs: floor, ceiling.
-        self.structure.push(Structure {
-            kind: StructureKind::Floor,
-            aabb: Aabb::new([rect[0], rect[1], z - 0.1], [rect[2], rect[3], z]),
-        });
-        self.structure.push(Structure {
-            kind: StructureKind::Ceiling,
-            aabb: Aabb::new([rect[0], rect[1], z + WALL_HEIGHT_M], [rect[2], rect[3], z + WALL_HEIGHT_M + 0.1]),
-        });
-        // Outer walls, inside the footprint.
-        let t = WALL_THICKNESS_M;
-        let top = z + WALL_HEIGHT_M;
-        for a in [
-            Aabb::new([rect[0], rect[1], z], [rect[2], rect[1] + t, top]),
-            Aabb::new([rect[0], rect[3] - t, z], [rect[2], rect[3], top]),
-            Aabb::new([rect[0], rect[1], z], [rect[0] + t, rect[3], top]),
-            Aabb::new([rect[2] - t, rect[1], z], [rect[2], rect[3], top]),
-        ] {
-            self.structure.push(Structure { kind: StructureKind::Wall, aabb: a });
-        }
+        self.slabs_and_outer_walls(rect, z);
         // Rooms by recursive splitting of the largest room along its longer side.
         let first = self.rooms.len();
         let mut rects = vec![rect];

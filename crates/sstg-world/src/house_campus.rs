@@ -150,7 +150,7 @@ pub fn generate_campus(scene_id: &str, seed: u64, params: &CampusParams) -> crat
 }
 
 impl Builder {
-    /// Floor and ceiling slabs and the four outer walls of a footprint at height `z`.
+    /// Floor and ceiling slabs and the four outer walls (inside the footprint) of a footprint at height `z`.
     pub(super) fn slabs_and_outer_walls(&mut self, rect: [f64; 4], z: f64) {
         self.structure.push(Structure {
             kind: StructureKind::Floor,
