@@ -234,8 +234,9 @@ fn against_brute_force(crops: &[sstg_nav::build::occupancy::OccupancyGrid], free
         for (pair, c) in mesh.sample(2 * pairs, 3, true).chunks(2).zip(&fresh) {
             let (a, b) = (&pair[0], &pair[1]);
             let want = brute.geodesic(&mesh, a.point, b.point);
-            // Labels are asked three times: a point asked about for the first time, again (its sight kept),
-            // and a third time (its virtual label); then one end known and the other new.
+            // Labels are asked three times: a point asked about for the first time (an ellipse), again (its
+            // sight kept, its virtual label made) and a third time (the kept label); then one end known and the
+            // other new.
             let asked: Vec<_> = (0..3).map(|_| labelled.geodesic_between(a, b)).collect();
             let known_and_new = (labelled.geodesic_between(a, c), brute.geodesic(&mesh, a.point, c.point));
             assert!(
@@ -247,8 +248,8 @@ fn against_brute_force(crops: &[sstg_nav::build::occupancy::OccupancyGrid], free
             for (how, ours) in [
                 ("table", mesh.geodesic_between(a, b)),
                 ("labels, first", asked[0]),
-                ("labels, sight kept", asked[1]),
-                ("labels, virtual label", asked[2]),
+                ("labels, second", asked[1]),
+                ("labels, virtual label kept", asked[2]),
             ] {
                 match (ours, want) {
                     (Some(x), Some(y)) => assert!(

@@ -1,11 +1,11 @@
 //! Geodesics between two points on a graph with hub labels (above [`super::MAX_CORNER_NODES`] corners).
 //!
-//! Each end contributes the corners it sees, or, once it has been asked about twice, its virtual label (its
+//! Each end contributes the corners it sees, or, from the second time it is asked about, its virtual label (its
 //! least distance to each hub through those corners: a few hundred hubs where the corners' labels hold tens of
 //! thousands of entries). Two sights are joined by spreading the first's corners' labels over a scratch
 //! array and reading the second's against it; a virtual label is spread directly.
 //!
-//! First through the corners each end sees within r (twice the straight line and a little, or the limit): a
+//! First through the corners each end sees within r (1.5 times the straight line and a little, or the limit): a
 //! path of length d <= r turns first and last at corners within d of its ends, so a best of at most r is the
 //! geodesic, and most paths are shorter than that. A longer best is still a path, so the geodesic is no
 //! longer: a second round within that length is exact.
@@ -14,7 +14,7 @@ use super::{CornerGraph, Layer, Location, Node, Reach, dist, starts_of};
 use crate::mesh::hubs::{End, HubLabels};
 use crate::mesh::kept::{Kept, Sight};
 
-/// What a labelled graph's first round adds to twice the straight line as the radius of the corners it
+/// What a labelled graph's first round adds to 1.5 times the straight line as the radius of the corners it
 /// reads (free: any value is exact; a larger one needs the second round less often, a smaller one reads fewer
 /// corners for a short pair).
 const SIGHT_SLACK_M: f64 = 4.0;
@@ -83,47 +83,35 @@ impl CornerGraph {
     }
 
     /// One end of a query toward `other` within `radius`: the point's virtual label when it is kept, or made
-    /// when its sight is found kept (the point's third query: the first finds an ellipse, the second keeps the
-    /// disk; a label costs about two joins of the sight to make, then a few hundred entries a query);
-    /// else its sight ([`Self::sight_toward`]).
+    /// from its kept sight, or, for a point asked about before, made from its sight within `radius` (then both
+    /// kept: a point asked about twice is likely asked about again, and its label costs about two joins of its
+    /// sight to make, then a few hundred entries a query). A point asked about for the first time may never be
+    /// asked about again: it is marked, and gets only the corners on a path of at most `radius` to `other`
+    /// (`|p c| + |c other| <= radius`, an ellipse where the kept sight is a disk, often a quarter of it), not
+    /// kept.
     fn end_within(&self, labels: &HubLabels, layer: &Layer, (loc, other): (&Location, [f64; 2]), radius: f64) -> Kept {
         let key = (loc.layer, loc.point.x.to_bits(), loc.point.y.to_bits());
         if let Some(h) = self.hubs.lock().ok().and_then(|mut c| c.get(key, radius)) {
             return Kept::Hubs(h);
         }
-        match self.sights.lock().ok().and_then(|mut c| c.get(key, radius)) {
-            Some(sight) => {
-                let hubs = labels.virtual_label(&sight);
-                if let Ok(mut c) = self.hubs.lock() {
-                    c.put(key, radius, hubs.clone(), hubs.len());
+        let kept = self.sights.lock().ok().and_then(|mut c| c.get(key, radius));
+        let asked_before = kept.is_some()
+            || self.asked.lock().map_or(true, |mut c| {
+                let before = c.get(key, 0.0).is_some();
+                if !before {
+                    c.put(key, 0.0, (), 1);
                 }
-                Kept::Hubs(hubs)
-            }
-            None => Kept::Sees(self.sight_toward(layer, (loc, other), radius)),
+                before
+            });
+        if !asked_before {
+            return Kept::Sees(self.sight_on_way(layer, (loc, other), radius));
         }
-    }
-
-    /// What `loc` sees on the way to `other` within `r`: its kept sight within `r`, or, for a point asked
-    /// about before, its sight within `r` (then kept). A point asked about for the first time may never be
-    /// asked about again, so it is marked and gets only the corners on a path of at most `r` to `other`
-    /// (`|p c| + |c other| <= r`, an ellipse where the kept sight is a disk, and often a quarter of it), not
-    /// kept.
-    fn sight_toward(&self, layer: &Layer, (loc, other): (&Location, [f64; 2]), r: f64) -> Sight {
-        let key = (loc.layer, loc.point.x.to_bits(), loc.point.y.to_bits());
-        if let Some(s) = self.sights.lock().ok().and_then(|mut c| c.get(key, r)) {
-            return s;
+        let sight = kept.unwrap_or_else(|| self.sight_within(layer, loc, radius));
+        let hubs = labels.virtual_label(&sight);
+        if let Ok(mut c) = self.hubs.lock() {
+            c.put(key, radius, hubs.clone(), hubs.len());
         }
-        let asked_before = self.asked.lock().map_or(true, |mut c| {
-            let before = c.get(key, 0.0).is_some();
-            if !before {
-                c.put(key, 0.0, (), 1);
-            }
-            before
-        });
-        if asked_before {
-            return self.sight_within(layer, loc, r);
-        }
-        self.sight_on_way(layer, (loc, other), r)
+        Kept::Hubs(hubs)
     }
 
     /// The corners `loc` sees on a path of at most `r` to `other`: from its kept sight when that reaches `r`,
