@@ -25,7 +25,7 @@ use std::sync::Mutex;
 
 use super::Location;
 use super::hubs::{Entry, HubLabels};
-use super::kept::{Generations, Hubs, Sight};
+use super::kept::{Generations, Hubs, Sight, key_of};
 use super::layer::Layer;
 use super::store::{Reader, Writer, damaged};
 use super::visibility::{NONE, Plane, Reach, SLACK_M, Step, dist, orient};
@@ -465,7 +465,7 @@ impl CornerGraph {
     /// What a located point sees within `radius` (and perhaps beyond), cached: a point kept with a radius at
     /// least as large answers from the cache.
     fn sight_within(&self, layer: &Layer, loc: &Location, radius: f64) -> Sight {
-        let key = (loc.layer, loc.point.x.to_bits(), loc.point.y.to_bits());
+        let key = key_of(loc);
         if let Some(s) = self.sights.lock().ok().and_then(|mut c| c.get(key, radius)) {
             return s;
         }

@@ -31,6 +31,11 @@ impl Kept {
 /// Where a point is: its layer and the bits of its plan position.
 pub(super) type PointKey = (usize, u64, u64);
 
+/// The key of a located point.
+pub(super) fn key_of(loc: &super::Location) -> PointKey {
+    (loc.layer, loc.point.x.to_bits(), loc.point.y.to_bits())
+}
+
 /// Values kept per point in two generations, each of at most a capacity's weight: a full current generation
 /// becomes the old one, and a point found in the old one moves back to the current. So a sweep over more
 /// points than one generation holds (one source's field to twenty thousand targets, then the next source's)

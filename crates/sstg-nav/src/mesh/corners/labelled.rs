@@ -12,7 +12,7 @@
 
 use super::{CornerGraph, Layer, Location, Node, Reach, dist, starts_of};
 use crate::mesh::hubs::{End, HubLabels};
-use crate::mesh::kept::{Kept, Sight};
+use crate::mesh::kept::{Kept, Sight, key_of};
 
 /// What a labelled graph's first round adds to 1.5 times the straight line as the radius of the corners it
 /// reads (free: any value is exact; a larger one needs the second round less often, a smaller one reads fewer
@@ -90,7 +90,7 @@ impl CornerGraph {
     /// (`|p c| + |c other| <= radius`, an ellipse where the kept sight is a disk, often a quarter of it), not
     /// kept.
     fn end_within(&self, labels: &HubLabels, layer: &Layer, (loc, other): (&Location, [f64; 2]), radius: f64) -> Kept {
-        let key = (loc.layer, loc.point.x.to_bits(), loc.point.y.to_bits());
+        let key = key_of(loc);
         if let Some(h) = self.hubs.lock().ok().and_then(|mut c| c.get(key, radius)) {
             return Kept::Hubs(h);
         }
@@ -117,7 +117,7 @@ impl CornerGraph {
     /// The corners `loc` sees on a path of at most `r` to `other`: from its kept sight when that reaches `r`,
     /// else an ellipse found for this query alone (a second round's, whose radius is that query's own).
     fn sight_on_way(&self, layer: &Layer, (loc, other): (&Location, [f64; 2]), r: f64) -> Sight {
-        let key = (loc.layer, loc.point.x.to_bits(), loc.point.y.to_bits());
+        let key = key_of(loc);
         if let Some(s) = self.sights.lock().ok().and_then(|mut c| c.get(key, r)) {
             return s;
         }
@@ -159,11 +159,11 @@ impl CornerGraph {
             move |x: &(f64, u32, f64)| ids.binary_search(&x.1).is_err()
         };
         let drop_least = |(_, i, d): (f64, u32, f64)| (i, d);
-        let all_b: Vec<(u32, f64)> = wb.iter().map(with_least(pa)).filter(within(best)).map(drop_least).collect();
+        let near_b: Vec<(f64, u32, f64)> = wb.iter().map(with_least(pa)).filter(within(best)).collect();
+        let all_b: Vec<(u32, f64)> = near_b.iter().copied().map(drop_least).collect();
         let new_a: Vec<(u32, f64)> =
             wa.iter().map(with_least(pb)).filter(within(best)).filter(unread(&first)).map(drop_least).collect();
-        let new_b: Vec<(u32, f64)> =
-            wb.iter().map(with_least(pa)).filter(within(best)).filter(unread(&last)).map(drop_least).collect();
+        let new_b: Vec<(u32, f64)> = near_b.into_iter().filter(unread(&last)).map(drop_least).collect();
         // What `a` read first against what `b` sees now and did not before, then what `a` sees now and did not
         // before against everything `b` sees: together, every pair the first round did not join.
         let mut best = least(best, labels.between(End::Sees(&first), End::Sees(&new_b)));
